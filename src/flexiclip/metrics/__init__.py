@@ -1,0 +1,1 @@
+"""flexiclip.metrics."""

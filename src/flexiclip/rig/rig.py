@@ -1,0 +1,55 @@
+"""The rig: ordered keypoints, skeleton edges and optional layers."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass
+class Layer:
+    """One depth layer of a layered clipart.
+
+    Attributes
+    ----------
+    name : str
+        Layer name (e.g. ``"layer_0"``).
+    shape_ids : list[int]
+        0-based indices into ``Clipart.shapes`` (document order) of the shapes
+        drawn in this layer.
+    keypoint_ids : list[int]
+        0-based indices into ``Rig.keypoints`` of the keypoints that drive this
+        layer. A keypoint may belong to several layers (it stays shared).
+    """
+
+    name: str
+    shape_ids: list[int]
+    keypoint_ids: list[int]
+
+
+@dataclass
+class Rig:
+    """Keypoints, skeleton and layers in canvas pixel coordinates.
+
+    Attributes
+    ----------
+    keypoints : np.ndarray
+        ``(M, 2)`` float64, keypoint positions in canvas pixels (x right, y down).
+        Order is the keypoint index.
+    edges : np.ndarray
+        ``(E, 2)`` int64, 0-based skeleton edges between keypoints.
+    layers : list[Layer]
+        Empty for a single-layer clipart (every shape and keypoint in one layer).
+    source : str
+        Where the rig came from: ``"aniclipart"``, ``"json"`` or ``"auto"``.
+    """
+
+    keypoints: np.ndarray
+    edges: np.ndarray
+    layers: list[Layer] = field(default_factory=list)
+    source: str = "json"
+
+    @property
+    def num_keypoints(self) -> int:
+        return int(self.keypoints.shape[0])
