@@ -1,0 +1,1 @@
+"""Implementations of the ``flexiclip`` sub-commands (the parser lives in ``flexiclip.cli``)."""

@@ -1,0 +1,105 @@
+"""``flexiclip animate``: optimise an animation and write the run folder."""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+log = logging.getLogger(__name__)
+
+RUN_MARKERS = ("config.yaml", "checkpoint.pt", "trajectories.json")
+
+
+def add_animate_arguments(p: argparse.ArgumentParser, add_rig_options: Callable[[argparse.ArgumentParser], None]) -> None:
+    """Options of ``flexiclip animate`` (they map onto :class:`~flexiclip.train.config.RunConfig`)."""
+    p.add_argument("clipart", type=Path, help="SVG, PNG, WebP or JPEG clipart")
+    p.add_argument("--prompt", default="", help="text prompt (required for --guidance sds)")
+    p.add_argument("--out", type=Path, required=True, help="run folder")
+    p.add_argument("--frames", type=int, default=24, help="number of frames (default 24)")
+    p.add_argument("--fps", type=int, default=10, help="playback frames per second (default 10)")
+    p.add_argument("--size", type=int, default=256, help="canvas size in px (default 256)")
+    p.add_argument("--steps", type=int, default=None, help="optimisation steps (default 700)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--guidance", default="sds", choices=["sds", "target", "keyframes"])
+    p.add_argument("--model", default=None, help="text-to-video hub id, local folder, or tiny-random")
+    p.add_argument("--target", type=Path, help="target video (GIF/MP4) or folder of frames (--guidance target)")
+    p.add_argument("--keyframes", type=Path, help="keyframes JSON (--guidance keyframes)")
+    p.add_argument("--deformer", default="poisson", choices=["poisson", "arap"],
+                   help="poisson = FlexiClip; arap = AniClipart-style baseline")
+    p.add_argument("--no-temporal", action="store_true", help="ablation: no temporal Jacobians (J = J^P)")
+    p.add_argument("--no-flow", action="store_true", help="ablation: no flow-matching loss")
+    p.add_argument("--no-augment", action="store_true", help="no frame augmentation for the diffusion prior")
+    p.add_argument("--lr", type=float, default=None, help="Adam lr of the trajectory MLP (default 0.005)")
+    p.add_argument("--lr-temporal", type=float, default=None, help="Adam lr of the temporal module")
+    p.add_argument("--guidance-scale", type=float, default=None, help="classifier-free guidance scale (default 50)")
+    p.add_argument("--checkpoint-every", type=int, default=None, help="steps between checkpoints (default 50)")
+    p.add_argument("--hq-scale", type=int, default=0, help="also write animation_hq.mp4 from vector frames at N× size")
+    p.add_argument("--device", default="auto", choices=["auto", "cpu", "cuda"])
+    p.add_argument("--resume", action="store_true", help="continue the run in --out from checkpoint.pt")
+    p.add_argument("--overwrite", action="store_true", help="replace an earlier run in --out")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_rig_options(p)
+
+
+def config_from_args(args: argparse.Namespace):  # -> RunConfig
+    """Map parsed options onto a fresh :class:`RunConfig`."""
+    from flexiclip.train.config import RunConfig
+
+    cfg = RunConfig(clipart=str(args.clipart), prompt=args.prompt, out=str(args.out), size=args.size,
+                    frames=args.frames, fps=args.fps, seed=args.seed, device=args.device,
+                    guidance=args.guidance, deformer=args.deformer, auto_rig=args.auto_rig)
+    if args.model is not None:
+        cfg.model = args.model
+    for name in ("target", "keyframes", "keypoints", "skeleton", "layers", "rig"):
+        value = getattr(args, name)
+        setattr(cfg, name, None if value is None else str(value))
+    if args.steps is not None:
+        cfg.optim.steps = args.steps
+    if args.lr is not None:
+        cfg.optim.lr = args.lr
+    if args.lr_temporal is not None:
+        cfg.optim.lr_temporal = args.lr_temporal
+    if args.checkpoint_every is not None:
+        cfg.optim.checkpoint_every = args.checkpoint_every
+    if args.guidance_scale is not None:
+        cfg.sds.guidance_scale = args.guidance_scale
+    cfg.optim.use_flow = not args.no_flow
+    cfg.temporal.enabled = not args.no_temporal
+    cfg.augment.enabled = not args.no_augment
+    cfg.render.size = cfg.size
+    return cfg
+
+
+def run_animate(args: argparse.Namespace) -> int:
+    """Run ``flexiclip animate``; returns the exit status."""
+    from flexiclip.errors import InputError
+    from flexiclip.train.animate import animate
+    from flexiclip.train.config import load_config
+
+    out = Path(args.out)
+    earlier = [m for m in RUN_MARKERS if (out / m).exists()]
+    if args.resume:
+        if not (out / "config.yaml").exists():
+            raise InputError(f"--resume: {out} holds no run to resume (no config.yaml)")
+        cfg = load_config(out / "config.yaml")
+        if args.steps is not None:
+            cfg.optim.steps = args.steps
+    else:
+        if earlier and not args.overwrite:
+            raise InputError(f"{out} already holds a run ({earlier[0]}); use --resume to continue it, "
+                             "--overwrite to replace it, or another --out")
+        cfg = config_from_args(args)
+        if cfg.guidance == "sds" and not cfg.prompt.strip():
+            raise InputError("--prompt is required with --guidance sds")
+    if cfg.model == "tiny-random" and cfg.guidance == "sds":
+        print("flexiclip: note: --model tiny-random is a tiny random network; the motion it gives is "
+              "meaningless (for tests and smoke runs)", file=sys.stderr)
+    t0 = time.perf_counter()
+    result = animate(cfg, resume=args.resume, progress=not args.no_progress, hq_scale=args.hq_scale)
+    print(f"{result.steps_done} steps in {time.perf_counter() - t0:.1f} s; wrote {out}/animation.gif, "
+          f"animation.mp4{', animation.svg' if result.outputs.svg else ''}, contact_sheet.png")
+    return 0

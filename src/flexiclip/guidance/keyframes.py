@@ -1,0 +1,140 @@
+"""Keyframes guidance: key poses → smooth in-between poses → ARAP target video.
+
+A keyframes file lists keypoint poses at a few moments; the in-betweens are a
+cubic spline through them (periodic when the clip loops), the poses deform the
+rest mesh with the ARAP deformer, and the rendered frames become the target of
+:class:`~flexiclip.guidance.target_guidance.TargetGuidance`. This is the offline
+way to get a real animation.
+
+File format (JSON)::
+
+    {"format": "flexiclip-keyframes", "version": 1,
+     "size": 256,                      # canvas size the coordinates refer to
+     "loop": true,                     # optional: last pose returns to the first
+     "keyframes": [
+        {"t": 0.0, "offsets": {}},                   # t in [0, 1] of the clip
+        {"t": 0.5, "offsets": {"3": [12, -20]}},     # keypoint index -> [dx, dy] px
+        {"t": 0.25, "keypoints": [[x, y], ...]}      # or all M absolute positions
+     ]}
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+from scipy.interpolate import CubicSpline
+
+from flexiclip.errors import InputError
+
+
+def load_keyframes(path: Path, rest_keypoints: np.ndarray, size: int) -> tuple[np.ndarray, np.ndarray, bool]:
+    """Read a keyframes file.
+
+    Parameters
+    ----------
+    path : Path
+        Keyframes JSON (format above).
+    rest_keypoints : np.ndarray
+        ``(M, 2)`` rest keypoints in canvas px (offsets are relative to them).
+    size : int
+        Canvas size of the run; coordinates are rescaled from the file's ``size``.
+
+    Returns
+    -------
+    times : np.ndarray
+        ``(K,)`` sorted key times in [0, 1].
+    poses : np.ndarray
+        ``(K, M, 2)`` keypoint positions in canvas px.
+    loop : bool
+        Whether the clip loops.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"keyframes file not found: {path}")
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise InputError(f"{path.name}: not valid JSON ({exc})") from None
+    if not isinstance(data, dict) or not isinstance(data.get("keyframes"), list) or not data["keyframes"]:
+        raise InputError(f"{path.name}: expected an object with a non-empty 'keyframes' list")
+    m = rest_keypoints.shape[0]
+    scale = size / float(data.get("size", size))
+    times, poses = [], []
+    for k, frame in enumerate(data["keyframes"]):
+        where = f"{path.name}: keyframe {k}"
+        if not isinstance(frame, dict) or "t" not in frame:
+            raise InputError(f"{where} needs a time 't' in [0, 1]")
+        t = float(frame["t"])
+        if not 0.0 <= t <= 1.0:
+            raise InputError(f"{where} has t={t}, outside [0, 1]")
+        if "keypoints" in frame:
+            pose = np.asarray(frame["keypoints"], dtype=np.float64) * scale
+            if pose.shape != (m, 2):
+                raise InputError(f"{where} has {pose.shape[0] if pose.ndim else 0} keypoints, the rig has {m}")
+        else:
+            pose = rest_keypoints.astype(np.float64).copy()
+            offsets = frame.get("offsets", {})
+            if not isinstance(offsets, dict):
+                raise InputError(f"{where}: 'offsets' must map keypoint index to [dx, dy]")
+            for key, off in offsets.items():
+                try:
+                    i, d = int(key), np.asarray(off, dtype=np.float64)
+                except (TypeError, ValueError):
+                    raise InputError(f"{where}: bad offset entry {key!r}: {off!r}") from None
+                if not 0 <= i < m or d.shape != (2,):
+                    raise InputError(f"{where}: offset for keypoint {key} is invalid (the rig has {m} keypoints)")
+                pose[i] += d * scale
+        if not np.isfinite(pose).all():
+            raise InputError(f"{where} has non-finite coordinates")
+        times.append(t)
+        poses.append(pose)
+    order = np.argsort(times, kind="stable")
+    times_arr = np.asarray(times)[order]
+    if np.any(np.diff(times_arr) <= 0):
+        raise InputError(f"{path.name}: two keyframes share the same time")
+    return times_arr, np.stack(poses)[order], bool(data.get("loop", False))
+
+
+def interpolate_poses(times: np.ndarray, poses: np.ndarray, num_frames: int, loop: bool = False) -> np.ndarray:
+    """Smooth in-between poses at the frame times ``u_t = t / (N - 1)``.
+
+    Parameters
+    ----------
+    times : np.ndarray
+        ``(K,)`` increasing key times in [0, 1].
+    poses : np.ndarray
+        ``(K, M, 2)`` key poses.
+    num_frames : int
+        ``N``.
+    loop : bool
+        If true the motion is periodic: the pose at t = 1 equals the pose at t = 0
+        (a key at t = 1 is replaced by the first pose) and the spline is periodic.
+
+    Returns
+    -------
+    np.ndarray
+        ``(N, M, 2)`` poses; the key poses are hit exactly at their times.
+    """
+    u = np.linspace(0.0, 1.0, num_frames)
+    if len(times) == 1:
+        return np.repeat(poses[:1], num_frames, axis=0)
+    if loop:
+        keep = times < 1.0
+        t_arr = np.concatenate([times[keep], [1.0]])
+        p_arr = np.concatenate([poses[keep], poses[:1]], axis=0)
+        if t_arr[0] > 0.0:  # shift so the cycle starts at a key
+            t_arr = np.concatenate([[0.0], t_arr])
+            p_arr = np.concatenate([p_arr[-1:], p_arr], axis=0)
+        if len(t_arr) < 3:
+            return np.repeat(p_arr[:1], num_frames, axis=0)
+        spline = CubicSpline(t_arr, p_arr, axis=0, bc_type="periodic")
+    else:
+        t_arr, p_arr = times, poses
+        if t_arr[0] > 0.0:
+            t_arr, p_arr = np.concatenate([[0.0], t_arr]), np.concatenate([p_arr[:1], p_arr])
+        if t_arr[-1] < 1.0:
+            t_arr, p_arr = np.concatenate([t_arr, [1.0]]), np.concatenate([p_arr, p_arr[-1:]])
+        spline = CubicSpline(t_arr, p_arr, axis=0, bc_type="clamped")
+    return spline(u)

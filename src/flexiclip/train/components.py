@@ -1,0 +1,128 @@
+"""Building a run's components from its config (the only place that constructs them)."""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+from torch import nn
+
+from flexiclip.clipart.clipart import Clipart
+from flexiclip.clipart.load import load
+from flexiclip.deform.arap import ARAPDeformer
+from flexiclip.deform.poisson_solver import PoissonSolver
+from flexiclip.guidance.keyframes import interpolate_poses, load_keyframes
+from flexiclip.guidance.target_guidance import TargetGuidance, load_target_video
+from flexiclip.mesh.build_mesh import build_mesh
+from flexiclip.mesh.jacobians import rest_edge_inverse
+from flexiclip.mesh.mesh import Mesh
+from flexiclip.motion.arap_motion import ArapMotion
+from flexiclip.motion.motion_model import MotionModel
+from flexiclip.motion.temporal_correction import TemporalCorrection
+from flexiclip.motion.trajectory_mlp import BezierTrajectoryMLP
+from flexiclip.render.mesh_renderer import MeshRenderer
+from flexiclip.train.config import RunConfig
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class Components:
+    """Everything the trainer needs, built once per run."""
+
+    clipart: Clipart
+    mesh: Mesh
+    motion: nn.Module
+    renderer: MeshRenderer
+    guidance: object
+    device: torch.device
+    uses_diffusion_prior: bool
+
+
+def resolve_device(name: str) -> torch.device:
+    """``auto`` → CUDA when available, else CPU."""
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    if name == "cuda" and not torch.cuda.is_available():
+        from flexiclip.errors import InputError
+
+        raise InputError("--device cuda was asked for but no CUDA device is available (use --device cpu)")
+    return torch.device(name)
+
+
+def load_clipart_for(cfg: RunConfig) -> Clipart:
+    """Load the clipart with the rig options of ``cfg``."""
+    opt = lambda v: None if v is None else Path(v)  # noqa: E731
+    return load(Path(cfg.clipart), size=cfg.size, keypoints=opt(cfg.keypoints), skeleton=opt(cfg.skeleton),
+                layers=opt(cfg.layers), rig=opt(cfg.rig), auto_rig_only=cfg.auto_rig)
+
+
+def build_motion(cfg: RunConfig, clipart: Clipart, mesh: Mesh, device: torch.device) -> nn.Module:
+    """The trainable motion model: Poisson + temporal (FlexiClip) or ARAP (baseline)."""
+    torch.manual_seed(cfg.seed)
+    keypoints = torch.as_tensor(clipart.rig.keypoints, dtype=torch.float32)
+    trajectory = BezierTrajectoryMLP(keypoints, cfg.size, cfg.trajectory)
+    if cfg.deformer == "arap":
+        deformer = ARAPDeformer(mesh)
+        return ArapMotion(trajectory, deformer, cfg.frames).to(device)
+    solver = PoissonSolver(mesh, **({} if cfg.constraint_weight is None else {"constraint_weight": cfg.constraint_weight}))
+    temporal = TemporalCorrection(cfg.temporal) if cfg.temporal.enabled else None
+    rest = torch.as_tensor(mesh.vertices, dtype=torch.float32)
+    faces = torch.as_tensor(mesh.faces, dtype=torch.int64)
+    return MotionModel(solver, trajectory, temporal, rest, faces, cfg.frames, cfg.size).to(device)
+
+
+def build_guidance(cfg: RunConfig, clipart: Clipart, mesh: Mesh, renderer: MeshRenderer,
+                   device: torch.device) -> tuple[object, bool]:
+    """The prior: diffusers video SDS, a target video, or keyframes turned into one."""
+    if cfg.guidance == "sds":
+        from flexiclip.guidance.text_to_video_loading import load_text_to_video_components
+        from flexiclip.guidance.video_sds import VideoSDSGuidance
+
+        dtype = torch.float16 if (device.type == "cuda" and cfg.sds.half_precision) else torch.float32
+        parts = load_text_to_video_components(cfg.model, device=device, dtype=dtype)
+        return VideoSDSGuidance(**parts, prompt=cfg.prompt, config=cfg.sds), True
+    if cfg.guidance == "target":
+        target = load_target_video(Path(cfg.target), cfg.size, cfg.frames)
+    else:
+        target = keyframes_target_video(Path(cfg.keyframes), clipart, mesh, renderer, cfg.frames, device)
+    return TargetGuidance(target.to(device), cfg.target_prior), False
+
+
+@torch.no_grad()
+def keyframes_target_video(path: Path, clipart: Clipart, mesh: Mesh, renderer: MeshRenderer,
+                           num_frames: int, device: torch.device) -> torch.Tensor:
+    """Render the ARAP-deformed in-between poses of a keyframes file → ``(N, 3, H, W)``."""
+    times, poses, loop = load_keyframes(path, clipart.rig.keypoints, clipart.size)
+    frames = interpolate_poses(times, poses, num_frames, loop)
+    arap = ARAPDeformer(mesh).to(device)
+    verts = arap(torch.as_tensor(frames, dtype=torch.float32, device=device))
+    return renderer(verts).rgb
+
+
+def build_components(cfg: RunConfig, clipart: Clipart | None = None) -> Components:
+    """Load the clipart (unless given), mesh it and build motion, renderer and guidance."""
+    cfg.validate()
+    device = resolve_device(cfg.device)
+    clipart = clipart if clipart is not None else load_clipart_for(cfg)
+    mesh = build_mesh(clipart, cfg.mesh)
+    clipart.mesh = mesh
+    renderer = MeshRenderer.from_clipart(clipart, mesh, cfg.render).to(device)
+    motion = build_motion(cfg, clipart, mesh, device)
+    guidance, diffusion = build_guidance(cfg, clipart, mesh, renderer, device)
+    log.info("mesh: %d faces, %d vertices; %d keypoints", mesh.num_faces, mesh.num_vertices,
+             clipart.rig.num_keypoints)
+    return Components(clipart, mesh, motion, renderer, guidance, device, diffusion)
+
+
+def rest_jacobian_inverse(mesh: Mesh) -> torch.Tensor:
+    """``(F, 2, 2)`` inverse rest edge matrices (for Jacobians of exported meshes)."""
+    return rest_edge_inverse(torch.as_tensor(mesh.vertices), torch.as_tensor(mesh.faces))
+
+
+def as_numpy(x: torch.Tensor) -> np.ndarray:
+    """Detached CPU float64 copy."""
+    return x.detach().to("cpu", torch.float64).numpy()

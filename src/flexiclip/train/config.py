@@ -1,0 +1,198 @@
+"""The run configuration: one dataclass tree, saved as ``config.yaml`` with every run.
+
+Each component owns its config dataclass (``MeshConfig``, ``TrajectoryConfig``,
+``TemporalConfig``, ``RenderConfig``, ``SDSConfig``, ``TargetConfig``,
+``AugmentConfig``); :class:`RunConfig` gathers them with the run's own options.
+The command line maps onto these fields.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from flexiclip.errors import InputError
+from flexiclip.guidance.augment import AugmentConfig
+from flexiclip.guidance.target_guidance import TargetConfig
+from flexiclip.guidance.video_sds import SDSConfig
+from flexiclip.mesh.build_mesh import MeshConfig
+from flexiclip.motion.temporal_correction import TemporalConfig
+from flexiclip.motion.trajectory_mlp import TrajectoryConfig
+from flexiclip.render.mesh_renderer import RenderConfig
+
+DEFAULT_MODEL = "ali-vilab/text-to-video-ms-1.7b"
+
+
+@dataclass
+class OptimConfig:
+    """Optimiser and loss weights.
+
+    Attributes
+    ----------
+    steps : int
+        Optimisation steps (the paper: up to 700).
+    lr : float
+        Adam learning rate of the Bézier trajectory MLP. The paper's 0.5 suits
+        control points optimised directly; an MLP producing them needs a far
+        smaller rate (AniClipart uses 0.005 with warm-up), which is what converges.
+    lr_temporal : float
+        Adam learning rate of the temporal-correction module.
+    warmup_steps : int
+        Linear learning-rate warm-up from 0.
+    flow_weight : float
+        λ of ``L_SDS + λ·L_flow`` (the paper: 15).
+    use_flow : bool
+        ``False`` is the paper's "w/o flow-matching loss" ablation.
+    bone_weight : float
+        Weight of the skeleton bone-length loss of the ARAP baseline (unused for Poisson).
+    grad_clip : float
+        Gradient-norm clip (0 disables).
+    checkpoint_every : int
+        Steps between atomic checkpoints (``checkpoint.pt``).
+    """
+
+    steps: int = 700
+    lr: float = 0.005
+    lr_temporal: float = 0.001
+    warmup_steps: int = 50
+    flow_weight: float = 15.0
+    use_flow: bool = True
+    bone_weight: float = 1.0
+    grad_clip: float = 1.0
+    checkpoint_every: int = 50
+
+
+@dataclass
+class RunConfig:
+    """Everything a run depends on; ``config.yaml`` in the run folder.
+
+    Attributes
+    ----------
+    clipart : str
+        Path of the input clipart.
+    prompt : str
+        Text prompt (used by the diffusion prior and the X-CLIP metric).
+    out : str
+        Run folder.
+    size, frames, fps : int
+        Canvas size in px (square), number of frames, playback rate.
+    seed : int
+        Seeds parameters, noise draws and augmentation; CPU reruns are bit-identical.
+    device : str
+        ``auto`` (CUDA when available), ``cpu`` or ``cuda``.
+    guidance : str
+        ``sds`` (diffusers text-to-video prior), ``target`` (Gaussian around a
+        target video) or ``keyframes`` (target video made from key poses by ARAP).
+    model : str
+        Hub id, local folder or ``tiny-random`` for ``sds``.
+    target, keyframes : str or None
+        Target video / frame folder, keyframes JSON.
+    deformer : str
+        ``poisson`` (FlexiClip) or ``arap`` (AniClipart-style baseline).
+    constraint_weight : float or None
+        Keypoint constraint weight of the Poisson solve (None: the solver's default).
+    keypoints, skeleton, layers, rig : str or None
+        Rig files (see ``flexiclip prepare``); ``auto_rig`` builds one instead.
+    """
+
+    clipart: str = ""
+    prompt: str = ""
+    out: str = "runs/out"
+    size: int = 256
+    frames: int = 24
+    fps: int = 10
+    seed: int = 0
+    device: str = "auto"
+    guidance: str = "sds"
+    model: str = DEFAULT_MODEL
+    target: str | None = None
+    keyframes: str | None = None
+    deformer: str = "poisson"
+    constraint_weight: float | None = None
+    keypoints: str | None = None
+    skeleton: str | None = None
+    layers: str | None = None
+    rig: str | None = None
+    auto_rig: bool = False
+    optim: OptimConfig = field(default_factory=OptimConfig)
+    mesh: MeshConfig = field(default_factory=MeshConfig)
+    trajectory: TrajectoryConfig = field(default_factory=TrajectoryConfig)
+    temporal: TemporalConfig = field(default_factory=TemporalConfig)
+    render: RenderConfig = field(default_factory=RenderConfig)
+    sds: SDSConfig = field(default_factory=SDSConfig)
+    target_prior: TargetConfig = field(default_factory=TargetConfig)
+    augment: AugmentConfig = field(default_factory=AugmentConfig)
+
+    def validate(self) -> None:
+        """Raise :class:`InputError` for inconsistent options."""
+        if self.guidance not in ("sds", "target", "keyframes"):
+            raise InputError(f"--guidance must be sds, target or keyframes, not {self.guidance!r}")
+        if self.guidance == "target" and not self.target:
+            raise InputError("--guidance target needs --target VIDEO_OR_FRAME_FOLDER")
+        if self.guidance == "keyframes" and not self.keyframes:
+            raise InputError("--guidance keyframes needs --keyframes FILE.json")
+        if self.deformer not in ("poisson", "arap"):
+            raise InputError(f"--deformer must be poisson or arap, not {self.deformer!r}")
+        if self.frames < 2:
+            raise InputError(f"--frames must be at least 2, got {self.frames}")
+        if self.size < 16:
+            raise InputError(f"--size must be at least 16 px, got {self.size}")
+        if self.optim.steps < 0:
+            raise InputError(f"--steps must be >= 0, got {self.optim.steps}")
+        if self.device not in ("auto", "cpu", "cuda"):
+            raise InputError(f"--device must be auto, cpu or cuda, not {self.device!r}")
+
+
+def config_to_dict(cfg: Any) -> dict[str, Any]:
+    """Plain dict (lists for tuples, str for paths) of a config dataclass tree."""
+
+    def plain(v: Any) -> Any:
+        if dataclasses.is_dataclass(v):
+            return {f.name: plain(getattr(v, f.name)) for f in dataclasses.fields(v)}
+        if isinstance(v, (tuple, list)):
+            return [plain(x) for x in v]
+        if isinstance(v, Path):
+            return str(v)
+        return v
+
+    return plain(cfg)
+
+
+def config_from_dict(cls: type, data: dict[str, Any]) -> Any:
+    """Rebuild a config dataclass tree from :func:`config_to_dict` output (unknown keys refused)."""
+    if not isinstance(data, dict):
+        raise InputError(f"config section for {cls.__name__} must be a mapping")
+    hints = typing.get_type_hints(cls)
+    names = {f.name: f for f in dataclasses.fields(cls)}
+    unknown = set(data) - set(names)
+    if unknown:
+        raise InputError(f"unknown config keys for {cls.__name__}: {', '.join(sorted(unknown))}")
+    kwargs: dict[str, Any] = {}
+    for key, value in data.items():
+        hint = hints.get(key)
+        if isinstance(hint, type) and dataclasses.is_dataclass(hint):
+            kwargs[key] = config_from_dict(hint, value)
+        elif isinstance(value, list) and typing.get_origin(hint) is tuple:
+            kwargs[key] = tuple(value)
+        else:
+            kwargs[key] = value
+    return cls(**kwargs)
+
+
+def save_config(cfg: RunConfig, path: Path) -> None:
+    """Write ``cfg`` as YAML to ``path``."""
+    Path(path).write_text(yaml.safe_dump(config_to_dict(cfg), sort_keys=False), encoding="utf-8")
+
+
+def load_config(path: Path) -> RunConfig:
+    """Read a ``config.yaml`` written by :func:`save_config`."""
+    try:
+        data = yaml.safe_load(Path(path).read_text(encoding="utf-8"))
+    except (OSError, yaml.YAMLError) as exc:
+        raise InputError(f"cannot read config {path}: {exc}") from None
+    return config_from_dict(RunConfig, data)

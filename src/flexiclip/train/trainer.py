@@ -1,0 +1,189 @@
+"""The optimisation loop of ``flexiclip animate``.
+
+Each step: (1) motion model → meshes, (2) render the video (and, for the flow
+loss, the spatial-posing video), (3) augment both with one shared draw when the
+prior is a diffusion model, (4) guidance at one shared noise draw → named
+losses, (5) total loss ``L_SDS + λ·L_flow`` (+ bone loss for ARAP), (6) NaN
+guard, backward, clip, Adam step. Checkpoints are atomic; a resumed run repeats
+the uninterrupted one exactly on CPU.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import torch
+from tqdm.auto import tqdm
+
+from flexiclip.errors import OptimisationError
+from flexiclip.guidance.augment import augment_video
+from flexiclip.guidance.flow_loss import flow_matching_loss
+from flexiclip.io_utils import atomic_write_text, inside
+from flexiclip.motion.arap_motion import bone_length_loss
+from flexiclip.train.checkpoint import load_checkpoint, save_checkpoint
+from flexiclip.train.components import Components
+from flexiclip.train.config import RunConfig
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class TrainResult:
+    """Outcome of :meth:`Trainer.run`."""
+
+    steps_done: int
+    final_losses: dict[str, float] = field(default_factory=dict)
+    seconds: float = 0.0
+
+
+class Trainer:
+    """Optimises the motion model of ``components`` against its guidance.
+
+    Parameters
+    ----------
+    cfg : RunConfig
+        Run options (``cfg.optim`` holds the optimiser settings).
+    components : Components
+        Built by :func:`flexiclip.train.components.build_components`.
+    out : Path
+        Run folder (``log.jsonl`` and ``checkpoint.pt`` go here).
+    """
+
+    def __init__(self, cfg: RunConfig, components: Components, out: Path) -> None:
+        self.cfg = cfg
+        self.c = components
+        self.out = Path(out)
+        self.step = 0
+        self.generator = torch.Generator(device="cpu").manual_seed(cfg.seed + 1)
+        motion = components.motion
+        temporal = [p for n, p in motion.named_parameters() if n.startswith("temporal.")]
+        spatial = [p for n, p in motion.named_parameters() if not n.startswith("temporal.")]
+        groups = [{"params": spatial, "lr": cfg.optim.lr}]
+        if temporal:
+            groups.append({"params": temporal, "lr": cfg.optim.lr_temporal})
+        self.optimizer = torch.optim.Adam(groups)
+        warm = max(1, cfg.optim.warmup_steps)
+        self.scheduler = torch.optim.lr_scheduler.LambdaLR(self.optimizer, lambda s: min(1.0, (s + 1) / warm))
+        self.edges = torch.as_tensor(components.clipart.rig.edges, dtype=torch.int64, device=components.device)
+        self.log_path = inside(self.out, "log.jsonl")
+        self.ckpt_path = inside(self.out, "checkpoint.pt")
+
+    # -- one step -------------------------------------------------------------------------
+    def losses(self) -> dict[str, torch.Tensor]:
+        """Named losses of the current parameters (``total`` included)."""
+        cfg, c = self.cfg, self.c
+        out = c.motion()
+        video = c.renderer(out.vertices).rgb
+        use_flow = cfg.optim.use_flow and out.jac_temporal is not None
+        reference = c.renderer(out.vertices_spatial).rgb if use_flow else None
+        if c.uses_diffusion_prior and cfg.augment.enabled:
+            both = video if reference is None else torch.cat([video, reference])
+            both = augment_video(both, self.generator, cfg.augment)
+            video, reference = (both, None) if reference is None else both.split(video.shape[0])
+        g = c.guidance(video, reference=reference, generator=self.generator)
+        losses: dict[str, torch.Tensor] = {"sds": g.losses["sds"]}
+        total = losses["sds"]
+        if use_flow:
+            flow = flow_matching_loss(g, out.jacobians, out.jac_spatial)
+            losses.update(flow)
+            total = total + cfg.optim.flow_weight * flow["flow"]
+        if cfg.deformer == "arap" and cfg.optim.bone_weight > 0:
+            losses["bone"] = bone_length_loss(out.keypoints, self.edges)
+            total = total + cfg.optim.bone_weight * losses["bone"]
+        losses["total"] = total
+        return losses
+
+    def train_step(self) -> dict[str, float]:
+        """One optimisation step; raises :class:`OptimisationError` on NaN/inf."""
+        t0 = time.perf_counter()
+        losses = self.losses()
+        total = losses["total"]
+        if not torch.isfinite(total):
+            self._diverged(f"the loss became {total.item()}")
+        self.optimizer.zero_grad(set_to_none=True)
+        total.backward()
+        params = [p for grp in self.optimizer.param_groups for p in grp["params"] if p.grad is not None]
+        gnorm = torch.nn.utils.clip_grad_norm_(params, self.cfg.optim.grad_clip if self.cfg.optim.grad_clip > 0
+                                               else float("inf"))
+        if not torch.isfinite(gnorm):
+            self._diverged("a gradient became NaN/inf")
+        self.optimizer.step()
+        self.scheduler.step()
+        self.step += 1
+        record = {k: float(v.detach()) for k, v in losses.items()}
+        record.update(step=self.step, grad_norm=float(gnorm), seconds=time.perf_counter() - t0)
+        return record
+
+    def _diverged(self, what: str) -> None:
+        kept = f"the last good checkpoint is {self.ckpt_path}" if self.ckpt_path.exists() else "no checkpoint was written yet"
+        raise OptimisationError(
+            f"optimisation diverged at step {self.step + 1}: {what}; {kept} — try a lower --lr or another --seed")
+
+    # -- state ----------------------------------------------------------------------------
+    def state(self) -> dict[str, Any]:
+        """Everything needed to resume bit-identically."""
+        return {
+            "step": self.step,
+            "motion": self.c.motion.state_dict(),
+            "optimizer": self.optimizer.state_dict(),
+            "scheduler": self.scheduler.state_dict(),
+            "generator": self.generator.get_state(),
+            "torch_rng": torch.get_rng_state(),
+        }
+
+    def load_state(self, state: dict[str, Any]) -> None:
+        """Restore :meth:`state` output."""
+        self.c.motion.load_state_dict(state["motion"])
+        self.optimizer.load_state_dict(state["optimizer"])
+        self.scheduler.load_state_dict(state["scheduler"])
+        self.generator.set_state(state["generator"])
+        torch.set_rng_state(state["torch_rng"])
+        self.step = int(state["step"])
+
+    def checkpoint(self) -> None:
+        save_checkpoint(self.ckpt_path, self.state())
+
+    def resume(self) -> int:
+        """Load ``checkpoint.pt`` and trim ``log.jsonl`` to its step; returns the step."""
+        self.load_state(load_checkpoint(self.ckpt_path))
+        if self.log_path.exists():
+            kept = [ln for ln in self.log_path.read_text(encoding="utf-8").splitlines()
+                    if ln.strip() and json.loads(ln).get("step", 0) <= self.step]
+            atomic_write_text(self.log_path, "".join(k + "\n" for k in kept))
+        return self.step
+
+    # -- the loop -------------------------------------------------------------------------
+    def run(self, progress: bool = True) -> TrainResult:
+        """Optimise until ``cfg.optim.steps``; checkpoint every ``checkpoint_every`` steps."""
+        steps = self.cfg.optim.steps
+        every = max(1, self.cfg.optim.checkpoint_every)
+        t0 = time.perf_counter()
+        last: dict[str, float] = {}
+        bar = tqdm(total=steps, initial=self.step, disable=not progress, desc="animate", unit="step",
+                   dynamic_ncols=True)
+        try:
+            with self.log_path.open("a", encoding="utf-8") as logf:
+                while self.step < steps:
+                    last = self.train_step()
+                    logf.write(json.dumps(last) + "\n")
+                    logf.flush()
+                    bar.update(1)
+                    bar.set_postfix(loss=f"{last['total']:.4g}")
+                    if self.step % every == 0 or self.step == steps:
+                        self.checkpoint()
+        finally:
+            bar.close()
+        if not self.ckpt_path.exists():
+            self.checkpoint()
+        return TrainResult(self.step, last, time.perf_counter() - t0)
+
+
+def is_finite_number(x: float) -> bool:
+    """True for a finite float."""
+    return not (math.isnan(x) or math.isinf(x))
