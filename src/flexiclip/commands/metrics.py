@@ -11,7 +11,7 @@ METRIC_INFO: dict[str, tuple[str, str]] = {
     "MV": ("px", "higher = livelier"),
     "TC": ("0-255", "lower = steadier"),
     "GD": ("%", "lower = keeps shape"),
-    "DS": ("px", "lower = smoother"),
+    "DS": ("px/frame", "lower = smoother"),
     "AE": ("px²", "higher = livelier"),
     "CLIP": ("cosine", "higher = keeps identity"),
     "XCLIP": ("cosine", "higher = matches prompt"),
@@ -19,15 +19,16 @@ METRIC_INFO: dict[str, tuple[str, str]] = {
 
 
 def _model(name: str | None, kind: str, device: str):
+    """``None``, a tiny test model (``tiny``) or a pretrained one (hub id / folder)."""
     if name is None:
         return None
-    from flexiclip.metrics.clip_identity import ClipIdentity
-    from flexiclip.metrics.tiny_models import tiny_clip, tiny_xclip
+    if kind == "clip":
+        from flexiclip.metrics.clip_identity import ClipIdentity
+
+        return ClipIdentity.from_spec(name, device)
     from flexiclip.metrics.xclip_alignment import XClipAlignment
 
-    if kind == "clip":
-        return ClipIdentity(*tiny_clip()) if name == "tiny" else ClipIdentity.from_pretrained(name, device=device)
-    return XClipAlignment(*tiny_xclip()) if name == "tiny" else XClipAlignment.from_pretrained(name, device=device)
+    return XClipAlignment.from_spec(name, device)
 
 
 def format_table(metrics: dict) -> str:
