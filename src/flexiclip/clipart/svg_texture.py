@@ -1,0 +1,87 @@
+"""Rasterising shapes (or SVG text) into premultiplied RGBA textures with resvg."""
+
+from __future__ import annotations
+
+import io
+from collections.abc import Sequence
+
+import numpy as np
+import resvg_py
+from PIL import Image
+
+from flexiclip.clipart.clipart import SvgShape
+from flexiclip.clipart.svg_write import shapes_to_svg_string
+from flexiclip.errors import InputError
+
+
+def premultiply(rgba: np.ndarray) -> np.ndarray:
+    """``(H, W, 4)`` uint8 straight RGBA → float32 premultiplied RGBA in [0, 1]."""
+    out = rgba.astype(np.float32) / 255.0
+    out[..., :3] *= out[..., 3:4]
+    return out
+
+
+def render_svg_string(svg: str, width: int, height: int, name: str = "SVG") -> np.ndarray:
+    """Render SVG markup with resvg at ``width × height`` pixels.
+
+    Returns
+    -------
+    np.ndarray
+        ``(height, width, 4)`` float32 premultiplied RGBA in [0, 1].
+
+    Raises
+    ------
+    InputError
+        If resvg cannot render the document.
+    """
+    try:
+        png = resvg_py.svg_to_bytes(svg_string=svg, width=int(width), height=int(height), skip_system_fonts=True)
+    except ValueError as exc:
+        raise InputError(f"{name}: cannot be rendered ({str(exc).splitlines()[0][:120]})") from None
+    with Image.open(io.BytesIO(bytes(png))) as im:
+        rgba = np.asarray(im.convert("RGBA"))
+    if rgba.shape[:2] != (height, width):  # resvg keeps the document's aspect ratio
+        canvas = np.zeros((height, width, 4), dtype=np.uint8)
+        h, w = min(height, rgba.shape[0]), min(width, rgba.shape[1])
+        canvas[:h, :w] = rgba[:h, :w]
+        rgba = canvas
+    return premultiply(rgba)
+
+
+def render_texture(
+    shapes: Sequence[SvgShape],
+    size: int,
+    supersample: int,
+    subset: Sequence[int] | None = None,
+) -> np.ndarray:
+    """Texture of ``shapes`` (or of ``subset`` of them) at ``size * supersample`` px.
+
+    Parameters
+    ----------
+    shapes : sequence of SvgShape
+        Shapes in canvas pixels, drawn in order.
+    size : int
+        Canvas side in pixels.
+    supersample : int
+        Resolution factor.
+    subset : sequence of int, optional
+        Indices of the shapes to draw (document order kept); all by default.
+
+    Returns
+    -------
+    np.ndarray
+        ``(H, W, 4)`` float32 premultiplied RGBA, ``H = W = size * supersample``.
+    """
+    n = int(size) * int(supersample)
+    if not shapes or (subset is not None and len(subset) == 0):
+        return np.zeros((n, n, 4), dtype=np.float32)
+    svg = shapes_to_svg_string(shapes, size, subset=subset)
+    return render_svg_string(svg, n, n)
+
+
+def downsample(texture: np.ndarray, factor: int) -> np.ndarray:
+    """Box-filter ``(H, W, C)`` by an integer ``factor`` → ``(H/f, W/f, C)`` (premultiplied-safe)."""
+    h, w, c = texture.shape
+    if factor == 1:
+        return texture
+    return texture.reshape(h // factor, factor, w // factor, factor, c).mean(axis=(1, 3))

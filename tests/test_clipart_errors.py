@@ -1,0 +1,144 @@
+"""User mistakes and hostile files in clipart loading raise one-line InputErrors."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from flexiclip.clipart.load import layer_textures, load
+from flexiclip.clipart.svg_shapes import parse_svg_shapes
+from flexiclip.errors import FlexiClipError, InputError, RigError
+from flexiclip.rig.rig import Layer, Rig
+
+NS = 'xmlns="http://www.w3.org/2000/svg"'
+RIG = Rig(np.array([[32.0, 32.0]]), np.zeros((0, 2), np.int64))
+
+
+def write(tmp_path: Path, name: str, content: str | bytes) -> Path:
+    p = tmp_path / name
+    p.write_bytes(content.encode() if isinstance(content, str) else content)
+    return p
+
+
+def raises(exc: type[FlexiClipError], match: str, path: Path, **kwargs: object) -> FlexiClipError:
+    with pytest.raises(exc, match=match) as info:
+        load(path, size=64, supersample=1, rig=RIG, **kwargs)  # type: ignore[arg-type]
+    assert "\n" not in str(info.value)
+    return info.value
+
+
+def test_missing_file(tmp_path: Path) -> None:
+    raises(InputError, "file not found", tmp_path / "nope.svg")
+
+
+@pytest.mark.parametrize("name", ["pic.gif", "notes.txt", "noext"])
+def test_unsupported_extension_names_the_supported_ones(tmp_path: Path, name: str) -> None:
+    err = raises(InputError, "unsupported file type", write(tmp_path, name, "x"))
+    assert ".svg" in str(err) and ".png" in str(err) and ".jpeg" in str(err)
+
+
+def test_svg_that_is_not_xml(tmp_path: Path) -> None:
+    raises(InputError, "not a well-formed XML", write(tmp_path, "a.svg", "this is <not> xml"))
+
+
+def test_png_that_is_not_an_image(tmp_path: Path) -> None:
+    raises(InputError, "not a readable PNG/WebP/JPEG image", write(tmp_path, "a.png", b"\x89PNG but not really"))
+
+
+def test_billion_laughs_is_refused_quickly(tmp_path: Path) -> None:
+    lol = "".join(f'<!ENTITY lol{i} "{("&lol%d;" % (i - 1)) * 10}">' for i in range(1, 10))
+    doc = f'<?xml version="1.0"?><!DOCTYPE svg [<!ENTITY lol0 "lol">{lol}]><svg {NS}><text>&lol9;</text></svg>'
+    t0 = time.perf_counter()
+    raises(InputError, "DOCTYPE/entity", write(tmp_path, "bomb.svg", doc))
+    assert time.perf_counter() - t0 < 1.0
+
+
+@pytest.mark.parametrize(
+    "element",
+    ['<image href="file:///etc/passwd" width="10" height="10"/>', '<use href="other.svg#shape"/>',
+     '<use xlink:href="https://example.com/a.svg#b" xmlns:xlink="http://www.w3.org/1999/xlink"/>'],
+)
+def test_external_reference_is_refused(tmp_path: Path, element: str) -> None:
+    raises(InputError, "external reference", write(tmp_path, "ext.svg", f"<svg {NS}>{element}</svg>"))
+
+
+def test_over_size_limit(tmp_path: Path) -> None:
+    body = '<path d="M0 0 L 10 10"/>' * 20
+    err = raises(InputError, "SVG limit", write(tmp_path, "big.svg", f"<svg {NS}>{body}</svg>"), max_svg_bytes=100)
+    assert "max_svg_bytes" in str(err)
+
+
+def test_too_many_path_commands(tmp_path: Path) -> None:
+    path = '<path d="M0 0 L 10 10 L 20 0 Z"/>'
+    raises(InputError, "more than 10 path commands", write(tmp_path, "p.svg", f"<svg {NS}>{path * 3}</svg>"),
+           max_path_commands=10)
+    poly = '<polygon points="' + " ".join(f"{i},{i % 7}" for i in range(50)) + '"/>'
+    raises(InputError, "path commands", write(tmp_path, "q.svg", f"<svg {NS}>{poly}</svg>"), max_path_commands=20)
+    # commands created by <use> expansion are counted too
+    uses = '<defs><path id="p" d="M0 0 L 5 5 L 9 0 Z"/></defs>' + '<use href="#p"/>' * 5
+    raises(InputError, "path commands", write(tmp_path, "u.svg", f"<svg {NS}>{uses}</svg>"), max_path_commands=12)
+
+
+def test_exponential_use_expansion_is_refused_quickly() -> None:
+    levels = ['<g id="l0"><path d="M0 0"/></g>']
+    for i in range(1, 12):
+        levels.append(f'<g id="l{i}">' + f'<use href="#l{i - 1}"/>' * 10 + "</g>")
+    doc = f"<svg {NS}><defs>{''.join(levels)}</defs><use href=\"#l11\"/></svg>".encode()
+    t0 = time.perf_counter()
+    with pytest.raises(InputError, match="elements|path commands"):
+        parse_svg_shapes(doc, 64, "nested.svg", max_commands=5_000)
+    assert time.perf_counter() - t0 < 2.0
+
+
+def test_self_referencing_use_terminates() -> None:
+    doc = f'<svg {NS} viewBox="0 0 64 64"><g id="a"><path d="M1 1 L 2 2"/><use href="#a"/></g></svg>'.encode()
+    assert len(parse_svg_shapes(doc, 64)) == 1
+
+
+def test_empty_svg(tmp_path: Path) -> None:
+    raises(InputError, "empty or fully transparent", write(tmp_path, "e.svg", f"<svg {NS} viewBox='0 0 10 10'/>"))
+    hidden = f'<svg {NS} viewBox="0 0 10 10"><path d="M1 1 L 5 5" fill="none"/></svg>'
+    raises(InputError, "empty or fully transparent", write(tmp_path, "f.svg", hidden))
+
+
+def test_fully_transparent_svg(tmp_path: Path) -> None:
+    doc = f'<svg {NS} viewBox="0 0 10 10"><g opacity="0"><rect width="8" height="8" fill="red"/></g></svg>'
+    raises(InputError, "empty or fully transparent", write(tmp_path, "t.svg", doc))
+
+
+def test_fully_transparent_png(tmp_path: Path) -> None:
+    from PIL import Image
+
+    Image.fromarray(np.zeros((8, 8, 4), np.uint8), "RGBA").save(tmp_path / "clear.png")
+    raises(InputError, "empty or fully transparent", tmp_path / "clear.png")
+
+
+@pytest.mark.parametrize("kwargs", [{"size": 0}, {"size": 2.5}, {"supersample": 0}, {"size": 4096, "supersample": 4}])
+def test_bad_size_options(tmp_path: Path, kwargs: dict[str, float]) -> None:
+    f = write(tmp_path, "ok.svg", f'<svg {NS}><rect width="8" height="8"/></svg>')
+    with pytest.raises(InputError, match="size|supersample") as info:
+        load(f, rig=RIG, **kwargs)  # type: ignore[arg-type]
+    assert "\n" not in str(info.value)
+
+
+def test_layer_index_out_of_range_and_raster_layers() -> None:
+    shapes = parse_svg_shapes(f'<svg {NS} viewBox="0 0 64 64"><rect width="8" height="8"/></svg>'.encode(), 64)
+    rig = Rig(np.array([[1.0, 1.0]]), np.zeros((0, 2), np.int64), [Layer("a", [0], [0]), Layer("b", [3], [0])])
+    with pytest.raises(RigError, match="layer shape index 3 is out of range"):
+        layer_textures(shapes, rig, 64, 1)
+
+
+def test_raster_with_several_layers_is_refused(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    from PIL import Image
+
+    import flexiclip.rig.resolve as resolve
+
+    img = np.zeros((8, 8, 4), np.uint8)
+    img[2:6, 2:6] = 255
+    Image.fromarray(img, "RGBA").save(tmp_path / "r.png")
+    layered = Rig(np.array([[1.0, 1.0]]), np.zeros((0, 2), np.int64), [Layer("a", [], [0]), Layer("b", [], [0])])
+    monkeypatch.setattr(resolve, "resolve_rig", lambda *a, **k: layered)
+    raises(RigError, "layers need a vector", tmp_path / "r.png")
