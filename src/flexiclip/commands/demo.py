@@ -1,0 +1,56 @@
+"""``flexiclip demo``: the offline demo on the bundled character Pip.
+
+Pip's wave is given as a few key poses (``pip_wave_keyframes.json``); the
+keyframes guidance turns them into an ARAP target video and FlexiClip's full
+chain (Bézier trajectories → Poisson posing → temporal Jacobians → renderer)
+is optimised to match it, with the flow-matching loss on. No model weights are
+needed, and it finishes in a few minutes on a laptop CPU.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from importlib.resources import files
+from pathlib import Path
+
+DEMO_PROMPT = "a cheerful boy waves hello"
+DEMO_STEPS = 150
+
+
+def example_path(name: str) -> Path:
+    """Path of a bundled example file (``pip.svg``, ``pip_rig.json``, ...)."""
+    return Path(str(files("flexiclip") / "examples" / name))
+
+
+def demo_config(out: Path, steps: int | None = None):  # -> RunConfig
+    """The demo's :class:`~flexiclip.train.config.RunConfig`."""
+    from flexiclip.train.config import RunConfig
+
+    cfg = RunConfig(clipart=str(example_path("pip.svg")), prompt=DEMO_PROMPT, out=str(out),
+                    guidance="keyframes", keyframes=str(example_path("pip_wave_keyframes.json")),
+                    device="cpu", frames=24, fps=10)
+    cfg.optim.steps = DEMO_STEPS if steps is None else steps
+    return cfg
+
+
+def run_demo(args: argparse.Namespace) -> int:
+    """Run the demo into ``args.out``; returns the exit status."""
+    from flexiclip.errors import InputError
+    from flexiclip.train.animate import animate
+    from flexiclip.train.config import load_config
+
+    out = Path(args.out)
+    if (out / "config.yaml").exists():
+        earlier = load_config(out / "config.yaml")
+        if Path(earlier.clipart).name != "pip.svg":
+            raise InputError(f"{out} holds another run; give the demo an empty or earlier demo folder with --out")
+    cfg = demo_config(out, args.steps)
+    print(f"FlexiClip demo: animating the bundled character Pip ({cfg.frames} frames, "
+          f"{cfg.optim.steps} steps, CPU) into {out}/", file=sys.stderr)
+    t0 = time.perf_counter()
+    result = animate(cfg, progress=True)
+    print(f"done in {time.perf_counter() - t0:.0f} s: {out}/animation.gif, {out}/animation.mp4, "
+          f"{out}/animation.svg (open in a browser), {out}/contact_sheet.png")
+    return 0
