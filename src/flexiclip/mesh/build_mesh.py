@@ -1,0 +1,330 @@
+"""The rest mesh of a clipart: silhouette → dilation → triangulation → binding."""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import shapely
+from shapely.geometry import MultiPolygon
+
+from flexiclip.clipart.clipart import Clipart
+from flexiclip.errors import MeshError, RigError
+from flexiclip.mesh.barycentric_binding import barycentric_binding
+from flexiclip.mesh.dilate_to_cover import dilate_to_cover
+from flexiclip.mesh.mesh import Mesh
+from flexiclip.mesh.silhouette_polygons import silhouette_polygons
+from flexiclip.mesh.triangulate_polygons import triangulate_polygons
+from flexiclip.rig.rig import Layer
+
+logger = logging.getLogger(__name__)
+
+
+@dataclass
+class MeshConfig:
+    """Options of :func:`build_mesh`; lengths in canvas pixels.
+
+    Attributes
+    ----------
+    min_angle : float
+        Smallest triangle angle in degrees (Triangle ``q``), in (0, 34].
+    max_area : float or None
+        Largest triangle area in canvas pixels² (Triangle ``a``); when ``None``
+        it is ``max_area_fraction * size**2``.
+    max_area_fraction : float
+        Default area bound as a fraction of the canvas area: 3e-4 is about
+        20 px² at 256 px, which gives 500-850 faces on the AniClipart samples,
+        and the same face count at any canvas size.
+    alpha_threshold : float
+        Coverage above which a texel belongs to the silhouette; low, so that
+        antialiased edges are included.
+    simplify_tolerance : float
+        Douglas-Peucker tolerance of the outline.
+    min_region_area : float
+        Silhouette components and holes smaller than this (pixels²) are noise.
+    max_boundary_vertices : int
+        When the outline has more vertices, it is simplified harder.
+    dilation_margin : float
+        Clearance every SVG point and keypoint gets from the mesh boundary.
+    min_dilation : float
+        The silhouette always grows by at least this much (it also rounds
+        sharp convex corners, which the triangulation could not fix).
+    dilation_cap : float
+        Largest uniform growth; points farther out are reached by capsules.
+        Kept small because growing the silhouette by ``d`` glues together
+        parts (limbs) closer than ``2 d``.
+    capsule_radius : float
+        Half-width of the capsules reaching far-away control points.
+    keypoint_limit : float
+        A keypoint farther than this from the drawing is a rig error.
+    max_steiner : int or None
+        Bound on Triangle's added points per component (guards against
+        runaway refinement exhausting memory); ``None`` is unbounded.
+    """
+
+    min_angle: float = 20.0
+    max_area: float | None = None
+    max_area_fraction: float = 3e-4
+    alpha_threshold: float = 0.05
+    simplify_tolerance: float = 0.5
+    min_region_area: float = 0.25
+    max_boundary_vertices: int = 2000
+    dilation_margin: float = 0.5
+    min_dilation: float = 0.25
+    dilation_cap: float = 1.5
+    capsule_radius: float = 1.0
+    keypoint_limit: float = 10.0
+    max_steiner: int | None = 100_000
+
+    def validate(self) -> None:
+        """Raise :class:`MeshError` (one line) for an option out of its range."""
+        if not 0.0 < self.alpha_threshold < 1.0:
+            raise MeshError(f"mesh alpha_threshold must be in (0, 1), got {self.alpha_threshold}")
+        if not 0.0 < self.min_angle <= 34.0:
+            raise MeshError(f"mesh min_angle must be in (0, 34] degrees, got {self.min_angle}")
+        positive = {
+            "max_area_fraction": self.max_area_fraction,
+            "dilation_margin": self.dilation_margin,
+            "min_dilation": self.min_dilation,
+            "capsule_radius": self.capsule_radius,
+            "keypoint_limit": self.keypoint_limit,
+            "max_area": 1.0 if self.max_area is None else self.max_area,
+        }
+        for name, value in positive.items():
+            if not value > 0.0:
+                raise MeshError(f"mesh {name} must be positive, got {value}")
+        if self.simplify_tolerance < 0.0 or self.min_region_area < 0.0 or self.dilation_cap < self.min_dilation:
+            raise MeshError("mesh simplify_tolerance and min_region_area must be >= 0 and dilation_cap >= min_dilation")
+        if self.max_boundary_vertices < 3:
+            raise MeshError(f"mesh max_boundary_vertices must be at least 3, got {self.max_boundary_vertices}")
+
+    def area_bound(self, size: int) -> float:
+        """Largest triangle area (pixels²) on a ``size``-pixel canvas."""
+        return float(self.max_area) if self.max_area is not None else self.max_area_fraction * float(size) ** 2
+
+
+def build_mesh(clipart: Clipart, config: MeshConfig | None = None) -> Mesh:
+    """Triangulate the clipart's dilated silhouette, layer by layer, and bind its points.
+
+    Each layer is meshed from its own texture's alpha: the silhouette polygons
+    (all components, holes kept) are grown just enough to contain the layer's
+    SVG anchor/control points and keypoints, then triangulated with every
+    keypoint as an exact vertex. Layers are concatenated into one vertex set;
+    a keypoint shared by layers has a vertex in each, and each copy is a
+    handle with zero offset. A component without keypoints gets one handle:
+    its vertex closest to a keypoint, following that keypoint rigidly. Each
+    shape's points are bound (barycentrically) to faces of its own layer.
+
+    Parameters
+    ----------
+    clipart : Clipart
+        ``textures`` ``(L, H, W, 4)``, ``shapes`` and ``rig`` in canvas pixels.
+    config : MeshConfig, optional
+        Meshing options; defaults when ``None``.
+
+    Returns
+    -------
+    Mesh
+        With ``keypoint_ids`` ``(M,)``, handles, ``face_layer`` ``(F,)`` and the
+        point binding ``point_face`` ``(P,)`` / ``point_bary`` ``(P, 3)`` over all
+        shapes' points in order.
+
+    Raises
+    ------
+    RigError
+        If the rig has no keypoints, a keypoint lies outside the drawing, a
+        layer names a shape or keypoint that does not exist, or layers and
+        textures disagree.
+    MeshError
+        If an option is out of range, a layer has no visible pixels or it
+        cannot be meshed.
+    """
+    cfg = config if config is not None else MeshConfig()
+    cfg.validate()
+    start = time.perf_counter()
+    rig = clipart.rig
+    keypoints = np.asarray(rig.keypoints, dtype=np.float64).reshape(-1, 2)
+    num_kp = len(keypoints)
+    if num_kp == 0:
+        raise RigError("the rig has no keypoints; give at least one keypoint to animate the clipart")
+    if not np.isfinite(keypoints).all():
+        raise RigError("a keypoint position is not finite; check the keypoint file")
+    layers, alphas = _layers_and_alphas(clipart)
+    shape_layer = _shape_layers(layers, len(clipart.shapes))
+
+    silhouettes: list[MultiPolygon] = []
+    for layer, alpha in zip(layers, alphas):
+        sil = silhouette_polygons(
+            alpha,
+            clipart.supersample,
+            threshold=cfg.alpha_threshold,
+            simplify_tolerance=cfg.simplify_tolerance,
+            min_area=cfg.min_region_area,
+            max_vertices=cfg.max_boundary_vertices,
+        )
+        if sil.is_empty:
+            what = "the clipart" if len(layers) == 1 else f"layer {layer.name!r}"
+            raise MeshError(f"{what} has no visible pixels (alpha > {cfg.alpha_threshold}); nothing to mesh")
+        silhouettes.append(sil)
+    layer_keypoints = _keypoint_layers(layers, silhouettes, keypoints, cfg.keypoint_limit)
+
+    shape_points = [np.asarray(s.points, dtype=np.float64).reshape(-1, 2) for s in clipart.shapes]
+    point_layer = np.concatenate(
+        [np.full(len(p), shape_layer[k], np.int64) for k, p in enumerate(shape_points)] or [np.zeros(0, np.int64)]
+    )
+    all_points = np.concatenate(shape_points or [np.zeros((0, 2))])
+
+    vertices: list[np.ndarray] = []
+    faces: list[np.ndarray] = []
+    face_layer: list[np.ndarray] = []
+    handle_vertex: list[int] = []
+    handle_keypoint: list[int] = []
+    handle_offset: list[np.ndarray] = []
+    keypoint_ids = np.full(num_kp, -1, dtype=np.int64)
+    offset = 0
+    for li, sil in enumerate(silhouettes):
+        kp_idx = layer_keypoints[li]
+        cover = np.concatenate([all_points[point_layer == li], keypoints[kp_idx]])
+        region = dilate_to_cover(
+            sil,
+            cover,
+            margin=cfg.dilation_margin,
+            min_dilation=cfg.min_dilation,
+            cap=cfg.dilation_cap,
+            capsule_radius=cfg.capsule_radius,
+        )
+        verts, tris, component, fixed_ids = triangulate_polygons(
+            region, keypoints[kp_idx], cfg.min_angle, cfg.area_bound(clipart.size), cfg.max_steiner
+        )
+        for kp, vid in zip(kp_idx, fixed_ids):
+            handle_vertex.append(offset + int(vid))
+            handle_keypoint.append(int(kp))
+            handle_offset.append(np.zeros(2))
+            if keypoint_ids[kp] < 0:
+                keypoint_ids[kp] = offset + int(vid)
+        anchors = kp_idx if len(kp_idx) else np.arange(num_kp)
+        for vid, kp in _free_component_handles(verts, tris, component, fixed_ids, keypoints, anchors):
+            handle_vertex.append(offset + vid)
+            handle_keypoint.append(kp)
+            handle_offset.append(verts[vid] - keypoints[kp])
+        vertices.append(verts)
+        faces.append(tris + offset)
+        face_layer.append(np.full(len(tris), li, dtype=np.int64))
+        offset += len(verts)
+
+    all_vertices = np.concatenate(vertices)
+    all_faces = np.concatenate(faces)
+    all_face_layer = np.concatenate(face_layer)
+    point_face = np.zeros(len(all_points), dtype=np.int64)
+    point_bary = np.zeros((len(all_points), 3), dtype=np.float64)
+    for li in range(len(layers)):
+        sel = np.flatnonzero(point_layer == li)
+        if len(sel):
+            point_face[sel], point_bary[sel] = barycentric_binding(
+                all_points[sel], all_vertices, all_faces, candidate_faces=np.flatnonzero(all_face_layer == li)
+            )
+    mesh = Mesh(
+        vertices=all_vertices,
+        faces=all_faces,
+        keypoint_ids=keypoint_ids,
+        handle_vertex=np.asarray(handle_vertex, dtype=np.int64),
+        handle_keypoint=np.asarray(handle_keypoint, dtype=np.int64),
+        handle_offset=np.asarray(handle_offset, dtype=np.float64).reshape(-1, 2),
+        face_layer=all_face_layer,
+        layer_names=[layer.name for layer in layers],
+        point_face=point_face,
+        point_bary=point_bary,
+    )
+    logger.debug(
+        "meshed %s: %d vertices, %d faces, %d layers in %.3f s",
+        clipart.name, mesh.num_vertices, mesh.num_faces, mesh.num_layers, time.perf_counter() - start,
+    )
+    return mesh
+
+
+def _layers_and_alphas(clipart: Clipart) -> tuple[list[Layer], list[np.ndarray]]:
+    """The layers to mesh (one implicit layer without a layered rig) and their ``(H, W)`` alphas."""
+    textures = np.asarray(clipart.textures)
+    if textures.ndim != 4 or textures.shape[-1] != 4:
+        raise MeshError(f"clipart textures must be (L, H, W, 4), got shape {textures.shape}")
+    rig = clipart.rig
+    if not rig.layers:
+        layer = Layer("layer_0", list(range(len(clipart.shapes))), list(range(rig.num_keypoints)))
+        return [layer], [clipart.alpha if len(textures) > 1 else textures[0, ..., 3]]
+    if len(rig.layers) != len(textures):
+        raise RigError(f"the rig has {len(rig.layers)} layers but the clipart has {len(textures)} layer textures")
+    return list(rig.layers), [textures[i, ..., 3] for i in range(len(textures))]
+
+
+def _shape_layers(layers: list[Layer], num_shapes: int) -> np.ndarray:
+    """``(S,)`` layer index of each shape: the first layer listing it, else layer 0.
+
+    Shapes that no layer lists go to the first layer, as the loader draws them
+    into the first layer's texture.
+    """
+    out = np.full(num_shapes, -1, dtype=np.int64)
+    for li in reversed(range(len(layers))):
+        for s in layers[li].shape_ids:
+            if not 0 <= s < num_shapes:
+                raise RigError(f"layer {layers[li].name!r} names shape {s}, but the clipart has {num_shapes} shapes")
+            out[s] = li
+    out[out < 0] = 0
+    return out
+
+
+def _keypoint_layers(
+    layers: list[Layer], silhouettes: list[MultiPolygon], keypoints: np.ndarray, limit: float
+) -> list[np.ndarray]:
+    """Keypoints of each layer, after checking each lies on the drawing.
+
+    A keypoint that no layer lists joins the layer whose silhouette is nearest.
+    """
+    pts = shapely.points(keypoints)
+    dist = np.stack([shapely.distance(sil, pts) for sil in silhouettes])  # (L, M)
+    nearest = dist.min(axis=0)
+    for i in np.flatnonzero(nearest > limit):
+        x, y = keypoints[i]
+        raise RigError(
+            f"keypoint {i} at ({x:.1f}, {y:.1f}) lies outside the drawing ({nearest[i]:.1f} px away); move it onto the clipart"
+        )
+    members: list[set[int]] = [set() for _ in layers]
+    listed: set[int] = set()
+    for li, layer in enumerate(layers):
+        for kp in layer.keypoint_ids:
+            if not 0 <= kp < len(keypoints):
+                raise RigError(f"layer {layer.name!r} names keypoint {kp}, but the rig has {len(keypoints)} keypoints")
+            members[li].add(int(kp))
+            listed.add(int(kp))
+    for kp in range(len(keypoints)):
+        if kp not in listed:
+            members[int(dist[:, kp].argmin())].add(kp)
+    return [np.array(sorted(m), dtype=np.int64) for m in members]
+
+
+def _free_component_handles(
+    verts: np.ndarray,
+    faces: np.ndarray,
+    component: np.ndarray,
+    fixed_ids: np.ndarray,
+    keypoints: np.ndarray,
+    anchors: np.ndarray,
+) -> list[tuple[int, int]]:
+    """``(vertex, keypoint)`` handle for each component holding no keypoint vertex.
+
+    The handle is the component's vertex closest to any of the ``anchors``
+    keypoints, paired with that keypoint.
+    """
+    vertex_component = np.full(len(verts), -1, dtype=np.int64)
+    vertex_component[faces.ravel()] = np.repeat(component, 3)
+    anchored = set(vertex_component[fixed_ids].tolist())
+    out: list[tuple[int, int]] = []
+    for comp in np.unique(component):
+        if int(comp) in anchored:
+            continue
+        vids = np.flatnonzero(vertex_component == comp)
+        d = np.linalg.norm(verts[vids, None, :] - keypoints[None, anchors, :], axis=-1)  # (n, A)
+        v, a = np.unravel_index(int(d.argmin()), d.shape)
+        out.append((int(vids[v]), int(anchors[a])))
+    return out

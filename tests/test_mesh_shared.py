@@ -1,0 +1,54 @@
+"""Acceptance properties of the rest mesh on the six shared AniClipart cliparts."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from flexiclip.clipart.clipart import Clipart
+from flexiclip.clipart.load import load
+from flexiclip.mesh.build_mesh import build_mesh
+from flexiclip.mesh.mesh import Mesh
+
+from conftest import CLIPART_NAMES
+
+
+@pytest.fixture(scope="module")
+def meshed(shared_cliparts: Path) -> dict[str, tuple[Clipart, Mesh]]:
+    out = {}
+    for name in CLIPART_NAMES:
+        clipart = load(shared_cliparts / name / f"{name}_scaled.svg", size=256)
+        out[name] = (clipart, build_mesh(clipart))
+    return out
+
+
+def _angles(v: np.ndarray, f: np.ndarray) -> np.ndarray:
+    t = v[f]
+    out = []
+    for i in range(3):
+        u, w = t[:, (i + 1) % 3] - t[:, i], t[:, (i + 2) % 3] - t[:, i]
+        cos = (u * w).sum(1) / (np.linalg.norm(u, axis=1) * np.linalg.norm(w, axis=1))
+        out.append(np.degrees(np.arccos(np.clip(cos, -1, 1))))
+    return np.stack(out, 1)
+
+
+@pytest.mark.parametrize("name", CLIPART_NAMES)
+def test_shared_clipart_mesh(meshed, name: str) -> None:
+    clipart, m = meshed[name]
+    # keypoints sit exactly on their vertices; handles reproduce the rest pose
+    assert np.array_equal(m.vertices[m.keypoint_ids], clipart.rig.keypoints)
+    np.testing.assert_allclose(m.handle_targets(clipart.rig.keypoints), m.vertices[m.handle_vertex], atol=1e-12)
+    # every SVG point is bound, reproduced at rest, with barycentrics in range
+    points = np.concatenate([s.points for s in clipart.shapes])
+    assert len(points) > 0 and m.point_bary.shape == (len(points), 3)
+    np.testing.assert_allclose(m.bound_points(m.vertices), points, atol=1e-9, rtol=0)
+    assert m.point_bary.min() >= -1e-6 and m.point_bary.max() <= 1 + 1e-6
+    # quality
+    assert _angles(m.vertices, m.faces).min() >= 20.0 - 1e-6
+    a, b, c = (m.vertices[m.faces[:, i]] for i in range(3))
+    area = 0.5 * ((b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0]))
+    assert (area > 1e-8).all()
+    assert 300 <= m.num_faces <= 1500
+    assert len(m.layer_names) == max(1, len(clipart.rig.layers)) and m.face_layer.max() == len(m.layer_names) - 1
