@@ -23,6 +23,9 @@ def _add_rig_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--rig", type=Path, help="FlexiClip rig.json (keypoints, edges, layers; 0-based)")
     p.add_argument("--auto-rig", action="store_true",
                    help="ignore rig files beside the clipart and build the rig from the silhouette")
+    p.add_argument("--max-svg-mb", type=float, default=20.0, help="refuse SVG files larger than this (default 20)")
+    p.add_argument("--max-path-commands", type=int, default=200_000,
+                   help="refuse SVG files with more path commands than this (default 200000)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -66,7 +69,8 @@ def _run(args: argparse.Namespace) -> int:
             min_angle=args.min_angle, max_area=args.max_area)
         res = prepare(args.clipart, args.out, size=args.size, keypoints=args.keypoints,
                       skeleton=args.skeleton, layers=args.layers, rig=args.rig,
-                      auto_rig=args.auto_rig, mesh_config=cfg)
+                      auto_rig=args.auto_rig, mesh_config=cfg,
+                      max_svg_bytes=int(args.max_svg_mb * 1e6), max_path_commands=args.max_path_commands)
         print(f"{res.clipart.name}: {res.clipart.rig.num_keypoints} keypoints ({res.clipart.rig.source} rig), "
               f"{res.mesh.num_faces} faces, {res.mesh.num_vertices} vertices")
         print(f"wrote {res.rig_json}, {res.mesh_npz}, {res.mesh_png}")

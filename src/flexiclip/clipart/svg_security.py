@@ -18,7 +18,7 @@ from defusedxml import DefusedXmlException
 from flexiclip.errors import InputError
 
 #: Default limit on an SVG file's size in bytes (20 MB).
-DEFAULT_MAX_SVG_BYTES = 20 * 1024 * 1024
+DEFAULT_MAX_SVG_BYTES = 20_000_000
 
 _EXTERNAL_HREF = re.compile(r"^\s*(?!#)(?!data:)[^\s]", re.IGNORECASE)
 _HREF_KEYS = ("href", "{http://www.w3.org/1999/xlink}href")

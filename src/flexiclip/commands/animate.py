@@ -70,6 +70,7 @@ def config_from_args(args: argparse.Namespace):  # -> RunConfig
     cfg.optim.use_flow = not args.no_flow
     cfg.temporal.enabled = not args.no_temporal
     cfg.augment.enabled = not args.no_augment
+    cfg.max_svg_mb, cfg.max_path_commands = args.max_svg_mb, args.max_path_commands
     cfg.render.size = cfg.size
     return cfg
 

@@ -8,6 +8,7 @@ from pathlib import Path
 
 from flexiclip.clipart.clipart import Clipart
 from flexiclip.clipart.load import load
+from flexiclip.clipart.svg_security import DEFAULT_MAX_SVG_BYTES
 from flexiclip.export.mesh_preview import write_mesh_preview
 from flexiclip.io_utils import atomic_write, inside
 from flexiclip.mesh.build_mesh import MeshConfig, build_mesh
@@ -40,6 +41,8 @@ def prepare(
     rig: Path | None = None,
     auto_rig: bool = False,
     mesh_config: MeshConfig | None = None,
+    max_svg_bytes: int = DEFAULT_MAX_SVG_BYTES,
+    max_path_commands: int = 200_000,
 ) -> PrepareResult:
     """Load ``clipart_path``, build its rig and mesh, and write them into ``out``.
 
@@ -48,7 +51,7 @@ def prepare(
     """
     clipart = load(
         clipart_path, size=size, keypoints=keypoints, skeleton=skeleton, layers=layers, rig=rig,
-        auto_rig_only=auto_rig,
+        auto_rig_only=auto_rig, max_svg_bytes=max_svg_bytes, max_path_commands=max_path_commands,
     )
     mesh = build_mesh(clipart, mesh_config)
     clipart.mesh = mesh

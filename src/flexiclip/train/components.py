@@ -57,7 +57,8 @@ def load_clipart_for(cfg: RunConfig) -> Clipart:
     """Load the clipart with the rig options of ``cfg``."""
     opt = lambda v: None if v is None else Path(v)  # noqa: E731
     return load(Path(cfg.clipart), size=cfg.size, keypoints=opt(cfg.keypoints), skeleton=opt(cfg.skeleton),
-                layers=opt(cfg.layers), rig=opt(cfg.rig), auto_rig_only=cfg.auto_rig)
+                layers=opt(cfg.layers), rig=opt(cfg.rig), auto_rig_only=cfg.auto_rig,
+                max_svg_bytes=int(cfg.max_svg_mb * 1e6), max_path_commands=cfg.max_path_commands)
 
 
 def build_motion(cfg: RunConfig, clipart: Clipart, mesh: Mesh, device: torch.device) -> nn.Module:

@@ -98,6 +98,8 @@ class RunConfig:
         Keypoint constraint weight of the Poisson solve (None: the solver's default).
     keypoints, skeleton, layers, rig : str or None
         Rig files (see ``flexiclip prepare``); ``auto_rig`` builds one instead.
+    max_svg_mb, max_path_commands : float, int
+        Limits on the input SVG (larger files are refused).
     """
 
     clipart: str = ""
@@ -119,6 +121,8 @@ class RunConfig:
     layers: str | None = None
     rig: str | None = None
     auto_rig: bool = False
+    max_svg_mb: float = 20.0
+    max_path_commands: int = 200_000
     optim: OptimConfig = field(default_factory=OptimConfig)
     mesh: MeshConfig = field(default_factory=MeshConfig)
     trajectory: TrajectoryConfig = field(default_factory=TrajectoryConfig)
