@@ -1,0 +1,205 @@
+"""Factor a sparse symmetric positive-definite matrix once, solve many times.
+
+Two backends:
+
+- ``"cholespy"``: :class:`cholespy.CholeskySolverD` (CHOLMOD analysis and factor;
+  solves on the CPU or, from CUDA tensors, on the GPU). A solver is built lazily
+  per device the first time a right-hand side from that device arrives.
+- ``"scipy"``: :func:`scipy.sparse.linalg.splu` in symmetric mode (LU without
+  pivoting, which is stable for SPD matrices; CPU only, CUDA right-hand sides
+  travel to the CPU and back). Several times slower than cholespy on many columns.
+
+``"auto"`` uses cholespy when it imports and scipy otherwise. Everything is
+float64: the systems built here (``LᵀL + λ KᵀK``) have squared condition numbers.
+"""
+
+from __future__ import annotations
+
+import logging
+from typing import Any, Callable
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+import torch
+from torch.autograd.function import FunctionCtx, once_differentiable
+
+from flexiclip.errors import MeshError
+
+logger = logging.getLogger(__name__)
+
+BACKENDS = ("auto", "cholespy", "scipy")
+_CUDA_MAX_RHS = 128  # cholespy's CUDA solve takes at most 128 columns at a time
+
+
+def _cholespy_available() -> bool:
+    try:
+        import cholespy  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+class SparseCholesky:
+    """Prefactored symmetric positive-definite sparse matrix ``S``.
+
+    Parameters
+    ----------
+    matrix : scipy.sparse.spmatrix
+        ``(n, n)`` symmetric positive-definite matrix (full storage, both triangles).
+    backend : str
+        ``"auto"`` (cholespy if available, else scipy), ``"cholespy"`` or ``"scipy"``.
+
+    Raises
+    ------
+    MeshError
+        If the matrix is not positive definite.
+    ValueError
+        If the backend name is unknown or the matrix is not square.
+    """
+
+    def __init__(self, matrix: sp.spmatrix, backend: str = "auto") -> None:
+        if backend not in BACKENDS:
+            raise ValueError(f"unknown sparse Cholesky backend {backend!r}; use one of {BACKENDS}")
+        if backend == "auto":
+            backend = "cholespy" if _cholespy_available() else "scipy"
+        csr = sp.csr_matrix(matrix, dtype=np.float64)
+        if csr.shape[0] != csr.shape[1]:
+            raise ValueError(f"matrix must be square, got shape {csr.shape}")
+        csr.sum_duplicates()
+        csr.sort_indices()
+        self.backend: str = backend
+        self.size: int = int(csr.shape[0])
+        self._csr = csr
+        self._solvers: dict[str, Any] = {}
+        self._solver_for(torch.device("cpu"))  # factor now: fail early, time it here
+
+    def _solver_for(self, device: torch.device) -> Any:
+        key = str(device)
+        if key in self._solvers:
+            return self._solvers[key]
+        if self.backend == "scipy":
+            if self._solvers:
+                return next(iter(self._solvers.values()))
+            try:
+                # SPD: no pivoting, symmetric fill-reducing ordering (~4x faster than default)
+                solver: Any = spla.splu(
+                    self._csr.tocsc(),
+                    permc_spec="MMD_AT_PLUS_A",
+                    diag_pivot_thresh=0.0,
+                    options={"SymmetricMode": True},
+                )
+            except RuntimeError as exc:  # "Factor is exactly singular"
+                raise MeshError(f"deformation system is singular ({exc})") from exc
+        else:
+            import cholespy
+
+            indptr = torch.from_numpy(self._csr.indptr.astype(np.int32)).to(device)
+            indices = torch.from_numpy(self._csr.indices.astype(np.int32)).to(device)
+            data = torch.from_numpy(self._csr.data).to(device)
+            try:
+                solver = cholespy.CholeskySolverD(
+                    self.size, indptr, indices, data, cholespy.MatrixType.CSR
+                )
+            except ValueError as exc:  # "Matrix is not positive definite!"
+                raise MeshError(f"deformation system is not positive definite ({exc})") from exc
+        self._solvers[key] = solver
+        return solver
+
+    def solve(self, rhs: torch.Tensor) -> torch.Tensor:
+        """Solve ``S X = rhs`` for all columns at once.
+
+        Parameters
+        ----------
+        rhs : torch.Tensor
+            ``(n, K)`` or ``(n,)`` float64, any device.
+
+        Returns
+        -------
+        torch.Tensor
+            Same shape, dtype float64, on the device of ``rhs``.
+        """
+        if rhs.dtype != torch.float64:
+            raise TypeError(f"SparseCholesky.solve needs float64, got {rhs.dtype}")
+        if rhs.shape[0] != self.size:
+            raise ValueError(f"rhs has {rhs.shape[0]} rows, matrix has {self.size}")
+        vector = rhs.dim() == 1
+        b = (rhs[:, None] if vector else rhs).detach()
+        if self.backend == "scipy":
+            x_np = self._solver_for(b.device).solve(b.cpu().numpy())
+            out = torch.from_numpy(np.ascontiguousarray(x_np)).to(b.device)
+        else:
+            solver = self._solver_for(b.device)
+            step = _CUDA_MAX_RHS if b.is_cuda else max(b.shape[1], 1)
+            chunks = []
+            for start in range(0, b.shape[1], step):
+                part = b[:, start : start + step].contiguous()
+                res = torch.empty_like(part)
+                solver.solve(part, res)
+                chunks.append(res)
+            out = torch.cat(chunks, dim=1) if len(chunks) != 1 else chunks[0]
+        return out[:, 0] if vector else out
+
+
+class SparseOperator:
+    """A fixed sparse matrix applied to dense torch tensors on any device.
+
+    On the CPU the product runs in scipy (faster than torch sparse there); on other
+    devices through a float64 torch COO tensor built once per device.
+
+    Parameters
+    ----------
+    matrix : scipy.sparse.spmatrix
+        ``(r, c)`` matrix, stored as float64.
+    """
+
+    def __init__(self, matrix: sp.spmatrix) -> None:
+        self._csr = sp.csr_matrix(matrix, dtype=np.float64)
+        self._csr.sum_duplicates()
+        self.shape: tuple[int, int] = (int(self._csr.shape[0]), int(self._csr.shape[1]))
+        self._transpose: SparseOperator | None = None
+        self._device_tensors: dict[str, torch.Tensor] = {}
+
+    @property
+    def T(self) -> SparseOperator:  # noqa: N802 - matrix notation
+        """The transposed operator (built once)."""
+        if self._transpose is None:
+            self._transpose = SparseOperator(self._csr.T)
+            self._transpose._transpose = self
+        return self._transpose
+
+    def __matmul__(self, dense: torch.Tensor) -> torch.Tensor:
+        """``matrix @ dense`` for float64 ``dense`` ``(c, K)`` → ``(r, K)``, same device."""
+        if dense.dtype != torch.float64:
+            raise TypeError(f"SparseOperator needs float64, got {dense.dtype}")
+        dense = dense.detach()
+        if dense.device.type == "cpu":
+            return torch.from_numpy(np.asarray(self._csr @ dense.numpy()))
+        key = str(dense.device)
+        if key not in self._device_tensors:
+            coo = self._csr.tocoo()
+            index = torch.from_numpy(np.stack([coo.row, coo.col]).astype(np.int64))
+            self._device_tensors[key] = torch.sparse_coo_tensor(
+                index, torch.from_numpy(coo.data), self.shape, check_invariants=False
+            ).coalesce().to(dense.device)
+        return torch.sparse.mm(self._device_tensors[key], dense)
+
+
+class _SymmetricSolve(torch.autograd.Function):
+    """``X = S⁻¹ B`` for symmetric ``S``; the backward is one more solve."""
+
+    @staticmethod
+    def forward(ctx: FunctionCtx, rhs: torch.Tensor, factor: SparseCholesky) -> torch.Tensor:
+        ctx.factor = factor  # type: ignore[attr-defined]
+        return factor.solve(rhs)
+
+    @staticmethod
+    @once_differentiable
+    def backward(ctx: FunctionCtx, grad: torch.Tensor) -> tuple[torch.Tensor, None]:
+        return ctx.factor.solve(grad.contiguous()), None  # type: ignore[attr-defined]
+
+
+def symmetric_solve(factor: SparseCholesky, rhs: torch.Tensor) -> torch.Tensor:
+    """Differentiable ``S⁻¹ rhs`` (``(n, K)`` float64) with a prefactored symmetric ``S``."""
+    solve: Callable[..., torch.Tensor] = _SymmetricSolve.apply  # type: ignore[assignment]
+    return solve(rhs, factor)
