@@ -1,1 +1,1 @@
-"""flexiclip.motion."""
+"""flexiclip.motion: Bézier keypoint trajectories, temporal Jacobians (pfODE), the posing chain."""

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import json
 import logging
-import math
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -80,7 +79,8 @@ class Trainer:
         cfg, c = self.cfg, self.c
         out = c.motion()
         video = c.renderer(out.vertices).rgb
-        use_flow = cfg.optim.use_flow and out.jac_temporal is not None
+        # the flow loss compares X_J with X_{J^P}: only meaningful with temporal Jacobians on
+        use_flow = cfg.optim.use_flow and bool(getattr(c.motion, "temporal_enabled", False))
         reference = c.renderer(out.vertices_spatial).rgb if use_flow else None
         if c.uses_diffusion_prior and cfg.augment.enabled:
             both = video if reference is None else torch.cat([video, reference])
@@ -182,8 +182,3 @@ class Trainer:
         if not self.ckpt_path.exists():
             self.checkpoint()
         return TrainResult(self.step, last, time.perf_counter() - t0)
-
-
-def is_finite_number(x: float) -> bool:
-    """True for a finite float."""
-    return not (math.isnan(x) or math.isinf(x))

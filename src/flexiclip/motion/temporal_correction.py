@@ -1,0 +1,350 @@
+"""Temporal correction of the spatial Jacobians (the paper's pfODE, Sec. 3.3).
+
+The temporal Jacobians ``J^R`` start at zero and follow the ODE
+``dJ^R/dτ = f_R(J^P_0, C^P_W, C^R_{W−1}, τ)``, integrated with explicit Euler over
+the frame times ``τ_t = t / (N − 1)``::
+
+    J^R_0 = 0
+    J^R_t = J^R_{t−1} + Δτ · f_R(J^P_0, C^P_W(t), C^R_{W−1}(t), τ_t),   Δτ = 1/(N−1)
+
+* ``C^P_W(t)``: attention network #1 over the spatial Jacobians ``J^P_s`` of the
+  ``W`` frames ``s = t−W+1 … t`` (fewer at the start of the clip).
+* ``C^R_{W−1}(t)``: attention network #2 over the temporal Jacobians ``J^R_s`` of
+  the ``W − 1`` frames ``s = t−W+1 … t−1`` (at ``t = 1`` only ``J^R_0 = 0``).
+* ``f_R``: a 3-layer MLP.
+
+So ``J^R_t`` depends on ``J^P_0 … J^P_t`` and on nothing later (causal). Everything
+is per face: a face's tokens carry its Jacobian, a time encoding and a face
+context (see :func:`face_context`), so faces in different parts of the drawing
+can be corrected differently; all faces are processed as one batch and the only
+Python loop is the Euler loop over frames. Gradients flow through the whole
+integration and the correction is never rescaled to a fixed norm.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import torch
+from torch import Tensor, nn
+
+from flexiclip.errors import FlexiClipError
+
+__all__ = [
+    "TemporalConfig",
+    "WindowAttention",
+    "TemporalCorrection",
+    "face_context",
+    "face_context_dim",
+    "time_features",
+]
+
+
+@dataclass
+class TemporalConfig:
+    """Configuration of :class:`TemporalCorrection`.
+
+    Attributes
+    ----------
+    window : int
+        ``W``: frames seen by the spatial attention (the temporal attention sees
+        ``W − 1``). Default 4. Must be at least 2.
+    key_dim : int
+        Width of queries, keys, values and of the attention outputs ``C^P``,
+        ``C^R`` (paper: 32).
+    num_heads : int
+        Attention heads (paper: 2); must divide ``key_dim``.
+    hidden : int
+        Hidden width of the 3-layer MLP ``f_R`` (default 64).
+    time_frequencies : int
+        ``K`` in the time encoding ``(τ, sin 2πkτ, cos 2πkτ)_{k=1..K}`` (default 2).
+    context_frequencies : int
+        Fourier frequencies of the face centroid in :func:`face_context`
+        (default 3); fixes the expected context width.
+    init_scale : float
+        Factor applied to PyTorch's default initialisation of ``f_R``'s last
+        layer (default 0.01): ``J^R`` starts near zero, yet every parameter of
+        both attention networks and of ``f_R`` gets a gradient.
+    enabled : bool
+        ``False`` is the paper's "w/o temporal Jacobian" ablation: the module
+        returns exact zeros.
+    """
+
+    window: int = 4
+    key_dim: int = 32
+    num_heads: int = 2
+    hidden: int = 64
+    time_frequencies: int = 2
+    context_frequencies: int = 3
+    init_scale: float = 0.01
+    enabled: bool = True
+
+
+def face_context_dim(frequencies: int = 3) -> int:
+    """Width ``C`` of :func:`face_context` with ``frequencies`` Fourier terms."""
+    return 3 + 4 * frequencies
+
+
+def face_context(
+    rest_vertices: Tensor, faces: Tensor, size: float, frequencies: int = 3
+) -> Tensor:
+    """Per-face context features from the rest mesh.
+
+    Parameters
+    ----------
+    rest_vertices : Tensor
+        ``(V, 2)`` rest positions in canvas pixels.
+    faces : Tensor
+        ``(F, 3)`` vertex indices (int64).
+    size : float
+        Canvas size in pixels.
+    frequencies : int
+        Number ``K`` of Fourier frequencies of the centroid.
+
+    Returns
+    -------
+    Tensor
+        ``(F, 3 + 4K)``: the centroid normalised to ``[-1, 1]`` (2), its Fourier
+        features ``sin(πk c), cos(πk c)`` for ``k = 1..K`` (4K), and the log of
+        the face area relative to the mean face area (1). Dtype and device of
+        ``rest_vertices``.
+    """
+    if rest_vertices.ndim != 2 or rest_vertices.shape[1] != 2:
+        raise ValueError(f"rest_vertices must be (V, 2), got {tuple(rest_vertices.shape)}")
+    if faces.ndim != 2 or faces.shape[1] != 3:
+        raise ValueError(f"faces must be (F, 3), got {tuple(faces.shape)}")
+    corners = rest_vertices[faces]  # (F, 3, 2)
+    centroid = 2.0 * corners.mean(dim=1) / size - 1.0  # (F, 2)
+    k = torch.arange(1, frequencies + 1, dtype=rest_vertices.dtype, device=rest_vertices.device)
+    angles = math.pi * centroid[:, :, None] * k  # (F, 2, K)
+    e1 = corners[:, 1] - corners[:, 0]
+    e2 = corners[:, 2] - corners[:, 0]
+    area = 0.5 * (e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]).abs()
+    tiny = torch.finfo(rest_vertices.dtype).tiny
+    log_area = torch.log(area.clamp_min(tiny) / area.mean().clamp_min(tiny))
+    return torch.cat(
+        (centroid, angles.sin().flatten(1), angles.cos().flatten(1), log_area[:, None]), dim=1
+    )
+
+
+def time_features(tau: Tensor, frequencies: int) -> Tensor:
+    """Time encoding ``(τ, sin 2πkτ, cos 2πkτ)_{k=1..K}``: ``(N,)`` → ``(N, 1 + 2K)``."""
+    k = torch.arange(1, frequencies + 1, dtype=tau.dtype, device=tau.device)
+    angles = 2.0 * math.pi * tau[:, None] * k
+    return torch.cat((tau[:, None], angles.sin(), angles.cos()), dim=1)
+
+
+class WindowAttention(nn.Module):
+    """Multi-head attention of queries over a (masked) window of tokens.
+
+    Queries have a bias; keys have none, because a key bias adds the same
+    score to every token, cancels in the softmax and would never receive a
+    gradient. Uses :func:`torch.nn.functional.scaled_dot_product_attention`
+    (scores scaled by ``1/sqrt(d)``).
+
+    Parameters
+    ----------
+    query_dim, token_dim : int
+        Widths of the raw query and token features.
+    key_dim : int
+        Width of queries, keys, values and of the output.
+    num_heads : int
+        Heads ``H``; ``key_dim`` is split evenly, ``d = key_dim / H`` each.
+    """
+
+    def __init__(self, query_dim: int, token_dim: int, key_dim: int, num_heads: int) -> None:
+        super().__init__()
+        if key_dim % num_heads != 0:
+            raise FlexiClipError(f"key_dim {key_dim} is not divisible by num_heads {num_heads}")
+        self.num_heads = num_heads
+        self.head_dim = key_dim // num_heads
+        self.query = nn.Linear(query_dim, key_dim)
+        self.key = nn.Linear(token_dim, key_dim, bias=False)
+        self.value = nn.Linear(token_dim, key_dim)
+        self.out = nn.Linear(key_dim, key_dim)
+
+    def queries(self, query: Tensor) -> Tensor:
+        """``(..., query_dim)`` → ``(..., H, d)``."""
+        return self.query(query).unflatten(-1, (self.num_heads, self.head_dim))
+
+    def keys_values(self, tokens: Tensor) -> tuple[Tensor, Tensor]:
+        """``(..., token_dim)`` → keys and values, each ``(..., H, d)``."""
+        shape = (self.num_heads, self.head_dim)
+        return self.key(tokens).unflatten(-1, shape), self.value(tokens).unflatten(-1, shape)
+
+    def attend(self, q: Tensor, k: Tensor, v: Tensor, mask: Tensor | None = None) -> Tensor:
+        """Attention from projected inputs.
+
+        Parameters
+        ----------
+        q : Tensor
+            ``(B, H, L, d)`` queries.
+        k, v : Tensor
+            ``(B, H, S, d)`` keys and values.
+        mask : Tensor | None
+            ``(L, S)`` bool, ``True`` where query ``l`` may see token ``s``; at
+            least one ``True`` per row. ``None``: every token is visible.
+
+        Returns
+        -------
+        Tensor
+            ``(B, L, key_dim)``.
+        """
+        mixed = nn.functional.scaled_dot_product_attention(q, k, v, attn_mask=mask)
+        return self.out(mixed.transpose(1, 2).flatten(-2))
+
+    def attend_one(self, q: Tensor, k: Tensor, v: Tensor) -> Tensor:
+        """Attention of a single query per batch row over a few tokens, unmasked.
+
+        Same maths as :meth:`attend` with ``L = 1``, written with elementwise
+        products: for a handful of tokens this is several times faster on the
+        CPU than the fused kernel, which matters inside the Euler loop.
+
+        Parameters
+        ----------
+        q : Tensor
+            ``(B, H, d)`` queries.
+        k, v : Tensor
+            ``(B, H, S, d)`` keys and values.
+
+        Returns
+        -------
+        Tensor
+            ``(B, key_dim)``.
+        """
+        scores = (q.unsqueeze(-2) * k).sum(-1) / math.sqrt(self.head_dim)  # (B, H, S)
+        weights = torch.softmax(scores, dim=-1)
+        mixed = (weights.unsqueeze(-1) * v).sum(-2)  # (B, H, d)
+        return self.out(mixed.flatten(-2))
+
+    def forward(self, query: Tensor, tokens: Tensor, mask: Tensor | None = None) -> Tensor:
+        """Attention of ``query (B, L, query_dim)`` over ``tokens (B, S, token_dim)``.
+
+        ``mask`` is ``(L, S)`` bool or ``None`` (see :meth:`attend`); returns
+        ``(B, L, key_dim)``.
+        """
+        k, v = self.keys_values(tokens)
+        q = self.queries(query)
+        return self.attend(q.transpose(1, 2), k.transpose(1, 2), v.transpose(1, 2), mask)
+
+
+class TemporalCorrection(nn.Module):
+    """Temporal Jacobians ``J^R`` from the spatial Jacobians ``J^P`` (pfODE).
+
+    Parameters
+    ----------
+    config : TemporalConfig
+        Sizes, window and initialisation.
+    context_dim : int | None
+        Width ``C`` of the face context passed to :meth:`forward`; ``None``
+        means :func:`face_context_dim` of ``config.context_frequencies``.
+
+    Notes
+    -----
+    Spatial token of face ``f`` at frame ``s``: ``[vec(J^P_s − I), time(τ_s), ctx_f]``;
+    temporal token: ``[vec(J^R_s), time(τ_s), ctx_f]``. Both attention networks
+    query with the spatial token of the current frame ``t``. ``f_R`` takes
+    ``[vec(J^P_0 − I), C^P_W(t), C^R_{W−1}(t), time(τ_t), ctx_f]``.
+    """
+
+    def __init__(self, config: TemporalConfig, context_dim: int | None = None) -> None:
+        super().__init__()
+        if config.window < 2:
+            raise FlexiClipError(f"temporal window must be at least 2 frames, got {config.window}")
+        self.config = config
+        self.context_dim = int(
+            context_dim if context_dim is not None else face_context_dim(config.context_frequencies)
+        )
+        time_dim = 1 + 2 * config.time_frequencies
+        token_dim = 4 + time_dim + self.context_dim
+        heads = config.num_heads
+        self.spatial_attention = WindowAttention(token_dim, token_dim, config.key_dim, heads)
+        self.temporal_attention = WindowAttention(token_dim, token_dim, config.key_dim, heads)
+        rate_in = 4 + 2 * config.key_dim + time_dim + self.context_dim
+        last = nn.Linear(config.hidden, 4)
+        self.rate = nn.Sequential(
+            nn.Linear(rate_in, config.hidden),
+            nn.SiLU(),
+            nn.Linear(config.hidden, config.hidden),
+            nn.SiLU(),
+            last,
+        )
+        with torch.no_grad():
+            last.weight.mul_(config.init_scale)
+            last.bias.mul_(config.init_scale)
+
+    def forward(self, jac_spatial: Tensor, face_context: Tensor) -> Tensor:
+        """Integrate the temporal Jacobians.
+
+        Parameters
+        ----------
+        jac_spatial : Tensor
+            ``(N, F, 2, 2)`` spatial Jacobians ``J^P`` of every frame.
+        face_context : Tensor
+            ``(F, C)`` per-face context (see :func:`face_context`).
+
+        Returns
+        -------
+        Tensor
+            ``(N, F, 2, 2)`` temporal Jacobians ``J^R``; ``J^R_0`` is exactly
+            zero, and everything is zero when ``config.enabled`` is ``False``.
+        """
+        if jac_spatial.ndim != 4 or jac_spatial.shape[2:] != (2, 2):
+            raise ValueError(f"jac_spatial must be (N, F, 2, 2), got {tuple(jac_spatial.shape)}")
+        num_frames, num_faces = jac_spatial.shape[:2]
+        if face_context.shape != (num_faces, self.context_dim):
+            raise ValueError(
+                f"face_context must be ({num_faces}, {self.context_dim}), "
+                f"got {tuple(face_context.shape)}"
+            )
+        if not self.config.enabled or num_frames == 1:
+            return torch.zeros_like(jac_spatial)
+        dtype, device = jac_spatial.dtype, jac_spatial.device
+        window = self.config.window
+        tau = torch.arange(num_frames, dtype=dtype, device=device) / (num_frames - 1)
+        dtau = 1.0 / (num_frames - 1)
+        time = time_features(tau, self.config.time_frequencies)  # (N, E)
+        eye = torch.eye(2, dtype=dtype, device=device)
+        ctx = face_context.expand(num_frames, num_faces, self.context_dim)
+        time_f = time[:, None, :].expand(num_frames, num_faces, time.shape[1])
+        context = torch.cat((time_f, ctx), dim=-1)  # (N, F, E + C)
+        spatial_tokens = torch.cat(((jac_spatial - eye).flatten(2), context), dim=-1)  # (N, F, D)
+
+        # Attention #1 does not depend on J^R: all frames at once, frame t seeing
+        # frames t−W+1 … t through a banded causal mask.
+        frames = torch.arange(num_frames, device=device)
+        lag = frames[:, None] - frames[None, :]
+        band = (lag >= 0) & (lag < window)  # (N, N)
+        faces_first = spatial_tokens.transpose(0, 1)  # (F, N, D)
+        c_spatial = self.spatial_attention(faces_first, faces_first, band)  # (F, N, K)
+        c_spatial = c_spatial.transpose(0, 1)  # (N, F, K)
+
+        # Queries of attention #2 and the J^P_0 input of f_R, batched.
+        q_temporal = self.temporal_attention.queries(spatial_tokens)  # (N, F, H, d)
+        j0 = (jac_spatial[0] - eye).flatten(1)  # (F, 4)
+        # Per-frame views through unbind: one gradient scatter for all frames
+        # instead of a full-size zero tensor per indexed frame in backward.
+        q_frames = q_temporal.unbind(0)
+        c_frames = c_spatial.unbind(0)
+        context_frames = context.unbind(0)
+
+        current = jac_spatial.new_zeros(num_faces, 2, 2)
+        outputs = [current]
+        key_cache: list[Tensor] = []
+        value_cache: list[Tensor] = []
+        for t in range(1, num_frames):
+            # Temporal token of the newest J^R (frame t − 1); keep the last W − 1.
+            token = torch.cat((current.flatten(1), context_frames[t - 1]), dim=-1)
+            k_new, v_new = self.temporal_attention.keys_values(token)  # (F, H, d)
+            key_cache = (key_cache + [k_new])[-(window - 1):]
+            value_cache = (value_cache + [v_new])[-(window - 1):]
+            c_temporal = self.temporal_attention.attend_one(
+                q_frames[t],  # (F, H, d)
+                torch.stack(key_cache, dim=2),  # (F, H, w, d), w ≤ W − 1
+                torch.stack(value_cache, dim=2),
+            )  # (F, K)
+            rate_in = torch.cat((j0, c_frames[t], c_temporal, context_frames[t]), dim=-1)
+            current = current + dtau * self.rate(rate_in).view(num_faces, 2, 2)
+            outputs.append(current)
+        return torch.stack(outputs, dim=0)

@@ -1,0 +1,152 @@
+"""The Bézier trajectory MLP (spatial posing parameters, paper Sec. 3.2).
+
+As in AniClipart, the control points are not free parameters but the output of
+a small MLP whose (constant) input is the normalised initial control points of
+all keypoints, flattened. Sharing one network across keypoints couples their
+motion, which is what makes the parameterisation smoother than free control
+points. The paper: "For spatial posing, cubic Bézier control points, we use a
+4-layer MLP with LeakyReLU activation, with the final layer being linear".
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+from torch import Tensor, nn
+
+from flexiclip.errors import FlexiClipError
+from flexiclip.motion.bezier import frame_times, sample_bezier
+
+__all__ = ["TrajectoryConfig", "BezierTrajectoryMLP"]
+
+
+@dataclass
+class TrajectoryConfig:
+    """Configuration of :class:`BezierTrajectoryMLP`.
+
+    Attributes
+    ----------
+    hidden : int
+        Width of the hidden layers (default 128).
+    num_layers : int
+        Number of linear layers, the last one linear (no activation); the paper
+        uses 4 (default). Must be at least 2.
+    negative_slope : float
+        Slope of LeakyReLU for negative inputs (default 0.01, PyTorch's).
+    output_scale : float | None
+        Canvas pixels per unit of network output. ``None`` (default) means
+        ``size / 2``: the network then works in normalised canvas units, where
+        the canvas spans ``[-1, 1]``, on input and output alike.
+    init_scale : float
+        Factor applied to PyTorch's default initialisation of the last layer's
+        weight and bias (default 0.05). Small but not zero: the first video is
+        the rest pose plus a motion of about a pixel at 256 px, and every
+        parameter receives a gradient from the first step.
+    looping : bool
+        Play each curve forward then backward (see
+        :func:`flexiclip.motion.bezier.frame_times`); default ``False``.
+    """
+
+    hidden: int = 128
+    num_layers: int = 4
+    negative_slope: float = 0.01
+    output_scale: float | None = None
+    init_scale: float = 0.05
+    looping: bool = False
+
+
+class BezierTrajectoryMLP(nn.Module):
+    """Cubic Bézier control points of every keypoint from a small MLP.
+
+    Parameters
+    ----------
+    keypoints : Tensor
+        ``(M, 2)`` rest keypoints in canvas pixels; ``c_0(i) = keypoints[i]``
+        is fixed (a buffer), the network predicts offsets of ``c_1 … c_3``.
+    size : int
+        Canvas size in pixels (square canvas), used to normalise the input.
+    config : TrajectoryConfig
+        Network shape and initialisation.
+
+    Notes
+    -----
+    Input ``x = flatten(2 c_init / size − 1)`` with ``c_init`` the rest
+    trajectory (all four control points on the keypoint), shape ``(8 M,)``;
+    output ``(6 M,)`` offsets reshaped to ``(M, 3, 2)`` and multiplied by the
+    output scale. The module's dtype and device are those of ``keypoints``
+    (move it with ``.to()`` like any module).
+    """
+
+    def __init__(self, keypoints: Tensor, size: int, config: TrajectoryConfig) -> None:
+        super().__init__()
+        if keypoints.ndim != 2 or keypoints.shape[1] != 2 or keypoints.shape[0] < 1:
+            raise FlexiClipError(
+                f"keypoints must have shape (M, 2) with M >= 1, got {tuple(keypoints.shape)}"
+            )
+        if size <= 0:
+            raise FlexiClipError(f"canvas size must be positive, got {size}")
+        if config.num_layers < 2:
+            raise FlexiClipError(f"trajectory MLP needs at least 2 layers, got {config.num_layers}")
+        self.config = config
+        self.size = int(size)
+        scale = config.output_scale if config.output_scale is not None else size / 2
+        self.output_scale = float(scale)
+        keypoints = keypoints.detach().clone()
+        num_keypoints = keypoints.shape[0]
+        self.register_buffer("keypoints", keypoints)
+        initial = keypoints[:, None, :].expand(num_keypoints, 4, 2)
+        self.register_buffer("net_input", (2.0 * initial / size - 1.0).reshape(-1).clone())
+
+        dims = [8 * num_keypoints] + [config.hidden] * (config.num_layers - 1) + [6 * num_keypoints]
+        layers: list[nn.Module] = []
+        for i in range(config.num_layers):
+            last = nn.Linear(dims[i], dims[i + 1], dtype=keypoints.dtype, device=keypoints.device)
+            layers.append(last)
+            if i < config.num_layers - 1:
+                layers.append(nn.LeakyReLU(config.negative_slope))
+        self.net = nn.Sequential(*layers)
+        with torch.no_grad():
+            last.weight.mul_(config.init_scale)
+            last.bias.mul_(config.init_scale)
+
+    @property
+    def num_keypoints(self) -> int:
+        """Number of keypoints ``M``."""
+        return int(self.keypoints.shape[0])
+
+    def offsets(self) -> Tensor:
+        """Offsets of ``c_1 … c_3`` from the keypoint, ``(M, 3, 2)`` canvas pixels."""
+        raw = self.net(self.net_input)
+        return raw.view(self.num_keypoints, 3, 2) * self.output_scale
+
+    def forward(self) -> Tensor:
+        """Control points of every keypoint's curve.
+
+        Returns
+        -------
+        Tensor
+            ``(M, 4, 2)`` canvas pixels; ``[:, 0]`` is exactly ``keypoints``,
+            ``[:, 1:]`` is ``keypoints`` plus :meth:`offsets`.
+        """
+        kp = self.keypoints[:, None, :]
+        return torch.cat((kp, kp + self.offsets()), dim=1)
+
+    def keypoint_trajectories(self, num_frames: int) -> Tensor:
+        """Keypoint positions of every frame.
+
+        Parameters
+        ----------
+        num_frames : int
+            ``N`` frames, curve parameters from :func:`frame_times` with this
+            module's ``config.looping``.
+
+        Returns
+        -------
+        Tensor
+            ``(N, M, 2)`` canvas pixels; frame 0 equals ``keypoints`` exactly
+            (and so does frame ``N − 1`` when looping).
+        """
+        kp = self.keypoints
+        u = frame_times(num_frames, self.config.looping, dtype=kp.dtype, device=kp.device)
+        return sample_bezier(self(), u)

@@ -1,0 +1,127 @@
+"""Cubic Bézier trajectories and the trajectory MLP (spatial posing)."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+
+from flexiclip.errors import FlexiClipError
+from flexiclip.motion.bezier import bezier_basis, frame_times, sample_bezier
+from flexiclip.motion.trajectory_mlp import BezierTrajectoryMLP, TrajectoryConfig
+
+
+def _keypoints(m: int = 7, seed: int = 0, dtype: torch.dtype = torch.float64) -> torch.Tensor:
+    g = torch.Generator().manual_seed(seed)
+    return (28.0 + 200.0 * torch.rand(m, 2, generator=g)).to(dtype)
+
+
+def test_basis_partition_of_unity_and_exact_endpoints() -> None:
+    u = torch.linspace(0.0, 1.0, 101, dtype=torch.float64)
+    b = bezier_basis(u)
+    assert b.shape == (101, 4)
+    torch.testing.assert_close(b.sum(dim=1), torch.ones(101, dtype=torch.float64), rtol=0, atol=1e-15)
+    assert (b >= 0).all()
+    assert torch.equal(b[0], torch.tensor([1.0, 0.0, 0.0, 0.0], dtype=torch.float64))
+    assert torch.equal(b[-1], torch.tensor([0.0, 0.0, 0.0, 1.0], dtype=torch.float64))
+    # Bernstein coefficients at u = 1/2: (1, 3, 3, 1) / 8.
+    half = bezier_basis(torch.tensor([0.5], dtype=torch.float64))[0]
+    torch.testing.assert_close(half, torch.tensor([1.0, 3.0, 3.0, 1.0], dtype=torch.float64) / 8)
+
+
+def test_sample_bezier_matches_de_casteljau() -> None:
+    g = torch.Generator().manual_seed(1)
+    control = torch.randn(5, 4, 2, generator=g, dtype=torch.float64) * 50
+    u = torch.rand(9, generator=g, dtype=torch.float64)
+    out = sample_bezier(control, u)
+    assert out.shape == (9, 5, 2)
+    # De Casteljau: repeated linear interpolation.
+    pts = control[None].expand(9, 5, 4, 2)
+    w = u[:, None, None, None]
+    while pts.shape[2] > 1:
+        pts = (1 - w) * pts[:, :, :-1] + w * pts[:, :, 1:]
+    torch.testing.assert_close(out, pts[:, :, 0], rtol=0, atol=1e-11)
+    ends = sample_bezier(control, torch.tensor([0.0, 1.0], dtype=torch.float64))
+    assert torch.equal(ends[0], control[:, 0])
+    assert torch.equal(ends[1], control[:, 3])
+
+
+def test_frame_times_linear_and_looping() -> None:
+    u = frame_times(24, dtype=torch.float64)
+    torch.testing.assert_close(u, torch.arange(24, dtype=torch.float64) / 23)
+    assert u[0] == 0 and u[-1] == 1
+    for n in (2, 5, 24):
+        loop = frame_times(n, looping=True, dtype=torch.float64)
+        assert loop[0] == 0 and loop[-1] == 0
+        torch.testing.assert_close(loop, loop.flip(0))
+        assert (loop >= 0).all() and (loop <= 1).all()
+    odd = frame_times(5, looping=True, dtype=torch.float64)
+    torch.testing.assert_close(odd, torch.tensor([0.0, 0.5, 1.0, 0.5, 0.0], dtype=torch.float64))
+    # forward half increases, backward half decreases
+    loop24 = frame_times(24, looping=True, dtype=torch.float64)
+    assert (loop24[1:12] > loop24[:11]).all() and (loop24[13:] < loop24[12:-1]).all()
+    assert torch.equal(frame_times(1), torch.zeros(1))
+    with pytest.raises(FlexiClipError):
+        frame_times(0)
+
+
+def test_trajectory_starts_at_keypoints_exactly_and_moves_a_little() -> None:
+    torch.manual_seed(0)
+    kp = _keypoints()
+    model = BezierTrajectoryMLP(kp, 256, TrajectoryConfig())
+    control = model()
+    assert control.shape == (7, 4, 2)
+    assert torch.equal(control[:, 0], kp)
+    traj = model.keypoint_trajectories(24)
+    assert traj.shape == (24, 7, 2)
+    assert torch.equal(traj[0], kp)
+    motion = (traj - kp).norm(dim=-1)
+    # rest pose plus a small, non-zero motion (about a pixel or less at 256 px)
+    assert motion.max() < 3.0
+    assert motion[1:].min() > 0.0
+
+
+def test_trajectory_looping_returns_to_start() -> None:
+    torch.manual_seed(0)
+    kp = _keypoints()
+    model = BezierTrajectoryMLP(kp, 256, TrajectoryConfig(looping=True, init_scale=1.0))
+    traj = model.keypoint_trajectories(9)
+    assert torch.equal(traj[0], kp) and torch.equal(traj[-1], kp)
+    torch.testing.assert_close(traj, traj.flip(0))
+    assert (traj[4] - kp).abs().max() > 1.0  # it does go somewhere in between
+
+
+def test_every_trajectory_parameter_gets_a_gradient() -> None:
+    torch.manual_seed(0)
+    model = BezierTrajectoryMLP(_keypoints(), 256, TrajectoryConfig(hidden=32))
+    target = torch.randn(24, 7, 2, dtype=torch.float64)
+    (model.keypoint_trajectories(24) * target).sum().backward()
+    for name, p in model.named_parameters():
+        assert p.grad is not None, name
+        assert torch.isfinite(p.grad).all(), name
+        assert p.grad.abs().max() > 0, name
+    assert sum(1 for m in model.net if isinstance(m, torch.nn.Linear)) == 4
+
+
+def test_trajectory_fits_a_target_end_point() -> None:
+    torch.manual_seed(0)
+    kp = _keypoints(m=4)
+    model = BezierTrajectoryMLP(kp, 256, TrajectoryConfig(hidden=32))
+    goal = kp + torch.tensor([20.0, -10.0], dtype=torch.float64)
+    opt = torch.optim.Adam(model.parameters(), lr=1e-2)
+    losses = []
+    for _ in range(60):
+        opt.zero_grad()
+        loss = (model.keypoint_trajectories(8)[-1] - goal).square().mean()
+        loss.backward()
+        opt.step()
+        losses.append(loss.item())
+    assert losses[-1] < 0.05 * losses[0]
+
+
+def test_bad_inputs_raise() -> None:
+    with pytest.raises(FlexiClipError):
+        BezierTrajectoryMLP(torch.zeros(3), 256, TrajectoryConfig())
+    with pytest.raises(FlexiClipError):
+        BezierTrajectoryMLP(torch.zeros(3, 2), 0, TrajectoryConfig())
+    with pytest.raises(ValueError):
+        sample_bezier(torch.zeros(3, 3, 2), torch.zeros(4))

@@ -1,0 +1,155 @@
+"""The posing chain: ablation exactness, rest frame, gradients, a short optimisation."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+import numpy as np
+import pytest
+import torch
+import triangle
+
+from flexiclip.deform.poisson_solver import PoissonSolver
+from flexiclip.errors import FlexiClipError
+from flexiclip.mesh.mesh import Mesh
+from flexiclip.motion.motion_model import MotionModel
+from flexiclip.motion.temporal_correction import TemporalConfig, TemporalCorrection
+from flexiclip.motion.trajectory_mlp import BezierTrajectoryMLP, TrajectoryConfig
+
+N_FRAMES = 8
+SIZE = 256
+
+
+@pytest.fixture(autouse=True)
+def _one_thread() -> Iterator[None]:
+    """Tiny tensors: one torch thread is as fast and immune to CPU oversubscription
+    on the shared 2-core machine (two threads were ~10x slower under load)."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)
+
+
+def _mesh(num_keypoints: int = 5, max_area: float = 300.0, seed: int = 0) -> Mesh:
+    """Ellipse on a 256 px canvas, keypoints as vertices and as handles."""
+    nb = 24
+    t = np.linspace(0, 2 * np.pi, nb, endpoint=False)
+    boundary = np.stack([128 + 100 * np.cos(t), 128 + 70 * np.sin(t)], axis=1)
+    rng = np.random.default_rng(seed)
+    ang = rng.uniform(0, 2 * np.pi, num_keypoints)
+    rad = rng.uniform(0.2, 0.8, num_keypoints)
+    keys = np.stack([128 + 100 * rad * np.cos(ang), 128 + 70 * rad * np.sin(ang)], axis=1)
+    seg = np.stack([np.arange(nb), (np.arange(nb) + 1) % nb], axis=1)
+    out = triangle.triangulate({"vertices": np.vstack([boundary, keys]), "segments": seg}, f"pq30a{max_area}")
+    v, f = out["vertices"].astype(np.float64), out["triangles"].astype(np.int64)
+    e1, e2 = v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]]
+    flip = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0] < 0
+    f[flip] = f[flip][:, [0, 2, 1]]
+    ids = np.arange(nb, nb + num_keypoints, dtype=np.int64)
+    assert np.allclose(v[ids], keys)
+    return Mesh(
+        vertices=v, faces=f, keypoint_ids=ids, handle_vertex=ids.copy(),
+        handle_keypoint=np.arange(num_keypoints, dtype=np.int64),
+        handle_offset=np.zeros((num_keypoints, 2)), face_layer=np.zeros(len(f), np.int64),
+    )
+
+
+@pytest.fixture(scope="module")
+def mesh() -> Mesh:
+    return _mesh()
+
+
+@pytest.fixture(scope="module")
+def solver(mesh: Mesh) -> PoissonSolver:
+    return PoissonSolver(mesh)
+
+
+def _model(
+    mesh: Mesh,
+    solver: PoissonSolver,
+    temporal: TemporalConfig | None = TemporalConfig(),
+    seed: int = 0,
+    trajectory: TrajectoryConfig = TrajectoryConfig(hidden=32),
+) -> MotionModel:
+    torch.manual_seed(seed)
+    rest = torch.tensor(mesh.vertices)
+    kp = rest[torch.tensor(mesh.keypoint_ids)]
+    traj = BezierTrajectoryMLP(kp, SIZE, trajectory)
+    temp = TemporalCorrection(temporal).double() if temporal is not None else None
+    return MotionModel(solver, traj, temp, rest, torch.tensor(mesh.faces), N_FRAMES, SIZE)
+
+
+@pytest.mark.parametrize("temporal", [None, TemporalConfig(enabled=False)])
+def test_without_temporal_the_final_mesh_is_the_spatial_one_exactly(
+    mesh: Mesh, solver: PoissonSolver, temporal: TemporalConfig | None
+) -> None:
+    model = _model(mesh, solver, temporal, trajectory=TrajectoryConfig(hidden=32, init_scale=1.0))
+    assert not model.temporal_enabled
+    out = model()
+    assert torch.equal(out.vertices, out.vertices_spatial)
+    assert torch.equal(out.jacobians, out.jac_spatial)
+    assert torch.equal(out.jac_temporal, torch.zeros_like(out.jac_spatial))
+    assert (out.vertices[-1] - out.vertices[0]).abs().max() > 1.0  # it does move
+
+
+def test_shapes_and_rest_first_frame(mesh: Mesh, solver: PoissonSolver) -> None:
+    model = _model(mesh, solver)
+    out = model()
+    n, v, f, m = N_FRAMES, mesh.num_vertices, mesh.num_faces, len(mesh.keypoint_ids)
+    assert out.keypoints.shape == (n, m, 2)
+    assert out.vertices_spatial.shape == out.vertices.shape == (n, v, 2)
+    for jac in (out.jac_spatial, out.jac_temporal, out.jacobians):
+        assert jac.shape == (n, f, 2, 2)
+    rest = torch.tensor(mesh.vertices)
+    assert torch.equal(out.keypoints[0], rest[torch.tensor(mesh.keypoint_ids)])
+    torch.testing.assert_close(out.vertices_spatial[0], rest, rtol=0, atol=1e-6)
+    torch.testing.assert_close(out.jac_spatial[0], torch.eye(2, dtype=torch.float64).expand(f, 2, 2),
+                               rtol=0, atol=1e-6)
+    assert torch.equal(out.jac_temporal[0], torch.zeros(f, 2, 2, dtype=torch.float64))
+    torch.testing.assert_close(out.jacobians, out.jac_spatial + out.jac_temporal, rtol=0, atol=0)
+    # At initialisation J^R ≈ 0, so the final mesh is close to the posed one.
+    assert (out.vertices - out.vertices_spatial).abs().max() < 0.5
+
+
+def test_gradients_reach_trajectory_and_temporal_through_final_vertices(
+    mesh: Mesh, solver: PoissonSolver
+) -> None:
+    model = _model(mesh, solver)
+    out = model()
+    weights = torch.randn(out.vertices.shape, dtype=torch.float64, generator=torch.Generator().manual_seed(3))
+    (out.vertices * weights).sum().backward()
+    assert model.temporal is not None
+    for part in (model.trajectory, model.temporal):
+        for name, p in part.named_parameters():
+            assert p.grad is not None, name
+            assert torch.isfinite(p.grad).all(), name
+            assert p.grad.abs().max() > 0, name
+
+
+def test_adam_moves_a_keypoint_towards_a_target(mesh: Mesh, solver: PoissonSolver) -> None:
+    model = _model(mesh, solver)
+    kid = int(mesh.keypoint_ids[2])
+    target = torch.tensor(mesh.vertices[kid], dtype=torch.float64) + torch.tensor([15.0, -10.0], dtype=torch.float64)
+    opt = torch.optim.Adam(model.parameters(), lr=1e-2)
+    losses = []
+    for _ in range(50):
+        opt.zero_grad()
+        loss = (model().vertices[-1, kid] - target).square().sum()
+        loss.backward()
+        opt.step()
+        losses.append(loss.item())
+    assert np.isfinite(losses).all()
+    assert losses[-1] < 0.1 * losses[0]
+
+
+def test_mismatched_parts_raise(mesh: Mesh, solver: PoissonSolver) -> None:
+    rest = torch.tensor(mesh.vertices)
+    faces = torch.tensor(mesh.faces)
+    traj = BezierTrajectoryMLP(rest[:3], SIZE, TrajectoryConfig(hidden=8))
+    with pytest.raises(FlexiClipError):
+        MotionModel(solver, traj, None, rest, faces, N_FRAMES, SIZE)
+    good = BezierTrajectoryMLP(rest[torch.tensor(mesh.keypoint_ids)], SIZE, TrajectoryConfig(hidden=8))
+    with pytest.raises(FlexiClipError):
+        MotionModel(solver, good, None, rest[:-1], faces, N_FRAMES, SIZE)
+    with pytest.raises(FlexiClipError):
+        MotionModel(solver, good, None, rest, faces, 0, SIZE)
