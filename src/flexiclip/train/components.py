@@ -6,7 +6,6 @@ import logging
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
 import torch
 from torch import nn
 
@@ -17,7 +16,6 @@ from flexiclip.deform.poisson_solver import PoissonSolver
 from flexiclip.guidance.keyframes import interpolate_poses, load_keyframes
 from flexiclip.guidance.target_guidance import TargetGuidance, load_target_video
 from flexiclip.mesh.build_mesh import build_mesh
-from flexiclip.mesh.jacobians import rest_edge_inverse
 from flexiclip.mesh.mesh import Mesh
 from flexiclip.motion.arap_motion import ArapMotion
 from flexiclip.motion.motion_model import MotionModel
@@ -80,10 +78,12 @@ def build_guidance(cfg: RunConfig, clipart: Clipart, mesh: Mesh, renderer: MeshR
                    device: torch.device) -> tuple[object, bool]:
     """The prior: diffusers video SDS, a target video, or keyframes turned into one."""
     if cfg.guidance == "sds":
-        from flexiclip.guidance.text_to_video_loading import load_text_to_video_components
+        from flexiclip.guidance.text_to_video_loading import load_text_to_video_components, resolve_dtype
         from flexiclip.guidance.video_sds import VideoSDSGuidance
 
-        dtype = torch.float16 if (device.type == "cuda" and cfg.sds.half_precision) else torch.float32
+        # fp16 weights on CUDA by default (the UNet gets no gradient); fp32 on CPU
+        default = torch.float16 if device.type == "cuda" else torch.float32
+        dtype = resolve_dtype(cfg.sds.weights_dtype) if cfg.sds.weights_dtype else default
         parts = load_text_to_video_components(cfg.model, device=device, dtype=dtype)
         return VideoSDSGuidance(**parts, prompt=cfg.prompt, config=cfg.sds), True
     if cfg.guidance == "target":
@@ -118,12 +118,3 @@ def build_components(cfg: RunConfig, clipart: Clipart | None = None) -> Componen
              clipart.rig.num_keypoints)
     return Components(clipart, mesh, motion, renderer, guidance, device, diffusion)
 
-
-def rest_jacobian_inverse(mesh: Mesh) -> torch.Tensor:
-    """``(F, 2, 2)`` inverse rest edge matrices (for Jacobians of exported meshes)."""
-    return rest_edge_inverse(torch.as_tensor(mesh.vertices), torch.as_tensor(mesh.faces))
-
-
-def as_numpy(x: torch.Tensor) -> np.ndarray:
-    """Detached CPU float64 copy."""
-    return x.detach().to("cpu", torch.float64).numpy()
