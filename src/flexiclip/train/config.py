@@ -41,7 +41,9 @@ class OptimConfig:
         control points optimised directly; an MLP producing them needs a far
         smaller rate (AniClipart uses 0.005 with warm-up), which is what converges.
     lr_temporal : float
-        Adam learning rate of the temporal-correction module.
+        Adam learning rate of the temporal-correction module. Kept small: at
+        1e-3 the Euler-integrated correction overshoots and the fit to a target
+        gets 3x worse (benchmarks/README.md); 1e-4 converges.
     warmup_steps : int
         Linear learning-rate warm-up from 0.
     flow_weight : float
@@ -58,7 +60,7 @@ class OptimConfig:
 
     steps: int = 700
     lr: float = 0.005
-    lr_temporal: float = 0.001
+    lr_temporal: float = 1e-4
     warmup_steps: int = 50
     flow_weight: float = 15.0
     use_flow: bool = True

@@ -1,0 +1,180 @@
+"""`flexiclip animate` end to end: motion recovery, tiny SDS prior, resume, bad input."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+import torch
+from PIL import Image
+
+from flexiclip.cli import main
+from flexiclip.commands.demo import example_path
+from flexiclip.errors import FlexiClipError
+from flexiclip.train.animate import animate
+from flexiclip.train.components import build_components
+from flexiclip.train.config import RunConfig
+from flexiclip.train.trainer import Trainer
+
+
+@pytest.fixture(autouse=True)
+def one_thread():
+    """Small tensors: one thread is faster and steadier on a shared 2-core machine."""
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)
+
+
+def small_config(tmp_path, clipart, size=64, frames=8, **kw) -> RunConfig:
+    cfg = RunConfig(clipart=str(clipart), prompt="a boy waves", out=str(tmp_path / "run"), size=size,
+                    frames=frames, device="cpu", **kw)
+    cfg.render.size = size
+    cfg.mesh.max_area = size * size * 0.0025  # a coarse mesh: a few hundred faces
+    return cfg
+
+
+def rotated_target(cfg: RunConfig, folder, degrees: float = 10.0) -> np.ndarray:
+    """Render the clipart rotated ±degrees about its base over the clip; write PNG frames."""
+    cfg_t = RunConfig(**{**cfg.__dict__, "guidance": "keyframes", "keyframes": str(example_path(
+        "pip_wave_keyframes.json"))})
+    comps = build_components(cfg_t)
+    rest = torch.as_tensor(comps.mesh.vertices, dtype=torch.float32)
+    base = torch.tensor([rest[:, 0].mean().item(), rest[:, 1].max().item()])
+    angles = torch.sin(torch.linspace(0, 2 * math.pi, cfg.frames)) * math.radians(degrees)
+    c, s = torch.cos(angles), torch.sin(angles)
+    rot = torch.stack([torch.stack([c, -s], -1), torch.stack([s, c], -1)], -2)  # (N,2,2)
+    verts = (rest - base) @ rot.transpose(1, 2) + base
+    with torch.no_grad():
+        frames = comps.renderer(verts).rgb
+    folder.mkdir()
+    arr = (frames.permute(0, 2, 3, 1).numpy() * 255 + 0.5).astype(np.uint8)
+    for i, f in enumerate(arr):
+        Image.fromarray(f).save(folder / f"frame_{i:03d}.png")
+    static = comps.renderer(rest[None].expand(cfg.frames, -1, -1)).rgb
+    return arr.astype(np.float64), (static.permute(0, 2, 3, 1).detach().numpy() * 255).astype(np.float64)
+
+
+def read_frames(run) -> np.ndarray:
+    files = sorted((run / "frames").glob("frame_*.png"))
+    return np.stack([np.asarray(Image.open(f).convert("RGB"), dtype=np.float64) for f in files])
+
+
+def test_target_guidance_recovers_a_rotation(shared_cliparts, tmp_path):
+    clip = shared_cliparts / "man_jump" / "man_jump_scaled.svg"
+    cfg = small_config(tmp_path, clip, size=64, frames=24, guidance="target")
+    target, static = rotated_target(cfg, tmp_path / "target")
+    cfg.target = str(tmp_path / "target")
+    cfg.optim.steps, cfg.optim.warmup_steps = 80, 10
+    animate(cfg, progress=False)
+    got = read_frames(tmp_path / "run")
+    err_static = np.abs(static - target).mean()
+    err = np.abs(got - target).mean()
+    assert err <= 0.5 * err_static, (err, err_static)
+
+
+def test_tiny_sds_with_flow_gives_every_parameter_a_finite_gradient(tmp_path):
+    cfg = small_config(tmp_path, example_path("pip.svg"), guidance="sds", model="tiny-random")
+    cfg.optim.steps = 3
+    comps = build_components(cfg)
+    trainer = Trainer(cfg, comps, tmp_path)
+    records = [trainer.train_step() for _ in range(3)]
+    assert all(math.isfinite(r["total"]) and "flow_score" in r and "flow_jacobian" in r for r in records)
+    named = dict(comps.motion.named_parameters())
+    assert any(n.startswith("temporal.") for n in named)
+    for name, p in named.items():
+        assert p.grad is not None and torch.isfinite(p.grad).all(), name
+        assert p.grad.abs().sum() > 0, name
+    run = tmp_path / "run2"
+    cfg.out = str(run)
+    animate(cfg, progress=False)
+    for name in ("animation.gif", "animation.mp4", "animation.svg", "trajectories.json", "meshes.npz",
+                 "config.yaml", "log.jsonl", "checkpoint.pt", "contact_sheet.png", "frames/frame_007.png",
+                 "frames/frame_007.svg"):
+        assert (run / name).is_file(), name
+    assert len((run / "log.jsonl").read_text().splitlines()) == 3
+
+
+def keyframes_config(tmp_path, name="run"):
+    cfg = small_config(tmp_path, example_path("pip.svg"), guidance="keyframes",
+                       keyframes=str(example_path("pip_wave_keyframes.json")))
+    cfg.out = str(tmp_path / name)
+    cfg.optim.checkpoint_every = 3
+    return cfg
+
+
+def test_resume_after_a_crash_gives_the_uninterrupted_result(tmp_path, monkeypatch):
+    full = keyframes_config(tmp_path, "full")
+    full.optim.steps = 7
+    animate(full, progress=False)
+    expected = json.loads((tmp_path / "full" / "trajectories.json").read_text())["keypoints"]
+
+    part = keyframes_config(tmp_path, "part")
+    part.optim.steps = 7
+    calls = {"n": 0}
+    original = Trainer.train_step
+
+    def crashing(self):
+        calls["n"] += 1
+        if calls["n"] == 5:  # dies after the checkpoint at step 3, before the one at 6
+            raise RuntimeError("killed")
+        return original(self)
+
+    monkeypatch.setattr(Trainer, "train_step", crashing)
+    with pytest.raises(RuntimeError, match="killed"):
+        animate(part, progress=False)
+    monkeypatch.setattr(Trainer, "train_step", original)
+    result = animate(part, resume=True, progress=False)
+    assert result.steps_done == 7
+    got = json.loads((tmp_path / "part" / "trajectories.json").read_text())["keypoints"]
+    assert got == expected  # bit-identical on CPU (rounded to 1e-4 px in the file)
+    steps = [json.loads(x)["step"] for x in (tmp_path / "part" / "log.jsonl").read_text().splitlines()]
+    assert steps == list(range(1, 8))
+
+
+def test_nan_stops_with_a_clear_error_and_keeps_the_checkpoint(tmp_path, monkeypatch):
+    cfg = keyframes_config(tmp_path)
+    cfg.optim.steps = 6
+    original = Trainer.losses
+    calls = {"n": 0}
+
+    def poisoned(self):
+        calls["n"] += 1
+        out = original(self)
+        if calls["n"] == 5:
+            out["total"] = out["total"] * float("nan")
+        return out
+
+    monkeypatch.setattr(Trainer, "losses", poisoned)
+    with pytest.raises(FlexiClipError, match="diverged at step 5.*last good checkpoint"):
+        animate(cfg, progress=False)
+    from flexiclip.train.checkpoint import load_checkpoint
+
+    assert load_checkpoint(tmp_path / "run" / "checkpoint.pt")["step"] == 3
+
+
+def test_cli_animate_bad_inputs_are_one_line_errors(tmp_path, capsys):
+    pip = str(example_path("pip.svg"))
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "config.yaml").write_text("clipart: earlier\n")
+    cases = [
+        (["animate", pip, "--out", str(tmp_path / "a"), "--guidance", "target"], "needs --target"),
+        (["animate", pip, "--out", str(tmp_path / "b"), "--guidance", "target", "--target",
+          str(tmp_path / "missing.gif")], "missing.gif"),
+        (["animate", pip, "--out", str(tmp_path / "c"), "--guidance", "sds"], "--prompt is required"),
+        (["animate", pip, "--out", str(tmp_path / "d"), "--prompt", "x", "--model", str(tmp_path / "nomodel")],
+         "nomodel"),
+        (["animate", pip, "--out", str(out), "--prompt", "x", "--model", "tiny-random"], "already holds a run"),
+        (["animate", pip, "--out", str(tmp_path / "e"), "--resume", "--prompt", "x"], "no run to resume"),
+        (["animate", str(tmp_path / "nope.svg"), "--out", str(tmp_path / "f"), "--prompt", "x"], "not found"),
+    ]
+    for args, needle in cases:
+        code = main(args)
+        err = capsys.readouterr().err
+        lines = [ln for ln in err.splitlines() if ln.startswith("flexiclip: error:")]
+        assert code == 2 and len(lines) == 1 and needle in lines[0], (args, err)
+        assert "Traceback" not in err
+    assert (out / "config.yaml").read_text() == "clipart: earlier\n"
