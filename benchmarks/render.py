@@ -1,0 +1,178 @@
+"""Speed of the differentiable renderer and of the exports.
+
+Run ``python benchmarks/render.py [--clipart FILE] [--frames 24] [--threads T]`` from
+the repository root; it prints one JSON object::
+
+    {"machine": {...}, "config": {...}, "render": [{...}, ...], "export": {...}}
+
+``render`` rows: a mesh of about 500 and about 2000 faces, supersample 1 and 2,
+``frames`` frames of a smoothly deformed clipart at 256 px; times are medians (ms)
+over repeats after warm-up, plus the first call (which pays one-off allocation
+costs). ``export``: writing PNG frames, GIF, MP4, per-frame SVG, animated SVG, and
+resvg rasterisation of the vector frames at 4× (ms, one run each, into a
+temporary folder that is deleted afterwards).
+
+The clipart defaults to ``../shared/cliparts/man_dance`` when present, else the
+bundled example.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+import torch
+
+try:
+    import flexiclip  # noqa: F401
+except ImportError:  # running from a checkout without installing
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
+
+from flexiclip.clipart.load import load  # noqa: E402
+from flexiclip.export.animated_svg import write_animated_svg  # noqa: E402
+from flexiclip.export.raster_video import rasterize_svg_frames, write_gif, write_mp4, write_png_frames  # noqa: E402
+from flexiclip.export.svg_frames import write_svg_frames  # noqa: E402
+from flexiclip.mesh.build_mesh import MeshConfig, build_mesh  # noqa: E402
+from flexiclip.mesh.mesh import Mesh  # noqa: E402
+from flexiclip.render.mesh_renderer import MeshRenderer, RenderConfig  # noqa: E402
+
+Row = dict[str, Any]
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def default_clipart() -> Path:
+    shared = ROOT.parent / "shared" / "cliparts" / "man_dance" / "man_dance_scaled.svg"
+    return shared if shared.is_file() else ROOT / "src" / "flexiclip" / "examples" / "pip.svg"
+
+
+def times_ms(fn: Callable[[], Any], repeats: int, warmup: int) -> tuple[float, float]:
+    """(first call, median of ``repeats`` calls after ``warmup`` more) in milliseconds."""
+    start = time.perf_counter()
+    fn()
+    first = time.perf_counter() - start
+    for _ in range(warmup):
+        fn()
+    runs = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        fn()
+        runs.append(time.perf_counter() - start)
+    return round(1e3 * first, 1), round(1e3 * statistics.median(runs), 1)
+
+
+def mesh_with_faces(clipart: Any, target: int) -> Mesh:
+    """The clipart's mesh with about ``target`` faces (area bound scaled from the default)."""
+    cfg = MeshConfig()
+    area = cfg.area_bound(clipart.size)
+    mesh = build_mesh(clipart, cfg)
+    for _ in range(3):
+        if abs(mesh.num_faces - target) < 0.1 * target:
+            break
+        area *= mesh.num_faces / target
+        mesh = build_mesh(clipart, MeshConfig(max_area=area))
+    return mesh
+
+
+def wobble(mesh: Mesh, frames: int, amplitude: float = 3.0) -> np.ndarray:
+    """``(frames, V, 2)`` smooth, non-rigid deformation of the rest mesh."""
+    v = mesh.vertices
+    t = np.linspace(0.0, 2 * np.pi, frames, endpoint=False)[:, None]
+    dx = amplitude * np.sin(t + v[None, :, 1] / 40.0)
+    dy = amplitude * np.cos(1.3 * t + v[None, :, 0] / 35.0)
+    return v[None] + np.stack([dx, dy], -1)
+
+
+def render_rows(clipart: Any, frames: int, repeats: int, device: str) -> list[Row]:
+    rows = []
+    for target in (500, 2000):
+        mesh = mesh_with_faces(clipart, target)
+        verts = torch.from_numpy(wobble(mesh, frames)).float().to(device)
+        for ss in (1, 2):
+            r = MeshRenderer.from_clipart(clipart, mesh, RenderConfig(size=256, supersample=ss)).to(device)
+
+            def forward() -> None:
+                with torch.no_grad():
+                    r(verts)
+
+            def forward_backward() -> None:
+                x = verts.clone().requires_grad_()
+                r(x).rgb.square().mean().backward()
+
+            f_first, f_med = times_ms(forward, repeats, 1)
+            fb_first, fb_med = times_ms(forward_backward, repeats, 1)
+            rows.append({
+                "faces": mesh.num_faces, "active_faces": r.num_active_faces, "vertices": mesh.num_vertices,
+                "supersample": ss, "frames": frames, "size": 256,
+                "forward_ms": f_med, "forward_backward_ms": fb_med,
+                "first_forward_ms": f_first, "first_forward_backward_ms": fb_first,
+            })
+    return rows
+
+
+def export_times(clipart: Any, frames: int, device: str) -> Row:
+    mesh = build_mesh(clipart)
+    v = wobble(mesh, frames)
+    r = MeshRenderer.from_clipart(clipart, mesh, RenderConfig()).to(device)
+    with torch.no_grad():
+        rgb = r(torch.from_numpy(v).float().to(device)).rgb
+    u8 = (rgb.clamp(0, 1).permute(0, 2, 3, 1).cpu().numpy() * 255 + 0.5).astype(np.uint8)
+    out: Row = {"frames": frames, "faces": mesh.num_faces, "shapes": len(clipart.shapes)}
+    with tempfile.TemporaryDirectory() as tmp:
+        d = Path(tmp)
+
+        def timed(name: str, fn: Callable[[], Any]) -> Any:
+            start = time.perf_counter()
+            result = fn()
+            out[f"{name}_ms"] = round(1e3 * (time.perf_counter() - start), 1)
+            return result
+
+        timed("png_frames", lambda: write_png_frames(u8, d / "frames"))
+        timed("gif", lambda: write_gif(u8, d / "animation.gif", 24))
+        timed("mp4", lambda: write_mp4(u8, d / "animation.mp4", 24))
+        svgs = timed("svg_frames", lambda: write_svg_frames(clipart.shapes, mesh, v, clipart.size, d / "frames"))
+        path = timed("animated_svg", lambda: write_animated_svg(clipart.shapes, mesh, v, clipart.size, 24,
+                                                                  d / "animation.svg"))
+        out["animated_svg_bytes"] = path.stat().st_size
+        hq = timed("resvg_4x", lambda: rasterize_svg_frames(svgs, scale=4))
+        out["resvg_4x_shape"] = list(hq.shape)
+        timed("mp4_4x", lambda: write_mp4(hq, d / "animation_hq.mp4", 24))
+    return out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--clipart", type=Path, default=default_clipart())
+    parser.add_argument("--frames", type=int, default=24)
+    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--threads", type=int, default=0, help="torch CPU threads (0: torch's default)")
+    parser.add_argument("--device", default="cpu")
+    parser.add_argument("--skip-export", action="store_true")
+    args = parser.parse_args()
+    if args.threads > 0:
+        torch.set_num_threads(args.threads)
+    clipart = load(args.clipart, size=256, supersample=4)
+    result = {
+        "machine": {
+            "platform": platform.platform(), "cpu_count": os.cpu_count(), "torch_threads": torch.get_num_threads(),
+            "torch": torch.__version__, "numpy": np.__version__, "device": args.device,
+            "cuda": torch.cuda.get_device_name(0) if torch.cuda.is_available() else None,
+            "load_average": os.getloadavg()[0] if hasattr(os, "getloadavg") else None,
+        },
+        "config": {"clipart": args.clipart.name, "frames": args.frames, "repeats": args.repeats},
+        "render": render_rows(clipart, args.frames, args.repeats, args.device),
+        "export": None if args.skip_export else export_times(clipart, args.frames, args.device),
+    }
+    print(json.dumps(result, indent=1))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,108 @@
+"""One SVG file that plays the animation in a browser (SMIL ``<animate>`` on ``d``).
+
+Each path keeps its paint attributes and gets a child
+``<animate attributeName="d" values="d_0;d_1;…" dur="N/fps s" repeatCount="indefinite">``.
+Every frame's ``d`` has the same command structure (the shape's commands with
+moved points), so browsers can also interpolate between frames.
+
+Timing: with ``calcMode="discrete"`` (default) the ``N`` values split the
+duration evenly, so frame ``k`` shows during ``[k / fps, (k + 1) / fps)``. With
+``"linear"`` the first frame is appended once more, giving ``N`` intervals of
+``1 / fps`` and a seamless loop.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from xml.sax.saxutils import quoteattr
+
+import numpy as np
+
+from flexiclip.clipart.clipart import SvgShape
+from flexiclip.clipart.svg_write import SVG_NS, path_data, shape_element
+from flexiclip.export.svg_frames import _check_binding, _check_vertices
+from flexiclip.io_utils import atomic_write_text
+from flexiclip.mesh.mesh import Mesh
+
+CALC_MODES = ("discrete", "linear")
+
+
+def animated_svg_string(
+    shapes: Sequence[SvgShape],
+    mesh: Mesh,
+    vertices: np.ndarray,
+    size: int,
+    fps: float,
+    calc_mode: str = "discrete",
+    precision: int = 3,
+) -> str:
+    """The animated SVG document; arguments as :func:`write_animated_svg`."""
+    if calc_mode not in CALC_MODES:
+        raise ValueError(f"calc_mode must be one of {CALC_MODES}, got {calc_mode!r}")
+    if not fps > 0:
+        raise ValueError(f"fps must be positive, got {fps}")
+    v = _check_vertices(vertices, mesh, frames=True)
+    offsets = _check_binding(shapes, mesh)
+    n = v.shape[0]
+    points = mesh.bound_points(v)  # (N, P, 2)
+    dur = f"{n / fps:.6g}s"
+    body: list[str] = []
+    for k, shape in enumerate(shapes):
+        pts = points[:, offsets[k] : offsets[k + 1]]
+        ds = [path_data(shape.commands, pts[i], precision) for i in range(n)]
+        if all(d == ds[0] for d in ds):
+            body.append(shape_element(shape, pts[0], precision=precision))
+            continue
+        values = ds + [ds[0]] if calc_mode == "linear" else ds
+        anim = (
+            f'<animate attributeName="d" values={quoteattr(";".join(values))} dur="{dur}" begin="0s" '
+            f'repeatCount="indefinite" calcMode="{calc_mode}"/>'
+        )
+        body.append(shape_element(shape, pts[0], inner=anim, precision=precision))
+    return (
+        f'<svg xmlns="{SVG_NS}" viewBox="0 0 {size} {size}" width="{size}" height="{size}">'
+        + "".join(body)
+        + "</svg>"
+    )
+
+
+def write_animated_svg(
+    shapes: Sequence[SvgShape],
+    mesh: Mesh,
+    vertices: np.ndarray,
+    size: int,
+    fps: float,
+    path: Path,
+    calc_mode: str = "discrete",
+    precision: int = 3,
+) -> Path:
+    """Write the looping animated SVG to ``path``.
+
+    Parameters
+    ----------
+    shapes : sequence of SvgShape
+        The clipart's shapes, in binding order.
+    mesh : Mesh
+        Rest mesh with its point binding.
+    vertices : np.ndarray
+        ``(N, V, 2)`` deformed vertices per frame.
+    size : int
+        Canvas side in pixels.
+    fps : float
+        Frames per second; one loop lasts ``N / fps`` seconds.
+    path : Path
+        Output file (its folder is created if missing).
+    calc_mode : str
+        ``"discrete"`` (frames exactly as rendered) or ``"linear"`` (browser
+        interpolates between frames).
+    precision : int
+        Decimal places of coordinates.
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
+    text = animated_svg_string(shapes, mesh, vertices, size, fps, calc_mode, precision)
+    return atomic_write_text(Path(path), text)

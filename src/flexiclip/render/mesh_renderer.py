@@ -1,0 +1,375 @@
+"""Differentiable rendering of a textured, layered triangle mesh.
+
+Each frame's deformed mesh is scan-converted at ``size * supersample`` sample
+pixels without gradients (:mod:`flexiclip.render.rasterize`). Every covered
+sample maps through its face's affine map (deformed → rest, differentiable in
+the vertices) to a rest position, where the face's layer texture is read
+bilinearly with ``grid_sample`` (:mod:`flexiclip.render.texture_atlas`). Samples of multiply
+covered pixels are composited front to back (:mod:`flexiclip.render.overlap`).
+Samples are averaged into output pixels (box anti-aliasing) and composited over
+the background.
+
+Gradients reach the vertices through the texture lookups: because the mesh is
+dilated beyond the drawing, the drawing's edges lie inside faces and move with
+the rest positions, so no visibility gradient is needed.
+"""
+
+from __future__ import annotations
+
+import numbers
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+import torch
+from torch import Tensor, nn
+
+from flexiclip.errors import FlexiClipError
+from flexiclip.render.overlap import order_overlapping, transmittance
+from flexiclip.render.rasterize import canonical_edge_corners, overlapping_samples, rasterize_triangles
+from flexiclip.render.texture_atlas import build_atlas, rest_to_grid, sample_atlas
+
+if TYPE_CHECKING:  # pragma: no cover
+    from flexiclip.clipart.clipart import Clipart
+    from flexiclip.mesh.mesh import Mesh
+
+#: Smallest |determinant| (canvas pixels²) of a deformed face's edge matrix; below it
+#: the face is treated as collapsed so its inverse map (and gradient) stays finite.
+MIN_DET = 1e-10
+
+
+@dataclass
+class RenderConfig:
+    """Renderer options.
+
+    Attributes
+    ----------
+    size : int
+        Output image side in pixels (default 256).
+    supersample : int
+        Samples per pixel along each axis, averaged for anti-aliasing (default 2).
+    background : tuple of float
+        RGB in [0, 1] the drawing is composited over (default white).
+    prefilter : bool
+        Box-filter textures down to the sample resolution when they are an
+        integer multiple of it (default True): the same result at rest, less
+        aliasing under shrinking and faster lookups.
+    chunk_frames : int
+        Frames rendered per pass to bound memory; 0 renders all at once (default).
+        Memory grows with the covered area, ``frames * (size * supersample)²``:
+        about 250-350 MB for 24 frames of the sample cliparts at 256 px,
+        supersample 2, forward and backward.
+    """
+
+    size: int = 256
+    supersample: int = 2
+    background: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    prefilter: bool = True
+    chunk_frames: int = 0
+
+    def validate(self) -> None:
+        """Raise :class:`FlexiClipError` (one line) for an option out of its range."""
+
+        def integer(x: object) -> bool:
+            return isinstance(x, numbers.Integral) and not isinstance(x, bool)
+
+        if not (integer(self.size) and 8 <= int(self.size) <= 4096):
+            raise FlexiClipError(f"render size must be an integer from 8 to 4096 pixels, got {self.size!r}")
+        if not (integer(self.supersample) and 1 <= int(self.supersample) <= 8):
+            raise FlexiClipError(f"render supersample must be an integer from 1 to 8, got {self.supersample!r}")
+        bg = tuple(self.background)
+        if len(bg) != 3 or not all(isinstance(c, numbers.Real) and 0.0 <= float(c) <= 1.0 for c in bg):
+            raise FlexiClipError(f"render background must be three numbers in [0, 1] (RGB), got {self.background!r}")
+        if not (integer(self.chunk_frames) and int(self.chunk_frames) >= 0):
+            raise FlexiClipError(
+                f"render chunk_frames must be an integer >= 0 (0 = all frames), got {self.chunk_frames!r}"
+            )
+
+
+@dataclass
+class RenderOutput:
+    """Rendered frames.
+
+    Attributes
+    ----------
+    rgb : Tensor
+        ``(N, 3, H, W)`` in [0, 1], composited over the background.
+    alpha : Tensor
+        ``(N, 1, H, W)`` coverage in [0, 1].
+    """
+
+    rgb: Tensor
+    alpha: Tensor
+
+
+class MeshRenderer(nn.Module):
+    """Renders deformed copies of a textured rest mesh, differentiably in the vertices.
+
+    Parameters
+    ----------
+    faces : Tensor
+        ``(F, 3)`` int64 vertex indices.
+    rest_vertices : Tensor
+        ``(V, 2)`` rest positions in canvas pixels.
+    face_layer : Tensor
+        ``(F,)`` int64 layer of each face; higher layers are drawn on top.
+    textures : Tensor
+        ``(L, 4, Ht, Wt)`` premultiplied RGBA in [0, 1], one per layer, covering
+        the canvas.
+    config : RenderConfig, optional
+        Output size, supersampling, background.
+    canvas_size : int, optional
+        Canvas side in the vertices' units (default ``config.size``); the
+        output is scaled by ``config.size / canvas_size``.
+    """
+
+    def __init__(
+        self,
+        faces: Tensor,
+        rest_vertices: Tensor,
+        face_layer: Tensor,
+        textures: Tensor,
+        config: RenderConfig | None = None,
+        canvas_size: int | None = None,
+    ) -> None:
+        super().__init__()
+        self.config = config or RenderConfig()
+        cfg = self.config
+        cfg.validate()
+        faces = torch.as_tensor(faces, dtype=torch.int64)
+        rest = torch.as_tensor(rest_vertices, dtype=torch.float32)
+        face_layer = torch.as_tensor(face_layer, dtype=torch.int64)
+        textures = torch.as_tensor(textures, dtype=torch.float32)
+        if faces.ndim != 2 or faces.shape[1] != 3 or rest.ndim != 2 or rest.shape[1] != 2:
+            raise ValueError(
+                f"faces must be (F, 3) and rest_vertices (V, 2), got {tuple(faces.shape)}, {tuple(rest.shape)}"
+            )
+        if textures.ndim != 4 or textures.shape[1] != 4:
+            raise ValueError(f"textures must be (L, 4, H, W), got {tuple(textures.shape)}")
+        if face_layer.shape != faces.shape[:1] or (faces.numel() and int(face_layer.max()) >= textures.shape[0]):
+            raise ValueError("face_layer must be (F,) with values below the number of textures")
+        self.canvas_size = int(canvas_size or cfg.size)
+        self.size, self.supersample = int(cfg.size), int(cfg.supersample)
+        self.num_vertices = int(rest.shape[0])
+        self.samples_per_unit = self.size * self.supersample / self.canvas_size
+        textures = self._prefilter(textures)
+        self.num_layers, _, self.layer_height, self.layer_width = (int(d) for d in textures.shape)
+        self.register_buffer("atlas", build_atlas(textures), persistent=False)
+
+        keep = self._visible_faces(faces, rest, face_layer, textures[:, 3], self.canvas_size)
+        keep = torch.nonzero(keep).squeeze(1)
+        faces, face_layer = faces.index_select(0, keep), face_layer.index_select(0, keep)
+        a, b, c = (rest[faces[:, k]] for k in range(3))
+        edge_p, edge_q = canonical_edge_corners(faces)
+        self.register_buffer("faces", faces, persistent=False)
+        self.register_buffer("face_layer", face_layer, persistent=False)
+        self.register_buffer("rest_origin", a, persistent=False)  # (Fa, 2)
+        self.register_buffer("rest_edges", torch.stack([b - a, c - a], dim=-1), persistent=False)  # (Fa, 2, 2)
+        self.register_buffer("edge_p", edge_p, persistent=False)
+        self.register_buffer("edge_q", edge_q, persistent=False)
+        bg = torch.tensor([float(c) for c in cfg.background], dtype=torch.float32)
+        self.register_buffer("background", bg, persistent=False)
+
+    # ------------------------------------------------------------------ setup
+    def _prefilter(self, textures: Tensor) -> Tensor:
+        """Box-filter ``(L, 4, Ht, Wt)`` textures to the sample resolution if an integer multiple."""
+        n = round(self.canvas_size * self.samples_per_unit)
+        h, w = textures.shape[-2:]
+        if self.config.prefilter and h == w and h % n == 0 and h // n > 1:
+            return nn.functional.avg_pool2d(textures, h // n)
+        return textures
+
+    @staticmethod
+    def _visible_faces(faces: Tensor, rest: Tensor, face_layer: Tensor, alpha: Tensor, canvas_size: int) -> Tensor:
+        """``(F,)`` bool: faces whose rest triangle can read a non-zero texture alpha.
+
+        A sample maps inside its rest triangle and a bilinear read reaches the
+        texels around it, so a face whose rest bounding box (grown to those
+        texels) is fully transparent in its layer contributes nothing under any
+        deformation and is dropped. ``alpha`` is ``(L, Ht, Wt)``.
+        """
+        if faces.numel() == 0:
+            return torch.zeros(0, dtype=torch.bool)
+        L, Ht, Wt = alpha.shape
+        sat = nn.functional.pad((alpha > 0).to(torch.int64).cumsum(1).cumsum(2), (1, 0, 1, 0))
+        corners = rest[faces]  # (F, 3, 2)
+        X = corners[..., 0] * (Wt / canvas_size) - 0.5
+        Y = corners[..., 1] * (Ht / canvas_size) - 0.5
+        x0 = torch.floor(X.amin(1)).clamp(0, Wt - 1).to(torch.int64)
+        x1 = (torch.floor(X.amax(1)) + 1).clamp(0, Wt - 1).to(torch.int64) + 1
+        y0 = torch.floor(Y.amin(1)).clamp(0, Ht - 1).to(torch.int64)
+        y1 = (torch.floor(Y.amax(1)) + 1).clamp(0, Ht - 1).to(torch.int64) + 1
+        flat = sat.flatten()
+        stride = Wt + 1
+        off = face_layer * ((Ht + 1) * stride)
+
+        def at(yy: Tensor, xx: Tensor) -> Tensor:
+            return flat[off + yy * stride + xx]
+
+        return (at(y1, x1) - at(y0, x1) - at(y1, x0) + at(y0, x0)) > 0
+
+    @classmethod
+    def from_clipart(cls, clipart: "Clipart", mesh: "Mesh", config: RenderConfig | None = None) -> "MeshRenderer":
+        """Renderer for ``clipart``'s layer textures on ``mesh`` (rest = ``mesh.vertices``)."""
+        textures = torch.from_numpy(np.ascontiguousarray(clipart.textures, dtype=np.float32)).permute(0, 3, 1, 2)
+        return cls(
+            torch.from_numpy(np.asarray(mesh.faces, dtype=np.int64)),
+            torch.from_numpy(np.asarray(mesh.vertices, dtype=np.float32)),
+            torch.from_numpy(np.asarray(mesh.face_layer, dtype=np.int64)),
+            textures,
+            config,
+            canvas_size=clipart.size,
+        )
+
+    @property
+    def num_active_faces(self) -> int:
+        """Faces kept after dropping those that can only read transparent texels."""
+        return int(self.faces.shape[0])
+
+    # ---------------------------------------------------------------- forward
+    def forward(self, vertices: Tensor) -> RenderOutput:
+        """Render frames.
+
+        Parameters
+        ----------
+        vertices : Tensor
+            ``(N, V, 2)`` (or ``(V, 2)`` for one frame) deformed vertex positions
+            in canvas pixels, on the renderer's device; float32 or float64.
+
+        Returns
+        -------
+        RenderOutput
+            ``rgb`` ``(N, 3, H, W)`` and ``alpha`` ``(N, 1, H, W)``, in the dtype of
+            ``vertices``, differentiable in ``vertices``.
+        """
+        if vertices.ndim == 2:
+            vertices = vertices[None]
+        if vertices.ndim != 3 or vertices.shape[1:] != (self.num_vertices, 2):
+            raise ValueError(f"vertices must be (N, {self.num_vertices}, 2), got {tuple(vertices.shape)}")
+        chunk = self.config.chunk_frames or vertices.shape[0]
+        parts = [self._render(vertices[i : i + chunk]) for i in range(0, vertices.shape[0], chunk)]
+        prem = parts[0] if len(parts) == 1 else torch.cat(parts, dim=0)
+        alpha = prem[:, 3:].clamp(0.0, 1.0)
+        bg = self.background.to(prem.dtype).view(1, 3, 1, 1)
+        rgb = (prem[:, :3] + (1.0 - alpha) * bg).clamp(0.0, 1.0)
+        return RenderOutput(rgb=rgb, alpha=alpha)
+
+    def _affine(self, corners: Tensor) -> Tensor:
+        """``(6, T)`` maps deformed → rest for ``(n, Fa, 3, 2)`` deformed corners."""
+        a, b, c = corners[:, :, 0], corners[:, :, 1], corners[:, :, 2]
+        e1, e2 = b - a, c - a
+        det = e1[..., 0] * e2[..., 1] - e2[..., 0] * e1[..., 1]
+        # Collapsed faces cover (almost) no samples; keep their inverse finite.
+        det = torch.where(det.abs() < MIN_DET, torch.full_like(det, MIN_DET), det)
+        inv = torch.stack(
+            [torch.stack([e2[..., 1], -e2[..., 0]], -1), torch.stack([-e1[..., 1], e1[..., 0]], -1)], -2
+        ) / det[..., None, None]  # rows of D^-1, D = [e1 e2]
+        M = self.rest_edges.to(corners.dtype) @ inv  # (n, Fa, 2, 2)
+        t = self.rest_origin.to(corners.dtype) - (M @ a[..., None])[..., 0]
+        return torch.stack([M[..., 0, 0], M[..., 0, 1], t[..., 0], M[..., 1, 0], M[..., 1, 1], t[..., 1]]).flatten(1)
+
+    def _render(self, vertices: Tensor) -> Tensor:
+        """``(n, 4, H, W)`` premultiplied RGBA of ``(n, V, 2)`` vertices."""
+        n, dtype = vertices.shape[0], vertices.dtype
+        H = W = self.size  # size and supersample are fixed at construction (the textures depend on them)
+        ss = self.supersample
+        Hs = Ws = H * ss
+        cells = n * H * W
+        Fa = self.num_active_faces
+        if Fa == 0:
+            return vertices.new_zeros(n, 4, H, W) + 0.0 * vertices.sum()
+        atlas = self.atlas if self.atlas.dtype == dtype else self.atlas.to(dtype)
+        k = self.samples_per_unit
+
+        corners = vertices.index_select(1, self.faces.flatten()).view(n, Fa, 3, 2)
+        finite = torch.isfinite(corners).flatten(2).all(dim=2)
+        if not bool(finite.all()):  # a face with a NaN/inf corner covers nothing and passes no gradient
+            corners = torch.where(finite[..., None, None], corners, torch.zeros_like(corners))
+        rest_affine = self._affine(corners)  # (6, n Fa), canvas -> rest canvas
+        grid_affine = rest_to_grid(
+            rest_affine, self.face_layer.repeat(n), self.layer_height, atlas.shape[2], self.canvas_size
+        )
+        cov = rasterize_triangles(
+            (corners.detach() * k).flatten(0, 1), self.edge_p.repeat(n, 1), self.edge_q.repeat(n, 1), Hs, Ws
+        )
+        # Per-span linear maps along the row: g = intercept + slope * column.
+        st = cov.span_tri
+        frame = torch.div(st, Fa, rounding_mode="floor")
+        yc = (cov.span_row.to(dtype) + 0.5) / k
+        ga = grid_affine.index_select(1, st)  # (6, R)
+        slope_x, slope_y = ga[0] / k, ga[3] / k
+        icpt_x = ga[0] * (0.5 / k) + ga[1] * yc + ga[2]
+        icpt_y = ga[3] * (0.5 / k) + ga[4] * yc + ga[5]
+        line = frame * Hs + cov.span_row
+        span_target = (frame * H + torch.div(cov.span_row, ss, rounding_mode="floor")) * W
+
+        span, col = cov.sample_span, cov.col
+        colf = col.to(dtype)
+        target = span_target.index_select(0, span) + torch.div(col, ss, rounding_mode="floor")
+        multi = overlapping_samples(cov, line)
+        if multi.numel():
+            m_span, m_col, m_target = (t.index_select(0, multi) for t in (span, col, target))
+            target.index_fill_(0, multi, cells)  # composited separately below; this extra cell is dropped
+        gx = torch.addcmul(icpt_x.index_select(0, span), slope_x.index_select(0, span), colf)
+        gy = torch.addcmul(icpt_y.index_select(0, span), slope_y.index_select(0, span), colf)
+        vals = sample_atlas(atlas, gx, gy)  # (4, S)
+        weight = 1.0 / (ss * ss)
+        out = torch.stack([vals.new_zeros(cells + 1).index_add(0, target, vals[c], alpha=weight) for c in range(4)])
+        out = out[:, :cells]
+        if multi.numel():
+            out = out + self._composite_overlaps(
+                cov.span_tri.index_select(0, m_span), cov.span_row.index_select(0, m_span), m_col, m_target,
+                line.index_select(0, m_span) * Ws + m_col,
+                rest_affine, grid_affine, atlas, cells,
+            )
+        return out.view(4, n, H, W).transpose(0, 1)
+
+    def _composite_overlaps(
+        self,
+        tri: Tensor,
+        row: Tensor,
+        col: Tensor,
+        target: Tensor,
+        pixel: Tensor,
+        rest_affine: Tensor,
+        grid_affine: Tensor,
+        atlas: Tensor,
+        cells: int,
+    ) -> Tensor:
+        """Front-to-back composite of the samples of multiply covered pixels.
+
+        Parameters
+        ----------
+        tri, row, col : Tensor
+            ``(K,)`` int64 triangle (frame-major face index), sample row and column.
+        target : Tensor
+            ``(K,)`` int64 output cell of each sample.
+        pixel : Tensor
+            ``(K,)`` int64 id of each sample's sample pixel (equal = same pixel).
+        rest_affine, grid_affine : Tensor
+            ``(6, T)`` canvas → rest and canvas → atlas-grid maps.
+        atlas : Tensor
+            ``(1, 4, Ha, Wt)`` texture atlas.
+        cells : int
+            Number of output cells ``n * H * W``.
+
+        Returns
+        -------
+        Tensor
+            ``(4, cells)`` premultiplied RGBA to add to the output.
+        """
+        Fa = self.num_active_faces
+        k = self.samples_per_unit
+        face = tri - torch.div(tri, Fa, rounding_mode="floor") * Fa
+        x = (col.to(atlas.dtype) + 0.5) / k
+        y = (row.to(atlas.dtype) + 0.5) / k
+        with torch.no_grad():
+            a = rest_affine.detach().index_select(1, tri)
+            u, v = a[0] * x + a[1] * y + a[2], a[3] * x + a[4] * y + a[5]
+            keep, depth = order_overlapping(pixel, self.face_layer.index_select(0, face), face, u, v)
+        tri, x, y, target = (t.index_select(0, keep) for t in (tri, x, y, target))
+        g = grid_affine.index_select(1, tri)
+        vals = sample_atlas(atlas, g[0] * x + g[1] * y + g[2], g[3] * x + g[4] * y + g[5])
+        ss = self.supersample
+        contrib = vals * (transmittance(vals[3], depth) / (ss * ss))
+        return torch.stack([contrib.new_zeros(cells).index_add(0, target, contrib[c]) for c in range(4)])
