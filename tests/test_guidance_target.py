@@ -21,10 +21,29 @@ def _videos(seed: int = 0, shape: tuple[int, ...] = (4, 3, 8, 8)) -> tuple[torch
     )
 
 
+def test_blur_pyramid_pulls_a_shape_towards_a_target_it_does_not_overlap() -> None:
+    """Plain pixel error gives no gradient on the position of a disjoint blob; the pyramid does."""
+    yy, xx = torch.meshgrid(torch.arange(64.0), torch.arange(64.0), indexing="ij")
+    shift = torch.zeros((), requires_grad=True)
+
+    def blob(cx: torch.Tensor) -> torch.Tensor:  # soft white-background disc, differentiable in cx
+        d = ((xx - cx) ** 2 + (yy - 32.0) ** 2 + 1e-6).sqrt()
+        return (1.0 - torch.sigmoid(8.0 - d)).expand(1, 3, 64, 64)
+
+    target = blob(torch.tensor(48.0)).detach()
+    plain = TargetGuidance(target, TargetConfig(blur_sigmas=(0.0,)))
+    (g_plain,) = torch.autograd.grad(plain(blob(16.0 + shift)).losses["sds"], shift)
+    pyramid = TargetGuidance(target, TargetConfig(blur_sigmas=(0.0, 12.0, 48.0)))
+    (g_pyr,) = torch.autograd.grad(pyramid(blob(16.0 + shift)).losses["sds"], shift)
+    assert abs(float(g_plain)) < 1e-6
+    assert float(g_pyr) < -1e-4  # descending moves the blob right, towards the target
+    torch.testing.assert_close(pyramid(target).losses["sds"], torch.zeros(()))
+
+
 def test_sds_gradient_is_the_negative_score() -> None:
     target, video = _videos()
     sigma = 0.2
-    guide = TargetGuidance(target, TargetConfig(sigma=sigma))
+    guide = TargetGuidance(target, TargetConfig(sigma=sigma, blur_sigmas=(0.0,)))
     assert isinstance(guide, Guidance)
     video.requires_grad_(True)
     out = guide(video)
@@ -33,7 +52,7 @@ def test_sds_gradient_is_the_negative_score() -> None:
     torch.testing.assert_close(grad, (video - target) / sigma**2 / video.numel())
     zero = NoiseDraw(torch.zeros((), dtype=torch.float64), torch.zeros_like(video), torch.ones(()))
     torch.testing.assert_close(grad, -guide.score(video, zero) / video.numel())
-    summed = TargetGuidance(target, TargetConfig(sigma=sigma, reduction="sum"))
+    summed = TargetGuidance(target, TargetConfig(sigma=sigma, reduction="sum", blur_sigmas=(0.0,)))
     (grad_sum,) = torch.autograd.grad(summed(video).losses["sds"], video)
     torch.testing.assert_close(grad_sum, (video - target) / sigma**2)
 

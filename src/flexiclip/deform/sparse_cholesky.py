@@ -15,6 +15,9 @@ float64: the systems built here (``LᵀL + λ KᵀK``) have squared condition nu
 
 from __future__ import annotations
 
+import atexit
+import weakref
+
 import logging
 from typing import Any, Callable
 
@@ -38,6 +41,17 @@ def _cholespy_available() -> bool:
     except ImportError:
         return False
     return True
+
+
+#: Factorisations alive now. cholespy's nanobind objects still alive at interpreter
+#: shutdown make nanobind print "leaked instance" warnings; freeing them at exit avoids it.
+_LIVE: "weakref.WeakSet[SparseCholesky]" = weakref.WeakSet()
+
+
+@atexit.register
+def _free_factors_at_exit() -> None:
+    for factor in list(_LIVE):
+        factor._solvers.clear()
 
 
 class SparseCholesky:
@@ -72,6 +86,7 @@ class SparseCholesky:
         self.size: int = int(csr.shape[0])
         self._csr = csr
         self._solvers: dict[str, Any] = {}
+        _LIVE.add(self)
         self._solver_for(torch.device("cpu"))  # factor now: fail early, time it here
 
     def _solver_for(self, device: torch.device) -> Any:

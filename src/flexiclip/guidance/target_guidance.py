@@ -43,12 +43,36 @@ class TargetConfig:
         Range of the noise std ``s`` of a draw (uniform), used by the flow score.
     reduction:
         ``"mean"`` (losses divided by the number of pixel values) or ``"sum"``.
+    blur_sigmas:
+        The SDS term is a Gaussian prior on a blur pyramid of the video: one
+        Gaussian blur per entry (std in pixels of a 256-px canvas, scaled with the
+        video size; 0 = the frames themselves), averaged. Blurred levels give a
+        gradient when a limb is far from where the target has it (plain pixel
+        error has none once the shapes no longer overlap), so large motions are
+        recovered; the finest level keeps the detail. The flow score stays on the
+        frames themselves.
     """
 
     sigma: float = 0.1
     noise_min: float = 0.02
     noise_max: float = 0.5
     reduction: Reduction = "mean"
+    blur_sigmas: tuple[float, ...] = (0.0, 3.0, 12.0)
+
+
+def gaussian_blur(video: Tensor, sigma: float) -> Tensor:
+    """Separable Gaussian blur of ``(N, C, H, W)`` with std ``sigma`` px (edge pixels replicated)."""
+    if sigma <= 0:
+        return video
+    radius = max(1, int(3.0 * sigma + 0.5))
+    x = torch.arange(-radius, radius + 1, dtype=video.dtype, device=video.device)
+    kernel = torch.exp(-0.5 * (x / sigma) ** 2)
+    kernel = kernel / kernel.sum()
+    n, c, h, w = video.shape
+    flat = video.reshape(n * c, 1, h, w)
+    flat = F.conv2d(F.pad(flat, (radius, radius, 0, 0), mode="replicate"), kernel.view(1, 1, 1, -1))
+    flat = F.conv2d(F.pad(flat, (0, 0, radius, radius), mode="replicate"), kernel.view(1, 1, -1, 1))
+    return flat.reshape(n, c, h, w)
 
 
 class TargetGuidance:
@@ -117,7 +141,10 @@ class TargetGuidance:
         norm = reduction_norm(video, self.config.reduction)
         sigma2 = self.config.sigma**2
         residual = video - target
-        sds = 0.5 * residual.square().sum() / sigma2 / norm
+        scale = video.shape[-1] / 256.0
+        sigmas = tuple(self.config.blur_sigmas) or (0.0,)
+        sds = sum(gaussian_blur(residual, s * scale).square().sum() for s in sigmas)
+        sds = 0.5 * sds / len(sigmas) / sigma2 / norm
         losses = {"sds": sds}
         logs = {"sds": float(sds.detach()), "target_mse": float(residual.detach().square().mean())}
         if reference is not None:

@@ -102,6 +102,11 @@ class RunConfig:
         Rig files (see ``flexiclip prepare``); ``auto_rig`` builds one instead.
     max_svg_mb, max_path_commands : float, int
         Limits on the input SVG (larger files are refused).
+    render : RenderConfig
+        Renderer used while optimising (supersample 1: the prior sees 256² frames,
+        and it is ~4x cheaper than supersample 2).
+    export_supersample : int
+        Supersampling of the exported frames (2 matches resvg to < 1.5/255).
     """
 
     clipart: str = ""
@@ -129,7 +134,8 @@ class RunConfig:
     mesh: MeshConfig = field(default_factory=MeshConfig)
     trajectory: TrajectoryConfig = field(default_factory=TrajectoryConfig)
     temporal: TemporalConfig = field(default_factory=TemporalConfig)
-    render: RenderConfig = field(default_factory=RenderConfig)
+    render: RenderConfig = field(default_factory=lambda: RenderConfig(supersample=1))
+    export_supersample: int = 2
     sds: SDSConfig = field(default_factory=SDSConfig)
     target_prior: TargetConfig = field(default_factory=TargetConfig)
     augment: AugmentConfig = field(default_factory=AugmentConfig)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import logging
 from dataclasses import dataclass
@@ -17,6 +18,7 @@ from flexiclip.export.raster_video import rasterize_svg_frames, write_gif, write
 from flexiclip.export.svg_frames import write_svg_frames
 from flexiclip.io_utils import atomic_write, atomic_write_text, inside
 from flexiclip.mesh.mesh_io import save_mesh_npz
+from flexiclip.render.mesh_renderer import MeshRenderer
 from flexiclip.rig.rig_json import save_rig_json
 from flexiclip.train.components import Components
 from flexiclip.train.config import RunConfig
@@ -58,7 +60,9 @@ def write_run_outputs(cfg: RunConfig, c: Components, out: Path, hq_scale: int = 
     """
     out = Path(out)
     motion = c.motion()
-    frames = to_uint8(c.renderer(motion.vertices).rgb)
+    export_cfg = dataclasses.replace(cfg.render, supersample=cfg.export_supersample)
+    renderer = MeshRenderer.from_clipart(c.clipart, c.mesh, export_cfg).to(c.device)
+    frames = to_uint8(renderer(motion.vertices).rgb)
     vertices = motion.vertices.detach().to("cpu", torch.float64).numpy()
     keypoints = motion.keypoints.detach().to("cpu", torch.float64).numpy()
     mesh, clipart = c.mesh, c.clipart

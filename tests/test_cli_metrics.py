@@ -1,0 +1,49 @@
+"""`flexiclip metrics` on a finished run."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+import torch
+
+from flexiclip.cli import main
+from flexiclip.commands.demo import example_path
+from flexiclip.train.animate import animate
+from flexiclip.train.config import RunConfig
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory):
+    torch.set_num_threads(1)
+    out = tmp_path_factory.mktemp("run")
+    cfg = RunConfig(clipart=str(example_path("pip.svg")), prompt="a boy waves", out=str(out), size=64, frames=8,
+                    device="cpu", guidance="keyframes", keyframes=str(example_path("pip_wave_keyframes.json")))
+    cfg.render.size = 64
+    cfg.mesh.max_area = 10.0
+    cfg.optim.steps = 2
+    animate(cfg, progress=False)
+    return out
+
+
+def test_metrics_prints_all_animation_metrics(run_dir, capsys):
+    assert main(["metrics", str(run_dir)]) == 0
+    table = capsys.readouterr().out
+    for key in ("MV", "TC", "GD", "DS", "AE"):
+        line = next(ln for ln in table.splitlines() if ln.startswith(key + " "))
+        assert "—" not in line, line
+    data = json.loads((run_dir / "metrics.json").read_text())
+    assert all(isinstance(data[k], float) for k in ("MV", "TC", "GD", "DS", "AE"))
+    assert data["CLIP"] is None and data["XCLIP"] is None and "CLIP" in data["skipped"]
+
+
+def test_metrics_with_tiny_bitmap_models_prints_clip_and_xclip(run_dir, capsys):
+    assert main(["metrics", str(run_dir), "--json", "--clip", "tiny", "--xclip", "tiny", "--device", "cpu"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert -1.0 <= data["CLIP"] <= 1.0 and -1.0 <= data["XCLIP"] <= 1.0
+
+
+def test_metrics_refuses_a_folder_that_is_not_a_run(tmp_path, capsys):
+    assert main(["metrics", str(tmp_path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "not a FlexiClip run folder" in err[0]
