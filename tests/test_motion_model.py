@@ -153,3 +153,45 @@ def test_mismatched_parts_raise(mesh: Mesh, solver: PoissonSolver) -> None:
         MotionModel(solver, good, None, rest[:-1], faces, N_FRAMES, SIZE)
     with pytest.raises(FlexiClipError):
         MotionModel(solver, good, None, rest, faces, 0, SIZE)
+
+
+def test_nearest_rotation_recovers_the_rotation_factor_and_has_gradients():
+    from flexiclip.mesh.nearest_rotation import nearest_rotation
+
+    gen = torch.Generator().manual_seed(0)
+    theta = torch.rand(50, generator=gen, dtype=torch.float64) * 6.0 - 3.0
+    rot = torch.stack([torch.stack([theta.cos(), -theta.sin()], -1), torch.stack([theta.sin(), theta.cos()], -1)], -2)
+    a = torch.randn(50, 2, 2, generator=gen, dtype=torch.float64)
+    spd = a @ a.transpose(1, 2) + 0.5 * torch.eye(2, dtype=torch.float64)  # symmetric positive definite
+    torch.testing.assert_close(nearest_rotation(rot @ spd), rot)
+    j = (rot @ spd)[:4].clone().requires_grad_(True)
+    assert torch.autograd.gradcheck(nearest_rotation, (j,))
+
+
+def test_rotation_aware_posing_keeps_a_rotated_mesh_rigid():
+    """Rotating every keypoint by 60°: J0 = I posing shears; iterations recover the rotation."""
+    import math
+
+    from flexiclip.deform.poisson_solver import PoissonSolver
+    from flexiclip.motion.motion_model import MotionModel
+    from flexiclip.motion.trajectory_mlp import BezierTrajectoryMLP, TrajectoryConfig
+
+    mesh = _mesh()
+    rest = torch.as_tensor(mesh.vertices, dtype=torch.float64)
+    faces = torch.as_tensor(mesh.faces)
+    kp = rest[torch.as_tensor(mesh.keypoint_ids)]
+    solver = PoissonSolver(mesh)
+    c, s = math.cos(math.pi / 3), math.sin(math.pi / 3)
+    rot = torch.tensor([[c, -s], [s, c]], dtype=torch.float64)
+    centre = rest.mean(0)
+    moved = (kp - centre) @ rot.T + centre
+    rigid = (rest - centre) @ rot.T + centre
+    errors = []
+    for iterations in (0, 3, 10):
+        traj = BezierTrajectoryMLP(kp.float(), 256, TrajectoryConfig()).double()
+        model = MotionModel(solver, traj, None, rest, faces, 2, 256, posing_iterations=iterations)
+        traj.keypoint_trajectories = lambda n: torch.stack([kp, moved])
+        out = model()
+        errors.append(float((out.vertices[1] - rigid).norm(dim=-1).max()))
+    # local/global iterations converge geometrically (measured ~0.7 per iteration here)
+    assert errors[0] > errors[1] > errors[2] and errors[2] < 0.05 * errors[0], errors

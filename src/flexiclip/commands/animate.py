@@ -30,6 +30,8 @@ def add_animate_arguments(p: argparse.ArgumentParser, add_rig_options: Callable[
     p.add_argument("--keyframes", type=Path, help="keyframes JSON (--guidance keyframes)")
     p.add_argument("--deformer", default="poisson", choices=["poisson", "arap"],
                    help="poisson = FlexiClip; arap = AniClipart-style baseline")
+    p.add_argument("--posing-iterations", type=int, default=5,
+                   help="rotation-aware posing iterations (0 = the paper's J0 = I posing; default 5)")
     p.add_argument("--no-temporal", action="store_true", help="ablation: no temporal Jacobians (J = J^P)")
     p.add_argument("--no-flow", action="store_true", help="ablation: no flow-matching loss")
     p.add_argument("--no-augment", action="store_true", help="no frame augmentation for the diffusion prior")
@@ -51,7 +53,8 @@ def config_from_args(args: argparse.Namespace):  # -> RunConfig
 
     cfg = RunConfig(clipart=str(args.clipart), prompt=args.prompt, out=str(args.out), size=args.size,
                     frames=args.frames, fps=args.fps, seed=args.seed, device=args.device,
-                    guidance=args.guidance, deformer=args.deformer, auto_rig=args.auto_rig)
+                    guidance=args.guidance, deformer=args.deformer, auto_rig=args.auto_rig,
+                    posing_iterations=args.posing_iterations)
     if args.model is not None:
         cfg.model = args.model
     for name in ("target", "keyframes", "keypoints", "skeleton", "layers", "rig"):

@@ -26,6 +26,7 @@ from torch import Tensor, nn
 from flexiclip.deform.poisson_solver import PoissonSolver
 from flexiclip.errors import FlexiClipError
 from flexiclip.mesh.jacobians import jacobians, rest_edge_inverse
+from flexiclip.mesh.nearest_rotation import nearest_rotation
 from flexiclip.motion.temporal_correction import TemporalCorrection, face_context
 from flexiclip.motion.trajectory_mlp import BezierTrajectoryMLP
 
@@ -81,6 +82,12 @@ class MotionModel(nn.Module):
         ``N``, frames per clip.
     size : int
         Canvas size in pixels (normalises the face context).
+    posing_iterations : int
+        Rotation-aware spatial posing. ``0`` is the paper: ``V^P = g(J0, K, p)``
+        with ``J0 = I``, which cannot rotate a limb (a raised arm keeps its rest
+        orientation and shears into a sliver). Each iteration re-solves with the
+        nearest rotations of the current Jacobians, ``V^P ← g(R(∇V^P), K, p)``
+        (the local/global step of ARAP, reusing the same prefactored solve).
 
     Raises
     ------
@@ -97,8 +104,12 @@ class MotionModel(nn.Module):
         faces: Tensor,
         num_frames: int,
         size: int,
+        posing_iterations: int = 0,
     ) -> None:
         super().__init__()
+        if posing_iterations < 0:
+            raise FlexiClipError(f"posing_iterations must be >= 0, got {posing_iterations}")
+        self.posing_iterations = int(posing_iterations)
         if num_frames < 1:
             raise FlexiClipError(f"num_frames must be at least 1, got {num_frames}")
         if rest_vertices.ndim != 2 or rest_vertices.shape != (solver.num_vertices, 2):
@@ -165,6 +176,9 @@ class MotionModel(nn.Module):
         rest_jac = rest_jac.expand(n, num_faces, 2, 2)
         vertices_spatial = self.solver.solve(rest_jac, keypoints)  # (N, V, 2)
         jac_spatial = jacobians(vertices_spatial, self.rest_inverse, self.faces)  # (N, F, 2, 2)
+        for _ in range(self.posing_iterations):
+            vertices_spatial = self.solver.solve(nearest_rotation(jac_spatial), keypoints)
+            jac_spatial = jacobians(vertices_spatial, self.rest_inverse, self.faces)
         if self.temporal is None or not self.temporal.config.enabled:
             return MotionOutput(
                 keypoints=keypoints,

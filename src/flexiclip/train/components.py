@@ -71,7 +71,8 @@ def build_motion(cfg: RunConfig, clipart: Clipart, mesh: Mesh, device: torch.dev
     temporal = TemporalCorrection(cfg.temporal) if cfg.temporal.enabled else None
     rest = torch.as_tensor(mesh.vertices, dtype=torch.float32)
     faces = torch.as_tensor(mesh.faces, dtype=torch.int64)
-    return MotionModel(solver, trajectory, temporal, rest, faces, cfg.frames, cfg.size).to(device)
+    return MotionModel(solver, trajectory, temporal, rest, faces, cfg.frames, cfg.size,
+                       posing_iterations=cfg.posing_iterations).to(device)
 
 
 def build_guidance(cfg: RunConfig, clipart: Clipart, mesh: Mesh, renderer: MeshRenderer,

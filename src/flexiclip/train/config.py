@@ -98,6 +98,10 @@ class RunConfig:
         ``poisson`` (FlexiClip) or ``arap`` (AniClipart-style baseline).
     constraint_weight : float or None
         Keypoint constraint weight of the Poisson solve (None: the solver's default).
+    posing_iterations : int
+        Rotation-aware spatial posing (see ``MotionModel``): 0 is the paper's
+        ``V^P = g(I, K, p)``, which shears a rotating limb into a sliver; each
+        iteration re-solves with the nearest rotations of ``∇V^P``.
     keypoints, skeleton, layers, rig : str or None
         Rig files (see ``flexiclip prepare``); ``auto_rig`` builds one instead.
     max_svg_mb, max_path_commands : float, int
@@ -123,6 +127,7 @@ class RunConfig:
     keyframes: str | None = None
     deformer: str = "poisson"
     constraint_weight: float | None = None
+    posing_iterations: int = 5
     keypoints: str | None = None
     skeleton: str | None = None
     layers: str | None = None
@@ -150,6 +155,8 @@ class RunConfig:
             raise InputError("--guidance keyframes needs --keyframes FILE.json")
         if self.deformer not in ("poisson", "arap"):
             raise InputError(f"--deformer must be poisson or arap, not {self.deformer!r}")
+        if self.posing_iterations < 0:
+            raise InputError(f"--posing-iterations must be >= 0, got {self.posing_iterations}")
         if self.frames < 2:
             raise InputError(f"--frames must be at least 2, got {self.frames}")
         if self.size < 16:
