@@ -31,9 +31,9 @@ def test_blur_pyramid_pulls_a_shape_towards_a_target_it_does_not_overlap() -> No
         return (1.0 - torch.sigmoid(8.0 - d)).expand(1, 3, 64, 64)
 
     target = blob(torch.tensor(48.0)).detach()
-    plain = TargetGuidance(target, TargetConfig(blur_sigmas=(0.0,)))
+    plain = TargetGuidance(target, TargetConfig(pyramid=(1,)))
     (g_plain,) = torch.autograd.grad(plain(blob(16.0 + shift)).losses["sds"], shift)
-    pyramid = TargetGuidance(target, TargetConfig(blur_sigmas=(0.0, 12.0, 48.0)))
+    pyramid = TargetGuidance(target, TargetConfig(pyramid=(1, 16, 64)))
     (g_pyr,) = torch.autograd.grad(pyramid(blob(16.0 + shift)).losses["sds"], shift)
     assert abs(float(g_plain)) < 1e-6
     assert float(g_pyr) < -1e-4  # descending moves the blob right, towards the target
@@ -43,7 +43,7 @@ def test_blur_pyramid_pulls_a_shape_towards_a_target_it_does_not_overlap() -> No
 def test_sds_gradient_is_the_negative_score() -> None:
     target, video = _videos()
     sigma = 0.2
-    guide = TargetGuidance(target, TargetConfig(sigma=sigma, blur_sigmas=(0.0,)))
+    guide = TargetGuidance(target, TargetConfig(sigma=sigma, pyramid=(1,)))
     assert isinstance(guide, Guidance)
     video.requires_grad_(True)
     out = guide(video)
@@ -52,7 +52,7 @@ def test_sds_gradient_is_the_negative_score() -> None:
     torch.testing.assert_close(grad, (video - target) / sigma**2 / video.numel())
     zero = NoiseDraw(torch.zeros((), dtype=torch.float64), torch.zeros_like(video), torch.ones(()))
     torch.testing.assert_close(grad, -guide.score(video, zero) / video.numel())
-    summed = TargetGuidance(target, TargetConfig(sigma=sigma, reduction="sum", blur_sigmas=(0.0,)))
+    summed = TargetGuidance(target, TargetConfig(sigma=sigma, reduction="sum", pyramid=(1,)))
     (grad_sum,) = torch.autograd.grad(summed(video).losses["sds"], video)
     torch.testing.assert_close(grad_sum, (video - target) / sigma**2)
 

@@ -43,36 +43,38 @@ class TargetConfig:
         Range of the noise std ``s`` of a draw (uniform), used by the flow score.
     reduction:
         ``"mean"`` (losses divided by the number of pixel values) or ``"sum"``.
-    blur_sigmas:
-        The SDS term is a Gaussian prior on a blur pyramid of the video: one
-        Gaussian blur per entry (std in pixels of a 256-px canvas, scaled with the
-        video size; 0 = the frames themselves), averaged. Blurred levels give a
-        gradient when a limb is far from where the target has it (plain pixel
-        error has none once the shapes no longer overlap), so large motions are
-        recovered; the finest level keeps the detail. The flow score stays on the
-        frames themselves.
+    pyramid:
+        The SDS term is a Gaussian prior on a pyramid of the video: one level per
+        entry, downsampled by that factor at a 256-px canvas (scaled with the
+        video size; 1 = the frames themselves) and smoothed, averaged over levels.
+        Coarse levels give a gradient when a limb is far from where the target
+        has it (plain pixel error has none once the shapes no longer overlap), so
+        large motions are recovered; the finest level keeps the detail. The flow
+        score stays on the frames themselves.
     """
 
     sigma: float = 0.1
     noise_min: float = 0.02
     noise_max: float = 0.5
     reduction: Reduction = "mean"
-    blur_sigmas: tuple[float, ...] = (0.0, 3.0, 12.0)
+    pyramid: tuple[int, ...] = (1, 4, 16)
 
 
-def gaussian_blur(video: Tensor, sigma: float) -> Tensor:
-    """Separable Gaussian blur of ``(N, C, H, W)`` with std ``sigma`` px (edge pixels replicated)."""
-    if sigma <= 0:
+def pyramid_level(video: Tensor, factor: int) -> Tensor:
+    """One level of the target prior's pyramid: ``(N, C, H, W)`` → ``(N, C, ⌈H/f⌉, ⌈W/f⌉)``.
+
+    Box-average by ``factor``, then smooth with the 3×3 binomial kernel (edges
+    replicated), times ``factor`` so that squared norms stay on the scale of the
+    full-resolution frames. ``factor = 1`` returns ``video`` itself. Linear in
+    ``video``: a squared norm of it is a Gaussian prior.
+    """
+    if factor <= 1:
         return video
-    radius = max(1, int(3.0 * sigma + 0.5))
-    x = torch.arange(-radius, radius + 1, dtype=video.dtype, device=video.device)
-    kernel = torch.exp(-0.5 * (x / sigma) ** 2)
-    kernel = kernel / kernel.sum()
-    n, c, h, w = video.shape
-    flat = video.reshape(n * c, 1, h, w)
-    flat = F.conv2d(F.pad(flat, (radius, radius, 0, 0), mode="replicate"), kernel.view(1, 1, 1, -1))
-    flat = F.conv2d(F.pad(flat, (0, 0, radius, radius), mode="replicate"), kernel.view(1, 1, -1, 1))
-    return flat.reshape(n, c, h, w)
+    coarse = F.avg_pool2d(video, factor, ceil_mode=True)
+    taps = torch.tensor([1.0, 2.0, 1.0], dtype=video.dtype, device=video.device)
+    kernel = (taps[:, None] * taps[None, :] / 16.0).expand(video.shape[1], 1, 3, 3)
+    smooth = F.conv2d(F.pad(coarse, (1, 1, 1, 1), mode="replicate"), kernel, groups=video.shape[1])
+    return smooth * factor
 
 
 class TargetGuidance:
@@ -142,9 +144,9 @@ class TargetGuidance:
         sigma2 = self.config.sigma**2
         residual = video - target
         scale = video.shape[-1] / 256.0
-        sigmas = tuple(self.config.blur_sigmas) or (0.0,)
-        sds = sum(gaussian_blur(residual, s * scale).square().sum() for s in sigmas)
-        sds = 0.5 * sds / len(sigmas) / sigma2 / norm
+        levels = tuple(self.config.pyramid) or (1,)
+        sds = sum(pyramid_level(residual, max(1, round(f * scale))).square().sum() for f in levels)
+        sds = 0.5 * sds / len(levels) / sigma2 / norm
         losses = {"sds": sds}
         logs = {"sds": float(sds.detach()), "target_mse": float(residual.detach().square().mean())}
         if reference is not None:
