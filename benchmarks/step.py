@@ -53,7 +53,7 @@ def time_steps(cfg: RunConfig, steps: int) -> dict:
 
 def base_config(frames: int, size: int, device: str) -> RunConfig:
     cfg = RunConfig(clipart=str(example_path("pip.svg")), prompt="a boy waves hello", frames=frames, size=size,
-                    device=device, guidance="keyframes", keyframes=str(example_path("pip_wave_keyframes.json")))
+                    device=device, guidance="keyframes", keyframes=str(example_path("pip_cheer_keyframes.json")))
     cfg.render.size = size
     return cfg
 

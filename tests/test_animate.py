@@ -39,7 +39,7 @@ def small_config(tmp_path, clipart, size=64, frames=8, **kw) -> RunConfig:
 def rotated_target(cfg: RunConfig, folder, degrees: float = 10.0) -> np.ndarray:
     """Render the clipart rotated ±degrees about its base over the clip; write PNG frames."""
     cfg_t = RunConfig(**{**cfg.__dict__, "guidance": "keyframes", "keyframes": str(example_path(
-        "pip_wave_keyframes.json"))})
+        "pip_cheer_keyframes.json"))})
     comps = build_components(cfg_t)
     rest = torch.as_tensor(comps.mesh.vertices, dtype=torch.float32)
     base = torch.tensor([rest[:, 0].mean().item(), rest[:, 1].max().item()])
@@ -99,7 +99,7 @@ def test_tiny_sds_with_flow_gives_every_parameter_a_finite_gradient(tmp_path):
 
 def keyframes_config(tmp_path, name="run"):
     cfg = small_config(tmp_path, example_path("pip.svg"), guidance="keyframes",
-                       keyframes=str(example_path("pip_wave_keyframes.json")))
+                       keyframes=str(example_path("pip_cheer_keyframes.json")))
     cfg.out = str(tmp_path / name)
     cfg.optim.checkpoint_every = 3
     return cfg

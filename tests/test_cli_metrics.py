@@ -18,7 +18,7 @@ def run_dir(tmp_path_factory):
     torch.set_num_threads(1)
     out = tmp_path_factory.mktemp("run")
     cfg = RunConfig(clipart=str(example_path("pip.svg")), prompt="a boy waves", out=str(out), size=64, frames=8,
-                    device="cpu", guidance="keyframes", keyframes=str(example_path("pip_wave_keyframes.json")))
+                    device="cpu", guidance="keyframes", keyframes=str(example_path("pip_cheer_keyframes.json")))
     cfg.render.size = 64
     cfg.mesh.max_area = 10.0
     cfg.optim.steps = 2

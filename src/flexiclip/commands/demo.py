@@ -1,9 +1,11 @@
 """``flexiclip demo``: the offline demo on the bundled character Pip.
 
-Pip's wave is given as a few key poses (``pip_wave_keyframes.json``); the
-keyframes guidance turns them into an ARAP target video and FlexiClip's full
-chain (Bézier trajectories → Poisson posing → temporal Jacobians → renderer)
-is optimised to match it, with the flow-matching loss on. No model weights are
+Pip's cheer (both arms swing up and down while he bobs) is given as key poses
+(``pip_cheer_keyframes.json``); the keyframes guidance turns them into an ARAP
+target video and FlexiClip's full chain (Bézier trajectories → Poisson posing →
+temporal Jacobians → renderer) is optimised to match it, with the flow-matching
+loss on. The trajectories loop AniClipart-style (forward, then backward), so the
+clip returns exactly to the rest pose and plays as a seamless loop. No model weights are
 needed, and it finishes in a few minutes on a laptop CPU.
 """
 
@@ -15,7 +17,7 @@ import time
 from importlib.resources import files
 from pathlib import Path
 
-DEMO_PROMPT = "a cheerful boy waves hello"
+DEMO_PROMPT = "a cheerful boy swings his arms up and down"
 DEMO_STEPS = 150
 
 
@@ -29,9 +31,10 @@ def demo_config(out: Path, steps: int | None = None):  # -> RunConfig
     from flexiclip.train.config import RunConfig
 
     cfg = RunConfig(clipart=str(example_path("pip.svg")), prompt=DEMO_PROMPT, out=str(out),
-                    guidance="keyframes", keyframes=str(example_path("pip_wave_keyframes.json")),
+                    guidance="keyframes", keyframes=str(example_path("pip_cheer_keyframes.json")),
                     device="cpu", frames=24, fps=10)
     cfg.optim.steps = DEMO_STEPS if steps is None else steps
+    cfg.trajectory.looping = True
     return cfg
 
 
