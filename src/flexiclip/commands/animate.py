@@ -14,6 +14,20 @@ log = logging.getLogger(__name__)
 RUN_MARKERS = ("config.yaml", "checkpoint.pt", "trajectories.json")
 
 
+def add_threads_option(p: argparse.ArgumentParser) -> None:
+    """``--threads``: CPU threads for torch (0 = torch's default)."""
+    p.add_argument("--threads", type=int, default=0,
+                   help="CPU threads for torch (default: torch's choice; 1 is steadier on a busy machine)")
+
+
+def apply_threads(threads: int) -> None:
+    """Set torch's CPU thread count when ``threads > 0``."""
+    if threads > 0:
+        import torch
+
+        torch.set_num_threads(threads)
+
+
 def add_animate_arguments(p: argparse.ArgumentParser, add_rig_options: Callable[[argparse.ArgumentParser], None]) -> None:
     """Options of ``flexiclip animate`` (they map onto :class:`~flexiclip.train.config.RunConfig`)."""
     p.add_argument("clipart", type=Path, help="SVG, PNG, WebP or JPEG clipart")
@@ -44,6 +58,7 @@ def add_animate_arguments(p: argparse.ArgumentParser, add_rig_options: Callable[
     p.add_argument("--resume", action="store_true", help="continue the run in --out from checkpoint.pt")
     p.add_argument("--overwrite", action="store_true", help="replace an earlier run in --out")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    add_threads_option(p)
     add_rig_options(p)
 
 
@@ -84,6 +99,7 @@ def run_animate(args: argparse.Namespace) -> int:
     from flexiclip.train.animate import animate
     from flexiclip.train.config import load_config
 
+    apply_threads(args.threads)
     out = Path(args.out)
     earlier = [m for m in RUN_MARKERS if (out / m).exists()]
     if args.resume:

@@ -44,6 +44,9 @@ def run_demo(args: argparse.Namespace) -> int:
     from flexiclip.train.animate import animate
     from flexiclip.train.config import load_config
 
+    from flexiclip.commands.animate import apply_threads
+
+    apply_threads(args.threads)
     out = Path(args.out)
     if (out / "config.yaml").exists():
         earlier = load_config(out / "config.yaml")
