@@ -86,7 +86,7 @@ def test_flow_score_is_zero_for_identical_videos_and_exact_otherwise() -> None:
     assert torch.count_nonzero(grad) == 0
     other = guide(video, reference=reference, draw=draw)
     variance = config.sigma**2 + draw.timestep**2
-    expected = (video - reference).square().sum() / variance**2 / video.numel()
+    expected = draw.timestep**2 * (video - reference).square().sum() / variance**2 / video.numel()
     torch.testing.assert_close(other.losses["flow_score"], expected)
     assert other.logs["flow_score"] > 0
     # exact gradient, checked against finite differences

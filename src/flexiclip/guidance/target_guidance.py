@@ -8,9 +8,12 @@ The prior is ``p(X) ∝ exp(−‖X − X_ref‖² / 2σ²)`` over videos ``X`` 
 * noised with std ``s`` (``X_t' = X + s ε``) the smoothed density is Gaussian with
   variance ``σ² + s²`` and score ``−(X_t' − X_ref)/(σ² + s²)``. At the SAME draw
   ``(s, ε)`` for the video and the reference ``X_{J^P}`` the noise cancels in the
-  difference, and the flow score term is the exact function
-  ``L_flow_score = ‖score(X_J) − sg(score(X_{J^P}))‖² / norm
-  = ‖X_J − X_{J^P}‖² / (σ² + s²)² / norm`` (no Jacobian to omit here).
+  difference. The flow score term compares noise predictions, as the diffusion
+  prior's does (``ε̂ = −s·score``, the units of ``ε̂_J − ε̂_{J^P}`` in video SDS):
+  ``L_flow_score = ‖ε̂(X_J) − sg(ε̂(X_{J^P}))‖² / norm
+  = s² ‖X_J − X_{J^P}‖² / (σ² + s²)² / norm`` (no Jacobian to omit here). Its
+  weight ``s²/(σ²+s²)²`` is at most ``1/(4σ²)``, the scale of the SDS term; in raw
+  score units it would reach ``1/σ⁴`` at small ``s`` and swamp the SDS term.
 """
 
 from __future__ import annotations
@@ -155,7 +158,8 @@ class TargetGuidance:
             if draw is None:
                 draw = self.draw_noise(video, generator)
             draw = draw.to(video.device)
-            difference = self.score(video, draw) - self.score(reference.detach(), draw).detach()
+            std = draw.timestep.to(video)
+            difference = std * (self.score(video, draw) - self.score(reference.detach(), draw).detach())
             flow = difference.square().sum() / norm
             losses["flow_score"] = flow
             logs.update({"t": float(draw.timestep), "w": float(draw.weight), "flow_score": float(flow.detach())})
