@@ -55,7 +55,7 @@ def _time(fn: Callable[[], None], repeats: int) -> dict[str, float]:
     return {"median": round(statistics.median(times), 4), "min": round(min(times), 4)}
 
 
-def run_case(num_faces: int, num_frames: int, repeats: int) -> dict[str, object]:
+def run_case(num_faces: int, num_frames: int, repeats: int, posing_iterations: int = 5) -> dict[str, object]:
     """Time one mesh size; returns a JSON-ready dict."""
     torch.manual_seed(0)
     mesh = make_benchmark_mesh(num_faces, num_keypoints=10, size=SIZE)
@@ -65,8 +65,8 @@ def run_case(num_faces: int, num_frames: int, repeats: int) -> dict[str, object]
     keypoints = rest[torch.tensor(mesh.keypoint_ids)]
     temporal = TemporalCorrection(TemporalConfig())
     trajectory = BezierTrajectoryMLP(keypoints, SIZE, TrajectoryConfig(init_scale=1.0))
-    model = MotionModel(solver, trajectory, temporal, rest, faces, num_frames, SIZE)
-    ablation = MotionModel(solver, trajectory, None, rest, faces, num_frames, SIZE)
+    model = MotionModel(solver, trajectory, temporal, rest, faces, num_frames, SIZE, posing_iterations)
+    ablation = MotionModel(solver, trajectory, None, rest, faces, num_frames, SIZE, posing_iterations)
 
     ctx = face_context(rest, faces, SIZE)
     with torch.no_grad():
@@ -106,6 +106,7 @@ def main() -> None:
     parser.add_argument("--frames", type=int, default=24)
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--threads", type=int, default=None, help="torch CPU threads (default: torch's)")
+    parser.add_argument("--posing-iterations", type=int, default=5, help="rotation-aware posing (run default 5)")
     args = parser.parse_args()
     if args.threads is not None:
         torch.set_num_threads(args.threads)
@@ -115,7 +116,8 @@ def main() -> None:
         "dtype": "float32",
         "machine": machine_info(),
         "load_average_1min": round(os.getloadavg()[0], 2),
-        "cases": [run_case(f, args.frames, args.repeats) for f in args.faces],
+        "posing_iterations": args.posing_iterations,
+        "cases": [run_case(f, args.frames, args.repeats, args.posing_iterations) for f in args.faces],
     }
     print(json.dumps(result, indent=2))
 

@@ -5,7 +5,7 @@ on the bundled character at 24 frames, 256², for
   * ``target``: the analytic Gaussian target prior (no network: the chain's own cost),
   * ``tiny-sds``: the tiny random text-to-video stack (SDS + flow loss).
 
-Usage: ``python benchmarks/step.py [--frames 24] [--size 256] [--steps 5] [--model ID_OR_FOLDER]``
+Usage: ``python benchmarks/step.py [--frames 24] [--size 256] [--steps 5] [--threads N] [--model ID_OR_FOLDER]``
 (``--model`` adds a row for a real text-to-video model, e.g. on a GPU machine).
 """
 
@@ -64,8 +64,11 @@ def main() -> None:
     ap.add_argument("--size", type=int, default=256)
     ap.add_argument("--steps", type=int, default=5)
     ap.add_argument("--device", default="auto")
+    ap.add_argument("--threads", type=int, default=0, help="torch CPU threads (0: torch's default)")
     ap.add_argument("--model", default=None, help="also time this text-to-video model (hub id or folder)")
     args = ap.parse_args()
+    if args.threads > 0:
+        torch.set_num_threads(args.threads)
     result: dict = {"machine": {"cpus": os.cpu_count(), "torch_threads": torch.get_num_threads(),
                                 "torch": torch.__version__, "python": platform.python_version(),
                                 "cuda": torch.cuda.get_device_name(0) if torch.cuda.is_available() else None},
