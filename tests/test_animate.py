@@ -178,3 +178,9 @@ def test_cli_animate_bad_inputs_are_one_line_errors(tmp_path, capsys):
         assert code == 2 and len(lines) == 1 and needle in lines[0], (args, err)
         assert "Traceback" not in err
     assert (out / "config.yaml").read_text() == "clipart: earlier\n"
+
+
+def test_cpu_runs_leave_a_core_free():
+    from flexiclip.commands.animate import default_threads
+
+    assert [default_threads(n) for n in (None, 1, 2, 3, 8, 64)] == [1, 1, 1, 2, 4, 4]

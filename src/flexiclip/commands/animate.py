@@ -15,17 +15,28 @@ RUN_MARKERS = ("config.yaml", "checkpoint.pt", "trajectories.json")
 
 
 def add_threads_option(p: argparse.ArgumentParser) -> None:
-    """``--threads``: CPU threads for torch (0 = torch's default)."""
+    """``--threads``: CPU threads for torch (0 = automatic)."""
     p.add_argument("--threads", type=int, default=0,
-                   help="CPU threads for torch (default: torch's choice; 1 is steadier on a busy machine)")
+                   help="CPU threads for torch (default: cores − 1, at most 4, at least 1)")
+
+
+def default_threads(cpu_count: int | None) -> int:
+    """Threads for CPU runs: one core left free, at most 4.
+
+    torch's default (every core) stalls badly whenever anything else runs: on a
+    2-core machine with the other core busy a demo step went from 0.9 s (1 thread)
+    to 18 s (2 threads). The small per-frame ops here gain little beyond 4 threads.
+    """
+    return max(1, min(4, (cpu_count or 2) - 1))
 
 
 def apply_threads(threads: int) -> None:
-    """Set torch's CPU thread count when ``threads > 0``."""
-    if threads > 0:
-        import torch
+    """Set torch's CPU thread count (``0``: :func:`default_threads`)."""
+    import os
 
-        torch.set_num_threads(threads)
+    import torch
+
+    torch.set_num_threads(threads if threads > 0 else default_threads(os.cpu_count()))
 
 
 def add_animate_arguments(p: argparse.ArgumentParser, add_rig_options: Callable[[argparse.ArgumentParser], None]) -> None:
