@@ -41,9 +41,11 @@ class OptimConfig:
         control points optimised directly; an MLP producing them needs a far
         smaller rate (AniClipart uses 0.005 with warm-up), which is what converges.
     lr_temporal : float
-        Adam learning rate of the temporal-correction module. Kept small: at
-        1e-3 the Euler-integrated correction overshoots and the fit to a target
-        gets 3x worse (benchmarks/README.md); 1e-4 converges.
+        Adam learning rate of the temporal-correction module. Kept small: with
+        the earlier raw-score flow term, 1e-3 made a rotation fit 3x worse (err
+        5.8 vs 1.9 at 64 px); with the current flow term it changes little for
+        full FlexiClip and raises GD 2-3x without the flow loss
+        (benchmarks/README.md).
     warmup_steps : int
         Linear learning-rate warm-up from 0.
     flow_weight : float
