@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+import torch
 
 REPO = Path(__file__).resolve().parents[1]
 SHARED_CLIPARTS = REPO.parent / "shared" / "cliparts"
@@ -17,3 +18,13 @@ def shared_cliparts() -> Path:
     if not SHARED_CLIPARTS.is_dir():
         pytest.skip(f"shared cliparts not found at {SHARED_CLIPARTS}")
     return SHARED_CLIPARTS
+
+
+@pytest.fixture(scope="session", autouse=True)
+def one_torch_thread():
+    """Tests use tiny tensors: one torch thread is as fast, and immune to the 10-20x
+    stalls two threads show on a 2-core machine whose other core is busy."""
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)

@@ -19,13 +19,6 @@ from flexiclip.train.config import RunConfig
 from flexiclip.train.trainer import Trainer
 
 
-@pytest.fixture(autouse=True)
-def one_thread():
-    """Small tensors: one thread is faster and steadier on a shared 2-core machine."""
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
 
 
 def small_config(tmp_path, clipart, size=64, frames=8, **kw) -> RunConfig:

@@ -5,7 +5,6 @@ from __future__ import annotations
 import json
 
 import pytest
-import torch
 
 from flexiclip.cli import main
 from flexiclip.commands.demo import example_path
@@ -15,7 +14,6 @@ from flexiclip.train.config import RunConfig
 
 @pytest.fixture(scope="module")
 def run_dir(tmp_path_factory):
-    torch.set_num_threads(1)
     out = tmp_path_factory.mktemp("run")
     cfg = RunConfig(clipart=str(example_path("pip.svg")), prompt="a boy waves", out=str(out), size=64, frames=8,
                     device="cpu", guidance="keyframes", keyframes=str(example_path("pip_cheer_keyframes.json")))

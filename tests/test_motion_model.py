@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterator
 
 import numpy as np
 import pytest
@@ -20,14 +19,6 @@ N_FRAMES = 8
 SIZE = 256
 
 
-@pytest.fixture(autouse=True)
-def _one_thread() -> Iterator[None]:
-    """Tiny tensors: one torch thread is as fast and immune to CPU oversubscription
-    on the shared 2-core machine (two threads were ~10x slower under load)."""
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
 
 
 def _mesh(num_keypoints: int = 5, max_area: float = 300.0, seed: int = 0) -> Mesh:

@@ -56,7 +56,7 @@ def run_demo(args: argparse.Namespace) -> int:
     print(f"FlexiClip demo: animating the bundled character Pip ({cfg.frames} frames, "
           f"{cfg.optim.steps} steps, CPU) into {out}/", file=sys.stderr)
     t0 = time.perf_counter()
-    result = animate(cfg, progress=True)
+    animate(cfg, progress=True)
     print(f"done in {time.perf_counter() - t0:.0f} s: {out}/animation.gif, {out}/animation.mp4, "
           f"{out}/animation.svg (open in a browser), {out}/contact_sheet.png")
     return 0
