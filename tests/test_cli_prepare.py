@@ -13,18 +13,9 @@ from flexiclip.commands.prepare import prepare
 from flexiclip.mesh.mesh_io import load_mesh_npz
 from flexiclip.rig.rig_json import load_rig_json
 
-from conftest import CLIPART_NAMES
+from conftest import CLIPART_NAMES, triangle_angles
 
 
-def min_angle_deg(v: np.ndarray, f: np.ndarray) -> float:
-    t = v[f]
-    angles = []
-    for k in range(3):
-        a, b, c = t[:, k], t[:, (k + 1) % 3], t[:, (k + 2) % 3]
-        u, w = b - a, c - a
-        cos = (u * w).sum(1) / (np.linalg.norm(u, axis=1) * np.linalg.norm(w, axis=1))
-        angles.append(np.degrees(np.arccos(np.clip(cos, -1, 1))))
-    return float(np.min(angles))
 
 
 def check_mesh_acceptance(res, min_angle: float = 20.0) -> None:
@@ -32,7 +23,7 @@ def check_mesh_acceptance(res, min_angle: float = 20.0) -> None:
     np.testing.assert_array_equal(mesh.vertices[mesh.keypoint_ids], rig.keypoints)
     assert mesh.point_bary.min() >= -1e-6 and mesh.point_bary.max() <= 1 + 1e-6
     assert len(mesh.point_face) == sum(len(s.points) for s in res.clipart.shapes)
-    assert min_angle_deg(mesh.vertices, mesh.faces) >= min_angle - 1e-6
+    assert float(triangle_angles(mesh.vertices, mesh.faces).min()) >= min_angle - 1e-6
     t = mesh.vertices[mesh.faces]
     e1, e2 = t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]
     area = 0.5 * (e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])

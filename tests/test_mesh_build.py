@@ -11,6 +11,8 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from shapely.geometry import MultiPolygon, Point, box
 
+from conftest import triangle_angles
+
 from flexiclip.clipart.clipart import Clipart, SvgShape
 from flexiclip.errors import InputError, MeshError, RigError
 from flexiclip.mesh.barycentric_binding import barycentric_binding
@@ -99,14 +101,6 @@ def built() -> dict[str, tuple[Clipart, Mesh]]:
     return out
 
 
-def _angles(v: np.ndarray, f: np.ndarray) -> np.ndarray:
-    t = v[f]
-    out = []
-    for i in range(3):
-        u, w = t[:, (i + 1) % 3] - t[:, i], t[:, (i + 2) % 3] - t[:, i]
-        cos = (u * w).sum(1) / (np.linalg.norm(u, axis=1) * np.linalg.norm(w, axis=1))
-        out.append(np.degrees(np.arccos(np.clip(cos, -1, 1))))
-    return np.stack(out, 1)
 
 
 def _signed_areas(v: np.ndarray, f: np.ndarray) -> np.ndarray:
@@ -160,7 +154,7 @@ def test_binding_reproduces_svg_points(built, name: str) -> None:
 def test_min_angle_respected(name: str, min_angle: float) -> None:
     c = CASES[name]()
     m = build_mesh(c, MeshConfig(min_angle=min_angle))
-    assert _angles(m.vertices, m.faces).min() >= min_angle - 1e-6
+    assert triangle_angles(m.vertices, m.faces).min() >= min_angle - 1e-6
     assert np.array_equal(m.vertices[m.keypoint_ids], c.rig.keypoints)
 
 

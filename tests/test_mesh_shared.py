@@ -12,7 +12,7 @@ from flexiclip.clipart.load import load
 from flexiclip.mesh.build_mesh import build_mesh
 from flexiclip.mesh.mesh import Mesh
 
-from conftest import CLIPART_NAMES
+from conftest import CLIPART_NAMES, triangle_angles
 
 
 @pytest.fixture(scope="module")
@@ -24,14 +24,6 @@ def meshed(shared_cliparts: Path) -> dict[str, tuple[Clipart, Mesh]]:
     return out
 
 
-def _angles(v: np.ndarray, f: np.ndarray) -> np.ndarray:
-    t = v[f]
-    out = []
-    for i in range(3):
-        u, w = t[:, (i + 1) % 3] - t[:, i], t[:, (i + 2) % 3] - t[:, i]
-        cos = (u * w).sum(1) / (np.linalg.norm(u, axis=1) * np.linalg.norm(w, axis=1))
-        out.append(np.degrees(np.arccos(np.clip(cos, -1, 1))))
-    return np.stack(out, 1)
 
 
 @pytest.mark.parametrize("name", CLIPART_NAMES)
@@ -46,7 +38,7 @@ def test_shared_clipart_mesh(meshed, name: str) -> None:
     np.testing.assert_allclose(m.bound_points(m.vertices), points, atol=1e-9, rtol=0)
     assert m.point_bary.min() >= -1e-6 and m.point_bary.max() <= 1 + 1e-6
     # quality
-    assert _angles(m.vertices, m.faces).min() >= 20.0 - 1e-6
+    assert triangle_angles(m.vertices, m.faces).min() >= 20.0 - 1e-6
     a, b, c = (m.vertices[m.faces[:, i]] for i in range(3))
     area = 0.5 * ((b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0]))
     assert (area > 1e-8).all()
