@@ -1,4 +1,4 @@
-"""The ``flexiclip`` command line: ``prepare``, ``animate``, ``metrics``, ``demo``.
+"""The ``flexiclip`` command line: ``prepare``, ``animate``, ``metrics``, ``demo``, ``ui``.
 
 User mistakes end with one line on stderr (``flexiclip: error: ...``) and exit
 status 2, never a traceback.
@@ -60,6 +60,15 @@ def build_parser() -> argparse.ArgumentParser:
     from flexiclip.commands.animate import add_threads_option
 
     add_threads_option(p)
+
+    p = sub.add_parser("ui", help='serve the web app (needs pip install "flexiclip[ui]")')
+    p.add_argument("--host", default="127.0.0.1", help="address to bind (default 127.0.0.1: this machine only)")
+    p.add_argument("--port", type=int, default=7860, help="port (default 7860)")
+    p.add_argument("--workdir", type=Path, default=Path("flexiclip_ui"),
+                   help="folder for uploads and runs, one subfolder per browser session (default flexiclip_ui)")
+    p.add_argument("--model", default="", help="text-to-video model (hub id or folder) for text-prompt runs")
+    p.add_argument("--max-upload-mb", type=float, default=20.0, help="largest accepted upload (default 20)")
+    add_threads_option(p)
     return parser
 
 
@@ -90,6 +99,13 @@ def _run(args: argparse.Namespace) -> int:
         from flexiclip.commands.demo import run_demo
 
         return run_demo(args)
+    if args.command == "ui":
+        from flexiclip.commands.animate import apply_threads
+        from flexiclip.ui import serve
+
+        apply_threads(args.threads)
+        serve(args.host, args.port, args.workdir, model=args.model, max_upload_mb=args.max_upload_mb)
+        return 0
     raise AssertionError(args.command)  # argparse guarantees a known command
 
 

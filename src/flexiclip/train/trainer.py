@@ -15,6 +15,7 @@ import logging
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from collections.abc import Callable
 from typing import Any
 
 import torch
@@ -30,6 +31,9 @@ from flexiclip.train.components import Components
 from flexiclip.train.config import RunConfig
 
 log = logging.getLogger(__name__)
+
+#: ``callback(step, total_steps, record)`` of :meth:`Trainer.run`, called after every step.
+StepCallback = Callable[[int, int, dict[str, float]], None]
 
 
 @dataclass
@@ -159,8 +163,13 @@ class Trainer:
         return self.step
 
     # -- the loop -------------------------------------------------------------------------
-    def run(self, progress: bool = True) -> TrainResult:
-        """Optimise until ``cfg.optim.steps``; checkpoint every ``checkpoint_every`` steps."""
+    def run(self, progress: bool = True, callback: StepCallback | None = None) -> TrainResult:
+        """Optimise until ``cfg.optim.steps``; checkpoint every ``checkpoint_every`` steps.
+
+        ``callback(step, total_steps, record)`` runs after every step (``record`` is the
+        step's ``log.jsonl`` entry: losses, grad norm, seconds); an exception it raises
+        stops the run after that step's log line (e.g. a Cancel button).
+        """
         steps = self.cfg.optim.steps
         every = max(1, self.cfg.optim.checkpoint_every)
         t0 = time.perf_counter()
@@ -177,6 +186,8 @@ class Trainer:
                     bar.set_postfix(loss=f"{last['total']:.4g}")
                     if self.step % every == 0 or self.step == steps:
                         self.checkpoint()
+                    if callback is not None:
+                        callback(self.step, steps, last)
         finally:
             bar.close()
         if not self.ckpt_path.exists():

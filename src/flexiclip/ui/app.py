@@ -1,0 +1,212 @@
+"""The Gradio Blocks page of ``flexiclip ui``: clipart → motion → run → result.
+
+Layout (left to right): **1 Clipart** (upload or bundled example, rig preview where a
+click moves / adds / removes a keypoint), **2 Motion** (built-in motion, pose editor, or
+text prompt), **3 Run** (frames, size, steps, seed, Animate / Cancel, progress, GIF,
+animated SVG, MP4, contact sheet, downloads). The ``animate`` API endpoint takes
+``(clipart file, motion name or "", prompt, frames, size, steps, seed)`` and returns
+``(GIF file, run zip)``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gradio as gr
+
+from flexiclip.errors import FlexiClipError
+from flexiclip.ui.handlers import RIG_MODES, SOURCES, Actions, ClipartShown, bundled_examples, error_line, session_of
+from flexiclip.ui.motion_sources import builtin_motions, model_note
+from flexiclip.ui.runs import LIMITS, RunFiles
+from flexiclip.ui.workdir import Workdir
+
+TOUR = """# FlexiClip
+**1** Upload a clipart (SVG, PNG, WebP, JPEG) or pick an example, then *Load*: the mesh, numbered
+keypoints and skeleton appear. Click a keypoint, then its new place, to fix the rig.
+**2** Choose the motion: a built-in one, key poses (pick a time, click a keypoint, click where it goes), or a
+text prompt. **3** *Animate* (one run at a time on this server; the page shows your place in the queue)."""
+
+
+#: Small results (64 px) fill their box instead of sitting in a corner.
+CSS = """#result-gif img, #result-svg img { width: 100%; height: 100%; object-fit: contain; }
+#result-gif img { image-rendering: pixelated; }"""
+
+
+def _shown(s: ClipartShown) -> tuple[Any, Any, Any, Any]:
+    keep = gr.update()
+    return (s.status, s.rig_image if s.rig_image else keep, s.pose_image if s.pose_image else keep,
+            s.keys if s.keys is not None else keep)
+
+
+def _progress_reporter(progress: gr.Progress):
+    def report(text: str, fraction: float | None) -> None:
+        progress(fraction, desc=text)
+
+    return report
+
+
+def build_app(workdir: Workdir, actions: Actions) -> gr.Blocks:
+    """The page; ``actions`` does the work (see :mod:`flexiclip.ui.handlers`)."""
+    motions = builtin_motions()
+    examples = list(bundled_examples())
+    with gr.Blocks(title="FlexiClip") as demo:
+        gr.Markdown(TOUR)
+        status = gr.Markdown("Load a clipart to begin.", elem_id="status")
+        with gr.Row():
+            with gr.Column(scale=1):
+                gr.Markdown("### 1 Clipart")
+                upload = gr.File(label="Clipart (SVG, PNG, WebP, JPEG)", file_types=[".svg", ".png", ".webp", ".jpg",
+                                                                                    ".jpeg"], elem_id="clipart-upload")
+                rig_upload = gr.File(label="Rig (optional rig.json)", file_types=[".json"], elem_id="rig-upload")
+                example = gr.Dropdown(examples, value=examples[0] if examples else None, label="or a bundled example")
+                load_btn = gr.Button("Load", variant="primary", elem_id="load")
+                rig_mode = gr.Radio(list(RIG_MODES), value=RIG_MODES[0], label="Click on the rig to")
+                rig_img = gr.Image(label="Mesh, keypoints and skeleton", interactive=False, elem_id="rig-image")
+            with gr.Column(scale=1):
+                gr.Markdown("### 2 Motion")
+                source = gr.Radio(list(SOURCES), value=SOURCES[0] if motions else SOURCES[1], label="Motion from",
+                                  elem_id="source")
+                with gr.Column(visible=bool(motions)) as builtin_box:
+                    motion = gr.Dropdown(list(motions), value=next(iter(motions), None), label="Built-in motion",
+                                         info=" · ".join(f"{k}: {v}" for k, v in motions.items()) or None)
+                    cycles = gr.Slider(0.5, 4, value=1, step=0.5, label="Cycles")
+                    amplitude = gr.Slider(0.1, 2, value=1, step=0.1, label="Amplitude")
+                with gr.Column(visible=not motions) as poses_box:
+                    key_t = gr.Slider(0, 1, value=0.5, step=0.05, label="Key time (0 = start, 1 = end)",
+                                      elem_id="key-time")
+                    pose_img = gr.Image(label="Pose at this key time (click a keypoint, then its new place)",
+                                        interactive=False, elem_id="pose-image")
+                    keys = gr.Dataframe(headers=["t", "moved keypoints (dx, dy px)"], value=[], interactive=False,
+                                        label="Key poses", elem_id="key-table")
+                    with gr.Row():
+                        delete_btn = gr.Button("Delete key at this time")
+                        loop = gr.Checkbox(value=True, label="Loop (return to the first pose)")
+                    with gr.Row():
+                        save_btn = gr.Button("Save keyframes.json")
+                        keys_upload = gr.File(label="Load keyframes.json", file_types=[".json"])
+                    keys_file = gr.File(label="keyframes.json", interactive=False, visible=False)
+                with gr.Column(visible=False) as prompt_box:
+                    prompt = gr.Textbox(label="Text prompt", placeholder="a man dancing")
+                    model = gr.Textbox(value=actions.model, label="Text-to-video model (hub id or folder)")
+                    model_info = gr.Markdown(model_note(actions.model))
+            with gr.Column(scale=1):
+                gr.Markdown("### 3 Run")
+                with gr.Row():
+                    frames = gr.Number(24, label="Frames", precision=0, minimum=LIMITS["frames"][0],
+                                       maximum=LIMITS["frames"][1], elem_id="frames")
+                    size = gr.Number(256, label="Size (px)", precision=0, minimum=LIMITS["size"][0],
+                                     maximum=LIMITS["size"][1], elem_id="size")
+                with gr.Row():
+                    steps = gr.Number(300, label="Steps", precision=0, minimum=LIMITS["steps"][0],
+                                      maximum=LIMITS["steps"][1], elem_id="steps")
+                    seed = gr.Number(0, label="Seed", precision=0, elem_id="seed")
+                with gr.Row():
+                    run_btn = gr.Button("Animate", variant="primary", elem_id="animate")
+                    cancel_btn = gr.Button("Cancel", variant="stop", elem_id="cancel")
+                run_status = gr.Markdown("", elem_id="run-status")
+                gif = gr.Image(label="Animation (GIF)", interactive=False, height=300, elem_id="result-gif")
+                svg = gr.Image(label="Animated SVG (plays in the page)", interactive=False, height=300,
+                               elem_id="result-svg")
+                mp4 = gr.Video(label="MP4", interactive=False, height=300)
+                sheet = gr.Image(label="Contact sheet", interactive=False, height=160)
+                downloads = gr.File(label="Downloads (run zip, GIF, MP4, SVG, Lottie)", file_count="multiple",
+                                    interactive=False, elem_id="downloads")
+        # the API endpoint's own (hidden) inputs and outputs
+        with gr.Row(visible=False):
+            api_clipart = gr.File()
+            api_motion, api_prompt = gr.Textbox(), gr.Textbox()
+            api_frames, api_size, api_steps, api_seed = (gr.Number(precision=0) for _ in range(4))
+            api_gif, api_zip = gr.File(), gr.File()
+            api_btn = gr.Button()
+
+        # -- clipart and rig ---------------------------------------------------------------
+        shown = [status, rig_img, pose_img, keys]
+
+        def on_load(up, rig_up, ex, request: gr.Request):
+            return _shown(actions.load_clipart(session_of(workdir, request), up, rig_up, ex))
+
+        load_btn.click(on_load, [upload, rig_upload, example], shown, api_visibility="private")
+
+        def on_rig_click(mode, t, evt: gr.SelectData, request: gr.Request):
+            return _shown(actions.rig_click(session_of(workdir, request), mode, evt.index, t))
+
+        rig_img.select(on_rig_click, [rig_mode, key_t], shown, api_visibility="private")
+
+        # -- motion ---------------------------------------------------------------------------
+        def on_source(src):
+            return (gr.update(visible=src == SOURCES[0]), gr.update(visible=src == SOURCES[1]),
+                    gr.update(visible=src == SOURCES[2]))
+
+        source.change(on_source, source, [builtin_box, poses_box, prompt_box], api_visibility="private",
+                      queue=False)
+        pose_out = [status, pose_img, keys]
+
+        def pose_result(s: ClipartShown):
+            keep = gr.update()
+            return s.status, s.pose_image or keep, s.keys if s.keys is not None else keep
+
+        def on_pose_click(t, evt: gr.SelectData, request: gr.Request):
+            return pose_result(actions.pose_click(session_of(workdir, request), t, evt.index))
+
+        pose_img.select(on_pose_click, key_t, pose_out, api_visibility="private")
+
+        def on_time(t, request: gr.Request):
+            return pose_result(actions.pose_at(session_of(workdir, request), t))
+
+        key_t.release(on_time, key_t, pose_out, api_visibility="private")
+
+        def on_delete(t, request: gr.Request):
+            return pose_result(actions.delete_key(session_of(workdir, request), t))
+
+        delete_btn.click(on_delete, key_t, pose_out, api_visibility="private")
+        def on_loop(v, request: gr.Request):
+            actions.set_loop(session_of(workdir, request), v)
+
+        loop.change(on_loop, loop, None, api_visibility="private")
+
+        def on_save(request: gr.Request):
+            text, path = actions.save_keys(session_of(workdir, request))
+            return text, gr.update(value=path, visible=path is not None)
+
+        save_btn.click(on_save, None, [status, keys_file], api_visibility="private")
+
+        def on_keys_upload(up, t, request: gr.Request):
+            return pose_result(actions.load_keys(session_of(workdir, request), up, t))
+
+        keys_upload.upload(on_keys_upload, [keys_upload, key_t], pose_out, api_visibility="private")
+        model.submit(model_note, model, model_info, api_visibility="private")
+
+        # -- runs -------------------------------------------------------------------------------
+        run_out = [run_status, gif, svg, mp4, sheet, downloads]
+
+        def on_run(src, mot, cyc, amp, prm, mdl, n, sz, st, sd, request: gr.Request, progress=gr.Progress()):
+            sess = session_of(workdir, request)
+            try:
+                files: RunFiles = actions.animate(sess, src, mot, cyc, amp, prm, mdl, n, sz, st, sd,
+                                                  _progress_reporter(progress))
+            except (FlexiClipError, OSError) as exc:
+                return (error_line(exc),) + (gr.update(),) * 5
+            return (f"done: {files.folder.name} ({int(n)} frames)", str(files.gif),
+                    str(files.svg) if files.svg else None, str(files.mp4) if files.mp4 else None,
+                    str(files.contact_sheet) if files.contact_sheet else None, files.downloads())
+
+        run_event = run_btn.click(on_run, [source, motion, cycles, amplitude, prompt, model, frames, size, steps, seed],
+                                  run_out, concurrency_limit=1, concurrency_id="animate", api_visibility="private")
+
+        def on_cancel(request: gr.Request):
+            session_of(workdir, request).cancel.set()
+            return "cancelling: the run stops after its current step"
+
+        cancel_btn.click(on_cancel, None, run_status, cancels=[run_event], queue=False, api_visibility="private")
+
+        def animate_api(clipart, motion_name, text, n, sz, st, sd, request: gr.Request, progress=gr.Progress()):
+            try:
+                files = actions.animate_api(session_of(workdir, request), clipart, motion_name or "", text or "",
+                                            n, sz, st, sd, _progress_reporter(progress))
+            except (FlexiClipError, OSError) as exc:
+                raise gr.Error(error_line(exc), print_exception=False) from None
+            return str(files.gif), str(files.zip)
+
+        api_btn.click(animate_api, [api_clipart, api_motion, api_prompt, api_frames, api_size, api_steps, api_seed],
+                      [api_gif, api_zip], api_name="animate", concurrency_limit=1, concurrency_id="animate")
+    return demo

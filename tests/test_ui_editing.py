@@ -1,0 +1,190 @@
+"""The web app's editing logic, without a server: rig edits, pose editor, session folders, runs."""
+
+from __future__ import annotations
+
+import json
+import threading
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from flexiclip.errors import InputError, RigError
+from flexiclip.guidance.keyframes import interpolate_poses, load_keyframes
+from flexiclip.rig.rig import Layer, Rig
+from flexiclip.ui import rig_edits
+from flexiclip.ui.handlers import Actions, bundled_examples
+from flexiclip.ui.pose_editor import PoseEditor
+from flexiclip.ui.previews import PREVIEW_SCALE
+from flexiclip.ui.runs import RunCancelled, Runner, check_limits
+from flexiclip.ui.workdir import Workdir, safe_file_name
+
+REPO = Path(__file__).resolve().parents[1]
+PIP = REPO / "src" / "flexiclip" / "examples" / "pip.svg"
+HOSTILE = ('<?xml version="1.0"?><!DOCTYPE svg [<!ENTITY a "aaaaaaaa"><!ENTITY b "&a;&a;&a;&a;">]>'
+           '<svg xmlns="http://www.w3.org/2000/svg" width="10" height="10"><text>&b;</text></svg>')
+
+
+def chain_rig() -> Rig:
+    """0 - 1 - 2 - 3 along x, two layers sharing keypoint 1."""
+    kp = np.array([[10.0, 50.0], [30.0, 50.0], [50.0, 50.0], [70.0, 50.0]])
+    return Rig(kp, np.array([[0, 1], [1, 2], [2, 3]]), [Layer("a", [0], [0, 1]), Layer("b", [1], [1, 2, 3])])
+
+
+def connected(num: int, edges: np.ndarray) -> bool:
+    seen, todo = {0}, [0]
+    while todo:
+        i = todo.pop()
+        for a, b in edges:
+            for u, v in ((a, b), (b, a)):
+                if u == i and v not in seen:
+                    seen.add(int(v))
+                    todo.append(int(v))
+    return len(seen) == num
+
+
+def test_rig_edits_move_add_remove_keep_a_connected_skeleton() -> None:
+    rig = chain_rig()
+    assert rig_edits.nearest_keypoint(rig.keypoints, (31, 52)) == 1
+    assert rig_edits.nearest_keypoint(rig.keypoints, (30, 90)) is None  # beyond the pick radius
+    moved = rig_edits.move_keypoint(rig, 2, (55, 40))
+    assert moved.keypoints[2].tolist() == [55, 40] and rig.keypoints[2].tolist() == [50, 50]
+    added = rig_edits.add_keypoint(rig, (72, 70))
+    assert added.num_keypoints == 5 and [3, 4] in added.edges.tolist() and 4 in added.layers[1].keypoint_ids
+    removed = rig_edits.remove_keypoint(rig, 1)  # the middle joint, shared by both layers
+    assert removed.num_keypoints == 3 and connected(3, removed.edges)
+    assert removed.keypoints.tolist() == [[10, 50], [50, 50], [70, 50]]
+    assert removed.layers[0].keypoint_ids == [0] and removed.layers[1].keypoint_ids == [1, 2]
+    with pytest.raises(RigError):
+        rig_edits.remove_keypoint(Rig(np.array([[1.0, 1.0]]), np.zeros((0, 2), int)), 0)
+
+
+def test_pose_editor_clicks_make_the_keyframes_the_run_reads(tmp_path: Path) -> None:
+    rest = chain_rig().keypoints
+    ed = PoseEditor(rest=rest, size=100)
+    assert "no keypoint" in ed.click(0.5, (90, 90))
+    assert "picked" in ed.click(0.5, (71, 49))
+    assert "moved" in ed.click(0.5, (70, 20))
+    assert ed.rows() == [[0.5, "3: (+0, -30)"]]
+    path = ed.save(tmp_path / "k.json")
+    times, poses, loop = load_keyframes(path, rest, 100)
+    # a looping clip starts at rest, reaches the key pose at t = 0.5 and comes back
+    assert loop and times.tolist() == [0.0, 0.5]
+    frames = interpolate_poses(times, poses, 5, loop)
+    np.testing.assert_allclose(frames[0], rest)
+    np.testing.assert_allclose(frames[2][3], [70, 20])
+    np.testing.assert_allclose(frames[4], rest, atol=1e-9)
+    # the run's size rescales the offsets; reloading gives back the same keys
+    again = PoseEditor(rest=rest, size=100)
+    assert "2 key poses" in again.load(path)  # the rest key at t = 0 and the edited one
+    assert again.keys[0.5] == {3: (0.0, -30.0)}
+    assert "deleted" in again.delete_key(0.5) and 0.5 not in again.keys
+    ed.drop_keypoint(2)  # a rig removal shifts the indices of later keypoints
+    assert ed.keys[0.5] == {2: (0.0, -30.0)}
+
+
+def test_workdir_sessions_names_and_upload_limit(tmp_path: Path) -> None:
+    wd = Workdir(tmp_path / "wd", max_upload_bytes=1000)
+    a, b = wd.session("hash-a"), wd.session("../../etc")
+    assert a is wd.session("hash-a") and a.folder != b.folder
+    for s in (a, b):
+        assert s.folder.parent == wd.root / "sessions"
+    assert safe_file_name("../../x y.svg") == "x_y.svg" and safe_file_name("...") == "upload"
+    small, big = tmp_path / "s.svg", tmp_path / "big.svg"
+    small.write_bytes(b"<svg/>")
+    big.write_bytes(b" " * 1001)
+    assert a.import_upload(small, wd.max_upload_bytes).parent == a.folder / "inputs"
+    with pytest.raises(InputError, match="limited to"):
+        a.import_upload(big, wd.max_upload_bytes)
+    with pytest.raises(InputError, match="unsupported"):
+        a.import_upload(small, wd.max_upload_bytes, kinds=(".json",))
+    assert a.new_run_folder().name == "run_001" and a.new_run_folder().name == "run_002"
+
+
+def test_check_limits() -> None:
+    assert check_limits(6, 64, 3) == (6, 64, 3)
+    assert check_limits(6.0, 64, 3) == (6, 64, 3)
+    for bad in ((1, 64, 3), (6, 4096, 3), (6, 64, 10**6), (6.5, 64, 3)):
+        with pytest.raises(InputError):
+            check_limits(*bad)
+
+
+def test_actions_load_refuse_hostile_then_pose_and_run_then_cancel(tmp_path: Path) -> None:
+    wd = Workdir(tmp_path / "wd")
+    actions = Actions(wd, Runner())
+    sess = wd.session("s")
+    hostile = tmp_path / "evil.svg"
+    hostile.write_text(HOSTILE)
+    shown = actions.load_clipart(sess, str(hostile), None, None)
+    assert shown.status.startswith("flexiclip: error:") and "DOCTYPE" in shown.status and "\n" not in shown.status
+    assert sess.view is None
+    assert "pip" in bundled_examples()
+    shown = actions.load_clipart(sess, None, None, "pip")
+    assert "keypoints" in shown.status and Path(shown.rig_image).is_file() and Path(shown.pose_image).is_file()
+    kp = sess.view.rig.keypoints
+    actions.pose_click(sess, 0.5, [kp[8, 0] * PREVIEW_SCALE, kp[8, 1] * PREVIEW_SCALE])
+    shown = actions.pose_click(sess, 0.5, [kp[8, 0] * PREVIEW_SCALE, (kp[8, 1] - 40) * PREVIEW_SCALE])
+    assert shown.keys == [[0.5, "8: (+0, -40)"]]
+    lines: list[str] = []
+    files = actions.animate(sess, "Key poses", "", 1, 1, "", "", 4, 32, 2, 0, lambda t, f: lines.append(t))
+    assert files.gif.is_file() and files.zip.is_file() and any(x.startswith("step 2/2") for x in lines)
+    kf = json.loads((files.folder / "keyframes.json").read_text())
+    assert kf["keyframes"][-1]["offsets"] == {"8": [0.0, -40.0]}
+    assert all(p.resolve().is_relative_to(wd.root) for p in (files.folder, files.zip))
+
+    def cancel_at_step_1(text: str, fraction: float | None) -> None:
+        if text.startswith("step 1/"):
+            sess.cancel.set()
+
+    with pytest.raises(RunCancelled, match="step 1/5"):
+        actions.animate(sess, "Key poses", "", 1, 1, "", "", 4, 32, 5, 0, cancel_at_step_1)
+    log = (sess.folder / "runs" / "run_002" / "log.jsonl").read_text().splitlines()
+    assert len(log) == 1  # stopped after the step it was cancelled in
+    assert files.gif.is_file()  # the earlier run is untouched
+
+
+def test_runner_runs_one_job_at_a_time(tmp_path: Path) -> None:
+    wd = Workdir(tmp_path / "wd")
+    actions = Actions(wd, Runner())
+    spans: dict[str, list[float]] = {}
+    errors: list[BaseException] = []
+
+    def job(name: str) -> None:
+        import time
+
+        sess = wd.session(name)
+        try:
+            actions.load_clipart(sess, None, None, "pip")
+            sess.editor.keys[0.5] = {0: (5.0, 0.0)}
+
+            def report(text: str, fraction: float | None) -> None:
+                if text.startswith("preparing"):  # the first and last reports inside the run lock
+                    spans[name] = [time.monotonic()]
+                elif text.startswith("writing the zip"):
+                    spans[name].append(time.monotonic())
+
+            actions.animate(sess, "Key poses", "", 1, 1, "", "", 3, 32, 2, 0, report)
+        except BaseException as exc:  # noqa: BLE001 - reported below
+            errors.append(exc)
+
+    threads = [threading.Thread(target=job, args=(n,)) for n in ("a", "b")]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert not errors
+    (a0, a1), (b0, b1) = spans["a"], spans["b"]
+    assert a1 <= b0 or b1 <= a0  # the two runs never overlapped
+
+
+def test_ui_command_without_gradio_says_how_to_install(monkeypatch: pytest.MonkeyPatch, tmp_path: Path,
+                                                        capsys: pytest.CaptureFixture[str]) -> None:
+    import sys
+
+    from flexiclip.cli import main
+
+    for var in ("GRADIO_TEMP_DIR", "GRADIO_ANALYTICS_ENABLED", "MPLCONFIGDIR"):
+        monkeypatch.delenv(var, raising=False)  # restored after the test
+    monkeypatch.setitem(sys.modules, "gradio", None)  # makes `import gradio` fail
+    assert main(["ui", "--workdir", str(tmp_path / "wd"), "--threads", "1"]) == 2
+    assert capsys.readouterr().err == 'flexiclip: error: the web app needs Gradio: pip install "flexiclip[ui]"\n'
