@@ -183,7 +183,6 @@ def load_run_clipart(cfg: Any) -> tuple[Any, Any]:
 
     clipart = load_clipart_for(cfg)
     mesh = build_mesh(clipart, cfg.mesh)
-    clipart.mesh = mesh
     return clipart, mesh
 
 

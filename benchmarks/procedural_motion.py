@@ -339,7 +339,6 @@ def load_rigged(path: Path, size: int) -> tuple[Any, Any]:
 
     clipart = load(Path(path), size=size)
     mesh = build_mesh(clipart, MeshConfig())
-    clipart.mesh = mesh
     return clipart, mesh
 
 

@@ -3,14 +3,10 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from flexiclip.rig.rig import Rig
-
-if TYPE_CHECKING:  # pragma: no cover
-    from flexiclip.mesh.mesh import Mesh
 
 #: Number of points each path command consumes from ``SvgShape.points``.
 COMMAND_POINTS: dict[str, int] = {"M": 1, "L": 1, "Q": 2, "C": 3, "Z": 0}
@@ -73,7 +69,6 @@ class Clipart:
     shapes: list[SvgShape]
     rig: Rig
     kind: str = "svg"
-    _mesh: "Mesh | None" = field(default=None, repr=False)
 
     @property
     def texture(self) -> np.ndarray:
@@ -87,16 +82,3 @@ class Clipart:
     def alpha(self) -> np.ndarray:
         """``(H, W)`` float32 coverage of the whole clipart at texture resolution."""
         return self.texture[..., 3]
-
-    @property
-    def mesh(self) -> "Mesh":
-        """The rest mesh with default options (built on first access, then cached)."""
-        if self._mesh is None:
-            from flexiclip.mesh.build_mesh import build_mesh
-
-            self._mesh = build_mesh(self)
-        return self._mesh
-
-    @mesh.setter
-    def mesh(self, value: "Mesh") -> None:
-        self._mesh = value

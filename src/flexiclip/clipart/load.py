@@ -9,11 +9,11 @@ import numpy as np
 
 from flexiclip.clipart.clipart import Clipart, SvgShape
 from flexiclip.clipart.raster import load_raster
-from flexiclip.clipart.svg_security import DEFAULT_MAX_SVG_BYTES, read_svg_bytes
 from flexiclip.clipart.svg_shapes import parse_svg_shapes
 from flexiclip.clipart.svg_texture import render_texture
 from flexiclip.errors import InputError, RigError
 from flexiclip.rig.rig import Rig
+from flexiclip.svg.svg_security import DEFAULT_MAX_SVG_BYTES, read_svg_bytes
 
 logger = logging.getLogger(__name__)
 

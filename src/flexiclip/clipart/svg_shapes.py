@@ -23,7 +23,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from flexiclip.clipart.canvas import apply_affine, viewbox_to_canvas
 from flexiclip.clipart.clipart import SvgShape
 from flexiclip.clipart.svg_geometry import (
     Commands,
@@ -36,7 +35,6 @@ from flexiclip.clipart.svg_geometry import (
     rect_commands,
     translate,
 )
-from flexiclip.clipart.svg_security import parse_svg_safely
 from flexiclip.clipart.svg_style import (
     ComputedStyle,
     CssRule,
@@ -52,6 +50,8 @@ from flexiclip.clipart.svg_style import (
     resolve_paint,
 )
 from flexiclip.errors import InputError
+from flexiclip.svg.canvas import apply_affine, viewbox_to_canvas
+from flexiclip.svg.svg_security import parse_svg_safely
 
 logger = logging.getLogger(__name__)
 

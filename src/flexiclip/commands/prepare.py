@@ -8,13 +8,13 @@ from pathlib import Path
 
 from flexiclip.clipart.clipart import Clipart
 from flexiclip.clipart.load import load
-from flexiclip.clipart.svg_security import DEFAULT_MAX_SVG_BYTES
 from flexiclip.export.mesh_preview import write_mesh_preview
 from flexiclip.io_utils import atomic_write, inside
 from flexiclip.mesh.build_mesh import MeshConfig, build_mesh
 from flexiclip.mesh.mesh import Mesh
 from flexiclip.mesh.mesh_io import save_mesh_npz
 from flexiclip.rig.rig_json import save_rig_json
+from flexiclip.svg.svg_security import DEFAULT_MAX_SVG_BYTES
 
 log = logging.getLogger(__name__)
 
@@ -54,7 +54,6 @@ def prepare(
         auto_rig_only=auto_rig, max_svg_bytes=max_svg_bytes, max_path_commands=max_path_commands,
     )
     mesh = build_mesh(clipart, mesh_config)
-    clipart.mesh = mesh
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     rig_json = inside(out, "rig.json")

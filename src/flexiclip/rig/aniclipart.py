@@ -23,10 +23,10 @@ from pathlib import Path
 import numpy as np
 import svgelements
 
-from flexiclip.clipart.canvas import apply_affine, viewbox_to_canvas
-from flexiclip.clipart.svg_security import parse_svg_safely, read_svg_bytes
 from flexiclip.errors import InputError, RigError
 from flexiclip.rig.rig import Layer
+from flexiclip.svg.canvas import apply_affine, viewbox_to_canvas
+from flexiclip.svg.svg_security import parse_svg_safely, read_svg_bytes
 
 _NUMBER = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?")
 _LENGTH = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*(px)?\s*$")
@@ -38,7 +38,7 @@ def read_keypoint_svg(path: Path, size: int) -> np.ndarray:
 
     The file's own ``viewBox`` (or its ``width``/``height`` when it has none)
     is mapped onto the ``size``-pixel canvas with
-    :func:`flexiclip.clipart.canvas.viewbox_to_canvas`, so the 512-px
+    :func:`flexiclip.svg.canvas.viewbox_to_canvas`, so the 512-px
     ``NAME_keypoint.svg`` and the 256-px ``NAME_keypoint_scaled.svg`` give the
     same canvas points. ``transform`` attributes on the circles and their
     ancestor groups are applied.

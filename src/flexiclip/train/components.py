@@ -111,7 +111,6 @@ def build_components(cfg: RunConfig, clipart: Clipart | None = None) -> Componen
     device = resolve_device(cfg.device)
     clipart = clipart if clipart is not None else load_clipart_for(cfg)
     mesh = build_mesh(clipart, cfg.mesh)
-    clipart.mesh = mesh
     renderer = MeshRenderer.from_clipart(clipart, mesh, cfg.render).to(device)
     motion = build_motion(cfg, clipart, mesh, device)
     guidance, diffusion = build_guidance(cfg, clipart, mesh, renderer, device)
