@@ -18,6 +18,8 @@ from flexiclip.train.components import build_components
 from flexiclip.train.config import RunConfig
 from flexiclip.train.trainer import Trainer
 
+from conftest import BUNDLED
+
 
 
 
@@ -55,8 +57,8 @@ def read_frames(run) -> np.ndarray:
     return np.stack([np.asarray(Image.open(f).convert("RGB"), dtype=np.float64) for f in files])
 
 
-def test_target_guidance_recovers_a_rotation(shared_cliparts, tmp_path):
-    clip = shared_cliparts / "man_jump" / "man_jump_scaled.svg"
+def test_target_guidance_recovers_a_rotation(tmp_path):
+    clip = BUNDLED["girl"].svg
     cfg = small_config(tmp_path, clip, size=64, frames=24, guidance="target")
     target, static = rotated_target(cfg, tmp_path / "target")
     cfg.target = str(tmp_path / "target")

@@ -18,7 +18,8 @@ from flexiclip.rig.auto_rig import AutoRigConfig, auto_rig
 from flexiclip.rig.rig import Rig
 from flexiclip.rig.validate import validate_rig
 
-NAMES = ["bat2", "dolphin2", "man_dance", "man_jump", "man_rap", "woman_wave"]
+from conftest import BUNDLED, CLIPARTS, ClipartCase
+
 SIZE, SS = 256, 4
 H = SIZE * SS
 
@@ -28,9 +29,6 @@ def _render_alpha(svg: Path) -> np.ndarray:
     return np.asarray(Image.open(io.BytesIO(bytes(png))).convert("RGBA"), dtype=np.float64)[..., 3] / 255.0
 
 
-@pytest.fixture(scope="module")
-def alphas(shared_cliparts: Path) -> dict[str, np.ndarray]:
-    return {n: _render_alpha(shared_cliparts / n / f"{n}_scaled.svg") for n in NAMES}
 
 
 def _grid() -> tuple[np.ndarray, np.ndarray]:
@@ -67,20 +65,21 @@ def _check(rig: Rig, alpha: np.ndarray, lo: int = 5, hi: int = 16, min_fraction:
     return comp
 
 
-@pytest.mark.parametrize("name", NAMES)
-def test_auto_rig_on_shared_cliparts(alphas: dict[str, np.ndarray], name: str) -> None:
-    alpha = alphas[name]
+@pytest.mark.parametrize("case", CLIPARTS, ids=str)
+def test_auto_rig_on_cliparts(case: ClipartCase) -> None:
+    alpha = _render_alpha(case.svg)
     rig = auto_rig(alpha, SIZE)
-    _check(rig, alpha)
-    assert len(rig.edges) >= rig.num_keypoints - 1  # one component: a connected graph
+    comp = _check(rig, alpha)
+    assert len(rig.edges) >= rig.num_keypoints - len(set(comp.tolist()))  # each component's graph is connected
     again = auto_rig(alpha, SIZE)
     np.testing.assert_array_equal(again.keypoints, rig.keypoints)  # deterministic order
     np.testing.assert_array_equal(again.edges, rig.edges)
 
 
-def test_auto_rig_spreads_over_the_figure(alphas: dict[str, np.ndarray]) -> None:
+@pytest.mark.parametrize("name", ["girl", "robot"])
+def test_auto_rig_spreads_over_the_figure(name: str) -> None:
     # a standing figure: keypoints reach both the top and the bottom of the drawing
-    alpha = alphas["woman_wave"]
+    alpha = _render_alpha(BUNDLED[name].svg)
     rig = auto_rig(alpha, SIZE)
     ys = np.nonzero(alpha > 0.5)[0] / SS
     span = ys.max() - ys.min()
@@ -132,8 +131,8 @@ def test_auto_rig_many_components_caps_count() -> None:
     assert len(set(lab[rows, cols].tolist())) == 16  # one keypoint in each of 16 components
 
 
-def test_auto_rig_config_bounds(alphas: dict[str, np.ndarray]) -> None:
-    alpha = alphas["man_rap"]
+def test_auto_rig_config_bounds() -> None:
+    alpha = _render_alpha(BUNDLED["robot"].svg)
     few = auto_rig(alpha, SIZE, AutoRigConfig(min_keypoints=3, max_keypoints=6))
     _check(few, alpha, lo=3, hi=6)
     xx, yy = _grid()

@@ -13,7 +13,7 @@ from flexiclip.commands.prepare import prepare
 from flexiclip.mesh.mesh_io import load_mesh_npz
 from flexiclip.rig.rig_json import load_rig_json
 
-from conftest import CLIPART_NAMES, triangle_angles
+from conftest import CLIPARTS, ClipartCase, triangle_angles
 
 
 
@@ -40,11 +40,11 @@ def test_prepare_writes_rig_mesh_and_preview(tmp_path):
     assert Image.open(tmp_path / "mesh.png").size == (768, 768)
 
 
-@pytest.mark.parametrize("name", CLIPART_NAMES)
-@pytest.mark.parametrize("auto", [False, True], ids=["aniclipart-rig", "auto-rig"])
-def test_prepare_on_shared_cliparts(shared_cliparts, tmp_path, name, auto):
-    res = prepare(shared_cliparts / name / f"{name}_scaled.svg", tmp_path, auto_rig=auto)
-    assert res.clipart.rig.source == ("auto" if auto else "aniclipart")
+@pytest.mark.parametrize("case", CLIPARTS, ids=str)
+@pytest.mark.parametrize("auto", [False, True], ids=["own-rig", "auto-rig"])
+def test_prepare_on_cliparts(tmp_path: Path, case: ClipartCase, auto: bool) -> None:
+    res = prepare(case.svg, tmp_path, auto_rig=auto)
+    assert res.clipart.rig.source == ("auto" if auto else case.rig_source)
     check_mesh_acceptance(res)
 
 

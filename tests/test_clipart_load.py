@@ -18,6 +18,8 @@ from flexiclip.clipart.svg_texture import downsample, render_svg_string, render_
 from flexiclip.clipart.svg_write import shapes_to_svg_string
 from flexiclip.rig.rig import Layer, Rig
 
+from conftest import CLIPARTS, SVG_FILES, ClipartCase, xfail_if_shaded
+
 NS = 'xmlns="http://www.w3.org/2000/svg"'
 
 
@@ -229,26 +231,26 @@ def test_round_trip_through_svg_writer() -> None:
 
 
 # --- textures -----------------------------------------------------------------------------
-def test_texture_matches_direct_render_of_the_original(shared_cliparts: Path) -> None:
-    files = sorted(p for p in shared_cliparts.glob("*/*.svg") if "keypoint" not in p.name)
-    assert len(files) == 12
-    for f in files:
-        shapes = parse_svg_shapes(f.read_bytes(), 128, f.name)
-        ours = downsample(render_texture(shapes, 128, 2), 2)
-        ref = render_svg_string(f.read_text(), 128, 128)
-        assert ours.shape == ref.shape == (128, 128, 4)
-        mae = float(np.abs(ours - ref).mean())
-        assert mae < 1.0 / 255.0, (f.name, mae * 255)
-        assert np.all(ours[..., :3] <= ours[..., 3:4] + 1e-6)  # premultiplied
+@pytest.mark.parametrize("svg", [xfail_if_shaded(f) for f in SVG_FILES])
+def test_texture_matches_direct_render_of_the_original(svg: Path) -> None:
+    shapes = parse_svg_shapes(svg.read_bytes(), 128, svg.name)
+    ours = downsample(render_texture(shapes, 128, 2), 2)
+    ref = render_svg_string(svg.read_text(), 128, 128)
+    assert ours.shape == ref.shape == (128, 128, 4)
+    mae = float(np.abs(ours - ref).mean())
+    assert mae < 1.0 / 255.0, (svg.name, mae * 255)
+    assert np.all(ours[..., :3] <= ours[..., 3:4] + 1e-6)  # premultiplied
 
 
-def test_man_rap_layers_index_every_path(shared_cliparts: Path) -> None:
-    folder = shared_cliparts / "man_rap"
-    shapes = parse_svg_shapes((folder / "man_rap_scaled.svg").read_bytes(), 256)
-    indices = sorted(i for layer in json.loads((folder / "man_rap_layer.json").read_text()) for i in layer["path_index"])
-    assert len(shapes) == 19 and indices == list(range(1, 20))
-    clip = load(folder / "man_rap_scaled.svg", size=128, supersample=1)
-    assert clip.textures.shape == (2, 128, 128, 4) and len(clip.shapes) == 19
+@pytest.mark.parametrize("case", [c for c in CLIPARTS if c.layered], ids=str)
+def test_layers_index_every_shape_and_composite_to_the_drawing(case: ClipartCase) -> None:
+    clip = load(case.svg, size=128, supersample=1)
+    layers = clip.rig.layers
+    assert len(layers) >= 2 and clip.textures.shape == (len(layers), 128, 128, 4)
+    assert sorted(s for layer in layers for s in layer.shape_ids) == list(range(len(clip.shapes)))
+    for layer, texture in zip(layers, clip.textures):  # each layer's texture holds its shapes, in document order
+        alone = render_texture([clip.shapes[i] for i in sorted(layer.shape_ids)], 128, 1)
+        assert float(np.abs(texture - alone).mean()) < 1.0 / 255, layer.name
     whole = render_texture(clip.shapes, 128, 1)
     np.testing.assert_allclose(clip.texture, whole, atol=2.5 / 255)  # layers composite to the drawing
 

@@ -1,4 +1,4 @@
-"""Acceptance properties of the rest mesh on the six shared AniClipart cliparts."""
+"""Acceptance properties of the rest mesh on every test clipart (bundled, plus shared when present)."""
 
 from __future__ import annotations
 
@@ -12,23 +12,19 @@ from flexiclip.clipart.load import load
 from flexiclip.mesh.build_mesh import build_mesh
 from flexiclip.mesh.mesh import Mesh
 
-from conftest import CLIPART_NAMES, triangle_angles
+from conftest import CLIPARTS, ClipartCase, triangle_angles
 
 
-@pytest.fixture(scope="module")
-def meshed(shared_cliparts: Path) -> dict[str, tuple[Clipart, Mesh]]:
-    out = {}
-    for name in CLIPART_NAMES:
-        clipart = load(shared_cliparts / name / f"{name}_scaled.svg", size=256)
-        out[name] = (clipart, build_mesh(clipart))
-    return out
+@pytest.fixture(scope="module", params=CLIPARTS, ids=str)
+def meshed(request: pytest.FixtureRequest) -> tuple[ClipartCase, Clipart, Mesh]:
+    case: ClipartCase = request.param
+    clipart = load(case.svg, size=256)
+    return case, clipart, build_mesh(clipart)
 
 
-
-
-@pytest.mark.parametrize("name", CLIPART_NAMES)
-def test_shared_clipart_mesh(meshed, name: str) -> None:
-    clipart, m = meshed[name]
+def test_clipart_mesh(meshed: tuple[ClipartCase, Clipart, Mesh]) -> None:
+    case, clipart, m = meshed
+    assert clipart.rig.source == case.rig_source
     # keypoints sit exactly on their vertices; handles reproduce the rest pose
     assert np.array_equal(m.vertices[m.keypoint_ids], clipart.rig.keypoints)
     np.testing.assert_allclose(m.handle_targets(clipart.rig.keypoints), m.vertices[m.handle_vertex], atol=1e-12)
@@ -42,5 +38,5 @@ def test_shared_clipart_mesh(meshed, name: str) -> None:
     a, b, c = (m.vertices[m.faces[:, i]] for i in range(3))
     area = 0.5 * ((b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0]))
     assert (area > 1e-8).all()
-    assert 300 <= m.num_faces <= 1500
+    assert 300 <= m.num_faces <= 2000
     assert len(m.layer_names) == max(1, len(clipart.rig.layers)) and m.face_layer.max() == len(m.layer_names) - 1

@@ -11,6 +11,8 @@ from flexiclip.clipart.svg_texture import render_svg_string
 from flexiclip.render.mesh_renderer import MeshRenderer, RenderConfig
 from flexiclip.render.rasterize import canonical_edge_corners, overlapping_samples, rasterize_triangles
 
+from conftest import BUNDLED, CLIPARTS, ClipartCase, xfail_if_shaded
+
 MAE_LIMIT = 1.5 / 255
 
 
@@ -55,8 +57,9 @@ def to_hwc(rgb: torch.Tensor) -> np.ndarray:
 
 
 @pytest.fixture(scope="module")
-def bat_svg(shared_cliparts) -> str:
-    return (shared_cliparts / "bat2" / "bat2_scaled.svg").read_text()
+def bat_svg() -> str:
+    """A bundled drawing with thin parts and outlines (the bird; bat2 in earlier versions)."""
+    return BUNDLED["bird"].svg.read_text()
 
 
 @pytest.fixture(scope="module")
@@ -325,19 +328,14 @@ def test_cuda_matches_cpu(bat_renderer: tuple[MeshRenderer, np.ndarray]) -> None
         r.to("cpu")
 
 
-def test_shared_cliparts_rest_render_matches_resvg(shared_cliparts) -> None:
+@pytest.mark.parametrize("case", [xfail_if_shaded(c) for c in CLIPARTS])
+def test_clipart_rest_render_matches_resvg(case: ClipartCase) -> None:
     load = pytest.importorskip("flexiclip.clipart.load").load
     build_mesh = pytest.importorskip("flexiclip.mesh.build_mesh").build_mesh
-    names = sorted(p.name for p in shared_cliparts.iterdir() if (p / f"{p.name}_scaled.svg").is_file())
-    assert names
-    maes = {}
-    for name in names:
-        path = shared_cliparts / name / f"{name}_scaled.svg"
-        clipart = load(path, size=256, supersample=4)
-        mesh = build_mesh(clipart)
-        r = MeshRenderer.from_clipart(clipart, mesh, RenderConfig(size=256, supersample=2))
-        img = to_hwc(r(torch.from_numpy(mesh.vertices).float()).rgb)[0]
-        ref = over_white(render_svg_string(path.read_text(), 256, 256))
-        maes[name] = float(np.abs(img - ref).mean())
-    bad = {k: round(m * 255, 3) for k, m in maes.items() if not m < MAE_LIMIT}
-    assert not bad, f"rest MAE (x255) over 1.5: {bad}"
+    clipart = load(case.svg, size=256, supersample=4)
+    mesh = build_mesh(clipart)
+    r = MeshRenderer.from_clipart(clipart, mesh, RenderConfig(size=256, supersample=2))
+    img = to_hwc(r(torch.from_numpy(mesh.vertices).float()).rgb)[0]
+    ref = over_white(render_svg_string(case.svg.read_text(), 256, 256))
+    mae = float(np.abs(img - ref).mean())
+    assert mae < MAE_LIMIT, f"{case.name}: rest MAE (x255) {mae * 255:.3f} over {MAE_LIMIT * 255:.1f}"

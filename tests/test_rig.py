@@ -11,6 +11,7 @@ import pytest
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
+from flexiclip.clipart.svg_shapes import parse_svg_shapes
 from flexiclip.errors import InputError, RigError
 from flexiclip.rig.aniclipart import read_keypoint_svg, read_layer_json, read_skeleton_txt
 from flexiclip.rig.discover import discover_rig_files
@@ -19,11 +20,13 @@ from flexiclip.rig.rig import Layer, Rig
 from flexiclip.rig.rig_json import load_rig_json, save_rig_json
 from flexiclip.rig.validate import validate_rig
 
-NAMES = ["bat2", "dolphin2", "man_dance", "man_jump", "man_rap", "woman_wave"]
-# man_dance has 13 <circle> tags but one sits inside an XML comment.
+from conftest import BUNDLED, CLIPARTS, ClipartCase, write_aniclipart_copy
+
+# Shared AniClipart samples (extra data when ../shared exists); man_dance has 13 <circle>
+# tags but one sits inside an XML comment. Bundled cliparts are checked against their rig.json.
 KEYPOINTS = {"bat2": 5, "dolphin2": 9, "man_dance": 12, "man_jump": 13, "man_rap": 13, "woman_wave": 13}
 EDGES = {"bat2": 4, "dolphin2": 8, "man_dance": 13, "man_jump": 14, "man_rap": 14, "woman_wave": 14}
-MAN_RAP_SHAPES = 19
+ROBOT_SHAPES = 18
 NO_EDGES = np.zeros((0, 2), np.int64)
 
 
@@ -39,12 +42,29 @@ def _connected(m: int, edges: np.ndarray) -> bool:
 # ----------------------------------------------------------------------------- AniClipart readers
 
 
-@pytest.mark.parametrize("name", NAMES)
-def test_keypoint_svg_both_resolutions_agree(shared_cliparts: Path, name: str) -> None:
-    folder = shared_cliparts / name
+@pytest.fixture(scope="module")
+def aniclipart(tmp_path_factory: pytest.TempPathFactory):
+    """``case -> NAME_scaled.svg`` of the case in AniClipart's file format (bundled ones written once)."""
+    root = tmp_path_factory.mktemp("aniclipart")
+    return lambda case: write_aniclipart_copy(case, root / case.name)
+
+
+def _expected(case: ClipartCase) -> tuple[int, int]:
+    """Number of keypoints and of skeleton edges the case's rig has."""
+    if case.source == "shared":
+        return KEYPOINTS[case.name], EDGES[case.name]
+    rig = load_rig_json(case.rig_file, 256)
+    return rig.num_keypoints, len(rig.edges)
+
+
+@pytest.mark.parametrize("case", CLIPARTS, ids=str)
+def test_keypoint_svg_both_resolutions_agree(aniclipart, case: ClipartCase) -> None:
+    name, folder = case.name, aniclipart(case).parent
     full = read_keypoint_svg(folder / f"{name}_keypoint.svg", 256)
     scaled = read_keypoint_svg(folder / f"{name}_keypoint_scaled.svg", 256)
-    assert full.shape == scaled.shape == (KEYPOINTS[name], 2)
+    assert full.shape == scaled.shape == (_expected(case)[0], 2)
+    if case.source == "bundled":
+        np.testing.assert_allclose(scaled, load_rig_json(case.rig_file, 256).keypoints, atol=1e-9)
     assert full.dtype == np.float64
     np.testing.assert_allclose(full, scaled, atol=1e-4)
     assert ((full >= 0) & (full <= 256)).all()
@@ -52,11 +72,18 @@ def test_keypoint_svg_both_resolutions_agree(shared_cliparts: Path, name: str) -
     np.testing.assert_allclose(read_keypoint_svg(folder / f"{name}_keypoint_scaled.svg", 512), 2 * scaled, atol=1e-9)
 
 
-def test_commented_circle_is_dropped(shared_cliparts: Path) -> None:
-    kp = read_keypoint_svg(shared_cliparts / "man_dance" / "man_dance_keypoint_scaled.svg", 256)
-    assert kp.shape == (12, 2)
-    assert np.linalg.norm(kp - [157.72845458984375, 97.6913833618164], axis=1).min() > 1.0
-    np.testing.assert_allclose(kp[3], [112.50407409667969, 112.014404296875])  # the circle after the comment
+def test_commented_circle_is_dropped(aniclipart, tmp_path: Path) -> None:
+    # as in AniClipart's man_dance: one <circle> of the keypoint file sits inside an XML comment
+    case = BUNDLED["girl"]
+    text = (aniclipart(case).parent / "girl_keypoint_scaled.svg").read_text()
+    lines = text.splitlines()
+    lines.insert(4, '<!-- <circle fill="red" cx="157.5" cy="97.5" r="3.2"/> -->')
+    (tmp_path / "k.svg").write_text("\n".join(lines))
+    kp = read_keypoint_svg(tmp_path / "k.svg", 256)
+    expected = load_rig_json(case.rig_file, 256).keypoints
+    assert kp.shape == expected.shape
+    assert np.linalg.norm(kp - [157.5, 97.5], axis=1).min() > 1.0
+    np.testing.assert_allclose(kp, expected)  # the circles after the comment keep their order
 
 
 def test_keypoint_svg_applies_transforms_and_viewbox(tmp_path: Path) -> None:
@@ -81,12 +108,15 @@ def test_keypoint_svg_errors(tmp_path: Path) -> None:
         read_keypoint_svg(tmp_path / "missing.svg", 256)
 
 
-@pytest.mark.parametrize("name", NAMES)
-def test_skeleton_txt_on_shared(shared_cliparts: Path, name: str) -> None:
-    edges = read_skeleton_txt(shared_cliparts / name / f"{name}_skeleton.txt", KEYPOINTS[name])
-    assert edges.shape == (EDGES[name], 2) and edges.dtype == np.int64
-    assert edges.min() >= 0 and edges.max() < KEYPOINTS[name]
-    assert _connected(KEYPOINTS[name], edges)
+@pytest.mark.parametrize("case", CLIPARTS, ids=str)
+def test_skeleton_txt_on_cliparts(aniclipart, case: ClipartCase) -> None:
+    m, e = _expected(case)
+    edges = read_skeleton_txt(aniclipart(case).parent / f"{case.name}_skeleton.txt", m)
+    assert edges.shape == (e, 2) and edges.dtype == np.int64
+    assert edges.min() >= 0 and edges.max() < m
+    assert _connected(m, edges)
+    if case.source == "bundled":
+        np.testing.assert_array_equal(edges, load_rig_json(case.rig_file, 256).edges)
 
 
 def test_skeleton_txt_comments_and_errors(tmp_path: Path) -> None:
@@ -101,12 +131,20 @@ def test_skeleton_txt_comments_and_errors(tmp_path: Path) -> None:
         read_skeleton_txt(p, 3)
 
 
-def test_layer_json_on_man_rap(shared_cliparts: Path) -> None:
-    layers = read_layer_json(shared_cliparts / "man_rap" / "man_rap_layer.json", MAN_RAP_SHAPES, 13)
-    assert [la.name for la in layers] == ["layer_0", "layer_1"]
-    assert sorted(layers[0].shape_ids) == list(range(14)) and sorted(layers[1].shape_ids) == list(range(14, 19))
-    assert layers[0].keypoint_ids == [0, 1, 2, 3, 4, 5, 7, 8, 9, 10, 11, 12]
-    assert layers[1].keypoint_ids == [4, 6]
+@pytest.mark.parametrize("case", [c for c in CLIPARTS if c.layered], ids=str)
+def test_layer_json_on_layered_cliparts(aniclipart, case: ClipartCase) -> None:
+    svg = aniclipart(case)
+    num_shapes = len(parse_svg_shapes(svg.read_bytes(), 256))
+    layers = read_layer_json(svg.parent / f"{case.name}_layer.json", num_shapes, _expected(case)[0])
+    # every shape in exactly one layer, indices now 0-based
+    assert sorted(s for la in layers for s in la.shape_ids) == list(range(num_shapes))
+    if case.source == "bundled":
+        assert layers == load_rig_json(case.rig_file, 256).layers
+    else:  # man_rap
+        assert [la.name for la in layers] == ["layer_0", "layer_1"]
+        assert sorted(layers[0].shape_ids) == list(range(14)) and sorted(layers[1].shape_ids) == list(range(14, 19))
+        assert layers[0].keypoint_ids == [0, 1, 2, 3, 4, 5, 7, 8, 9, 10, 11, 12]
+        assert layers[1].keypoint_ids == [4, 6]
 
 
 def test_layer_json_errors(tmp_path: Path) -> None:
@@ -175,16 +213,16 @@ def test_rig_json_not_json(tmp_path: Path) -> None:
 # ----------------------------------------------------------------------------- discovery
 
 
-def test_discover_prefers_matching_resolution(shared_cliparts: Path) -> None:
-    folder = shared_cliparts / "man_rap"
-    scaled = discover_rig_files(folder / "man_rap_scaled.svg")
+def test_discover_prefers_matching_resolution(aniclipart) -> None:
+    folder = aniclipart(BUNDLED["robot"]).parent
+    scaled = discover_rig_files(folder / "robot_scaled.svg")
     assert scaled == {
-        "keypoints": folder / "man_rap_keypoint_scaled.svg",
-        "skeleton": folder / "man_rap_skeleton.txt",
-        "layers": folder / "man_rap_layer.json",
+        "keypoints": folder / "robot_keypoint_scaled.svg",
+        "skeleton": folder / "robot_skeleton.txt",
+        "layers": folder / "robot_layer.json",
     }
-    assert discover_rig_files(folder / "man_rap.svg")["keypoints"] == folder / "man_rap_keypoint.svg"
-    assert "layers" not in discover_rig_files(shared_cliparts / "bat2" / "bat2.svg")
+    assert discover_rig_files(folder / "robot.svg")["keypoints"] == folder / "robot_keypoint.svg"
+    assert "layers" not in discover_rig_files(aniclipart(BUNDLED["girl"]).parent / "girl.svg")
 
 
 def test_discover_fallbacks_and_rig_json(tmp_path: Path) -> None:
@@ -229,27 +267,27 @@ def test_validate_rig_accepts_good_rig() -> None:
 # ----------------------------------------------------------------------------- resolution
 
 
-def test_resolve_discovers_aniclipart(shared_cliparts: Path) -> None:
-    folder = shared_cliparts / "man_rap"
-    rig = resolve_rig(folder / "man_rap_scaled.svg", size=256, num_shapes=MAN_RAP_SHAPES)
+def test_resolve_discovers_aniclipart(aniclipart) -> None:
+    folder = aniclipart(BUNDLED["robot"]).parent
+    rig = resolve_rig(folder / "robot_scaled.svg", size=256, num_shapes=ROBOT_SHAPES)
     assert rig is not None and rig.source == "aniclipart"
-    np.testing.assert_allclose(rig.keypoints, read_keypoint_svg(folder / "man_rap_keypoint_scaled.svg", 256))
-    np.testing.assert_array_equal(rig.edges, read_skeleton_txt(folder / "man_rap_skeleton.txt", 13))
-    assert len(rig.layers) == 2
+    np.testing.assert_allclose(rig.keypoints, read_keypoint_svg(folder / "robot_keypoint_scaled.svg", 256))
+    np.testing.assert_array_equal(rig.edges, read_skeleton_txt(folder / "robot_skeleton.txt", 13))
+    assert rig.layers == load_rig_json(BUNDLED["robot"].rig_file, 256).layers
 
 
-def test_resolve_explicit_arguments_win(shared_cliparts: Path, tmp_path: Path) -> None:
-    clipart = shared_cliparts / "man_rap" / "man_rap_scaled.svg"
+def test_resolve_explicit_arguments_win(aniclipart, tmp_path: Path) -> None:
+    clipart = aniclipart(BUNDLED["robot"])
     own = tmp_path / "own.json"
     half = _rig()
     half.keypoints = half.keypoints / 2
     save_rig_json(half, own, 128)  # other canvas size: rescaled on load
-    rig = resolve_rig(clipart, size=256, num_shapes=MAN_RAP_SHAPES, keypoints=own)
+    rig = resolve_rig(clipart, size=256, num_shapes=ROBOT_SHAPES, keypoints=own)
     assert rig is not None and rig.num_keypoints == 3 and len(rig.layers) == 2  # the discovered 13 are ignored
     np.testing.assert_allclose(rig.keypoints, _rig().keypoints)
     skel = tmp_path / "s.txt"
     skel.write_text("0 2\n")
-    rig = resolve_rig(clipart, size=256, num_shapes=MAN_RAP_SHAPES, rig_json=own, skeleton=skel)
+    rig = resolve_rig(clipart, size=256, num_shapes=ROBOT_SHAPES, rig_json=own, skeleton=skel)
     assert rig is not None
     np.testing.assert_array_equal(rig.edges, [[0, 2]])
     given = _rig()
@@ -271,7 +309,7 @@ def test_resolve_minimum_spanning_tree_without_skeleton(tmp_path: Path) -> None:
     assert mst.shape == (11, 2) and _connected(12, mst)
 
 
-def test_resolve_nothing_found_and_errors(tmp_path: Path, shared_cliparts: Path) -> None:
+def test_resolve_nothing_found_and_errors(tmp_path: Path) -> None:
     clipart = tmp_path / "cow.svg"
     assert resolve_rig(clipart, size=256, num_shapes=1) is None
     with pytest.raises(InputError, match="file not found: .*nope.svg"):
