@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from flexiclip.errors import InputError, RigError
+from flexiclip.errors import InputError, ModelNotFoundError, RigError
 from flexiclip.guidance.keyframes import interpolate_poses, load_keyframes
 from flexiclip.rig.rig import Layer, Rig
 from flexiclip.ui import rig_edits
@@ -188,3 +188,29 @@ def test_ui_command_without_gradio_says_how_to_install(monkeypatch: pytest.Monke
     monkeypatch.setitem(sys.modules, "gradio", None)  # makes `import gradio` fail
     assert main(["ui", "--workdir", str(tmp_path / "wd"), "--threads", "1"]) == 2
     assert capsys.readouterr().err == 'flexiclip: error: the web app needs Gradio: pip install "flexiclip[ui]"\n'
+
+
+def test_every_bundled_example_loads_with_its_own_rig(tmp_path: Path) -> None:
+    wd = Workdir(tmp_path / "wd")
+    actions = Actions(wd, Runner())
+    sess = wd.session("s")
+    examples = bundled_examples()
+    assert "pip" in examples
+    for label, path in examples.items():
+        shown = actions.load_clipart(sess, None, None, label)
+        assert not shown.status.startswith("flexiclip: error"), shown.status
+        beside = path.with_name(f"{path.stem}_rig.json")
+        if beside.exists():
+            assert "(json rig)" in shown.status or "(aniclipart rig)" in shown.status, shown.status
+
+
+def test_prompt_without_a_model_is_one_clear_line(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("HF_HUB_OFFLINE", "1")
+    wd = Workdir(tmp_path / "wd")
+    actions = Actions(wd, Runner(), model=str(tmp_path / "no-such-model"))
+    sess = wd.session("s")
+    actions.load_clipart(sess, None, None, "pip")
+    with pytest.raises(ModelNotFoundError) as err:
+        actions.animate(sess, "Text prompt", "", 1, 1, "a boy jumping", "", 4, 32, 2, 0, lambda t, f: None)
+    assert "not available" in str(err.value) and "\n" not in str(err.value)
+    assert not list((sess.folder / "runs").glob("run_*/animation.gif"))

@@ -84,6 +84,11 @@ def test_api_animates_then_refuses_a_hostile_svg_and_keeps_serving(server: UISer
         c.predict(gradio_client.handle_file(str(hostile)), motion, prompt, 6, 64, 3, 0, api_name="/animate")
     with pytest.raises(Exception, match="flexiclip: error: give a built-in motion"):
         c.predict(gradio_client.handle_file(str(clip)), "", "", 6, 64, 3, 0, api_name="/animate")
+    huge = tmp_path / "huge.svg"  # over the 20 MB upload limit: Gradio refuses it before our code runs
+    huge.write_bytes(b"<svg xmlns='http://www.w3.org/2000/svg'>" + b" " * (21 * 1024 * 1024) + b"</svg>")
+    with pytest.raises(Exception):
+        c.predict(gradio_client.handle_file(str(huge)), motion, prompt, 6, 64, 3, 0, api_name="/animate")
+    assert not list(server.workdir.rglob("huge.svg"))
     assert server.alive()
     gif, _ = c.predict(gradio_client.handle_file(str(clip)), motion, prompt, 4, 48, 1, 1, api_name="/animate")
     assert gif_frames(gif) == 4
@@ -105,9 +110,10 @@ def test_api_runs_queue_one_at_a_time(server: UIServer, tmp_path: Path) -> None:
 
     def watch() -> None:
         while not all(j.done() for j in jobs):
-            st = jobs[1].status()
-            if st.rank is not None:
-                ranks.append(st.rank)
+            for j in jobs:
+                st = j.status()
+                if st.code == gradio_client.utils.Status.IN_QUEUE and st.rank is not None:
+                    ranks.append(st.rank)
             time.sleep(0.05)
 
     w = threading.Thread(target=watch)
@@ -121,6 +127,7 @@ def test_api_runs_queue_one_at_a_time(server: UIServer, tmp_path: Path) -> None:
         spans.append((stamp["config.yaml"], stamp["contact_sheet.png"]))
     (a0, a1), (b0, b1) = sorted(spans)
     assert a1 <= b0 + 2  # zip times have 2 s resolution
+    assert ranks, "the waiting job was never told its place in the queue"
 
 
 def test_browser_upload_pose_animate_shows_the_gif(server: UIServer, tmp_path: Path) -> None:
@@ -168,4 +175,6 @@ def test_browser_upload_pose_animate_shows_the_gif(server: UIServer, tmp_path: P
         gif.write_bytes(r.read())
     assert gif_frames(str(gif)) == 6
     assert shot.stat().st_size > 10_000
+    # the page's run went into a session folder of its own under the work folder
+    assert list((server.workdir / "sessions").glob("*/runs/run_001/animation.gif"))
     print(f"screenshot: {shot}")

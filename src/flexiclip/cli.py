@@ -66,7 +66,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--port", type=int, default=7860, help="port (default 7860)")
     p.add_argument("--workdir", type=Path, default=Path("flexiclip_ui"),
                    help="folder for uploads and runs, one subfolder per browser session (default flexiclip_ui)")
-    p.add_argument("--model", default="", help="text-to-video model (hub id or folder) for text-prompt runs")
+    p.add_argument("--model", default=None,
+                   help="text-to-video model (hub id or folder) for text-prompt runs (default: animate's default)")
     p.add_argument("--max-upload-mb", type=float, default=20.0, help="largest accepted upload (default 20)")
     add_threads_option(p)
     return parser

@@ -21,10 +21,11 @@ log = logging.getLogger(__name__)
 INSTALL_HINT = 'the web app needs Gradio: pip install "flexiclip[ui]"'
 
 
-def serve(host: str = "127.0.0.1", port: int = 7860, workdir: Path = Path("flexiclip_ui"), model: str = "",
+def serve(host: str = "127.0.0.1", port: int = 7860, workdir: Path = Path("flexiclip_ui"), model: str | None = None,
           max_upload_mb: float = 20.0, block: bool = True):
     """Start the web app on ``host:port``; everything it writes goes below ``workdir``.
 
+    ``model`` is the text-to-video model of text-prompt runs (None: ``animate``'s default).
     Returns the launched ``gr.Blocks`` (when ``block`` is False).
 
     Raises
@@ -47,6 +48,10 @@ def serve(host: str = "127.0.0.1", port: int = 7860, workdir: Path = Path("flexi
     from flexiclip.ui.handlers import Actions
     from flexiclip.ui.runs import Runner
 
+    if model is None:
+        from flexiclip.train.config import DEFAULT_MODEL
+
+        model = DEFAULT_MODEL
     demo = build_app(wd, Actions(wd, Runner(), model=model))
     demo.queue(default_concurrency_limit=8)
     try:

@@ -53,7 +53,6 @@ class ClipartView:
         self.clipart: Clipart = load(self.path, size=self.size, rig=rig, auto_rig_only=auto_rig and rig is None,
                                      max_svg_bytes=max_svg_bytes)
         self.mesh: Mesh = build_mesh(self.clipart)
-        self.clipart.mesh = self.mesh
         self._arap: ARAPDeformer | None = None
         self._renderer: MeshRenderer | None = None
 
