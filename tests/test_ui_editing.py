@@ -214,3 +214,65 @@ def test_prompt_without_a_model_is_one_clear_line(tmp_path: Path, monkeypatch: p
         actions.animate(sess, "Text prompt", "", 1, 1, "a boy jumping", "", 4, 32, 2, 0, lambda t, f: None)
     assert "not available" in str(err.value) and "\n" not in str(err.value)
     assert not list((sess.folder / "runs").glob("run_*/animation.gif"))
+
+
+def test_rig_clicks_edit_the_rig_the_run_uses(tmp_path: Path) -> None:
+    from flexiclip.rig.rig_json import load_rig_json
+
+    wd = Workdir(tmp_path / "wd")
+    actions = Actions(wd, Runner())
+    sess = wd.session("s")
+    actions.load_clipart(sess, None, None, "pip")
+    kp = sess.view.rig.keypoints.copy()
+    m = len(kp)
+    s = PREVIEW_SCALE
+    assert "picked" in actions.rig_click(sess, "Move keypoint", [kp[8, 0] * s, kp[8, 1] * s], 0.5).status
+    shown = actions.rig_click(sess, "Move keypoint", [(kp[8, 0] + 3) * s, (kp[8, 1] - 2) * s], 0.5)
+    assert "keypoint 8 moved" in shown.status
+    np.testing.assert_allclose(sess.view.rig.keypoints[8], kp[8] + [3, -2])
+    np.testing.assert_allclose(load_rig_json(sess.folder / "rig.json", 256).keypoints[8], kp[8] + [3, -2])
+    sess.editor.keys[0.5] = {m - 1: (4.0, 0.0)}
+    shown = actions.rig_click(sess, "Remove keypoint", [kp[0, 0] * s, kp[0, 1] * s], 0.5)
+    assert "keypoint 0 removed" in shown.status and sess.view.rig.num_keypoints == m - 1
+    assert sess.editor.keys[0.5] == {m - 2: (4.0, 0.0)}  # the key follows its keypoint's new index
+    assert len(sess.editor.rest) == m - 1
+
+
+def test_unreadable_raster_upload_is_one_line(tmp_path: Path) -> None:
+    wd = Workdir(tmp_path / "wd")
+    actions = Actions(wd, Runner())
+    fake = tmp_path / "photo.png"
+    fake.write_bytes(b"not a png at all")
+    shown = actions.load_clipart(wd.session("s"), str(fake), None, None)
+    assert shown.status.startswith("flexiclip: error:") and "\n" not in shown.status
+
+
+def test_builtin_motion_source_builds_keyframes_through_the_presets_interface(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The agreed interface of ``flexiclip.motion.presets`` (a stand-in here): the page writes
+    the keyframes it returns, at the editing canvas's size, and runs them."""
+    import sys
+    import types
+
+    calls: list[tuple] = []
+
+    def build_keyframes(name, rig, *, frames, cycles=1.0, amplitude=1.0):
+        calls.append((name, rig.num_keypoints, frames, cycles, amplitude))
+        return {"loop": True, "keyframes": [{"t": 0.0, "offsets": {}}, {"t": 0.5, "offsets": {"0": [6, 0]}}]}
+
+    fake = types.SimpleNamespace(available_motions=lambda: {"sway": "side to side"}, build_keyframes=build_keyframes)
+    monkeypatch.setitem(sys.modules, "flexiclip.motion.presets", fake)
+    from flexiclip.ui.motion_sources import builtin_motions
+
+    assert builtin_motions() == {"sway": "side to side"}
+    wd = Workdir(tmp_path / "wd")
+    actions = Actions(wd, Runner())
+    sess = wd.session("s")
+    actions.load_clipart(sess, None, None, "pip")
+    with pytest.raises(InputError, match="unknown motion 'spin'"):
+        actions.animate(sess, "Built-in motion", "spin", 1, 1, "", "", 4, 32, 1, 0, lambda t, f: None)
+    files = actions.animate(sess, "Built-in motion", "sway", 2.0, 0.5, "", "", 4, 32, 1, 0, lambda t, f: None)
+    assert calls == [("sway", sess.view.rig.num_keypoints, 4, 2.0, 0.5)]
+    written = json.loads((files.folder / "keyframes.json").read_text())
+    assert written["size"] == 256 and written["keyframes"][1]["offsets"] == {"0": [6, 0]}
+    assert files.gif.is_file()

@@ -11,16 +11,17 @@ import urllib.request
 import zipfile
 from pathlib import Path
 
+import httpx
 import pytest
 from PIL import Image
 
 pytest.importorskip("gradio")
 gradio_client = pytest.importorskip("gradio_client")
 
-from ui_server import UIServer  # noqa: E402
+from ui_server import UIServer
 
-import flexiclip  # noqa: E402
-from flexiclip.ui.motion_sources import builtin_motions  # noqa: E402
+import flexiclip
+from flexiclip.ui.motion_sources import builtin_motions
 
 REPO = Path(__file__).resolve().parents[1]
 PIP = REPO / "src" / "flexiclip" / "examples" / "pip.svg"
@@ -84,10 +85,14 @@ def test_api_animates_then_refuses_a_hostile_svg_and_keeps_serving(server: UISer
         c.predict(gradio_client.handle_file(str(hostile)), motion, prompt, 6, 64, 3, 0, api_name="/animate")
     with pytest.raises(Exception, match="flexiclip: error: give a built-in motion"):
         c.predict(gradio_client.handle_file(str(clip)), "", "", 6, 64, 3, 0, api_name="/animate")
-    huge = tmp_path / "huge.svg"  # over the 20 MB upload limit: Gradio refuses it before our code runs
+    huge = tmp_path / "huge.svg"  # over the 20 MB upload limit: refused before our code runs
     huge.write_bytes(b"<svg xmlns='http://www.w3.org/2000/svg'>" + b" " * (21 * 1024 * 1024) + b"</svg>")
-    with pytest.raises(Exception):
+    with pytest.raises(ValueError, match="exceeds the maximum file size"):  # the client reads the server's limit
         c.predict(gradio_client.handle_file(str(huge)), motion, prompt, 6, 64, 3, 0, api_name="/animate")
+    with huge.open("rb") as f:  # and the server refuses a direct upload
+        r = httpx.post(server.url + "gradio_api/upload", files={"files": ("huge.svg", f, "image/svg+xml")},
+                       timeout=60)
+    assert r.status_code == 413
     assert not list(server.workdir.rglob("huge.svg"))
     assert server.alive()
     gif, _ = c.predict(gradio_client.handle_file(str(clip)), motion, prompt, 4, 48, 1, 1, api_name="/animate")
@@ -125,8 +130,8 @@ def test_api_runs_queue_one_at_a_time(server: UIServer, tmp_path: Path) -> None:
         with zipfile.ZipFile(z) as zf:
             stamp = {Path(i.filename).name: time.mktime(i.date_time + (0, 0, -1)) for i in zf.infolist()}
         spans.append((stamp["config.yaml"], stamp["contact_sheet.png"]))
-    (a0, a1), (b0, b1) = sorted(spans)
-    assert a1 <= b0 + 2  # zip times have 2 s resolution
+    (_, first_end), (second_start, _) = sorted(spans)
+    assert first_end <= second_start + 2  # zip times have 2 s resolution
     assert ranks, "the waiting job was never told its place in the queue"
 
 
