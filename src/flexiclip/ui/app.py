@@ -69,7 +69,7 @@ def build_app(workdir: Workdir, actions: Actions) -> gr.Blocks:
                 with gr.Column(visible=bool(motions)) as builtin_box:
                     motion = gr.Dropdown(list(motions), value=next(iter(motions), None), label="Built-in motion",
                                          info=" · ".join(f"{k}: {v}" for k, v in motions.items()) or None)
-                    cycles = gr.Slider(0.5, 4, value=1, step=0.5, label="Cycles")
+                    cycles = gr.Slider(1, 4, value=1, step=1, label="Cycles")
                     amplitude = gr.Slider(0.1, 2, value=1, step=0.1, label="Amplitude")
                 with gr.Column(visible=not motions) as poses_box:
                     key_t = gr.Slider(0, 1, value=0.5, step=0.05, label="Key time (0 = start, 1 = end)",

@@ -219,7 +219,7 @@ class Actions:
         if source == "Built-in motion":
             if not motion:
                 raise InputError("pick a built-in motion")
-            data = builtin_keyframes(motion, view.rig, int(frames), cycles=cycles, amplitude=amplitude)
+            data = builtin_keyframes(motion, view.rig, int(frames), cycles=cycles, amplitude=amplitude, size=EDIT_SIZE)
             keyframes = self._keyframes_file(sess, f"{out.name}_keyframes.json", data)
         elif source == "Key poses":
             if not sess.editor.keys:

@@ -8,6 +8,7 @@ amplitude)``); an installation without it simply offers none.
 from __future__ import annotations
 
 import importlib
+import inspect
 from pathlib import Path
 
 from flexiclip.errors import InputError
@@ -27,8 +28,10 @@ def builtin_motions() -> dict[str, str]:
     return dict(presets.available_motions()) if presets is not None else {}
 
 
-def builtin_keyframes(name: str, rig: Rig, frames: int, cycles: float = 1.0, amplitude: float = 1.0) -> dict:
-    """The keyframes dictionary of built-in motion ``name`` for ``rig``.
+def builtin_keyframes(name: str, rig: Rig, frames: int, cycles: float = 1.0, amplitude: float = 1.0,
+                      size: int | None = None) -> dict:
+    """The keyframes dictionary of built-in motion ``name`` for ``rig`` (keypoints on a ``size`` canvas;
+    passed on where ``build_keyframes`` takes it, to keep the poses inside the canvas).
 
     Raises
     ------
@@ -42,7 +45,10 @@ def builtin_keyframes(name: str, rig: Rig, frames: int, cycles: float = 1.0, amp
     known = presets.available_motions()
     if name not in known:
         raise InputError(f"unknown motion {name!r}; built-in motions: {', '.join(sorted(known)) or 'none'}")
-    return presets.build_keyframes(name, rig, frames=int(frames), cycles=float(cycles), amplitude=float(amplitude))
+    takes_size = "size" in inspect.signature(presets.build_keyframes).parameters
+    extra = {"size": int(size)} if size is not None and takes_size else {}
+    return presets.build_keyframes(name, rig, frames=int(frames), cycles=float(cycles), amplitude=float(amplitude),
+                                   **extra)
 
 
 def model_note(model: str) -> str:
