@@ -1,4 +1,4 @@
-"""The ``flexiclip`` command line: ``prepare``, ``animate``, ``metrics``, ``demo``, ``ui``.
+"""The ``flexiclip`` command line: ``prepare``, ``animate``, ``metrics``, ``demo``.
 
 User mistakes end with one line on stderr (``flexiclip: error: ...``) and exit
 status 2, never a traceback.
