@@ -128,8 +128,11 @@ def test_actions_load_refuse_hostile_then_pose_and_run_then_cancel(tmp_path: Pat
     lines: list[str] = []
     files = actions.animate(sess, "Key poses", "", 1, 1, "", "", 4, 32, 2, 0, lambda t, f: lines.append(t))
     assert files.gif.is_file() and files.zip.is_file() and any(x.startswith("step 2/2") for x in lines)
-    kf = json.loads((files.folder / "keyframes.json").read_text())
-    assert kf["keyframes"][-1]["offsets"] == {"8": [0.0, -40.0]}
+    # the run folder keeps the key poses it used (at the run's 32 px canvas)
+    times, poses, _ = load_keyframes(files.folder / "keyframes.json", kp * 32 / 256, 32)
+    pose = poses[list(times).index(0.5)]
+    np.testing.assert_allclose(pose[8], (kp[8] + [0, -40]) * 32 / 256, atol=1e-6)
+    np.testing.assert_allclose(np.delete(pose, 8, 0), np.delete(kp, 8, 0) * 32 / 256, atol=1e-6)
     assert all(p.resolve().is_relative_to(wd.root) for p in (files.folder, files.zip))
 
     def cancel_at_step_1(text: str, fraction: float | None) -> None:
@@ -273,6 +276,7 @@ def test_builtin_motion_source_builds_keyframes_through_the_presets_interface(
         actions.animate(sess, "Built-in motion", "spin", 1, 1, "", "", 4, 32, 1, 0, lambda t, f: None)
     files = actions.animate(sess, "Built-in motion", "sway", 2.0, 0.5, "", "", 4, 32, 1, 0, lambda t, f: None)
     assert calls == [("sway", sess.view.rig.num_keypoints, 4, 2.0, 0.5)]
-    written = json.loads((files.folder / "keyframes.json").read_text())
-    assert written["size"] == 256 and written["keyframes"][1]["offsets"] == {"0": [6, 0]}
+    kp = sess.view.rig.keypoints
+    times, poses, _ = load_keyframes(files.folder / "keyframes.json", kp * 32 / 256, 32)
+    np.testing.assert_allclose(poses[list(times).index(0.5)][0], (kp[0] + [6, 0]) * 32 / 256, atol=1e-6)
     assert files.gif.is_file()
