@@ -58,7 +58,8 @@ def build_app(workdir: Workdir, actions: Actions) -> gr.Blocks:
                 upload = gr.File(label="Clipart (SVG, PNG, WebP, JPEG)", file_types=[".svg", ".png", ".webp", ".jpg",
                                                                                     ".jpeg"], elem_id="clipart-upload")
                 rig_upload = gr.File(label="Rig (optional rig.json)", file_types=[".json"], elem_id="rig-upload")
-                example = gr.Dropdown(examples, value=examples[0] if examples else None, label="or a bundled example")
+                example = gr.Dropdown(examples, value="pip" if "pip" in examples else (examples[0] if examples else None),
+                                      label="or a bundled example", elem_id="example")
                 load_btn = gr.Button("Load", variant="primary", elem_id="load")
                 rig_mode = gr.Radio(list(RIG_MODES), value=RIG_MODES[0], label="Click on the rig to")
                 rig_img = gr.Image(label="Mesh, keypoints and skeleton", interactive=False, elem_id="rig-image")
@@ -191,7 +192,8 @@ def build_app(workdir: Workdir, actions: Actions) -> gr.Blocks:
                     str(files.contact_sheet) if files.contact_sheet else None, files.downloads())
 
         run_event = run_btn.click(on_run, [source, motion, cycles, amplitude, prompt, model, frames, size, steps, seed],
-                                  run_out, concurrency_limit=1, concurrency_id="animate", api_visibility="private")
+                                  run_out, concurrency_limit=1, concurrency_id="animate", api_visibility="private",
+                                  show_progress_on=[gif])  # one progress bar (step, loss, ETA), not six
 
         def on_cancel(request: gr.Request):
             session_of(workdir, request).cancel.set()
