@@ -21,8 +21,6 @@ from flexiclip.train.trainer import Trainer
 from conftest import BUNDLED
 
 
-
-
 def small_config(tmp_path, clipart, size=64, frames=8, **kw) -> RunConfig:
     cfg = RunConfig(clipart=str(clipart), prompt="a boy waves", out=str(tmp_path / "run"), size=size,
                     frames=frames, device="cpu", **kw)

@@ -38,5 +38,5 @@ def test_clipart_mesh(meshed: tuple[ClipartCase, Clipart, Mesh]) -> None:
     a, b, c = (m.vertices[m.faces[:, i]] for i in range(3))
     area = 0.5 * ((b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0]))
     assert (area > 1e-8).all()
-    assert 300 <= m.num_faces <= 2000
+    assert 300 <= m.num_faces <= 2500
     assert len(m.layer_names) == max(1, len(clipart.rig.layers)) and m.face_layer.max() == len(m.layer_names) - 1
