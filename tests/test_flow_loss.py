@@ -6,7 +6,7 @@ import pytest
 import torch
 
 from flexiclip.guidance.base import GuidanceOutput
-from flexiclip.guidance.flow_loss import FLOW_WEIGHT, FlowLossConfig, flow_matching_loss, total_loss
+from flexiclip.guidance.flow_loss import FLOW_WEIGHT, flow_matching_loss, total_loss
 from flexiclip.guidance.target_guidance import TargetConfig, TargetGuidance
 
 
@@ -36,7 +36,7 @@ def test_total_loss_weights_and_ablation_switch() -> None:
     sds = torch.tensor(2.0, requires_grad=True)
     flow = torch.tensor(0.5, requires_grad=True)
     losses = {"sds": sds, "flow": flow}
-    assert FlowLossConfig().weight == FLOW_WEIGHT == 15.0
+    assert FLOW_WEIGHT == 15.0
     torch.testing.assert_close(total_loss(losses), torch.tensor(2.0 + 15.0 * 0.5))
     torch.testing.assert_close(total_loss(losses, flow_weight=2.0), torch.tensor(3.0))
     without = total_loss(losses, use_flow=False)

@@ -57,6 +57,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("demo", help="offline demo on the bundled example character")
     p.add_argument("--out", type=Path, default=Path("demo_out"), help="output folder (default demo_out)")
     p.add_argument("--steps", type=int, default=None, help="optimisation steps (default: the demo's)")
+    p.add_argument("--frames", type=int, default=None, help="number of frames (default 24)")
+    p.add_argument("--size", type=int, default=None, help="canvas size in px (default 256; 128 is 4x quicker)")
     from flexiclip.commands.animate import add_threads_option
 
     add_threads_option(p)

@@ -9,6 +9,8 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
+from flexiclip.errors import FlexiClipError
+
 log = logging.getLogger(__name__)
 
 RUN_MARKERS = ("config.yaml", "checkpoint.pt", "trajectories.json")
@@ -64,10 +66,13 @@ def add_animate_arguments(p: argparse.ArgumentParser, add_rig_options: Callable[
     p.add_argument("--lr-temporal", type=float, default=None, help="Adam lr of the temporal module")
     p.add_argument("--guidance-scale", type=float, default=None, help="classifier-free guidance scale (default 50)")
     p.add_argument("--checkpoint-every", type=int, default=None, help="steps between checkpoints (default 50)")
-    p.add_argument("--hq-scale", type=int, default=0, help="also write animation_hq.mp4 from vector frames at N× size")
+    p.add_argument("--hq-scale", type=int, default=None,
+                   help="also write animation_hq.mp4 from vector frames at N× size (default 0: none)")
     p.add_argument("--device", default="auto", choices=["auto", "cpu", "cuda"])
     p.add_argument("--resume", action="store_true", help="continue the run in --out from checkpoint.pt")
-    p.add_argument("--overwrite", action="store_true", help="replace an earlier run in --out")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace an earlier run in --out as a whole, once the new one has finished "
+                        "(files FlexiClip does not write are kept)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_threads_option(p)
     add_rig_options(p)
@@ -94,6 +99,8 @@ def config_from_args(args: argparse.Namespace):  # -> RunConfig
         cfg.optim.lr_temporal = args.lr_temporal
     if args.checkpoint_every is not None:
         cfg.optim.checkpoint_every = args.checkpoint_every
+    if args.hq_scale is not None:
+        cfg.hq_scale = args.hq_scale
     if args.guidance_scale is not None:
         cfg.sds.guidance_scale = args.guidance_scale
     cfg.optim.use_flow = not args.no_flow
@@ -107,7 +114,6 @@ def config_from_args(args: argparse.Namespace):  # -> RunConfig
 def run_animate(args: argparse.Namespace) -> int:
     """Run ``flexiclip animate``; returns the exit status."""
     from flexiclip.errors import InputError
-    from flexiclip.train.animate import animate
     from flexiclip.train.config import load_config
 
     apply_threads(args.threads)
@@ -117,8 +123,11 @@ def run_animate(args: argparse.Namespace) -> int:
         if not (out / "config.yaml").exists():
             raise InputError(f"--resume: {out} holds no run to resume (no config.yaml)")
         cfg = load_config(out / "config.yaml")
+        cfg.out = str(out)  # the folder may have moved since
         if args.steps is not None:
             cfg.optim.steps = args.steps
+        if args.hq_scale is not None:
+            cfg.hq_scale = args.hq_scale
     else:
         if earlier and not args.overwrite:
             raise InputError(f"{out} already holds a run ({earlier[0]}); use --resume to continue it, "
@@ -130,7 +139,33 @@ def run_animate(args: argparse.Namespace) -> int:
         print("flexiclip: note: --model tiny-random is a tiny random network; the motion it gives is "
               "meaningless (for tests and smoke runs)", file=sys.stderr)
     t0 = time.perf_counter()
-    result = animate(cfg, resume=args.resume, progress=not args.no_progress, hq_scale=args.hq_scale)
+    result = animate_into(out, cfg, replace=bool(earlier) and args.overwrite and not args.resume,
+                          resume=args.resume, progress=not args.no_progress)
     print(f"{result.steps_done} steps in {time.perf_counter() - t0:.1f} s; wrote {out}/animation.gif, "
           f"animation.mp4{', animation.svg' if result.outputs.svg else ''}, contact_sheet.png")
     return 0
+
+
+def animate_into(out: Path, cfg, replace: bool, **kwargs):  # -> AnimateResult
+    """Run :func:`~flexiclip.train.animate.animate` into ``out``.
+
+    With ``replace`` (``--overwrite`` of an earlier run) the new run is written beside
+    ``out`` and swapped in only once it has finished
+    (:func:`~flexiclip.train.run_files.staged_replacement`): an interrupted or failed
+    run leaves the earlier one as it was, and none of its files survive beside the new one.
+    """
+    from flexiclip.train.animate import animate
+    from flexiclip.train.run_files import clean_stale_staging, staged_replacement
+
+    if not replace:
+        clean_stale_staging(out)
+        return animate(cfg, **kwargs)
+    try:
+        with staged_replacement(out) as staged:
+            result = animate(cfg, out_dir=staged.path, **kwargs)
+    except FlexiClipError as exc:
+        raise type(exc)(f"{exc} (--overwrite: the new run was discarded; {out} still holds the earlier run)") from None
+    if staged.carried:
+        print(f"flexiclip: note: --overwrite kept {len(staged.carried)} file(s) FlexiClip does not write: "
+              f"{', '.join(staged.carried)}", file=sys.stderr)
+    return result

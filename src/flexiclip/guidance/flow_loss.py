@@ -8,13 +8,15 @@
   of the temporal correction ``J_t − J^P_t`` (``= J^R_t``), keeping the correction small
   so that the Bézier trajectories carry the motion.
 
-Total: ``L_SDS + λ L_flow`` with ``λ = 15`` (the paper); ``use_flow=False`` is the
-"w/o flow-matching loss" ablation (only ``L_SDS``).
+Total (:func:`total_loss`, the trainer's only loss combination): ``L_SDS + λ L_flow``
+with ``λ = 15`` (the paper); ``use_flow=False`` is the "w/o flow-matching loss"
+ablation (only ``L_SDS``). The run's settings are ``OptimConfig.flow_weight`` and
+``OptimConfig.use_flow`` (``flexiclip.train.config``).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Mapping
 
 from torch import Tensor
 
@@ -22,22 +24,6 @@ from flexiclip.guidance.base import GuidanceOutput
 
 #: The paper's weight λ of the flow-matching loss.
 FLOW_WEIGHT = 15.0
-
-
-@dataclass
-class FlowLossConfig:
-    """Configuration of the flow-matching loss.
-
-    Attributes
-    ----------
-    enabled:
-        ``False`` drops ``L_flow`` from the total (ablation "w/o flow matching").
-    weight:
-        ``λ`` in ``L_SDS + λ L_flow`` (paper: 15).
-    """
-
-    enabled: bool = True
-    weight: float = FLOW_WEIGHT
 
 
 def jacobian_deviation(jacobians: Tensor, jac_spatial: Tensor) -> Tensor:
@@ -81,22 +67,34 @@ def flow_matching_loss(guidance_output: GuidanceOutput, jacobians: Tensor, jac_s
     return {"flow_score": score, "flow_jacobian": deviation, "flow": score + deviation}
 
 
-def total_loss(losses: dict[str, Tensor], flow_weight: float = FLOW_WEIGHT, use_flow: bool = True) -> Tensor:
-    """``L_SDS + λ L_flow`` (or ``L_SDS`` alone when ``use_flow`` is ``False``).
+def total_loss(losses: dict[str, Tensor], flow_weight: float = FLOW_WEIGHT, use_flow: bool = True,
+               extra: Mapping[str, float] | None = None) -> Tensor:
+    """``L_SDS + λ L_flow + Σ_k w_k L_k`` (``L_SDS`` + extras alone when ``use_flow`` is ``False``).
+
+    The one place the trainer's losses are combined.
 
     Parameters
     ----------
     losses:
-        Must hold ``"sds"``, and ``"flow"`` when ``use_flow`` (other keys are ignored).
+        Must hold ``"sds"``, ``"flow"`` when ``use_flow``, and every key of ``extra``
+        (other keys are ignored).
     flow_weight:
         ``λ`` (paper: 15).
     use_flow:
         Include the flow-matching loss.
+    extra:
+        Further weighted terms, name → weight (e.g. the ARAP baseline's
+        ``{"bone": 1.0}``).
     """
     if "sds" not in losses:
         raise ValueError("losses need an 'sds' entry")
-    if not use_flow:
-        return losses["sds"]
-    if "flow" not in losses:
-        raise ValueError("use_flow=True needs a 'flow' entry (see flow_matching_loss)")
-    return losses["sds"] + flow_weight * losses["flow"]
+    total = losses["sds"]
+    if use_flow:
+        if "flow" not in losses:
+            raise ValueError("use_flow=True needs a 'flow' entry (see flow_matching_loss)")
+        total = total + flow_weight * losses["flow"]
+    for name, weight in (extra or {}).items():
+        if name not in losses:
+            raise ValueError(f"extra loss {name!r} is not among the losses")
+        total = total + weight * losses[name]
+    return total

@@ -7,6 +7,7 @@ from pathlib import Path
 
 from flexiclip.train.components import build_components
 from flexiclip.train.config import RunConfig, save_config
+from flexiclip.train.run_files import invalidate_derived, remove_run_outputs
 from flexiclip.train.run_outputs import RunOutputs, write_run_outputs
 from flexiclip.train.trainer import Trainer
 
@@ -21,25 +22,39 @@ class AnimateResult:
     outputs: RunOutputs
 
 
-def animate(cfg: RunConfig, resume: bool = False, progress: bool = True, hq_scale: int = 0) -> AnimateResult:
+def animate(cfg: RunConfig, resume: bool = False, progress: bool = True, hq_scale: int | None = None,
+            out_dir: Path | None = None) -> AnimateResult:
     """Build the components, optimise, and write the run folder ``cfg.out``.
 
     1. Validate the config and build clipart, mesh, motion model, renderer, guidance
        (bad input fails here, before anything is written).
-    2. Save ``config.yaml``; on ``resume`` restore ``checkpoint.pt`` instead.
+    2. Fresh run: remove FlexiClip's files of an earlier run in the folder (user files
+       stay) and save ``config.yaml``. On ``resume`` restore ``checkpoint.pt`` instead
+       (a corrupt or foreign one is an :class:`~flexiclip.errors.InputError`, and the
+       folder is left as it was).
     3. Optimise with checkpoints every ``cfg.optim.checkpoint_every`` steps.
-    4. Write frames, GIF, MP4, SVGs, previews, trajectories and meshes.
+    4. Drop files derived from the old frames (``metrics.json``), then write frames,
+       GIF, MP4, SVGs, previews, trajectories and meshes.
+
+    ``hq_scale`` overrides ``cfg.hq_scale``; ``out_dir`` writes the run into another
+    folder than ``cfg.out`` (``--overwrite`` stages the new run there; ``config.yaml``
+    still names ``cfg.out``).
     """
+    if hq_scale is not None:
+        cfg.hq_scale = hq_scale
     components = build_components(cfg)
-    out = Path(cfg.out)
+    out = Path(cfg.out if out_dir is None else out_dir)
     out.mkdir(parents=True, exist_ok=True)
     trainer = Trainer(cfg, components, out)
     if resume:
         trainer.resume()
     else:
+        remove_run_outputs(out)
         save_config(cfg, out / "config.yaml")
-        for stale in ("log.jsonl", "checkpoint.pt"):
-            (out / stale).unlink(missing_ok=True)
     result = trainer.run(progress=progress)
-    outputs = write_run_outputs(cfg, components, out, hq_scale=hq_scale)
+    invalidate_derived(out)
+    if cfg.hq_scale <= 0:  # an HQ video of earlier frames would not match the new ones
+        for stale in out.glob("animation_hq.*"):
+            stale.unlink()
+    outputs = write_run_outputs(cfg, components, out, hq_scale=cfg.hq_scale)
     return AnimateResult(result.steps_done, result.seconds, result.final_losses, outputs)

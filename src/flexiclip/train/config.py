@@ -17,7 +17,9 @@ from typing import Any
 import yaml
 
 from flexiclip.errors import InputError
+from flexiclip.io_utils import atomic_write_text
 from flexiclip.guidance.augment import AugmentConfig
+from flexiclip.guidance.flow_loss import FLOW_WEIGHT
 from flexiclip.guidance.target_guidance import TargetConfig
 from flexiclip.guidance.video_sds import SDSConfig
 from flexiclip.mesh.build_mesh import MeshConfig
@@ -64,7 +66,7 @@ class OptimConfig:
     lr: float = 0.005
     lr_temporal: float = 1e-4
     warmup_steps: int = 50
-    flow_weight: float = 15.0
+    flow_weight: float = FLOW_WEIGHT
     use_flow: bool = True
     bone_weight: float = 1.0
     grad_clip: float = 1.0
@@ -113,6 +115,9 @@ class RunConfig:
         and it is ~4x cheaper than supersample 2).
     export_supersample : int
         Supersampling of the exported frames (2 matches resvg to < 1.5/255).
+    hq_scale : int
+        If > 0 (vector cliparts), also write ``animation_hq.mp4`` rasterised from the
+        vector frames at ``hq_scale × size`` px (``--hq-scale``); 0: none.
     """
 
     clipart: str = ""
@@ -143,6 +148,7 @@ class RunConfig:
     temporal: TemporalConfig = field(default_factory=TemporalConfig)
     render: RenderConfig = field(default_factory=lambda: RenderConfig(supersample=1))
     export_supersample: int = 2
+    hq_scale: int = 0
     sds: SDSConfig = field(default_factory=SDSConfig)
     target_prior: TargetConfig = field(default_factory=TargetConfig)
     augment: AugmentConfig = field(default_factory=AugmentConfig)
@@ -206,8 +212,8 @@ def config_from_dict(cls: type, data: dict[str, Any]) -> Any:
 
 
 def save_config(cfg: RunConfig, path: Path) -> None:
-    """Write ``cfg`` as YAML to ``path``."""
-    Path(path).write_text(yaml.safe_dump(config_to_dict(cfg), sort_keys=False), encoding="utf-8")
+    """Write ``cfg`` as YAML to ``path`` atomically (an interrupted write keeps the old file)."""
+    atomic_write_text(Path(path), yaml.safe_dump(config_to_dict(cfg), sort_keys=False))
 
 
 def load_config(path: Path) -> RunConfig:

@@ -3,7 +3,8 @@
 Each step: (1) motion model → meshes, (2) render the video (and, for the flow
 loss, the spatial-posing video), (3) augment both with one shared draw when the
 prior is a diffusion model, (4) guidance at one shared noise draw → named
-losses, (5) total loss ``L_SDS + λ·L_flow`` (+ bone loss for ARAP), (6) NaN
+losses, (5) total loss ``L_SDS + λ·L_flow`` (+ bone loss for ARAP) from
+:func:`~flexiclip.guidance.flow_loss.total_loss`, (6) NaN
 guard, backward, clip, Adam step. Checkpoints are atomic; a resumed run repeats
 the uninterrupted one exactly on CPU.
 """
@@ -20,9 +21,9 @@ from typing import Any
 import torch
 from tqdm.auto import tqdm
 
-from flexiclip.errors import OptimisationError
+from flexiclip.errors import InputError, OptimisationError
 from flexiclip.guidance.augment import augment_video
-from flexiclip.guidance.flow_loss import flow_matching_loss
+from flexiclip.guidance.flow_loss import flow_matching_loss, total_loss
 from flexiclip.io_utils import atomic_write_text, inside
 from flexiclip.motion.arap_motion import bone_length_loss
 from flexiclip.train.checkpoint import load_checkpoint, save_checkpoint
@@ -88,15 +89,13 @@ class Trainer:
             video, reference = (both, None) if reference is None else both.split(video.shape[0])
         g = c.guidance(video, reference=reference, generator=self.generator)
         losses: dict[str, torch.Tensor] = {"sds": g.losses["sds"]}
-        total = losses["sds"]
         if use_flow:
-            flow = flow_matching_loss(g, out.jacobians, out.jac_spatial)
-            losses.update(flow)
-            total = total + cfg.optim.flow_weight * flow["flow"]
+            losses.update(flow_matching_loss(g, out.jacobians, out.jac_spatial))
+        extra: dict[str, float] = {}
         if cfg.deformer == "arap" and cfg.optim.bone_weight > 0:
             losses["bone"] = bone_length_loss(out.keypoints, self.edges)
-            total = total + cfg.optim.bone_weight * losses["bone"]
-        losses["total"] = total
+            extra["bone"] = cfg.optim.bone_weight
+        losses["total"] = total_loss(losses, flow_weight=cfg.optim.flow_weight, use_flow=use_flow, extra=extra)
         return losses
 
     def train_step(self) -> dict[str, float]:
@@ -150,8 +149,17 @@ class Trainer:
         save_checkpoint(self.ckpt_path, self.state())
 
     def resume(self) -> int:
-        """Load ``checkpoint.pt`` and trim ``log.jsonl`` to its step; returns the step."""
-        self.load_state(load_checkpoint(self.ckpt_path))
+        """Load ``checkpoint.pt`` and trim ``log.jsonl`` to its step; returns the step.
+
+        A checkpoint of another run (other mesh, rig or options) is an :class:`InputError`.
+        """
+        state = load_checkpoint(self.ckpt_path)
+        try:
+            self.load_state(state)
+        except (KeyError, RuntimeError, ValueError, TypeError, IndexError) as exc:
+            what = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+            raise InputError(f"{self.ckpt_path} does not belong to this run ({what[:160]}); restore the run's "
+                             "own checkpoint, or start again with --overwrite") from None
         if self.log_path.exists():
             kept = [ln for ln in self.log_path.read_text(encoding="utf-8").splitlines()
                     if ln.strip() and json.loads(ln).get("step", 0) <= self.step]
