@@ -21,6 +21,7 @@ REPO = Path(__file__).resolve().parents[1]
 EXAMPLES = REPO / "src" / "flexiclip" / "examples"
 SHARED_CLIPARTS = REPO.parent / "shared" / "cliparts"
 SHARED_NAMES = ["bat2", "dolphin2", "man_dance", "man_jump", "man_rap", "woman_wave"]
+CLIPART_NAMES = SHARED_NAMES  # older name; new tests use CLIPARTS, which runs without ../shared
 _SHADED = re.compile(r"<(linearGradient|radialGradient|filter|mask|pattern|clipPath)\b")
 
 
