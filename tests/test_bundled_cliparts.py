@@ -136,3 +136,13 @@ def test_short_keyframes_run(case: ClipartCase, tmp_path: Path) -> None:
     assert len(sorted((run / "frames").glob("frame_*.png"))) == 4 and (run / "animation.gif").is_file()
     losses = [json.loads(line)["total"] for line in (run / "log.jsonl").read_text().splitlines()]
     assert len(losses) == 3 and all(np.isfinite(losses))
+
+
+def test_robot_wave_keyframes_load_onto_its_rig() -> None:
+    from flexiclip.guidance.keyframes import load_keyframes
+
+    rig = load_rig_json(BUNDLED["robot"].rig_file, SIZE)
+    times, poses, loop = load_keyframes(EXAMPLES / "cliparts" / "robot_wave_keyframes.json", rig.keypoints, SIZE)
+    assert loop and poses.shape[1:] == rig.keypoints.shape
+    moved = np.linalg.norm(poses - rig.keypoints, axis=-1).max(axis=0)
+    assert set(np.flatnonzero(moved > 1.0).tolist()) == {4, 5, 7, 8}  # both arms
