@@ -25,6 +25,11 @@ CLIPART_NAMES = SHARED_NAMES  # older name; new tests use CLIPARTS, which runs w
 _SHADED = re.compile(r"<(linearGradient|radialGradient|filter|mask|pattern|clipPath)\b")
 
 
+def _is_shaded(svg: Path) -> bool:
+    """Whether an SVG uses paint servers, filters, masks or clip paths."""
+    return bool(_SHADED.search(svg.read_text(encoding="utf-8")))
+
+
 @dataclass(frozen=True)
 class ClipartCase:
     """One test clipart: its SVG (256-px canvas) and where its rig comes from.
@@ -54,7 +59,7 @@ class ClipartCase:
     @property
     def shaded(self) -> bool:
         """Whether the SVG uses paint servers, filters, masks or clip paths."""
-        return bool(_SHADED.search(self.svg.read_text(encoding="utf-8")))
+        return _is_shaded(self.svg)
 
     @property
     def layered(self) -> bool:
@@ -101,7 +106,7 @@ def xfail_if_shaded(item: ClipartCase | Path) -> object:
     """
     svg = item.svg if isinstance(item, ClipartCase) else item
     name = item.name if isinstance(item, ClipartCase) else svg.name
-    shaded = bool(_SHADED.search(svg.read_text(encoding="utf-8")))
+    shaded = _is_shaded(svg)
     marks = [pytest.mark.xfail(reason="gradient/filter paint is flattened (issue 10 item 1)", strict=False)]
     return pytest.param(item, id=name, marks=marks if shaded else [])
 
