@@ -21,7 +21,13 @@ REPO = Path(__file__).resolve().parents[1]
 EXAMPLES = REPO / "src" / "flexiclip" / "examples"
 SHARED_CLIPARTS = REPO.parent / "shared" / "cliparts"
 SHARED_NAMES = ["bat2", "dolphin2", "man_dance", "man_jump", "man_rap", "woman_wave"]
+CLIPART_NAMES = SHARED_NAMES  # older name; new tests use CLIPARTS, which runs without ../shared
 _SHADED = re.compile(r"<(linearGradient|radialGradient|filter|mask|pattern|clipPath)\b")
+
+
+def _is_shaded(svg: Path) -> bool:
+    """Whether an SVG uses paint servers, filters, masks or clip paths."""
+    return bool(_SHADED.search(svg.read_text(encoding="utf-8")))
 
 
 @dataclass(frozen=True)
@@ -53,7 +59,7 @@ class ClipartCase:
     @property
     def shaded(self) -> bool:
         """Whether the SVG uses paint servers, filters, masks or clip paths."""
-        return bool(_SHADED.search(self.svg.read_text(encoding="utf-8")))
+        return _is_shaded(self.svg)
 
     @property
     def layered(self) -> bool:
@@ -100,7 +106,7 @@ def xfail_if_shaded(item: ClipartCase | Path) -> object:
     """
     svg = item.svg if isinstance(item, ClipartCase) else item
     name = item.name if isinstance(item, ClipartCase) else svg.name
-    shaded = bool(_SHADED.search(svg.read_text(encoding="utf-8")))
+    shaded = _is_shaded(svg)
     marks = [pytest.mark.xfail(reason="gradient/filter paint is flattened (issue 10 item 1)", strict=False)]
     return pytest.param(item, id=name, marks=marks if shaded else [])
 
