@@ -29,6 +29,20 @@ def small_config(tmp_path, clipart, size=64, frames=8, **kw) -> RunConfig:
     return cfg
 
 
+def rotation_angles(cfg: RunConfig, degrees: float = 10.0) -> torch.Tensor:
+    """``(N,)`` radians of the target rotation: a ±degrees sine over the clip."""
+    return torch.sin(torch.linspace(0, 2 * math.pi, cfg.frames)) * math.radians(degrees)
+
+
+def rotation_about(rest: np.ndarray, moved: np.ndarray, centre: np.ndarray) -> np.ndarray:
+    """Least-squares rotation angle (radians) about ``centre`` taking ``(M, 2)`` rest points
+    to each frame of ``(N, M, 2)`` moved points (y down, the renderer's convention)."""
+    a, b = rest - centre, moved - centre
+    cross = (a[None, :, 0] * b[..., 1] - a[None, :, 1] * b[..., 0]).sum(-1)
+    dot = (a[None] * b).sum((-2, -1))
+    return np.arctan2(cross, dot)
+
+
 def rotated_target(cfg: RunConfig, folder, degrees: float = 10.0) -> np.ndarray:
     """Render the clipart rotated ±degrees about its base over the clip; write PNG frames."""
     cfg_t = RunConfig(**{**cfg.__dict__, "guidance": "keyframes", "keyframes": str(example_path(
@@ -36,7 +50,7 @@ def rotated_target(cfg: RunConfig, folder, degrees: float = 10.0) -> np.ndarray:
     comps = build_components(cfg_t)
     rest = torch.as_tensor(comps.mesh.vertices, dtype=torch.float32)
     base = torch.tensor([rest[:, 0].mean().item(), rest[:, 1].max().item()])
-    angles = torch.sin(torch.linspace(0, 2 * math.pi, cfg.frames)) * math.radians(degrees)
+    angles = rotation_angles(cfg, degrees)
     c, s = torch.cos(angles), torch.sin(angles)
     rot = torch.stack([torch.stack([c, -s], -1), torch.stack([s, c], -1)], -2)  # (N,2,2)
     verts = (rest - base) @ rot.transpose(1, 2) + base
@@ -60,12 +74,23 @@ def test_target_guidance_recovers_a_rotation(shared_cliparts, tmp_path):
     cfg = small_config(tmp_path, clip, size=64, frames=24, guidance="target")
     target, static = rotated_target(cfg, tmp_path / "target")
     cfg.target = str(tmp_path / "target")
-    cfg.optim.steps, cfg.optim.warmup_steps = 80, 10
+    cfg.optim.steps, cfg.optim.warmup_steps, cfg.optim.lr = 80, 10, 0.02  # a short run takes longer steps
     animate(cfg, progress=False)
     got = read_frames(tmp_path / "run")
     err_static = np.abs(static - target).mean()
     err = np.abs(got - target).mean()
-    assert err <= 0.5 * err_static, (err, err_static)
+    assert err <= 0.33 * err_static, (err, err_static)
+    # the motion itself: the ±10° sine, read back from the keypoints the run wrote
+    traj = json.loads((tmp_path / "run" / "trajectories.json").read_text())
+    keypoints = np.asarray(traj["keypoints"])
+    rest = np.load(tmp_path / "run" / "meshes.npz")["rest"]
+    base = np.array([rest[:, 0].mean(), rest[:, 1].max()])
+    got_deg = np.degrees(rotation_about(keypoints[0], keypoints, base))
+    want_deg = np.degrees(rotation_angles(cfg).numpy())
+    # (a cubic Bézier from the rest pose cannot follow a full sine period exactly: its best
+    # least-squares fit of 10°·sin is off by 0.8° RMS and 1.6° at worst; this run: 1.5° / 2.9°)
+    off = got_deg - want_deg
+    assert np.sqrt(np.mean(off**2)) <= 2.0 and np.abs(off).max() <= 3.5, np.round(off, 2)
 
 
 def test_tiny_sds_with_flow_gives_every_parameter_a_finite_gradient(tmp_path):

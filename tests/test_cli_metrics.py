@@ -45,3 +45,21 @@ def test_metrics_refuses_a_folder_that_is_not_a_run(tmp_path, capsys):
     assert main(["metrics", str(tmp_path)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "not a FlexiClip run folder" in err[0]
+
+
+def test_metrics_prints_and_writes_exactly_what_compute_run_metrics_returns(run_dir, capsys):
+    from flexiclip.commands.metrics import METRIC_INFO
+    from flexiclip.metrics.run_metrics import compute_run_metrics
+
+    expected = compute_run_metrics(run_dir)
+    assert expected["inputs"]["frames"] == 8
+    assert main(["metrics", str(run_dir), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out) == expected
+    assert json.loads((run_dir / "metrics.json").read_text()) == expected
+    assert main(["metrics", str(run_dir)]) == 0
+    table = capsys.readouterr().out.splitlines()
+    for key in METRIC_INFO:
+        line = next(ln for ln in table if ln.startswith(key + " "))
+        value = expected[key]
+        assert (f"{value:12.4f}" if value is not None else "—") in line, (key, line)
+    assert json.loads((run_dir / "metrics.json").read_text()) == expected

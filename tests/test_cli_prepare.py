@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
+from flexiclip.clipart.load import load
 from flexiclip.cli import main
 from flexiclip.commands.demo import example_path
 from flexiclip.commands.prepare import prepare
@@ -35,9 +37,18 @@ def test_prepare_writes_rig_mesh_and_preview(tmp_path):
     mesh = load_mesh_npz(tmp_path / "mesh.npz")
     rig = load_rig_json(tmp_path / "rig.json", 256)
     np.testing.assert_array_equal(mesh.vertices[mesh.keypoint_ids], rig.keypoints)
+    clipart = load(example_path("pip.svg"), size=256)
+    check_mesh_acceptance(SimpleNamespace(mesh=mesh, clipart=clipart))  # the written mesh, not an in-memory one
     from PIL import Image
 
-    assert Image.open(tmp_path / "mesh.png").size == (768, 768)
+    preview = Image.open(tmp_path / "mesh.png").convert("RGB")
+    assert preview.size == (768, 768)
+    # not blank: where the clipart is, the preview shows it (and the mesh), not white paper
+    alpha = np.asarray(Image.fromarray((clipart.alpha * 255).astype(np.uint8)).resize(preview.size)) / 255.0
+    ink = np.abs(np.asarray(preview, dtype=np.float64) - 255.0).max(axis=-1) > 24
+    assert alpha.mean() > 0.1
+    assert ink[alpha > 0.99].mean() > 0.8, ink[alpha > 0.99].mean()
+    assert ink[alpha > 0.99].mean() > 2 * ink[alpha < 0.01].mean()  # and more there than elsewhere
 
 
 @pytest.mark.parametrize("name", CLIPART_NAMES)

@@ -92,3 +92,11 @@ def test_flow_loss_drives_the_correction_to_zero_and_the_switch_removes_it() -> 
     initial, final, mse = _descend(use_flow=False)
     assert final > 0.5 * initial  # SDS alone does not care how X_J splits into base + correction
     assert mse < 1e-6
+
+
+def test_total_loss_adds_weighted_extra_terms() -> None:
+    losses = {"sds": torch.tensor(2.0), "flow": torch.tensor(0.5), "bone": torch.tensor(0.25)}
+    torch.testing.assert_close(total_loss(losses, extra={"bone": 4.0}), torch.tensor(2.0 + 7.5 + 1.0))
+    torch.testing.assert_close(total_loss(losses, use_flow=False, extra={"bone": 4.0}), torch.tensor(3.0))
+    with pytest.raises(ValueError, match="bone"):
+        total_loss({"sds": torch.tensor(0.0)}, use_flow=False, extra={"bone": 1.0})

@@ -181,7 +181,9 @@ def test_gradient_matches_finite_differences(layers: int) -> None:
                 fd[n, j] = (loss(x + e) - loss(x - e)) / (2 * h)
     cos = torch.nn.functional.cosine_similarity(grad[inner].flatten(), fd.flatten(), dim=0)
     assert float(fd.norm()) > 0
-    assert float(cos) > 0.9, f"cosine {float(cos):.3f}"
+    ratio = float(grad[inner].norm() / fd.norm())
+    # both direction and size (measured: cosine 1 − 1e-16, norm ratio 1 − 4e-10)
+    assert float(cos) > 0.999 and abs(ratio - 1.0) <= 0.02, f"cosine {float(cos):.4f}, norm ratio {ratio:.4f}"
 
 
 def test_adam_recovers_a_translation() -> None:

@@ -48,6 +48,7 @@ def animate(cfg: RunConfig, resume: bool = False, progress: bool = True, hq_scal
     trainer = Trainer(cfg, components, out)
     if resume:
         trainer.resume()
+        save_config(cfg, out / "config.yaml")  # --steps may have extended the run
     else:
         remove_run_outputs(out)
         save_config(cfg, out / "config.yaml")

@@ -1,0 +1,42 @@
+"""The trainer's total loss is `flow_loss.total_loss`: L_SDS (+ 15·L_flow) (+ bone for ARAP)."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+
+from flexiclip.commands.demo import example_path
+from flexiclip.train.components import build_components
+from flexiclip.train.config import RunConfig
+from flexiclip.train.trainer import Trainer
+
+
+def trainer_losses(tmp_path, **options) -> dict[str, torch.Tensor]:
+    cfg = RunConfig(clipart=str(example_path("pip.svg")), out=str(tmp_path), size=32, frames=4, device="cpu",
+                    guidance="keyframes", keyframes=str(example_path("pip_cheer_keyframes.json")),
+                    deformer=options.pop("deformer", "poisson"))
+    cfg.render.size = 32
+    cfg.trajectory.init_scale = 1.0  # a visible motion, so that every term is non-zero
+    for name, value in options.items():
+        setattr(cfg.optim, name, value)
+    with torch.no_grad():
+        return Trainer(cfg, build_components(cfg), tmp_path).losses()
+
+
+@pytest.mark.parametrize("use_flow", [True, False], ids=["flow", "no-flow"])
+def test_total_is_sds_plus_15_flow_or_sds_alone(tmp_path, use_flow):
+    losses = trainer_losses(tmp_path, use_flow=use_flow)
+    assert float(losses["sds"]) > 0
+    if use_flow:
+        assert float(losses["flow"]) > 0 and RunConfig().optim.flow_weight == 15.0
+        torch.testing.assert_close(losses["total"], losses["sds"] + 15.0 * losses["flow"], rtol=0, atol=0)
+        torch.testing.assert_close(losses["flow"], losses["flow_score"] + losses["flow_jacobian"])
+    else:
+        assert "flow" not in losses
+        torch.testing.assert_close(losses["total"], losses["sds"], rtol=0, atol=0)
+
+
+def test_arap_total_adds_the_weighted_bone_loss(tmp_path):
+    losses = trainer_losses(tmp_path, deformer="arap", bone_weight=3.0)
+    assert float(losses["bone"]) > 0 and "flow" not in losses
+    torch.testing.assert_close(losses["total"], losses["sds"] + 3.0 * losses["bone"], rtol=0, atol=0)
