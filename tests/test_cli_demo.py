@@ -39,11 +39,13 @@ def test_demo_writes_the_whole_run_folder_and_loops(tmp_path, capsys):
     np.testing.assert_array_equal(shown[-1][0], shown[0][0])
 
 
-def test_demo_again_replaces_the_earlier_demo_and_refuses_other_runs(tmp_path, capsys):
-    out = tmp_path / "demo"
-    assert main(demo(out, 5)) == 0
-    assert main(demo(out, 3)) == 0  # an earlier demo is replaced as a whole
-    assert sorted(p.name for p in (out / "frames").glob("*.png")) == [f"frame_{i:03d}.png" for i in range(3)]
+    # the demo again into the same folder replaces the earlier demo as a whole
+    assert main(demo(out, 3)) == 0
+    assert sorted(p.name for p in (out / "frames").iterdir()) == [f"frame_{i:03d}.{e}" for i in range(3)
+                                                                  for e in ("png", "svg")]
+
+
+def test_demo_refuses_a_folder_holding_another_run(tmp_path, capsys):
     other = tmp_path / "other"
     other.mkdir()
     (other / "config.yaml").write_text("clipart: cat.svg\n")
