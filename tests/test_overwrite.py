@@ -153,3 +153,11 @@ def test_a_fresh_run_without_overwrite_still_refuses_an_earlier_run(old_run, cap
     assert main(keyframes_run(old_run, 3)) == 2
     assert "already holds a run" in capsys.readouterr().err
     assert snapshot(old_run) == before
+
+
+def test_overwrite_refuses_to_replace_the_folder_it_runs_in(old_run, monkeypatch, capsys):
+    before = snapshot(old_run)
+    monkeypatch.chdir(old_run / "frames")
+    assert main(keyframes_run(Path(".."), 3, "--overwrite")) == 2
+    assert "holds the current folder" in capsys.readouterr().err
+    assert snapshot(old_run) == before

@@ -30,6 +30,8 @@ from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from flexiclip.errors import InputError
+
 log = logging.getLogger(__name__)
 
 #: Files and folders ``flexiclip animate`` writes into a run folder.
@@ -114,7 +116,7 @@ def clean_stale_staging(out: Path) -> list[Path]:
     kill came between the two renames of the swap (``out`` missing), else deleted.
     Folders of a live process (a concurrent run) are left alone.
     """
-    out = Path(out).absolute()
+    out = Path(out).resolve()
     handled: list[Path] = []
     for kind in ("old", "tmp"):  # restore an old run before deleting an unfinished new one
         for folder in _staging_folders(out, kind):
@@ -155,7 +157,7 @@ def swap_in(staging: Path, out: Path) -> list[str]:
     kill at any point; then ``out`` is renamed aside, ``staging`` renamed to ``out``,
     and the old folder removed.
     """
-    staging, out = Path(staging), Path(out).absolute()
+    staging, out = Path(staging), Path(out).resolve()
     carried: list[str] = []
     if out.is_dir():
         for entry in sorted(out.iterdir()):
@@ -191,7 +193,11 @@ def staged_replacement(out: Path) -> Iterator[StagedRun]:
     On any exception (or Ctrl-C) the folder is deleted and ``out`` is untouched; a
     SIGKILL leaves it behind for :func:`clean_stale_staging`.
     """
-    out = Path(out).absolute()
+    out = Path(out).resolve()
+    cwd = Path.cwd().resolve()
+    if cwd == out or out in cwd.parents:
+        raise InputError(f"--overwrite would replace {out}, which holds the current folder; "
+                         "run from outside it, or use another --out")
     out.parent.mkdir(parents=True, exist_ok=True)
     clean_stale_staging(out)
     staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-{os.getpid()}-", dir=out.parent))
