@@ -166,6 +166,13 @@ def test_browser_upload_pose_animate_shows_the_gif(server: UIServer, tmp_path: P
             click_canvas(kp[8][0] - 10, kp[8][1] - 60)  # ... and raise it at t = 0.5
             page.wait_for_selector("#status >> text=keypoint 8 moved", timeout=30_000)
             assert "8: (-10, -60)" in page.inner_text("#key-table")
+            time_box = page.locator("#key-time input[type=number]")
+            time_box.fill("0.25")
+            time_box.press("Enter")  # another key time: no key there yet, the rest pose is shown
+            page.wait_for_selector("#status >> text=t = 0.25: no key pose yet", timeout=30_000)
+            time_box.fill("0.5")
+            time_box.press("Enter")
+            page.wait_for_selector("#status >> text=t = 0.5: key pose", timeout=30_000)
             for sel, value in (("#frames", "6"), ("#size", "64"), ("#steps", "3")):
                 page.locator(f"{sel} input").fill(value)
             page.click("#animate")

@@ -154,7 +154,7 @@ def build_app(workdir: Workdir, actions: Actions) -> gr.Blocks:
         def on_time(t, request: gr.Request):
             return pose_result(actions.pose_at(session_of(workdir, request), t))
 
-        key_t.release(on_time, key_t, pose_out, api_visibility="private")
+        key_t.change(on_time, key_t, pose_out, api_visibility="private", trigger_mode="always_last")
 
         def on_delete(t, request: gr.Request):
             return pose_result(actions.delete_key(session_of(workdir, request), t))
