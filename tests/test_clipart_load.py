@@ -249,7 +249,7 @@ def test_man_rap_layers_index_every_path(shared_cliparts: Path) -> None:
     assert len(shapes) == 19 and indices == list(range(1, 20))
     clip = load(folder / "man_rap_scaled.svg", size=128, supersample=1)
     assert clip.textures.shape == (2, 128, 128, 4) and len(clip.shapes) == 19
-    whole = render_texture(clip.shapes, 128, 1)
+    whole = clip.source.render(128, 1)  # the source document, every layer drawn
     np.testing.assert_allclose(clip.texture, whole, atol=2.5 / 255)  # layers composite to the drawing
 
 

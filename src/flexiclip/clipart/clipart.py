@@ -10,6 +10,8 @@ import numpy as np
 from flexiclip.rig.rig import Rig
 
 if TYPE_CHECKING:  # pragma: no cover
+    from flexiclip.clipart.paint import ShapePaint
+    from flexiclip.clipart.svg_source import SvgSource
     from flexiclip.mesh.mesh import Mesh
 
 #: Number of points each path command consumes from ``SvgShape.points``.
@@ -35,12 +37,17 @@ class SvgShape:
     attributes : dict[str, str]
         Paint attributes as SVG attribute strings (``fill``, ``fill-opacity``,
         ``stroke``, ``stroke-width`` already scaled to the canvas,
-        ``stroke-opacity``, ``opacity``, ``fill-rule``, ...).
+        ``stroke-opacity``, ``opacity``, ``fill-rule``, ...); a gradient
+        paint appears here as its mean colour.
+    paint : ShapePaint or None
+        The gradients painting the shape's fill / stroke, placed on the canvas
+        (:mod:`flexiclip.clipart.paint`); ``None`` for flat colours.
     """
 
     points: np.ndarray
     commands: str
     attributes: dict[str, str] = field(default_factory=dict)
+    paint: "ShapePaint | None" = None
 
 
 @dataclass
@@ -64,6 +71,9 @@ class Clipart:
         Keypoints, skeleton and layers.
     kind : str
         ``"svg"`` or ``"raster"``.
+    source : SvgSource or None
+        The sanitised source document the textures were rendered from (SVG
+        input only); vector exports keep its paint.
     """
 
     name: str
@@ -73,6 +83,7 @@ class Clipart:
     shapes: list[SvgShape]
     rig: Rig
     kind: str = "svg"
+    source: "SvgSource | None" = field(default=None, repr=False)
     _mesh: "Mesh | None" = field(default=None, repr=False)
 
     @property

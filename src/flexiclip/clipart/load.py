@@ -10,7 +10,8 @@ import numpy as np
 from flexiclip.clipart.clipart import Clipart, SvgShape
 from flexiclip.clipart.raster import load_raster
 from flexiclip.clipart.svg_security import DEFAULT_MAX_SVG_BYTES, read_svg_bytes
-from flexiclip.clipart.svg_shapes import parse_svg_shapes
+from flexiclip.clipart.svg_document import parse_svg_document
+from flexiclip.clipart.svg_source import SvgSource
 from flexiclip.clipart.svg_texture import render_texture
 from flexiclip.errors import InputError, RigError
 from flexiclip.rig.rig import Rig
@@ -42,8 +43,13 @@ def _check_options(size: int, supersample: int) -> None:
         )
 
 
-def layer_textures(shapes: list[SvgShape], rig: Rig, size: int, supersample: int) -> np.ndarray:
+def layer_textures(shapes: list[SvgShape], rig: Rig, size: int, supersample: int,
+                   source: SvgSource | None = None) -> np.ndarray:
     """One texture per rig layer (shapes no layer names go to the first layer).
+
+    With ``source`` each layer is the source document rendered with the other
+    layers' shapes made transparent (``<defs>``, filters, masks, group
+    opacity kept); without it, the layer's flattened shapes.
 
     Returns
     -------
@@ -53,6 +59,8 @@ def layer_textures(shapes: list[SvgShape], rig: Rig, size: int, supersample: int
         document order.
     """
     if not rig.layers:
+        if source is not None:
+            return source.render(size, supersample)[None]
         return render_texture(shapes, size, supersample)[None]
     subsets = [sorted({int(i) for i in layer.shape_ids}) for layer in rig.layers]
     named = {i for s in subsets for i in s}
@@ -63,6 +71,9 @@ def layer_textures(shapes: list[SvgShape], rig: Rig, size: int, supersample: int
     if orphans:
         logger.info("%d shapes are in no layer; drawing them in layer %r", len(orphans), rig.layers[0].name)
         subsets[0] = sorted(set(subsets[0]) | set(orphans))
+    if source is not None:
+        every = set(range(len(shapes)))
+        return np.stack([source.render(size, supersample, hidden=every - set(s)) for s in subsets])
     return np.stack([render_texture(shapes, size, supersample, subset=s) for s in subsets])
 
 
@@ -130,10 +141,12 @@ def load(
         )
 
     shapes: list[SvgShape] = []
+    source: SvgSource | None = None
     if ext == ".svg":
         data = read_svg_bytes(path, max_svg_bytes)
-        shapes = parse_svg_shapes(data, size, name=path.name, max_commands=max_path_commands)
-        whole = render_texture(shapes, size, supersample)
+        document = parse_svg_document(data, size, name=path.name, max_commands=max_path_commands)
+        shapes, source = document.shapes, document.source
+        whole = source.render(size, supersample)
     else:
         whole = load_raster(path, size, supersample)
     alpha = whole[..., 3]
@@ -157,7 +170,7 @@ def load(
     if ext != ".svg" and found is not None and len(found.layers) > 1:
         raise RigError(f"{path.name}: layers need a vector (SVG) clipart; a raster image has a single layer")
     if found is not None and len(found.layers) > 1:
-        textures = layer_textures(shapes, found, size, supersample)
+        textures = layer_textures(shapes, found, size, supersample, source=source)
     else:
         textures = whole[None]
 
@@ -170,4 +183,4 @@ def load(
 
     kind = "svg" if ext == ".svg" else "raster"
     return Clipart(name=path.stem, size=size, supersample=supersample, textures=textures.astype(np.float32),
-                   shapes=shapes, rig=found, kind=kind)
+                   shapes=shapes, rig=found, kind=kind, source=source)

@@ -8,9 +8,11 @@ AniClipart layer files (1-based ``<path>`` order) index ``shapes`` directly.
 Group transforms are composed and applied to the points; the view box is
 mapped onto the square canvas with :func:`canvas.viewbox_to_canvas`.
 
-Not represented: text and ``<image>`` (skipped with a warning), clip paths,
-masks, filters and markers (ignored); gradient and pattern paints become
-their mean colour.
+Not represented in the flattened shapes: text and ``<image>`` (skipped with a
+warning), clip paths, masks, filters and markers (ignored); gradient and
+pattern paints become their mean colour. Textures do not come from the shapes
+but from the source document itself (:mod:`svg_document`, :mod:`svg_source`),
+and gradients are kept beside each shape as :class:`paint.ShapePaint`.
 """
 
 from __future__ import annotations
@@ -80,18 +82,22 @@ class _Raw:
     points: np.ndarray
     style: ComputedStyle
     scale: float  # sqrt |det| of the element → root linear map
+    element: ET.Element
+    matrix: np.ndarray  # (3, 3) element user units → root user units
 
 
 class _Walker:
     """Document-order traversal with the CSS cascade and transform stack."""
 
-    def __init__(self, root: ET.Element, name: str, max_commands: int) -> None:
+    def __init__(self, root: ET.Element, name: str, max_commands: int,
+                 ids: dict[str, ET.Element] | None = None) -> None:
         self.name = name
         self.max_commands = max_commands
         self.max_elements = max(max_commands, 10_000)
         self.visited = 0
         self.num_commands = 0
         self.shapes: list[_Raw] = []
+        self.element_matrices: dict[int, np.ndarray] = {}
         self.ids: dict[str, ET.Element] = {}
         self.rules: list[CssRule] = []
         for el in root.iter():
@@ -99,6 +105,8 @@ class _Walker:
                 self.rules += parse_stylesheet(el.text, start_order=len(self.rules))
             if el.get("id") is not None:
                 self.ids.setdefault(el.get("id", ""), el)
+        if ids is not None:  # ids of the document before <use> inlining (copies come second)
+            self.ids = dict(ids)
         self.paint_servers: dict[str, tuple[float, float, float, float] | None] = {}
         for key, el in self.ids.items():
             tag = _local(el.tag)
@@ -184,8 +192,9 @@ class _Walker:
         style = style.child(declared, diag)
         if depth > 0:  # the root's transform is applied by the caller
             matrix = matrix @ parse_transform(declared.get("transform"), self.name)
+        self.element_matrices[id(el)] = matrix
         if tag in _SHAPE_TAGS:
-            self._add_shape(tag, attrib, style, matrix, viewport)
+            self._add_shape(el, tag, attrib, style, matrix, viewport)
         elif tag == "use":
             self._use(attrib, style, matrix, viewport, depth, ancestors)
         elif tag in _CONTAINER_TAGS or (tag == "symbol" and via_use):
@@ -234,7 +243,7 @@ class _Walker:
                 viewport = (vb[2], vb[3])
         self.walk(target, style, matrix, viewport, depth + 1, ancestors, via_use=True)
 
-    def _add_shape(self, tag: str, attrib: dict[str, str], style: ComputedStyle, matrix: np.ndarray,
+    def _add_shape(self, el: ET.Element, tag: str, attrib: dict[str, str], style: ComputedStyle, matrix: np.ndarray,
                    viewport: tuple[float, float]) -> None:
         vw, vh = viewport
         diag = math.sqrt((vw**2 + vh**2) / 2.0)
@@ -273,7 +282,7 @@ class _Walker:
                              "simplify the drawing or raise max_path_commands")
         points = apply_affine(matrix, np.asarray(pts, dtype=np.float64).reshape(-1, 2))
         scale = math.sqrt(abs(float(np.linalg.det(matrix[:2, :2]))))
-        self.shapes.append(_Raw(commands, points, style, scale))
+        self.shapes.append(_Raw(commands, points, style, scale, el, matrix))
 
 
 def _precheck(root: ET.Element, name: str, max_commands: int) -> None:
@@ -377,25 +386,6 @@ def parse_svg_shapes(data: bytes, size: int, name: str = "SVG", max_commands: in
     InputError
         Unsafe or malformed XML, or more than ``max_commands`` commands.
     """
-    root = parse_svg_safely(data, name)
-    _precheck(root, name, max_commands)
-    walker = _Walker(root, name, max_commands)
-    walker.expanded_count(root)
-    vb = parse_numbers(root.get("viewBox"))
-    if len(vb) == 4 and vb[2] > 0 and vb[3] > 0:
-        viewport = (vb[2], vb[3])
-    else:
-        viewport = (parse_length(root.get("width"), 100.0) or 100.0, parse_length(root.get("height"), 100.0) or 100.0)
-    root_matrix = parse_transform(root.get("transform"), name)  # SVG 2: transform on <svg>
-    walker.walk(root, ComputedStyle(), root_matrix, viewport)
-    box = _root_viewbox(root, walker.shapes)
-    canvas = viewbox_to_canvas(box, size) if box is not None else np.eye(3)
-    canvas_scale = float(canvas[0, 0])
-    return [
-        SvgShape(
-            points=apply_affine(canvas, r.points) if len(r.points) else np.zeros((0, 2)),
-            commands=r.commands,
-            attributes=_paint_attributes(r, canvas_scale, walker.paint_servers),
-        )
-        for r in walker.shapes
-    ]
+    from flexiclip.clipart.svg_document import parse_svg_document  # the walk lives there (module size)
+
+    return parse_svg_document(data, size, name, max_commands).shapes

@@ -5,6 +5,10 @@ Each path keeps its paint attributes and gets a child
 Every frame's ``d`` has the same command structure (the shape's commands with
 moved points), so browsers can also interpolate between frames.
 
+With the clipart's source document (``source=``) the file is that document
+(:mod:`flexiclip.export.svg_paint`): gradients, clip paths, masks, filters and
+opacity kept; moved paint servers play ``<animateTransform>`` beside the paths.
+
 Timing: with ``calcMode="discrete"`` (default) the ``N`` values split the
 duration evenly, so frame ``k`` shows during ``[k / fps, (k + 1) / fps)``. With
 ``"linear"`` the first frame is appended once more, giving ``N`` intervals of
@@ -20,6 +24,7 @@ from xml.sax.saxutils import quoteattr
 import numpy as np
 
 from flexiclip.clipart.clipart import SvgShape
+from flexiclip.clipart.svg_source import SvgSource, to_string
 from flexiclip.clipart.svg_write import SVG_NS, path_data, shape_element
 from flexiclip.export.svg_frames import _check_binding, _check_vertices
 from flexiclip.io_utils import atomic_write_text
@@ -36,6 +41,7 @@ def animated_svg_string(
     fps: float,
     calc_mode: str = "discrete",
     precision: int = 3,
+    source: SvgSource | None = None,
 ) -> str:
     """The animated SVG document; arguments as :func:`write_animated_svg`."""
     if calc_mode not in CALC_MODES:
@@ -47,6 +53,14 @@ def animated_svg_string(
     n = v.shape[0]
     points = mesh.bound_points(v)  # (N, P, 2)
     dur = f"{n / fps:.6g}s"
+    if source is not None:
+        from flexiclip.export.svg_paint import animate_plan, frame_root, plan_paint
+
+        plan = plan_paint(source, shapes, [points[:, offsets[k]:offsets[k + 1]] for k in range(len(shapes))],
+                          precision)
+        root, twins = frame_root(source, plan, 0)
+        animate_plan(root, twins, source, plan, dur, calc_mode)
+        return to_string(source.canvas_document(size, root))
     body: list[str] = []
     for k, shape in enumerate(shapes):
         pts = points[:, offsets[k] : offsets[k + 1]]
@@ -76,6 +90,7 @@ def write_animated_svg(
     path: Path,
     calc_mode: str = "discrete",
     precision: int = 3,
+    source: SvgSource | None = None,
 ) -> Path:
     """Write the looping animated SVG to ``path``.
 
@@ -98,11 +113,14 @@ def write_animated_svg(
         interpolates between frames).
     precision : int
         Decimal places of coordinates.
+    source : SvgSource, optional
+        The clipart's source document: the file keeps its paint, and moved
+        gradients / clip paths / masks play ``<animateTransform>`` with their parts.
 
     Returns
     -------
     Path
         ``path``.
     """
-    text = animated_svg_string(shapes, mesh, vertices, size, fps, calc_mode, precision)
+    text = animated_svg_string(shapes, mesh, vertices, size, fps, calc_mode, precision, source)
     return atomic_write_text(Path(path), text)

@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from flexiclip.clipart.clipart import SvgShape
+from flexiclip.clipart.svg_source import SvgSource, to_string
 from flexiclip.clipart.svg_write import shapes_to_svg_string
 from flexiclip.errors import MeshError
 from flexiclip.io_utils import atomic_write_text
@@ -71,12 +72,21 @@ def deformed_shape_points(shapes: Sequence[SvgShape], mesh: Mesh, vertices: np.n
 
 
 def frame_svg_string(shapes: Sequence[SvgShape], mesh: Mesh, vertices: np.ndarray, size: int,
-                     precision: int = FRAME_PRECISION) -> str:
-    """One frame as a standalone SVG document (``viewBox 0 0 size size``).
+                     precision: int = FRAME_PRECISION, source: SvgSource | None = None) -> str:
+    """One frame as a standalone SVG document (``size × size`` canvas).
 
-    ``vertices`` is ``(V, 2)``; see :func:`deformed_shape_points`.
+    ``vertices`` is ``(V, 2)``; see :func:`deformed_shape_points`. With the
+    clipart's ``source`` document the frame keeps all of its paint (gradients
+    moved with their parts, clip paths, masks, filters, opacity:
+    :mod:`flexiclip.export.svg_paint`); without it, flat paths.
     """
-    return shapes_to_svg_string(shapes, size, points=deformed_shape_points(shapes, mesh, vertices), precision=precision)
+    points = deformed_shape_points(shapes, mesh, vertices)
+    if source is None:
+        return shapes_to_svg_string(shapes, size, points=points, precision=precision)
+    from flexiclip.export.svg_paint import frame_root, plan_paint
+
+    plan = plan_paint(source, shapes, [p[None] for p in points], precision)
+    return to_string(source.canvas_document(size, frame_root(source, plan, 0)[0]))
 
 
 def write_svg_frames(
@@ -86,6 +96,7 @@ def write_svg_frames(
     size: int,
     folder: Path,
     precision: int = FRAME_PRECISION,
+    source: SvgSource | None = None,
 ) -> list[Path]:
     """Write ``frame_000.svg``, ``frame_001.svg``, … into ``folder``.
 
@@ -103,6 +114,8 @@ def write_svg_frames(
         Output folder (created if missing); nothing is written elsewhere.
     precision : int
         Decimal places of coordinates (default 5).
+    source : SvgSource, optional
+        The clipart's source document: frames keep its paint (see :func:`frame_svg_string`).
 
     Returns
     -------
@@ -115,8 +128,18 @@ def write_svg_frames(
     folder.mkdir(parents=True, exist_ok=True)
     digits = max(3, len(str(len(v) - 1)))
     paths = []
-    for i, frame in enumerate(v):
+    texts: list[str]
+    if source is None:
+        texts = [frame_svg_string(shapes, mesh, frame, size, precision) for frame in v]
+    else:
+        from flexiclip.export.svg_paint import frame_root, plan_paint
+
+        offsets = _check_binding(shapes, mesh)
+        pts = mesh.bound_points(v)
+        plan = plan_paint(source, shapes, [pts[:, offsets[k]:offsets[k + 1]] for k in range(len(shapes))], precision)
+        texts = [to_string(source.canvas_document(size, frame_root(source, plan, i)[0])) for i in range(len(v))]
+    for i, text in enumerate(texts):
         path = folder / f"frame_{i:0{digits}d}.svg"
-        atomic_write_text(path, frame_svg_string(shapes, mesh, frame, size, precision))
+        atomic_write_text(path, text)
         paths.append(path)
     return paths

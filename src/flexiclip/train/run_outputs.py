@@ -72,8 +72,10 @@ def write_run_outputs(cfg: RunConfig, c: Components, out: Path, hq_scale: int = 
     mp4 = write_mp4(frames, inside(out, "animation.mp4"), cfg.fps)
     svg_path: Path | None = None
     if clipart.shapes:
-        svg_frames = write_svg_frames(clipart.shapes, mesh, vertices, cfg.size, inside(out, "frames"))
-        svg_path = write_animated_svg(clipart.shapes, mesh, vertices, cfg.size, cfg.fps, inside(out, "animation.svg"))
+        svg_frames = write_svg_frames(clipart.shapes, mesh, vertices, cfg.size, inside(out, "frames"),
+                                      source=clipart.source)
+        svg_path = write_animated_svg(clipart.shapes, mesh, vertices, cfg.size, cfg.fps, inside(out, "animation.svg"),
+                                      source=clipart.source)
         if hq_scale > 0:
             hq = rasterize_svg_frames(svg_frames, scale=hq_scale)
             write_mp4(hq, inside(out, "animation_hq.mp4"), cfg.fps)

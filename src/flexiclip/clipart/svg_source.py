@@ -1,0 +1,265 @@
+"""The source SVG document kept for rendering: sanitised, ``<use>`` inlined, mapped onto the canvas.
+
+Textures are rendered by resvg from the document itself, so every paint
+server, filter, mask, clip path, group opacity, stroke and embedded image is
+drawn exactly as the original; the flattened :class:`SvgShape` list is only
+geometry (silhouette, binding, vector export).
+
+What resvg gets is the document already refused for DOCTYPE / entities /
+external ``href`` / ``<script>`` / ``<foreignObject>`` by
+:func:`svg_security.parse_svg_safely`, and further:
+
+- every ``url(...)`` that does not point inside the document (in attributes,
+  ``style=`` and ``<style>`` sheets) becomes ``none``; ``@import`` and
+  ``@font-face`` rules are dropped;
+- ``data:`` URIs are kept only on ``<image>`` / ``<feImage>``, only for PNG,
+  JPEG, GIF and WebP, only when they decode and stay within
+  :data:`MAX_IMAGE_BYTES` and :data:`MAX_IMAGE_PIXELS`; others are removed
+  (an embedded SVG could itself reference files);
+- each ``<use>`` in the drawn tree is replaced by a ``<g>`` holding a copy of
+  its target, so every shape has one element of its own (layers hide shapes
+  one by one, vector frames move them one by one).
+"""
+
+from __future__ import annotations
+
+import base64
+import binascii
+import copy
+import io
+import logging
+import re
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from flexiclip.clipart.svg_geometry import fit_viewbox, translate
+from flexiclip.clipart.svg_style import fmt, parse_length, parse_numbers
+
+logger = logging.getLogger(__name__)
+
+SVG_NS = "http://www.w3.org/2000/svg"
+_XLINK_HREF = "{http://www.w3.org/1999/xlink}href"
+_HREF_KEYS = ("href", _XLINK_HREF)
+_CONTAINER_TAGS = frozenset({"g", "a", "svg", "switch"})
+#: Largest embedded image, encoded bytes.
+MAX_IMAGE_BYTES = 10_000_000
+#: Largest embedded image, decoded pixels (width × height).
+MAX_IMAGE_PIXELS = 4096 * 4096
+_IMAGE_MIME = ("image/png", "image/jpeg", "image/jpg", "image/gif", "image/webp")
+_EXTERNAL_URL = re.compile(r"url\(\s*(?!['\"]?\s*#)[^)]*\)", re.IGNORECASE)
+_CSS_AT_RULE = re.compile(r"@import[^;]*;|@font-face\s*\{[^}]*\}", re.IGNORECASE)
+_DATA_URI = re.compile(r"^\s*data:([\w/+.-]+)?((?:;[\w-]+=[^;,]*)*)(;base64)?,(.*)$", re.IGNORECASE | re.DOTALL)
+
+ET.register_namespace("", SVG_NS)
+ET.register_namespace("xlink", "http://www.w3.org/1999/xlink")
+
+
+def local_tag(el: ET.Element) -> str | None:
+    """Tag name in the SVG namespace (or none), ``None`` for foreign elements."""
+    text = str(el.tag)
+    if text.startswith("{"):
+        ns, _, local = text[1:].partition("}")
+        return local if ns == SVG_NS else None
+    return text
+
+
+def _safe_data_image(uri: str, name: str) -> bool:
+    """Whether a ``data:`` URI is an embedded raster image within the limits."""
+    m = _DATA_URI.match(uri)
+    if m is None or (m.group(1) or "").lower() not in _IMAGE_MIME:
+        logger.warning("%s: embedded data %r is not a PNG/JPEG/GIF/WebP image; dropped", name, uri[:40])
+        return False
+    payload = m.group(4)
+    if len(payload) > MAX_IMAGE_BYTES * 4 // 3 + 4:
+        logger.warning("%s: embedded image over %d MB; dropped", name, MAX_IMAGE_BYTES // 1_000_000)
+        return False
+    try:
+        raw = base64.b64decode(re.sub(r"\s+", "", payload), validate=True) if m.group(3) else payload.encode()
+    except (binascii.Error, ValueError):
+        logger.warning("%s: embedded image is not valid base64; dropped", name)
+        return False
+    from PIL import Image, UnidentifiedImageError
+
+    try:
+        with Image.open(io.BytesIO(raw)) as im:  # reads the header only
+            w, h = im.size
+    except (UnidentifiedImageError, OSError, ValueError):
+        logger.warning("%s: embedded image cannot be decoded; dropped", name)
+        return False
+    if w * h > MAX_IMAGE_PIXELS:
+        logger.warning("%s: embedded image of %dx%d px is over the limit; dropped", name, w, h)
+        return False
+    return True
+
+
+def sanitise(root: ET.Element, name: str = "SVG") -> None:
+    """Remove every reference to a resource outside the document, in place (see the module doc)."""
+    for el in root.iter():
+        if not str(el.tag).startswith("{"):  # a document without xmlns: resvg needs the SVG namespace
+            el.tag = f"{{{SVG_NS}}}{el.tag}"
+        tag = local_tag(el)
+        if tag == "style" and el.text:
+            el.text = _EXTERNAL_URL.sub("none", _CSS_AT_RULE.sub("", el.text))
+        for key, value in list(el.attrib.items()):
+            if key in _HREF_KEYS:
+                if value.strip().startswith("#"):
+                    continue
+                if not (tag in ("image", "feImage") and _safe_data_image(value, name)):
+                    del el.attrib[key]
+            elif "url(" in value.lower():
+                el.set(key, _EXTERNAL_URL.sub("none", value))
+
+
+def _href_id(el: ET.Element) -> str | None:
+    ref = (el.get("href") or el.get(_XLINK_HREF) or "").strip()
+    return ref[1:] if ref.startswith("#") else None
+
+
+def _matrix_text(m: np.ndarray) -> str:
+    return "matrix(" + " ".join(fmt(float(v)) for v in (m[0, 0], m[1, 0], m[0, 1], m[1, 1], m[0, 2], m[1, 2])) + ")"
+
+
+def inline_uses(root: ET.Element, ids: dict[str, ET.Element], viewport: tuple[float, float]) -> ET.Element:
+    """A copy of ``root`` whose drawn ``<use>`` elements are ``<g>`` copies of their targets.
+
+    Mirrors the shape walk of :mod:`svg_shapes`: only containers the walk
+    enters are searched; a ``<use>`` whose target is missing or one of its own
+    ancestors is removed; ``x``/``y`` and a ``<symbol>``'s view box become the
+    group's transform. Element counts were bounded before (``expanded_count``).
+    """
+    out = copy.deepcopy(root)
+    _inline_children(out, ids, viewport, (root.get("id"),) if root.get("id") else ())
+    return out
+
+
+def _inline_children(el: ET.Element, ids: dict[str, ET.Element], viewport: tuple[float, float],
+                     ancestors: tuple[str, ...]) -> None:
+    for i, child in enumerate(list(el)):
+        tag = local_tag(child)
+        own = ancestors + ((child.get("id"),) if child.get("id") else ())
+        if tag == "use":
+            key = _href_id(child)
+            target = ids.get(key) if key is not None else None
+            if target is None or key in own:
+                el.remove(child)
+                el.insert(i, ET.Element(f"{{{SVG_NS}}}g"))  # keeps positions (and <switch> choices) stable
+                continue
+            group = _use_group(child, target, viewport)
+            el.remove(child)
+            el.insert(i, group)
+            sub_viewport = viewport
+            if local_tag(target) == "symbol":
+                vb = parse_numbers(target.get("viewBox"))
+                if len(vb) == 4 and vb[2] > 0 and vb[3] > 0:
+                    sub_viewport = (vb[2], vb[3])
+            _inline_children(group, ids, sub_viewport, own + ((key,) if key else ()))
+        elif tag in _CONTAINER_TAGS:
+            sub = viewport
+            if tag == "svg":
+                vb = parse_numbers(child.get("viewBox"))
+                if len(vb) == 4 and vb[2] > 0 and vb[3] > 0:
+                    sub = (vb[2], vb[3])
+            _inline_children(child, ids, sub, own)
+
+
+def _use_group(use: ET.Element, target: ET.Element, viewport: tuple[float, float]) -> ET.Element:
+    """``<g>`` standing for ``use``: its attributes, the x/y (and symbol) transform, a copy of ``target``."""
+    attrs = {k: v for k, v in use.attrib.items() if k not in ("x", "y", "width", "height", *_HREF_KEYS)}
+    x = parse_length(use.get("x"), viewport[0]) or 0.0
+    y = parse_length(use.get("y"), viewport[1]) or 0.0
+    m = translate(x, y)
+    body = copy.deepcopy(target)
+    if local_tag(target) == "symbol":
+        vb = parse_numbers(target.get("viewBox"))
+        w = parse_length(use.get("width", "100%"), viewport[0]) or viewport[0]
+        h = parse_length(use.get("height", "100%"), viewport[1]) or viewport[1]
+        if len(vb) == 4 and vb[2] > 0 and vb[3] > 0:
+            m = m @ fit_viewbox((vb[0], vb[1], vb[2], vb[3]), w, h)
+        body.tag = f"{{{SVG_NS}}}g"
+        for key in ("viewBox", "preserveAspectRatio", "x", "y", "width", "height", "refX", "refY"):
+            body.attrib.pop(key, None)
+    attrs["transform"] = (attrs.get("transform", "") + " " + _matrix_text(m)).strip()
+    group = ET.Element(f"{{{SVG_NS}}}g", attrs)
+    group.append(body)
+    return group
+
+
+@dataclass
+class SvgSource:
+    """The sanitised, ``<use>``-inlined source document of an SVG clipart.
+
+    Attributes
+    ----------
+    root : xml.etree.ElementTree.Element
+        The document (never rendered as is: see :meth:`canvas_document`).
+    canvas : np.ndarray
+        ``(3, 3)`` map from root user units (root ``transform`` applied) to canvas pixels.
+    root_transform : np.ndarray
+        ``(3, 3)`` the root element's own ``transform`` (SVG 2), identity if none.
+    elements : list of Element
+        The element of ``root`` that draws each shape, in shape order.
+    matrices : list of np.ndarray
+        ``(3, 3)`` per shape: the element's user units (own transform
+        included) → canvas pixels.
+    element_matrices : dict of int to np.ndarray
+        ``id(element)`` → the same map for every drawn element of ``root``
+        (groups too), its own transform included.
+    rules : list of CssRule
+        The document's simple-selector style rules.
+    """
+
+    root: ET.Element
+    canvas: np.ndarray
+    root_transform: np.ndarray
+    elements: list[ET.Element] = field(default_factory=list)
+    matrices: list[np.ndarray] = field(default_factory=list)
+    element_matrices: dict[int, np.ndarray] = field(default_factory=dict)
+    rules: list = field(default_factory=list)
+
+    def canvas_document(self, size: int, root: ET.Element | None = None) -> ET.Element:
+        """A copy of ``root`` (default :attr:`root`) whose viewport is the ``size × size`` canvas."""
+        doc = copy.deepcopy(self.root if root is None else root)
+        inv = np.linalg.inv(self.canvas)
+        x0, y0 = inv[0, 2], inv[1, 2]
+        side = size * inv[0, 0]
+        doc.set("viewBox", " ".join(fmt(float(v)) for v in (x0, y0, side, side)))
+        doc.set("width", str(int(size)))
+        doc.set("height", str(int(size)))
+        for key in ("preserveAspectRatio", "x", "y"):
+            doc.attrib.pop(key, None)
+        if doc.get("transform") is not None:
+            text = doc.attrib.pop("transform")
+            group = ET.Element(f"{{{SVG_NS}}}g", {"transform": text})
+            children = list(doc)
+            for c in children:
+                doc.remove(c)
+            group.extend(children)
+            doc.append(group)
+        return doc
+
+    def render(self, size: int, supersample: int, hidden: set[int] | None = None) -> np.ndarray:
+        """Texture of the document at ``size * supersample`` px, shapes in ``hidden`` left out.
+
+        Returns
+        -------
+        np.ndarray
+            ``(N, N, 4)`` float32 premultiplied RGBA in [0, 1].
+        """
+        from flexiclip.clipart.svg_texture import render_svg_string
+
+        root = self.root
+        if hidden:
+            root = copy.deepcopy(self.root)
+            twins = dict(zip((id(e) for e in self.root.iter()), root.iter()))
+            for k in hidden:
+                el = twins[id(self.elements[k])]
+                el.set("style", (el.get("style", "") + ";opacity:0").lstrip(";"))
+        n = int(size) * int(supersample)
+        return render_svg_string(to_string(self.canvas_document(size, root)), n, n)
+
+
+def to_string(root: ET.Element) -> str:
+    """Serialise an element tree as SVG text."""
+    return ET.tostring(root, encoding="unicode")

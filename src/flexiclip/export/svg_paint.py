@@ -1,0 +1,339 @@
+"""Vector frames that keep the source document's paint.
+
+Each frame is the clipart's own (sanitised) document with every drawn shape's
+geometry replaced by its moved points, written back in the element's own user
+units, so groups, ``<defs>``, gradients, filters, masks, clip paths, opacity,
+strokes and embedded images are kept as they are. Paint that lives in user
+space moves with its part through the least-squares affine fit of the part's
+deformation (:func:`shape_affine_fit`):
+
+- a gradient of a moved shape gets a per-shape copy in ``userSpaceOnUse``
+  units whose ``gradientTransform`` is ``M⁻¹ · A · to_canvas`` (``M`` the
+  element's user units → canvas, ``A`` the fit, ``to_canvas`` from
+  :class:`~flexiclip.clipart.paint.GradientPaint`);
+- a clip path or mask of a moved element (shape or group) gets a copy moved by
+  ``M⁻¹ · A · M``, ``A`` fitted over all the shapes under the element.
+
+At the rest pose every fit is the identity (to ``IDENTITY_TOL``) and the
+frame is the original document: resvg renders it as it renders the original.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import xml.etree.ElementTree as ET
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from flexiclip.clipart.canvas import apply_affine
+from flexiclip.clipart.clipart import SvgShape
+from flexiclip.clipart.paint import Gradient
+from flexiclip.clipart.svg_geometry import parse_transform
+from flexiclip.clipart.svg_source import SVG_NS, SvgSource, local_tag
+from flexiclip.clipart.svg_style import declared_properties, parse_declarations, parse_length
+from flexiclip.clipart.svg_write import path_data
+from flexiclip.export.shape_affine_fit import shape_affine_fit
+
+#: Largest entry of ``A − I`` (linear part) and translation (px) still treated as "not moved".
+IDENTITY_TOL = 1e-6
+_GEOMETRY_ATTRS = ("x", "y", "width", "height", "rx", "ry", "cx", "cy", "r", "x1", "y1", "x2", "y2", "points",
+                   "pathLength")
+_REFERENCES = ("clip-path", "mask")
+
+
+def matrix_text(m: np.ndarray) -> str:
+    """SVG ``matrix(a b c d e f)`` of a ``(3, 3)`` (or ``(2, 3)``) affine map."""
+    return "matrix(" + " ".join(f"{float(v):.10g}" for v in (m[0, 0], m[1, 0], m[0, 1], m[1, 1], m[0, 2], m[1, 2])) + ")"
+
+
+def _as3(a: np.ndarray) -> np.ndarray:
+    out = np.eye(3)
+    out[:2] = np.asarray(a, dtype=np.float64)[..., :2, :]
+    return out
+
+
+def _moved(a: np.ndarray) -> bool:
+    return bool(np.abs(a[:2, :2] - np.eye(2)).max() > IDENTITY_TOL or np.abs(a[:2, 2]).max() > 100 * IDENTITY_TOL)
+
+
+def _set_style(el: ET.Element, key: str, value: str) -> None:
+    el.set("style", (el.get("style", "").rstrip().rstrip(";") + f";{key}:{value}").lstrip(";"))
+
+
+def _url_id(text: str | None) -> str | None:
+    t = (text or "").strip()
+    if t.lower().startswith("url(") and "#" in t:
+        return t[t.index("#") + 1:].split(")")[0].strip(" '\"")
+    return None
+
+
+def gradient_element(gradient: Gradient, matrix: np.ndarray, new_id: str) -> ET.Element:
+    """A standalone ``userSpaceOnUse`` copy of ``gradient`` placed by ``matrix`` (``(3, 3)``)."""
+    tag = "linearGradient" if gradient.kind == "linear" else "radialGradient"
+    attrs = {"id": new_id, "gradientUnits": "userSpaceOnUse", "gradientTransform": matrix_text(matrix),
+             "spreadMethod": gradient.spread}
+    attrs.update({k: f"{v:.10g}" for k, v in gradient.geometry.items()})
+    el = ET.Element(f"{{{SVG_NS}}}{tag}", attrs)
+    for st in gradient.stops:
+        rgb = "#" + "".join(f"{min(max(round(c * 255.0), 0), 255):02x}" for c in st.color)
+        ET.SubElement(el, f"{{{SVG_NS}}}stop", {"offset": f"{st.offset:.6g}", "stop-color": rgb,
+                                                 "stop-opacity": f"{st.opacity:.6g}"})
+    return el
+
+
+@dataclass
+class MovedPaint:
+    """A per-frame copy of a paint server or clip/mask.
+
+    Attributes
+    ----------
+    new_id : str
+        Id of the copy.
+    host : int
+        ``id()`` of the source element whose property now points at the copy.
+    prop : str
+        ``fill``, ``stroke``, ``clip-path`` or ``mask``.
+    matrices : np.ndarray
+        ``(N, 3, 3)`` per frame: the copy's transform (gradient: ``gradientTransform``;
+        clip path: its ``transform``; mask: its content group's transform).
+    template : Element or None
+        The source ``<clipPath>`` / ``<mask>`` copied (``None`` for gradients).
+    gradient : Gradient or None
+    """
+
+    new_id: str
+    host: int
+    prop: str
+    matrices: np.ndarray
+    template: ET.Element | None = None
+    gradient: Gradient | None = None
+
+
+@dataclass
+class PaintPlan:
+    """What every frame changes in the source document.
+
+    Attributes
+    ----------
+    d : list of list of str
+        ``d[k][f]``: path data of shape ``k`` in frame ``f``, in the element's user units.
+    moved : list of MovedPaint
+    """
+
+    d: list[list[str]]
+    moved: list[MovedPaint] = field(default_factory=list)
+
+
+def _fresh_id(base: str, taken: set[str]) -> str:
+    i = 0
+    while f"{base}-f{i}" in taken:
+        i += 1
+    taken.add(f"{base}-f{i}")
+    return f"{base}-f{i}"
+
+
+def plan_paint(source: SvgSource, shapes: Sequence[SvgShape], points: Sequence[np.ndarray],
+               precision: int = 5) -> PaintPlan:
+    """Per-frame geometry and moved paint.
+
+    Parameters
+    ----------
+    source : SvgSource
+        The clipart's source document (its ``elements`` match ``shapes``).
+    shapes : sequence of SvgShape
+        The clipart's shapes (rest points, paint).
+    points : sequence of np.ndarray
+        ``(N, P_k, 2)`` moved canvas points of shape ``k`` per frame.
+    precision : int
+        Decimal places in canvas pixels (more are written when the element's
+        user units are larger than a pixel).
+    """
+    if len(shapes) != len(source.elements):
+        raise ValueError(f"the source document draws {len(source.elements)} shapes, got {len(shapes)}")
+    taken = {el.get("id", "") for el in source.root.iter()}
+    d: list[list[str]] = []
+    affines: list[np.ndarray] = []
+    plan = PaintPlan(d=d)
+    for k, shape in enumerate(shapes):
+        pts = np.asarray(points[k], dtype=np.float64)
+        m = source.matrices[k]
+        inv = np.linalg.inv(m)
+        digits = precision + max(0, math.ceil(math.log10(max(1.0, math.sqrt(abs(np.linalg.det(m[:2, :2])))))))
+        d.append([path_data(shape.commands, apply_affine(inv, p), digits) for p in pts])
+        n = pts.shape[0]
+        fit = (shape_affine_fit(shape.points, pts) if len(shape.points) else np.broadcast_to(np.eye(3)[:2], (n, 2, 3)))
+        a = np.stack([_as3(f) for f in fit])
+        affines.append(a)
+        if shape.paint is None or not any(_moved(x) for x in a):
+            continue
+        for prop in ("fill", "stroke"):
+            gp = getattr(shape.paint, prop)
+            if gp is not None:
+                plan.moved.append(MovedPaint(_fresh_id(gp.gradient.id, taken), id(source.elements[k]), prop,
+                                             inv @ a @ gp.to_canvas, gradient=gp.gradient))
+    _plan_references(source, shapes, points, taken, plan)
+    return plan
+
+
+def _plan_references(source: SvgSource, shapes: Sequence[SvgShape], points: Sequence[np.ndarray],
+                     taken: set[str], plan: PaintPlan) -> None:
+    """Moved copies of the clip paths and masks of drawn elements whose shapes moved."""
+    ids = {el.get("id"): el for el in source.root.iter() if el.get("id")}
+    parent = {id(c): p for p in source.root.iter() for c in p}
+    under: dict[int, list[int]] = {}
+    for k, el in enumerate(source.elements):
+        node = el
+        while node is not None:
+            under.setdefault(id(node), []).append(k)
+            node = parent.get(id(node))
+    for el in source.root.iter():
+        ks = under.get(id(el))
+        if not ks or id(el) not in source.element_matrices:
+            continue
+        style = parse_declarations(el.get("style", ""))
+        for prop in _REFERENCES:
+            ref = _url_id(style.get(prop, el.get(prop)))
+            target = ids.get(ref) if ref else None
+            tag = local_tag(target) if target is not None else None
+            units = "clipPathUnits" if tag == "clipPath" else "maskContentUnits"
+            if tag not in ("clipPath", "mask") or (target.get(units) or "").strip() == "objectBoundingBox":
+                continue
+            rest = np.concatenate([shapes[k].points for k in ks])
+            if len(rest) == 0:
+                continue
+            moved = np.concatenate([np.asarray(points[k], dtype=np.float64) for k in ks], axis=-2)
+            a = np.stack([_as3(f) for f in shape_affine_fit(rest, moved)])
+            if not any(_moved(x) for x in a):
+                continue
+            m = source.element_matrices[id(el)]
+            local = np.linalg.inv(m) @ a @ m
+            if tag == "clipPath":
+                local = local @ parse_transform(target.get("transform"))
+            plan.moved.append(MovedPaint(_fresh_id(ref, taken), id(el), prop, local, template=target))
+
+
+def _as_path(el: ET.Element, d: str, rules: list) -> None:
+    """Turn a drawable element into a ``<path>`` with data ``d``, its cascaded style kept."""
+    tag = local_tag(el)
+    if tag != "path":
+        declared = declared_properties(dict(el.attrib), tag or "", rules)
+        declared.pop("transform", None)
+        style = ";".join(f"{k}:{v}" for k, v in declared.items())
+        for key in _GEOMETRY_ATTRS:
+            el.attrib.pop(key, None)
+        el.tag = f"{{{SVG_NS}}}path"
+        if style:
+            el.set("style", style)
+    el.set("d", d)
+
+
+def _moved_element(mp: MovedPaint, frame: int) -> ET.Element:
+    m = mp.matrices[frame]
+    if mp.gradient is not None:
+        return gradient_element(mp.gradient, m, mp.new_id)
+    assert mp.template is not None
+    el = copy.deepcopy(mp.template)
+    el.set("id", mp.new_id)
+    if local_tag(el) == "clipPath":
+        el.set("transform", matrix_text(m))
+        return el
+    group = ET.Element(f"{{{SVG_NS}}}g", {"transform": matrix_text(m)})
+    group.extend(list(el))
+    for c in list(el):
+        el.remove(c)
+    el.append(group)
+    if (el.get("maskUnits") or "").strip() == "userSpaceOnUse":
+        x, y = parse_length(el.get("x"), 0.0), parse_length(el.get("y"), 0.0)
+        w, h = parse_length(el.get("width"), 0.0), parse_length(el.get("height"), 0.0)
+        if None not in (x, y, w, h):
+            c = apply_affine(m, np.array([[x, y], [x + w, y], [x, y + h], [x + w, y + h]], dtype=np.float64))
+            lo, hi = c.min(axis=0), c.max(axis=0)
+            for key, v in zip(("x", "y", "width", "height"), (lo[0], lo[1], hi[0] - lo[0], hi[1] - lo[1])):
+                el.set(key, f"{v:.10g}")
+    return el
+
+
+def frame_root(source: SvgSource, plan: PaintPlan, frame: int) -> tuple[ET.Element, dict[int, ET.Element]]:
+    """The document of one frame, and ``id(source element) → its copy`` in it."""
+    root = copy.deepcopy(source.root)
+    twins = dict(zip((id(e) for e in source.root.iter()), root.iter()))
+    for k, el in enumerate(source.elements):
+        _as_path(twins[id(el)], plan.d[k][frame], source.rules)
+    if plan.moved:
+        defs = ET.SubElement(root, f"{{{SVG_NS}}}defs")
+        for mp in plan.moved:
+            defs.append(_moved_element(mp, frame))
+            _set_style(twins[mp.host], mp.prop, f"url(#{mp.new_id})")
+    return root, twins
+
+
+def decompose_affine(m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``(N, 3, 3)`` affine maps as ``translate(t) · rotate(θ) · skewX(φ) · scale(s)``.
+
+    Returns
+    -------
+    tuple of np.ndarray
+        ``t`` ``(N, 2)``, ``θ`` ``(N,)`` degrees (unwrapped across frames),
+        ``φ`` ``(N,)`` degrees, ``s`` ``(N, 2)``; composing them gives ``m`` back
+        (a reflection shows as a negative ``s_y``).
+    """
+    m = np.asarray(m, dtype=np.float64)
+    a, b, c, dd = m[:, 0, 0], m[:, 1, 0], m[:, 0, 1], m[:, 1, 1]
+    theta = np.unwrap(np.arctan2(b, a))
+    sx = np.hypot(a, b)
+    cos, sin = np.cos(theta), np.sin(theta)
+    u01 = cos * c + sin * dd
+    sy = -sin * c + cos * dd
+    safe = np.where(np.abs(sy) > 1e-12, sy, 1e-12)
+    phi = np.degrees(np.arctan(u01 / safe))
+    return m[:, :2, 2], np.degrees(theta), phi, np.stack([sx, sy], axis=1)
+
+
+def affine_animations(matrices: np.ndarray, attribute: str, dur: str, calc_mode: str) -> list[ET.Element]:
+    """``<animateTransform>`` elements playing ``(N, 3, 3)`` matrices on ``attribute``.
+
+    The first replaces the attribute's value, the next three add to it, so
+    the animated value is ``translate · rotate · skewX · scale`` per frame;
+    with ``calc_mode="linear"`` the first frame closes the loop.
+    """
+    t, theta, phi, s = decompose_affine(matrices)
+    parts = [
+        ("translate", [f"{x:.6g} {y:.6g}" for x, y in t]),
+        ("rotate", [f"{v:.6g}" for v in theta]),
+        ("skewX", [f"{v:.6g}" for v in phi]),
+        ("scale", [f"{x:.8g} {y:.8g}" for x, y in s]),
+    ]
+    out = []
+    for i, (kind, values) in enumerate(parts):
+        if calc_mode == "linear":
+            values = values + values[:1]
+        out.append(ET.Element(f"{{{SVG_NS}}}animateTransform", {
+            "attributeName": attribute, "type": kind, "values": ";".join(values), "dur": dur, "begin": "0s",
+            "repeatCount": "indefinite", "calcMode": calc_mode, "additive": "replace" if i == 0 else "sum",
+        }))
+    return out
+
+
+def animate_plan(root: ET.Element, twins: dict[int, ET.Element], source: SvgSource, plan: PaintPlan,
+                 dur: str, calc_mode: str) -> None:
+    """Add SMIL animation of every frame of ``plan`` to frame 0's document ``root``, in place."""
+    for k, el in enumerate(source.elements):
+        ds = plan.d[k]
+        if all(x == ds[0] for x in ds):
+            continue
+        values = ds + ds[:1] if calc_mode == "linear" else ds
+        twins[id(el)].append(ET.Element(f"{{{SVG_NS}}}animate", {
+            "attributeName": "d", "values": ";".join(values), "dur": dur, "begin": "0s",
+            "repeatCount": "indefinite", "calcMode": calc_mode}))
+    by_id = {el.get("id"): el for el in root.iter() if el.get("id")}
+    for mp in plan.moved:
+        el = by_id[mp.new_id]
+        if mp.gradient is not None:
+            el.extend(affine_animations(mp.matrices, "gradientTransform", dur, calc_mode))
+        elif local_tag(el) == "clipPath":
+            el.extend(affine_animations(mp.matrices, "transform", dur, calc_mode))
+        else:
+            el[0].extend(affine_animations(mp.matrices, "transform", dur, calc_mode))
