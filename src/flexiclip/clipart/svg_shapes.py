@@ -204,8 +204,10 @@ class _Walker:
                 self.walk(child, style, matrix, viewport, depth + 1, ancestors)
                 if tag == "switch" and _local(child.tag) is not None:
                     break  # <switch> renders its first direct child only
-        elif tag in ("text", "image"):
-            logger.warning("%s: <%s> elements are not supported and are skipped", self.name, tag)
+        elif tag == "image":
+            logger.info("%s: <image> is drawn in the texture and moves as a whole in vector frames", self.name)
+        elif tag == "text":
+            logger.warning("%s: <text> elements are not supported and are skipped", self.name)
 
     def _nested_viewport(self, attrib: dict[str, str], matrix: np.ndarray,
                          viewport: tuple[float, float]) -> tuple[np.ndarray, tuple[float, float]]:

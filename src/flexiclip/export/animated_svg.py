@@ -57,8 +57,8 @@ def animated_svg_string(
         from flexiclip.export.svg_paint import animate_plan, frame_root, plan_paint
 
         plan = plan_paint(source, shapes, [points[:, offsets[k]:offsets[k + 1]] for k in range(len(shapes))],
-                          precision)
-        root, twins = frame_root(source, plan, 0)
+                          precision, (mesh.vertices, v))
+        root, twins = frame_root(source, plan, 0, all_frames=True)
         animate_plan(root, twins, source, plan, dur, calc_mode)
         return to_string(source.canvas_document(size, root))
     body: list[str] = []

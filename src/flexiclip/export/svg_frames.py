@@ -85,7 +85,8 @@ def frame_svg_string(shapes: Sequence[SvgShape], mesh: Mesh, vertices: np.ndarra
         return shapes_to_svg_string(shapes, size, points=points, precision=precision)
     from flexiclip.export.svg_paint import frame_root, plan_paint
 
-    plan = plan_paint(source, shapes, [p[None] for p in points], precision)
+    v = _check_vertices(vertices, mesh, frames=False)
+    plan = plan_paint(source, shapes, [p[None] for p in points], precision, (mesh.vertices, v[None]))
     return to_string(source.canvas_document(size, frame_root(source, plan, 0)[0]))
 
 
@@ -136,7 +137,8 @@ def write_svg_frames(
 
         offsets = _check_binding(shapes, mesh)
         pts = mesh.bound_points(v)
-        plan = plan_paint(source, shapes, [pts[:, offsets[k]:offsets[k + 1]] for k in range(len(shapes))], precision)
+        plan = plan_paint(source, shapes, [pts[:, offsets[k]:offsets[k + 1]] for k in range(len(shapes))], precision,
+                          (mesh.vertices, v))
         texts = [to_string(source.canvas_document(size, frame_root(source, plan, i)[0])) for i in range(len(v))]
     for i, text in enumerate(texts):
         path = folder / f"frame_{i:0{digits}d}.svg"

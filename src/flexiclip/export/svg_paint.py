@@ -12,7 +12,11 @@ deformation (:func:`shape_affine_fit`):
   element's user units → canvas, ``A`` the fit, ``to_canvas`` from
   :class:`~flexiclip.clipart.paint.GradientPaint`);
 - a clip path or mask of a moved element (shape or group) gets a copy moved by
-  ``M⁻¹ · A · M``, ``A`` fitted over all the shapes under the element.
+  ``M⁻¹ · A · M``, ``A`` fitted over all the shapes under the element; a
+  filter (or mask) region in user units is replaced by the box of the moved
+  region (in the animated SVG, of its union over the frames), so a part never
+  leaves its filter region. Filter effects themselves (blur radius, shadow
+  offset) stay in the document's units.
 
 At the rest pose every fit is the identity (to ``IDENTITY_TOL``) and the
 frame is the original document: resvg renders it as it renders the original.
@@ -41,7 +45,10 @@ from flexiclip.export.shape_affine_fit import shape_affine_fit
 IDENTITY_TOL = 1e-6
 _GEOMETRY_ATTRS = ("x", "y", "width", "height", "rx", "ry", "cx", "cy", "r", "x1", "y1", "x2", "y2", "points",
                    "pathLength")
-_REFERENCES = ("clip-path", "mask")
+_REFERENCES = ("clip-path", "mask", "filter")
+#: Attribute saying that a referenced element's content / region is in user units (moved), per tag.
+_USER_UNITS = {"clipPath": ("clipPathUnits", "userSpaceOnUse"), "mask": ("maskContentUnits", "userSpaceOnUse"),
+               "filter": ("filterUnits", "objectBoundingBox")}
 
 
 def matrix_text(m: np.ndarray) -> str:
@@ -95,7 +102,8 @@ class MovedPaint:
     host : int
         ``id()`` of the source element whose property now points at the copy.
     prop : str
-        ``fill``, ``stroke``, ``clip-path`` or ``mask``.
+        ``fill``, ``stroke``, ``clip-path``, ``mask``, ``filter``, or
+        ``transform`` (the host itself moves, e.g. an ``<image>``; no copy).
     matrices : np.ndarray
         ``(N, 3, 3)`` per frame: the copy's transform (gradient: ``gradientTransform``;
         clip path: its ``transform``; mask: its content group's transform).
@@ -136,7 +144,7 @@ def _fresh_id(base: str, taken: set[str]) -> str:
 
 
 def plan_paint(source: SvgSource, shapes: Sequence[SvgShape], points: Sequence[np.ndarray],
-               precision: int = 5) -> PaintPlan:
+               precision: int = 5, mesh_vertices: tuple[np.ndarray, np.ndarray] | None = None) -> PaintPlan:
     """Per-frame geometry and moved paint.
 
     Parameters
@@ -150,23 +158,27 @@ def plan_paint(source: SvgSource, shapes: Sequence[SvgShape], points: Sequence[n
     precision : int
         Decimal places in canvas pixels (more are written when the element's
         user units are larger than a pixel).
+    mesh_vertices : tuple of np.ndarray, optional
+        ``(V, 2)`` rest and ``(N, V, 2)`` moved mesh vertices: embedded
+        ``<image>`` elements then move by the affine fit of the vertices over them.
     """
     if len(shapes) != len(source.elements):
         raise ValueError(f"the source document draws {len(source.elements)} shapes, got {len(shapes)}")
     taken = {el.get("id", "") for el in source.root.iter()}
     d: list[list[str]] = []
-    affines: list[np.ndarray] = []
     plan = PaintPlan(d=d)
     for k, shape in enumerate(shapes):
         pts = np.asarray(points[k], dtype=np.float64)
         m = source.matrices[k]
+        if not abs(float(np.linalg.det(m[:2, :2]))) > 1e-12:  # a collapsed element draws nothing: left as is
+            d.append([])
+            continue
         inv = np.linalg.inv(m)
         digits = precision + max(0, math.ceil(math.log10(max(1.0, math.sqrt(abs(np.linalg.det(m[:2, :2])))))))
         d.append([path_data(shape.commands, apply_affine(inv, p), digits) for p in pts])
         n = pts.shape[0]
         fit = (shape_affine_fit(shape.points, pts) if len(shape.points) else np.broadcast_to(np.eye(3)[:2], (n, 2, 3)))
         a = np.stack([_as3(f) for f in fit])
-        affines.append(a)
         if shape.paint is None or not any(_moved(x) for x in a):
             continue
         for prop in ("fill", "stroke"):
@@ -175,7 +187,33 @@ def plan_paint(source: SvgSource, shapes: Sequence[SvgShape], points: Sequence[n
                 plan.moved.append(MovedPaint(_fresh_id(gp.gradient.id, taken), id(source.elements[k]), prop,
                                              inv @ a @ gp.to_canvas, gradient=gp.gradient))
     _plan_references(source, shapes, points, taken, plan)
+    if mesh_vertices is not None:
+        _plan_images(source, mesh_vertices[0], mesh_vertices[1], plan)
     return plan
+
+
+def _plan_images(source: SvgSource, rest: np.ndarray, frames: np.ndarray, plan: PaintPlan) -> None:
+    """Embedded images move by the affine fit of the mesh vertices lying over them."""
+    from matplotlib.path import Path as PolyPath
+
+    for el in source.root.iter():
+        if local_tag(el) != "image" or id(el) not in source.element_matrices:
+            continue
+        m = source.element_matrices[id(el)]
+        x, y = parse_length(el.get("x"), 0.0) or 0.0, parse_length(el.get("y"), 0.0) or 0.0
+        w, h = parse_length(el.get("width"), 0.0), parse_length(el.get("height"), 0.0)
+        if not (w and h and abs(float(np.linalg.det(m[:2, :2]))) > 1e-12):
+            continue
+        rect = apply_affine(m, np.array([[x, y], [x + w, y], [x + w, y + h], [x, y + h]], dtype=np.float64))
+        inside = PolyPath(rect).contains_points(rest)
+        if inside.sum() < 3:
+            continue
+        a = np.stack([_as3(f) for f in shape_affine_fit(rest[inside], frames[:, inside])])
+        if not any(_moved(x) for x in a):
+            continue
+        own = parse_transform(el.get("transform"))
+        parent = m @ np.linalg.inv(own)
+        plan.moved.append(MovedPaint("", id(el), "transform", np.linalg.inv(parent) @ a @ m))
 
 
 def _plan_references(source: SvgSource, shapes: Sequence[SvgShape], points: Sequence[np.ndarray],
@@ -198,8 +236,10 @@ def _plan_references(source: SvgSource, shapes: Sequence[SvgShape], points: Sequ
             ref = _url_id(style.get(prop, el.get(prop)))
             target = ids.get(ref) if ref else None
             tag = local_tag(target) if target is not None else None
-            units = "clipPathUnits" if tag == "clipPath" else "maskContentUnits"
-            if tag not in ("clipPath", "mask") or (target.get(units) or "").strip() == "objectBoundingBox":
+            if tag not in _USER_UNITS:
+                continue
+            units, default = _USER_UNITS[tag]
+            if (target.get(units) or default).strip() != "userSpaceOnUse":
                 continue
             rest = np.concatenate([shapes[k].points for k in ks])
             if len(rest) == 0:
@@ -230,15 +270,35 @@ def _as_path(el: ET.Element, d: str, rules: list) -> None:
     el.set("d", d)
 
 
-def _moved_element(mp: MovedPaint, frame: int) -> ET.Element:
+def _move_region(el: ET.Element, matrices: np.ndarray) -> None:
+    """Replace a user-unit ``x y width height`` region by the box holding it moved by every matrix."""
+    x, y = parse_length(el.get("x"), 0.0), parse_length(el.get("y"), 0.0)
+    w, h = parse_length(el.get("width"), 0.0), parse_length(el.get("height"), 0.0)
+    if None in (x, y, w, h):
+        return
+    corners = np.array([[x, y], [x + w, y], [x, y + h], [x + w, y + h]], dtype=np.float64)
+    c = np.concatenate([apply_affine(m, corners) for m in matrices])
+    lo, hi = c.min(axis=0), c.max(axis=0)
+    for key, v in zip(("x", "y", "width", "height"), (lo[0], lo[1], hi[0] - lo[0], hi[1] - lo[1])):
+        el.set(key, f"{v:.10g}")
+
+
+def _moved_element(mp: MovedPaint, frame: int, all_frames: bool = False) -> ET.Element:
+    """The copy of ``mp`` for ``frame`` (regions over every frame when ``all_frames``)."""
     m = mp.matrices[frame]
+    region = mp.matrices if all_frames else mp.matrices[frame:frame + 1]
     if mp.gradient is not None:
         return gradient_element(mp.gradient, m, mp.new_id)
-    assert mp.template is not None
+    if mp.template is None:
+        raise ValueError(f"moved paint {mp.new_id} has neither a gradient nor a template")
     el = copy.deepcopy(mp.template)
     el.set("id", mp.new_id)
-    if local_tag(el) == "clipPath":
+    tag = local_tag(el)
+    if tag == "clipPath":
         el.set("transform", matrix_text(m))
+        return el
+    if tag == "filter":
+        _move_region(el, region)
         return el
     group = ET.Element(f"{{{SVG_NS}}}g", {"transform": matrix_text(m)})
     group.extend(list(el))
@@ -246,26 +306,28 @@ def _moved_element(mp: MovedPaint, frame: int) -> ET.Element:
         el.remove(c)
     el.append(group)
     if (el.get("maskUnits") or "").strip() == "userSpaceOnUse":
-        x, y = parse_length(el.get("x"), 0.0), parse_length(el.get("y"), 0.0)
-        w, h = parse_length(el.get("width"), 0.0), parse_length(el.get("height"), 0.0)
-        if None not in (x, y, w, h):
-            c = apply_affine(m, np.array([[x, y], [x + w, y], [x, y + h], [x + w, y + h]], dtype=np.float64))
-            lo, hi = c.min(axis=0), c.max(axis=0)
-            for key, v in zip(("x", "y", "width", "height"), (lo[0], lo[1], hi[0] - lo[0], hi[1] - lo[1])):
-                el.set(key, f"{v:.10g}")
+        _move_region(el, region)
     return el
 
 
-def frame_root(source: SvgSource, plan: PaintPlan, frame: int) -> tuple[ET.Element, dict[int, ET.Element]]:
-    """The document of one frame, and ``id(source element) → its copy`` in it."""
+def frame_root(source: SvgSource, plan: PaintPlan, frame: int,
+               all_frames: bool = False) -> tuple[ET.Element, dict[int, ET.Element]]:
+    """The document of one frame, and ``id(source element) → its copy`` in it.
+
+    ``all_frames``: filter and mask regions hold the part in every frame (for animation).
+    """
     root = copy.deepcopy(source.root)
     twins = dict(zip((id(e) for e in source.root.iter()), root.iter()))
     for k, el in enumerate(source.elements):
-        _as_path(twins[id(el)], plan.d[k][frame], source.rules)
+        if plan.d[k]:
+            _as_path(twins[id(el)], plan.d[k][frame], source.rules)
     if plan.moved:
         defs = ET.SubElement(root, f"{{{SVG_NS}}}defs")
         for mp in plan.moved:
-            defs.append(_moved_element(mp, frame))
+            if mp.prop == "transform":  # an element moved as a whole
+                twins[mp.host].set("transform", matrix_text(mp.matrices[frame]))
+                continue
+            defs.append(_moved_element(mp, frame, all_frames))
             _set_style(twins[mp.host], mp.prop, f"url(#{mp.new_id})")
     return root, twins
 
@@ -322,7 +384,7 @@ def animate_plan(root: ET.Element, twins: dict[int, ET.Element], source: SvgSour
     """Add SMIL animation of every frame of ``plan`` to frame 0's document ``root``, in place."""
     for k, el in enumerate(source.elements):
         ds = plan.d[k]
-        if all(x == ds[0] for x in ds):
+        if all(x == ds[0] for x in ds):  # also a collapsed element (no data)
             continue
         values = ds + ds[:1] if calc_mode == "linear" else ds
         twins[id(el)].append(ET.Element(f"{{{SVG_NS}}}animate", {
@@ -330,10 +392,13 @@ def animate_plan(root: ET.Element, twins: dict[int, ET.Element], source: SvgSour
             "repeatCount": "indefinite", "calcMode": calc_mode}))
     by_id = {el.get("id"): el for el in root.iter() if el.get("id")}
     for mp in plan.moved:
+        if mp.prop == "transform":
+            twins[mp.host].extend(affine_animations(mp.matrices, "transform", dur, calc_mode))
+            continue
         el = by_id[mp.new_id]
         if mp.gradient is not None:
             el.extend(affine_animations(mp.matrices, "gradientTransform", dur, calc_mode))
         elif local_tag(el) == "clipPath":
             el.extend(affine_animations(mp.matrices, "transform", dur, calc_mode))
-        else:
+        elif local_tag(el) == "mask":
             el[0].extend(affine_animations(mp.matrices, "transform", dur, calc_mode))
