@@ -138,9 +138,10 @@ def export_times(clipart: Any, frames: int, device: str) -> Row:
         timed("png_frames", lambda: write_png_frames(u8, d / "frames"))
         timed("gif", lambda: write_gif(u8, d / "animation.gif", 24))
         timed("mp4", lambda: write_mp4(u8, d / "animation.mp4", 24))
-        svgs = timed("svg_frames", lambda: write_svg_frames(clipart.shapes, mesh, v, clipart.size, d / "frames"))
+        svgs = timed("svg_frames", lambda: write_svg_frames(clipart.shapes, mesh, v, clipart.size, d / "frames",
+                                                            source=clipart.source))
         path = timed("animated_svg", lambda: write_animated_svg(clipart.shapes, mesh, v, clipart.size, 24,
-                                                                  d / "animation.svg"))
+                                                                  d / "animation.svg", source=clipart.source))
         out["animated_svg_bytes"] = path.stat().st_size
         hq = timed("resvg_4x", lambda: rasterize_svg_frames(svgs, scale=4))
         out["resvg_4x_shape"] = list(hq.shape)

@@ -74,6 +74,7 @@ def test_vector_frame0_on_shared_cliparts(shared_cliparts: Path, tmp_path: Path)
     ("drop_shadow_fish.svg", rotation(0.0, (-6.0, 3.0)), True),
     ("sticker_with_image.svg", rotation(6.0, (5.0, 3.0)), True),  # the embedded image moves too
     ("figma_blob_filters.svg", rotation(0.0, (9.0, -7.0)), True),  # filter regions in user units
+    ("inkscape_noto_style.svg", rotation(-8.0, (3.0, -9.0)), True),  # flipped gradients, a nested <svg>
 ])
 def test_paint_moves_with_its_part(name: str, affine: np.ndarray, user_space: bool) -> None:
     """A rigid motion of the mesh moves every path, gradient, clip path and mask exactly as the original moved."""

@@ -37,7 +37,7 @@ from flexiclip.clipart.clipart import SvgShape
 from flexiclip.clipart.paint import Gradient
 from flexiclip.clipart.svg_geometry import parse_transform
 from flexiclip.clipart.svg_source import SVG_NS, SvgSource, local_tag
-from flexiclip.clipart.svg_style import declared_properties, parse_declarations, parse_length
+from flexiclip.clipart.svg_style import INHERITED, declared_properties, parse_declarations, parse_length
 from flexiclip.clipart.svg_write import path_data
 from flexiclip.export.shape_affine_fit import shape_affine_fit
 
@@ -129,10 +129,14 @@ class PaintPlan:
     d : list of list of str
         ``d[k][f]``: path data of shape ``k`` in frame ``f``, in the element's user units.
     moved : list of MovedPaint
+    unclipped : list of int
+        ``id()`` of nested ``<svg>`` elements whose content moves: their
+        viewport no longer clips (``overflow: visible``), it would cut the part.
     """
 
     d: list[list[str]]
     moved: list[MovedPaint] = field(default_factory=list)
+    unclipped: list[int] = field(default_factory=list)
 
 
 def _fresh_id(base: str, taken: set[str]) -> str:
@@ -231,6 +235,11 @@ def _plan_references(source: SvgSource, shapes: Sequence[SvgShape], points: Sequ
         ks = under.get(id(el))
         if not ks or id(el) not in source.element_matrices:
             continue
+        if local_tag(el) == "svg" and el is not source.root:
+            rest = np.concatenate([shapes[k].points for k in ks])
+            moved = np.concatenate([np.asarray(points[k], dtype=np.float64) for k in ks], axis=-2)
+            if len(rest) and any(_moved(_as3(f)) for f in shape_affine_fit(rest, moved)):
+                plan.unclipped.append(id(el))
         style = parse_declarations(el.get("style", ""))
         for prop in _REFERENCES:
             ref = _url_id(style.get(prop, el.get(prop)))
@@ -261,6 +270,9 @@ def _as_path(el: ET.Element, d: str, rules: list) -> None:
     if tag != "path":
         declared = declared_properties(dict(el.attrib), tag or "", rules)
         declared.pop("transform", None)
+        for rule in rules:  # rules for <path> must not start to apply to the former <rect>/<circle>/...
+            if rule.tag == "path":
+                declared.update({k: "inherit" for k in rule.declarations if k in INHERITED and k not in declared})
         style = ";".join(f"{k}:{v}" for k, v in declared.items())
         for key in _GEOMETRY_ATTRS:
             el.attrib.pop(key, None)
@@ -321,6 +333,8 @@ def frame_root(source: SvgSource, plan: PaintPlan, frame: int,
     for k, el in enumerate(source.elements):
         if plan.d[k]:
             _as_path(twins[id(el)], plan.d[k][frame], source.rules)
+    for key in plan.unclipped:
+        _set_style(twins[key], "overflow", "visible")
     if plan.moved:
         defs = ET.SubElement(root, f"{{{SVG_NS}}}defs")
         for mp in plan.moved:
