@@ -15,7 +15,8 @@ from flexiclip.clipart.svg_source import to_string
 from flexiclip.clipart.svg_texture import render_svg_string
 from flexiclip.export.animated_svg import animated_svg_string
 from flexiclip.export.svg_frames import frame_svg_string, write_svg_frames
-from flexiclip.export.svg_paint import decompose_affine, frame_root, plan_paint
+from flexiclip.export.paint_animation import decompose_affine
+from flexiclip.export.svg_paint import frame_root, plan_paint
 from flexiclip.metrics.svg_fidelity import mae_255, svg_fidelity
 
 REPO = Path(__file__).resolve().parents[1]

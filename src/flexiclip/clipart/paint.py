@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -32,7 +32,6 @@ from flexiclip.clipart.svg_geometry import curve_bounds, parse_transform
 from flexiclip.clipart.svg_style import CssRule, declared_properties, parse_color, parse_length, parse_opacity
 
 _XLINK_HREF = "{http://www.w3.org/1999/xlink}href"
-_SVG_NS = "http://www.w3.org/2000/svg"
 #: Geometry attributes of each gradient kind with their SVG defaults (in objectBoundingBox units).
 GEOMETRY_DEFAULTS: dict[str, dict[str, str]] = {
     "linear": {"x1": "0%", "y1": "0%", "x2": "100%", "y2": "0%"},
@@ -125,7 +124,6 @@ class ShapePaint:
 
     fill: GradientPaint | None = None
     stroke: GradientPaint | None = None
-    extra: dict[str, str] = field(default_factory=dict)
 
 
 def _href(el: ET.Element) -> str | None:

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from flexiclip.clipart.canvas import apply_affine, viewbox_to_canvas
+from flexiclip.clipart.canvas import apply_affine
 from flexiclip.clipart.clipart import SvgShape
 from flexiclip.clipart.svg_geometry import (
     Commands,
@@ -38,7 +38,6 @@ from flexiclip.clipart.svg_geometry import (
     rect_commands,
     translate,
 )
-from flexiclip.clipart.svg_security import parse_svg_safely
 from flexiclip.clipart.svg_style import (
     ComputedStyle,
     CssRule,

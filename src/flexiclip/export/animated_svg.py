@@ -54,7 +54,8 @@ def animated_svg_string(
     points = mesh.bound_points(v)  # (N, P, 2)
     dur = f"{n / fps:.6g}s"
     if source is not None:
-        from flexiclip.export.svg_paint import animate_plan, frame_root, plan_paint
+        from flexiclip.export.paint_animation import animate_plan
+        from flexiclip.export.svg_paint import frame_root, plan_paint
 
         plan = plan_paint(source, shapes, [points[:, offsets[k]:offsets[k + 1]] for k in range(len(shapes))],
                           precision, (mesh.vertices, v))
