@@ -128,21 +128,21 @@ def test_embedded_image_is_in_the_texture_and_the_mesh(tmp_path: Path) -> None:
 
 
 def test_silhouette_holds_what_strokes_and_filters_paint() -> None:
-    """Every texel the drop shadow and the thick strokes paint above the mesh threshold is inside the mesh."""
+    """Every texel the drop shadow and the thick strokes paint (down to 1/255 coverage) is inside the mesh."""
     from shapely import contains_xy
     from shapely.ops import unary_union
     from shapely.geometry import Polygon
 
-    clip = load(PAINT / "drop_shadow_fish.svg", size=96, supersample=1)
+    clip = load(PAINT / "drop_shadow_fish.svg", size=96, supersample=2)
     alpha = clip.alpha
     mesh = clip.mesh
     covered = unary_union([Polygon(mesh.vertices[f]) for f in mesh.faces]).buffer(1e-6)
-    ys, xs = np.nonzero(alpha > 0.05)
-    inside = contains_xy(covered, xs + 0.5, ys + 0.5)
+    ys, xs = np.nonzero(alpha >= 1.0 / 255)
+    inside = contains_xy(covered, (xs + 0.5) / 2, (ys + 0.5) / 2)
     assert inside.all(), f"{(~inside).sum()} painted texels outside the mesh"
     shapes_only = parse_svg_document((PAINT / "drop_shadow_fish.svg").read_bytes(), 96).shapes
     lowest = max(float(curve_bounds(s.commands, s.points)[3]) for s in shapes_only)
-    assert ys.max() + 0.5 > lowest + 2  # the shadow paints below the fill, and that is meshed too
+    assert (ys.max() + 0.5) / 2 > lowest + 2  # the shadow paints below the fill, and that is meshed too
 
 
 def test_layers_hide_the_other_layers_but_keep_defs_and_filters() -> None:

@@ -38,8 +38,9 @@ class MeshConfig:
         20 px² at 256 px, which gives 500-850 faces on the AniClipart samples,
         and the same face count at any canvas size.
     alpha_threshold : float
-        Coverage above which a texel belongs to the silhouette; low, so that
-        antialiased edges are included.
+        Coverage above which a texel belongs to the silhouette: half an 8-bit
+        step, so antialiased edges and the faint tails of blurs and drop
+        shadows are meshed too (no painted texel falls outside the mesh).
     simplify_tolerance : float
         Douglas-Peucker tolerance of the outline.
     min_region_area : float
@@ -67,7 +68,7 @@ class MeshConfig:
     min_angle: float = 20.0
     max_area: float | None = None
     max_area_fraction: float = 3e-4
-    alpha_threshold: float = 0.05
+    alpha_threshold: float = 0.002
     simplify_tolerance: float = 0.5
     min_region_area: float = 0.25
     max_boundary_vertices: int = 2000
