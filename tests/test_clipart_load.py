@@ -18,7 +18,7 @@ from flexiclip.clipart.svg_texture import downsample, render_svg_string, render_
 from flexiclip.clipart.svg_write import shapes_to_svg_string
 from flexiclip.rig.rig import Layer, Rig
 
-from conftest import CLIPARTS, SVG_FILES, ClipartCase, xfail_if_shaded
+from conftest import CLIPARTS, SVG_FILES, ClipartCase, _is_shaded
 
 NS = 'xmlns="http://www.w3.org/2000/svg"'
 
@@ -231,8 +231,10 @@ def test_round_trip_through_svg_writer() -> None:
 
 
 # --- textures -----------------------------------------------------------------------------
-@pytest.mark.parametrize("svg", [xfail_if_shaded(f) for f in SVG_FILES])
-def test_texture_matches_direct_render_of_the_original(svg: Path) -> None:
+@pytest.mark.parametrize("svg", [f for f in SVG_FILES if not _is_shaded(f)], ids=lambda p: p.name)
+def test_flattened_shapes_of_flat_art_render_like_the_original(svg: Path) -> None:
+    """The flattened shapes (geometry for binding and export) keep flat paint exactly;
+    the texture itself is the source document's render (tests/test_svg_paint.py)."""
     shapes = parse_svg_shapes(svg.read_bytes(), 128, svg.name)
     ours = downsample(render_texture(shapes, 128, 2), 2)
     ref = render_svg_string(svg.read_text(), 128, 128)
@@ -251,7 +253,7 @@ def test_layers_index_every_shape_and_composite_to_the_drawing(case: ClipartCase
     for layer, texture in zip(layers, clip.textures):  # each layer's texture holds its shapes, in document order
         alone = render_texture([clip.shapes[i] for i in sorted(layer.shape_ids)], 128, 1)
         assert float(np.abs(texture - alone).mean()) < 1.0 / 255, layer.name
-    whole = render_texture(clip.shapes, 128, 1)
+    whole = clip.source.render(128, 1)  # the source document, every layer drawn
     np.testing.assert_allclose(clip.texture, whole, atol=2.5 / 255)  # layers composite to the drawing
 
 

@@ -11,7 +11,7 @@ from flexiclip.clipart.svg_texture import render_svg_string
 from flexiclip.render.mesh_renderer import MeshRenderer, RenderConfig
 from flexiclip.render.rasterize import canonical_edge_corners, overlapping_samples, rasterize_triangles
 
-from conftest import BUNDLED, CLIPARTS, ClipartCase, xfail_if_shaded
+from conftest import BUNDLED, CLIPARTS, ClipartCase
 
 MAE_LIMIT = 1.5 / 255
 
@@ -330,7 +330,7 @@ def test_cuda_matches_cpu(bat_renderer: tuple[MeshRenderer, np.ndarray]) -> None
         r.to("cpu")
 
 
-@pytest.mark.parametrize("case", [xfail_if_shaded(c) for c in CLIPARTS])
+@pytest.mark.parametrize("case", CLIPARTS, ids=str)
 def test_clipart_rest_render_matches_resvg(case: ClipartCase) -> None:
     load = pytest.importorskip("flexiclip.clipart.load").load
     build_mesh = pytest.importorskip("flexiclip.mesh.build_mesh").build_mesh

@@ -3,10 +3,15 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from flexiclip.rig.rig import Rig
+
+if TYPE_CHECKING:  # pragma: no cover
+    from flexiclip.clipart.paint import ShapePaint
+    from flexiclip.clipart.svg_source import SvgSource
 
 #: Number of points each path command consumes from ``SvgShape.points``.
 COMMAND_POINTS: dict[str, int] = {"M": 1, "L": 1, "Q": 2, "C": 3, "Z": 0}
@@ -31,12 +36,17 @@ class SvgShape:
     attributes : dict[str, str]
         Paint attributes as SVG attribute strings (``fill``, ``fill-opacity``,
         ``stroke``, ``stroke-width`` already scaled to the canvas,
-        ``stroke-opacity``, ``opacity``, ``fill-rule``, ...).
+        ``stroke-opacity``, ``opacity``, ``fill-rule``, ...); a gradient
+        paint appears here as its mean colour.
+    paint : ShapePaint or None
+        The gradients painting the shape's fill / stroke, placed on the canvas
+        (:mod:`flexiclip.clipart.paint`); ``None`` for flat colours.
     """
 
     points: np.ndarray
     commands: str
     attributes: dict[str, str] = field(default_factory=dict)
+    paint: "ShapePaint | None" = None
 
 
 @dataclass
@@ -60,6 +70,9 @@ class Clipart:
         Keypoints, skeleton and layers.
     kind : str
         ``"svg"`` or ``"raster"``.
+    source : SvgSource or None
+        The sanitised source document the textures were rendered from (SVG
+        input only); vector exports keep its paint.
     """
 
     name: str
@@ -69,6 +82,7 @@ class Clipart:
     shapes: list[SvgShape]
     rig: Rig
     kind: str = "svg"
+    source: "SvgSource | None" = field(default=None, repr=False)
 
     @property
     def texture(self) -> np.ndarray:
