@@ -17,10 +17,17 @@ $(VENV)/.installed: pyproject.toml
 
 install: $(VENV)/.installed
 
+# Test-only JavaScript tools (the Lottie spec's JSON schema, lottie-web), pinned in
+# .ci/node/package-lock.json and installed inside the project; without npm those tests skip.
+NODE_TOOLS := .ci/node/node_modules/.installed
+$(NODE_TOOLS): .ci/node/package-lock.json
+	@if command -v npm >/dev/null 2>&1; then npm ci --prefix .ci/node --no-audit --no-fund --loglevel=error && touch $@; \
+	else echo "make: npm not found; the Lottie schema and lottie-web tests will skip"; fi
+
 demo: $(VENV)/.installed
 	$(VENV)/bin/flexiclip demo --out $(DEMO_OUT)
 
-test: $(VENV)/.installed
+test: $(VENV)/.installed $(NODE_TOOLS)
 	$(PY) -m pytest -q
 
 bench: $(VENV)/.installed
@@ -28,4 +35,4 @@ bench: $(VENV)/.installed
 	$(PY) benchmarks/render.py
 
 clean:
-	rm -rf $(VENV) $(DEMO_OUT) .pytest_cache
+	rm -rf $(VENV) $(DEMO_OUT) .pytest_cache .ci/node/node_modules

@@ -1,22 +1,30 @@
-"""Writing the run folder of DESIGN.md from the optimised motion."""
+"""Writing the run folder of DESIGN.md from the optimised motion.
+
+``write_exports`` (the animation files) is shared with ``flexiclip export``, which
+rebuilds them from a finished run.
+"""
 
 from __future__ import annotations
 
 import dataclasses
 import json
 import logging
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import torch
 
+from flexiclip.clipart.clipart import Clipart
 from flexiclip.export.animated_svg import write_animated_svg
+from flexiclip.export.lottie import write_lottie
 from flexiclip.export.mesh_preview import composite_over_white
 from flexiclip.export.previews import contact_sheet, trajectory_plot
 from flexiclip.export.raster_video import rasterize_svg_frames, write_gif, write_mp4, write_png_frames
 from flexiclip.export.svg_frames import write_svg_frames
 from flexiclip.io_utils import atomic_write, atomic_write_text, inside
+from flexiclip.mesh.mesh import Mesh
 from flexiclip.mesh.mesh_io import save_mesh_npz
 from flexiclip.render.mesh_renderer import MeshRenderer
 from flexiclip.rig.rig_json import save_rig_json
@@ -35,11 +43,65 @@ class RunOutputs:
     svg: Path | None
     contact_sheet: Path
     trajectories: Path
+    lottie: Path | None = None
 
 
 def to_uint8(rgb: torch.Tensor) -> np.ndarray:
     """``(N, 3, H, W)`` float in [0, 1] → ``(N, H, W, 3)`` uint8."""
     return (rgb.detach().clamp(0, 1).permute(0, 2, 3, 1).cpu().numpy() * 255.0 + 0.5).astype(np.uint8)
+
+
+#: What ``flexiclip export`` can rebuild (``write_exports``'s ``kinds``).
+EXPORT_KINDS = ("lottie", "svg", "gif", "mp4")
+
+
+@torch.no_grad()
+def render_export_frames(cfg: RunConfig, clipart: Clipart, mesh: Mesh, vertices: torch.Tensor) -> np.ndarray:
+    """The exported raster frames ``(N, size, size, 3)`` uint8 of ``(N, V, 2)`` vertices."""
+    export_cfg = dataclasses.replace(cfg.render, supersample=cfg.export_supersample)
+    renderer = MeshRenderer.from_clipart(clipart, mesh, export_cfg).to(vertices.device)
+    return to_uint8(renderer(vertices).rgb)
+
+
+def write_exports(cfg: RunConfig, clipart: Clipart, mesh: Mesh, vertices: np.ndarray, frames: np.ndarray | None,
+                  out: Path, kinds: Sequence[str] = EXPORT_KINDS, hq_scale: int = 0) -> dict[str, Path]:
+    """Write the animation files of ``kinds`` into the run folder ``out``.
+
+    ``gif``/``mp4`` need the raster ``frames`` (``(N, H, W, 3)`` uint8) and also write
+    ``frames/frame_*.png``; ``svg`` writes ``frames/frame_*.svg`` and ``animation.svg``
+    (and ``animation_hq.mp4`` when ``hq_scale > 0``); ``lottie`` writes ``animation.json``.
+    Vector kinds are skipped for raster cliparts. Every file is written atomically.
+
+    Returns
+    -------
+    dict
+        Output name (``gif``, ``mp4``, ``svg``, ``lottie``, ``hq``) → path written.
+    """
+    unknown = set(kinds) - set(EXPORT_KINDS)
+    if unknown:
+        raise ValueError(f"unknown export kinds {sorted(unknown)}; choose from {EXPORT_KINDS}")
+    written: dict[str, Path] = {}
+    if {"gif", "mp4"} & set(kinds):
+        if frames is None:
+            raise ValueError("gif/mp4 exports need the rendered frames")
+        write_png_frames(frames, inside(out, "frames"))
+        if "gif" in kinds:
+            written["gif"] = Path(write_gif(frames, inside(out, "animation.gif"), cfg.fps))
+        if "mp4" in kinds:
+            written["mp4"] = Path(write_mp4(frames, inside(out, "animation.mp4"), cfg.fps))
+    if not clipart.shapes:
+        return written
+    if "svg" in kinds:
+        svg_frames = write_svg_frames(clipart.shapes, mesh, vertices, cfg.size, inside(out, "frames"))
+        written["svg"] = write_animated_svg(clipart.shapes, mesh, vertices, cfg.size, cfg.fps,
+                                            inside(out, "animation.svg"))
+        if hq_scale > 0:
+            hq = rasterize_svg_frames(svg_frames, scale=hq_scale)
+            written["hq"] = Path(write_mp4(hq, inside(out, "animation_hq.mp4"), cfg.fps))
+    if "lottie" in kinds:
+        written["lottie"] = write_lottie(clipart.shapes, mesh, vertices, cfg.size, cfg.fps,
+                                         inside(out, "animation.json"), name=clipart.name)
+    return written
 
 
 @torch.no_grad()
@@ -60,23 +122,12 @@ def write_run_outputs(cfg: RunConfig, c: Components, out: Path, hq_scale: int = 
     """
     out = Path(out)
     motion = c.motion()
-    export_cfg = dataclasses.replace(cfg.render, supersample=cfg.export_supersample)
-    renderer = MeshRenderer.from_clipart(c.clipart, c.mesh, export_cfg).to(c.device)
-    frames = to_uint8(renderer(motion.vertices).rgb)
+    mesh, clipart = c.mesh, c.clipart
+    frames = render_export_frames(cfg, clipart, mesh, motion.vertices)
     vertices = motion.vertices.detach().to("cpu", torch.float64).numpy()
     keypoints = motion.keypoints.detach().to("cpu", torch.float64).numpy()
-    mesh, clipart = c.mesh, c.clipart
 
-    write_png_frames(frames, inside(out, "frames"))
-    gif = write_gif(frames, inside(out, "animation.gif"), cfg.fps)
-    mp4 = write_mp4(frames, inside(out, "animation.mp4"), cfg.fps)
-    svg_path: Path | None = None
-    if clipart.shapes:
-        svg_frames = write_svg_frames(clipart.shapes, mesh, vertices, cfg.size, inside(out, "frames"))
-        svg_path = write_animated_svg(clipart.shapes, mesh, vertices, cfg.size, cfg.fps, inside(out, "animation.svg"))
-        if hq_scale > 0:
-            hq = rasterize_svg_frames(svg_frames, scale=hq_scale)
-            write_mp4(hq, inside(out, "animation_hq.mp4"), cfg.fps)
+    written = write_exports(cfg, clipart, mesh, vertices, frames, out, hq_scale=hq_scale)
     rest = (composite_over_white(clipart.texture) * 255 + 0.5).astype(np.uint8)
     from PIL import Image
 
@@ -91,4 +142,4 @@ def write_run_outputs(cfg: RunConfig, c: Components, out: Path, hq_scale: int = 
         p, vertices=vertices, faces=mesh.faces, rest=mesh.vertices))
     atomic_write(inside(out, "mesh.npz"), lambda p: save_mesh_npz(mesh, p))
     atomic_write(inside(out, "rig.json"), lambda p: save_rig_json(clipart.rig, p, clipart.size))
-    return RunOutputs(Path(gif), Path(mp4), svg_path, Path(sheet), traj)
+    return RunOutputs(written["gif"], written["mp4"], written.get("svg"), Path(sheet), traj, written.get("lottie"))
