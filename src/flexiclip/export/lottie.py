@@ -18,6 +18,7 @@ The document follows the Lottie specification 1.0 (lottie.github.io/lottie-spec)
 from __future__ import annotations
 
 import json
+import re
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -37,6 +38,7 @@ _LINECAP = {"butt": 1, "round": 2, "square": 3}
 _LINEJOIN = {"miter": 1, "miter-clip": 1, "arcs": 1, "round": 2, "bevel": 3}
 _LINEAR_IN = {"x": [1], "y": [1]}
 _LINEAR_OUT = {"x": [0], "y": [0]}
+_INTEGRAL_FLOAT = re.compile(r"(?<=[\[,:])(-?\d+)\.0(?=[,\]}])")
 
 
 def _static(value: Any) -> dict[str, Any]:
@@ -186,6 +188,11 @@ def lottie_animation(
             "w": int(size), "h": int(size), "ddd": 0, "assets": [], "layers": layers}
 
 
+def lottie_json(doc: dict[str, Any]) -> str:
+    """Compact JSON text of a Lottie document (no spaces, ``12.0`` written as ``12``)."""
+    return _INTEGRAL_FLOAT.sub(r"\1", json.dumps(doc, separators=(",", ":"), allow_nan=False))
+
+
 def write_lottie(
     shapes: Sequence[SvgShape],
     mesh: Mesh,
@@ -204,4 +211,4 @@ def write_lottie(
         ``path``.
     """
     doc = lottie_animation(shapes, mesh, vertices, size, fps, name=name, precision=precision)
-    return atomic_write_text(Path(path), json.dumps(doc, separators=(",", ":"), allow_nan=False))
+    return atomic_write_text(Path(path), lottie_json(doc))
