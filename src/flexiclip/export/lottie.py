@@ -26,85 +26,29 @@ from typing import Any
 import numpy as np
 
 from flexiclip.clipart.clipart import SvgShape
-from flexiclip.clipart.svg_style import parse_color, parse_numbers
+from flexiclip.export.lottie_paint import (
+    fill_item,
+    gradient_frames,
+    gradient_of,
+    group_transform,
+    is_drawn,
+    keyframed,
+    num,
+    rounded,
+    static,
+    stroke_item,
+)
 from flexiclip.export.lottie_paths import BezierTopology, bezier_topology
+from flexiclip.export.shape_affine_fit import shape_affine_fit
 from flexiclip.export.svg_frames import _check_binding, _check_vertices
 from flexiclip.io_utils import atomic_write_text
 from flexiclip.mesh.mesh import Mesh
 
 #: Decimal places of coordinates in ``animation.json``.
 LOTTIE_PRECISION = 2
-_LINECAP = {"butt": 1, "round": 2, "square": 3}
-_LINEJOIN = {"miter": 1, "miter-clip": 1, "arcs": 1, "round": 2, "bevel": 3}
-_LINEAR_IN = {"x": [1], "y": [1]}
-_LINEAR_OUT = {"x": [0], "y": [0]}
 _INTEGRAL_FLOAT = re.compile(r"(?<=[\[,:])(-?\d+)\.0(?=[,\]}])")
-
-
-def _static(value: Any) -> dict[str, Any]:
-    return {"a": 0, "k": value}
-
-
-def _num(attrs: dict[str, str], key: str, default: float) -> float:
-    values = parse_numbers(attrs.get(key))
-    return float(values[0]) if values and np.isfinite(values[0]) else default
-
-
-def _rounded(a: np.ndarray, precision: int) -> list:
-    return (np.round(a, precision) + 0.0).tolist()  # + 0.0 turns -0.0 into 0.0
-
-
-def is_drawn(shape: SvgShape) -> bool:
-    """Whether the shape paints anything (visible, with a fill or a stroke)."""
-    a = shape.attributes
-    if a.get("display", "").strip() == "none" or a.get("visibility", "").strip() in ("hidden", "collapse"):
-        return False
-    fill = parse_color(a.get("fill", "black"))
-    stroke = parse_color(a.get("stroke", "none"))
-    has_stroke = stroke is not None and _num(a, "stroke-width", 1.0) > 0
-    return (fill is not None or has_stroke) and _num(a, "opacity", 1.0) > 0
-
-
-def paint_items(shape: SvgShape) -> list[dict[str, Any]]:
-    """The shape's Lottie fill (``fl``) and stroke (``st``) items, in Lottie order (top first)."""
-    a = shape.attributes
-    items: list[dict[str, Any]] = []
-    fill = parse_color(a.get("fill", "black"))
-    if fill is not None:
-        items.append({
-            "ty": "fl", "nm": "fill",
-            "c": _static([round(c, 4) for c in fill[:3]]),
-            "o": _static(round(100.0 * fill[3] * _num(a, "fill-opacity", 1.0), 3)),
-            "r": 2 if a.get("fill-rule", "nonzero").strip() == "evenodd" else 1,
-        })
-    stroke = parse_color(a.get("stroke", "none"))
-    width = _num(a, "stroke-width", 1.0)
-    if stroke is not None and width > 0:
-        st: dict[str, Any] = {
-            "ty": "st", "nm": "stroke",
-            "c": _static([round(c, 4) for c in stroke[:3]]),
-            "o": _static(round(100.0 * stroke[3] * _num(a, "stroke-opacity", 1.0), 3)),
-            "w": _static(round(width, 4)),
-            "lc": _LINECAP.get(a.get("stroke-linecap", "butt").strip(), 1),
-            "lj": _LINEJOIN.get(a.get("stroke-linejoin", "miter").strip(), 1),
-            "ml": round(_num(a, "stroke-miterlimit", 4.0), 4),
-        }
-        dashes = [d for d in parse_numbers(a.get("stroke-dasharray")) if d >= 0]
-        if dashes and sum(dashes) > 0:
-            if len(dashes) % 2:
-                dashes = dashes * 2
-            st["d"] = [{"n": "dg"[j % 2], "nm": "dg"[j % 2], "v": _static(round(d, 4))} for j, d in enumerate(dashes)]
-            st["d"].append({"n": "o", "nm": "o", "v": _static(round(_num(a, "stroke-dashoffset", 0.0), 4))})
-        stroke_below = a.get("paint-order", "normal").strip().split()[:1] == ["stroke"]
-        items = items + [st] if stroke_below else [st] + items
-    return items
-
-
-def _bezier(sub: BezierTopology, points: np.ndarray, precision: int) -> list[dict[str, Any]]:
-    """``(N, P, 2)`` points → ``N`` Lottie Bezier values of one subpath."""
-    v, tin, tout = sub.evaluate(points)
-    v, tin, tout = (_rounded(x, precision) for x in (v, tin, tout))
-    return [{"c": sub.closed, "v": v[k], "i": tin[k], "o": tout[k]} for k in range(len(v))]
+_IDENTITY_TR = {"ty": "tr", "a": static([0, 0]), "p": static([0, 0]), "s": static([100, 100]), "r": static(0),
+                "o": static(100)}
 
 
 def path_item(sub: BezierTopology, points: np.ndarray, precision: int, name: str) -> dict[str, Any]:
@@ -112,17 +56,50 @@ def path_item(sub: BezierTopology, points: np.ndarray, precision: int, name: str
 
     ``points`` is ``(N, P, 2)``, the shape's points per frame.
     """
-    values = _bezier(sub, points, precision)
-    if all(b == values[0] for b in values[1:]):
-        return {"ty": "sh", "nm": name, "ks": _static(values[0])}
-    keys = [{"t": k, "s": [b], "i": _LINEAR_IN, "o": _LINEAR_OUT} for k, b in enumerate(values)]
-    keys.append({"t": len(values), "s": [values[0]]})  # the loop closes on frame 0
-    return {"ty": "sh", "nm": name, "ks": {"a": 1, "k": keys}}
+    v, tin, tout = (rounded(x, precision) for x in sub.evaluate(points))
+    return {"ty": "sh", "nm": name, "ks": keyframed([{"c": sub.closed, "v": v[k], "i": tin[k], "o": tout[k]}
+                                                     for k in range(len(v))], wrap=True)}
+
+
+def _moves(shape: SvgShape, pts: np.ndarray, which: str) -> np.ndarray | None:
+    """``(N, 3, 3)`` per-frame maps gradient → canvas of the shape's ``which`` gradient, if any."""
+    grad = gradient_of(shape, which)
+    if grad is None:
+        return None
+    fit = shape_affine_fit(np.asarray(shape.points, dtype=np.float64), pts)  # (N, 2, 3)
+    a = np.tile(np.eye(3), (len(pts), 1, 1))
+    a[:, :2] = fit
+    return a @ np.asarray(grad.to_canvas, dtype=np.float64)
+
+
+def shape_items(shape: SvgShape, subs: list[BezierTopology], pts: np.ndarray, precision: int) -> list[dict[str, Any]]:
+    """The Lottie items of one shape (paths, stroke, fill; top first) over ``(N, P, 2)`` points."""
+    fill_maps = _moves(shape, pts, "fill")
+    frames = gradient_frames(gradient_of(shape, "fill"), fill_maps) if fill_maps is not None else None
+    fill = fill_item(shape, frames, precision)
+    stroke = stroke_item(shape, _moves(shape, pts, "stroke"), precision)
+    stroke_below = shape.attributes.get("paint-order", "normal").strip().split()[:1] == ["stroke"]
+    paths = [path_item(s, pts, precision, f"path {j}") for j, s in enumerate(subs)]
+    if frames is None or frames.group is None or fill is None:
+        styles = [x for x in ([fill, stroke] if stroke_below else [stroke, fill]) if x is not None]
+        return paths + styles
+    # An elliptical radial gradient: the fill lives in the gradient's frame G (keyframed
+    # transform), its paths mapped there by G⁻¹; the stroke stays on the canvas.
+    g = frames.group
+    inv = np.linalg.inv(g[:, :, :2])
+    local = np.einsum("nij,npj->npi", inv, pts - g[:, None, :, 2])
+    fill_group = {"ty": "gr", "nm": "gradient fill", "np": len(subs) + 1,
+                  "it": [path_item(s, local, precision, f"path {j}") for j, s in enumerate(subs)]
+                  + [fill, group_transform(g, precision)]}
+    if stroke is None:
+        return [fill_group]
+    stroke_group = {"ty": "gr", "nm": "stroke", "np": len(subs) + 1, "it": paths + [stroke, _IDENTITY_TR]}
+    return [fill_group, stroke_group] if stroke_below else [stroke_group, fill_group]
 
 
 def _layer_transform(opacity: float) -> dict[str, Any]:
-    return {"a": _static([0, 0]), "p": _static([0, 0]), "s": _static([100, 100]), "r": _static(0),
-            "o": _static(round(100.0 * opacity, 3))}
+    return {"a": static([0, 0]), "p": static([0, 0]), "s": static([100, 100]), "r": static(0),
+            "o": static(round(100.0 * opacity, 3))}
 
 
 def lottie_animation(
@@ -175,11 +152,10 @@ def lottie_animation(
         if not subs:
             continue
         pts = points[:, offsets[k] : offsets[k + 1]]
-        items = [path_item(s, pts, precision, f"path {j}") for j, s in enumerate(subs)]
         layers.append({
             "ty": 4, "nm": f"shape {k}", "ip": 0, "op": n, "st": 0, "sr": 1, "ddd": 0,
-            "ks": _layer_transform(_num(shape.attributes, "opacity", 1.0)),
-            "shapes": items + paint_items(shape),
+            "ks": _layer_transform(num(shape.attributes, "opacity", 1.0)),
+            "shapes": shape_items(shape, subs, pts, precision),
         })
     layers.reverse()  # Lottie lists the top layer first
     for i, layer in enumerate(layers):

@@ -1,0 +1,156 @@
+"""Lottie gradients move with their part exactly as the SVG's gradientTransform would (rlottie vs resvg)."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+
+import numpy as np
+import pytest
+import triangle
+
+from flexiclip.clipart.svg_shapes import parse_svg_shapes
+from flexiclip.clipart.svg_texture import render_svg_string
+from flexiclip.clipart.svg_write import path_data
+from flexiclip.export.lottie import lottie_animation
+from flexiclip.export.lottie_paint import gradient_frames
+from flexiclip.export.shape_affine_fit import shape_affine_fit
+from flexiclip.export.svg_frames import deformed_shape_points
+from flexiclip.mesh.barycentric_binding import barycentric_binding
+from flexiclip.mesh.mesh import Mesh
+from lottie_tools import rlottie_frames, schema_errors
+
+SIZE = 128
+N = 5
+
+
+# The paint structure of flexiclip.clipart.paint (GradientStop / Gradient / GradientPaint /
+# ShapePaint), mirrored by duck typing so these checks do not depend on the SVG parser.
+@dataclass(frozen=True)
+class Stop:
+    offset: float
+    color: tuple[float, float, float]
+    opacity: float
+
+
+@dataclass(frozen=True)
+class Grad:
+    kind: str
+    stops: tuple
+    geometry: dict
+    spread: str = "pad"
+
+
+@dataclass(frozen=True)
+class GradPaint:
+    gradient: Grad
+    to_canvas: np.ndarray
+    opacity: float = 1.0
+
+
+@dataclass
+class Paint:
+    fill: GradPaint | None = None
+    stroke: GradPaint | None = None
+    extra: dict = field(default_factory=dict)
+
+
+STOPS = (Stop(0.0, (0.95, 0.55, 0.1), 1.0), Stop(0.45, (0.9, 0.2, 0.5), 0.8), Stop(1.0, (0.2, 0.1, 0.6), 1.0))
+SVG = f"""<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 {SIZE} {SIZE}">
+<rect x="10" y="12" width="60" height="46" fill="#888"/>
+<ellipse cx="88" cy="84" rx="30" ry="22" fill="#888"/>
+<path d="M14 80 C 30 70 44 110 62 92 L 58 118" fill="none" stroke="#888" stroke-width="7"/>
+</svg>"""
+
+
+def affine(a, b, c, d, e, f) -> np.ndarray:
+    return np.array([[a, c, e], [b, d, f], [0.0, 0.0, 1.0]])
+
+
+def gradient_svg(gid: str, paint: GradPaint, m: np.ndarray) -> str:
+    g = paint.gradient
+    stops = "".join(f'<stop offset="{s.offset}" stop-color="rgb({",".join(str(round(255 * c)) for c in s.color)})" '
+                    f'stop-opacity="{s.opacity}"/>' for s in g.stops)
+    mat = f'matrix({m[0, 0]} {m[1, 0]} {m[0, 1]} {m[1, 1]} {m[0, 2]} {m[1, 2]})'
+    geo = " ".join(f'{k}="{v}"' for k, v in g.geometry.items())
+    tag = "linearGradient" if g.kind == "linear" else "radialGradient"
+    return f'<{tag} id="{gid}" gradientUnits="userSpaceOnUse" gradientTransform="{mat}" {geo}>{stops}</{tag}>'
+
+
+@pytest.fixture(scope="module")
+def scene():
+    shapes = parse_svg_shapes(SVG.encode(), SIZE)
+    shapes[0].paint = Paint(fill=GradPaint(Grad("linear", STOPS, {"x1": 0.0, "y1": 0.0, "x2": 1.0, "y2": 0.3}),
+                                           affine(60, 8, -12, 46, 14, 10), 0.9))
+    # an ellipse painted by an elliptical, rotated radial gradient with an offset focus
+    shapes[1].paint = Paint(fill=GradPaint(Grad("radial", STOPS, {"cx": 0.0, "cy": 0.0, "r": 1.0, "fx": 0.35,
+                                                                  "fy": -0.2, "fr": 0.0}),
+                                           affine(26, 9, -6, 17, 86, 82)))
+    shapes[2].paint = Paint(stroke=GradPaint(Grad("linear", STOPS, {"x1": 14, "y1": 80, "x2": 62, "y2": 118}),
+                                             np.eye(3)))
+    box = np.array([[0, 0], [SIZE, 0], [SIZE, SIZE], [0, SIZE]], dtype=np.float64)
+    t = triangle.triangulate({"vertices": box}, "qa40")
+    v, f = t["vertices"], t["triangles"].astype(np.int64)
+    face, bary = barycentric_binding(np.concatenate([s.points for s in shapes]), v, f)
+    z = np.zeros(0, np.int64)
+    mesh = Mesh(v, f, z, z, z, np.zeros((0, 2)), np.zeros(len(f), np.int64), point_face=face, point_bary=bary)
+    s = np.linspace(0.0, 1.0, N)[:, None, None]
+    c = v - SIZE / 2
+    twist = np.stack([-c[:, 1], c[:, 0]], -1) * 0.004 * np.linalg.norm(c, axis=-1, keepdims=True)
+    stretch = c * np.array([0.12, -0.08])
+    vertices = v[None] + np.sin(np.pi * s) * (twist + stretch)[None]
+    return shapes, mesh, vertices
+
+
+def reference_frame(shapes, mesh, vertices_k) -> np.ndarray:
+    """resvg's picture of frame k with each gradient moved by its shape's affine fit (as SVG frames do)."""
+    pts = deformed_shape_points(shapes, mesh, vertices_k)
+    defs, body = [], []
+    for i, (shape, p) in enumerate(zip(shapes, pts)):
+        a = np.eye(3)
+        a[:2] = shape_affine_fit(shape.points, p)
+        attrs = dict(shape.attributes)
+        for which in ("fill", "stroke"):
+            gp = getattr(shape.paint, which)
+            if gp is not None:
+                defs.append(gradient_svg(f"g{i}{which}", gp, a @ gp.to_canvas))
+                attrs[which] = f"url(#g{i}{which})"
+                attrs[f"{which}-opacity"] = str(gp.opacity)
+        body.append(f'<path d="{path_data(shape.commands, p, 4)}" '
+                    + " ".join(f'{k}="{v}"' for k, v in attrs.items()) + "/>")
+    svg = (f'<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 {SIZE} {SIZE}"><defs>{"".join(defs)}</defs>'
+           + "".join(body) + "</svg>")
+    rgba = render_svg_string(svg, SIZE, SIZE)
+    return rgba[..., :3] + 1.0 - rgba[..., 3:]
+
+
+def test_gradients_validate_and_move_like_the_svg(scene) -> None:
+    shapes, mesh, vertices = scene
+    doc = lottie_animation(shapes, mesh, vertices, SIZE, 10.0)
+    assert schema_errors(doc) == []
+    kinds = [[it["ty"] for it in layer["shapes"]] for layer in doc["layers"]]
+    assert kinds[-1] == ["sh", "gf"]  # linear fill: exact on the canvas
+    assert kinds[-2] == ["gr"]  # elliptical radial fill: in its own keyframed frame
+    assert "gs" in kinds[0]
+    got = rlottie_frames(json.dumps(doc), list(range(N)), SIZE)
+    for k in (0, N // 2, N - 1):
+        want = reference_frame(shapes, mesh, vertices[k])
+        err = np.abs(got[k] - want).mean() * 255
+        assert err < 1.5, (k, err)  # 0.8-0.9 here; not moving the gradients gives 19
+    assert np.abs(got[0] - got[N // 2]).mean() > 3.0 / 255
+
+
+def test_linear_gradient_parameter_is_exact_under_any_affine() -> None:
+    grad = GradPaint(Grad("linear", STOPS, {"x1": 2.0, "y1": -1.0, "x2": 5.0, "y2": 3.0}), np.eye(3))
+    rng = np.random.default_rng(0)
+    maps = np.tile(np.eye(3), (4, 1, 1))
+    maps[:, :2] = rng.normal(size=(4, 2, 3)) + np.array([[1, 0, 0], [0, 1, 0]])
+    fr = gradient_frames(grad, maps)
+    q = rng.normal(size=(50, 2)) * 4
+    p1, d = np.array([2.0, -1.0]), np.array([3.0, 4.0])
+    t_svg = ((q - p1) @ d) / (d @ d)
+    for k in range(4):
+        p = q @ maps[k, :2, :2].T + maps[k, :2, 2]  # the same points, moved
+        s, e = fr.start[k], fr.end[k]
+        t_lottie = ((p - s) @ (e - s)) / ((e - s) @ (e - s))
+        np.testing.assert_allclose(t_lottie, t_svg, atol=1e-9)
