@@ -16,7 +16,9 @@ from flexiclip.export.animated_svg import animated_svg_string
 from flexiclip.export.lottie import lottie_animation
 from flexiclip.export.svg_frames import frame_svg_string
 from lottie_tools import LOTTIE_WEB, node_file
+import test_lottie_gradients as gradients
 from test_animated_svg_browser import FPS, N, SIZE, chromium, scene
+from test_lottie_gradients import gradient_scene, reference_frame
 
 pytestmark = pytest.mark.browser
 
@@ -30,12 +32,12 @@ RAF_BY_TIMER = ("<script>window.requestAnimationFrame=cb=>setTimeout(()=>cb(perf
                 "</script>")
 
 
-def page(work: Path, tag: str, svg: str, doc: dict, script: str) -> Path:
+def page(work: Path, tag: str, svg: str, doc: dict, script: str, size: int = SIZE) -> Path:
     """A page with the animated SVG on the left and a lottie-web player (SVG renderer) on the right."""
     path = work / f"page_{tag}.html"
     path.write_text(
         "<!DOCTYPE html><html><head><meta charset='utf-8'><style>html,body{margin:0;padding:0;background:#fff;"
-        f"overflow:hidden}}#row{{display:flex}}#row>div{{width:{SIZE}px;height:{SIZE}px}}svg{{display:block}}"
+        f"overflow:hidden}}#row{{display:flex}}#row>div{{width:{size}px;height:{size}px}}svg{{display:block}}"
         f"</style>{RAF_BY_TIMER}<script src='{node_file(LOTTIE_WEB).as_uri()}'></script></head><body><div id='row'>"
         f"<div id='smil'>{svg}</div><div id='lottie'></div></div><div id='out'></div><script>"
         f"const anim=lottie.loadAnimation({{container:document.getElementById('lottie'),renderer:'svg',"
@@ -45,25 +47,28 @@ def page(work: Path, tag: str, svg: str, doc: dict, script: str) -> Path:
     return path
 
 
-def run_chromium(exe: str, work: Path, url: str, *extra: str) -> str:
-    cmd = [exe, *FLAGS, f"--user-data-dir={work / 'profile'}", f"--window-size={2 * SIZE},{SIZE}", *extra, url]
+def run_chromium(exe: str, work: Path, url: str, *extra: str, size: int = SIZE) -> str:
+    # a margin around the page: small headless windows paint only part of their height
+    cmd = [exe, *FLAGS, f"--user-data-dir={work / 'profile'}", f"--window-size={2 * size + 64},{size + 64}",
+           *extra, url]
     done = subprocess.run(cmd, capture_output=True, text=True, timeout=90, check=False)
     return done.stdout
 
 
-def at_frame(exe: str, work: Path, svg: str, doc: dict, k: int) -> tuple[np.ndarray, np.ndarray]:
+def at_frame(exe: str, work: Path, svg: str, doc: dict, k: int, fps: float = FPS,
+             size: int = SIZE) -> tuple[np.ndarray, np.ndarray]:
     """(animated SVG, lottie-web) pictures with both paused at frame ``k``'s time."""
-    t = (k + 0.5) / FPS  # mid-frame for the discrete SMIL animation; lottie-web shows frame k exactly
+    t = (k + 0.5) / fps  # mid-frame for the discrete SMIL animation; lottie-web shows frame k exactly
     script = (f"const s=document.querySelector('#smil svg');s.pauseAnimations();s.setCurrentTime({t});"
               f"anim.goToAndStop({k},true);")
     shot = work / f"shot_{k}.png"
-    run_chromium(exe, work, page(work, str(k), svg, doc, script).as_uri(), f"--screenshot={shot}",
-                 "--virtual-time-budget=500")
+    run_chromium(exe, work, page(work, str(k), svg, doc, script, size).as_uri(), f"--screenshot={shot}",
+                 "--virtual-time-budget=500", size=size)
     if not shot.is_file():
         pytest.skip("chromium ran but wrote no screenshot (headless mode unavailable here)")
     with Image.open(shot) as im:
-        rgb = np.asarray(im.convert("RGB"), dtype=np.float64)[:SIZE, : 2 * SIZE] / 255.0
-    return rgb[:, :SIZE], rgb[:, SIZE:]
+        rgb = np.asarray(im.convert("RGB"), dtype=np.float64)[:size, : 2 * size] / 255.0
+    return rgb[:, :size], rgb[:, size:]
 
 
 def test_lottie_web_plays_the_export_beside_the_animated_svg(tmp_path: Path) -> None:
@@ -95,3 +100,19 @@ def test_lottie_web_plays_the_export_beside_the_animated_svg(tmp_path: Path) -> 
         shown.append(float(found.group(1)))
     assert 0.0 < shown[0] < shown[1] < N, shown
     assert shown[1] - shown[0] == pytest.approx((640 - 260) / 1000 * FPS, abs=1.5), shown
+
+
+def test_lottie_web_draws_moving_gradients(tmp_path: Path) -> None:
+    exe = chromium()
+    if exe is None:
+        pytest.skip("no chromium / chromium-browser binary on PATH")
+    shapes, mesh, vertices = gradient_scene()
+    size = gradients.SIZE
+    doc = lottie_animation(shapes, mesh, vertices, size, 10.0)
+    svg = animated_svg_string(shapes, mesh, vertices, size, 10.0)  # flat paint: only the page layout matters
+    k = gradients.N // 2
+    _, lot = at_frame(exe, tmp_path, svg, doc, k, fps=10.0, size=size)
+    want = reference_frame(shapes, mesh, vertices[k])
+    err = np.abs(lot - want).mean() * 255
+    still = np.abs(lot - reference_frame(shapes, mesh, mesh.vertices)).mean() * 255
+    assert err < 2.0 and still > 5.0, (err, still)

@@ -77,8 +77,8 @@ def gradient_svg(gid: str, paint: GradPaint, m: np.ndarray) -> str:
     return f'<{tag} id="{gid}" gradientUnits="userSpaceOnUse" gradientTransform="{mat}" {geo}>{stops}</{tag}>'
 
 
-@pytest.fixture(scope="module")
-def scene():
+def gradient_scene() -> tuple[list, Mesh, np.ndarray]:
+    """Shapes with a skewed linear fill, an elliptical radial fill and a linear stroke, on a twisting mesh."""
     shapes = parse_svg_shapes(SVG.encode(), SIZE)
     shapes[0].paint = Paint(fill=GradPaint(Grad("linear", STOPS, {"x1": 0.0, "y1": 0.0, "x2": 1.0, "y2": 0.3}),
                                            affine(60, 8, -12, 46, 14, 10), 0.9))
@@ -100,6 +100,11 @@ def scene():
     stretch = c * np.array([0.12, -0.08])
     vertices = v[None] + np.sin(np.pi * s) * (twist + stretch)[None]
     return shapes, mesh, vertices
+
+
+@pytest.fixture(scope="module")
+def scene():
+    return gradient_scene()
 
 
 def reference_frame(shapes, mesh, vertices_k) -> np.ndarray:
