@@ -92,9 +92,10 @@ def write_exports(cfg: RunConfig, clipart: Clipart, mesh: Mesh, vertices: np.nda
     if not clipart.shapes:
         return written
     if "svg" in kinds:
-        svg_frames = write_svg_frames(clipart.shapes, mesh, vertices, cfg.size, inside(out, "frames"))
+        svg_frames = write_svg_frames(clipart.shapes, mesh, vertices, cfg.size, inside(out, "frames"),
+                                      source=clipart.source)
         written["svg"] = write_animated_svg(clipart.shapes, mesh, vertices, cfg.size, cfg.fps,
-                                            inside(out, "animation.svg"))
+                                            inside(out, "animation.svg"), source=clipart.source)
         if hq_scale > 0:
             hq = rasterize_svg_frames(svg_frames, scale=hq_scale)
             written["hq"] = Path(write_mp4(hq, inside(out, "animation_hq.mp4"), cfg.fps))
