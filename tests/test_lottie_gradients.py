@@ -3,19 +3,19 @@
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, field
 
 import numpy as np
 import pytest
 import triangle
 
+from flexiclip.clipart.paint import Gradient, GradientPaint, GradientStop, ShapePaint
 from flexiclip.clipart.svg_shapes import parse_svg_shapes
 from flexiclip.clipart.svg_texture import render_svg_string
 from flexiclip.clipart.svg_write import path_data
 from flexiclip.export.lottie import lottie_animation
 from flexiclip.export.lottie_paint import gradient_frames
 from flexiclip.export.shape_affine_fit import shape_affine_fit
-from flexiclip.export.svg_frames import deformed_shape_points
+from flexiclip.export.svg_frames import deformed_shape_points, frame_svg_string
 from flexiclip.mesh.barycentric_binding import barycentric_binding
 from flexiclip.mesh.mesh import Mesh
 from lottie_tools import rlottie_frames, schema_errors
@@ -24,38 +24,24 @@ SIZE = 128
 N = 5
 
 
-# The paint structure of flexiclip.clipart.paint (GradientStop / Gradient / GradientPaint /
-# ShapePaint), mirrored by duck typing so these checks do not depend on the SVG parser.
-@dataclass(frozen=True)
-class Stop:
-    offset: float
-    color: tuple[float, float, float]
-    opacity: float
+def make_stop(offset: float, color: tuple, opacity: float) -> GradientStop:
+    return GradientStop(offset, color, opacity)
 
 
-@dataclass(frozen=True)
-class Grad:
-    kind: str
-    stops: tuple
-    geometry: dict
-    spread: str = "pad"
+def make_gradient(kind: str, stops: tuple, geometry: dict) -> Gradient:
+    return Gradient(f"g{kind}", kind, stops, "userSpaceOnUse", np.eye(3), "pad", geometry)
 
 
-@dataclass(frozen=True)
-class GradPaint:
-    gradient: Grad
-    to_canvas: np.ndarray
-    opacity: float = 1.0
+def make_gradient_paint(gradient: Gradient, to_canvas: np.ndarray, opacity: float = 1.0) -> GradientPaint:
+    return GradientPaint(gradient, to_canvas, opacity)
 
 
-@dataclass
-class Paint:
-    fill: GradPaint | None = None
-    stroke: GradPaint | None = None
-    extra: dict = field(default_factory=dict)
+def make_shape_paint(fill: GradientPaint | None = None, stroke: GradientPaint | None = None) -> ShapePaint:
+    return ShapePaint(fill=fill, stroke=stroke)
 
 
-STOPS = (Stop(0.0, (0.95, 0.55, 0.1), 1.0), Stop(0.45, (0.9, 0.2, 0.5), 0.8), Stop(1.0, (0.2, 0.1, 0.6), 1.0))
+STOPS = (make_stop(0.0, (0.95, 0.55, 0.1), 1.0), make_stop(0.45, (0.9, 0.2, 0.5), 0.8),
+         make_stop(1.0, (0.2, 0.1, 0.6), 1.0))
 SVG = f"""<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 {SIZE} {SIZE}">
 <rect x="10" y="12" width="60" height="46" fill="#888"/>
 <ellipse cx="88" cy="84" rx="30" ry="22" fill="#888"/>
@@ -80,13 +66,13 @@ def gradient_svg(gid: str, paint: GradPaint, m: np.ndarray) -> str:
 def gradient_scene() -> tuple[list, Mesh, np.ndarray]:
     """Shapes with a skewed linear fill, an elliptical radial fill and a linear stroke, on a twisting mesh."""
     shapes = parse_svg_shapes(SVG.encode(), SIZE)
-    shapes[0].paint = Paint(fill=GradPaint(Grad("linear", STOPS, {"x1": 0.0, "y1": 0.0, "x2": 1.0, "y2": 0.3}),
+    shapes[0].paint = make_shape_paint(fill=make_gradient_paint(make_gradient("linear", STOPS, {"x1": 0.0, "y1": 0.0, "x2": 1.0, "y2": 0.3}),
                                            affine(60, 8, -12, 46, 14, 10), 0.9))
     # an ellipse painted by an elliptical, rotated radial gradient with an offset focus
-    shapes[1].paint = Paint(fill=GradPaint(Grad("radial", STOPS, {"cx": 0.0, "cy": 0.0, "r": 1.0, "fx": 0.35,
+    shapes[1].paint = make_shape_paint(fill=make_gradient_paint(make_gradient("radial", STOPS, {"cx": 0.0, "cy": 0.0, "r": 1.0, "fx": 0.35,
                                                                   "fy": -0.2, "fr": 0.0}),
                                            affine(26, 9, -6, 17, 86, 82)))
-    shapes[2].paint = Paint(stroke=GradPaint(Grad("linear", STOPS, {"x1": 14, "y1": 80, "x2": 62, "y2": 118}),
+    shapes[2].paint = make_shape_paint(stroke=make_gradient_paint(make_gradient("linear", STOPS, {"x1": 14, "y1": 80, "x2": 62, "y2": 118}),
                                              np.eye(3)))
     box = np.array([[0, 0], [SIZE, 0], [SIZE, SIZE], [0, SIZE]], dtype=np.float64)
     t = triangle.triangulate({"vertices": box}, "qa40")
@@ -146,7 +132,7 @@ def test_gradients_validate_and_move_like_the_svg(scene) -> None:
 
 
 def test_linear_gradient_parameter_is_exact_under_any_affine() -> None:
-    grad = GradPaint(Grad("linear", STOPS, {"x1": 2.0, "y1": -1.0, "x2": 5.0, "y2": 3.0}), np.eye(3))
+    grad = make_gradient_paint(make_gradient("linear", STOPS, {"x1": 2.0, "y1": -1.0, "x2": 5.0, "y2": 3.0}), np.eye(3))
     rng = np.random.default_rng(0)
     maps = np.tile(np.eye(3), (4, 1, 1))
     maps[:, :2] = rng.normal(size=(4, 2, 3)) + np.array([[1, 0, 0], [0, 1, 0]])
@@ -159,3 +145,46 @@ def test_linear_gradient_parameter_is_exact_under_any_affine() -> None:
         s, e = fr.start[k], fr.end[k]
         t_lottie = ((p - s) @ (e - s)) / ((e - s) @ (e - s))
         np.testing.assert_allclose(t_lottie, t_svg, atol=1e-9)
+
+
+CLIPPED = """<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 100 100">
+  <defs><clipPath id="round"><circle cx="50" cy="50" r="34"/><rect x="70" y="70" width="20" height="20"/></clipPath>
+  <radialGradient id="sky" cx="40" cy="30" r="60" fx="30" fy="25" gradientUnits="userSpaceOnUse"
+     gradientTransform="rotate(20 50 50) scale(1 0.7)"><stop offset="0" stop-color="#fff6c8"/>
+     <stop offset="1" stop-color="#2a5de1"/></radialGradient></defs>
+  <g clip-path="url(#round)">
+    <rect x="0" y="0" width="100" height="55" fill="url(#sky)"/>
+    <rect x="0" y="55" width="100" height="45" fill="#1d9b5a"/>
+    <path d="M10 60 L30 35 L50 55 L70 30 L95 60 Z" fill="#f2f2f2" stroke="#333" stroke-width="2"/>
+  </g>
+  <circle cx="50" cy="50" r="34" fill="none" stroke="#333" stroke-width="3"/>
+</svg>"""
+
+
+def test_clip_paths_and_parsed_gradients_follow_the_vector_frames(tmp_path) -> None:
+    """A real clipart (clip path on a group, elliptical radial gradient) moved non-rigidly:
+    rlottie's frames against resvg's render of the vector frames (which keep clips and gradients)."""
+    from flexiclip.clipart.load import load
+
+    path = tmp_path / "badge.svg"
+    path.write_text(CLIPPED, encoding="utf-8")
+    clip = load(path, size=SIZE)
+    mesh = clip.mesh
+    v0 = mesh.vertices
+    c = v0 - SIZE / 2
+    t = np.array([0.0, 0.5, 1.0])[:, None, None]
+    twist = np.stack([-c[:, 1], c[:, 0]], -1) * 0.002 * np.linalg.norm(c, axis=-1, keepdims=True)
+    vertices = v0[None] + t * (twist + c * np.array([0.06, -0.04]))[None]
+    doc = lottie_animation(clip.shapes, mesh, vertices, SIZE, 10.0, source=clip.source)
+    assert schema_errors(doc) == []
+    masked = [layer for layer in doc["layers"] if layer.get("masksProperties")]
+    assert len(masked) == 3 and all(len(layer["masksProperties"]) == 2 for layer in masked)  # circle ∪ square
+    got = rlottie_frames(json.dumps(doc), [0, 1, 2], SIZE)
+    unclipped = rlottie_frames(json.dumps(lottie_animation(clip.shapes, mesh, vertices, SIZE, 10.0)), [2], SIZE)
+    for k in range(3):
+        rgba = render_svg_string(frame_svg_string(clip.shapes, mesh, vertices[k], SIZE, source=clip.source),
+                                 SIZE, SIZE)
+        want = rgba[..., :3] + 1.0 - rgba[..., 3:]
+        err = np.abs(got[k] - want).mean() * 255
+        assert err < 1.5, (k, err)
+    assert np.abs(unclipped[0] - want).mean() * 255 > 10.0  # without the masks it would be far off

@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 
 from flexiclip.clipart.clipart import SvgShape
+from flexiclip.export.lottie_clip import ClipIndex
 from flexiclip.export.lottie_paint import (
     fill_item,
     gradient_frames,
@@ -110,6 +111,7 @@ def lottie_animation(
     fps: float,
     name: str = "flexiclip",
     precision: int = LOTTIE_PRECISION,
+    source: Any = None,
 ) -> dict[str, Any]:
     """The Lottie document of a run as a JSON-ready dict.
 
@@ -129,6 +131,9 @@ def lottie_animation(
         Composition name (``nm``).
     precision : int
         Decimal places of path coordinates.
+    source : SvgSource, optional
+        The clipart's source document (``Clipart.source``): its clip paths become
+        layer masks (:mod:`flexiclip.export.lottie_clip`).
 
     Returns
     -------
@@ -142,6 +147,8 @@ def lottie_animation(
     n = v.shape[0]
     points = mesh.bound_points(v)  # (N, P, 2)
     layers: list[dict[str, Any]] = []
+    clips = ClipIndex(source) if source is not None and len(source.elements) == len(shapes) else None
+    per_shape = [points[:, offsets[j] : offsets[j + 1]] for j in range(len(shapes))]
     for k, shape in enumerate(shapes):
         if not is_drawn(shape):
             continue
@@ -157,6 +164,9 @@ def lottie_animation(
             "ks": _layer_transform(num(shape.attributes, "opacity", 1.0)),
             "shapes": shape_items(shape, subs, pts, precision),
         })
+        masks = clips.masks(k, list(shapes), per_shape, precision) if clips is not None else []
+        if masks:
+            layers[-1].update({"hasMask": True, "masksProperties": masks})
     layers.reverse()  # Lottie lists the top layer first
     for i, layer in enumerate(layers):
         layer["ind"] = i + 1
@@ -178,6 +188,7 @@ def write_lottie(
     path: Path,
     name: str = "flexiclip",
     precision: int = LOTTIE_PRECISION,
+    source: Any = None,
 ) -> Path:
     """Write ``animation.json`` (compact JSON) atomically; arguments as :func:`lottie_animation`.
 
@@ -186,5 +197,5 @@ def write_lottie(
     Path
         ``path``.
     """
-    doc = lottie_animation(shapes, mesh, vertices, size, fps, name=name, precision=precision)
+    doc = lottie_animation(shapes, mesh, vertices, size, fps, name=name, precision=precision, source=source)
     return atomic_write_text(Path(path), lottie_json(doc))

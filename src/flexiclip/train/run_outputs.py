@@ -101,7 +101,7 @@ def write_exports(cfg: RunConfig, clipart: Clipart, mesh: Mesh, vertices: np.nda
             written["hq"] = Path(write_mp4(hq, inside(out, "animation_hq.mp4"), cfg.fps))
     if "lottie" in kinds:
         written["lottie"] = write_lottie(clipart.shapes, mesh, vertices, cfg.size, cfg.fps,
-                                         inside(out, "animation.json"), name=clipart.name)
+                                         inside(out, "animation.json"), name=clipart.name, source=clipart.source)
     return written
 
 
