@@ -10,7 +10,8 @@ moved by a procedural motion (``procedural_motion.py``, ARAP-deformed mesh), the
 each coordinate precision (2, 3 and 5 decimals) the row gives the ``animation.json``
 size (bytes, and gzipped) and rlottie's mean absolute error (0-255) against
 
-* ``err_vs_vector``: resvg's render of the vector frame (the same geometry exactly),
+* ``err_vs_vector``: resvg's render of the vector frame (the same geometry exactly, with
+  the source document's paint: gradients, clips, masks, filters),
 * ``err_vs_frames``: the run's raster frames (mesh renderer, supersample 2, as
   ``animate`` writes them),
 
@@ -84,7 +85,8 @@ def row_for(path: Path, frames: int, size: int, motion: str) -> list[dict[str, A
     vertices = verts_t.double().numpy()
     vector = []
     for k in range(frames):
-        rgba = render_svg_string(frame_svg_string(clipart.shapes, mesh, vertices[k], size), size, size)
+        rgba = render_svg_string(frame_svg_string(clipart.shapes, mesh, vertices[k], size, source=clipart.source),
+                                 size, size)
         vector.append(rgba[..., :3] + 1.0 - rgba[..., 3:])
     vector_rgb = np.stack(vector)
     mid = frames // 2
@@ -93,14 +95,15 @@ def row_for(path: Path, frames: int, size: int, motion: str) -> list[dict[str, A
         with tempfile.TemporaryDirectory() as tmp:
             start = time.perf_counter()
             out = write_lottie(clipart.shapes, mesh, vertices, size, 24.0, Path(tmp) / "animation.json",
-                               name=clipart.name, precision=precision)
+                               name=clipart.name, precision=precision, source=clipart.source)
             write_ms = 1e3 * (time.perf_counter() - start)
             data = out.read_bytes()
         got = rlottie_rgb(data.decode(), list(range(frames)), size)
         e_vec = np.abs(got - vector_rgb).mean(axis=(1, 2, 3)) * 255
         e_fr = np.abs(got - raster_rgb).mean(axis=(1, 2, 3)) * 255
         rows.append({
-            "clipart": path.stem, "shapes": len(clipart.shapes), "points": int(sum(len(s.points) for s in clipart.shapes)),
+            "clipart": path.stem, "shapes": len(clipart.shapes),
+            "points": int(sum(len(s.points) for s in clipart.shapes)),
             "frames": frames, "size": size, "motion": motion, "precision": precision,
             "bytes": len(data), "gzip_bytes": len(gzip.compress(data, 9)), "write_ms": round(write_ms, 1),
             "err_vs_vector": {"frame0": round(float(e_vec[0]), 3), "mid": round(float(e_vec[mid]), 3),

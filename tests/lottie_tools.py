@@ -12,20 +12,22 @@ import pytest
 
 REPO = Path(__file__).resolve().parents[1]
 NODE_DIR = REPO / ".ci" / "node"  # package.json pins the versions; `make test` installs them here
-SCHEMA = NODE_DIR / "node_modules" / "@lottie-animation-community" / "lottie-specs" / "src" / "data" / "lottie.schema.json"
+SPECS = NODE_DIR / "node_modules" / "@lottie-animation-community" / "lottie-specs"
+SCHEMA = SPECS / "src" / "data" / "lottie.schema.json"
 LOTTIE_WEB = NODE_DIR / "node_modules" / "lottie-web" / "build" / "player" / "lottie.min.js"
 
 
 def node_file(path: Path) -> Path:
     """A file of the project-local npm packages, installing them first if needed.
 
-    Skips (with the reason) only when npm is missing; a failing install fails the test.
+    Runs `npm ci` (the versions pinned in .ci/node/package-lock.json) when they are absent;
+    skips (with the reason) only when npm is missing; a failing install fails the test.
     """
     if not path.is_file():
         npm = shutil.which("npm")
         if npm is None:
             pytest.skip("npm not found: cannot install the Lottie schema / lottie-web into .ci/node")
-        subprocess.run([npm, "install", "--prefix", str(NODE_DIR), "--no-audit", "--no-fund", "--loglevel=error"],
+        subprocess.run([npm, "ci", "--prefix", str(NODE_DIR), "--no-audit", "--no-fund", "--loglevel=error"],
                        check=True, timeout=300, stdout=subprocess.DEVNULL)
     assert path.is_file(), f"npm install did not provide {path}"
     return path

@@ -66,14 +66,13 @@ def gradient_svg(gid: str, paint: GradPaint, m: np.ndarray) -> str:
 def gradient_scene() -> tuple[list, Mesh, np.ndarray]:
     """Shapes with a skewed linear fill, an elliptical radial fill and a linear stroke, on a twisting mesh."""
     shapes = parse_svg_shapes(SVG.encode(), SIZE)
-    shapes[0].paint = make_shape_paint(fill=make_gradient_paint(make_gradient("linear", STOPS, {"x1": 0.0, "y1": 0.0, "x2": 1.0, "y2": 0.3}),
-                                           affine(60, 8, -12, 46, 14, 10), 0.9))
+    linear = make_gradient("linear", STOPS, {"x1": 0.0, "y1": 0.0, "x2": 1.0, "y2": 0.3})
+    shapes[0].paint = make_shape_paint(fill=make_gradient_paint(linear, affine(60, 8, -12, 46, 14, 10), 0.9))
     # an ellipse painted by an elliptical, rotated radial gradient with an offset focus
-    shapes[1].paint = make_shape_paint(fill=make_gradient_paint(make_gradient("radial", STOPS, {"cx": 0.0, "cy": 0.0, "r": 1.0, "fx": 0.35,
-                                                                  "fy": -0.2, "fr": 0.0}),
-                                           affine(26, 9, -6, 17, 86, 82)))
-    shapes[2].paint = make_shape_paint(stroke=make_gradient_paint(make_gradient("linear", STOPS, {"x1": 14, "y1": 80, "x2": 62, "y2": 118}),
-                                             np.eye(3)))
+    radial = make_gradient("radial", STOPS, {"cx": 0.0, "cy": 0.0, "r": 1.0, "fx": 0.35, "fy": -0.2, "fr": 0.0})
+    shapes[1].paint = make_shape_paint(fill=make_gradient_paint(radial, affine(26, 9, -6, 17, 86, 82)))
+    along = make_gradient("linear", STOPS, {"x1": 14, "y1": 80, "x2": 62, "y2": 118})
+    shapes[2].paint = make_shape_paint(stroke=make_gradient_paint(along, np.eye(3)))
     box = np.array([[0, 0], [SIZE, 0], [SIZE, SIZE], [0, SIZE]], dtype=np.float64)
     t = triangle.triangulate({"vertices": box}, "qa40")
     v, f = t["vertices"], t["triangles"].astype(np.int64)
@@ -188,3 +187,20 @@ def test_clip_paths_and_parsed_gradients_follow_the_vector_frames(tmp_path) -> N
         err = np.abs(got[k] - want).mean() * 255
         assert err < 1.5, (k, err)
     assert np.abs(unclipped[0] - want).mean() * 255 > 10.0  # without the masks it would be far off
+
+
+def test_degenerate_gradients_fall_back_to_the_flat_colour(scene) -> None:
+    shapes, mesh, vertices = scene
+    one_stop = make_gradient("linear", STOPS[:1], {"x1": 0.0, "y1": 0.0, "x2": 1.0, "y2": 0.0})
+    no_axis = make_gradient("linear", STOPS, {"x1": 3.0, "y1": 3.0, "x2": 3.0, "y2": 3.0})
+    no_radius = make_gradient("radial", STOPS, {"cx": 0.0, "cy": 0.0, "r": 0.0, "fx": 0.0, "fy": 0.0, "fr": 0.0})
+    valid = make_gradient("linear", STOPS, {"x1": 0.0, "y1": 0.0, "x2": 1.0, "y2": 0.0})
+    collapsing = np.diag([1.0, 0.0, 1.0])  # maps the plane onto a line
+    cases = [(one_stop, np.eye(3)), (no_axis, np.eye(3)), (no_radius, np.eye(3)), (valid, collapsing)]
+    for gradient, to_canvas in cases:
+        copy = [type(s)(s.points, s.commands, dict(s.attributes)) for s in shapes[:1]]
+        copy[0].paint = make_shape_paint(fill=make_gradient_paint(gradient, to_canvas))
+        doc = lottie_animation(copy + shapes[1:], mesh, vertices, SIZE, 10.0)
+        assert schema_errors(doc) == []
+        fill = doc["layers"][-1]["shapes"][-1]
+        assert fill["ty"] == "fl" and fill["c"]["k"] == [0.5333, 0.5333, 0.5333]  # #888

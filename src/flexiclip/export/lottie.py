@@ -28,6 +28,7 @@ import numpy as np
 from flexiclip.clipart.clipart import SvgShape
 from flexiclip.export.lottie_clip import ClipIndex
 from flexiclip.export.lottie_paint import (
+    drawable_gradient,
     fill_item,
     gradient_frames,
     gradient_of,
@@ -70,7 +71,8 @@ def _moves(shape: SvgShape, pts: np.ndarray, which: str) -> np.ndarray | None:
     fit = shape_affine_fit(np.asarray(shape.points, dtype=np.float64), pts)  # (N, 2, 3)
     a = np.tile(np.eye(3), (len(pts), 1, 1))
     a[:, :2] = fit
-    return a @ np.asarray(grad.to_canvas, dtype=np.float64)
+    maps = a @ np.asarray(grad.to_canvas, dtype=np.float64)
+    return maps if drawable_gradient(grad, maps) else None  # else the flat mean colour is drawn
 
 
 def shape_items(shape: SvgShape, subs: list[BezierTopology], pts: np.ndarray, precision: int) -> list[dict[str, Any]]:

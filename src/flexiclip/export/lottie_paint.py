@@ -73,6 +73,26 @@ def gradient_of(shape: Any, which: str) -> Any:
     return grad if grad is not None and len(grad.gradient.stops) > 0 else None
 
 
+def drawable_gradient(grad: Any, maps: np.ndarray) -> bool:
+    """Whether a gradient paint has a Lottie form under the ``(N, 3, 3)`` maps.
+
+    Not drawable (the shape keeps its flat mean colour): fewer than two stops, a
+    zero-length linear axis or zero radius, or a map that collapses the plane.
+    """
+    g = grad.gradient
+    if len(g.stops) < 2 or not np.isfinite(maps).all():
+        return False
+    geo = g.geometry
+    if g.kind == "linear":
+        if math.hypot(geo["x2"] - geo["x1"], geo["y2"] - geo["y1"]) <= 0:
+            return False
+    elif not geo.get("r", 0.0) > 0:
+        return False
+    det = np.abs(np.linalg.det(maps[:, :2, :2]))
+    scale = np.abs(maps[:, :2, :2]).max(axis=(1, 2)) ** 2
+    return bool(np.all(det > 1e-9 * np.maximum(scale, 1e-300)))
+
+
 def _stops(gradient: Any) -> dict[str, Any]:
     stops = gradient.stops
     flat: list[float] = []
