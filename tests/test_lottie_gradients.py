@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -204,3 +205,37 @@ def test_degenerate_gradients_fall_back_to_the_flat_colour(scene) -> None:
         assert schema_errors(doc) == []
         fill = doc["layers"][-1]["shapes"][-1]
         assert fill["ty"] == "fl" and fill["c"]["k"] == [0.5333, 0.5333, 0.5333]  # #888
+
+
+@pytest.mark.parametrize("name", ["octopus_gradient.svg", "use_symbol_flowers.svg"])
+def test_rlottie_matches_the_run_frames_of_a_gradient_clipart(name: str) -> None:
+    """Frames as `animate` renders them (mesh renderer, export supersampling) against rlottie, for
+    gradient-shaded cliparts bent by a smooth non-rigid motion."""
+    import torch
+
+    from flexiclip.clipart.load import load
+    from flexiclip.train.config import RunConfig
+    from flexiclip.train.run_outputs import render_export_frames
+
+    size = 128
+    clip = load(Path(__file__).parent / "data" / "paint" / name, size=size)
+    mesh = clip.mesh
+    v0 = mesh.vertices
+    base = np.array([size / 2, v0[:, 1].max()])
+    height = (base[1] - v0[:, 1]) / size  # 0 at the base, ~1 at the top
+    angles = np.radians(8.0) * np.sin(np.linspace(0, np.pi, 6, endpoint=False))[:, None] * height[None]
+    rel = v0 - base
+    cos, sin = np.cos(angles)[..., None], np.sin(angles)[..., None]
+    vertices = base + np.concatenate([cos * rel[:, :1] - sin * rel[:, 1:], sin * rel[:, :1] + cos * rel[:, 1:]], -1)
+    cfg = RunConfig(clipart=str(name), size=size)
+    cfg.render.size = size
+    frames = render_export_frames(cfg, clip, mesh, torch.as_tensor(vertices, dtype=torch.float32)) / 255.0
+    doc = lottie_animation(clip.shapes, mesh, vertices, size, 10.0, source=clip.source)
+    assert schema_errors(doc) == []
+    assert any(it["ty"] in ("gf", "gr") for layer in doc["layers"] for it in layer["shapes"])
+    mid = len(vertices) // 2
+    got = rlottie_frames(json.dumps(doc), [0, mid], size)
+    assert np.abs(vertices[mid] - vertices[0]).max() > 3.0
+    for j, k in enumerate((0, mid)):  # frame 0 and mid-clip
+        err = np.abs(got[j] - frames[k]).mean() * 255
+        assert err <= 4.0, (name, k, err)

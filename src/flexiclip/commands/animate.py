@@ -132,5 +132,6 @@ def run_animate(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     result = animate(cfg, resume=args.resume, progress=not args.no_progress, hq_scale=args.hq_scale)
     print(f"{result.steps_done} steps in {time.perf_counter() - t0:.1f} s; wrote {out}/animation.gif, "
-          f"animation.mp4{', animation.svg' if result.outputs.svg else ''}, contact_sheet.png")
+          f"animation.mp4{', animation.svg' if result.outputs.svg else ''}"
+          f"{', animation.json' if result.outputs.lottie else ''}, contact_sheet.png")
     return 0
