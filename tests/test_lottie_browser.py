@@ -116,3 +116,25 @@ def test_lottie_web_draws_moving_gradients(tmp_path: Path) -> None:
     err = np.abs(lot - want).mean() * 255
     still = np.abs(lot - reference_frame(shapes, mesh, mesh.vertices)).mean() * 255
     assert err < 2.0 and still > 5.0, (err, still)
+
+
+def test_lottie_web_draws_clip_masks_and_parsed_gradients(tmp_path: Path) -> None:
+    exe = chromium()
+    if exe is None:
+        pytest.skip("no chromium / chromium-browser binary on PATH")
+    from flexiclip.clipart.load import load
+
+    size = gradients.SIZE
+    path = tmp_path / "badge.svg"
+    path.write_text(gradients.CLIPPED, encoding="utf-8")
+    clip = load(path, size=size)
+    v0 = clip.mesh.vertices
+    c = v0 - size / 2
+    vertices = np.stack([v0, v0 + c * np.array([0.06, -0.04]) + np.array([3.0, 2.0])])
+    doc = lottie_animation(clip.shapes, clip.mesh, vertices, size, 10.0, source=clip.source)
+    svg = animated_svg_string(clip.shapes, clip.mesh, vertices, size, 10.0)
+    _, lot = at_frame(exe, tmp_path, svg, doc, 1, fps=10.0, size=size)
+    rgba = render_svg_string(frame_svg_string(clip.shapes, clip.mesh, vertices[1], size, source=clip.source),
+                             size, size)
+    err = np.abs(lot - (rgba[..., :3] + 1.0 - rgba[..., 3:])).mean() * 255
+    assert err < 2.0, err
