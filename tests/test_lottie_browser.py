@@ -118,7 +118,8 @@ def test_lottie_web_draws_moving_gradients(tmp_path: Path) -> None:
     assert err < 2.0 and still > 5.0, (err, still)
 
 
-def test_lottie_web_draws_clip_masks_and_parsed_gradients(tmp_path: Path) -> None:
+@pytest.mark.parametrize("name", ["clipped", "clip_mask_badge.svg"])
+def test_lottie_web_draws_clip_masks_and_parsed_gradients(tmp_path: Path, name: str) -> None:
     exe = chromium()
     if exe is None:
         pytest.skip("no chromium / chromium-browser binary on PATH")
@@ -126,7 +127,8 @@ def test_lottie_web_draws_clip_masks_and_parsed_gradients(tmp_path: Path) -> Non
 
     size = gradients.SIZE
     path = tmp_path / "badge.svg"
-    path.write_text(gradients.CLIPPED, encoding="utf-8")
+    data = Path(__file__).parent / "data" / "paint" / name
+    path.write_text(gradients.CLIPPED if name == "clipped" else data.read_text(encoding="utf-8"), encoding="utf-8")
     clip = load(path, size=size)
     v0 = clip.mesh.vertices
     c = v0 - size / 2

@@ -239,3 +239,24 @@ def test_rlottie_matches_the_run_frames_of_a_gradient_clipart(name: str) -> None
     for j, k in enumerate((0, mid)):  # frame 0 and mid-clip
         err = np.abs(got[j] - frames[k]).mean() * 255
         assert err <= 4.0, (name, k, err)
+
+
+def test_luminance_masks_become_luma_track_mattes() -> None:
+    """clip_mask_badge: a clip path on a group and a gradient luminance mask on a shape."""
+    from flexiclip.clipart.load import load
+
+    clip = load(Path(__file__).parent / "data" / "paint" / "clip_mask_badge.svg", size=SIZE)
+    v0 = clip.mesh.vertices
+    c = v0 - SIZE / 2
+    vertices = np.stack([v0, v0 + c * np.array([0.06, -0.04]) + np.array([3.0, 2.0])])
+    doc = lottie_animation(clip.shapes, clip.mesh, vertices, SIZE, 10.0, source=clip.source)
+    assert schema_errors(doc) == []
+    layers = doc["layers"]
+    mattes = [i for i, layer in enumerate(layers) if layer.get("tt") == 3]
+    assert len(mattes) == 1 and layers[mattes[0] - 1].get("td") == 1  # the matte sits just above
+    got = rlottie_frames(json.dumps(doc), [0, 1], SIZE)
+    for k in (0, 1):
+        rgba = render_svg_string(frame_svg_string(clip.shapes, clip.mesh, vertices[k], SIZE, source=clip.source),
+                                 SIZE, SIZE)
+        err = np.abs(got[k] - (rgba[..., :3] + 1.0 - rgba[..., 3:])).mean() * 255
+        assert err < 1.5, (k, err)  # 5/255 without the matte

@@ -169,6 +169,11 @@ def lottie_animation(
         masks = clips.masks(k, list(shapes), per_shape, precision) if clips is not None else []
         if masks:
             layers[-1].update({"hasMask": True, "masksProperties": masks})
+        matte = clips.matte(k, list(shapes), per_shape, precision) if clips is not None else []
+        if matte:  # a luma track matte: the layer listed just above (in Lottie order) the masked one
+            layers[-1]["tt"] = 3
+            layers.append({"ty": 4, "nm": f"mask of shape {k}", "ip": 0, "op": n, "st": 0, "sr": 1, "ddd": 0,
+                           "td": 1, "ks": _layer_transform(1.0), "shapes": matte})
     layers.reverse()  # Lottie lists the top layer first
     for i, layer in enumerate(layers):
         layer["ind"] = i + 1
