@@ -142,7 +142,8 @@ def run_animate(args: argparse.Namespace) -> int:
     result = animate_into(out, cfg, replace=bool(earlier) and args.overwrite and not args.resume,
                           resume=args.resume, progress=not args.no_progress)
     print(f"{result.steps_done} steps in {time.perf_counter() - t0:.1f} s; wrote {out}/animation.gif, "
-          f"animation.mp4{', animation.svg' if result.outputs.svg else ''}, contact_sheet.png")
+          f"animation.mp4{', animation.svg' if result.outputs.svg else ''}"
+          f"{', animation.json' if result.outputs.lottie else ''}, contact_sheet.png")
     return 0
 
 
