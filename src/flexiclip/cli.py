@@ -1,4 +1,4 @@
-"""The ``flexiclip`` command line: ``prepare``, ``animate``, ``metrics``, ``demo``.
+"""The ``flexiclip`` command line: ``prepare``, ``animate``, ``metrics``, ``demo``, ``batch``.
 
 User mistakes end with one line on stderr (``flexiclip: error: ...``) and exit
 status 2, never a traceback.
@@ -26,6 +26,13 @@ def _add_rig_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--max-svg-mb", type=float, default=20.0, help="refuse SVG files larger than this (default 20)")
     p.add_argument("--max-path-commands", type=int, default=200_000,
                    help="refuse SVG files with more path commands than this (default 200000)")
+
+
+def add_full_animate_arguments(p: argparse.ArgumentParser) -> None:
+    """All of ``flexiclip animate``'s arguments (``batch`` derives its job columns from them)."""
+    from flexiclip.commands.animate import add_animate_arguments
+
+    add_animate_arguments(p, _add_rig_options)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -60,6 +67,11 @@ def build_parser() -> argparse.ArgumentParser:
     from flexiclip.commands.animate import add_threads_option
 
     add_threads_option(p)
+
+    from flexiclip.batch.command import add_batch_arguments
+
+    add_batch_arguments(sub.add_parser("batch", help="run many animate jobs from a CSV/JSONL/YAML file, "
+                                       "locally or on a Ray cluster"))
     return parser
 
 
@@ -90,6 +102,10 @@ def _run(args: argparse.Namespace) -> int:
         from flexiclip.commands.demo import run_demo
 
         return run_demo(args)
+    if args.command == "batch":
+        from flexiclip.batch.command import run_batch
+
+        return run_batch(args, add_full_animate_arguments)
     raise AssertionError(args.command)  # argparse guarantees a known command
 
 
