@@ -56,7 +56,7 @@ def summary(out):
 
 @pytest.fixture(scope="module")
 def local_batch(tmp_path_factory):
-    """The 3-job batch (2 good, 1 hostile) run once with the local executor."""
+    """The 3-job batch (2 good, 1 hostile) run once with the local executor, in-process."""
     folder = job_folder(tmp_path_factory.mktemp("local"))
     jobs = write_csv(folder / "jobs.csv", THREE_JOBS)
     out = folder.parent / "out"
@@ -106,6 +106,8 @@ def test_rerun_skips_done_jobs(local_batch, tmp_path, monkeypatch, capsys):
 
 
 def test_interrupted_job_resumes_from_its_checkpoint(local_batch, tmp_path, monkeypatch):
+    """Interrupted in-process; the rerun resumes it in a worker process, which dies once
+    more (test hook) and is retried: the result is still the uninterrupted run's."""
     jobs, local_out, _ = local_batch  # 'wave' there ran uninterrupted
     jobs = write_csv(jobs.with_name("wave_only.csv"), THREE_JOBS[:1])
     out = tmp_path / "out"
@@ -121,9 +123,11 @@ def test_interrupted_job_resumes_from_its_checkpoint(local_batch, tmp_path, monk
     assert main(argv) == 130
     assert "wave" not in summary(out) and (out / "wave" / "checkpoint.pt").is_file()
     monkeypatch.setattr(Trainer, "train_step", original)
-    assert main(argv) == 0
+    monkeypatch.setenv("FLEXICLIP_BATCH_CRASH_ONCE", "wave")  # its process dies at once (a checkpoint exists)
+    assert main([*argv, "--workers", "2", "--cpus-per-job", "1"]) == 0
+    assert (out / "wave" / ".crashed_once").exists()
     record = json.loads((out / "wave" / "batch_job.json").read_text())
-    assert record["resumed"] and record["attempt"] == 2 and record["status"] == "done"
+    assert record["resumed"] and record["attempt"] == 3 and record["status"] == "done"
     steps = [json.loads(x)["step"] for x in (out / "wave" / "log.jsonl").read_text().splitlines()]
     assert steps == [1, 2, 3]
     traj = [json.loads((o / "wave" / "trajectories.json").read_text())["keypoints"] for o in (local_out, out)]
@@ -156,13 +160,20 @@ def test_invalid_jobs_file_exits_2_naming_the_line(tmp_path, capsys, fmt, text, 
     assert "Traceback" not in err and not out.exists()  # nothing ran, nothing was written
 
 
-def test_skip_invalid_runs_the_valid_jobs(tmp_path, capsys):
+def test_skip_invalid_runs_the_valid_jobs(tmp_path):
     folder = job_folder(tmp_path)
     jobs = folder / "jobs.jsonl"
     jobs.write_text('{"name": "ok", "clipart": "pip.svg", "guidance": "keyframes", "keyframes": '
                     '"pip_cheer_keyframes.json", "frames": 4, "size": 32, "steps": 0}\n{"name": "bad", "clipart": 3}\n')
     out = tmp_path / "out"
-    assert main(["batch", str(jobs), "--out", str(out), "--skip-invalid", "--no-progress"]) == 1
+    out.mkdir()
+    (out / "ok").symlink_to(tmp_path / "elsewhere", target_is_directory=True)
+    argv = ["batch", str(jobs), "--out", str(out), "--skip-invalid", "--no-progress"]
+    assert main(argv) == 1
+    assert "outside the output folder" in summary(out)["ok"]["error"]  # a link out of DIR is not followed
+    assert not (tmp_path / "elsewhere").exists()
+    (out / "ok").unlink()
+    assert main(argv) == 1
     rows = summary(out)
     assert rows["ok"]["status"] == "done" and (out / "ok" / "animation.gif").is_file()
     assert rows["bad"]["status"] == "failed" and "line 2" in rows["bad"]["error"]

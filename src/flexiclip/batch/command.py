@@ -88,7 +88,7 @@ def run_batch(args: argparse.Namespace, add_animate_arguments: Callable[[argpars
     from flexiclip.batch.jobs_file import read_jobs_file
     from flexiclip.batch.report import format_table, write_summary
     from flexiclip.batch.run_job import JobResult, finished_result
-    from flexiclip.errors import InputError
+    from flexiclip.errors import FlexiClipError, InputError
 
     _check_options(args)
     jobs_file, out = Path(args.jobs), Path(args.out)
@@ -107,7 +107,10 @@ def run_batch(args: argparse.Namespace, add_animate_arguments: Callable[[argpars
                                       error=f"invalid job (line {bad.line}): {bad.reason}")
     to_run = []
     for job in jobs:
-        earlier = finished_result(job, out)
+        try:
+            earlier = finished_result(job, out)
+        except FlexiClipError as exc:  # e.g. DIR/NAME is a link leading out of DIR
+            earlier = JobResult(job.name, "failed", error=" ".join(str(exc).split()))
         if earlier is None:
             to_run.append(job)
         else:

@@ -2,10 +2,13 @@
 separate processes.
 
 With ``workers == 1`` each job runs here, in-process (no start-up cost). With
-``workers > 1`` each job attempt is its own ``spawn``-ed process, so a job that
-crashes its interpreter (segfault, out-of-memory kill) takes only itself down: it
-is retried up to ``max_retries`` times, resuming from its checkpoint, and then
-recorded as failed while the other jobs go on.
+``workers > 1`` each job attempt is its own process, so a job that crashes its
+interpreter (segfault, out-of-memory kill) takes only itself down: it is retried
+up to ``max_retries`` times, resuming from its checkpoint, and then recorded as
+failed while the other jobs go on. The processes come from a ``forkserver``
+that imported torch and flexiclip once (``spawn`` where there is no forkserver):
+an attempt starts in well under a second instead of re-importing torch, and no
+process is forked from this one, whose torch may already run threads.
 """
 
 from __future__ import annotations
@@ -19,6 +22,19 @@ from pathlib import Path
 
 from flexiclip.batch.job_spec import Job
 from flexiclip.batch.run_job import JobResult, died_result, read_record, run_job
+
+
+#: Imported once by the forkserver, so that each job process starts warm.
+PRELOAD = ["flexiclip.batch.run_job", "flexiclip.commands.animate", "flexiclip.train.animate",
+           "flexiclip.metrics.run_metrics"]
+
+
+def _context() -> mp.context.BaseContext:
+    if "forkserver" in mp.get_all_start_methods():
+        ctx = mp.get_context("forkserver")
+        ctx.set_forkserver_preload(PRELOAD)
+        return ctx
+    return mp.get_context("spawn")
 
 
 def _process_main(job: Job, threads: int) -> None:
@@ -68,7 +84,7 @@ def run_local(jobs: list[Job], *, workers: int = 1, threads: int = 0, max_retrie
         for job in jobs:
             yield run_job(job, threads)
         return
-    ctx = mp.get_context("spawn")
+    ctx = _context()
     pending: deque[tuple[Job, int]] = deque((job, 1) for job in jobs)
     running: dict[int, tuple[mp.process.BaseProcess, Job, int]] = {}
     try:
