@@ -179,6 +179,49 @@ def test_skip_invalid_runs_the_valid_jobs(tmp_path):
     assert rows["bad"]["status"] == "failed" and "line 2" in rows["bad"]["error"]
 
 
+def test_job_interrupted_before_its_first_checkpoint_starts_afresh(tmp_path, monkeypatch):
+    folder = job_folder(tmp_path)
+    jobs = write_csv(folder / "jobs.csv", [{"name": "early", "clipart": "pip.svg", **TINY, "steps": 1}])
+    out = tmp_path / "out"
+
+    def interrupted(self):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(Trainer, "train_step", interrupted)
+    argv = ["batch", str(jobs), "--out", str(out), "--device", "cpu", "--no-progress"]
+    assert main(argv) == 130
+    assert (out / "early" / "config.yaml").is_file() and not (out / "early" / "checkpoint.pt").exists()
+    monkeypatch.undo()
+    assert main(argv) == 0
+    record = json.loads((out / "early" / "batch_job.json").read_text())
+    assert not record["resumed"] and record["attempt"] == 2 and record["steps"] == 1
+
+
+def test_jobs_with_built_in_motions(tmp_path):
+    presets = pytest.importorskip("flexiclip.motion.presets", reason="built-in motions not in this version")
+    motion = "sway" if "sway" in presets.available_motions() else sorted(presets.available_motions())[0]
+    folder = job_folder(tmp_path)
+    girl = example_path("cliparts/girl.svg")
+    shutil.copy(girl, folder / "girl.svg")
+    shutil.copy(girl.with_name("girl_rig.json"), folder / "girl_rig.json")
+    small = {"frames": 4, "size": 32, "steps": 2}
+    jobs = folder / "jobs.yaml"
+    jobs.write_text(f"- {{name: girl-{motion}, clipart: girl.svg, motion: {motion}, cycles: 1, amplitude: 0.5,"
+                    " frames: 4, size: 32, steps: 2}\n"
+                    "- {name: typo, clipart: girl.svg, motion: swey, frames: 4}\n"
+                    "- {name: evil, clipart: hostile.svg, motion: " + motion + ", frames: 4, size: 32, steps: 2}\n")
+    good, bad = validate_jobs(read_jobs_file(jobs), JobSchema(add_full_animate_arguments), jobs, tmp_path / "out")
+    assert [j.name for j in good] == [f"girl-{motion}", "evil"] and good[0].args.motion == motion
+    assert [b.line for b in bad] == [2] and "unknown motion 'swey'" in bad[0].reason
+    out = tmp_path / "out"
+    assert main(["batch", str(jobs), "--out", str(out), "--skip-invalid", "--device", "cpu", "--no-progress"]) == 1
+    rows = summary(out)
+    run = out / f"girl-{motion}"
+    assert rows[f"girl-{motion}"]["status"] == "done" and int(rows[f"girl-{motion}"]["steps"]) == small["steps"]
+    assert (run / "animation.gif").is_file() and (run / "keyframes.json").is_file()
+    assert rows["evil"]["status"] == "failed" and rows["typo"]["status"] == "failed"
+
+
 def test_job_columns_are_animate_options_and_follow_its_parser(tmp_path):
     animate = next(a for a in build_parser()._subparsers._group_actions[0].choices.items() if a[0] == "animate")[1]
     dests = {a.dest for a in animate._actions if a.option_strings} - {"help"}

@@ -164,6 +164,21 @@ def check_name(name: Any) -> str:
     return text
 
 
+def _check_motion_name(name: str | None) -> None:
+    """A built-in ``motion`` must exist (``animate`` itself finds out only when the run starts)."""
+    if not name:
+        return
+    try:
+        from flexiclip.motion.presets import available_motions
+    except ImportError:  # no built-in motions in this version: animate reports it
+        return
+    known = available_motions()
+    if name not in known:
+        close = difflib.get_close_matches(name, list(known), n=1)
+        hint = f"did you mean '{close[0]}'? " if close else ""
+        raise ValueError(f"unknown motion {name!r}; {hint}built-in motions: {', '.join(sorted(known))}")
+
+
 def build_job(row: RawRow, schema: JobSchema, base: Path, out_dir: Path,
               defaults: Mapping[str, Any]) -> Job:
     """Turn one row into a :class:`Job`; raises ``ValueError`` with the reason.
@@ -228,6 +243,7 @@ def build_job(row: RawRow, schema: JobSchema, base: Path, out_dir: Path,
         config_from_args(args).validate()
     except FlexiClipError as exc:
         raise ValueError(" ".join(str(exc).split())) from None
+    _check_motion_name(getattr(args, "motion", None))
     options = {"clipart": clipart, **options}
     return Job(name=name, line=row.line, args=args, options=options, fingerprint=_fingerprint(options))
 

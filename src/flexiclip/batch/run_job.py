@@ -7,7 +7,8 @@ error and metrics), ``job.log`` (what the run printed) and ``metrics.json``
 
 * ``done`` with the same fingerprint and a complete run → skipped;
 * otherwise, with ``config.yaml`` and ``checkpoint.pt`` → resumed (``--resume``);
-* with ``config.yaml`` but no checkpoint yet → started again (nothing is lost);
+* with ``config.yaml`` but no checkpoint yet → started again (its partial files
+  are removed; nothing of value is lost);
 * a folder holding a run the batch did not make, or one made for other
   options, is never touched: the job fails and says so.
 """
@@ -155,6 +156,7 @@ def run_job(job: Job, threads: int = 0) -> JobResult:
     """
     from flexiclip.commands.animate import run_animate
     from flexiclip.metrics.run_metrics import METRIC_KEYS, compute_run_metrics, write_metrics_json
+    from flexiclip.train.run_files import remove_run_outputs
 
     run = Path(job.args.out)
     run.mkdir(parents=True, exist_ok=True)
@@ -163,7 +165,9 @@ def run_job(job: Job, threads: int = 0) -> JobResult:
     args = copy.copy(job.args)
     args.threads, args.no_progress = threads, True
     args.resume = ours and (run / "config.yaml").is_file() and (run / "checkpoint.pt").is_file()
-    args.overwrite = ours and not args.resume  # an attempt that never reached a checkpoint
+    args.overwrite = False
+    if ours and not args.resume:  # an earlier attempt that never reached a checkpoint: start afresh
+        remove_run_outputs(run, keep=())
     attempt = int(record.get("attempt", 0)) + 1 if ours else 1
     _write_record(run, job, status="running", attempt=attempt, pid=os.getpid(), host=socket.gethostname(),
                   resumed=args.resume)
