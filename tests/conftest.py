@@ -98,19 +98,6 @@ SVG_FILES: list[Path] = [c.svg for c in CLIPARTS] + [
 ]
 
 
-def xfail_if_shaded(item: ClipartCase | Path) -> object:
-    """``pytest.param`` of ``item`` (a case or an SVG path), marked xfail when it is shaded.
-
-    Flattened shapes paint a gradient or filter as one colour until textures come
-    from the document itself (issue 10, item 1); non-strict, so the fix shows as XPASS.
-    """
-    svg = item.svg if isinstance(item, ClipartCase) else item
-    name = item.name if isinstance(item, ClipartCase) else svg.name
-    shaded = _is_shaded(svg)
-    marks = [pytest.mark.xfail(reason="gradient/filter paint is flattened (issue 10 item 1)", strict=False)]
-    return pytest.param(item, id=name, marks=marks if shaded else [])
-
-
 def write_aniclipart_copy(case: ClipartCase, folder: Path) -> Path:
     """Write ``case`` in AniClipart's file format into ``folder``; returns ``NAME_scaled.svg``.
 

@@ -128,6 +128,7 @@ def test_actions_load_refuse_hostile_then_pose_and_run_then_cancel(tmp_path: Pat
     lines: list[str] = []
     files = actions.animate(sess, "Key poses", "", 1, 1, "", "", 4, 32, 2, 0, lambda t, f: lines.append(t))
     assert files.gif.is_file() and files.zip.is_file() and any(x.startswith("step 2/2") for x in lines)
+    assert files.lottie is not None and str(files.lottie) in files.downloads()  # Lottie offered when written
     # the run folder keeps the key poses it used (at the run's 32 px canvas)
     times, poses, _ = load_keyframes(files.folder / "keyframes.json", kp * 32 / 256, 32)
     pose = poses[list(times).index(0.5)]

@@ -1,4 +1,4 @@
-"""The ``flexiclip`` command line: ``prepare``, ``animate``, ``metrics``, ``demo``.
+"""The ``flexiclip`` command line: ``prepare``, ``animate``, ``metrics``, ``export``, ``demo``, ``batch``.
 
 User mistakes end with one line on stderr (``flexiclip: error: ...``) and exit
 status 2, never a traceback.
@@ -28,6 +28,13 @@ def _add_rig_options(p: argparse.ArgumentParser) -> None:
                    help="refuse SVG files with more path commands than this (default 200000)")
 
 
+def add_full_animate_arguments(p: argparse.ArgumentParser) -> None:
+    """All of ``flexiclip animate``'s arguments (``batch`` derives its job columns from them)."""
+    from flexiclip.commands.animate import add_animate_arguments
+
+    add_animate_arguments(p, _add_rig_options)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser (exposed for documentation and tests)."""
     parser = argparse.ArgumentParser(prog="flexiclip", description="Animate clipart from a text prompt.")
@@ -54,6 +61,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--xclip", default=None, help="X-CLIP model id or folder ('tiny' = tiny random test model)")
     p.add_argument("--device", default="auto", choices=["auto", "cpu", "cuda"])
 
+    from flexiclip.commands.export import add_export_arguments
+
+    add_export_arguments(sub.add_parser("export", help="rebuild a finished run's Lottie/SVG/GIF/MP4 files "
+                                        "(no flag: all) without optimising again"))
+
     p = sub.add_parser("demo", help="offline demo on the bundled example character")
     p.add_argument("--out", type=Path, default=Path("demo_out"), help="output folder (default demo_out)")
     p.add_argument("--steps", type=int, default=None, help="optimisation steps (default: the demo's)")
@@ -72,6 +84,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="text-to-video model (hub id or folder) for text-prompt runs (default: animate's default)")
     p.add_argument("--max-upload-mb", type=float, default=20.0, help="largest accepted upload (default 20)")
     add_threads_option(p)
+
+    from flexiclip.batch.command import add_batch_arguments
+
+    add_batch_arguments(sub.add_parser("batch", help="run many animate jobs from a CSV/JSONL/YAML file, "
+                                       "locally or on a Ray cluster"))
     return parser
 
 
@@ -98,6 +115,10 @@ def _run(args: argparse.Namespace) -> int:
         from flexiclip.commands.metrics import run_metrics
 
         return run_metrics(args)
+    if args.command == "export":
+        from flexiclip.commands.export import run_export
+
+        return run_export(args)
     if args.command == "demo":
         from flexiclip.commands.demo import run_demo
 
@@ -109,6 +130,10 @@ def _run(args: argparse.Namespace) -> int:
         apply_threads(args.threads)
         serve(args.host, args.port, args.workdir, model=args.model, max_upload_mb=args.max_upload_mb)
         return 0
+    if args.command == "batch":
+        from flexiclip.batch.command import run_batch
+
+        return run_batch(args, add_full_animate_arguments)
     raise AssertionError(args.command)  # argparse guarantees a known command
 
 
