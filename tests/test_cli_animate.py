@@ -54,7 +54,7 @@ def test_every_animate_option_lands_in_its_config_field(tmp_path, monkeypatch, c
 
     def fake_animate(cfg, **kwargs):
         captured.update(cfg=cfg, **kwargs)
-        return SimpleNamespace(steps_done=0, outputs=SimpleNamespace(svg=None))
+        return SimpleNamespace(steps_done=0, outputs=SimpleNamespace(svg=None, lottie=None))
 
     monkeypatch.setattr("flexiclip.train.animate.animate", fake_animate)
     out = tmp_path / "mapped"
