@@ -1,4 +1,4 @@
-"""The ``flexiclip`` command line: ``prepare``, ``animate``, ``metrics``, ``demo``.
+"""The ``flexiclip`` command line: ``prepare``, ``animate``, ``motions``, ``metrics``, ``demo``.
 
 User mistakes end with one line on stderr (``flexiclip: error: ...``) and exit
 status 2, never a traceback.
@@ -54,6 +54,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--xclip", default=None, help="X-CLIP model id or folder ('tiny' = tiny random test model)")
     p.add_argument("--device", default="auto", choices=["auto", "cpu", "cuda"])
 
+    sub.add_parser("motions", help="list the built-in motions of `animate --motion`")
+
     p = sub.add_parser("demo", help="offline demo on the bundled example character")
     p.add_argument("--out", type=Path, default=Path("demo_out"), help="output folder (default demo_out)")
     p.add_argument("--steps", type=int, default=None, help="optimisation steps (default: the demo's)")
@@ -86,6 +88,14 @@ def _run(args: argparse.Namespace) -> int:
         from flexiclip.commands.metrics import run_metrics
 
         return run_metrics(args)
+    if args.command == "motions":
+        from flexiclip.motion.presets import available_motions
+
+        motions = available_motions()
+        width = max(map(len, motions))
+        for name, description in motions.items():
+            print(f"{name:<{width}}  {description}")
+        return 0
     if args.command == "demo":
         from flexiclip.commands.demo import run_demo
 

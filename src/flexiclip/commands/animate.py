@@ -53,6 +53,12 @@ def add_animate_arguments(p: argparse.ArgumentParser, add_rig_options: Callable[
     p.add_argument("--model", default=None, help="text-to-video hub id, local folder, or tiny-random")
     p.add_argument("--target", type=Path, help="target video (GIF/MP4) or folder of frames (--guidance target)")
     p.add_argument("--keyframes", type=Path, help="keyframes JSON (--guidance keyframes)")
+    p.add_argument("--motion", default=None, metavar="NAME",
+                   help="built-in motion (see `flexiclip motions`); implies keyframes guidance")
+    p.add_argument("--cycles", type=float, default=1.0, help="repetitions of the built-in motion (default 1)")
+    p.add_argument("--amplitude", type=float, default=1.0, help="size of the built-in motion (default 1)")
+    p.add_argument("--segments", type=int, default=None,
+                   help="cubic segments per keypoint trajectory (default: 1, or from the key poses)")
     p.add_argument("--deformer", default="poisson", choices=["poisson", "arap"],
                    help="poisson = FlexiClip; arap = AniClipart-style baseline")
     p.add_argument("--posing-iterations", type=int, default=5,
@@ -83,6 +89,11 @@ def config_from_args(args: argparse.Namespace):  # -> RunConfig
                     posing_iterations=args.posing_iterations)
     if args.model is not None:
         cfg.model = args.model
+    if args.motion is not None:
+        cfg.motion, cfg.motion_cycles, cfg.motion_amplitude = args.motion, args.cycles, args.amplitude
+        if args.guidance == "sds":
+            cfg.guidance = "keyframes"
+    cfg.trajectory.segments = args.segments
     for name in ("target", "keyframes", "keypoints", "skeleton", "layers", "rig"):
         value = getattr(args, name)
         setattr(cfg, name, None if value is None else str(value))
@@ -124,7 +135,7 @@ def run_animate(args: argparse.Namespace) -> int:
             raise InputError(f"{out} already holds a run ({earlier[0]}); use --resume to continue it, "
                              "--overwrite to replace it, or another --out")
         cfg = config_from_args(args)
-        if cfg.guidance == "sds" and not cfg.prompt.strip():
+        if cfg.guidance == "sds" and not cfg.prompt.strip() and not cfg.motion:
             raise InputError("--prompt is required with --guidance sds")
     if cfg.model == "tiny-random" and cfg.guidance == "sds":
         print("flexiclip: note: --model tiny-random is a tiny random network; the motion it gives is "

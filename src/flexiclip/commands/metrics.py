@@ -13,6 +13,7 @@ METRIC_INFO: dict[str, tuple[str, str]] = {
     "GD": ("%", "lower = keeps shape"),
     "DS": ("px/frame", "lower = smoother"),
     "AE": ("px²", "higher = livelier"),
+    "VJ": ("px/f²", "lower = steadier"),
     "CLIP": ("cosine", "higher = keeps identity"),
     "XCLIP": ("cosine", "higher = matches prompt"),
 }

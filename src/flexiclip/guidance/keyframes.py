@@ -57,20 +57,35 @@ def load_keyframes(path: Path, rest_keypoints: np.ndarray, size: int) -> tuple[n
         data = json.loads(path.read_text(encoding="utf-8"))
     except (UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise InputError(f"{path.name}: not valid JSON ({exc})") from None
+    return parse_keyframes(data, rest_keypoints, size, path.name)
+
+
+def parse_keyframes(data: object, rest_keypoints: np.ndarray, size: int,
+                    name: str = "keyframes") -> tuple[np.ndarray, np.ndarray, bool]:
+    """Key times, poses and loop flag of a keyframes JSON object (see :func:`load_keyframes`)."""
     if not isinstance(data, dict) or not isinstance(data.get("keyframes"), list) or not data["keyframes"]:
-        raise InputError(f"{path.name}: expected an object with a non-empty 'keyframes' list")
+        raise InputError(f"{name}: expected an object with a non-empty 'keyframes' list")
     m = rest_keypoints.shape[0]
-    scale = size / float(data.get("size", size))
+    try:
+        scale = size / float(data.get("size", size))
+    except (TypeError, ValueError):
+        raise InputError(f"{name}: 'size' must be a number") from None
     times, poses = [], []
     for k, frame in enumerate(data["keyframes"]):
-        where = f"{path.name}: keyframe {k}"
+        where = f"{name}: keyframe {k}"
         if not isinstance(frame, dict) or "t" not in frame:
             raise InputError(f"{where} needs a time 't' in [0, 1]")
-        t = float(frame["t"])
+        try:
+            t = float(frame["t"])
+        except (TypeError, ValueError):
+            raise InputError(f"{where} has a non-numeric time {frame['t']!r}") from None
         if not 0.0 <= t <= 1.0:
             raise InputError(f"{where} has t={t}, outside [0, 1]")
         if "keypoints" in frame:
-            pose = np.asarray(frame["keypoints"], dtype=np.float64) * scale
+            try:
+                pose = np.asarray(frame["keypoints"], dtype=np.float64) * scale
+            except (TypeError, ValueError):
+                raise InputError(f"{where}: 'keypoints' must be a list of [x, y] pairs") from None
             if pose.shape != (m, 2):
                 raise InputError(f"{where} has {pose.shape[0] if pose.ndim else 0} keypoints, the rig has {m}")
         else:
@@ -93,8 +108,14 @@ def load_keyframes(path: Path, rest_keypoints: np.ndarray, size: int) -> tuple[n
     order = np.argsort(times, kind="stable")
     times_arr = np.asarray(times)[order]
     if np.any(np.diff(times_arr) <= 0):
-        raise InputError(f"{path.name}: two keyframes share the same time")
+        raise InputError(f"{name}: two keyframes share the same time")
     return times_arr, np.stack(poses)[order], bool(data.get("loop", False))
+
+
+def keyframes_json(times: np.ndarray, poses: np.ndarray, loop: bool, size: int) -> dict:
+    """The keyframes JSON object (absolute keypoints) of key times and poses."""
+    return {"format": "flexiclip-keyframes", "version": 1, "size": int(size), "loop": bool(loop),
+            "keyframes": [{"t": float(t), "keypoints": np.asarray(p, dtype=np.float64).tolist()} for t, p in zip(times, poses)]}
 
 
 def interpolate_poses(times: np.ndarray, poses: np.ndarray, num_frames: int, loop: bool = False) -> np.ndarray:
@@ -138,3 +159,27 @@ def interpolate_poses(times: np.ndarray, poses: np.ndarray, num_frames: int, loo
             t_arr, p_arr = np.concatenate([t_arr, [1.0]]), np.concatenate([p_arr, p_arr[-1:]])
         spline = CubicSpline(t_arr, p_arr, axis=0, bc_type="clamped")
     return spline(u)
+
+
+def segments_for_keys(times: np.ndarray, num_frames: int) -> int:
+    """Spline segments ``K`` that key poses at ``times`` call for.
+
+    One segment per key interval when the keys are evenly spaced (``t = 0`` and
+    ``t = 1`` count as keys), in general ``K = round(1 / shortest interval)`` so
+    that no two keys share a segment; at most ``(N − 1) // 2`` (two frames per
+    segment) and at least 1.
+
+    Parameters
+    ----------
+    times : np.ndarray
+        ``(K_keys,)`` key times in ``[0, 1]``.
+    num_frames : int
+        ``N`` frames of the clip.
+    """
+    knots = np.unique(np.clip(np.concatenate([[0.0], np.asarray(times, dtype=np.float64), [1.0]]), 0.0, 1.0))
+    gaps = np.diff(knots)
+    gaps = gaps[gaps > 1e-9]
+    if gaps.size == 0:
+        return 1
+    k = int(round(1.0 / gaps.min()))
+    return int(max(1, min(k, max(1, (num_frames - 1) // 2))))

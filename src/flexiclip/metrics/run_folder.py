@@ -123,6 +123,33 @@ def read_meshes(run_dir: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         raise ValueError(f"meshes.npz is not readable ({exc})") from exc
 
 
+def read_final_keypoints(run_dir: Path) -> np.ndarray:
+    """Keypoint vertices of the final meshes, ``(N, M, 2)``: ``meshes.npz`` vertices at ``mesh.npz`` keypoint_ids.
+
+    These include the temporal correction ``J^R`` and the soft-constraint
+    residual, which ``trajectories.json`` (the Bézier keypoints) cannot show.
+
+    Raises
+    ------
+    ValueError
+        When either file is missing or unreadable, or the ids do not fit.
+    """
+    vertices, _, _ = read_meshes(run_dir)
+    path = run_dir / "mesh.npz"
+    if not path.is_file():
+        raise ValueError("mesh.npz (with keypoint_ids) not found in the run folder")
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            if "keypoint_ids" not in data.files:
+                raise ValueError("mesh.npz lacks keypoint_ids")
+            ids = np.asarray(data["keypoint_ids"], dtype=np.int64)
+    except (OSError, EOFError, zipfile.BadZipFile) as exc:
+        raise ValueError(f"mesh.npz is not readable ({exc})") from exc
+    if vertices.ndim != 3 or ids.ndim != 1 or ids.size == 0 or ids.min() < 0 or ids.max() >= vertices.shape[1]:
+        raise ValueError("mesh.npz keypoint_ids do not index the vertices of meshes.npz")
+    return vertices[:, ids].astype(np.float64)
+
+
 def read_rgb(path: Path) -> np.ndarray:
     """An image file as ``(H, W, 3)`` uint8 RGB, transparency composited over white.
 

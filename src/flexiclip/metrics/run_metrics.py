@@ -4,8 +4,11 @@ Reads the run folder written by ``flexiclip animate`` (see DESIGN.md,
 "Contracts"):
 
 * ``trajectories.json`` — ``{"fps", "size", "keypoints": N×M×2}``; its presence
-  is what makes a folder a run folder. Gives DS, AE, MV.
-* ``meshes.npz`` — ``vertices`` (N×V×2), ``faces`` (F×3), ``rest`` (V×2). Gives GD.
+  is what makes a folder a run folder.
+* ``meshes.npz`` — ``vertices`` (N×V×2), ``faces`` (F×3), ``rest`` (V×2). Gives GD
+  and VJ, and with ``mesh.npz``'s ``keypoint_ids`` the final mesh's keypoint
+  vertices, from which DS, AE and MV are computed (so they see the temporal
+  correction; without those files they fall back to ``trajectories.json``).
 * ``frames/frame_*.png`` — rendered frames in index order. Give TC, CLIP, X-CLIP.
   Transparent pixels are composited over white.
 * ``rest.png`` (optional) — the input clipart rendered on the canvas; it is the
@@ -34,8 +37,10 @@ from flexiclip.metrics.animation_energy import animation_energy
 from flexiclip.metrics.deformation_smoothness import deformation_smoothness
 from flexiclip.metrics.geometric_deviation import geometric_deviation
 from flexiclip.metrics.motion_vibrancy import motion_vibrancy
+from flexiclip.metrics.vertex_jitter import vertex_jitter
 from flexiclip.metrics.run_folder import (
     frame_paths,
+    read_final_keypoints,
     read_frames,
     read_keypoints,
     read_meshes,
@@ -51,7 +56,7 @@ if TYPE_CHECKING:
 
 logger = logging.getLogger(__name__)
 
-METRIC_KEYS = ("MV", "TC", "GD", "DS", "AE", "CLIP", "XCLIP")
+METRIC_KEYS = ("MV", "TC", "GD", "DS", "AE", "VJ", "CLIP", "XCLIP")
 """Metric names, in the order they are reported."""
 
 UNITS = {
@@ -60,6 +65,7 @@ UNITS = {
     "GD": "%",
     "DS": "px/frame",
     "AE": "px^2",
+    "VJ": "px/frame^2",
     "CLIP": "cosine",
     "XCLIP": "cosine",
 }
@@ -71,6 +77,7 @@ BETTER = {
     "GD": "lower",
     "DS": "lower",
     "AE": "higher",
+    "VJ": "lower",
     "CLIP": "higher",
     "XCLIP": "higher",
 }
@@ -90,7 +97,7 @@ def compute_run_metrics(
     xclip: XClipAlignment | None = None,
     prompt: str | None = None,
 ) -> dict[str, Any]:
-    """Compute MV, TC, GD, DS, AE, CLIP identity and X-CLIP alignment of a run.
+    """Compute MV, TC, GD, DS, AE, VJ, CLIP identity and X-CLIP alignment of a run.
 
     Parameters
     ----------
@@ -106,10 +113,11 @@ def compute_run_metrics(
     Returns
     -------
     dict
-        ``{"MV", "TC", "GD", "DS", "AE", "CLIP", "XCLIP"}`` → float or None,
+        ``{"MV", "TC", "GD", "DS", "AE", "VJ", "CLIP", "XCLIP"}`` → float or None,
         ``"skipped"``: {metric: reason} for each None, ``"units"``: {metric:
         unit}, ``"better"``: {metric: "higher" | "lower"}, ``"inputs"``:
-        {"frames": count, "reference": file name or None, "prompt": str or None}.
+        {"frames": count, "reference": file name or None, "prompt": str or None,
+        "keypoints": "meshes.npz" or "trajectories.json" (the source of DS/AE/MV)}.
 
     Raises
     ------
@@ -127,7 +135,13 @@ def compute_run_metrics(
             values[name] = None
             skipped[name] = str(exc)
 
-    keypoints = read_keypoints(run)
+    keypoints = read_keypoints(run)  # validates trajectories.json
+    keypoint_source = "trajectories.json"
+    try:
+        keypoints = read_final_keypoints(run)
+        keypoint_source = "meshes.npz"
+    except ValueError as exc:
+        logger.info("DS/AE/MV from trajectories.json: %s", exc)
     attempt("DS", lambda: deformation_smoothness(keypoints))
     attempt("AE", lambda: animation_energy(keypoints))
     attempt("MV", lambda: motion_vibrancy(keypoints))
@@ -136,6 +150,7 @@ def compute_run_metrics(
         return geometric_deviation(vertices, rest, faces)
 
     attempt("GD", gd)
+    attempt("VJ", lambda: vertex_jitter(read_meshes(run)[0]))
 
     frames: np.ndarray | None = None
     try:
@@ -177,6 +192,7 @@ def compute_run_metrics(
             "frames": 0 if frames is None else int(frames.shape[0]),
             "reference": reference_name,
             "prompt": used_prompt,
+            "keypoints": keypoint_source,
         },
     }
 

@@ -17,6 +17,7 @@ from torch import Tensor, nn
 
 from flexiclip.errors import FlexiClipError
 from flexiclip.motion.bezier import frame_times, sample_bezier
+from flexiclip.motion.bezier_spline import free_point_count, sample_bezier_spline, spline_control_points
 
 __all__ = ["TrajectoryConfig", "BezierTrajectoryMLP"]
 
@@ -45,7 +46,15 @@ class TrajectoryConfig:
         parameter receives a gradient from the first step.
     looping : bool
         Play each curve forward then backward (see
-        :func:`flexiclip.motion.bezier.frame_times`); default ``False``.
+        :func:`flexiclip.motion.bezier.frame_times`); default ``False``. With
+        ``segments ≥ 2`` the spline instead runs once over the clip and closes
+        C¹ on the rest pose (:mod:`flexiclip.motion.bezier_spline`).
+    segments : int | None
+        ``K`` cubic segments per keypoint over equal spans of clip time, joined
+        C¹ (:mod:`flexiclip.motion.bezier_spline`). ``1`` is the paper's single
+        cubic and reproduces it bit for bit. ``None`` (default) means automatic:
+        1, except for keyframes / motion guidance, where the run derives ``K``
+        from the key poses (see ``flexiclip.train.components``).
     """
 
     hidden: int = 128
@@ -54,6 +63,7 @@ class TrajectoryConfig:
     output_scale: float | None = None
     init_scale: float = 0.05
     looping: bool = False
+    segments: int | None = None
 
 
 class BezierTrajectoryMLP(nn.Module):
@@ -68,18 +78,25 @@ class BezierTrajectoryMLP(nn.Module):
         Canvas size in pixels (square canvas), used to normalise the input.
     config : TrajectoryConfig
         Network shape and initialisation.
+    segments : int | None
+        Spline segments ``K``; ``None`` takes ``config.segments`` (``None`` there means 1).
 
     Notes
     -----
     Input ``x = flatten(2 c_init / size − 1)`` with ``c_init`` the rest
     trajectory (all four control points on the keypoint), shape ``(8 M,)``;
-    output ``(6 M,)`` offsets reshaped to ``(M, 3, 2)`` and multiplied by the
-    output scale. The module's dtype and device are those of ``keypoints``
+    output ``(2 F M,)`` offsets of the ``F`` free control points
+    (:func:`~flexiclip.motion.bezier_spline.free_point_count`; ``F = 3`` for one
+    segment) reshaped to ``(M, F, 2)`` and multiplied by the output scale. The module's dtype and device are those of ``keypoints``
     (move it with ``.to()`` like any module).
     """
 
-    def __init__(self, keypoints: Tensor, size: int, config: TrajectoryConfig) -> None:
+    def __init__(self, keypoints: Tensor, size: int, config: TrajectoryConfig,
+                 segments: int | None = None) -> None:
         super().__init__()
+        segments = segments if segments is not None else (config.segments or 1)
+        self.segments = int(segments)
+        self.num_free = free_point_count(self.segments, config.looping)
         if keypoints.ndim != 2 or keypoints.shape[1] != 2 or keypoints.shape[0] < 1:
             raise FlexiClipError(
                 f"keypoints must have shape (M, 2) with M >= 1, got {tuple(keypoints.shape)}"
@@ -98,7 +115,7 @@ class BezierTrajectoryMLP(nn.Module):
         initial = keypoints[:, None, :].expand(num_keypoints, 4, 2)
         self.register_buffer("net_input", (2.0 * initial / size - 1.0).reshape(-1).clone())
 
-        dims = [8 * num_keypoints] + [config.hidden] * (config.num_layers - 1) + [6 * num_keypoints]
+        dims = [8 * num_keypoints] + [config.hidden] * (config.num_layers - 1) + [2 * self.num_free * num_keypoints]
         layers: list[nn.Module] = []
         for i in range(config.num_layers):
             last = nn.Linear(dims[i], dims[i + 1], dtype=keypoints.dtype, device=keypoints.device)
@@ -116,9 +133,9 @@ class BezierTrajectoryMLP(nn.Module):
         return int(self.keypoints.shape[0])
 
     def offsets(self) -> Tensor:
-        """Offsets of ``c_1 … c_3`` from the keypoint, ``(M, 3, 2)`` canvas pixels."""
+        """Offsets of the free control points from the keypoint, ``(M, F, 2)`` canvas pixels."""
         raw = self.net(self.net_input)
-        return raw.view(self.num_keypoints, 3, 2) * self.output_scale
+        return raw.view(self.num_keypoints, self.num_free, 2) * self.output_scale
 
     def forward(self) -> Tensor:
         """Control points of every keypoint's curve.
@@ -126,11 +143,14 @@ class BezierTrajectoryMLP(nn.Module):
         Returns
         -------
         Tensor
-            ``(M, 4, 2)`` canvas pixels; ``[:, 0]`` is exactly ``keypoints``,
-            ``[:, 1:]`` is ``keypoints`` plus :meth:`offsets`.
+            ``(M, 3K + 1, 2)`` canvas pixels (``(M, 4, 2)`` for one segment);
+            ``[:, 0]`` is exactly ``keypoints``.
         """
         kp = self.keypoints[:, None, :]
-        return torch.cat((kp, kp + self.offsets()), dim=1)
+        if self.segments == 1:
+            return torch.cat((kp, kp + self.offsets()), dim=1)
+        control = spline_control_points(self.offsets(), self.segments, self.config.looping)
+        return torch.cat((kp, kp + control[:, 1:]), dim=1)
 
     def keypoint_trajectories(self, num_frames: int) -> Tensor:
         """Keypoint positions of every frame.
@@ -139,7 +159,8 @@ class BezierTrajectoryMLP(nn.Module):
         ----------
         num_frames : int
             ``N`` frames, curve parameters from :func:`frame_times` with this
-            module's ``config.looping``.
+            module's ``config.looping`` (one segment) or ``u_t = t / (N − 1)``
+            (a spline of several segments, which closes by itself when looping).
 
         Returns
         -------
@@ -148,5 +169,8 @@ class BezierTrajectoryMLP(nn.Module):
             (and so does frame ``N − 1`` when looping).
         """
         kp = self.keypoints
-        u = frame_times(num_frames, self.config.looping, dtype=kp.dtype, device=kp.device)
-        return sample_bezier(self(), u)
+        if self.segments == 1:
+            u = frame_times(num_frames, self.config.looping, dtype=kp.dtype, device=kp.device)
+            return sample_bezier(self(), u)
+        u = frame_times(num_frames, False, dtype=kp.dtype, device=kp.device)
+        return sample_bezier_spline(self(), u)

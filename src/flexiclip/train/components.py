@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
 import torch
 from torch import nn
 
@@ -13,7 +15,8 @@ from flexiclip.clipart.clipart import Clipart
 from flexiclip.clipart.load import load
 from flexiclip.deform.arap import ARAPDeformer
 from flexiclip.deform.poisson_solver import PoissonSolver
-from flexiclip.guidance.keyframes import interpolate_poses, load_keyframes
+from flexiclip.guidance.keyframes import (interpolate_poses, keyframes_json, load_keyframes, parse_keyframes,
+                                          segments_for_keys)
 from flexiclip.guidance.target_guidance import TargetGuidance, load_target_video
 from flexiclip.mesh.build_mesh import build_mesh
 from flexiclip.mesh.mesh import Mesh
@@ -38,6 +41,51 @@ class Components:
     guidance: object
     device: torch.device
     uses_diffusion_prior: bool
+    key_poses: KeyPoses | None = None
+    keypoint_targets: torch.Tensor | None = None
+
+
+@dataclass
+class KeyPoses:
+    """Key poses of a keyframes or built-in-motion run (canvas px of the run)."""
+
+    times: np.ndarray  # (K,)
+    poses: np.ndarray  # (K, M, 2)
+    loop: bool
+
+    def to_json(self, size: int) -> dict:
+        """The keyframes JSON object (what ``keyframes.json`` in the run folder holds)."""
+        return keyframes_json(self.times, self.poses, self.loop, size)
+
+
+def resolve_key_poses(cfg: RunConfig, clipart: Clipart) -> KeyPoses | None:
+    """Key poses from ``cfg.keyframes`` or the built-in ``cfg.motion``; None for other guidance."""
+    if cfg.guidance != "keyframes":
+        return None
+    if cfg.motion:
+        from flexiclip.motion.presets import build_keyframes
+
+        data = build_keyframes(cfg.motion, clipart.rig, frames=cfg.frames, cycles=cfg.motion_cycles,
+                               amplitude=cfg.motion_amplitude, size=clipart.size)
+        times, poses, loop = parse_keyframes(data, clipart.rig.keypoints, clipart.size, f"motion {cfg.motion!r}")
+    else:
+        times, poses, loop = load_keyframes(Path(cfg.keyframes), clipart.rig.keypoints, clipart.size)
+    return KeyPoses(times, poses, loop)
+
+
+def trajectory_shape(cfg: RunConfig, key: KeyPoses | None) -> tuple[int, bool]:
+    """Spline segments and looping of the run's trajectories.
+
+    ``cfg.trajectory.segments`` when set; otherwise 1, or for key poses
+    :func:`~flexiclip.guidance.keyframes.segments_for_keys` (and a looping
+    keyframes file then loops the trajectories too).
+    """
+    if cfg.trajectory.segments is not None:
+        return int(cfg.trajectory.segments), cfg.trajectory.looping
+    if key is None:
+        return 1, cfg.trajectory.looping
+    k = segments_for_keys(key.times, cfg.frames)
+    return k, cfg.trajectory.looping or (key.loop and k > 1)
 
 
 def resolve_device(name: str) -> torch.device:
@@ -59,11 +107,14 @@ def load_clipart_for(cfg: RunConfig) -> Clipart:
                 max_svg_bytes=int(cfg.max_svg_mb * 1e6), max_path_commands=cfg.max_path_commands)
 
 
-def build_motion(cfg: RunConfig, clipart: Clipart, mesh: Mesh, device: torch.device) -> nn.Module:
+def build_motion(cfg: RunConfig, clipart: Clipart, mesh: Mesh, device: torch.device,
+                 key: KeyPoses | None = None) -> nn.Module:
     """The trainable motion model: Poisson + temporal (FlexiClip) or ARAP (baseline)."""
     torch.manual_seed(cfg.seed)
     keypoints = torch.as_tensor(clipart.rig.keypoints, dtype=torch.float32)
-    trajectory = BezierTrajectoryMLP(keypoints, cfg.size, cfg.trajectory)
+    segments, looping = trajectory_shape(cfg, key)
+    trajectory = BezierTrajectoryMLP(keypoints, cfg.size, dataclasses.replace(cfg.trajectory, looping=looping),
+                                     segments=segments)
     if cfg.deformer == "arap":
         deformer = ARAPDeformer(mesh)
         return ArapMotion(trajectory, deformer, cfg.frames).to(device)
@@ -76,7 +127,7 @@ def build_motion(cfg: RunConfig, clipart: Clipart, mesh: Mesh, device: torch.dev
 
 
 def build_guidance(cfg: RunConfig, clipart: Clipart, mesh: Mesh, renderer: MeshRenderer,
-                   device: torch.device) -> tuple[object, bool]:
+                   device: torch.device, key: KeyPoses | None = None) -> tuple[object, bool]:
     """The prior: diffusers video SDS, a target video, or keyframes turned into one."""
     if cfg.guidance == "sds":
         from flexiclip.guidance.text_to_video_loading import load_text_to_video_components, resolve_dtype
@@ -90,16 +141,16 @@ def build_guidance(cfg: RunConfig, clipart: Clipart, mesh: Mesh, renderer: MeshR
     if cfg.guidance == "target":
         target = load_target_video(Path(cfg.target), cfg.size, cfg.frames)
     else:
-        target = keyframes_target_video(Path(cfg.keyframes), clipart, mesh, renderer, cfg.frames, device)
+        key = key if key is not None else resolve_key_poses(cfg, clipart)
+        target = keyframes_target_video(key, mesh, renderer, cfg.frames, device)
     return TargetGuidance(target.to(device), cfg.target_prior), False
 
 
 @torch.no_grad()
-def keyframes_target_video(path: Path, clipart: Clipart, mesh: Mesh, renderer: MeshRenderer,
+def keyframes_target_video(key: KeyPoses, mesh: Mesh, renderer: MeshRenderer,
                            num_frames: int, device: torch.device) -> torch.Tensor:
-    """Render the ARAP-deformed in-between poses of a keyframes file → ``(N, 3, H, W)``."""
-    times, poses, loop = load_keyframes(path, clipart.rig.keypoints, clipart.size)
-    frames = interpolate_poses(times, poses, num_frames, loop)
+    """Render the ARAP-deformed in-between poses of key poses → ``(N, 3, H, W)``."""
+    frames = interpolate_poses(key.times, key.poses, num_frames, key.loop)
     arap = ARAPDeformer(mesh).to(device)
     verts = arap(torch.as_tensor(frames, dtype=torch.float32, device=device))
     return renderer(verts).rgb
@@ -113,9 +164,14 @@ def build_components(cfg: RunConfig, clipart: Clipart | None = None) -> Componen
     mesh = build_mesh(clipart, cfg.mesh)
     clipart.mesh = mesh
     renderer = MeshRenderer.from_clipart(clipart, mesh, cfg.render).to(device)
-    motion = build_motion(cfg, clipart, mesh, device)
-    guidance, diffusion = build_guidance(cfg, clipart, mesh, renderer, device)
+    key = resolve_key_poses(cfg, clipart)
+    motion = build_motion(cfg, clipart, mesh, device, key)
+    guidance, diffusion = build_guidance(cfg, clipart, mesh, renderer, device, key)
+    targets = None
+    if key is not None and cfg.optim.keypoint_weight > 0:
+        targets = torch.as_tensor(interpolate_poses(key.times, key.poses, cfg.frames, key.loop),
+                                  dtype=torch.float32, device=device)
     log.info("mesh: %d faces, %d vertices; %d keypoints", mesh.num_faces, mesh.num_vertices,
              clipart.rig.num_keypoints)
-    return Components(clipart, mesh, motion, renderer, guidance, device, diffusion)
+    return Components(clipart, mesh, motion, renderer, guidance, device, diffusion, key, targets)
 

@@ -58,6 +58,12 @@ class OptimConfig:
         Gradient-norm clip (0 disables).
     checkpoint_every : int
         Steps between atomic checkpoints (``checkpoint.pt``).
+    keypoint_weight : float
+        Weight of the keypoint term of keyframes / motion guidance (trajectory
+        keypoints of every frame against the interpolated key poses, squared
+        distance in normalised canvas units). On by default, so that key poses
+        are reached rather than only approached through pixels; 0 turns it off
+        (only the ARAP-rendered target video guides).
     """
 
     steps: int = 700
@@ -69,6 +75,7 @@ class OptimConfig:
     bone_weight: float = 1.0
     grad_clip: float = 1.0
     checkpoint_every: int = 50
+    keypoint_weight: float = 20.0
 
 
 @dataclass
@@ -113,6 +120,11 @@ class RunConfig:
         and it is ~4x cheaper than supersample 2).
     export_supersample : int
         Supersampling of the exported frames (2 matches resvg to < 1.5/255).
+    motion : str or None
+        Built-in motion (``flexiclip.motion.presets``); implies keyframes guidance
+        with key poses built from the rig.
+    motion_cycles, motion_amplitude : float
+        Repetitions (waves, steps, flaps ...) and size of the built-in motion.
     """
 
     clipart: str = ""
@@ -146,15 +158,27 @@ class RunConfig:
     sds: SDSConfig = field(default_factory=SDSConfig)
     target_prior: TargetConfig = field(default_factory=TargetConfig)
     augment: AugmentConfig = field(default_factory=AugmentConfig)
+    motion: str | None = None
+    motion_cycles: float = 1.0
+    motion_amplitude: float = 1.0
 
     def validate(self) -> None:
-        """Raise :class:`InputError` for inconsistent options."""
+        """Raise :class:`InputError` for inconsistent options (``motion`` sets keyframes guidance)."""
+        if self.motion:
+            if self.guidance == "sds":
+                self.guidance = "keyframes"
+            if self.guidance != "keyframes" or self.keyframes:
+                raise InputError("--motion builds its own key poses; drop --keyframes / --guidance target")
+            if not (self.motion_cycles > 0 and self.motion_amplitude > 0):
+                raise InputError("--cycles and --amplitude must be positive")
+        if self.trajectory.segments is not None and self.trajectory.segments < 1:
+            raise InputError(f"--segments must be at least 1, got {self.trajectory.segments}")
         if self.guidance not in ("sds", "target", "keyframes"):
             raise InputError(f"--guidance must be sds, target or keyframes, not {self.guidance!r}")
         if self.guidance == "target" and not self.target:
             raise InputError("--guidance target needs --target VIDEO_OR_FRAME_FOLDER")
-        if self.guidance == "keyframes" and not self.keyframes:
-            raise InputError("--guidance keyframes needs --keyframes FILE.json")
+        if self.guidance == "keyframes" and not self.keyframes and not self.motion:
+            raise InputError("--guidance keyframes needs --keyframes FILE.json or --motion NAME")
         if self.deformer not in ("poisson", "arap"):
             raise InputError(f"--deformer must be poisson or arap, not {self.deformer!r}")
         if self.posing_iterations < 0:

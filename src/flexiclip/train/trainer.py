@@ -3,7 +3,8 @@
 Each step: (1) motion model → meshes, (2) render the video (and, for the flow
 loss, the spatial-posing video), (3) augment both with one shared draw when the
 prior is a diffusion model, (4) guidance at one shared noise draw → named
-losses, (5) total loss ``L_SDS + λ·L_flow`` (+ bone loss for ARAP), (6) NaN
+losses, (5) total loss ``L_SDS + λ·L_flow`` (+ the keypoint term of key
+poses, + bone loss for ARAP), (6) NaN
 guard, backward, clip, Adam step. Checkpoints are atomic; a resumed run repeats
 the uninterrupted one exactly on CPU.
 """
@@ -23,6 +24,7 @@ from tqdm.auto import tqdm
 from flexiclip.errors import OptimisationError
 from flexiclip.guidance.augment import augment_video
 from flexiclip.guidance.flow_loss import flow_matching_loss
+from flexiclip.guidance.keypoint_loss import keypoint_loss
 from flexiclip.io_utils import atomic_write_text, inside
 from flexiclip.motion.arap_motion import bone_length_loss
 from flexiclip.train.checkpoint import load_checkpoint, save_checkpoint
@@ -93,6 +95,9 @@ class Trainer:
             flow = flow_matching_loss(g, out.jacobians, out.jac_spatial)
             losses.update(flow)
             total = total + cfg.optim.flow_weight * flow["flow"]
+        if c.keypoint_targets is not None:
+            losses["keypoint"] = keypoint_loss(out.keypoints, c.keypoint_targets, cfg.size)
+            total = total + cfg.optim.keypoint_weight * losses["keypoint"]
         if cfg.deformer == "arap" and cfg.optim.bone_weight > 0:
             losses["bone"] = bone_length_loss(out.keypoints, self.edges)
             total = total + cfg.optim.bone_weight * losses["bone"]

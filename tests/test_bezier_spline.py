@@ -1,0 +1,87 @@
+"""Piecewise cubic Bézier trajectories: K = 1 is the first release, C¹ joints, looping closure."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+
+from flexiclip.motion.bezier import frame_times, sample_bezier
+from flexiclip.motion.bezier_spline import free_point_count, sample_bezier_spline, spline_control_points
+from flexiclip.motion.trajectory_mlp import BezierTrajectoryMLP, TrajectoryConfig
+
+
+def _keypoints(m: int = 6) -> torch.Tensor:
+    g = torch.Generator().manual_seed(3)
+    return (30.0 + 190.0 * torch.rand(m, 2, generator=g)).to(torch.float64)
+
+
+def _old_trajectories(model: BezierTrajectoryMLP, n: int) -> torch.Tensor:
+    """The first release's forward: c_0 = keypoint, c_1..3 = keypoint + offsets, one cubic."""
+    kp = model.keypoints[:, None, :]
+    control = torch.cat((kp, kp + model.net(model.net_input).view(-1, 3, 2) * model.output_scale), dim=1)
+    return sample_bezier(control, frame_times(n, model.config.looping, dtype=kp.dtype))
+
+
+@pytest.mark.parametrize("looping", [False, True])
+def test_one_segment_is_bit_identical_to_the_single_cubic(looping: bool) -> None:
+    kp = _keypoints()
+    torch.manual_seed(11)
+    default = BezierTrajectoryMLP(kp, 256, TrajectoryConfig(looping=looping, init_scale=1.0))
+    torch.manual_seed(11)
+    one = BezierTrajectoryMLP(kp, 256, TrajectoryConfig(looping=looping, init_scale=1.0, segments=1))
+    for a, b in zip(default.parameters(), one.parameters()):
+        assert torch.equal(a, b)  # same seed, same parameters (same layer shapes)
+    assert torch.equal(default.keypoint_trajectories(24), _old_trajectories(default, 24))
+    assert torch.equal(one.keypoint_trajectories(24), _old_trajectories(default, 24))
+    # the spline sampler on a single segment is the cubic sampler bit for bit
+    u = torch.rand(17, dtype=torch.float64)
+    assert torch.equal(sample_bezier_spline(default(), u), sample_bezier(default(), u))
+
+
+@pytest.mark.parametrize("segments,looping", [(2, False), (5, False), (2, True), (6, True)])
+def test_joints_are_c1_and_rest_pose_exact(segments: int, looping: bool) -> None:
+    kp = _keypoints()
+    torch.manual_seed(0)
+    model = BezierTrajectoryMLP(kp, 256, TrajectoryConfig(looping=looping, init_scale=3.0, segments=segments))
+    control = model()
+    assert control.shape == (6, 3 * segments + 1, 2)
+    assert torch.equal(control[:, 0], kp)
+    h = 1e-5
+    for k in range(1, segments):
+        j = torch.tensor([k / segments - 2 * h, k / segments - h, k / segments, k / segments + h,
+                          k / segments + 2 * h], dtype=torch.float64)
+        p = sample_bezier_spline(control, j)
+        # second-order one-sided differences (exact for the quadratic part of each cubic)
+        left = (3 * p[2] - 4 * p[1] + p[0]) / (2 * h)
+        right = (-3 * p[2] + 4 * p[3] - p[4]) / (2 * h)
+        # continuous: the left side extrapolated to the joint lands on it (up to O(h²))
+        assert (2 * p[1] - p[0] - p[2]).abs().max() < 1e-5
+        torch.testing.assert_close(left, right, rtol=1e-4, atol=1e-3)  # C¹: same velocity both sides
+    traj = model.keypoint_trajectories(25)
+    assert torch.equal(traj[0], kp)
+    if looping:
+        assert torch.equal(traj[-1], kp)  # closes on the rest pose ...
+        u = torch.tensor([0.0, h, 2 * h, 1.0 - 2 * h, 1.0 - h, 1.0], dtype=torch.float64)
+        p = sample_bezier_spline(control, u)
+        start = (-3 * p[0] + 4 * p[1] - p[2]) / (2 * h)
+        end = (3 * p[5] - 4 * p[4] + p[3]) / (2 * h)
+        torch.testing.assert_close(start, end, rtol=1e-4, atol=1e-3)  # ... C¹
+
+
+def test_free_points_and_layout() -> None:
+    assert [free_point_count(k, False) for k in (1, 2, 3)] == [3, 5, 7]
+    assert [free_point_count(k, True) for k in (1, 2, 3)] == [3, 3, 5]
+    free = torch.randn(2, 5, 2, dtype=torch.float64)
+    c = spline_control_points(free, 2, False)
+    torch.testing.assert_close(c[:, 4], 2 * c[:, 3] - c[:, 2])
+    assert torch.equal(c[:, 0], torch.zeros(2, 2, dtype=torch.float64))
+    with pytest.raises(ValueError):
+        spline_control_points(free, 3, False)
+
+
+def test_gradient_reaches_every_layer_with_segments() -> None:
+    torch.manual_seed(0)
+    model = BezierTrajectoryMLP(_keypoints(), 128, TrajectoryConfig(segments=4))
+    model.keypoint_trajectories(16).square().sum().backward()
+    for name, p in model.named_parameters():
+        assert p.grad is not None and p.grad.abs().sum() > 0, name
