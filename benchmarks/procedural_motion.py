@@ -25,9 +25,13 @@ frame ``N − 1`` equals frame 0):
     the chain of keypoints ending in the leaf farthest from the rig's centre (the
     keypoint centroid) rotates about its root joint (the first joint met that is
     not a plain chain link) by ``angle · sin(2π cycles u)``; the rest stays.
-    Default ±20°, 1 cycle: a keypoint of ``animate`` moves on ONE cubic Bézier
-    curve per clip, which can follow one back-and-forth swing but not two (a
-    2-cycle wave of bat2's wing ends folded, err 6.0 against 6.9 for no motion).
+    Default ±20°, 1 cycle (chosen when a keypoint moved on ONE cubic Bézier per
+    clip; with ``--segments`` / key-pose-derived segments more cycles can be followed).
+
+The built-in motions users get (``flexiclip animate --motion``) are
+:mod:`flexiclip.motion.presets`, key poses made of rigid limb rotations; these
+dense per-frame motions stay here as benchmark targets (jump's squash here is a
+non-rigid scale, which a target video may have).
 
 :func:`add_jitter` adds independent per-frame Gaussian offsets to each keypoint
 (frame 0 untouched) for the temporal-noise study.
@@ -51,10 +55,10 @@ REFERENCE_SIZE = 256
 
 
 # --------------------------------------------------------------------- helpers
-def _rotation(angles: np.ndarray) -> np.ndarray:
-    """``(N,)`` angles in radians → ``(N, 2, 2)`` rotations (screen axes, y down)."""
-    c, s = np.cos(angles), np.sin(angles)
-    return np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)
+# Rigid rotations and the skeleton graph live in the package (the built-in motions
+# of ``flexiclip animate --motion`` use them too).
+from flexiclip.rig.limb_chains import rotate_about  # noqa: E402
+from flexiclip.rig.limb_chains import skeleton_adjacency as _adjacency  # noqa: E402
 
 
 def clip_times(frames: int) -> np.ndarray:
@@ -68,12 +72,6 @@ def base_point(rest: np.ndarray) -> np.ndarray:
     """The lowest keypoint (largest y; the first one on ties), ``(2,)``."""
     rest = np.asarray(rest, dtype=np.float64)
     return rest[int(np.argmax(rest[:, 1]))].copy()
-
-
-def rotate_about(points: np.ndarray, centre: np.ndarray, angles: np.ndarray) -> np.ndarray:
-    """Rotate ``(M, 2)`` points about ``centre`` by each of ``(N,)`` angles → ``(N, M, 2)``."""
-    rel = np.asarray(points, dtype=np.float64) - centre
-    return np.einsum("nij,mj->nmi", _rotation(np.asarray(angles, dtype=np.float64)), rel) + centre
 
 
 # --------------------------------------------------------------------- motions
@@ -138,13 +136,8 @@ def jump(rest: np.ndarray, frames: int, height_px: float = 16.0, squash: float =
 
 
 def skeleton_degrees(edges: np.ndarray, num_keypoints: int) -> list[set[int]]:
-    """Adjacency sets of the skeleton graph."""
-    adj: list[set[int]] = [set() for _ in range(num_keypoints)]
-    for a, b in np.asarray(edges, dtype=np.int64).reshape(-1, 2):
-        if a != b:
-            adj[int(a)].add(int(b))
-            adj[int(b)].add(int(a))
-    return adj
+    """Adjacency sets of the skeleton graph (:func:`flexiclip.rig.limb_chains.skeleton_adjacency`)."""
+    return _adjacency(edges, num_keypoints)
 
 
 def wave_chain(rest: np.ndarray, edges: np.ndarray) -> tuple[list[int], int]:

@@ -147,3 +147,17 @@ def test_cli_motion_run_writes_its_key_poses_and_moves(tmp_path) -> None:
                  "--out", str(tmp_path / "again"), "--no-progress", "--threads", "1"])
     assert code == 0
     assert json.loads((tmp_path / "again" / "keyframes.json").read_text())["keyframes"] == keys["keyframes"]
+
+
+def test_demo_key_poses_need_several_segments_and_loop(tmp_path) -> None:
+    from flexiclip.commands.demo import demo_config
+    from flexiclip.train.components import resolve_key_poses, trajectory_shape
+
+    cfg = demo_config(tmp_path / "demo")
+    clip = load(example_path("pip.svg"), size=cfg.size)
+    key = resolve_key_poses(cfg, clip)
+    assert key is not None and len(key.times) == 7 and key.loop
+    segments, looping = trajectory_shape(cfg, key)
+    assert segments >= 6 and looping  # raise, two waves, lower: more than one Bézier can say
+    arm = np.abs(key.poses - clip.rig.keypoints).max(axis=(0, 2))
+    assert arm.max() > 40  # the waving hand travels far

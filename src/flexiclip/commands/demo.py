@@ -1,11 +1,12 @@
 """``flexiclip demo``: the offline demo on the bundled character Pip.
 
-Pip's cheer (both arms swing up and down while he bobs) is given as key poses
-(``pip_cheer_keyframes.json``); the keyframes guidance turns them into an ARAP
-target video and FlexiClip's full chain (Bézier trajectories → Poisson posing →
-temporal Jacobians → renderer) is optimised to match it, with the flow-matching
-loss on. The trajectories loop AniClipart-style (forward, then backward), so the
-clip returns exactly to the rest pose and plays as a seamless loop. No model weights are
+Pip raises his arm, waves twice while bobbing and lowers it: seven key poses
+(``pip_wave_keyframes.json``, made from the built-in ``wave`` motion plus a bob),
+more than one Bézier per keypoint can say. The keyframes guidance turns them into
+an ARAP target video plus a keypoint term, and FlexiClip's full chain (piecewise
+Bézier trajectories, one segment per key interval → Poisson posing → temporal
+Jacobians → renderer) is optimised to match, with the flow-matching loss on. The
+trajectories close C¹ on the rest pose, so the clip plays as a seamless loop. No model weights are
 needed, and it finishes in a few minutes on a laptop CPU.
 """
 
@@ -17,7 +18,7 @@ import time
 from importlib.resources import files
 from pathlib import Path
 
-DEMO_PROMPT = "a cheerful boy swings his arms up and down"
+DEMO_PROMPT = "a cheerful boy waves hello"
 DEMO_STEPS = 150
 
 
@@ -31,7 +32,7 @@ def demo_config(out: Path, steps: int | None = None):  # -> RunConfig
     from flexiclip.train.config import RunConfig
 
     cfg = RunConfig(clipart=str(example_path("pip.svg")), prompt=DEMO_PROMPT, out=str(out),
-                    guidance="keyframes", keyframes=str(example_path("pip_cheer_keyframes.json")),
+                    guidance="keyframes", keyframes=str(example_path("pip_wave_keyframes.json")),
                     device="cpu", frames=24, fps=10)
     cfg.optim.steps = DEMO_STEPS if steps is None else steps
     cfg.trajectory.looping = True
