@@ -44,9 +44,21 @@ def available_motions() -> dict[str, str]:
 
 
 # ------------------------------------------------------------------ rig geometry
-def _limb_angle(rest: np.ndarray, limb: Limb) -> float:
-    d = rest[limb.tip] - rest[limb.base]
+def _limb_angle(rest: np.ndarray, limb: Limb, pivot: int | None = None) -> float:
+    d = rest[limb.tip] - rest[limb.base if pivot is None else pivot]
     return math.atan2(d[1], d[0])
+
+
+def _shoulder(limb: Limb) -> int | None:
+    """Where a limb is raised from: its first keypoint when the chain has three or more
+    (the first link is a collarbone or a hip bone), else its base (``None``)."""
+    return limb.chain[0] if len(limb.chain) >= 3 else None
+
+
+def _elbow(limb: Limb) -> int | None:
+    """Where a raised limb waves from: the middle joint of its moving part."""
+    moving = limb.chain[1:] if len(limb.chain) >= 3 else limb.chain
+    return moving[len(moving) // 2 - 1] if len(moving) >= 2 else _shoulder(limb)
 
 
 def _rotate_limb(pose: Pose, limb: Limb, angle: float, pivot: int | None = None) -> Pose:
@@ -100,7 +112,7 @@ def _raise_turn(rest: np.ndarray, limb: Limb, target_deg: float) -> float:
     """Signed rotation (the shorter way) that turns the limb to ``target_deg`` above horizontal on its side."""
     side = _side(rest, limb)
     target = math.radians(-target_deg) if side > 0 else math.pi + math.radians(target_deg)  # y down
-    return (target - _limb_angle(rest, limb) + math.pi) % (2 * math.pi) - math.pi
+    return (target - _limb_angle(rest, limb, _shoulder(limb)) + math.pi) % (2 * math.pi) - math.pi
 
 
 def _upright(rest: np.ndarray, limb: Limb) -> bool:
@@ -163,8 +175,8 @@ def wave_limb(rest: np.ndarray, limbs: list[Limb]) -> Limb:
 def _wave(rig: Rig, cycles: float, amp: float) -> list[Pose]:
     rest = rig.keypoints
     limb = wave_limb(rest, _need(_limbs(rig), "wave", "limb"))
-    raised = _rotate_limb(rest, limb, amp * _raise_turn(rest, limb, 50.0))
-    pivot = limb.chain[len(limb.chain) // 2 - 1] if len(limb.chain) >= 2 else None
+    raised = _rotate_limb(rest, limb, amp * _raise_turn(rest, limb, 50.0), _shoulder(limb))
+    pivot = _elbow(limb)
     swing = math.radians(25.0) * amp * -_side(rest, limb)
     keys = [rest, raised]
     for _ in range(max(1, round(2 * cycles))):
@@ -200,7 +212,7 @@ def _flap(rig: Rig, cycles: float, amp: float) -> list[Pose]:
     def beat(angle: float) -> Pose:
         pose = rest
         for limb in pair:  # up = away from the ground on both sides (mirror angles)
-            pose = _rotate_limb(pose, limb, -angle * _side(rest, limb))
+            pose = _rotate_limb(pose, limb, -angle * _side(rest, limb), _shoulder(limb))
         return pose
 
     keys = [rest]
