@@ -47,7 +47,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     add_animate_arguments(sub.add_parser("animate", help="optimise an animation for a prompt"), _add_rig_options)
 
-    p = sub.add_parser("metrics", help="compute MV, TC, GD, DS, AE (+ CLIP, X-CLIP) of a finished run")
+    p = sub.add_parser("metrics", help="compute MV, TC, GD, DS, AE, VJ (+ CLIP, X-CLIP) of a finished run")
     p.add_argument("run_dir", type=Path, help="run folder written by `flexiclip animate`")
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.add_argument("--clip", default=None, help="CLIP model id or folder ('tiny' = tiny random test model)")

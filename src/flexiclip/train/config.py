@@ -75,7 +75,7 @@ class OptimConfig:
     bone_weight: float = 1.0
     grad_clip: float = 1.0
     checkpoint_every: int = 50
-    keypoint_weight: float = 20.0
+    keypoint_weight: float = 200.0
 
 
 @dataclass
