@@ -1,4 +1,4 @@
-"""The ``flexiclip`` command line: ``prepare``, ``animate``, ``metrics``, ``export``, ``demo``, ``batch``.
+"""The ``flexiclip`` command line: ``prepare``, ``animate``, ``motions``, ``metrics``, ``export``, ``demo``, ``batch``.
 
 User mistakes end with one line on stderr (``flexiclip: error: ...``) and exit
 status 2, never a traceback.
@@ -54,12 +54,14 @@ def build_parser() -> argparse.ArgumentParser:
 
     add_animate_arguments(sub.add_parser("animate", help="optimise an animation for a prompt"), _add_rig_options)
 
-    p = sub.add_parser("metrics", help="compute MV, TC, GD, DS, AE (+ CLIP, X-CLIP) of a finished run")
+    p = sub.add_parser("metrics", help="compute MV, TC, GD, DS, AE, VJ (+ CLIP, X-CLIP) of a finished run")
     p.add_argument("run_dir", type=Path, help="run folder written by `flexiclip animate`")
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.add_argument("--clip", default=None, help="CLIP model id or folder ('tiny' = tiny random test model)")
     p.add_argument("--xclip", default=None, help="X-CLIP model id or folder ('tiny' = tiny random test model)")
     p.add_argument("--device", default="auto", choices=["auto", "cpu", "cuda"])
+
+    sub.add_parser("motions", help="list the built-in motions of `animate --motion`")
 
     from flexiclip.commands.export import add_export_arguments
 
@@ -109,6 +111,14 @@ def _run(args: argparse.Namespace) -> int:
         from flexiclip.commands.export import run_export
 
         return run_export(args)
+    if args.command == "motions":
+        from flexiclip.motion.presets import available_motions
+
+        motions = available_motions()
+        width = max(map(len, motions))
+        for name, description in motions.items():
+            print(f"{name:<{width}}  {description}")
+        return 0
     if args.command == "demo":
         from flexiclip.commands.demo import run_demo
 
