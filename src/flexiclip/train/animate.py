@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass
 from pathlib import Path
 
+from flexiclip.io_utils import atomic_write_text
 from flexiclip.train.components import build_components
 from flexiclip.train.config import RunConfig, save_config
 from flexiclip.train.run_files import invalidate_derived, remove_run_outputs
@@ -29,8 +31,8 @@ def animate(cfg: RunConfig, resume: bool = False, progress: bool = True, hq_scal
     1. Validate the config and build clipart, mesh, motion model, renderer, guidance
        (bad input fails here, before anything is written).
     2. Fresh run: remove FlexiClip's files of an earlier run in the folder (user files
-       stay) and save ``config.yaml``. On ``resume`` restore ``checkpoint.pt`` instead
-       (a corrupt or foreign one is an :class:`~flexiclip.errors.InputError`, and the
+       stay) and save ``config.yaml`` (and ``keyframes.json``, the key poses of keyframes /
+       motion guidance). On ``resume`` restore ``checkpoint.pt`` instead (a corrupt or foreign one is an :class:`~flexiclip.errors.InputError`, and the
        folder is left as it was).
     3. Optimise with checkpoints every ``cfg.optim.checkpoint_every`` steps.
     4. Drop files derived from the old frames (``metrics.json``), then write frames,
@@ -53,6 +55,9 @@ def animate(cfg: RunConfig, resume: bool = False, progress: bool = True, hq_scal
     else:
         remove_run_outputs(out)
         save_config(cfg, out / "config.yaml")
+        if components.key_poses is not None:  # the key poses used, editable and rerunnable with --keyframes
+            atomic_write_text(out / "keyframes.json",
+                              json.dumps(components.key_poses.to_json(cfg.size), indent=1) + "\n")
     result = trainer.run(progress=progress, callback=callback)
     invalidate_derived(out)
     if cfg.hq_scale <= 0:  # an HQ video of earlier frames would not match the new ones
