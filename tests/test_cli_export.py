@@ -24,8 +24,7 @@ FRAMES = 8
 def run_dir(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("export") / "run"
     cfg = RunConfig(clipart=str(example_path("pip.svg")), prompt="a boy cheers", out=str(out), size=SIZE,
-                    frames=FRAMES, device="cpu", guidance="keyframes",
-                    keyframes=str(example_path("pip_cheer_keyframes.json")))
+                    frames=FRAMES, device="cpu", motion="sway")  # the short check runs use sway
     cfg.render.size = SIZE
     cfg.mesh.max_area = SIZE * SIZE * 0.002
     cfg.optim.steps = 10

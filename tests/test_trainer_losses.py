@@ -1,4 +1,5 @@
-"""The trainer's total loss is `flow_loss.total_loss`: L_SDS (+ 15·L_flow) (+ bone for ARAP)."""
+"""The trainer's total loss is `flow_loss.total_loss`: L_SDS (+ 15·L_flow) (+ w·keypoint for key poses)
+(+ bone for ARAP)."""
 
 from __future__ import annotations
 
@@ -9,6 +10,8 @@ from flexiclip.commands.demo import example_path
 from flexiclip.train.components import build_components
 from flexiclip.train.config import RunConfig
 from flexiclip.train.trainer import Trainer
+
+KP = RunConfig().optim.keypoint_weight
 
 
 def trainer_losses(tmp_path, **options) -> dict[str, torch.Tensor]:
@@ -29,14 +32,24 @@ def test_total_is_sds_plus_15_flow_or_sds_alone(tmp_path, use_flow):
     assert float(losses["sds"]) > 0
     if use_flow:
         assert float(losses["flow"]) > 0 and RunConfig().optim.flow_weight == 15.0
-        torch.testing.assert_close(losses["total"], losses["sds"] + 15.0 * losses["flow"], rtol=0, atol=0)
+        torch.testing.assert_close(losses["total"], losses["sds"] + 15.0 * losses["flow"] + KP * losses["keypoint"],
+                                   rtol=0, atol=0)
         torch.testing.assert_close(losses["flow"], losses["flow_score"] + losses["flow_jacobian"])
     else:
         assert "flow" not in losses
-        torch.testing.assert_close(losses["total"], losses["sds"], rtol=0, atol=0)
+        torch.testing.assert_close(losses["total"], losses["sds"] + KP * losses["keypoint"], rtol=0, atol=0)
 
 
 def test_arap_total_adds_the_weighted_bone_loss(tmp_path):
     losses = trainer_losses(tmp_path, deformer="arap", bone_weight=3.0)
     assert float(losses["bone"]) > 0 and "flow" not in losses
-    torch.testing.assert_close(losses["total"], losses["sds"] + 3.0 * losses["bone"], rtol=0, atol=0)
+    torch.testing.assert_close(losses["total"], losses["sds"] + KP * losses["keypoint"] + 3.0 * losses["bone"],
+                               rtol=0, atol=0)
+
+
+def test_keypoint_term_is_off_without_key_poses_and_weighted_with_them(tmp_path):
+    assert RunConfig().optim.keypoint_weight == KP > 0
+    assert float(trainer_losses(tmp_path)["keypoint"]) > 0  # the trajectories are not at the key poses yet
+    losses = trainer_losses(tmp_path, keypoint_weight=0.0)  # weight 0: the term is not built at all
+    assert "keypoint" not in losses
+    torch.testing.assert_close(losses["total"], losses["sds"] + 15.0 * losses["flow"], rtol=0, atol=0)
