@@ -155,14 +155,17 @@ class TargetGuidance:
         if reference is not None:
             if reference.shape != video.shape:
                 raise ValueError(f"reference {tuple(reference.shape)} does not match video {tuple(video.shape)}")
-            if draw is None:
-                draw = self.draw_noise(video, generator)
-            draw = draw.to(video.device)
-            std = draw.timestep.to(video)
-            difference = std * (self.score(video, draw) - self.score(reference.detach(), draw).detach())
+            if draw is None:  # ε cancels in the difference below: only the level s is drawn
+                rng_device = generator.device if generator is not None else torch.device("cpu")
+                unit = torch.rand((), generator=generator, device=rng_device)
+                std = (self.config.noise_min + (self.config.noise_max - self.config.noise_min) * unit).to(video)
+            else:
+                std = draw.timestep.to(video)
+            # s·(score(X_J) − score(X_{J^P})) at one draw = −s (X_J − X_{J^P}) / (σ² + s²)
+            difference = -std * (video - reference.detach()) / (sigma2 + std**2)
             flow = difference.square().sum() / norm
             losses["flow_score"] = flow
-            logs.update({"t": float(draw.timestep), "w": float(draw.weight), "flow_score": float(flow.detach())})
+            logs.update({"t": float(std), "w": 1.0, "flow_score": float(flow.detach())})
         return GuidanceOutput(losses=losses, logs=logs)
 
 

@@ -48,6 +48,17 @@ def resolve_dtype(dtype: torch.dtype | str) -> torch.dtype:
     return value
 
 
+def vae_dtype_for(weights_dtype: torch.dtype) -> torch.dtype:
+    """The VAE's dtype when the UNet and text encoder run in ``weights_dtype``.
+
+    float16 becomes float32: the SDS gradient reaches the pixels through the VAE's
+    backward, and with ``reduction="mean"`` it is about ``2·10⁻⁶·g`` on the latents,
+    below float16's smallest normal number (6·10⁻⁵), so an fp16 VAE would flush
+    most of it to zero. bfloat16 (float32's exponent range) and float32 are kept.
+    """
+    return torch.float32 if weights_dtype == torch.float16 else weights_dtype
+
+
 def _not_found(model: str, reason: str, hub_id: str | None = None) -> ModelNotFoundError:
     """The one-line error for missing weights (``hub_id``: what to download)."""
     reason = " ".join(reason.split())[:160].rstrip(".")
@@ -93,7 +104,10 @@ def load_text_to_video_components(
     dtype:
         Weight dtype of the models (``torch.float16`` / ``"bfloat16"`` on CUDA).
     variant:
-        Weight file variant to load (e.g. ``"fp16"``), as in diffusers.
+        Weight file variant to load (e.g. ``"fp16"``), as in diffusers; ``None``
+        (default) asks for ``"fp16"`` when ``dtype`` is float16 (half the download).
+        A component without the variant's files is loaded from its plain files.
+        The VAE is loaded in :func:`vae_dtype_for` ``(dtype)``.
 
     Returns
     -------
@@ -114,8 +128,10 @@ def load_text_to_video_components(
         components = tiny_text_to_video_components(seed=0)
         if torch_dtype != torch.float32:
             for key in ("unet", "vae", "text_encoder"):
-                components[key].to(dtype=torch_dtype)
+                components[key].to(dtype=vae_dtype_for(torch_dtype) if key == "vae" else torch_dtype)
     else:
+        if variant is None and torch_dtype == torch.float16:
+            variant = "fp16"
         components = _load_from_pretrained(model, torch_dtype, variant)
     for key in ("unet", "vae", "text_encoder"):
         module = components[key]
@@ -123,6 +139,17 @@ def load_text_to_video_components(
         module.eval()
         module.requires_grad_(False)
     return components
+
+
+def _with_variant(load: Any, source: str, subfolder: str, variant: str | None, **kwargs: Any) -> Any:
+    """``load(source, subfolder=…, variant=variant)``, else without the variant if its files are missing."""
+    if variant is not None:
+        try:
+            return load(source, subfolder=subfolder, variant=variant, **kwargs)
+        except (OSError, ValueError) as error:
+            logger.info("%s: no %s weights (%s); loading the plain files", subfolder, variant,
+                        str(error).splitlines()[0] if str(error) else type(error).__name__)
+    return load(source, subfolder=subfolder, **kwargs)
 
 
 def _load_from_pretrained(model: str, dtype: torch.dtype, variant: str | None) -> dict[str, Any]:
@@ -144,13 +171,12 @@ def _load_from_pretrained(model: str, dtype: torch.dtype, variant: str | None) -
         source, local_only = model, _hub_offline()
     kwargs: dict[str, Any] = {"local_files_only": local_only}
     try:
-        unet = UNet3DConditionModel.from_pretrained(
-            source, subfolder="unet", torch_dtype=dtype, variant=variant, **kwargs
-        )
-        vae = AutoencoderKL.from_pretrained(source, subfolder="vae", torch_dtype=dtype, variant=variant, **kwargs)
-        text_encoder = CLIPTextModel.from_pretrained(
-            source, subfolder="text_encoder", dtype=dtype, variant=variant, **kwargs
-        )
+        unet = _with_variant(UNet3DConditionModel.from_pretrained, source, "unet", variant,
+                             torch_dtype=dtype, **kwargs)
+        vae = _with_variant(AutoencoderKL.from_pretrained, source, "vae", variant,
+                            torch_dtype=vae_dtype_for(dtype), **kwargs)
+        text_encoder = _with_variant(CLIPTextModel.from_pretrained, source, "text_encoder", variant,
+                                     dtype=dtype, **kwargs)
         tokenizer = CLIPTokenizer.from_pretrained(source, subfolder="tokenizer", **kwargs)
         scheduler = _load_scheduler(source, local_only)
     except (OSError, HFValidationError, json.JSONDecodeError) as error:

@@ -40,7 +40,7 @@ from torch import Tensor
 from torch.utils.checkpoint import checkpoint
 
 from flexiclip.guidance.base import GuidanceOutput, NoiseDraw, Reduction, surrogate_loss
-from flexiclip.guidance.text_to_video_loading import resolve_dtype
+from flexiclip.guidance.text_to_video_loading import resolve_dtype, vae_dtype_for
 
 logger = logging.getLogger(__name__)
 
@@ -56,7 +56,8 @@ class SDSConfig:
     t_min, t_max:
         Range of ``t'`` as fractions of the scheduler's training timesteps.
     vae_chunk:
-        Frames encoded per VAE call (bounds the peak memory of the encode).
+        Frames encoded per VAE call (bounds the peak memory of the encode);
+        ``None`` (default): 2 on the CPU, 4 on a GPU.
     latent_size:
         If set, frames are resized to ``latent_size × vae_scale_factor`` before the VAE
         (e.g. 32 for ModelScope's 256² training size); ``None`` keeps the render size,
@@ -66,8 +67,9 @@ class SDSConfig:
     grad_clip:
         If set, the SDS gradient ``g`` is clamped elementwise to ``[−c, c]``.
     weights_dtype:
-        If set (``"float16"``, ``"bfloat16"``), the frozen models are cast to it at
-        construction (use on CUDA); ``None`` keeps them as given.
+        If set (``"float16"``, ``"bfloat16"``), the UNet and text encoder are cast to
+        it at construction (use on CUDA); ``None`` keeps them as given. The VAE
+        follows :func:`vae_dtype_for` (never float16: see there).
     sdpa:
         Use PyTorch scaled-dot-product attention processors in the UNet and VAE.
     vae_slicing:
@@ -75,6 +77,9 @@ class SDSConfig:
     vae_checkpoint:
         Recompute each VAE chunk in the backward pass (activation checkpointing):
         memory of one chunk instead of all frames, one more VAE forward per step.
+        ``None`` (default) decides per call with :func:`use_vae_checkpoint`: always
+        on the CPU, on a GPU when the estimated activations of all frames exceed
+        half of the free memory.
     cpu_offload:
         Keep the UNet on the CPU and move it to the video's device only for its
         forward (for small GPUs); the VAE stays where it is (it is needed in backward).
@@ -83,15 +88,43 @@ class SDSConfig:
     guidance_scale: float = 50.0
     t_min: float = 0.02
     t_max: float = 0.98
-    vae_chunk: int = 4
+    vae_chunk: int | None = None
     latent_size: int | None = None
     reduction: Reduction = "mean"
     grad_clip: float | None = None
     weights_dtype: str | None = None
     sdpa: bool = True
     vae_slicing: bool = False
-    vae_checkpoint: bool = False
+    vae_checkpoint: bool | None = None
     cpu_offload: bool = False
+
+
+#: Prediction types of the UNet the guidance understands (scheduler ``prediction_type``).
+PREDICTION_TYPES = ("epsilon", "v_prediction")
+
+
+def vae_activation_bytes(vae: Any, frames: int, height: int, width: int, dtype: torch.dtype) -> int:
+    """Rough size of the VAE encoder activations kept for backward for ``frames`` frames.
+
+    Per down block ``i`` (channels ``c_i``, resolution ``(H/2^i)·(W/2^i)``) each of its
+    ResNet layers keeps about 8 tensors of the block's size (norms, activations,
+    convolution inputs); the mid block counts as one more block at the lowest level.
+    Calibrated on the SD VAE (within 2x of autograd's saved tensors).
+    """
+    channels = list(getattr(vae.config, "block_out_channels", (128, 256, 512, 512)))
+    layers = int(getattr(vae.config, "layers_per_block", 2))
+    elems = 0
+    for i, c in enumerate(channels + channels[-1:]):
+        level = min(i, len(channels) - 1)
+        elems += 8 * (layers + 1) * c * (height >> level) * (width >> level)
+    return int(elems * frames * torch.finfo(dtype).bits // 8)
+
+
+def use_vae_checkpoint(device: torch.device, needed_bytes: int, free_bytes: int | None) -> bool:
+    """Checkpoint the VAE? Always on the CPU; on a GPU when ``needed > free / 2``."""
+    if device.type == "cpu" or free_bytes is None:
+        return True
+    return needed_bytes > free_bytes // 2
 
 
 def classifier_free_guidance(eps_cond: Tensor, eps_uncond: Tensor, scale: float) -> Tensor:
@@ -154,7 +187,7 @@ class VideoSDSGuidance:
         self.config = config or SDSConfig()
         if not 0.0 <= self.config.t_min <= self.config.t_max <= 1.0:
             raise ValueError(f"need 0 <= t_min <= t_max <= 1, got {self.config.t_min}, {self.config.t_max}")
-        if self.config.vae_chunk < 1:
+        if self.config.vae_chunk is not None and self.config.vae_chunk < 1:
             raise ValueError(f"vae_chunk must be >= 1, got {self.config.vae_chunk}")
         self.unet, self.vae, self.text_encoder = unet, vae, text_encoder
         self.tokenizer, self.scheduler = tokenizer, scheduler
@@ -162,8 +195,20 @@ class VideoSDSGuidance:
         for model in (unet, vae, text_encoder):
             model.eval()
             model.requires_grad_(False)
-            if self.config.weights_dtype is not None and model.dtype != resolve_dtype(self.config.weights_dtype):
-                model.to(dtype=resolve_dtype(self.config.weights_dtype))
+        if self.config.weights_dtype is not None:
+            wanted = resolve_dtype(self.config.weights_dtype)
+            for model in (unet, text_encoder):
+                if model.dtype != wanted:
+                    model.to(dtype=wanted)
+        if vae.dtype != vae_dtype_for(vae.dtype):  # an fp16 VAE would flush the SDS gradient
+            vae.to(dtype=vae_dtype_for(vae.dtype))
+        self.prediction_type = str(getattr(scheduler.config, "prediction_type", "epsilon") or "epsilon")
+        if self.prediction_type not in PREDICTION_TYPES:
+            from flexiclip.errors import ModelNotFoundError
+
+            raise ModelNotFoundError(
+                f"the model's scheduler predicts {self.prediction_type!r}; video SDS supports "
+                f"{' and '.join(PREDICTION_TYPES)} models")
         if self.config.sdpa:
             from diffusers.models.attention_processor import AttnProcessor2_0
 
@@ -226,13 +271,24 @@ class VideoSDSGuidance:
         """Latents ``(1, C, N, h, w)`` (float32, × scaling factor), differentiable w.r.t. ``video``."""
         frames = self._frames(video)
         chunks = []
-        for chunk in frames.split(self.config.vae_chunk):
-            if self.config.vae_checkpoint and torch.is_grad_enabled() and chunk.requires_grad:
+        chunk_size = self.config.vae_chunk or (2 if frames.device.type == "cpu" else 4)
+        grad = torch.is_grad_enabled() and frames.requires_grad
+        use_checkpoint = grad and self._checkpoint_vae(frames)
+        for chunk in frames.split(chunk_size):
+            if use_checkpoint:
                 chunks.append(checkpoint(self._encode_chunk, chunk, use_reentrant=False))
             else:
                 chunks.append(self._encode_chunk(chunk))
         latents = torch.cat(chunks) * float(self.vae.config.scaling_factor)
         return latents.permute(1, 0, 2, 3).unsqueeze(0)
+
+    def _checkpoint_vae(self, frames: Tensor) -> bool:
+        """``config.vae_checkpoint``, or :func:`use_vae_checkpoint` when it is ``None``."""
+        if self.config.vae_checkpoint is not None:
+            return bool(self.config.vae_checkpoint)
+        free = torch.cuda.mem_get_info(frames.device)[0] if frames.device.type == "cuda" else None
+        needed = vae_activation_bytes(self.vae, frames.shape[0], frames.shape[-2], frames.shape[-1], self.vae.dtype)
+        return use_vae_checkpoint(frames.device, needed, free)
 
     def latent_shape(self, video: Tensor) -> tuple[int, int, int, int, int]:
         """``(1, C, N, h, w)``: the latent shape of ``video`` ``(N,3,H,W)``."""
@@ -273,7 +329,15 @@ class VideoSDSGuidance:
                 timestep.to(noisy.device).reshape(()),
                 encoder_hidden_states=embeddings.to(noisy.device, dtype),
             ).sample
-        return out.float()
+        out = out.float()
+        if self.prediction_type == "v_prediction":
+            out = self.epsilon_from_v(out, noisy.float(), timestep)
+        return out
+
+    def epsilon_from_v(self, v: Tensor, noisy: Tensor, timestep: Tensor) -> Tensor:
+        """``ε = √(1−ᾱ) z_t + √ᾱ v`` for a v-prediction ``v = √ᾱ ε − √(1−ᾱ) z₀``."""
+        abar = self.alphas_cumprod[int(timestep)].to(noisy.device)
+        return (1.0 - abar).sqrt() * noisy + abar.sqrt() * v
 
     def sigma(self, draw: NoiseDraw) -> Tensor:
         """``√(1 − ᾱ_t')`` (``()`` tensor on the draw's device)."""

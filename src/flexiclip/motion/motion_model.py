@@ -88,6 +88,15 @@ class MotionModel(nn.Module):
         orientation and shears into a sliver). Each iteration re-solves with the
         nearest rotations of the current Jacobians, ``V^P ← g(R(∇V^P), K, p)``
         (the local/global step of ARAP, reusing the same prefactored solve).
+    warm_iterations : int
+        Posing iterations when warm-started. After each call the nearest
+        rotations of the final ``J^P`` are kept (detached, see
+        :attr:`warm_rotations`); the next call starts from them instead of
+        ``J0 = I`` and runs only ``warm_iterations`` re-solves. In an
+        optimisation the pose changes little between steps, so this converges to
+        the same rotation-aware pose over the steps at a fraction of the solves.
+        ``None`` (default) or a value ``>= posing_iterations`` never warm-starts;
+        the first call (and any call after :meth:`reset_warm_start`) is cold.
 
     Raises
     ------
@@ -105,11 +114,17 @@ class MotionModel(nn.Module):
         num_frames: int,
         size: int,
         posing_iterations: int = 0,
+        warm_iterations: int | None = None,
     ) -> None:
         super().__init__()
         if posing_iterations < 0:
             raise FlexiClipError(f"posing_iterations must be >= 0, got {posing_iterations}")
         self.posing_iterations = int(posing_iterations)
+        if warm_iterations is not None and warm_iterations < 0:
+            raise FlexiClipError(f"warm_iterations must be >= 0, got {warm_iterations}")
+        self.warm_iterations = None if warm_iterations is None else int(warm_iterations)
+        #: ``(N, F, 2, 2)`` rotations the next call's posing starts from (None: cold start).
+        self.warm_rotations: Tensor | None = None
         if num_frames < 1:
             raise FlexiClipError(f"num_frames must be at least 1, got {num_frames}")
         if rest_vertices.ndim != 2 or rest_vertices.shape != (solver.num_vertices, 2):
@@ -148,6 +163,10 @@ class MotionModel(nn.Module):
                 )
         self.register_buffer("context", context)
 
+    def reset_warm_start(self) -> None:
+        """Forget the kept rotations: the next call poses from ``J0 = I``."""
+        self.warm_rotations = None
+
     @property
     def temporal_enabled(self) -> bool:
         """Whether the temporal correction runs (``False``: the ablation)."""
@@ -173,12 +192,18 @@ class MotionModel(nn.Module):
         dtype, device = keypoints.dtype, keypoints.device
         rest_jac = self.solver.rest_jacobians(dtype=dtype, device=device)
         num_faces = rest_jac.shape[0]
-        rest_jac = rest_jac.expand(n, num_faces, 2, 2)
-        vertices_spatial = self.solver.solve(rest_jac, keypoints)  # (N, V, 2)
+        start, iterations = rest_jac.expand(n, num_faces, 2, 2), self.posing_iterations
+        warm = self.warm_rotations
+        if (self.warm_iterations is not None and self.warm_iterations < iterations and warm is not None
+                and warm.shape == start.shape and warm.dtype == dtype and warm.device == device):
+            start, iterations = warm, self.warm_iterations
+        vertices_spatial = self.solver.solve(start, keypoints)  # (N, V, 2)
         jac_spatial = jacobians(vertices_spatial, self.rest_inverse, self.faces)  # (N, F, 2, 2)
-        for _ in range(self.posing_iterations):
+        for _ in range(iterations):
             vertices_spatial = self.solver.solve(nearest_rotation(jac_spatial), keypoints)
             jac_spatial = jacobians(vertices_spatial, self.rest_inverse, self.faces)
+        if self.warm_iterations is not None and self.posing_iterations > 0:
+            self.warm_rotations = nearest_rotation(jac_spatial.detach())
         if self.temporal is None or not self.temporal.config.enabled:
             return MotionOutput(
                 keypoints=keypoints,

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 from dataclasses import dataclass
 from pathlib import Path
@@ -21,7 +22,7 @@ from flexiclip.motion.arap_motion import ArapMotion
 from flexiclip.motion.motion_model import MotionModel
 from flexiclip.motion.temporal_correction import TemporalCorrection
 from flexiclip.motion.trajectory_mlp import BezierTrajectoryMLP
-from flexiclip.render.mesh_renderer import MeshRenderer
+from flexiclip.render.mesh_renderer import MeshRenderer, RenderConfig
 from flexiclip.train.config import RunConfig
 
 log = logging.getLogger(__name__)
@@ -72,7 +73,8 @@ def build_motion(cfg: RunConfig, clipart: Clipart, mesh: Mesh, device: torch.dev
     rest = torch.as_tensor(mesh.vertices, dtype=torch.float32)
     faces = torch.as_tensor(mesh.faces, dtype=torch.int64)
     return MotionModel(solver, trajectory, temporal, rest, faces, cfg.frames, cfg.size,
-                       posing_iterations=cfg.posing_iterations).to(device)
+                       posing_iterations=cfg.posing_iterations,
+                       warm_iterations=cfg.warm_posing_iterations).to(device)
 
 
 def build_guidance(cfg: RunConfig, clipart: Clipart, mesh: Mesh, renderer: MeshRenderer,
@@ -88,7 +90,7 @@ def build_guidance(cfg: RunConfig, clipart: Clipart, mesh: Mesh, renderer: MeshR
         parts = load_text_to_video_components(cfg.model, device=device, dtype=dtype)
         return VideoSDSGuidance(**parts, prompt=cfg.prompt, config=cfg.sds), True
     if cfg.guidance == "target":
-        target = load_target_video(Path(cfg.target), cfg.size, cfg.frames)
+        target = load_target_video(Path(cfg.target), renderer.size, cfg.frames)
     else:
         target = keyframes_target_video(Path(cfg.keyframes), clipart, mesh, renderer, cfg.frames, device)
     return TargetGuidance(target.to(device), cfg.target_prior), False
@@ -105,6 +107,19 @@ def keyframes_target_video(path: Path, clipart: Clipart, mesh: Mesh, renderer: M
     return renderer(verts).rgb
 
 
+def training_render_config(cfg: RunConfig) -> RenderConfig:
+    """The renderer options used while optimising: ``cfg.render`` at the coarse size.
+
+    Offline priors (target, keyframes) optimise at ``min(render.size, train_size)``
+    (coarse-to-fine: the export renders at ``render.size``); the diffusion prior
+    keeps the full size, which its VAE expects.
+    """
+    coarse = cfg.train_size
+    if cfg.guidance == "sds" or not coarse or coarse >= cfg.render.size:
+        return cfg.render
+    return dataclasses.replace(cfg.render, size=int(coarse))
+
+
 def build_components(cfg: RunConfig, clipart: Clipart | None = None) -> Components:
     """Load the clipart (unless given), mesh it and build motion, renderer and guidance."""
     cfg.validate()
@@ -112,7 +127,7 @@ def build_components(cfg: RunConfig, clipart: Clipart | None = None) -> Componen
     clipart = clipart if clipart is not None else load_clipart_for(cfg)
     mesh = build_mesh(clipart, cfg.mesh)
     clipart.mesh = mesh
-    renderer = MeshRenderer.from_clipart(clipart, mesh, cfg.render).to(device)
+    renderer = MeshRenderer.from_clipart(clipart, mesh, training_render_config(cfg)).to(device)
     motion = build_motion(cfg, clipart, mesh, device)
     guidance, diffusion = build_guidance(cfg, clipart, mesh, renderer, device)
     log.info("mesh: %d faces, %d vertices; %d keypoints", mesh.num_faces, mesh.num_vertices,

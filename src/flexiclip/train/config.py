@@ -58,6 +58,12 @@ class OptimConfig:
         Gradient-norm clip (0 disables).
     checkpoint_every : int
         Steps between atomic checkpoints (``checkpoint.pt``).
+    plateau_patience : int
+        Early stop: end the run when the smoothed total loss has not improved by
+        ``plateau_tolerance`` (relative) for this many steps (0 = never stop early;
+        the progress bar and ``log.jsonl`` say when it stopped).
+    plateau_tolerance : float
+        Relative improvement of the smoothed loss that counts as progress.
     """
 
     steps: int = 700
@@ -69,6 +75,8 @@ class OptimConfig:
     bone_weight: float = 1.0
     grad_clip: float = 1.0
     checkpoint_every: int = 50
+    plateau_patience: int = 40
+    plateau_tolerance: float = 0.01
 
 
 @dataclass
@@ -113,6 +121,17 @@ class RunConfig:
         and it is ~4x cheaper than supersample 2).
     export_supersample : int
         Supersampling of the exported frames (2 matches resvg to < 1.5/255).
+    train_size : int or None
+        Coarse-to-fine: optimise on frames of at most this many pixels (the
+        renderer and the target prior at ``min(size, train_size)``), export at
+        ``size``. The motion is resolution-free (keypoints and meshes in canvas
+        pixels), and for the offline priors 128² keeps the final error at 256²
+        while rendering 4x fewer pixels. ``None``: optimise at ``size``. The
+        diffusion prior always sees the full render size.
+    warm_posing_iterations : int or None
+        Posing iterations per step once warm-started from the previous step's
+        rotations (see ``MotionModel``); the first step runs all
+        ``posing_iterations``. ``None``: every step starts from ``J0 = I``.
     """
 
     clipart: str = ""
@@ -143,6 +162,8 @@ class RunConfig:
     temporal: TemporalConfig = field(default_factory=TemporalConfig)
     render: RenderConfig = field(default_factory=lambda: RenderConfig(supersample=1))
     export_supersample: int = 2
+    train_size: int | None = 128
+    warm_posing_iterations: int | None = 1
     sds: SDSConfig = field(default_factory=SDSConfig)
     target_prior: TargetConfig = field(default_factory=TargetConfig)
     augment: AugmentConfig = field(default_factory=AugmentConfig)

@@ -70,6 +70,9 @@ class Trainer:
         warm = max(1, cfg.optim.warmup_steps)
         self.scheduler = torch.optim.lr_scheduler.LambdaLR(self.optimizer, lambda s: min(1.0, (s + 1) / warm))
         self.edges = torch.as_tensor(components.clipart.rig.edges, dtype=torch.int64, device=components.device)
+        #: early-stop bookkeeping: smoothed loss, best smoothed loss, its step
+        self.plateau: dict[str, float] = {"ema": float("nan"), "best": float("inf"), "best_step": 0.0}
+        self.stopped_early = False
         self.log_path = inside(self.out, "log.jsonl")
         self.ckpt_path = inside(self.out, "checkpoint.pt")
 
@@ -81,11 +84,15 @@ class Trainer:
         video = c.renderer(out.vertices).rgb
         # the flow loss compares X_J with X_{J^P}: only meaningful with temporal Jacobians on
         use_flow = cfg.optim.use_flow and bool(getattr(c.motion, "temporal_enabled", False))
-        reference = c.renderer(out.vertices_spatial).rgb if use_flow else None
+        reference = None
+        if use_flow:  # X_{J^P} is a constant of the flow loss: rendered without an autograd graph
+            with torch.no_grad():
+                reference = c.renderer(out.vertices_spatial.detach()).rgb
         if c.uses_diffusion_prior and cfg.augment.enabled:
             both = video if reference is None else torch.cat([video, reference])
             both = augment_video(both, self.generator, cfg.augment)
             video, reference = (both, None) if reference is None else both.split(video.shape[0])
+            reference = None if reference is None else reference.detach()  # one shared draw, no graph kept
         g = c.guidance(video, reference=reference, generator=self.generator)
         losses: dict[str, torch.Tensor] = {"sds": g.losses["sds"]}
         total = losses["sds"]
@@ -135,6 +142,8 @@ class Trainer:
             "scheduler": self.scheduler.state_dict(),
             "generator": self.generator.get_state(),
             "torch_rng": torch.get_rng_state(),
+            "warm_rotations": getattr(self.c.motion, "warm_rotations", None),
+            "plateau": dict(self.plateau),
         }
 
     def load_state(self, state: dict[str, Any]) -> None:
@@ -144,6 +153,9 @@ class Trainer:
         self.scheduler.load_state_dict(state["scheduler"])
         self.generator.set_state(state["generator"])
         torch.set_rng_state(state["torch_rng"])
+        if hasattr(self.c.motion, "warm_rotations"):
+            self.c.motion.warm_rotations = state.get("warm_rotations")
+        self.plateau = dict(state.get("plateau") or self.plateau)
         self.step = int(state["step"])
 
     def checkpoint(self) -> None:
@@ -158,6 +170,21 @@ class Trainer:
             atomic_write_text(self.log_path, "".join(k + "\n" for k in kept))
         return self.step
 
+    def plateaued(self, total: float) -> bool:
+        """Update the smoothed loss with ``total``; True once it stopped improving.
+
+        The total loss is smoothed with an exponential moving average (factor 0.9,
+        the noise draws make single steps jumpy); the run has plateaued when the
+        smoothed loss has not dropped by ``plateau_tolerance`` (relative) below
+        its best for ``plateau_patience`` steps. Never before warm-up ends.
+        """
+        o, p = self.cfg.optim, self.plateau
+        p["ema"] = total if p["ema"] != p["ema"] else 0.9 * p["ema"] + 0.1 * total
+        if p["ema"] < p["best"] * (1.0 - o.plateau_tolerance):
+            p["best"], p["best_step"] = p["ema"], float(self.step)
+        return (o.plateau_patience > 0 and self.step >= max(o.warmup_steps, o.plateau_patience)
+                and self.step - p["best_step"] >= o.plateau_patience)
+
     # -- the loop -------------------------------------------------------------------------
     def run(self, progress: bool = True) -> TrainResult:
         """Optimise until ``cfg.optim.steps``; checkpoint every ``checkpoint_every`` steps."""
@@ -171,12 +198,23 @@ class Trainer:
             with self.log_path.open("a", encoding="utf-8") as logf:
                 while self.step < steps:
                     last = self.train_step()
+                    stop = self.plateaued(last["total"])
+                    if stop:
+                        last["stopped"] = "plateau"
                     logf.write(json.dumps(last) + "\n")
                     logf.flush()
                     bar.update(1)
                     bar.set_postfix(loss=f"{last['total']:.4g}")
-                    if self.step % every == 0 or self.step == steps:
+                    if stop:
+                        self.stopped_early = True
+                        bar.set_postfix(loss=f"{last['total']:.4g}", stopped="plateau")
+                        log.info("loss plateaued: stopped at step %d of %d (no %.0f%% gain in %d steps)",
+                                 self.step, steps, 100 * self.cfg.optim.plateau_tolerance,
+                                 self.cfg.optim.plateau_patience)
+                    if self.step % every == 0 or self.step == steps or stop:
                         self.checkpoint()
+                    if stop:
+                        break
         finally:
             bar.close()
         if not self.ckpt_path.exists():

@@ -1,0 +1,100 @@
+"""The fast offline step: warm-started posing, coarse-to-fine size, no graph for X_{J^P}, early stop."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import torch
+
+from flexiclip.commands.demo import example_path
+from flexiclip.mesh.jacobians import jacobians
+from flexiclip.mesh.nearest_rotation import nearest_rotation
+from flexiclip.train.animate import animate
+from flexiclip.train.components import build_components, training_render_config
+from flexiclip.train.config import RunConfig
+from flexiclip.train.trainer import Trainer
+
+
+def _config(tmp_path, size=64, **kw) -> RunConfig:
+    kw = {"guidance": "keyframes", **kw}
+    cfg = RunConfig(clipart=str(example_path("pip.svg")), prompt="a boy waves", out=str(tmp_path / "run"),
+                    size=size, frames=6, device="cpu",
+                    keyframes=str(example_path("pip_cheer_keyframes.json")), **kw)
+    cfg.render.size = size
+    cfg.mesh.max_area = size * size * 0.0025
+    return cfg
+
+
+def test_warm_started_posing_converges_to_the_cold_rotation_aware_pose(tmp_path):
+    cfg = _config(tmp_path)
+    motion = build_components(cfg).motion
+    assert motion.warm_iterations == 1 and motion.posing_iterations == 5
+    with torch.no_grad():
+        cold = motion().vertices_spatial  # first call: cold, all 5 iterations
+        for _ in range(12):  # same parameters: each warm call is one more local/global iteration
+            warm = motion().vertices_spatial
+        motion.reset_warm_start()
+        motion.posing_iterations = 40
+        converged = motion().vertices_spatial
+    # the fixed point of the rotation-aware posing: R(∇V^P) reproduces V^P
+    jac = jacobians(converged, motion.rest_inverse, motion.faces)
+    resolved = motion.solver.solve(nearest_rotation(jac), motion.trajectory.keypoint_trajectories(cfg.frames))
+    assert (resolved - converged).abs().max() < 1e-3
+    assert (warm - converged).abs().max() <= (cold - converged).abs().max() + 1e-6
+    assert (warm - converged).abs().max() < 0.05
+
+
+def test_coarse_training_size_for_offline_priors_only(tmp_path):
+    cfg = _config(tmp_path, size=256)
+    assert training_render_config(cfg).size == 128
+    cfg.train_size = None
+    assert training_render_config(cfg).size == 256
+    cfg.train_size, cfg.guidance, cfg.model = 128, "sds", "tiny-random"
+    assert training_render_config(cfg).size == 256  # the VAE sees the full frames
+
+
+def test_reference_video_is_rendered_without_an_autograd_graph(tmp_path):
+    for guidance in ("keyframes", "sds"):
+        cfg = _config(tmp_path, guidance=guidance, model="tiny-random")
+        comps = build_components(cfg)
+        seen = {}
+        original = comps.guidance
+
+        def spy(video, reference=None, **kw):
+            seen["video"], seen["reference"] = video, reference
+            return original(video, reference=reference, **kw)
+
+        comps.guidance = spy
+        Trainer(cfg, comps, tmp_path).losses()
+        assert seen["video"].requires_grad and seen["video"].grad_fn is not None
+        assert not seen["reference"].requires_grad and seen["reference"].grad_fn is None, guidance
+
+
+def test_plateau_stops_early_and_says_so(tmp_path):
+    cfg = _config(tmp_path)
+    cfg.optim.steps, cfg.optim.warmup_steps = 60, 1
+    cfg.optim.plateau_patience, cfg.optim.plateau_tolerance = 3, 0.5  # "50% better" never comes
+    result = animate(cfg, progress=False)
+    records = [json.loads(x) for x in (tmp_path / "run" / "log.jsonl").read_text().splitlines()]
+    assert result.steps_done == len(records) < 60
+    assert records[-1].get("stopped") == "plateau" and all("stopped" not in r for r in records[:-1])
+    assert (tmp_path / "run" / "animation.gif").is_file()
+    cfg.optim.plateau_patience = 0  # off: all steps run
+    cfg.optim.steps = 8
+    cfg.out = str(tmp_path / "all")
+    assert animate(cfg, progress=False).steps_done == 8
+
+
+def test_resume_restores_the_warm_start(tmp_path):
+    cfg = _config(tmp_path)
+    cfg.optim.steps = 3
+    comps = build_components(cfg)
+    trainer = Trainer(cfg, comps, tmp_path)
+    for _ in range(3):
+        trainer.train_step()
+    trainer.checkpoint()
+    again = Trainer(cfg, build_components(cfg), tmp_path)
+    again.resume()
+    assert torch.equal(again.c.motion.warm_rotations, comps.motion.warm_rotations)
+    np.testing.assert_array_equal(trainer.train_step()["total"], again.train_step()["total"])
