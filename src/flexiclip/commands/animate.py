@@ -64,6 +64,10 @@ def add_animate_arguments(p: argparse.ArgumentParser, add_rig_options: Callable[
     p.add_argument("--lr-temporal", type=float, default=None, help="Adam lr of the temporal module")
     p.add_argument("--guidance-scale", type=float, default=None, help="classifier-free guidance scale (default 50)")
     p.add_argument("--checkpoint-every", type=int, default=None, help="steps between checkpoints (default 50)")
+    p.add_argument("--train-size", type=int, default=None,
+                   help="optimise offline priors at most at this size, export at --size (default 128; 0 = --size)")
+    p.add_argument("--plateau-patience", type=int, default=None,
+                   help="stop early after N steps without 1%% gain of the smoothed loss (default 40; 0 = never)")
     p.add_argument("--hq-scale", type=int, default=0, help="also write animation_hq.mp4 from vector frames at N× size")
     p.add_argument("--device", default="auto", choices=["auto", "cpu", "cuda"])
     p.add_argument("--resume", action="store_true", help="continue the run in --out from checkpoint.pt")
@@ -96,6 +100,10 @@ def config_from_args(args: argparse.Namespace):  # -> RunConfig
         cfg.optim.checkpoint_every = args.checkpoint_every
     if args.guidance_scale is not None:
         cfg.sds.guidance_scale = args.guidance_scale
+    if args.train_size is not None:
+        cfg.train_size = args.train_size or None
+    if args.plateau_patience is not None:
+        cfg.optim.plateau_patience = args.plateau_patience
     cfg.optim.use_flow = not args.no_flow
     cfg.temporal.enabled = not args.no_temporal
     cfg.augment.enabled = not args.no_augment

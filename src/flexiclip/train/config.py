@@ -184,6 +184,10 @@ class RunConfig:
             raise InputError(f"--frames must be at least 2, got {self.frames}")
         if self.size < 16:
             raise InputError(f"--size must be at least 16 px, got {self.size}")
+        if self.train_size is not None and self.train_size < 16:
+            raise InputError(f"--train-size must be at least 16 px (0 = the full --size), got {self.train_size}")
+        if self.optim.plateau_patience < 0:
+            raise InputError(f"--plateau-patience must be >= 0 (0 = never stop early), got {self.optim.plateau_patience}")
         if self.optim.steps < 0:
             raise InputError(f"--steps must be >= 0, got {self.optim.steps}")
         if self.device not in ("auto", "cpu", "cuda"):
