@@ -66,6 +66,12 @@ class OptimConfig:
         distance in normalised canvas units). On by default, so that key poses
         are reached rather than only approached through pixels; 0 turns it off
         (only the ARAP-rendered target video guides).
+    plateau_patience : int
+        Early stop: end the run when the smoothed total loss has not improved by
+        ``plateau_tolerance`` (relative) for this many steps (0 = never stop early;
+        the progress bar and ``log.jsonl`` say when it stopped).
+    plateau_tolerance : float
+        Relative improvement of the smoothed loss that counts as progress.
     """
 
     steps: int = 700
@@ -78,6 +84,8 @@ class OptimConfig:
     grad_clip: float = 1.0
     checkpoint_every: int = 50
     keypoint_weight: float = 200.0
+    plateau_patience: int = 40
+    plateau_tolerance: float = 0.01
 
 
 @dataclass
@@ -130,6 +138,17 @@ class RunConfig:
         with key poses built from the rig.
     motion_cycles, motion_amplitude : float
         Repetitions (waves, steps, flaps ...) and size of the built-in motion.
+    train_size : int or None
+        Coarse-to-fine: optimise on frames of at most this many pixels (the
+        renderer and the target prior at ``min(size, train_size)``), export at
+        ``size``. The motion is resolution-free (keypoints and meshes in canvas
+        pixels), and for the offline priors 128² keeps the final error at 256²
+        while rendering 4x fewer pixels. ``None``: optimise at ``size``. The
+        diffusion prior always sees the full render size.
+    warm_posing_iterations : int or None
+        Posing iterations per step once warm-started from the previous step's
+        rotations (see ``MotionModel``); the first step runs all
+        ``posing_iterations``. ``None``: every step starts from ``J0 = I``.
     """
 
     clipart: str = ""
@@ -161,6 +180,8 @@ class RunConfig:
     render: RenderConfig = field(default_factory=lambda: RenderConfig(supersample=1))
     export_supersample: int = 2
     hq_scale: int = 0
+    train_size: int | None = 128
+    warm_posing_iterations: int | None = 1
     sds: SDSConfig = field(default_factory=SDSConfig)
     target_prior: TargetConfig = field(default_factory=TargetConfig)
     augment: AugmentConfig = field(default_factory=AugmentConfig)
@@ -193,6 +214,10 @@ class RunConfig:
             raise InputError(f"--frames must be at least 2, got {self.frames}")
         if self.size < 16:
             raise InputError(f"--size must be at least 16 px, got {self.size}")
+        if self.train_size is not None and self.train_size < 16:
+            raise InputError(f"--train-size must be at least 16 px (0 = the full --size), got {self.train_size}")
+        if self.optim.plateau_patience < 0:
+            raise InputError(f"--plateau-patience must be >= 0 (0 = never stop early), got {self.optim.plateau_patience}")
         if self.optim.steps < 0:
             raise InputError(f"--steps must be >= 0, got {self.optim.steps}")
         if self.device not in ("auto", "cpu", "cuda"):
