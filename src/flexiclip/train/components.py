@@ -24,7 +24,7 @@ from flexiclip.motion.arap_motion import ArapMotion
 from flexiclip.motion.motion_model import MotionModel
 from flexiclip.motion.temporal_correction import TemporalCorrection
 from flexiclip.motion.trajectory_mlp import BezierTrajectoryMLP
-from flexiclip.render.mesh_renderer import MeshRenderer
+from flexiclip.render.mesh_renderer import MeshRenderer, RenderConfig
 from flexiclip.train.config import RunConfig
 
 log = logging.getLogger(__name__)
@@ -123,7 +123,8 @@ def build_motion(cfg: RunConfig, clipart: Clipart, mesh: Mesh, device: torch.dev
     rest = torch.as_tensor(mesh.vertices, dtype=torch.float32)
     faces = torch.as_tensor(mesh.faces, dtype=torch.int64)
     return MotionModel(solver, trajectory, temporal, rest, faces, cfg.frames, cfg.size,
-                       posing_iterations=cfg.posing_iterations).to(device)
+                       posing_iterations=cfg.posing_iterations,
+                       warm_iterations=cfg.warm_posing_iterations).to(device)
 
 
 def build_guidance(cfg: RunConfig, clipart: Clipart, mesh: Mesh, renderer: MeshRenderer,
@@ -139,7 +140,7 @@ def build_guidance(cfg: RunConfig, clipart: Clipart, mesh: Mesh, renderer: MeshR
         parts = load_text_to_video_components(cfg.model, device=device, dtype=dtype)
         return VideoSDSGuidance(**parts, prompt=cfg.prompt, config=cfg.sds), True
     if cfg.guidance == "target":
-        target = load_target_video(Path(cfg.target), cfg.size, cfg.frames)
+        target = load_target_video(Path(cfg.target), renderer.size, cfg.frames)
     else:
         key = key if key is not None else resolve_key_poses(cfg, clipart)
         target = keyframes_target_video(key, mesh, renderer, cfg.frames, device)
@@ -156,13 +157,26 @@ def keyframes_target_video(key: KeyPoses, mesh: Mesh, renderer: MeshRenderer,
     return renderer(verts).rgb
 
 
+def training_render_config(cfg: RunConfig) -> RenderConfig:
+    """The renderer options used while optimising: ``cfg.render`` at the coarse size.
+
+    Offline priors (target, keyframes) optimise at ``min(render.size, train_size)``
+    (coarse-to-fine: the export renders at ``render.size``); the diffusion prior
+    keeps the full size, which its VAE expects.
+    """
+    coarse = cfg.train_size
+    if cfg.guidance == "sds" or not coarse or coarse >= cfg.render.size:
+        return cfg.render
+    return dataclasses.replace(cfg.render, size=int(coarse))
+
+
 def build_components(cfg: RunConfig, clipart: Clipart | None = None) -> Components:
     """Load the clipart (unless given), mesh it and build motion, renderer and guidance."""
     cfg.validate()
     device = resolve_device(cfg.device)
     clipart = clipart if clipart is not None else load_clipart_for(cfg)
     mesh = build_mesh(clipart, cfg.mesh)
-    renderer = MeshRenderer.from_clipart(clipart, mesh, cfg.render).to(device)
+    renderer = MeshRenderer.from_clipart(clipart, mesh, training_render_config(cfg)).to(device)
     key = resolve_key_poses(cfg, clipart)
     motion = build_motion(cfg, clipart, mesh, device, key)
     guidance, diffusion = build_guidance(cfg, clipart, mesh, renderer, device, key)
