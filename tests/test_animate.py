@@ -75,6 +75,7 @@ def test_target_guidance_recovers_a_rotation(tmp_path):
     target, static = rotated_target(cfg, tmp_path / "target")
     cfg.target = str(tmp_path / "target")
     cfg.optim.steps, cfg.optim.warmup_steps, cfg.optim.lr = 80, 10, 0.02  # a short run takes longer steps
+    cfg.trajectory.segments = 2  # one cubic per half period of the sine
     animate(cfg, progress=False)
     got = read_frames(tmp_path / "run")
     err_static = np.abs(static - target).mean()
@@ -87,10 +88,10 @@ def test_target_guidance_recovers_a_rotation(tmp_path):
     base = np.array([rest[:, 0].mean(), rest[:, 1].max()])
     got_deg = np.degrees(rotation_about(keypoints[0], keypoints, base))
     want_deg = np.degrees(rotation_angles(cfg).numpy())
-    # (a cubic Bézier from the rest pose cannot follow a full sine period exactly: its best
-    # least-squares fit of 10°·sin is off by 0.8° RMS and 1.6° at worst; this run: 1.5° / 2.9°)
     off = got_deg - want_deg
-    assert np.sqrt(np.mean(off**2)) <= 2.0 and np.abs(off).max() <= 3.5, np.round(off, 2)
+    # (measured: 0.28° RMS, 0.52° at worst; one cubic for the whole period could not do it:
+    # its best least-squares fit of 10°·sin is already 1.6° off at its worst frame)
+    assert np.abs(off).max() <= 2.0, np.round(off, 2)
 
 
 def test_tiny_sds_with_flow_gives_every_parameter_a_finite_gradient(tmp_path):
