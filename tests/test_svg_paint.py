@@ -21,6 +21,8 @@ from flexiclip.metrics.svg_fidelity import mae_255, reference_render, svg_fideli
 from flexiclip.rig.rig import Layer, Rig
 from flexiclip.mesh.build_mesh import build_mesh
 
+from conftest import shared_clipart_cases
+
 REPO = Path(__file__).resolve().parents[1]
 PAINT = REPO / "tests" / "data" / "paint"
 NS = 'xmlns="http://www.w3.org/2000/svg" xmlns:xlink="http://www.w3.org/1999/xlink"'
@@ -39,21 +41,10 @@ def png_data_uri(w: int, h: int, mode: str = "RGBA") -> str:
     return "data:image/png;base64," + base64.b64encode(buf.getvalue()).decode()
 
 
-@pytest.mark.parametrize("path", repo_svgs(), ids=lambda p: p.name)
+@pytest.mark.parametrize("path", repo_svgs() + [c.svg for c in shared_clipart_cases()], ids=lambda p: p.name)
 def test_texture_matches_resvg_of_the_original(path: Path) -> None:
     result = svg_fidelity(path, size=128, supersample=2, vector=False)
     assert result["texture"] <= LIMIT, result
-
-
-def test_texture_matches_resvg_on_shared_cliparts(shared_cliparts: Path) -> None:
-    files = sorted(p for p in shared_cliparts.glob("*/*_scaled.svg") if "_keypoint" not in p.name)
-    assert files
-    bad = {}
-    for f in files:
-        result = svg_fidelity(f, size=128, supersample=2, vector=False)
-        if not result["texture"] <= LIMIT:
-            bad[f.name] = result["texture"]
-    assert not bad, bad
 
 
 def test_paint_set_needs_the_source_document() -> None:

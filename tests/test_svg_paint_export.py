@@ -20,6 +20,8 @@ from flexiclip.export.svg_paint import frame_root, plan_paint
 from flexiclip.metrics.svg_fidelity import mae_255, svg_fidelity
 from flexiclip.mesh.build_mesh import build_mesh
 
+from conftest import shared_clipart_cases
+
 REPO = Path(__file__).resolve().parents[1]
 PAINT = REPO / "tests" / "data" / "paint"
 LIMIT = 1.0
@@ -52,20 +54,10 @@ def rotation(deg: float, t: tuple[float, float]) -> np.ndarray:
     return out
 
 
-@pytest.mark.parametrize("path", repo_svgs(), ids=lambda p: p.name)
+@pytest.mark.parametrize("path", repo_svgs() + [c.svg for c in shared_clipart_cases()], ids=lambda p: p.name)
 def test_vector_frame0_matches_resvg_of_the_original(path: Path) -> None:
     result = svg_fidelity(path, size=SIZE, supersample=SS, vector=True)
     assert result["vector_frame0"] <= LIMIT, result
-
-
-def test_vector_frame0_on_shared_cliparts(shared_cliparts: Path, tmp_path: Path) -> None:
-    files = sorted(p for p in shared_cliparts.glob("*/*_scaled.svg") if "_keypoint" not in p.name)
-    bad = {}
-    for f in files:
-        result = svg_fidelity(f, size=SIZE, supersample=SS, vector=True)
-        if not result["vector_frame0"] <= LIMIT:
-            bad[f.name] = result["vector_frame0"]
-    assert files and not bad, bad
 
 
 @pytest.mark.parametrize("name,affine,user_space", [
