@@ -149,6 +149,11 @@ class RunConfig:
         Posing iterations per step once warm-started from the previous step's
         rotations (see ``MotionModel``); the first step runs all
         ``posing_iterations``. ``None``: every step starts from ``J0 = I``.
+    unfold_flips : bool
+        With rotation-aware posing (``posing_iterations > 0``, Poisson deformer), the
+        exported meshes are refined where a triangle folded over
+        (``flexiclip.deform.flip_free_refine``: keypoints held, a barrier on the
+        area ratio); the paper's posing (``posing_iterations = 0``) is left as it is.
     """
 
     clipart: str = ""
@@ -182,6 +187,7 @@ class RunConfig:
     hq_scale: int = 0
     train_size: int | None = 128
     warm_posing_iterations: int | None = 1
+    unfold_flips: bool = True
     sds: SDSConfig = field(default_factory=SDSConfig)
     target_prior: TargetConfig = field(default_factory=TargetConfig)
     augment: AugmentConfig = field(default_factory=AugmentConfig)

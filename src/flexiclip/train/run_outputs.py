@@ -17,6 +17,7 @@ import numpy as np
 import torch
 
 from flexiclip.clipart.clipart import Clipart
+from flexiclip.deform.flip_free_refine import flip_free_refine
 from flexiclip.export.animated_svg import write_animated_svg
 from flexiclip.export.lottie import write_lottie
 from flexiclip.export.mesh_preview import composite_over_white
@@ -124,8 +125,13 @@ def write_run_outputs(cfg: RunConfig, c: Components, out: Path, hq_scale: int = 
     out = Path(out)
     motion = c.motion()
     mesh, clipart = c.mesh, c.clipart
-    frames = render_export_frames(cfg, clipart, mesh, motion.vertices)
-    vertices = motion.vertices.detach().to("cpu", torch.float64).numpy()
+    final = motion.vertices.detach()
+    if cfg.unfold_flips and cfg.deformer == "poisson" and cfg.posing_iterations > 0:
+        final = flip_free_refine(final, torch.as_tensor(mesh.vertices, dtype=final.dtype, device=final.device),
+                                 torch.as_tensor(mesh.faces, dtype=torch.int64, device=final.device),
+                                 torch.as_tensor(mesh.handle_vertex, dtype=torch.int64, device=final.device))
+    frames = render_export_frames(cfg, clipart, mesh, final)
+    vertices = final.to("cpu", torch.float64).numpy()
     keypoints = motion.keypoints.detach().to("cpu", torch.float64).numpy()
 
     written = write_exports(cfg, clipart, mesh, vertices, frames, out, hq_scale=hq_scale)

@@ -1,0 +1,87 @@
+"""flip_free_refine: a limb raised 110° on a bundled clipart poses with no folded triangle."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from flexiclip.clipart.load import load
+from flexiclip.deform.flip_free_refine import flip_free_refine
+from flexiclip.deform.poisson_solver import PoissonSolver
+from flexiclip.mesh.build_mesh import build_mesh
+from flexiclip.mesh.nearest_rotation import nearest_rotation
+from flexiclip.motion.presets import wave_limb
+from flexiclip.rig.limb_chains import limb_chains, rotate_about
+
+CLIPARTS = Path(__file__).resolve().parents[1] / "src" / "flexiclip" / "examples" / "cliparts"
+
+
+def _signed_areas(v: np.ndarray, f: np.ndarray) -> np.ndarray:
+    a, b, c = v[..., f[:, 0], :], v[..., f[:, 1], :], v[..., f[:, 2], :]
+    return (b[..., 0] - a[..., 0]) * (c[..., 1] - a[..., 1]) - (b[..., 1] - a[..., 1]) * (c[..., 0] - a[..., 0])
+
+
+def _raise_and_wave(rest: np.ndarray, edges: np.ndarray) -> np.ndarray:
+    """Rest, the wave limb turned rigidly 110° up about its base, ±20° swings: ``(5, M, 2)``."""
+    limb = wave_limb(rest, limb_chains(edges, rest.shape[0]))
+    side = 1.0 if rest[limb.tip, 0] >= rest[:, 0].mean() else -1.0
+    up = -side * math.radians(110.0)
+    poses = []
+    for angle in (0.0, up, up + math.radians(20.0), up - math.radians(20.0), 0.0):
+        pose = rest.copy()
+        pose[list(limb.chain)] = rotate_about(rest[list(limb.chain)], rest[limb.base], angle)
+        poses.append(pose)
+    return np.stack(poses)
+
+
+def test_raised_limb_unfolds_and_keeps_keypoints() -> None:
+    clip = load(CLIPARTS / "girl.svg", size=128)
+    mesh = build_mesh(clip)
+    solver = PoissonSolver(mesh)
+    poses = torch.as_tensor(_raise_and_wave(clip.rig.keypoints, clip.rig.edges), dtype=torch.float64)
+    # the project's rotation-aware posing: Poisson solve, then 5 local/global iterations
+    posed = solver.solve(solver.rest_jacobians(torch.float64), poses)
+    for _ in range(5):
+        posed = solver.solve(nearest_rotation(solver.jacobians(posed)), poses)
+    faces = np.asarray(mesh.faces)
+    rest_sign = np.sign(_signed_areas(mesh.vertices, faces))
+    before = np.sign(_signed_areas(posed.numpy(), faces)) != rest_sign
+    assert before.sum() > 0  # the 110° raise folds the plain posing at the shoulder
+
+    fixed = torch.as_tensor(np.asarray(mesh.handle_vertex), dtype=torch.int64)
+    refined = flip_free_refine(posed, torch.as_tensor(mesh.vertices), torch.as_tensor(faces), fixed)
+    after = np.sign(_signed_areas(refined.numpy(), faces)) != rest_sign
+    assert after.sum() == 0
+    assert torch.equal(refined[:, fixed], posed[:, fixed])  # handles stay exactly
+    ids = np.asarray(mesh.keypoint_ids)
+    assert float((refined[:, ids] - poses).norm(dim=-1).max()) < 1e-2  # key poses reproduced
+    assert torch.equal(refined[0], posed[0]) and torch.equal(refined[-1], posed[-1])  # unfolded frames untouched
+    assert float((refined - posed).norm(dim=-1).max()) < 10.0  # a local fix, not a new pose
+
+
+def test_mesh_without_flips_is_returned_unchanged() -> None:
+    rest = torch.tensor([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0], [1.0, 1.0]], dtype=torch.float64)
+    faces = torch.tensor([[0, 1, 2], [1, 3, 2]])
+    theta = 0.3
+    rot = torch.tensor([[math.cos(theta), -math.sin(theta)], [math.sin(theta), math.cos(theta)]], dtype=torch.float64)
+    posed = (rest @ rot.T * 1.5)[None]
+    out = flip_free_refine(posed, rest, faces, torch.tensor([0]))
+    assert torch.equal(out, posed)
+
+
+def test_folded_square_is_unfolded() -> None:
+    # vertex 3 pushed across the diagonal folds face (1, 3, 2); the corners 0, 1, 2 are held
+    rest = torch.tensor([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0], [1.0, 1.0], [0.5, 0.5]], dtype=torch.float64)
+    faces = torch.tensor([[0, 1, 4], [1, 3, 4], [3, 2, 4], [2, 0, 4]])
+    posed = rest.clone()
+    posed[4] = torch.tensor([1.6, 1.6])  # the centre pushed out past corner 3: faces fold
+    posed = posed[None]
+    fixed = torch.tensor([0, 1, 2, 3])
+    areas = lambda v: _signed_areas(v.numpy(), faces.numpy())  # noqa: E731
+    assert (np.sign(areas(posed)) != np.sign(areas(rest))).any()
+    out = flip_free_refine(posed, rest, faces, fixed)
+    assert (np.sign(areas(out)) == np.sign(areas(rest))).all()
+    assert torch.equal(out[:, fixed], posed[:, fixed])
