@@ -32,10 +32,10 @@ def flip_free_refine(
     rest_vertices: Tensor,
     faces: Tensor,
     fixed: Tensor,
-    min_det: float = 0.1,
+    min_det: float = 0.2,
     barrier_weight: float = 1.0e3,
     max_iter: int = 300,
-    rounds: int = 5,
+    rounds: int = 8,
 ) -> Tensor:
     """Posed meshes with their flipped faces unfolded.
 
