@@ -91,6 +91,7 @@ def main() -> None:
     p.add_argument("--settings", nargs="*", default=["k1", "default"])
     p.add_argument("--posing-iterations", type=int, default=None)
     p.add_argument("--keypoint-weight", type=float, default=None, help="override optim.keypoint_weight (default setting)")
+    p.add_argument("--plateau-patience", type=int, default=None, help="override optim.plateau_patience (0 = no early stop)")
     p.add_argument("--threads", type=int, default=1)
     p.add_argument("--out", default="runs/key_poses")
     args = p.parse_args()
@@ -114,6 +115,8 @@ def main() -> None:
                 cfg.posing_iterations = args.posing_iterations
             if args.keypoint_weight is not None:
                 cfg.optim.keypoint_weight = args.keypoint_weight
+            if args.plateau_patience is not None:
+                cfg.optim.plateau_patience = args.plateau_patience
             if setting == "k1":
                 cfg.trajectory.segments, cfg.optim.keypoint_weight = 1, 0.0
             t0 = time.perf_counter()
