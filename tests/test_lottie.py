@@ -7,15 +7,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import triangle
 
 from flexiclip.clipart.svg_shapes import parse_svg_shapes
 from flexiclip.clipart.svg_texture import render_svg_string
 from flexiclip.export.lottie import lottie_animation, write_lottie
 from flexiclip.export.svg_frames import deformed_shape_points, frame_svg_string
-from flexiclip.mesh.barycentric_binding import barycentric_binding
 from flexiclip.mesh.mesh import Mesh
-from lottie_tools import rlottie_frames, schema_errors
+from lottie_tools import canvas_mesh, rlottie_frames, schema_errors
 
 SIZE = 96
 N = 6
@@ -37,12 +35,8 @@ SVG = f"""<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 {SIZE} {SIZE}">
 @pytest.fixture(scope="module")
 def scene() -> tuple[list, Mesh, np.ndarray]:
     shapes = parse_svg_shapes(SVG.encode(), SIZE)
-    box = np.array([[0, 0], [SIZE, 0], [SIZE, SIZE], [0, SIZE]], dtype=np.float64)
-    t = triangle.triangulate({"vertices": box}, "qa30")
-    v, f = t["vertices"], t["triangles"].astype(np.int64)
-    face, bary = barycentric_binding(np.concatenate([s.points for s in shapes]), v, f)
-    z = np.zeros(0, np.int64)
-    mesh = Mesh(v, f, z, z, z, np.zeros((0, 2)), np.zeros(len(f), np.int64), point_face=face, point_bary=bary)
+    mesh = canvas_mesh(shapes, SIZE, "qa30")
+    v = mesh.vertices
     s = np.linspace(0.0, 1.0, N)[:, None, None]
     c = v - SIZE / 2
     swirl = np.stack([-c[:, 1], c[:, 0]], -1) * 0.003 * np.linalg.norm(c, axis=-1, keepdims=True)

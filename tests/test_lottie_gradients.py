@@ -7,7 +7,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import triangle
 
 from flexiclip.clipart.paint import Gradient, GradientPaint, GradientStop, ShapePaint
 from flexiclip.clipart.svg_shapes import parse_svg_shapes
@@ -17,10 +16,9 @@ from flexiclip.export.lottie import lottie_animation
 from flexiclip.export.lottie_paint import gradient_frames
 from flexiclip.export.shape_affine_fit import shape_affine_fit
 from flexiclip.export.svg_frames import deformed_shape_points, frame_svg_string
-from flexiclip.mesh.barycentric_binding import barycentric_binding
 from flexiclip.mesh.mesh import Mesh
 from flexiclip.mesh.build_mesh import build_mesh
-from lottie_tools import rlottie_frames, schema_errors
+from lottie_tools import canvas_mesh, rlottie_frames, schema_errors
 
 SIZE = 128
 N = 5
@@ -75,12 +73,8 @@ def gradient_scene() -> tuple[list, Mesh, np.ndarray]:
     shapes[1].paint = make_shape_paint(fill=make_gradient_paint(radial, affine(26, 9, -6, 17, 86, 82)))
     along = make_gradient("linear", STOPS, {"x1": 14, "y1": 80, "x2": 62, "y2": 118})
     shapes[2].paint = make_shape_paint(stroke=make_gradient_paint(along, np.eye(3)))
-    box = np.array([[0, 0], [SIZE, 0], [SIZE, SIZE], [0, SIZE]], dtype=np.float64)
-    t = triangle.triangulate({"vertices": box}, "qa40")
-    v, f = t["vertices"], t["triangles"].astype(np.int64)
-    face, bary = barycentric_binding(np.concatenate([s.points for s in shapes]), v, f)
-    z = np.zeros(0, np.int64)
-    mesh = Mesh(v, f, z, z, z, np.zeros((0, 2)), np.zeros(len(f), np.int64), point_face=face, point_bary=bary)
+    mesh = canvas_mesh(shapes, SIZE, "qa40")
+    v = mesh.vertices
     s = np.linspace(0.0, 1.0, N)[:, None, None]
     c = v - SIZE / 2
     twist = np.stack([-c[:, 1], c[:, 0]], -1) * 0.004 * np.linalg.norm(c, axis=-1, keepdims=True)
