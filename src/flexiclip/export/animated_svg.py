@@ -26,7 +26,7 @@ import numpy as np
 from flexiclip.clipart.clipart import SvgShape
 from flexiclip.clipart.svg_source import SvgSource, to_string
 from flexiclip.clipart.svg_write import SVG_NS, path_data, shape_element
-from flexiclip.export.svg_frames import _check_binding, _check_vertices
+from flexiclip.export.svg_frames import bound_frame_points
 from flexiclip.io_utils import atomic_write_text
 from flexiclip.mesh.mesh import Mesh
 
@@ -48,10 +48,8 @@ def animated_svg_string(
         raise ValueError(f"calc_mode must be one of {CALC_MODES}, got {calc_mode!r}")
     if not fps > 0:
         raise ValueError(f"fps must be positive, got {fps}")
-    v = _check_vertices(vertices, mesh, frames=True)
-    offsets = _check_binding(shapes, mesh)
+    v, offsets, points = bound_frame_points(shapes, mesh, vertices)  # points: (N, P, 2)
     n = v.shape[0]
-    points = mesh.bound_points(v)  # (N, P, 2)
     dur = f"{n / fps:.6g}s"
     if source is not None:
         from flexiclip.export.paint_animation import animate_plan

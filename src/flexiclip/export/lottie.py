@@ -42,7 +42,7 @@ from flexiclip.export.lottie_paint import (
 )
 from flexiclip.export.lottie_paths import BezierTopology, bezier_topology
 from flexiclip.export.shape_affine_fit import shape_affine_fit
-from flexiclip.export.svg_frames import _check_binding, _check_vertices
+from flexiclip.export.svg_frames import bound_frame_points
 from flexiclip.io_utils import atomic_write_text
 from flexiclip.mesh.mesh import Mesh
 
@@ -144,10 +144,8 @@ def lottie_animation(
     """
     if not fps > 0:
         raise ValueError(f"fps must be positive, got {fps}")
-    v = _check_vertices(vertices, mesh, frames=True)
-    offsets = _check_binding(shapes, mesh)
+    v, offsets, points = bound_frame_points(shapes, mesh, vertices)  # points: (N, P, 2)
     n = v.shape[0]
-    points = mesh.bound_points(v)  # (N, P, 2)
     layers: list[dict[str, Any]] = []
     clips = ClipIndex(source) if source is not None and len(source.elements) == len(shapes) else None
     per_shape = [points[:, offsets[j] : offsets[j + 1]] for j in range(len(shapes))]

@@ -48,6 +48,30 @@ def _check_vertices(vertices: np.ndarray, mesh: Mesh, frames: bool) -> np.ndarra
     return v
 
 
+def bound_frame_points(shapes: Sequence[SvgShape], mesh: Mesh,
+                       vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Checked frames and every SVG point carried by them (shared by the animated exports).
+
+    Parameters
+    ----------
+    shapes : sequence of SvgShape
+        The clipart's shapes, in the order the mesh binding was built from.
+    mesh : Mesh
+        Rest mesh with its point binding.
+    vertices : np.ndarray
+        ``(N, V, 2)`` deformed vertices per frame.
+
+    Returns
+    -------
+    tuple of np.ndarray
+        ``(N, V, 2)`` float64 vertices, ``(K + 1,)`` offsets of each shape's points and
+        ``(N, P, 2)`` bound points of all shapes.
+    """
+    v = _check_vertices(vertices, mesh, frames=True)
+    offsets = _check_binding(shapes, mesh)
+    return v, offsets, mesh.bound_points(v)
+
+
 def deformed_shape_points(shapes: Sequence[SvgShape], mesh: Mesh, vertices: np.ndarray) -> list[np.ndarray]:
     """Each shape's points carried by the deformed mesh.
 
@@ -123,8 +147,7 @@ def write_svg_frames(
     list of Path
         The ``N`` files written, in frame order.
     """
-    v = _check_vertices(vertices, mesh, frames=True)
-    _check_binding(shapes, mesh)
+    v, offsets, pts = bound_frame_points(shapes, mesh, vertices)
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     digits = max(3, len(str(len(v) - 1)))
@@ -135,8 +158,6 @@ def write_svg_frames(
     else:
         from flexiclip.export.svg_paint import frame_root, plan_paint
 
-        offsets = _check_binding(shapes, mesh)
-        pts = mesh.bound_points(v)
         plan = plan_paint(source, shapes, [pts[:, offsets[k]:offsets[k + 1]] for k in range(len(shapes))], precision,
                           (mesh.vertices, v))
         texts = [to_string(source.canvas_document(size, frame_root(source, plan, i)[0])) for i in range(len(v))]
