@@ -29,6 +29,7 @@ from flexiclip.guidance.flow_loss import flow_matching_loss, total_loss
 from flexiclip.guidance.keypoint_loss import keypoint_loss
 from flexiclip.io_utils import atomic_write_text, inside
 from flexiclip.motion.arap_motion import bone_length_loss
+from flexiclip.train.adam import WarmupAdam
 from flexiclip.train.checkpoint import load_checkpoint, save_checkpoint
 from flexiclip.train.components import Components
 from flexiclip.train.config import RunConfig
@@ -73,9 +74,9 @@ class Trainer:
         groups = [{"params": spatial, "lr": cfg.optim.lr}]
         if temporal:
             groups.append({"params": temporal, "lr": cfg.optim.lr_temporal})
-        self.optimizer = torch.optim.Adam(groups)
-        warm = max(1, cfg.optim.warmup_steps)
-        self.scheduler = torch.optim.lr_scheduler.LambdaLR(self.optimizer, lambda s: min(1.0, (s + 1) / warm))
+        #: Adam with the linear warm-up (torch.optim.Adam + LambdaLR's arithmetic, without their
+        #: torch._dynamo import)
+        self.optimizer = WarmupAdam(groups, warmup_steps=cfg.optim.warmup_steps)
         self.edges = torch.as_tensor(components.clipart.rig.edges, dtype=torch.int64, device=components.device)
         #: early-stop bookkeeping: smoothed loss, best smoothed loss, its step
         self.plateau: dict[str, float] = {"ema": float("nan"), "best": float("inf"), "best_step": 0.0}
@@ -129,7 +130,6 @@ class Trainer:
         if not torch.isfinite(gnorm):
             self._diverged("a gradient became NaN/inf")
         self.optimizer.step()
-        self.scheduler.step()
         self.step += 1
         record = {k: float(v.detach()) for k, v in losses.items()}
         record.update(step=self.step, grad_norm=float(gnorm), seconds=time.perf_counter() - t0)
@@ -147,7 +147,7 @@ class Trainer:
             "step": self.step,
             "motion": self.c.motion.state_dict(),
             "optimizer": self.optimizer.state_dict(),
-            "scheduler": self.scheduler.state_dict(),
+            "scheduler": {"last_epoch": self.optimizer.steps_done},
             "generator": self.generator.get_state(),
             "torch_rng": torch.get_rng_state(),
             "warm_rotations": getattr(self.c.motion, "warm_rotations", None),
@@ -157,8 +157,7 @@ class Trainer:
     def load_state(self, state: dict[str, Any]) -> None:
         """Restore :meth:`state` output."""
         self.c.motion.load_state_dict(state["motion"])
-        self.optimizer.load_state_dict(state["optimizer"])
-        self.scheduler.load_state_dict(state["scheduler"])
+        self.optimizer.load_state_dict(state["optimizer"], steps_done=int(state["scheduler"]["last_epoch"]))
         self.generator.set_state(state["generator"])
         torch.set_rng_state(state["torch_rng"])
         if hasattr(self.c.motion, "warm_rotations"):
