@@ -15,6 +15,7 @@ from flexiclip.motion.temporal_correction import (
     WindowAttention,
     face_context,
     face_context_dim,
+    time_features,
 )
 
 N_FRAMES = 7
@@ -181,3 +182,60 @@ def test_bad_shapes_and_config_raise() -> None:
         TemporalCorrection(TemporalConfig(window=1))
     with pytest.raises(FlexiClipError):
         TemporalCorrection(TemporalConfig(key_dim=31))
+
+
+def _reference_forward(module: TemporalCorrection, jac_spatial: torch.Tensor, ctx: torch.Tensor) -> torch.Tensor:
+    """The pfODE written out step by step (the first release's forward), autograd throughout."""
+    cfg = module.config
+    n, f = jac_spatial.shape[:2]
+    tau = torch.arange(n, dtype=jac_spatial.dtype) / (n - 1)
+    time = time_features(tau, cfg.time_frequencies)
+    eye = torch.eye(2, dtype=jac_spatial.dtype)
+    context = torch.cat((time[:, None, :].expand(n, f, time.shape[1]), ctx.expand(n, f, ctx.shape[1])), dim=-1)
+    spatial_tokens = torch.cat(((jac_spatial - eye).flatten(2), context), dim=-1)
+    lag = torch.arange(n)[:, None] - torch.arange(n)[None, :]
+    band = (lag >= 0) & (lag < cfg.window)
+    tokens = spatial_tokens.transpose(0, 1)
+    c_spatial = module.spatial_attention(tokens, tokens, band).transpose(0, 1)
+    attn = module.temporal_attention
+    j0 = (jac_spatial[0] - eye).flatten(1)
+    current = jac_spatial.new_zeros(f, 4)
+    outputs, history = [current], []
+    for t in range(1, n):
+        history = (history + [torch.cat((current, context[t - 1]), dim=-1)])[-(cfg.window - 1):]
+        window = torch.stack(history, dim=1)  # (F, w, D)
+        c_temporal = attn(spatial_tokens[t][:, None], window)[:, 0]  # the fused attention kernel
+        rate = module.rate(torch.cat((j0, c_spatial[t], c_temporal, context[t]), dim=-1))
+        current = current + rate / (n - 1)
+        outputs.append(current)
+    return torch.stack(outputs).view(n, f, 2, 2)
+
+
+@pytest.mark.parametrize("window", [2, 4, 9])
+def test_forward_and_gradients_match_the_step_by_step_formulation(window: int) -> None:
+    jac, ctx = _inputs(n=8, f=5, seed=3, noise=0.3)
+    module = _module(seed=window, window=window, init_scale=1.0)  # a large J^R: the feedback matters
+    weights = torch.randn(8, 5, 2, 2, dtype=torch.float64, generator=torch.Generator().manual_seed(1))
+    grads = []
+    for forward in (module, lambda j, c: _reference_forward(module, j, c)):
+        j = jac.clone().requires_grad_(True)
+        module.zero_grad(set_to_none=True)
+        out = forward(j, ctx)
+        (out * weights).sum().backward()
+        grads.append((out.detach(), j.grad, {n: p.grad.clone() for n, p in module.named_parameters()}))
+    (fast, fast_j, fast_p), (ref, ref_j, ref_p) = grads
+    assert ref[1:].abs().max() > 1e-2  # the check is not one of zeros
+    torch.testing.assert_close(fast, ref, rtol=0, atol=1e-12)
+    torch.testing.assert_close(fast_j, ref_j, rtol=1e-10, atol=1e-12)
+    for name in ref_p:
+        torch.testing.assert_close(fast_p[name], ref_p[name], rtol=1e-10, atol=1e-12, msg=name)
+
+
+def test_float32_forward_matches_the_formulation_to_rounding() -> None:
+    jac, ctx = _inputs(n=24, f=40, seed=5)
+    module = _module(seed=2, init_scale=1.0)
+    with torch.no_grad():
+        ref = _reference_forward(module, jac, ctx)
+        fast = module.float()(jac.float(), ctx.float())
+    torch.testing.assert_close(fast.double(), ref, rtol=0, atol=1e-6 * ref.abs().max().item())
+

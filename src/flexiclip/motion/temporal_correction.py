@@ -17,7 +17,11 @@ So ``J^R_t`` depends on ``J^P_0 … J^P_t`` and on nothing later (causal). Every
 is per face: a face's tokens carry its Jacobian, a time encoding and a face
 context (see :func:`face_context`), so faces in different parts of the drawing
 can be corrected differently; all faces are processed as one batch and the only
-Python loop is the Euler loop over frames. Gradients flow through the whole
+Python loop is the Euler loop over frames (and, inside it, over the ``W − 1``
+cached tokens). Everything that does not depend on ``J^R`` — both attentions'
+queries, the face-context part of the temporal keys and values, ``f_R``'s first
+layer without its ``C^R`` input (the attention's out-projection folded in) — is
+computed for all frames before the loop, so each Euler step only does ``J^R`` work. Gradients flow through the whole
 integration and the correction is never rescaled to a fixed norm.
 """
 
@@ -320,31 +324,42 @@ class TemporalCorrection(nn.Module):
         c_spatial = self.spatial_attention(faces_first, faces_first, band)  # (F, N, K)
         c_spatial = c_spatial.transpose(0, 1)  # (N, F, K)
 
-        # Queries of attention #2 and the J^P_0 input of f_R, batched.
-        q_temporal = self.temporal_attention.queries(spatial_tokens)  # (N, F, H, d)
+        # Everything of attention #2 and f_R that does not depend on J^R, batched over
+        # frames: the queries (scaled by 1/sqrt(d)), the context part of the temporal
+        # keys and values, and f_R's first layer without its C^R input, into which the
+        # attention's out-projection is folded. The Euler loop only does J^R work.
+        temporal, first = self.temporal_attention, self.rate[0]
+        key_dim, heads, head_dim = self.config.key_dim, temporal.num_heads, temporal.head_dim
+        q_frames = (temporal.queries(spatial_tokens) * (1.0 / math.sqrt(head_dim))).unbind(0)  # (F, H, d) each
+        kv_weight = torch.cat((temporal.key.weight, temporal.value.weight), dim=0)  # (2K, 4 + E + C)
+        kv_bias = torch.cat((temporal.value.bias.new_zeros(key_dim), temporal.value.bias))
+        kv_state, kv_ctx_weight = kv_weight.split((4, kv_weight.shape[1] - 4), dim=1)
+        kv_state = kv_state.t()  # (4, 2K)
+        kv_frames = nn.functional.linear(context[:-1], kv_ctx_weight, kv_bias).unbind(0)  # (F, 2K) each
+        w_j0, w_spatial, w_temporal, w_context = first.weight.split((4, key_dim, key_dim, context.shape[-1]), dim=1)
         j0 = (jac_spatial[0] - eye).flatten(1)  # (F, 4)
-        # Per-frame views through unbind: one gradient scatter for all frames
-        # instead of a full-size zero tensor per indexed frame in backward.
-        q_frames = q_temporal.unbind(0)
-        c_frames = c_spatial.unbind(0)
-        context_frames = context.unbind(0)
+        pre = nn.functional.linear(torch.cat((c_spatial[1:], context[1:]), dim=-1),
+                                   torch.cat((w_spatial, w_context), dim=1),
+                                   first.bias + w_temporal @ temporal.out.bias)  # (N-1, F, hidden)
+        pre_frames = (pre + nn.functional.linear(j0, w_j0)).unbind(0)
+        fold = (w_temporal @ temporal.out.weight).t()  # (K, hidden)
+        rest = self.rate[1:]
 
-        current = jac_spatial.new_zeros(num_faces, 2, 2)
+        current = jac_spatial.new_zeros(num_faces, 4)
         outputs = [current]
-        key_cache: list[Tensor] = []
-        value_cache: list[Tensor] = []
+        keys: list[Tensor] = []
+        values: list[Tensor] = []
         for t in range(1, num_frames):
-            # Temporal token of the newest J^R (frame t − 1); keep the last W − 1.
-            token = torch.cat((current.flatten(1), context_frames[t - 1]), dim=-1)
-            k_new, v_new = self.temporal_attention.keys_values(token)  # (F, H, d)
-            key_cache = (key_cache + [k_new])[-(window - 1):]
-            value_cache = (value_cache + [v_new])[-(window - 1):]
-            c_temporal = self.temporal_attention.attend_one(
-                q_frames[t],  # (F, H, d)
-                torch.stack(key_cache, dim=2),  # (F, H, w, d), w ≤ W − 1
-                torch.stack(value_cache, dim=2),
-            )  # (F, K)
-            rate_in = torch.cat((j0, c_frames[t], c_temporal, context_frames[t]), dim=-1)
-            current = current + dtau * self.rate(rate_in).view(num_faces, 2, 2)
+            # key and value of the newest temporal token (frame t − 1); keep the last W − 1
+            kv = torch.addmm(kv_frames[t - 1], current, kv_state).view(num_faces, 2, heads, head_dim)
+            keys, values = (keys + [kv[:, 0]])[-(window - 1):], (values + [kv[:, 1]])[-(window - 1):]
+            q = q_frames[t]
+            scores = torch.stack([(q * k).sum(-1) for k in keys], dim=-1)  # (F, H, w)
+            weights = torch.softmax(scores, dim=-1)
+            mixed = weights[..., 0, None] * values[0]
+            for j in range(1, len(values)):
+                mixed = torch.addcmul(mixed, weights[..., j, None], values[j])
+            rate = rest(torch.addmm(pre_frames[t - 1], mixed.flatten(1), fold))
+            current = torch.add(current, rate, alpha=dtau)
             outputs.append(current)
-        return torch.stack(outputs, dim=0)
+        return torch.stack(outputs, dim=0).view(num_frames, num_faces, 2, 2)
