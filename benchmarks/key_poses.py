@@ -13,9 +13,10 @@ and scored from the run folder, as the acceptance test does:
 * ``flipped``: triangles whose signed area has the opposite sign of the rest
   mesh's, in any frame of ``meshes.npz`` (count, and fraction of all face-frames).
 
-Settings: ``k1`` = one Bézier per keypoint and no keypoint term (the first
-release), ``default`` = the current defaults (segments from the key poses,
-keypoint term on). Prints one JSON object per run and a summary.
+Settings: ``k1`` = one Bézier per keypoint, no keypoint term and no warm start
+(the first release), ``no_fit`` = the defaults without the least-squares warm
+start, ``default`` = the current defaults (segments from the key poses, key
+times snapped to frames, warm start, keypoint term on). Prints one JSON object per run and a summary.
 
     .venv/bin/python benchmarks/key_poses.py --threads 1 --out runs/key_poses
 """
@@ -91,6 +92,7 @@ def main() -> None:
     p.add_argument("--settings", nargs="*", default=["k1", "default"])
     p.add_argument("--posing-iterations", type=int, default=None)
     p.add_argument("--keypoint-weight", type=float, default=None, help="override optim.keypoint_weight (default setting)")
+    p.add_argument("--key-frame-weight", type=float, default=None, help="override optim.key_frame_weight")
     p.add_argument("--plateau-patience", type=int, default=None, help="override optim.plateau_patience (0 = no early stop)")
     p.add_argument("--threads", type=int, default=1)
     p.add_argument("--out", default="runs/key_poses")
@@ -115,10 +117,14 @@ def main() -> None:
                 cfg.posing_iterations = args.posing_iterations
             if args.keypoint_weight is not None:
                 cfg.optim.keypoint_weight = args.keypoint_weight
+            if args.key_frame_weight is not None:
+                cfg.optim.key_frame_weight = args.key_frame_weight
             if args.plateau_patience is not None:
                 cfg.optim.plateau_patience = args.plateau_patience
             if setting == "k1":
-                cfg.trajectory.segments, cfg.optim.keypoint_weight = 1, 0.0
+                cfg.trajectory.segments, cfg.optim.keypoint_weight, cfg.optim.fit_key_poses = 1, 0.0, False
+            if setting == "no_fit":
+                cfg.optim.fit_key_poses = False
             t0 = time.perf_counter()
             animate(cfg, progress=False)
             row = {"clipart": path.stem, "setting": setting, "angle": args.angle, "seconds": round(time.perf_counter() - t0, 1),

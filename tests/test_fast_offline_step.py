@@ -35,7 +35,7 @@ def test_warm_started_posing_converges_to_the_cold_rotation_aware_pose(tmp_path)
         for _ in range(12):  # same parameters: each warm call is one more local/global iteration
             warm = motion().vertices_spatial
         motion.reset_warm_start()
-        motion.posing_iterations = 40
+        motion.posing_iterations = 100  # the fitted key pose (a raised arm) converges slowly
         converged = motion().vertices_spatial
     # the fixed point of the rotation-aware posing: R(∇V^P) reproduces V^P
     jac = jacobians(converged, motion.rest_inverse, motion.faces)

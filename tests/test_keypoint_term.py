@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 import torch
 
-from flexiclip.guidance.keyframes import interpolate_poses, segments_for_keys
+from flexiclip.guidance.keyframes import interpolate_poses, key_frames, segments_for_keys, snap_key_times
 from flexiclip.guidance.keypoint_loss import keypoint_loss
 from flexiclip.motion.trajectory_mlp import BezierTrajectoryMLP, TrajectoryConfig
 
@@ -57,3 +58,75 @@ def test_segments_for_keys() -> None:
     assert segments_for_keys(np.linspace(0, 1, 7), 24) == 6
     assert segments_for_keys(np.array([0.0, 0.1, 1.0]), 24) == 10
     assert segments_for_keys(np.linspace(0, 1, 50), 8) == 3  # at most (N - 1) // 2
+
+
+def test_key_times_snap_to_their_frames_and_the_frame_shows_the_pose() -> None:
+    """A key at t = 1/6 of 24 frames is frame 4: the interpolated pose there is the key pose."""
+    rest = np.array([[60.0, 60.0], [60.0, 80.0]])
+    times = np.linspace(0, 1, 7)
+    poses = np.stack([rest + [[0.0, 0.0], [10.0 * np.sin(3 * t), -5.0 * k]] for k, t in enumerate(times)])
+    n = 24
+    frames = key_frames(times, n)
+    assert frames.tolist() == [0, 4, 8, 12, 15, 19, 23]
+    np.testing.assert_allclose(snap_key_times(times, n), frames / 23.0)
+    inter = interpolate_poses(times, poses, n)
+    np.testing.assert_allclose(inter[frames], poses, atol=1e-9)
+    # unsnapped, frame 4 would be off the key (the motion of a sixth of a frame)
+    from scipy.interpolate import CubicSpline
+    unsnapped = CubicSpline(times, poses, axis=0, bc_type="clamped")(frames / 23.0)
+    assert np.abs(unsnapped - poses).max() > 0.1
+
+
+def test_keys_sharing_a_frame_are_not_snapped(caplog) -> None:
+    times = np.array([0.0, 0.3, 0.4, 1.0])
+    assert key_frames(times, 4).tolist() == [0, 1, 1, 3]
+    with caplog.at_level("WARNING"):
+        np.testing.assert_array_equal(snap_key_times(times, 4), times)
+    assert "both fall on frame 1 of 4" in caplog.text
+
+
+def test_frame_weights_of_the_keypoint_term() -> None:
+    kp = torch.zeros(2, 3, 2)
+    target = torch.zeros(2, 3, 2)
+    target[1] += torch.tensor([4.0, 0.0])  # frame 1 is 4 px off
+    plain = keypoint_loss(kp, target, 8)  # (4/4)² on one of two frames
+    torch.testing.assert_close(plain, torch.tensor(0.5))
+    torch.testing.assert_close(keypoint_loss(kp, target, 8, torch.tensor([1.0, 3.0])), torch.tensor(0.75))
+    with pytest.raises(ValueError):
+        keypoint_loss(kp, target, 8, torch.ones(3))
+
+
+@pytest.mark.parametrize("segments,looping", [(1, False), (1, True), (3, False), (4, True)])
+def test_sampling_matrix_is_the_trajectory_map(segments: int, looping: bool) -> None:
+    torch.manual_seed(1)
+    kp = torch.tensor([[40.0, 50.0], [80.0, 60.0]], dtype=torch.float64)
+    model = BezierTrajectoryMLP(kp, 128, TrajectoryConfig(segments=segments, looping=looping, init_scale=1.0))
+    a = model.sampling_matrix(13)
+    expect = torch.einsum("nf,mfc->nmc", a, model.offsets()) + kp[None]
+    torch.testing.assert_close(model.keypoint_trajectories(13), expect)
+
+
+@pytest.mark.parametrize("segments,looping", [(1, False), (6, False), (6, True)])
+def test_fit_to_is_the_weighted_least_squares_fit(segments: int, looping: bool) -> None:
+    """After ``fit_to`` the curves are the least-squares fit: exact when the targets are a
+    curve of the model, optimal (zero weighted gradient) otherwise; frame 0 stays the rest pose."""
+    torch.manual_seed(0)
+    kp = torch.tensor([[40.0, 50.0], [80.0, 60.0], [60.0, 100.0]], dtype=torch.float64)
+    n = 25
+    source = BezierTrajectoryMLP(kp, 128, TrajectoryConfig(segments=segments, looping=looping, init_scale=3.0))
+    reachable = source.keypoint_trajectories(n).detach()
+    model = BezierTrajectoryMLP(kp, 128, TrajectoryConfig(segments=segments, looping=looping))
+    before = [p.detach().clone() for p in model.net[:-1].parameters()]
+    fitted = model.fit_to(reachable)
+    torch.testing.assert_close(fitted, reachable, atol=1e-9, rtol=0)
+    torch.testing.assert_close(model.keypoint_trajectories(n), reachable, atol=1e-9, rtol=0)
+    for b, p in zip(before, model.net[:-1].parameters()):  # only the last bias moved
+        assert torch.equal(b, p)
+    # an arbitrary target: the weighted residual is orthogonal to the curve space
+    wild = reachable + torch.randn_like(reachable) * 5.0
+    w = torch.rand(n, dtype=torch.float64) + 0.5
+    fitted = model.fit_to(wild, w)
+    assert torch.equal(fitted[0], kp)
+    a = model.sampling_matrix(n)
+    grad = torch.einsum("nf,n,nmc->mfc", a, w, fitted - wild)
+    assert grad.abs().max() < 1e-8 * wild.abs().max()

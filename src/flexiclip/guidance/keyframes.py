@@ -21,12 +21,15 @@ File format (JSON)::
 from __future__ import annotations
 
 import json
+import logging
 from pathlib import Path
 
 import numpy as np
 from scipy.interpolate import CubicSpline
 
 from flexiclip.errors import InputError
+
+log = logging.getLogger(__name__)
 
 
 def load_keyframes(path: Path, rest_keypoints: np.ndarray, size: int) -> tuple[np.ndarray, np.ndarray, bool]:
@@ -118,13 +121,43 @@ def keyframes_json(times: np.ndarray, poses: np.ndarray, loop: bool, size: int) 
             "keyframes": [{"t": float(t), "keypoints": np.asarray(p, dtype=np.float64).tolist()} for t, p in zip(times, poses)]}
 
 
+def key_frames(times: np.ndarray, num_frames: int) -> np.ndarray:
+    """The frame each key falls on: ``round(t (N − 1))``, ``(K,)`` int (not necessarily distinct)."""
+    return np.rint(np.asarray(times, dtype=np.float64) * max(num_frames - 1, 0)).astype(np.int64)
+
+
+def snap_key_times(times: np.ndarray, num_frames: int) -> np.ndarray:
+    """Key times moved to the frame they fall on, ``round(t (N − 1)) / (N − 1)``.
+
+    A key pose is a promise about a frame: with ``N`` frames at ``u_t = t / (N − 1)``
+    a key at ``t = 1/6`` of 24 frames is shown at frame 4 (``u = 0.174``), and an
+    in-between curve through the key at ``0.167`` would miss it there by the motion of
+    a sixth of a frame (1–2 px for a waving arm at 128 px). Snapped, the frame shows
+    the key pose exactly. When two keys fall on the same frame (more keys than the
+    clip has frames for) the times are returned unchanged, with a warning in the log:
+    the in-betweens then pass through the keys between frames.
+    """
+    times = np.asarray(times, dtype=np.float64)
+    if num_frames < 2:
+        return times
+    frames = key_frames(times, num_frames)
+    same = np.flatnonzero(np.diff(frames) == 0)
+    if same.size:
+        k = int(same[0])
+        log.warning("key poses at t=%g and t=%g both fall on frame %d of %d: key times are not snapped to "
+                    "frames (use more --frames to show every key)", times[k], times[k + 1], frames[k], num_frames)
+        return times
+    return frames / float(num_frames - 1)
+
+
 def interpolate_poses(times: np.ndarray, poses: np.ndarray, num_frames: int, loop: bool = False) -> np.ndarray:
     """Smooth in-between poses at the frame times ``u_t = t / (N - 1)``.
 
     Parameters
     ----------
     times : np.ndarray
-        ``(K,)`` increasing key times in [0, 1].
+        ``(K,)`` increasing key times in [0, 1]; each is first snapped to its
+        frame (:func:`snap_key_times`).
     poses : np.ndarray
         ``(K, M, 2)`` key poses.
     num_frames : int
@@ -136,11 +169,14 @@ def interpolate_poses(times: np.ndarray, poses: np.ndarray, num_frames: int, loo
     Returns
     -------
     np.ndarray
-        ``(N, M, 2)`` poses; the key poses are hit exactly at their times.
+        ``(N, M, 2)`` poses; frame ``round(t (N − 1))`` of every key is exactly its pose
+        (unless keys share a frame, see :func:`snap_key_times`).
+
     """
     u = np.linspace(0.0, 1.0, num_frames)
-    if len(times) == 1:
+    if len(times) == 1 or num_frames < 2:
         return np.repeat(poses[:1], num_frames, axis=0)
+    times = snap_key_times(times, num_frames)
     if loop:
         keep = times < 1.0
         t_arr = np.concatenate([times[keep], [1.0]])

@@ -8,8 +8,8 @@ from torch import Tensor
 __all__ = ["keypoint_loss"]
 
 
-def keypoint_loss(keypoints: Tensor, targets: Tensor, size: int) -> Tensor:
-    """Mean squared keypoint distance in normalised canvas units.
+def keypoint_loss(keypoints: Tensor, targets: Tensor, size: int, weights: Tensor | None = None) -> Tensor:
+    """Frame-weighted mean squared keypoint distance in normalised canvas units.
 
     Parameters
     ----------
@@ -29,4 +29,10 @@ def keypoint_loss(keypoints: Tensor, targets: Tensor, size: int) -> Tensor:
     if keypoints.shape != targets.shape or keypoints.ndim != 3 or keypoints.shape[-1] != 2:
         raise ValueError(f"keypoints {tuple(keypoints.shape)} and targets {tuple(targets.shape)} must both be (N, M, 2)")
     diff = (keypoints - targets.to(dtype=keypoints.dtype, device=keypoints.device)) / (0.5 * size)
-    return diff.square().sum(dim=-1).mean()
+    per_frame = diff.square().sum(dim=-1).mean(dim=-1)  # (N,)
+    if weights is None:
+        return per_frame.mean()
+    if weights.shape != per_frame.shape:
+        raise ValueError(f"weights must be ({per_frame.shape[0]},), got {tuple(weights.shape)}")
+    w = weights.to(dtype=per_frame.dtype, device=per_frame.device)
+    return (w * per_frame).sum() / w.sum()

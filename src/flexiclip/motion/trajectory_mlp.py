@@ -146,11 +146,23 @@ class BezierTrajectoryMLP(nn.Module):
             ``(M, 3K + 1, 2)`` canvas pixels (``(M, 4, 2)`` for one segment);
             ``[:, 0]`` is exactly ``keypoints``.
         """
-        kp = self.keypoints[:, None, :]
+        return self._control_points(self.keypoints, self.offsets())
+
+    def _control_points(self, start: Tensor, offsets: Tensor) -> Tensor:
+        """``(B, 2)`` first points and ``(B, F, 2)`` free offsets → ``(B, 3K + 1, 2)``."""
+        kp = start[:, None, :]
         if self.segments == 1:
-            return torch.cat((kp, kp + self.offsets()), dim=1)
-        control = spline_control_points(self.offsets(), self.segments, self.config.looping)
+            return torch.cat((kp, kp + offsets), dim=1)
+        control = spline_control_points(offsets, self.segments, self.config.looping)
         return torch.cat((kp, kp + control[:, 1:]), dim=1)
+
+    def _sample(self, control: Tensor, num_frames: int) -> Tensor:
+        """``(B, 3K + 1, 2)`` control points → ``(N, B, 2)`` positions at the frame times."""
+        if self.segments == 1:
+            u = frame_times(num_frames, self.config.looping, dtype=control.dtype, device=control.device)
+            return sample_bezier(control, u)
+        u = frame_times(num_frames, False, dtype=control.dtype, device=control.device)
+        return sample_bezier_spline(control, u)
 
     def keypoint_trajectories(self, num_frames: int) -> Tensor:
         """Keypoint positions of every frame.
@@ -168,9 +180,55 @@ class BezierTrajectoryMLP(nn.Module):
             ``(N, M, 2)`` canvas pixels; frame 0 equals ``keypoints`` exactly
             (and so does frame ``N − 1`` when looping).
         """
-        kp = self.keypoints
-        if self.segments == 1:
-            u = frame_times(num_frames, self.config.looping, dtype=kp.dtype, device=kp.device)
-            return sample_bezier(self(), u)
-        u = frame_times(num_frames, False, dtype=kp.dtype, device=kp.device)
-        return sample_bezier_spline(self(), u)
+        return self._sample(self(), num_frames)
+
+    def sampling_matrix(self, num_frames: int) -> Tensor:
+        """The linear map from one keypoint's free offsets to its motion.
+
+        Returns
+        -------
+        Tensor
+            ``(N, F)``: ``keypoint_trajectories(N)[:, i] − keypoints[i] = A @ offsets()[i]``
+            (the same ``A`` for both coordinates and every keypoint).
+        """
+        eye = torch.eye(self.num_free, dtype=self.keypoints.dtype, device=self.keypoints.device)
+        probes = torch.stack((eye, torch.zeros_like(eye)), dim=-1)  # (F, F, 2): probe j moves point j in x
+        start = torch.zeros(self.num_free, 2, dtype=eye.dtype, device=eye.device)
+        return self._sample(self._control_points(start, probes), num_frames)[..., 0]
+
+    @torch.no_grad()
+    def fit_to(self, targets: Tensor, weights: Tensor | None = None) -> Tensor:
+        """Start the curves at the least-squares fit of target keypoints.
+
+        Solves ``min_x Σ_t w_t ‖A_t x_i − (q_t(i) − p_0(i))‖²`` for every keypoint
+        (``A`` from :meth:`sampling_matrix`) and shifts the last layer's bias so
+        that :meth:`offsets` returns the fit exactly; the weights of the network
+        are untouched, so every parameter still gets its gradient. Frame 0 stays
+        the rest pose whatever the targets say there.
+
+        Parameters
+        ----------
+        targets : Tensor
+            ``(N, M, 2)`` keypoints of every frame, canvas px.
+        weights : Tensor | None
+            ``(N,)`` non-negative frame weights (``None``: all 1).
+
+        Returns
+        -------
+        Tensor
+            ``(N, M, 2)`` the fitted trajectories.
+        """
+        n, m = targets.shape[0], self.num_keypoints
+        if targets.shape != (n, m, 2) or n < 1:
+            raise FlexiClipError(f"targets must be (N, {m}, 2), got {tuple(targets.shape)}")
+        a = self.sampling_matrix(n).double()  # (N, F)
+        rhs = (targets.double() - self.keypoints.double()[None]).reshape(n, 2 * m)  # (N, 2M)
+        w = torch.ones(n, dtype=torch.float64, device=a.device) if weights is None else weights.double()
+        root = w.clamp_min(0).sqrt()[:, None]
+        fit = torch.linalg.lstsq((root * a).cpu(), (root * rhs).cpu(), driver="gelsd").solution  # (F, 2M)
+        fit = fit.to(a.device).reshape(self.num_free, m, 2).transpose(0, 1)  # (M, F, 2)
+        last = self.net[-1]
+        raw = self.net(self.net_input).view(m, self.num_free, 2)
+        shift = fit.to(raw.dtype) / self.output_scale - raw
+        last.bias.add_(shift.reshape(-1))
+        return self.keypoint_trajectories(n)

@@ -15,8 +15,8 @@ from flexiclip.clipart.clipart import Clipart
 from flexiclip.clipart.load import load
 from flexiclip.deform.arap import ARAPDeformer
 from flexiclip.deform.poisson_solver import PoissonSolver
-from flexiclip.guidance.keyframes import (interpolate_poses, keyframes_json, load_keyframes, parse_keyframes,
-                                          segments_for_keys)
+from flexiclip.guidance.keyframes import (interpolate_poses, key_frames, keyframes_json, load_keyframes,
+                                          parse_keyframes, segments_for_keys)
 from flexiclip.guidance.target_guidance import TargetGuidance, load_target_video
 from flexiclip.mesh.build_mesh import build_mesh
 from flexiclip.mesh.mesh import Mesh
@@ -43,6 +43,7 @@ class Components:
     uses_diffusion_prior: bool
     key_poses: KeyPoses | None = None
     keypoint_targets: torch.Tensor | None = None
+    keypoint_weights: torch.Tensor | None = None
 
 
 @dataclass
@@ -180,11 +181,18 @@ def build_components(cfg: RunConfig, clipart: Clipart | None = None) -> Componen
     key = resolve_key_poses(cfg, clipart)
     motion = build_motion(cfg, clipart, mesh, device, key)
     guidance, diffusion = build_guidance(cfg, clipart, mesh, renderer, device, key)
-    targets = None
-    if key is not None and cfg.optim.keypoint_weight > 0:
+    targets = weights = None
+    if key is not None and (cfg.optim.keypoint_weight > 0 or cfg.optim.fit_key_poses):
         targets = torch.as_tensor(interpolate_poses(key.times, key.poses, cfg.frames, key.loop),
                                   dtype=torch.float32, device=device)
+        weights = torch.ones(cfg.frames, dtype=torch.float32, device=device)
+        if cfg.frames > 1:
+            weights[torch.as_tensor(key_frames(key.times, cfg.frames), device=device)] += cfg.optim.key_frame_weight
+        if cfg.optim.fit_key_poses:  # warm start: the curves begin at the fit of the key poses
+            motion.trajectory.fit_to(targets, weights)
+        if cfg.optim.keypoint_weight <= 0:
+            targets = weights = None
     log.info("mesh: %d faces, %d vertices; %d keypoints", mesh.num_faces, mesh.num_vertices,
              clipart.rig.num_keypoints)
-    return Components(clipart, mesh, motion, renderer, guidance, device, diffusion, key, targets)
+    return Components(clipart, mesh, motion, renderer, guidance, device, diffusion, key, targets, weights)
 

@@ -66,6 +66,18 @@ class OptimConfig:
         distance in normalised canvas units). On by default, so that key poses
         are reached rather than only approached through pixels; 0 turns it off
         (only the ARAP-rendered target video guides).
+    key_frame_weight : float
+        Extra weight of the key frames (``round(t (N − 1))`` of every key) in the
+        keypoint term and in the warm start: each key frame counts ``1 +
+        key_frame_weight`` times an in-between frame (default 4), so the key poses
+        themselves are met most closely.
+    fit_key_poses : bool
+        Warm start for key poses (default ``True``): before the first step the
+        trajectory MLP's last bias is shifted so that the curves are the weighted
+        least-squares fit of the interpolated key poses
+        (:meth:`~flexiclip.motion.trajectory_mlp.BezierTrajectoryMLP.fit_to`); the
+        optimisation then refines a motion that is already there instead of
+        growing it from the rest pose. ``False``: start at the rest pose.
     plateau_patience : int
         Early stop: end the run when the smoothed total loss has not improved by
         ``plateau_tolerance`` (relative) for this many steps (0 = never stop early;
@@ -84,6 +96,8 @@ class OptimConfig:
     grad_clip: float = 1.0
     checkpoint_every: int = 50
     keypoint_weight: float = 200.0
+    key_frame_weight: float = 4.0
+    fit_key_poses: bool = True
     plateau_patience: int = 40
     plateau_tolerance: float = 0.01
 

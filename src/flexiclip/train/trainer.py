@@ -106,7 +106,7 @@ class Trainer:
             losses.update(flow_matching_loss(g, out.jacobians, out.jac_spatial))
         extra: dict[str, float] = {}
         if c.keypoint_targets is not None:
-            losses["keypoint"] = keypoint_loss(out.keypoints, c.keypoint_targets, cfg.size)
+            losses["keypoint"] = keypoint_loss(out.keypoints, c.keypoint_targets, cfg.size, c.keypoint_weights)
             extra["keypoint"] = cfg.optim.keypoint_weight
         if cfg.deformer == "arap" and cfg.optim.bone_weight > 0:
             losses["bone"] = bone_length_loss(out.keypoints, self.edges)
