@@ -130,3 +130,35 @@ def test_fit_to_is_the_weighted_least_squares_fit(segments: int, looping: bool) 
     a = model.sampling_matrix(n)
     grad = torch.einsum("nf,n,nmc->mfc", a, w, fitted - wild)
     assert grad.abs().max() < 1e-8 * wild.abs().max()
+
+
+def test_pinned_curves_pass_through_the_poses_and_gradients_still_flow() -> None:
+    torch.manual_seed(0)
+    kp = torch.tensor([[40.0, 50.0], [80.0, 60.0]], dtype=torch.float64)
+    model = BezierTrajectoryMLP(kp, 128, TrajectoryConfig(segments=6))
+    n, frames = 24, torch.tensor([0, 4, 8, 12, 15, 19, 23])
+    poses = kp[None] + torch.randn(7, 2, 2, dtype=torch.float64) * 10.0
+    poses[0] = kp
+    assert model.pin(frames, poses, n) and model.pinned
+    traj = model.keypoint_trajectories(n)
+    torch.testing.assert_close(traj[frames], poses, atol=1e-9, rtol=0)
+    # the in-betweens still depend on every parameter
+    traj.square().sum().backward()
+    for name, p in model.named_parameters():
+        assert p.grad is not None and p.grad.abs().sum() > 0, name
+    # a warm start keeps the pins and fits the rest
+    targets = kp[None] + torch.randn(n, 2, 2, dtype=torch.float64) * 3.0
+    targets[frames] = poses
+    fitted = model.fit_to(targets)
+    torch.testing.assert_close(fitted[frames], poses, atol=1e-8, rtol=0)
+    assert model.raw_offsets().abs().max() < 1e3  # no blow-up along the pinned directions
+    # pins are not part of the state (checkpoints of pinned and unpinned runs load alike)
+    assert "pin_projector" not in model.state_dict()
+
+
+def test_pins_that_would_freeze_the_curve_are_refused() -> None:
+    kp = torch.tensor([[40.0, 50.0]])
+    model = BezierTrajectoryMLP(kp, 128, TrajectoryConfig(segments=1))  # 3 free points
+    frames = torch.tensor([0, 4, 8, 12, 15, 19, 23])
+    assert not model.pin(frames, kp[None].expand(7, 1, 2), 24)
+    assert not model.pinned

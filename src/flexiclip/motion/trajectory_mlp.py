@@ -114,6 +114,9 @@ class BezierTrajectoryMLP(nn.Module):
         self.register_buffer("keypoints", keypoints)
         initial = keypoints[:, None, :].expand(num_keypoints, 4, 2)
         self.register_buffer("net_input", (2.0 * initial / size - 1.0).reshape(-1).clone())
+        # key-pose pins (see pin): offsets = pin_projector @ raw offsets + pin_offset; none by default
+        self.register_buffer("pin_projector", None, persistent=False)
+        self.register_buffer("pin_offset", None, persistent=False)
 
         dims = [8 * num_keypoints] + [config.hidden] * (config.num_layers - 1) + [2 * self.num_free * num_keypoints]
         layers: list[nn.Module] = []
@@ -132,10 +135,66 @@ class BezierTrajectoryMLP(nn.Module):
         """Number of keypoints ``M``."""
         return int(self.keypoints.shape[0])
 
-    def offsets(self) -> Tensor:
-        """Offsets of the free control points from the keypoint, ``(M, F, 2)`` canvas pixels."""
+    def raw_offsets(self) -> Tensor:
+        """The network's offsets before any pin, ``(M, F, 2)`` canvas pixels."""
         raw = self.net(self.net_input)
         return raw.view(self.num_keypoints, self.num_free, 2) * self.output_scale
+
+    def offsets(self) -> Tensor:
+        """Offsets of the free control points from the keypoint, ``(M, F, 2)`` canvas pixels.
+
+        Without pins the network's output; with pins (:meth:`pin`) its projection
+        onto the curves through the pinned poses.
+        """
+        raw = self.raw_offsets()
+        if self.pin_projector is None:
+            return raw
+        return torch.einsum("gf,mfc->mgc", self.pin_projector, raw) + self.pin_offset
+
+    @property
+    def pinned(self) -> bool:
+        """Whether key poses are pinned (:meth:`pin`)."""
+        return self.pin_projector is not None
+
+    @torch.no_grad()
+    def pin(self, frames: Tensor, poses: Tensor, num_frames: int) -> bool:
+        """Make the curves pass exactly through poses at some frames, whatever the network says.
+
+        The frame samples are linear in the free offsets, ``A_k x = p_k − p_0`` (rows
+        ``frames`` of :meth:`sampling_matrix`), so the curves through the poses form an
+        affine subspace; :meth:`offsets` becomes the orthogonal projection of the
+        network's offsets onto it, ``x ↦ (I − A_k⁺ A_k) x + A_k⁺ (p_k − p_0)``, a fixed
+        linear map that gradients flow through. Pins that would leave no freedom
+        (``rank A_k = F``: more key frames than one curve can pass through freely,
+        e.g. a single cubic) are refused and nothing changes.
+
+        Parameters
+        ----------
+        frames : Tensor
+            ``(P,)`` int frame indices in ``[0, N)``.
+        poses : Tensor
+            ``(P, M, 2)`` keypoints at those frames, canvas px.
+        num_frames : int
+            ``N``, the clip length the frames refer to.
+
+        Returns
+        -------
+        bool
+            Whether the pins were applied.
+        """
+        m = self.num_keypoints
+        if poses.shape != (frames.shape[0], m, 2):
+            raise FlexiClipError(f"pinned poses must be ({frames.shape[0]}, {m}, 2), got {tuple(poses.shape)}")
+        a = self.sampling_matrix(num_frames).double()[frames.long()]  # (P, F)
+        if a.shape[0] == 0 or int(torch.linalg.matrix_rank(a.cpu())) >= self.num_free:
+            return False
+        a_plus = torch.linalg.pinv(a.cpu()).to(a.device)  # (F, P)
+        eye = torch.eye(self.num_free, dtype=torch.float64, device=a.device)
+        rhs = poses.double() - self.keypoints.double()[None]  # (P, M, 2)
+        dtype = self.keypoints.dtype
+        self.pin_projector = (eye - a_plus @ a).to(dtype)
+        self.pin_offset = torch.einsum("fp,pmc->mfc", a_plus, rhs).to(dtype)
+        return True
 
     def forward(self) -> Tensor:
         """Control points of every keypoint's curve.
@@ -204,7 +263,8 @@ class BezierTrajectoryMLP(nn.Module):
         (``A`` from :meth:`sampling_matrix`) and shifts the last layer's bias so
         that :meth:`offsets` returns the fit exactly; the weights of the network
         are untouched, so every parameter still gets its gradient. Frame 0 stays
-        the rest pose whatever the targets say there.
+        the rest pose whatever the targets say there. With pins (:meth:`pin`) the
+        fit is taken among the curves through the pinned poses.
 
         Parameters
         ----------
@@ -223,9 +283,13 @@ class BezierTrajectoryMLP(nn.Module):
             raise FlexiClipError(f"targets must be (N, {m}, 2), got {tuple(targets.shape)}")
         a = self.sampling_matrix(n).double()  # (N, F)
         rhs = (targets.double() - self.keypoints.double()[None]).reshape(n, 2 * m)  # (N, 2M)
+        if self.pinned:  # fit within the pinned curves: x = P y + c
+            rhs = rhs - a @ self.pin_offset.double().transpose(0, 1).reshape(self.num_free, 2 * m)
+            a = a @ self.pin_projector.double()
         w = torch.ones(n, dtype=torch.float64, device=a.device) if weights is None else weights.double()
         root = w.clamp_min(0).sqrt()[:, None]
-        fit = torch.linalg.lstsq((root * a).cpu(), (root * rhs).cpu(), driver="gelsd").solution  # (F, 2M)
+        # rcond: the pinned directions are zero only to float32 precision, keep them out of the fit
+        fit = torch.linalg.lstsq((root * a).cpu(), (root * rhs).cpu(), rcond=1e-6, driver="gelsd").solution
         fit = fit.to(a.device).reshape(self.num_free, m, 2).transpose(0, 1)  # (M, F, 2)
         last = self.net[-1]
         raw = self.net(self.net_input).view(m, self.num_free, 2)

@@ -182,12 +182,16 @@ def build_components(cfg: RunConfig, clipart: Clipart | None = None) -> Componen
     motion = build_motion(cfg, clipart, mesh, device, key)
     guidance, diffusion = build_guidance(cfg, clipart, mesh, renderer, device, key)
     targets = weights = None
-    if key is not None and (cfg.optim.keypoint_weight > 0 or cfg.optim.fit_key_poses):
+    if key is not None:
         targets = torch.as_tensor(interpolate_poses(key.times, key.poses, cfg.frames, key.loop),
                                   dtype=torch.float32, device=device)
+        frames = torch.as_tensor(np.unique(key_frames(key.times, cfg.frames)), device=device)
         weights = torch.ones(cfg.frames, dtype=torch.float32, device=device)
-        if cfg.frames > 1:
-            weights[torch.as_tensor(key_frames(key.times, cfg.frames), device=device)] += cfg.optim.key_frame_weight
+        weights[frames] += cfg.optim.key_frame_weight
+        if cfg.optim.pin_key_poses and cfg.frames > 1:  # the curves pass through the key poses
+            pinned = motion.trajectory.pin(frames, targets[frames], cfg.frames)
+            log.info("key poses %s at frames %s", "pinned" if pinned else "not pinned (too few segments)",
+                     frames.tolist())
         if cfg.optim.fit_key_poses:  # warm start: the curves begin at the fit of the key poses
             motion.trajectory.fit_to(targets, weights)
         if cfg.optim.keypoint_weight <= 0:

@@ -78,6 +78,14 @@ class OptimConfig:
         (:meth:`~flexiclip.motion.trajectory_mlp.BezierTrajectoryMLP.fit_to`); the
         optimisation then refines a motion that is already there instead of
         growing it from the rest pose. ``False``: start at the rest pose.
+    pin_key_poses : bool
+        Key poses are constraints (default ``True``): the trajectories pass exactly
+        through every key pose at its frame, by an affine projection of the MLP's
+        control points
+        (:meth:`~flexiclip.motion.trajectory_mlp.BezierTrajectoryMLP.pin`); the
+        pixel and keypoint terms shape everything else. Skipped (soft keypoint
+        term only) when the curves could then not move at all, e.g. one cubic
+        segment (``--segments 1``) through many keys.
     plateau_patience : int
         Early stop: end the run when the smoothed total loss has not improved by
         ``plateau_tolerance`` (relative) for this many steps (0 = never stop early;
@@ -98,6 +106,7 @@ class OptimConfig:
     keypoint_weight: float = 200.0
     key_frame_weight: float = 4.0
     fit_key_poses: bool = True
+    pin_key_poses: bool = True
     plateau_patience: int = 40
     plateau_tolerance: float = 0.01
 
