@@ -11,7 +11,7 @@ from flexiclip.cli import main
 from flexiclip.clipart.load import load
 from flexiclip.commands.demo import example_path
 from flexiclip.errors import InputError
-from flexiclip.motion.presets import available_motions, build_keyframes
+from flexiclip.motion.presets import available_motions, build_keyframes, limb_length, wave_limb
 from flexiclip.rig.limb_chains import limb_chains
 from flexiclip.rig.rig import Rig
 
@@ -161,3 +161,20 @@ def test_demo_key_poses_need_several_segments_and_loop(tmp_path) -> None:
     assert segments >= 6 and looping  # raise, two waves, lower: more than one Bézier can say
     arm = np.abs(key.poses - clip.rig.keypoints).max(axis=(0, 2))
     assert arm.max() > 40  # the waving hand travels far
+
+
+def test_wave_moves_a_long_limb_not_an_ear() -> None:
+    """An auto rig of a bat has two ears above two long wings: the wave moves a wing."""
+    from conftest import SHARED_CLIPARTS
+
+    rigs = _rigs(SHARED_CLIPARTS) + [("pip", load(example_path("pip.svg"), size=SIZE).rig)]
+    for name, rig in rigs:
+        limbs = limb_chains(rig.edges, rig.num_keypoints)
+        chosen = wave_limb(rig.keypoints, limbs)
+        longest = max(limb_length(rig.keypoints, lb) for lb in limbs)
+        assert limb_length(rig.keypoints, chosen) >= 0.5 * longest, name
+    # a bat-like rig: a body chain, two short ears on top, two long wings
+    rest = np.array([[50, 50], [50, 42], [46, 34], [54, 34], [20, 48], [0, 44], [80, 48], [100, 44]], float)
+    edges = np.array([[0, 1], [1, 2], [1, 3], [0, 4], [4, 5], [0, 6], [6, 7]])
+    chosen = wave_limb(rest, limb_chains(edges, len(rest)))
+    assert chosen.tip in (5, 7), chosen

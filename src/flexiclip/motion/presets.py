@@ -24,7 +24,7 @@ from flexiclip.errors import InputError
 from flexiclip.rig.limb_chains import Limb, limb_chains, rotate_about
 from flexiclip.rig.rig import Rig
 
-__all__ = ["available_motions", "build_keyframes", "wave_limb"]
+__all__ = ["available_motions", "build_keyframes", "limb_length", "wave_limb"]
 
 _DESCRIPTIONS = {
     "sway": "the whole figure rocks side to side about its lowest point",
@@ -154,9 +154,16 @@ def _jump(rig: Rig, cycles: float, amp: float) -> list[Pose]:
     return keys
 
 
+def limb_length(rest: np.ndarray, limb: Limb) -> float:
+    """Length of a limb along its bones, base to tip (px)."""
+    path = rest[[limb.base, *limb.chain]]
+    return float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
+
+
 def wave_limb(rest: np.ndarray, limbs: list[Limb]) -> Limb:
-    """The limb ``wave`` moves: among the upper limbs that are not upright (a head),
-    the one whose tip is farthest from the centre (fallbacks: all limbs).
+    """The limb ``wave`` moves: among the long limbs (at least half the longest one's
+    length: not an ear or a finger), the upper ones that are not upright (a head), the
+    one whose tip is farthest from the centre (fallbacks: all long limbs).
 
     Parameters
     ----------
@@ -166,6 +173,8 @@ def wave_limb(rest: np.ndarray, limbs: list[Limb]) -> Limb:
         Non-empty, from :func:`~flexiclip.rig.limb_chains.limb_chains`.
     """
     rest = np.asarray(rest, dtype=np.float64)
+    longest = max(limb_length(rest, lb) for lb in limbs)
+    limbs = [lb for lb in limbs if limb_length(rest, lb) >= 0.5 * longest]
     limbs = _upper_first(rest, limbs)
     limbs = [lb for lb in limbs if not _upright(rest, lb)] or limbs
     c = _centre(rest)
