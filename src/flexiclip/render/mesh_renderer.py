@@ -25,7 +25,7 @@ import torch
 from torch import Tensor, nn
 
 from flexiclip.errors import FlexiClipError
-from flexiclip.render.overlap import order_overlapping, transmittance
+from flexiclip.render.overlap import TURN_BIN, order_overlapping, transmittance
 from flexiclip.render.rasterize import canonical_edge_corners, overlapping_samples, rasterize_triangles
 from flexiclip.render.texture_atlas import build_atlas, rest_to_grid, sample_atlas
 
@@ -366,7 +366,12 @@ class MeshRenderer(nn.Module):
         with torch.no_grad():
             a = rest_affine.detach().index_select(1, tri)
             u, v = a[0] * x + a[1] * y + a[2], a[3] * x + a[4] * y + a[5]
-            keep, depth = order_overlapping(pixel, self.face_layer.index_select(0, face), face, u, v)
+            # within a layer the more turned face is in front (a raised arm over the head it
+            # crosses, not a patchwork of both); equal turns fall back to the face index
+            turn = torch.atan2(a[3] - a[1], a[0] + a[4]).abs()
+            bins = torch.floor(turn / TURN_BIN).to(torch.int64)
+            priority = bins * Fa + face
+            keep, depth = order_overlapping(pixel, self.face_layer.index_select(0, face), priority, u, v)
         tri, x, y, target = (t.index_select(0, keep) for t in (tri, x, y, target))
         g = grid_affine.index_select(1, tri)
         vals = sample_atlas(atlas, g[0] * x + g[1] * y + g[2], g[3] * x + g[4] * y + g[5])

@@ -1,10 +1,13 @@
 """Ordering and compositing the samples of pixels covered by several faces.
 
-Where faces overlap (a layer in front of another, a fold, a pixel centre
-exactly on a shared edge) every covering face contributes, composited front to
-back: higher layer first, then the higher face index within a layer. A face's
-transparent margin therefore never hides what lies beneath it, and an opaque
-top layer hides everything below.
+Where faces overlap (a layer in front of another, a fold, a limb swung across
+the body, a pixel centre exactly on a shared edge) every covering face
+contributes, composited front to back: higher layer first; within a layer the
+face turned further from its rest orientation (in bins of :data:`TURN_BIN`),
+then the higher face index. A face's transparent margin therefore never hides
+what lies beneath it, an opaque top layer hides everything below, and a limb of
+a single-layer drawing raised across the head is drawn whole over it instead of
+interleaving with it triangle by triangle.
 
 A pixel centre on an edge shared by two faces of the same layer maps to the
 same rest point in both; such duplicates are dropped so the texture is not
@@ -19,6 +22,9 @@ from torch import Tensor
 #: Rest positions closer than this (canvas pixels) in the same layer count as one sample.
 SAME_REST_POINT = 1e-3
 
+#: Width (radians, 5°) of the turn bins that order overlapping faces of one layer.
+TURN_BIN = 0.08726646259971647
+
 
 @torch.no_grad()
 def order_overlapping(
@@ -31,7 +37,8 @@ def order_overlapping(
     pixel : Tensor
         ``(S,)`` int64 sample-pixel id of each sample.
     layer, face : Tensor
-        ``(S,)`` int64 layer and face index (drawing priority).
+        ``(S,)`` int64 layer and priority within the layer (higher in front; the
+        renderer passes ``turn bin · F + face index``).
     rest_u, rest_v : Tensor
         ``(S,)`` rest position each sample maps to (for de-duplication).
 
