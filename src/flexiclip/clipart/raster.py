@@ -14,7 +14,6 @@ from pathlib import Path
 
 import numpy as np
 from PIL import Image, ImageOps, UnidentifiedImageError
-from scipy import ndimage
 
 from flexiclip.errors import InputError
 
@@ -49,6 +48,8 @@ def key_white_background(rgb: np.ndarray) -> np.ndarray:
     np.ndarray
         ``(H, W, 4)`` float32 premultiplied RGBA.
     """
+    from scipy import ndimage  # here, not at module level: ~0.25 s that SVG inputs never need
+
     whiteness = 1.0 - rgb.min(axis=2)
     candidate = whiteness < KEY_BACKGROUND
     labels, _ = ndimage.label(candidate)

@@ -312,8 +312,11 @@ class PoissonSolver:
         if jacobians.device != handle_targets.device:
             raise ValueError("jacobians and targets must be on the same device")
         unbatched = jacobians.dim() == 3 and handle_targets.dim() == 2
-        batch = torch.broadcast_shapes(jacobians.shape[:-3], handle_targets.shape[:-2]) or (1,)
-        n = batch[0]
+        # frame counts broadcast by hand: torch.broadcast_shapes imports sympy (~0.3 s) on first use
+        frames = {int(s[0]) for s in (jacobians.shape[:-3], handle_targets.shape[:-2]) if len(s) and s[0] != 1}
+        if len(frames) > 1:
+            raise ValueError(f"jacobians and targets have different frame counts {sorted(frames)}")
+        n = frames.pop() if frames else 1
         jac = jacobians.expand(n, nf, 2, 2)
         tgt = handle_targets.expand(n, nc, 2)
         apply: Callable[..., Any] = _PoissonSolve.apply
