@@ -157,8 +157,11 @@ def test_browser_upload_pose_animate_shows_the_gif(server: UIServer, tmp_path: P
             img = page.locator("#pose-image img")
 
             def click_canvas(x: float, y: float) -> None:
+                # the pose image is replaced after each edit: wait until the new one has loaded
+                natural = img.evaluate("e => (e.complete && e.naturalWidth) ? e.naturalWidth : new Promise("
+                                       "r => e.addEventListener('load', () => r(e.naturalWidth), {once: true}))")
                 box = img.bounding_box()
-                f = box["width"] / img.evaluate("e => e.naturalWidth")
+                f = box["width"] / natural
                 page.mouse.click(box["x"] + x * 2 * f, box["y"] + y * 2 * f)
 
             click_canvas(*kp[8])  # pick the left hand ...
