@@ -12,6 +12,7 @@ from flexiclip.clipart.load import load
 from flexiclip.deform.flip_free_refine import flip_free_refine
 from flexiclip.deform.poisson_solver import PoissonSolver
 from flexiclip.mesh.build_mesh import build_mesh
+from flexiclip.mesh.jacobians import jacobians, rest_edge_inverse
 from flexiclip.mesh.nearest_rotation import nearest_rotation
 from flexiclip.motion.presets import wave_limb
 from flexiclip.rig.limb_chains import limb_chains, rotate_about
@@ -85,3 +86,44 @@ def test_folded_square_is_unfolded() -> None:
     out = flip_free_refine(posed, rest, faces, fixed)
     assert (np.sign(areas(out)) == np.sign(areas(rest))).all()
     assert torch.equal(out[:, fixed], posed[:, fixed])
+
+
+def test_local_solve_matches_the_whole_mesh_solve() -> None:
+    """A fold of a few faces: the local Levenberg–Marquardt gives the whole-mesh L-BFGS mesh."""
+    clip = load(CLIPARTS / "girl.svg", size=128)
+    mesh = build_mesh(clip)
+    rest = torch.as_tensor(mesh.vertices, dtype=torch.float64)
+    faces = torch.as_tensor(np.asarray(mesh.faces), dtype=torch.int64)
+    fixed = torch.as_tensor(np.asarray(mesh.handle_vertex), dtype=torch.int64)
+    # push one interior vertex across its one-ring in two frames: a small local fold
+    free = np.setdiff1d(np.arange(rest.shape[0]), fixed.numpy())
+    ring_size = np.bincount(faces.flatten().numpy(), minlength=rest.shape[0])
+    v = int(free[np.argmax(ring_size[free])])
+    neighbour = int(faces[(faces == v).any(dim=1)][0][faces[(faces == v).any(dim=1)][0] != v][0])
+    posed = rest[None].repeat(3, 1, 1).clone()
+    for frame, amount in ((1, 1.6), (2, 2.2)):
+        posed[frame, v] = rest[v] + amount * (rest[neighbour] - rest[v])
+    areas = lambda x: _signed_areas(x.numpy(), faces.numpy())  # noqa: E731
+    rest_sign = np.sign(areas(rest))
+    assert (np.sign(areas(posed)) != rest_sign).any()
+    local = flip_free_refine(posed, rest, faces, fixed)  # the local solve (few moving vertices)
+    whole = flip_free_refine(posed, rest, faces, fixed, rings=0)  # L-BFGS over every free vertex
+    for out in (local, whole):
+        assert (np.sign(areas(out)) == rest_sign).all()
+        assert torch.equal(out[:, fixed], posed[:, fixed]) and torch.equal(out[0], posed[0])
+    # the local minimiser is nearly as good: energy (first round's weight) within 1 % of L-BFGS's over every vertex
+    inverse = rest_edge_inverse(rest, faces)
+    jac = jacobians(posed, inverse, faces)
+    target = torch.where((torch.linalg.det(jac) <= 0)[..., None, None], nearest_rotation(jac), jac)
+    ax, ay = rest[faces[:, 1]] - rest[faces[:, 0]], rest[faces[:, 2]] - rest[faces[:, 0]]
+    area = 0.5 * (ax[:, 0] * ay[:, 1] - ax[:, 1] * ay[:, 0]).abs()
+    area = area / area.sum()
+
+    def energy(x: torch.Tensor) -> float:
+        j = jacobians(x, inverse, faces)
+        det = torch.linalg.det(j)
+        return float((area * (((j - target) ** 2).sum((-1, -2)) + 1e3 * torch.relu(0.2 - det) ** 2)).sum())
+
+    assert energy(local) <= energy(whole) * (1 + 1e-2)
+    assert float((local - whole).norm(dim=-1).max()) < 0.5  # and the same mesh but for sub-pixel moves
+    assert float((local - posed).norm(dim=-1).max()) > 0.1  # it did move the fold

@@ -23,8 +23,10 @@ whole-mesh solve of the first release (L-BFGS, 300 iterations), and the local
 solve here gives its mesh to 0.01 px at a tenth of the time. The minimiser is
 Levenberg–Marquardt on the two residuals ``√a_f (∇V_f − T_f)`` and
 ``√(w a_f) max(0, δ − det ∇V_f)``, on float64 CPU copies, with dense per-frame
-normal equations of the small region (``torch.optim`` is not used: it imports
-``torch._dynamo``, about 1.5 s, for this one call).
+normal equations of the small region (``torch.optim``, which imports
+``torch._dynamo``, about 1.5 s, is not needed then). Where the region is large (many
+frames folded over a wide area, as after a 110° limb raise) or a fold survives the
+local rounds, the first release's L-BFGS over every free vertex runs instead.
 """
 
 from __future__ import annotations
@@ -39,6 +41,9 @@ __all__ = ["flip_free_refine"]
 
 #: Levenberg–Marquardt stops on a frame once an accepted step lowers its energy by less than this (relative).
 _TOLERANCE = 1e-7
+#: Largest ``frames × (2 · moving vertices)³`` solved by the dense Levenberg–Marquardt (its normal
+#: equations' Cholesky cost); larger regions use L-BFGS over the whole mesh.
+_DENSE_BUDGET = 2.0e8
 
 
 def flip_free_refine(
@@ -72,8 +77,8 @@ def flip_free_refine(
         Levenberg–Marquardt iterations per round, and the most rounds: after a round
         that leaves a face folded, ``w`` grows tenfold; no fold left ends the refinement.
     rings : int
-        Vertex rings around the flipped faces that may move (``0``: the whole mesh);
-        if a fold survives every round, the rounds are repeated with three times as many.
+        Vertex rings around the flipped faces that may move in the local solve
+        (``0``: none, always the whole-mesh L-BFGS).
 
     Returns
     -------
@@ -101,10 +106,13 @@ def flip_free_refine(
     base = v64[frames].clone()
     seeds = torch.zeros(v64.shape[1], dtype=torch.bool)
     seeds[faces[sub_flip.any(dim=0)].flatten()] = True
-    for region in (_rings(seeds, faces, rings), _rings(seeds, faces, 3 * rings)) if rings > 0 else (None,):
-        movable = free_mask if region is None else free_mask & region
-        if _refine(base, movable, faces, inverse, target, area, min_det, barrier_weight, max_iter, rounds):
-            break
+    movable = free_mask & _rings(seeds, faces, rings) if rings > 0 else free_mask
+    moving = int(movable.sum())
+    start = base.clone()
+    if not (0 < base.shape[0] * (2 * moving) ** 3 <= _DENSE_BUDGET and _refine(
+            base, movable, faces, inverse, target, area, min_det, barrier_weight, max_iter, rounds)):
+        base = start  # a large or stubborn fold: L-BFGS over every free vertex, as the first release
+        _refine_lbfgs(base, free_mask, faces, inverse, target, area, min_det, barrier_weight, max_iter, rounds)
     out = v64.clone()
     out[frames] = base
     return out.to(device=vertices.device, dtype=vertices.dtype)
@@ -194,3 +202,37 @@ def _refine(base: Tensor, movable: Tensor, faces: Tensor, inverse: Tensor, targe
         weight *= 10.0  # faces still folded: stiffen the barrier
     base.index_copy_(1, free, x)
     return unfolded
+
+
+def _refine_lbfgs(base: Tensor, free_mask: Tensor, faces: Tensor, inverse: Tensor, target: Tensor, area: Tensor,
+                  min_det: float, barrier_weight: float, max_iter: int, rounds: int) -> None:
+    """The same energy over every free vertex of ``base`` (in place), L-BFGS rounds."""
+    free = torch.nonzero(free_mask).flatten()
+    x = base[:, free].clone().requires_grad_(True)
+    weight = float(barrier_weight)
+
+    def determinants() -> tuple[Tensor, Tensor]:
+        j = jacobians(base.index_copy(1, free, x), inverse, faces)
+        return j, j[..., 0, 0] * j[..., 1, 1] - j[..., 0, 1] * j[..., 1, 0]
+
+    def energy() -> Tensor:
+        j, det = determinants()
+        fit = ((j - target) ** 2).sum((-1, -2))
+        return (area * (fit + weight * torch.relu(min_det - det) ** 2)).sum()
+
+    opt = torch.optim.LBFGS([x], max_iter=max_iter, line_search_fn="strong_wolfe", tolerance_grad=1e-12)
+
+    def closure() -> Tensor:
+        opt.zero_grad()
+        e = energy()
+        e.backward()
+        return e
+
+    with torch.enable_grad():
+        for _ in range(rounds):
+            opt.step(closure)
+            with torch.no_grad():
+                if not (determinants()[1] <= 0).any():
+                    break
+            weight *= 10.0  # faces still folded: stiffen the barrier
+    base.index_copy_(1, free, x.detach())
