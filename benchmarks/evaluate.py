@@ -273,7 +273,7 @@ def run_one(cfg: Any, target: np.ndarray | None, clip: Any = None, xclip: Any = 
     result = animate(cfg, progress=False)
     wall = time.perf_counter() - t0
     metrics = compute_run_metrics(cfg.out, clip=clip, xclip=xclip)
-    row = {k: metrics[k] for k in ("MV", "TC", "GD", "DS", "AE", "CLIP", "XCLIP")}
+    row = {k: metrics[k] for k in ("MV", "TC", "GD", "DS", "AE", "VJ", "CLIP", "XCLIP")}
     row.update(err=pixel_error(Path(cfg.out), target), seconds=wall, optimise_seconds=result.seconds,
                steps=result.steps_done, final_losses=result.final_losses, skipped=metrics["skipped"],
                run_dir=str(cfg.out))

@@ -303,12 +303,31 @@ def render_poses(clipart: Any, mesh: Any, poses: np.ndarray, size: int, supersam
     import torch
 
     from flexiclip.deform.arap import ARAPDeformer
-    from flexiclip.render.mesh_renderer import MeshRenderer, RenderConfig
 
     with torch.no_grad():
         verts = ARAPDeformer(mesh)(torch.as_tensor(np.asarray(poses), dtype=torch.float32))
+    return render_vertices(clipart, mesh, verts.numpy(), size, supersample)
+
+
+def render_vertices(clipart: Any, mesh: Any, vertices: np.ndarray, size: int, supersample: int = 2) -> np.ndarray:
+    """Render the mesh at given vertex positions → ``(N, H, W, 3)`` uint8.
+
+    Parameters
+    ----------
+    clipart, mesh :
+        As in :func:`render_poses`.
+    vertices : np.ndarray
+        ``(N, V, 2)`` vertex positions of ``mesh``, canvas pixels of ``clipart.size``.
+    size, supersample : int
+        As in :func:`render_poses`.
+    """
+    import torch
+
+    from flexiclip.render.mesh_renderer import MeshRenderer, RenderConfig
+
+    with torch.no_grad():
         renderer = MeshRenderer.from_clipart(clipart, mesh, RenderConfig(size=size, supersample=supersample))
-        rgb = renderer(verts).rgb
+        rgb = renderer(torch.as_tensor(np.asarray(vertices), dtype=torch.float32)).rgb
     return (rgb.clamp(0, 1).permute(0, 2, 3, 1).numpy() * 255.0 + 0.5).astype(np.uint8)
 
 
