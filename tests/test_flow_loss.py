@@ -100,3 +100,18 @@ def test_total_loss_adds_weighted_extra_terms() -> None:
     torch.testing.assert_close(total_loss(losses, use_flow=False, extra={"bone": 4.0}), torch.tensor(3.0))
     with pytest.raises(ValueError, match="bone"):
         total_loss({"sds": torch.tensor(0.0)}, use_flow=False, extra={"bone": 1.0})
+
+
+@pytest.mark.parametrize("weight", [0.0, 0.25, 3.0])
+def test_jacobian_weight_scales_only_the_jacobian_term(weight) -> None:
+    spatial, correction = _jacobians(1)
+    score = torch.tensor(0.25, dtype=torch.float64)
+    out = GuidanceOutput(losses={"sds": torch.tensor(1.0), "flow_score": score}, logs={})
+    plain = flow_matching_loss(out, spatial + correction, spatial)
+    weighted = flow_matching_loss(out, spatial + correction, spatial, jacobian_weight=weight)
+    torch.testing.assert_close(weighted["flow_jacobian"], plain["flow_jacobian"])  # reported unweighted
+    torch.testing.assert_close(weighted["flow"], score + weight * plain["flow_jacobian"])
+    (grad,) = torch.autograd.grad(weighted["flow"], correction)
+    torch.testing.assert_close(grad, weight * 2 * correction.detach() / (6 * 10))
+    with pytest.raises(ValueError, match="jacobian_weight"):
+        flow_matching_loss(out, spatial + correction, spatial, jacobian_weight=-1.0)

@@ -40,6 +40,15 @@ def test_total_is_sds_plus_15_flow_or_sds_alone(tmp_path, use_flow):
         torch.testing.assert_close(losses["total"], losses["sds"] + KP * losses["keypoint"], rtol=0, atol=0)
 
 
+def test_flow_jacobian_weight_reaches_the_total(tmp_path):
+    assert RunConfig().optim.flow_jacobian_weight == 1.0  # the paper: score term + ‖J − J^P‖²
+    losses = trainer_losses(tmp_path, flow_jacobian_weight=4.0)
+    assert float(losses["flow_jacobian"]) > 0
+    torch.testing.assert_close(losses["flow"], losses["flow_score"] + 4.0 * losses["flow_jacobian"], rtol=0, atol=0)
+    torch.testing.assert_close(losses["total"], losses["sds"] + 15.0 * losses["flow"] + KP * losses["keypoint"],
+                               rtol=0, atol=0)
+
+
 def test_arap_total_adds_the_weighted_bone_loss(tmp_path):
     losses = trainer_losses(tmp_path, deformer="arap", bone_weight=3.0)
     assert float(losses["bone"]) > 0 and "flow" not in losses

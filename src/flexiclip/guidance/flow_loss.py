@@ -6,7 +6,9 @@
   computed at one shared draw ``(t', ε)`` with the ``X_{J^P}`` side detached;
 * the Jacobian term is the mean over frames and faces of the squared Frobenius norm
   of the temporal correction ``J_t − J^P_t`` (``= J^R_t``), keeping the correction small
-  so that the Bézier trajectories carry the motion.
+  so that the Bézier trajectories carry the motion. The paper adds the two terms with
+  equal weight; ``jacobian_weight`` (``OptimConfig.flow_jacobian_weight``, default 1 =
+  the paper) scales this one alone, for tuning.
 
 Total (:func:`total_loss`, the trainer's only loss combination): ``L_SDS + λ L_flow``
 with ``λ = 15`` (the paper); ``use_flow=False`` is the "w/o flow-matching loss"
@@ -43,8 +45,9 @@ def jacobian_deviation(jacobians: Tensor, jac_spatial: Tensor) -> Tensor:
     return (jacobians - jac_spatial).square().sum(dim=(-2, -1)).mean()
 
 
-def flow_matching_loss(guidance_output: GuidanceOutput, jacobians: Tensor, jac_spatial: Tensor) -> dict[str, Tensor]:
-    """The two terms of ``L_flow`` and their sum.
+def flow_matching_loss(guidance_output: GuidanceOutput, jacobians: Tensor, jac_spatial: Tensor,
+                       jacobian_weight: float = 1.0) -> dict[str, Tensor]:
+    """The two terms of ``L_flow`` and their (weighted) sum.
 
     Parameters
     ----------
@@ -53,18 +56,23 @@ def flow_matching_loss(guidance_output: GuidanceOutput, jacobians: Tensor, jac_s
         ``losses["flow_score"]``).
     jacobians, jac_spatial:
         ``(N, F, 2, 2)`` ``J_t`` and ``J^P_t``.
+    jacobian_weight:
+        Weight ``μ ≥ 0`` of the Jacobian term: ``flow = flow_score + μ·flow_jacobian``
+        (the paper: 1).
 
     Returns
     -------
     dict
-        ``"flow_score"``, ``"flow_jacobian"`` (:func:`jacobian_deviation`) and
-        ``"flow"`` (their sum), ``()`` tensors.
+        ``"flow_score"``, ``"flow_jacobian"`` (:func:`jacobian_deviation`, unweighted) and
+        ``"flow"`` (``flow_score + μ·flow_jacobian``), ``()`` tensors.
     """
+    if not jacobian_weight >= 0:
+        raise ValueError(f"jacobian_weight must be >= 0, got {jacobian_weight}")
     if "flow_score" not in guidance_output.losses:
         raise ValueError("guidance output has no 'flow_score': call the guidance with reference=X_{J^P}")
     score = guidance_output.losses["flow_score"]
     deviation = jacobian_deviation(jacobians, jac_spatial)
-    return {"flow_score": score, "flow_jacobian": deviation, "flow": score + deviation}
+    return {"flow_score": score, "flow_jacobian": deviation, "flow": score + jacobian_weight * deviation}
 
 
 def total_loss(losses: dict[str, Tensor], flow_weight: float = FLOW_WEIGHT, use_flow: bool = True,

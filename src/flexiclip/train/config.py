@@ -54,6 +54,10 @@ class OptimConfig:
         λ of ``L_SDS + λ·L_flow`` (the paper: 15).
     use_flow : bool
         ``False`` is the paper's "w/o flow-matching loss" ablation.
+    flow_jacobian_weight : float
+        Weight of ``‖J − J^P‖²`` inside ``L_flow`` (``L_flow = score term + w·‖J − J^P‖²``;
+        the paper adds the two with ``w = 1``, the default). Lower values let the
+        temporal correction grow; see ``benchmarks/temporal_study.py``.
     bone_weight : float
         Weight of the skeleton bone-length loss of the ARAP baseline (unused for Poisson).
     grad_clip : float
@@ -80,6 +84,7 @@ class OptimConfig:
     warmup_steps: int = 50
     flow_weight: float = FLOW_WEIGHT
     use_flow: bool = True
+    flow_jacobian_weight: float = 1.0
     bone_weight: float = 1.0
     grad_clip: float = 1.0
     checkpoint_every: int = 50
@@ -224,6 +229,8 @@ class RunConfig:
             raise InputError(f"--train-size must be at least 16 px (0 = the full --size), got {self.train_size}")
         if self.optim.plateau_patience < 0:
             raise InputError(f"--plateau-patience must be >= 0 (0 = never stop early), got {self.optim.plateau_patience}")
+        if not self.optim.flow_jacobian_weight >= 0:
+            raise InputError(f"optim.flow_jacobian_weight must be >= 0, got {self.optim.flow_jacobian_weight}")
         if self.optim.steps < 0:
             raise InputError(f"--steps must be >= 0, got {self.optim.steps}")
         if self.device not in ("auto", "cpu", "cuda"):

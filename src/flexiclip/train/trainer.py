@@ -103,7 +103,7 @@ class Trainer:
         g = c.guidance(video, reference=reference, generator=self.generator)
         losses: dict[str, torch.Tensor] = {"sds": g.losses["sds"]}
         if use_flow:
-            losses.update(flow_matching_loss(g, out.jacobians, out.jac_spatial))
+            losses.update(flow_matching_loss(g, out.jacobians, out.jac_spatial, cfg.optim.flow_jacobian_weight))
         extra: dict[str, float] = {}
         if c.keypoint_targets is not None:
             losses["keypoint"] = keypoint_loss(out.keypoints, c.keypoint_targets, cfg.size)
