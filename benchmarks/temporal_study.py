@@ -51,6 +51,10 @@ Usage::
         [--size 96] [--frames 16] [--steps 150] [--segments 3]
         [--variant lrT1e-2:optim.lr_temporal=0.01] [--out runs/temporal_study]
 
+``--demo`` instead runs the keyframes demo (``flexiclip demo``: Pip, 256 px, 24 frames, 150
+steps) once per method on the first seed: ``err`` to its ARAP keyframes target, key-pose
+error, flipped triangles, GD, VJ, ``dV_R`` (to check that a tuned setting does not hurt it).
+
 Finished runs are kept in ``OUT/rows.jsonl`` and skipped when the study is rerun with
 the same settings (``--fresh`` starts again).
 """
@@ -291,6 +295,33 @@ def temporal_displacement(cfg: Any) -> float:
     return float((out.vertices - out.vertices_spatial).norm(dim=-1).mean())
 
 
+def demo_row(method: str, overrides: list[str], out: Path, seed: int) -> dict[str, Any]:
+    """The keyframes demo (``flexiclip demo``: Pip waves, 256 px, 24 frames, 150 steps) under ``method``.
+
+    ``err`` is against the demo's ARAP keyframes target video (as ``evaluate.py`` renders it),
+    ``key_err`` the mean distance (px) of all keypoints to the key poses at the key frames
+    and ``flipped`` the flipped triangles of all frames (``key_poses.score``).
+    """
+    from key_poses import score
+
+    from evaluate import keyframes_target
+    from flexiclip.commands.demo import demo_config
+    from flexiclip.guidance.keyframes import load_keyframes
+
+    cfg = demo_config(out / "demo" / f"seed{seed}" / method)
+    cfg.seed = seed
+    method_config(cfg, method if method in METHODS else "flexiclip")
+    apply_overrides(cfg, overrides)  # the demo keeps its own early stop
+    clipart, mesh = load_run_clipart(cfg)
+    goal = keyframes_target(cfg, clipart, mesh)["frames"]
+    row = run_one(cfg, goal)
+    row["dV_R"] = temporal_displacement(cfg)
+    times, keys, _ = load_keyframes(Path(cfg.keyframes), clipart.rig.keypoints, clipart.size)
+    found = score(Path(cfg.out), np.asarray(times), np.asarray(keys), list(range(keys.shape[1])))
+    return {"target": "demo", "method": method, "seed": seed, "overrides": overrides, **row,
+            "key_err": found["key_err_mean"], "flipped": found["flipped"]}
+
+
 def parse_variants(specs: list[str]) -> dict[str, list[str]]:
     """``LABEL:KEY=VALUE[,KEY=VALUE]`` → {label: ["KEY=VALUE", ...]} (flexiclip + overrides)."""
     variants: dict[str, list[str]] = {}
@@ -353,6 +384,8 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
                    help="RunConfig field for every run (repeatable)")
     p.add_argument("--out", default="runs/temporal_study")
     p.add_argument("--fresh", action="store_true", help="ignore rows.jsonl of an earlier run")
+    p.add_argument("--demo", action="store_true",
+                   help="instead: run the keyframes demo (Pip, 256 px, 24 frames, 150 steps) per method, seed 0")
     return p.parse_args(argv)
 
 
@@ -370,6 +403,21 @@ def main(argv: list[str] | None = None) -> int:
         if not TARGETS[name].clipart.is_file():
             raise SystemExit(f"temporal_study: {name} needs {TARGETS[name].clipart} (the shared cliparts)")
     machine = machine_info()
+    if args.demo:
+        demo = []
+        for method in methods:
+            row = demo_row(method, variants.get(method, []), out, args.seeds[0])
+            demo.append(row)
+            print(json.dumps({k: v for k, v in row.items() if k != "final_losses"}, allow_nan=False, default=str),
+                  flush=True)
+        lines = ["| method | err ↓ | key err px ↓ | flipped | GD | VJ | dV_R px | steps | time s |",
+                 "|---|---|---|---|---|---|---|---|---|"]
+        lines += [f"| {r['method']} | {fmt(r['err'])} | {fmt(r['key_err'])} | {r['flipped']} | {fmt(r['GD'])} | "
+                  f"{fmt(r['VJ'])} | {fmt(r['dV_R'])} | {r['steps']} | {r['seconds']:.0f} |" for r in demo]
+        (out / "demo.json").write_text(json.dumps({"machine": machine, "runs": demo}, indent=2, default=str) + "\n",
+                                       encoding="utf-8")
+        print("\n".join(lines))
+        return 0
     common_settings = {k: getattr(args, k) for k in ("size", "frames", "steps", "segments", "overrides")}
     store = out / "rows.jsonl"
     done: dict[tuple[str, str, int], dict[str, Any]] = {}
