@@ -70,6 +70,26 @@ class OptimConfig:
         distance in normalised canvas units). On by default, so that key poses
         are reached rather than only approached through pixels; 0 turns it off
         (only the ARAP-rendered target video guides).
+    key_frame_weight : float
+        Extra weight of the key frames (``round(t (N − 1))`` of every key) in the
+        keypoint term and in the warm start: each key frame counts ``1 +
+        key_frame_weight`` times an in-between frame (default 4), so the key poses
+        themselves are met most closely.
+    fit_key_poses : bool
+        Warm start for key poses (default ``True``): before the first step the
+        trajectory MLP's last bias is shifted so that the curves are the weighted
+        least-squares fit of the interpolated key poses
+        (:meth:`~flexiclip.motion.trajectory_mlp.BezierTrajectoryMLP.fit_to`); the
+        optimisation then refines a motion that is already there instead of
+        growing it from the rest pose. ``False``: start at the rest pose.
+    pin_key_poses : bool
+        Key poses are constraints (default ``True``): the trajectories pass exactly
+        through every key pose at its frame, by an affine projection of the MLP's
+        control points
+        (:meth:`~flexiclip.motion.trajectory_mlp.BezierTrajectoryMLP.pin`); the
+        pixel and keypoint terms shape everything else. Skipped (soft keypoint
+        term only) when the curves could then not move at all, e.g. one cubic
+        segment (``--segments 1``) through many keys.
     plateau_patience : int
         Early stop: end the run when the smoothed total loss has not improved by
         ``plateau_tolerance`` (relative) for this many steps (0 = never stop early;
@@ -89,6 +109,9 @@ class OptimConfig:
     grad_clip: float = 1.0
     checkpoint_every: int = 50
     keypoint_weight: float = 200.0
+    key_frame_weight: float = 4.0
+    fit_key_poses: bool = True
+    pin_key_poses: bool = True
     plateau_patience: int = 40
     plateau_tolerance: float = 0.01
 
