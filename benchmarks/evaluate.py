@@ -299,6 +299,19 @@ def finite_or_none(value: float) -> float | None:
     return value if math.isfinite(value) else None
 
 
+def group_stats(rows: list[dict], columns: list[str]) -> dict:
+    """``{column: [mean, std], "seconds": mean, "n": count}`` over the rows of one table cell group.
+
+    Missing values (None) are skipped; NaN/inf become None (JSON)."""
+    entry: dict = {"n": len(rows)}
+    for c in columns:
+        m, s = mean_std([r[c] for r in rows if r.get(c) is not None])
+        entry[c] = [finite_or_none(m), finite_or_none(s)]
+    times = [r["seconds"] for r in rows if r.get("seconds") is not None]
+    entry["seconds"] = finite_or_none(mean_std(times)[0]) if times else None
+    return entry
+
+
 def header(cols: list[str]) -> str:
     """``MV ↑`` … for the table head."""
     return " | ".join(f"{LABEL.get(c, c)} {ARROW[BETTER[c]]}" for c in cols)

@@ -43,11 +43,10 @@ from evaluate import (  # noqa: E402
     METHODS,
     base_config,
     find_cliparts,
-    finite_or_none,
     fmt,
+    group_stats,
     load_run_clipart,
     machine_info,
-    mean_std,
     method_config,
     pixel_error,
     read_prompts,
@@ -94,13 +93,7 @@ def summarise(rows: list[dict[str, Any]], sigmas: list[float], methods: list[str
             mine = [r for r in rows if r["sigma"] == sigma and r["method"] == method]
             if not mine:
                 continue
-            entry: dict[str, Any] = {"sigma": sigma, "method": method, "n": len(mine)}
-            for c in COLUMNS:
-                m, s = mean_std([r[c] for r in mine if r.get(c) is not None])
-                entry[c] = [finite_or_none(m), finite_or_none(s)]
-            times = [r["seconds"] for r in mine if r.get("seconds") is not None]
-            entry["seconds"] = finite_or_none(mean_std(times)[0]) if times else None
-            out.append(entry)
+            out.append({"sigma": sigma, "method": method, **group_stats(mine, COLUMNS)})
     return out
 
 

@@ -80,11 +80,10 @@ from evaluate import (  # noqa: E402
     METHODS,
     apply_overrides,
     base_config,
-    finite_or_none,
     fmt,
+    group_stats,
     load_run_clipart,
     machine_info,
-    mean_std,
     method_config,
     run_one,
 )
@@ -235,13 +234,7 @@ def summarise(rows: list[dict[str, Any]], targets: list[str], methods: list[str]
             mine = [r for r in rows if r["target"] == name and r["method"] == method]
             if not mine:
                 continue
-            entry: dict[str, Any] = {"target": name, "method": method, "n": len(mine)}
-            for c in COLUMNS:
-                m, s = mean_std([r[c] for r in mine if r.get(c) is not None])
-                entry[c] = [finite_or_none(m), finite_or_none(s)]
-            times = [r["seconds"] for r in mine if r.get("seconds") is not None]
-            entry["seconds"] = finite_or_none(mean_std(times)[0]) if times else None
-            out.append(entry)
+            out.append({"target": name, "method": method, **group_stats(mine, COLUMNS)})
     return out
 
 
