@@ -62,7 +62,7 @@ def test_every_animate_option_lands_in_its_config_field(tmp_path, monkeypatch, c
             "--size", "48", "--steps", "17", "--seed", "5", "--guidance", "target", "--model", "tiny-random",
             "--target", "t.gif", "--keyframes", "k.json", "--deformer", "arap", "--posing-iterations", "2",
             "--no-temporal", "--no-flow", "--no-augment", "--lr", "0.03", "--lr-temporal", "0.002",
-            "--guidance-scale", "7.5", "--checkpoint-every", "4", "--hq-scale", "3", "--device", "cpu",
+            "--flow-weight", "1.5", "--guidance-scale", "7.5", "--checkpoint-every", "4", "--hq-scale", "3", "--device", "cpu",
             "--keypoints", "kp.svg", "--skeleton", "sk.txt", "--layers", "ly.json", "--rig", "r.json",
             "--auto-rig", "--max-svg-mb", "3.5", "--max-path-commands", "1234", "--no-progress",
             "--threads", "1"]
@@ -75,7 +75,7 @@ def test_every_animate_option_lands_in_its_config_field(tmp_path, monkeypatch, c
     assert (cfg.deformer, cfg.posing_iterations, cfg.device) == ("arap", 2, "cpu")
     assert (cfg.temporal.enabled, cfg.optim.use_flow, cfg.augment.enabled) == (False, False, False)
     assert (cfg.optim.steps, cfg.optim.lr, cfg.optim.lr_temporal, cfg.optim.checkpoint_every) == (17, 0.03, 0.002, 4)
-    assert (cfg.sds.guidance_scale, cfg.hq_scale) == (7.5, 3)
+    assert (cfg.sds.guidance_scale, cfg.hq_scale, cfg.optim.flow_weight) == (7.5, 3, 1.5)
     assert (cfg.keypoints, cfg.skeleton, cfg.layers, cfg.rig) == ("kp.svg", "sk.txt", "ly.json", "r.json")
     assert (cfg.auto_rig, cfg.max_svg_mb, cfg.max_path_commands) == (True, 3.5, 1234)
     # config.yaml round-trips the whole tree

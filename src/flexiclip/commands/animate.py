@@ -70,6 +70,8 @@ def add_animate_arguments(p: argparse.ArgumentParser, add_rig_options: Callable[
     p.add_argument("--no-augment", action="store_true", help="no frame augmentation for the diffusion prior")
     p.add_argument("--lr", type=float, default=None, help="Adam lr of the trajectory MLP (default 0.005)")
     p.add_argument("--lr-temporal", type=float, default=None, help="Adam lr of the temporal module")
+    p.add_argument("--flow-weight", type=float, default=None,
+                   help="λ of L_SDS + λ·L_flow (default 15, the paper; see benchmarks/README.md, temporal_study)")
     p.add_argument("--guidance-scale", type=float, default=None, help="classifier-free guidance scale (default 50)")
     p.add_argument("--checkpoint-every", type=int, default=None, help="steps between checkpoints (default 50)")
     p.add_argument("--train-size", type=int, default=None,
@@ -112,6 +114,8 @@ def config_from_args(args: argparse.Namespace):  # -> RunConfig
         cfg.optim.lr = args.lr
     if args.lr_temporal is not None:
         cfg.optim.lr_temporal = args.lr_temporal
+    if args.flow_weight is not None:
+        cfg.optim.flow_weight = args.flow_weight
     if args.checkpoint_every is not None:
         cfg.optim.checkpoint_every = args.checkpoint_every
     if args.hq_scale is not None:

@@ -252,6 +252,8 @@ class RunConfig:
             raise InputError(f"--train-size must be at least 16 px (0 = the full --size), got {self.train_size}")
         if self.optim.plateau_patience < 0:
             raise InputError(f"--plateau-patience must be >= 0 (0 = never stop early), got {self.optim.plateau_patience}")
+        if not self.optim.flow_weight >= 0:
+            raise InputError(f"--flow-weight must be >= 0, got {self.optim.flow_weight}")
         if not self.optim.flow_jacobian_weight >= 0:
             raise InputError(f"optim.flow_jacobian_weight must be >= 0, got {self.optim.flow_jacobian_weight}")
         if self.optim.steps < 0:
