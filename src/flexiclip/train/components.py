@@ -58,6 +58,10 @@ class KeyPoses:
         """The keyframes JSON object (what ``keyframes.json`` in the run folder holds)."""
         return keyframes_json(self.times, self.poses, self.loop, size)
 
+    def in_betweens(self, num_frames: int) -> np.ndarray:
+        """``(N, M, 2)`` the pose of every frame (:func:`~flexiclip.guidance.keyframes.interpolate_poses`)."""
+        return interpolate_poses(self.times, self.poses, num_frames, self.loop)
+
 
 def resolve_key_poses(cfg: RunConfig, clipart: Clipart) -> KeyPoses | None:
     """Key poses from ``cfg.keyframes`` or the built-in ``cfg.motion``; None for other guidance."""
@@ -129,8 +133,12 @@ def build_motion(cfg: RunConfig, clipart: Clipart, mesh: Mesh, device: torch.dev
 
 
 def build_guidance(cfg: RunConfig, clipart: Clipart, mesh: Mesh, renderer: MeshRenderer,
-                   device: torch.device, key: KeyPoses | None = None) -> tuple[object, bool]:
-    """The prior: diffusers video SDS, a target video, or keyframes turned into one."""
+                   device: torch.device, frame_poses: np.ndarray | None = None) -> tuple[object, bool]:
+    """The prior: diffusers video SDS, a target video, or keyframes turned into one.
+
+    ``frame_poses`` are the ``(N, M, 2)`` in-between key poses of keyframes guidance
+    (:meth:`KeyPoses.in_betweens`); ``None`` resolves them from ``cfg``.
+    """
     if cfg.guidance == "sds":
         from flexiclip.guidance.text_to_video_loading import load_text_to_video_components, resolve_dtype
         from flexiclip.guidance.video_sds import VideoSDSGuidance
@@ -143,18 +151,18 @@ def build_guidance(cfg: RunConfig, clipart: Clipart, mesh: Mesh, renderer: MeshR
     if cfg.guidance == "target":
         target = load_target_video(Path(cfg.target), renderer.size, cfg.frames)
     else:
-        key = key if key is not None else resolve_key_poses(cfg, clipart)
-        target = keyframes_target_video(key, mesh, renderer, cfg.frames, device)
+        if frame_poses is None:
+            frame_poses = resolve_key_poses(cfg, clipart).in_betweens(cfg.frames)
+        target = keyframes_target_video(frame_poses, mesh, renderer, device)
     return TargetGuidance(target.to(device), cfg.target_prior), False
 
 
 @torch.no_grad()
-def keyframes_target_video(key: KeyPoses, mesh: Mesh, renderer: MeshRenderer,
-                           num_frames: int, device: torch.device) -> torch.Tensor:
-    """Render the ARAP-deformed in-between poses of key poses → ``(N, 3, H, W)``."""
-    frames = interpolate_poses(key.times, key.poses, num_frames, key.loop)
+def keyframes_target_video(frame_poses: np.ndarray, mesh: Mesh, renderer: MeshRenderer,
+                           device: torch.device) -> torch.Tensor:
+    """Render the ARAP-deformed ``(N, M, 2)`` in-between key poses → ``(N, 3, H, W)``."""
     arap = ARAPDeformer(mesh).to(device)
-    verts = arap(torch.as_tensor(frames, dtype=torch.float32, device=device))
+    verts = arap(torch.as_tensor(frame_poses, dtype=torch.float32, device=device))
     return renderer(verts).rgb
 
 
@@ -180,11 +188,11 @@ def build_components(cfg: RunConfig, clipart: Clipart | None = None) -> Componen
     renderer = MeshRenderer.from_clipart(clipart, mesh, training_render_config(cfg)).to(device)
     key = resolve_key_poses(cfg, clipart)
     motion = build_motion(cfg, clipart, mesh, device, key)
-    guidance, diffusion = build_guidance(cfg, clipart, mesh, renderer, device, key)
+    frame_poses = None if key is None else key.in_betweens(cfg.frames)
+    guidance, diffusion = build_guidance(cfg, clipart, mesh, renderer, device, frame_poses)
     targets = weights = None
     if key is not None:
-        targets = torch.as_tensor(interpolate_poses(key.times, key.poses, cfg.frames, key.loop),
-                                  dtype=torch.float32, device=device)
+        targets = torch.as_tensor(frame_poses, dtype=torch.float32, device=device)
         frames = torch.as_tensor(np.unique(key_frames(key.times, cfg.frames)), device=device)
         weights = torch.ones(cfg.frames, dtype=torch.float32, device=device)
         weights[frames] += cfg.optim.key_frame_weight
