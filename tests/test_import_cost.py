@@ -8,12 +8,13 @@ import sys
 
 from flexiclip.commands.demo import example_path
 
-#: Imported on first use by torch.optim (the compiler), torch.broadcast_shapes (sympy) and the
-#: raster-clipart loader (scipy.ndimage): 0.3-1.5 s each on a 2-core machine, for nothing here.
-SLOW = ("torch._dynamo", "sympy", "scipy.ndimage")
+#: Imported on first use by torch.optim (the compiler), torch.broadcast_shapes (sympy), the
+#: raster-clipart loader (scipy.ndimage) and plotting (matplotlib, now only the mesh preview of
+#: ``flexiclip prepare``): 0.3-1.5 s each on a 2-core machine, for nothing here.
+SLOW = ("torch._dynamo", "sympy", "scipy.ndimage", "matplotlib")
 
 
-def test_svg_animate_run_imports_no_compiler_sympy_or_ndimage(tmp_path) -> None:
+def test_svg_animate_run_imports_no_compiler_sympy_ndimage_or_matplotlib(tmp_path) -> None:
     code = (
         "import json, sys\n"
         "from flexiclip.cli import main\n"

@@ -1,4 +1,4 @@
-"""Preview images of a run: a contact sheet of frames and a keypoint-trajectory plot."""
+"""Preview images of a run: a contact sheet of frames and a keypoint-trajectory plot (Pillow only)."""
 
 from __future__ import annotations
 
@@ -51,14 +51,33 @@ def contact_sheet(frames: np.ndarray, path: Path, columns: int = 6, gap: int = 4
     return atomic_write(Path(path), lambda p: sheet.save(p, format="PNG"))
 
 
+#: Nine samples of matplotlib's ``viridis`` colour map (0 → 1), interpolated linearly.
+_VIRIDIS = np.array([(68, 1, 84), (71, 44, 122), (59, 81, 139), (44, 113, 142), (33, 144, 141),
+                     (39, 173, 129), (92, 200, 99), (170, 220, 50), (253, 231, 37)], dtype=np.float64)
+
+
+def viridis(values: np.ndarray) -> np.ndarray:
+    """``(...)`` values in [0, 1] → ``(..., 3)`` uint8 RGB of the viridis colour map."""
+    x = np.clip(np.asarray(values, dtype=np.float64), 0.0, 1.0) * (len(_VIRIDIS) - 1)
+    i = np.minimum(np.floor(x).astype(np.int64), len(_VIRIDIS) - 2)
+    f = (x - i)[..., None]
+    return np.round(_VIRIDIS[i] * (1.0 - f) + _VIRIDIS[i + 1] * f).astype(np.uint8)
+
+
 def trajectory_plot(
     background: np.ndarray,
     keypoints: np.ndarray,
     path: Path,
     edges: Sequence[tuple[int, int]] | np.ndarray | None = None,
-    dpi: int = 150,
+    width: int = 720,
 ) -> Path:
     """Write a PNG of each keypoint's path over the clipart, coloured by time.
+
+    The faded first frame, the rig at the first frame's pose (grey edges, white
+    dots, numbered), each keypoint's path as a line from dark violet (frame 0) to
+    yellow (last frame, the viridis map) with a dot per frame, and a colour bar.
+    The view grows to show paths that leave the canvas. Drawn with Pillow at
+    twice the size and downsampled (anti-aliased).
 
     Parameters
     ----------
@@ -70,57 +89,71 @@ def trajectory_plot(
         Output PNG.
     edges : sequence of (int, int), optional
         Skeleton edges, drawn faintly at the rest (first-frame) pose.
-    dpi : int
-        Resolution of the figure.
+    width : int
+        Width in pixels of the plot area (the colour bar and title come on top).
 
     Returns
     -------
     Path
         ``path``.
     """
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.collections import LineCollection
-    from matplotlib.figure import Figure
-
     bg = to_uint8_frames(background)[0]
     kp = np.asarray(keypoints, dtype=np.float64)
     if kp.ndim != 3 or kp.shape[-1] != 2 or kp.shape[0] == 0:
         raise ValueError(f"keypoints must be (N, M, 2), got {kp.shape}")
+    if not np.isfinite(kp).all():
+        raise ValueError("keypoints must be finite")
     n, m, _ = kp.shape
     h, w = bg.shape[:2]
-    fig = Figure(figsize=(6.0, 5.2), dpi=dpi)
-    FigureCanvasAgg(fig)
-    ax = fig.add_subplot(1, 1, 1)
-    ax.imshow(bg, extent=(0, w, h, 0), alpha=0.55, interpolation="lanczos")
+    margin = 0.03 * max(w, h)  # show trajectories that leave the canvas too
+    x0, x1 = min(0.0, kp[..., 0].min() - margin), max(float(w), kp[..., 0].max() + margin)
+    y0, y1 = min(0.0, kp[..., 1].min() - margin), max(float(h), kp[..., 1].max() + margin)
+    ss = 2  # drawn at twice the size, then downsampled
+    scale = ss * width / (x1 - x0)
+    plot_w, plot_h = round((x1 - x0) * scale), round((y1 - y0) * scale)
+    top, bar_w, gap = 28 * ss, 14 * ss, 12 * ss
+    image = Image.new("RGB", (plot_w + 2 * gap + bar_w + 40 * ss, plot_h + top + gap), (255, 255, 255))
+    faded = (255 - 0.55 * (255 - bg.astype(np.float64)) + 0.5).astype(np.uint8)  # 55 % over white
+    canvas = Image.fromarray(faded).resize((round(w * scale), round(h * scale)), Image.LANCZOS)
+    image.paste(canvas, (round(-x0 * scale), top + round(-y0 * scale)))
+    draw = ImageDraw.Draw(image)
+
+    def xy(p: np.ndarray) -> tuple[float, float]:
+        return (float(p[0] - x0) * scale, top + float(p[1] - y0) * scale)
+
+    draw.rectangle((0, top, plot_w - 1, top + plot_h - 1), outline=(120, 120, 120), width=ss)
     rest = kp[0]
     if edges is not None:
         for i, j in np.asarray(edges, dtype=np.int64).reshape(-1, 2):
             if 0 <= i < m and 0 <= j < m:
-                ax.plot(rest[[i, j], 0], rest[[i, j], 1], color="0.35", lw=1.2, alpha=0.45, zorder=2)
-    ax.scatter(rest[:, 0], rest[:, 1], s=14, facecolors="white", edgecolors="0.2", lw=0.8, zorder=3)
-    cmap = "viridis"
-    times = np.arange(n)
-    mappable = None
+                draw.line([xy(rest[i]), xy(rest[j])], fill=(165, 165, 165), width=round(1.5 * ss))
+    for k in range(m):  # the rest pose under the paths
+        x, y = xy(rest[k])
+        r = 3.5 * ss
+        draw.ellipse((x - r, y - r, x + r, y + r), fill=(255, 255, 255), outline=(50, 50, 50), width=ss)
+    colours = viridis(np.arange(n) / max(n - 1, 1))
     if n > 1:
+        seg = viridis((np.arange(n - 1) + 0.5) / max(n - 1, 1))
         for k in range(m):
-            seg = np.stack([kp[:-1, k], kp[1:, k]], axis=1)  # (N-1, 2, 2)
-            lc = LineCollection(seg, cmap=cmap, lw=2.0, zorder=4)
-            lc.set_array(times[:-1] + 0.5)
-            lc.set_clim(0, n - 1)
-            ax.add_collection(lc)
-            mappable = lc
-    pts = ax.scatter(kp[..., 0].ravel(), kp[..., 1].ravel(), c=np.repeat(times, m), cmap=cmap,
-                     vmin=0, vmax=max(n - 1, 1), s=6, zorder=5)
+            for t in range(n - 1):
+                draw.line([xy(kp[t, k]), xy(kp[t + 1, k])], fill=tuple(int(c) for c in seg[t]), width=2 * ss)
+    dot = 2.2 * ss
+    for t in range(n):
+        for k in range(m):
+            x, y = xy(kp[t, k])
+            draw.ellipse((x - dot, y - dot, x + dot, y + dot), fill=tuple(int(c) for c in colours[t]))
+    font = ImageFont.load_default(size=11 * ss)
     for k in range(m):
-        ax.annotate(str(k), rest[k], textcoords="offset points", xytext=(3, 3), fontsize=6, color="0.1", zorder=6)
-    margin = 0.03 * max(w, h)  # show trajectories that leave the canvas too
-    ax.set_xlim(min(0.0, kp[..., 0].min() - margin), max(float(w), kp[..., 0].max() + margin))
-    ax.set_ylim(max(float(h), kp[..., 1].max() + margin), min(0.0, kp[..., 1].min() - margin))
-    ax.set_aspect("equal")
-    ax.set_title(f"keypoint trajectories ({m} keypoints, {n} frames)", fontsize=9)
-    ax.tick_params(labelsize=7)
-    bar = fig.colorbar(mappable if mappable is not None else pts, ax=ax, fraction=0.046, pad=0.03)
-    bar.set_label("frame", fontsize=8)
-    bar.ax.tick_params(labelsize=7)
-    fig.tight_layout()
-    return atomic_write(Path(path), lambda p: fig.savefig(p, format="png"))
+        x, y = xy(rest[k])
+        draw.text((x + 4 * ss, y - 15 * ss), str(k), fill=(25, 25, 25), font=font)
+    draw.text((4 * ss, 6 * ss), f"keypoint trajectories ({m} keypoints, {n} frames)", fill=(0, 0, 0), font=font)
+    # colour bar: frame 0 at the bottom, the last frame at the top
+    bx = plot_w + gap
+    ramp = viridis(np.linspace(1.0, 0.0, plot_h))[:, None, :].repeat(bar_w, axis=1)
+    image.paste(Image.fromarray(ramp), (bx, top))
+    draw.rectangle((bx, top, bx + bar_w - 1, top + plot_h - 1), outline=(80, 80, 80), width=ss)
+    for label, y in ((str(n - 1), top), ("0", top + plot_h - 11 * ss)):
+        draw.text((bx + bar_w + 4 * ss, y), label, fill=(0, 0, 0), font=font)
+    draw.text((bx + bar_w + 4 * ss, top + plot_h // 2 - 6 * ss), "frame", fill=(0, 0, 0), font=font)
+    final = image.resize((image.width // ss, image.height // ss), Image.LANCZOS)
+    return atomic_write(Path(path), lambda p: final.save(p, format="PNG"))

@@ -198,8 +198,6 @@ def plan_paint(source: SvgSource, shapes: Sequence[SvgShape], points: Sequence[n
 
 def _plan_images(source: SvgSource, rest: np.ndarray, frames: np.ndarray, plan: PaintPlan) -> None:
     """Embedded images move by the affine fit of the mesh vertices lying over them."""
-    from matplotlib.path import Path as PolyPath
-
     for el in source.root.iter():
         if local_tag(el) != "image" or id(el) not in source.element_matrices:
             continue
@@ -208,8 +206,9 @@ def _plan_images(source: SvgSource, rest: np.ndarray, frames: np.ndarray, plan: 
         w, h = parse_length(el.get("width"), 0.0), parse_length(el.get("height"), 0.0)
         if not (w and h and abs(float(np.linalg.det(m[:2, :2]))) > 1e-12):
             continue
-        rect = apply_affine(m, np.array([[x, y], [x + w, y], [x + w, y + h], [x, y + h]], dtype=np.float64))
-        inside = PolyPath(rect).contains_points(rest)
+        local = apply_affine(np.linalg.inv(m), rest)  # the vertices in the image's own frame
+        inside = ((local[:, 0] > min(x, x + w)) & (local[:, 0] < max(x, x + w))
+                  & (local[:, 1] > min(y, y + h)) & (local[:, 1] < max(y, y + h)))
         if inside.sum() < 3:
             continue
         a = np.stack([_as3(f) for f in shape_affine_fit(rest[inside], frames[:, inside])])
