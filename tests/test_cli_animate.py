@@ -175,6 +175,7 @@ def arap_config(out: Path, bone_weight: float) -> RunConfig:
     cfg.render.size = SIZE
     cfg.trajectory.init_scale = 1.0
     cfg.optim.steps, cfg.optim.warmup_steps, cfg.optim.bone_weight = 8, 1, bone_weight
+    cfg.optim.plateau_patience = 0  # all 8 steps
     cfg.optim.keypoint_weight = 0.0  # the key poses' keypoint term would keep the bones too: isolate the bone term
     return cfg
 

@@ -77,7 +77,8 @@ def add_animate_arguments(p: argparse.ArgumentParser, add_rig_options: Callable[
     p.add_argument("--train-size", type=int, default=None,
                    help="optimise offline priors at most at this size, export at --size (default 128; 0 = --size)")
     p.add_argument("--plateau-patience", type=int, default=None,
-                   help="stop early after N steps without 1%% gain of the smoothed loss (default 40; 0 = never)")
+                   help="stop early after N steps without 1%% gain of the loss (default: 6 offline, "
+                        "40 for --guidance sds; 0 = never)")
     p.add_argument("--hq-scale", type=int, default=None,
                    help="also write animation_hq.mp4 from vector frames at N× size (default 0: none)")
     p.add_argument("--device", default="auto", choices=["auto", "cpu", "cuda"])

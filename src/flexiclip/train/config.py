@@ -90,10 +90,13 @@ class OptimConfig:
         pixel and keypoint terms shape everything else. Skipped (soft keypoint
         term only) when the curves could then not move at all, e.g. one cubic
         segment (``--segments 1``) through many keys.
-    plateau_patience : int
-        Early stop: end the run when the smoothed total loss has not improved by
+    plateau_patience : int or None
+        Early stop: end the run when the total loss has not improved by
         ``plateau_tolerance`` (relative) for this many steps (0 = never stop early;
-        the progress bar and ``log.jsonl`` say when it stopped).
+        the progress bar and ``log.jsonl`` say when it stopped). ``None`` (default):
+        6 steps of the raw loss for the offline priors, 40 steps of the smoothed loss
+        for the diffusion prior; runs that start from the rest pose never stop before
+        the warm-up ends (:mod:`flexiclip.train.plateau`).
     plateau_tolerance : float
         Relative improvement of the smoothed loss that counts as progress.
     """
@@ -112,7 +115,7 @@ class OptimConfig:
     key_frame_weight: float = 4.0
     fit_key_poses: bool = True
     pin_key_poses: bool = True
-    plateau_patience: int = 40
+    plateau_patience: int | None = None
     plateau_tolerance: float = 0.01
 
 
@@ -250,7 +253,7 @@ class RunConfig:
             raise InputError(f"--size must be at least 16 px, got {self.size}")
         if self.train_size is not None and self.train_size < 16:
             raise InputError(f"--train-size must be at least 16 px (0 = the full --size), got {self.train_size}")
-        if self.optim.plateau_patience < 0:
+        if self.optim.plateau_patience is not None and self.optim.plateau_patience < 0:
             raise InputError(f"--plateau-patience must be >= 0 (0 = never stop early), got {self.optim.plateau_patience}")
         if not self.optim.flow_weight >= 0:
             raise InputError(f"--flow-weight must be >= 0, got {self.optim.flow_weight}")

@@ -33,6 +33,7 @@ from flexiclip.train.adam import WarmupAdam
 from flexiclip.train.checkpoint import load_checkpoint, save_checkpoint
 from flexiclip.train.components import Components
 from flexiclip.train.config import RunConfig
+from flexiclip.train.plateau import PlateauState, plateau_rule
 
 log = logging.getLogger(__name__)
 
@@ -78,8 +79,11 @@ class Trainer:
         #: torch._dynamo import)
         self.optimizer = WarmupAdam(groups, warmup_steps=cfg.optim.warmup_steps)
         self.edges = torch.as_tensor(components.clipart.rig.edges, dtype=torch.int64, device=components.device)
-        #: early-stop bookkeeping: smoothed loss, best smoothed loss, its step
-        self.plateau: dict[str, float] = {"ema": float("nan"), "best": float("inf"), "best_step": 0.0}
+        o = cfg.optim
+        #: when the run stops early (:func:`~flexiclip.train.plateau.plateau_rule`) and its bookkeeping
+        self.plateau_rule = plateau_rule(cfg.guidance, o.plateau_patience, o.plateau_tolerance, o.warmup_steps,
+                                         warm_started=components.key_poses is not None and o.fit_key_poses)
+        self.plateau = PlateauState()
         self.stopped_early = False
         self.log_path = inside(self.out, "log.jsonl")
         self.ckpt_path = inside(self.out, "checkpoint.pt")
@@ -151,7 +155,7 @@ class Trainer:
             "generator": self.generator.get_state(),
             "torch_rng": torch.get_rng_state(),
             "warm_rotations": getattr(self.c.motion, "warm_rotations", None),
-            "plateau": dict(self.plateau),
+            "plateau": self.plateau.as_dict(),
         }
 
     def load_state(self, state: dict[str, Any]) -> None:
@@ -162,7 +166,7 @@ class Trainer:
         torch.set_rng_state(state["torch_rng"])
         if hasattr(self.c.motion, "warm_rotations"):
             self.c.motion.warm_rotations = state.get("warm_rotations")
-        self.plateau = dict(state.get("plateau") or self.plateau)
+        self.plateau = PlateauState.from_dict(state.get("plateau"))
         self.step = int(state["step"])
 
     def checkpoint(self) -> None:
@@ -187,19 +191,13 @@ class Trainer:
         return self.step
 
     def plateaued(self, total: float) -> bool:
-        """Update the smoothed loss with ``total``; True once it stopped improving.
+        """Take this step's total loss; True once the run has stopped improving.
 
-        The total loss is smoothed with an exponential moving average (factor 0.9,
-        the noise draws make single steps jumpy); the run has plateaued when the
-        smoothed loss has not dropped by ``plateau_tolerance`` (relative) below
-        its best for ``plateau_patience`` steps. Never before warm-up ends.
+        The run has plateaued when its loss (raw for the offline priors, smoothed for the
+        diffusion prior) has not dropped by ``plateau_tolerance`` (relative) below its
+        best for the rule's patience (:mod:`flexiclip.train.plateau`).
         """
-        o, p = self.cfg.optim, self.plateau
-        p["ema"] = total if p["ema"] != p["ema"] else 0.9 * p["ema"] + 0.1 * total
-        if p["ema"] < p["best"] * (1.0 - o.plateau_tolerance):
-            p["best"], p["best_step"] = p["ema"], float(self.step)
-        return (o.plateau_patience > 0 and self.step >= max(o.warmup_steps, o.plateau_patience)
-                and self.step - p["best_step"] >= o.plateau_patience)
+        return self.plateau.update(self.plateau_rule, self.step, total)
 
     # -- the loop -------------------------------------------------------------------------
     def run(self, progress: bool = True, callback: StepCallback | None = None) -> TrainResult:
@@ -230,8 +228,7 @@ class Trainer:
                         self.stopped_early = True
                         bar.set_postfix(loss=f"{last['total']:.4g}", stopped="plateau")
                         log.info("loss plateaued: stopped at step %d of %d (no %.0f%% gain in %d steps)",
-                                 self.step, steps, 100 * self.cfg.optim.plateau_tolerance,
-                                 self.cfg.optim.plateau_patience)
+                                 self.step, steps, 100 * self.plateau_rule.tolerance, self.plateau_rule.patience)
                     if self.step % every == 0 or self.step == steps or stop:
                         self.checkpoint()
                     if callback is not None:
