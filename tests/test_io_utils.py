@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import threading
+import time
+
 import pytest
 
 from flexiclip.errors import InputError
-from flexiclip.io_utils import atomic_write, atomic_write_text, inside
+from flexiclip.io_utils import atomic_write, atomic_write_text, inside, run_concurrently
 
 
 def test_inside_refuses_escapes(tmp_path):
@@ -36,3 +39,23 @@ def test_numpy_savez_keeps_the_name(tmp_path):
     atomic_write(target, lambda p: np.savez(p, a=np.arange(3)))
     assert np.load(target)["a"].tolist() == [0, 1, 2]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["m.npz"]
+
+
+def test_run_concurrently_overlaps_keeps_order_and_finishes_every_task(tmp_path):
+    started = threading.Barrier(2, timeout=5)  # both tasks must be running at the same time
+
+    def slow(name: str, value: int) -> int:
+        started.wait()
+        time.sleep(0.05)
+        atomic_write_text(tmp_path / name, str(value))
+        return value
+
+    assert run_concurrently(lambda: slow("a", 1), lambda: slow("b", 2)) == [1, 2]
+
+    def fails() -> None:
+        raise ValueError("the first writer failed")
+
+    with pytest.raises(ValueError, match="first writer"):
+        run_concurrently(fails, lambda: (time.sleep(0.1), atomic_write_text(tmp_path / "late", "x")))
+    assert (tmp_path / "late").read_text() == "x"  # the other writer was not cut short
+    assert run_concurrently(lambda: 3) == [3]

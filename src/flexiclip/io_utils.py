@@ -5,7 +5,9 @@ from __future__ import annotations
 import os
 import tempfile
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
+from typing import Any
 
 from flexiclip.errors import InputError
 
@@ -53,3 +55,36 @@ def atomic_write_text(path: Path, text: str) -> Path:
 def atomic_write_bytes(path: Path, data: bytes) -> Path:
     """Write ``data`` to ``path`` atomically."""
     return atomic_write(path, lambda p: p.write_bytes(data))
+
+
+def run_concurrently(*tasks: Callable[[], Any]) -> list[Any]:
+    """Run ``tasks`` at once, the first in the calling thread and the others in threads.
+
+    For output writers whose time goes to encoders that release the GIL (zlib, image
+    quantisation, an ffmpeg subprocess): they overlap with each other and with Python
+    work. Every task runs to its end; then the first error (in task order) is raised.
+
+    Returns
+    -------
+    list
+        The tasks' results, in order.
+    """
+    if len(tasks) <= 1:
+        return [task() for task in tasks]
+    with ThreadPoolExecutor(max_workers=len(tasks) - 1, thread_name_prefix="flexiclip-write") as pool:
+        futures = [pool.submit(task) for task in tasks[1:]]
+        try:
+            first: Any = tasks[0]()
+            error: BaseException | None = None
+        except BaseException as exc:  # re-raised below, once the other writers have finished
+            first, error = None, exc
+        results = [first]
+        for future in futures:
+            try:
+                results.append(future.result())
+            except BaseException as exc:
+                results.append(None)
+                error = error or exc
+    if error is not None:
+        raise error
+    return results

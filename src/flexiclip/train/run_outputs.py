@@ -24,7 +24,7 @@ from flexiclip.export.mesh_preview import composite_over_white
 from flexiclip.export.previews import contact_sheet, trajectory_plot
 from flexiclip.export.raster_video import rasterize_svg_frames, write_gif, write_mp4, write_png_frames
 from flexiclip.export.svg_frames import write_svg_frames
-from flexiclip.io_utils import atomic_write, atomic_write_text, inside
+from flexiclip.io_utils import atomic_write, atomic_write_text, inside, run_concurrently
 from flexiclip.mesh.mesh import Mesh
 from flexiclip.mesh.mesh_io import save_mesh_npz
 from flexiclip.render.mesh_renderer import MeshRenderer
@@ -81,29 +81,40 @@ def write_exports(cfg: RunConfig, clipart: Clipart, mesh: Mesh, vertices: np.nda
     unknown = set(kinds) - set(EXPORT_KINDS)
     if unknown:
         raise ValueError(f"unknown export kinds {sorted(unknown)}; choose from {EXPORT_KINDS}")
-    written: dict[str, Path] = {}
-    if {"gif", "mp4"} & set(kinds):
-        if frames is None:
-            raise ValueError("gif/mp4 exports need the rendered frames")
-        write_png_frames(frames, inside(out, "frames"))
-        if "gif" in kinds:
-            written["gif"] = Path(write_gif(frames, inside(out, "animation.gif"), cfg.fps))
-        if "mp4" in kinds:
-            written["mp4"] = Path(write_mp4(frames, inside(out, "animation.mp4"), cfg.fps))
-    if not clipart.shapes:
+    if {"gif", "mp4"} & set(kinds) and frames is None:
+        raise ValueError("gif/mp4 exports need the rendered frames")
+
+    def raster() -> dict[str, Path]:
+        written: dict[str, Path] = {}
+        if {"gif", "mp4"} & set(kinds):
+            write_png_frames(frames, inside(out, "frames"))
+            if "gif" in kinds:
+                written["gif"] = Path(write_gif(frames, inside(out, "animation.gif"), cfg.fps))
+            if "mp4" in kinds:
+                written["mp4"] = Path(write_mp4(frames, inside(out, "animation.mp4"), cfg.fps))
         return written
-    if "svg" in kinds:
-        svg_frames = write_svg_frames(clipart.shapes, mesh, vertices, cfg.size, inside(out, "frames"),
-                                      source=clipart.source)
-        written["svg"] = write_animated_svg(clipart.shapes, mesh, vertices, cfg.size, cfg.fps,
-                                            inside(out, "animation.svg"), source=clipart.source)
-        if hq_scale > 0:
-            hq = rasterize_svg_frames(svg_frames, scale=hq_scale)
-            written["hq"] = Path(write_mp4(hq, inside(out, "animation_hq.mp4"), cfg.fps))
-    if "lottie" in kinds:
-        written["lottie"] = write_lottie(clipart.shapes, mesh, vertices, cfg.size, cfg.fps,
-                                         inside(out, "animation.json"), name=clipart.name, source=clipart.source)
-    return written
+
+    def vector() -> dict[str, Path]:
+        written: dict[str, Path] = {}
+        if not clipart.shapes:
+            return written
+        if "svg" in kinds:
+            svg_frames = write_svg_frames(clipart.shapes, mesh, vertices, cfg.size, inside(out, "frames"),
+                                          source=clipart.source)
+            written["svg"] = write_animated_svg(clipart.shapes, mesh, vertices, cfg.size, cfg.fps,
+                                                inside(out, "animation.svg"), source=clipart.source)
+            if hq_scale > 0:
+                hq = rasterize_svg_frames(svg_frames, scale=hq_scale)
+                written["hq"] = Path(write_mp4(hq, inside(out, "animation_hq.mp4"), cfg.fps))
+        if "lottie" in kinds:
+            written["lottie"] = write_lottie(clipart.shapes, mesh, vertices, cfg.size, cfg.fps,
+                                             inside(out, "animation.json"), name=clipart.name,
+                                             source=clipart.source)
+        return written
+
+    # the raster encoders (zlib, quantisation, ffmpeg) release the GIL: they overlap the vector writers
+    vectors, rasters = run_concurrently(vector, raster)
+    return {**rasters, **vectors}
 
 
 @torch.no_grad()
@@ -134,19 +145,24 @@ def write_run_outputs(cfg: RunConfig, c: Components, out: Path, hq_scale: int = 
     vertices = final.to("cpu", torch.float64).numpy()
     keypoints = motion.keypoints.detach().to("cpu", torch.float64).numpy()
 
-    written = write_exports(cfg, clipart, mesh, vertices, frames, out, hq_scale=hq_scale)
-    rest = (composite_over_white(clipart.texture) * 255 + 0.5).astype(np.uint8)
-    from PIL import Image
-
-    atomic_write(inside(out, "rest.png"), lambda p: Image.fromarray(rest).resize(
-        (cfg.size, cfg.size), Image.LANCZOS).save(p, format="PNG"))
-    sheet = contact_sheet(frames, inside(out, "contact_sheet.png"))
-    trajectory_plot(frames[0], keypoints, inside(out, "trajectories.png"), edges=clipart.rig.edges)
     traj = inside(out, "trajectories.json")
-    atomic_write_text(traj, json.dumps({"fps": cfg.fps, "size": [cfg.size, cfg.size],
-                                        "keypoints": np.round(keypoints, 4).tolist()}))
-    atomic_write(inside(out, "meshes.npz"), lambda p: np.savez_compressed(
-        p, vertices=vertices, faces=mesh.faces, rest=mesh.vertices))
-    atomic_write(inside(out, "mesh.npz"), lambda p: save_mesh_npz(mesh, p))
-    atomic_write(inside(out, "rig.json"), lambda p: save_rig_json(clipart.rig, p, clipart.size))
-    return RunOutputs(written["gif"], written["mp4"], written.get("svg"), Path(sheet), traj, written.get("lottie"))
+
+    def previews_and_data() -> Path:
+        from PIL import Image
+
+        rest = (composite_over_white(clipart.texture) * 255 + 0.5).astype(np.uint8)
+        atomic_write(inside(out, "rest.png"), lambda p: Image.fromarray(rest).resize(
+            (cfg.size, cfg.size), Image.LANCZOS).save(p, format="PNG"))
+        sheet = contact_sheet(frames, inside(out, "contact_sheet.png"))
+        trajectory_plot(frames[0], keypoints, inside(out, "trajectories.png"), edges=clipart.rig.edges)
+        atomic_write_text(traj, json.dumps({"fps": cfg.fps, "size": [cfg.size, cfg.size],
+                                            "keypoints": np.round(keypoints, 4).tolist()}))
+        atomic_write(inside(out, "meshes.npz"), lambda p: np.savez_compressed(
+            p, vertices=vertices, faces=mesh.faces, rest=mesh.vertices))
+        atomic_write(inside(out, "mesh.npz"), lambda p: save_mesh_npz(mesh, p))
+        atomic_write(inside(out, "rig.json"), lambda p: save_rig_json(clipart.rig, p, clipart.size))
+        return Path(sheet)
+
+    written, sheet = run_concurrently(
+        lambda: write_exports(cfg, clipart, mesh, vertices, frames, out, hq_scale=hq_scale), previews_and_data)
+    return RunOutputs(written["gif"], written["mp4"], written.get("svg"), sheet, traj, written.get("lottie"))
