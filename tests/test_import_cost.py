@@ -9,9 +9,10 @@ import sys
 from flexiclip.commands.demo import example_path
 
 #: Imported on first use by torch.optim (the compiler), torch.broadcast_shapes (sympy), the
-#: raster-clipart loader (scipy.ndimage) and plotting (matplotlib, now only the mesh preview of
-#: ``flexiclip prepare``): 0.3-1.5 s each on a 2-core machine, for nothing here.
-SLOW = ("torch._dynamo", "sympy", "scipy.ndimage", "matplotlib")
+#: raster-clipart loader (scipy.ndimage), plotting (matplotlib, now only the mesh preview of
+#: ``flexiclip prepare``) and scipy's CubicSpline (scipy.interpolate and scipy.optimize):
+#: 0.1-1.5 s each on a 2-core machine, for nothing here.
+SLOW = ("torch._dynamo", "sympy", "scipy.ndimage", "matplotlib", "scipy.interpolate", "scipy.optimize")
 
 
 def test_svg_animate_run_imports_no_compiler_sympy_ndimage_or_matplotlib(tmp_path) -> None:

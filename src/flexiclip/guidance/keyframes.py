@@ -25,9 +25,9 @@ import logging
 from pathlib import Path
 
 import numpy as np
-from scipy.interpolate import CubicSpline
 
 from flexiclip.errors import InputError
+from flexiclip.motion.cubic_spline import cubic_spline
 
 log = logging.getLogger(__name__)
 
@@ -186,15 +186,14 @@ def interpolate_poses(times: np.ndarray, poses: np.ndarray, num_frames: int, loo
             p_arr = np.concatenate([p_arr[-1:], p_arr], axis=0)
         if len(t_arr) < 3:
             return np.repeat(p_arr[:1], num_frames, axis=0)
-        spline = CubicSpline(t_arr, p_arr, axis=0, bc_type="periodic")
+        return cubic_spline(t_arr, p_arr, u, "periodic")
     else:
         t_arr, p_arr = times, poses
         if t_arr[0] > 0.0:
             t_arr, p_arr = np.concatenate([[0.0], t_arr]), np.concatenate([p_arr[:1], p_arr])
         if t_arr[-1] < 1.0:
             t_arr, p_arr = np.concatenate([t_arr, [1.0]]), np.concatenate([p_arr, p_arr[-1:]])
-        spline = CubicSpline(t_arr, p_arr, axis=0, bc_type="clamped")
-    return spline(u)
+        return cubic_spline(t_arr, p_arr, u, "clamped")
 
 
 def segments_for_keys(times: np.ndarray, num_frames: int) -> int:

@@ -1,0 +1,51 @@
+"""cubic_spline: scipy's CubicSpline without importing it, and the maths of its ends."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.interpolate import CubicSpline
+
+from flexiclip.motion.cubic_spline import cubic_spline
+
+
+@pytest.mark.parametrize("ends", ["clamped", "periodic"])
+@pytest.mark.parametrize("knots", [2, 3, 4, 7, 12])
+def test_matches_scipy(ends: str, knots: int) -> None:
+    if ends == "periodic" and knots < 3:
+        pytest.skip("periodic needs 3 knots")
+    rng = np.random.default_rng(knots)
+    x = np.sort(rng.uniform(0, 1, knots))
+    x[0], x[-1] = 0.0, 1.0
+    y = rng.normal(size=(knots, 5, 2)) * 30
+    if ends == "periodic":
+        y[-1] = y[0]
+    u = np.linspace(-0.2, 1.2, 61)
+    expected = CubicSpline(x, y, axis=0, bc_type=ends)(u if ends == "clamped" else np.mod(u, 1.0))
+    np.testing.assert_allclose(cubic_spline(x, y, u, ends), expected, rtol=0, atol=1e-9)
+
+
+def test_the_ends_and_the_knots() -> None:
+    x = np.array([0.0, 0.3, 0.55, 1.0])
+    y = np.array([1.0, -2.0, 4.0, 1.0])
+    eps = 1e-6
+    clamped = lambda t: cubic_spline(x, y, np.atleast_1d(t), "clamped")[0]  # noqa: E731
+    np.testing.assert_allclose(cubic_spline(x, y, x, "clamped"), y, atol=1e-12)  # through the knots
+    assert abs(clamped(eps) - clamped(0.0)) / eps < 1e-3  # zero slope at both ends (interior slopes ~20)
+    assert abs(clamped(1.0) - clamped(1.0 - eps)) / eps < 1e-3
+    periodic = lambda t: cubic_spline(x, y, np.atleast_1d(t), "periodic")[0]  # noqa: E731
+    d0 = (periodic(eps) - periodic(-eps)) / (2 * eps)
+    d1 = (periodic(1.0 + eps) - periodic(1.0 - eps)) / (2 * eps)
+    np.testing.assert_allclose(d0, d1, atol=1e-6)  # C1 across the wrap
+    # a cubic with zero end slopes is reproduced exactly by the clamped spline
+    t = np.linspace(0, 1, 9)
+    cubic = 3 * t**2 - 2 * t**3  # smoothstep: slopes 0 at 0 and 1
+    np.testing.assert_allclose(cubic_spline(t, cubic, np.linspace(0, 1, 101), "clamped"),
+                               3 * np.linspace(0, 1, 101) ** 2 - 2 * np.linspace(0, 1, 101) ** 3, atol=1e-12)
+
+
+def test_bad_knots_raise() -> None:
+    with pytest.raises(ValueError, match="strictly increasing"):
+        cubic_spline(np.array([0.0, 0.5, 0.5, 1.0]), np.zeros(4), np.zeros(1))
+    with pytest.raises(ValueError, match="y\\[-1\\] == y\\[0\\]"):
+        cubic_spline(np.array([0.0, 0.5, 1.0]), np.array([0.0, 1.0, 2.0]), np.zeros(1), "periodic")
