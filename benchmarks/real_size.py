@@ -13,11 +13,13 @@
 Usage::
 
     python benchmarks/real_size.py [--folder /tmp/flexiclip-real-size] [--steps 1]
-        [--threads 1] [--device auto] [--write-only]
+        [--threads 1] [--device auto] [--write-only] [--stages]
 
 The folder is written once (about 7.4 GB) and reused; it must lie outside the
-repository. Per-stage seconds and memory of a step: ``python benchmarks/step.py
---model FOLDER``.
+repository. ``--stages`` runs one step of the same command's configuration in this
+process instead and reports seconds and peak memory per stage (motion, render, encode,
+unet, backward; peak RSS after each stage on the CPU, peak allocated memory on CUDA),
+with ``benchmarks/step.py``'s stage timer.
 """
 
 from __future__ import annotations
@@ -84,6 +86,46 @@ def write_folder(folder: Path) -> dict:
     return info
 
 
+def animate_arguments(folder: Path, out: str, steps: int, threads: int, device: str) -> list[str]:
+    """``flexiclip animate`` arguments of the real-size run (the defaults, SDS + flow)."""
+    return ["animate", str(REPO / "src/flexiclip/examples/pip.svg"), "--guidance", "sds", "--model", str(folder),
+            "--prompt", "a boy cheers", "--out", out, "--overwrite", "--steps", str(steps),
+            "--threads", str(threads), "--device", device, "--no-progress"]
+
+
+def staged_step_row(folder: Path, threads: int, device: str) -> dict:
+    """One step of the real-size run in this process, timed per stage."""
+    import torch
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from step import StageTimer, peak_rss_gb, staged_step
+
+    from flexiclip.cli import build_parser
+    from flexiclip.commands.animate import config_from_args
+    from flexiclip.train.components import build_components
+    from flexiclip.train.trainer import Trainer
+
+    torch.set_num_threads(threads)
+    with tempfile.TemporaryDirectory() as run:
+        cfg = config_from_args(build_parser().parse_args(animate_arguments(folder, run, 1, threads, device)))
+        t0 = time.perf_counter()
+        comps = build_components(cfg)
+        build = time.perf_counter() - t0
+        trainer = Trainer(cfg, comps, Path(run))
+        timer = StageTimer(comps.device)
+        timer.wrap(comps, "motion", "motion")
+        timer.wrap(comps, "renderer", "render")
+        timer.wrap(comps.guidance, "encode", "encode")
+        timer.wrap(comps.guidance, "predict_noise", "unet")
+        t0 = time.perf_counter()
+        staged_step(trainer, timer)
+        step = time.perf_counter() - t0
+    return {"build_seconds": round(build, 1), "step_seconds": round(step, 1),
+            "stages_seconds": {k: round(v, 2) for k, v in timer.seconds.items()},
+            "stages_peak_memory_gb": {k: round(v, 2) for k, v in timer.peak_gb.items()},
+            "peak_rss_gb": round(peak_rss_gb(), 2), "device": str(comps.device), "threads": threads}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--folder", type=Path, default=Path(tempfile.gettempdir()) / "flexiclip-real-size")
@@ -91,17 +133,18 @@ def main() -> None:
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--device", default="auto")
     ap.add_argument("--write-only", action="store_true", help="only write the model folder")
+    ap.add_argument("--stages", action="store_true", help="one step in this process, timed per stage")
     args = ap.parse_args()
     folder = args.folder.expanduser().resolve()
     if folder == REPO or REPO in folder.parents:
         sys.exit(f"error: write the real-size folder outside the repository (got {folder})")
     result: dict = {"folder": str(folder), "model": write_folder(folder)}
-    if not args.write_only:
+    if args.stages:
+        result.update(staged_step_row(folder, args.threads, args.device))
+    elif not args.write_only:
         with tempfile.TemporaryDirectory() as run:
-            cmd = [sys.executable, "-m", "flexiclip.cli", "animate", str(REPO / "src/flexiclip/examples/pip.svg"),
-                   "--guidance", "sds", "--model", str(folder), "--prompt", "a boy cheers", "--out", run,
-                   "--overwrite", "--steps", str(args.steps), "--threads", str(args.threads),
-                   "--device", args.device, "--no-progress"]
+            cmd = [sys.executable, "-m", "flexiclip.cli",
+                   *animate_arguments(folder, run, args.steps, args.threads, args.device)]
             t0 = time.perf_counter()
             proc = subprocess.run(cmd, capture_output=True, text=True)
             wall = time.perf_counter() - t0

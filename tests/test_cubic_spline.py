@@ -9,11 +9,9 @@ from scipy.interpolate import CubicSpline
 from flexiclip.motion.cubic_spline import cubic_spline
 
 
-@pytest.mark.parametrize("ends", ["clamped", "periodic"])
-@pytest.mark.parametrize("knots", [2, 3, 4, 7, 12])
+@pytest.mark.parametrize(("ends", "knots"), [(e, k) for e in ("clamped", "periodic") for k in (2, 3, 4, 7, 12)
+                                             if not (e == "periodic" and k < 3)])  # periodic needs 3 knots
 def test_matches_scipy(ends: str, knots: int) -> None:
-    if ends == "periodic" and knots < 3:
-        pytest.skip("periodic needs 3 knots")
     rng = np.random.default_rng(knots)
     x = np.sort(rng.uniform(0, 1, knots))
     x[0], x[-1] = 0.0, 1.0
