@@ -98,3 +98,20 @@ def test_resume_restores_the_warm_start(tmp_path):
     again.resume()
     assert torch.equal(again.c.motion.warm_rotations, comps.motion.warm_rotations)
     np.testing.assert_array_equal(trainer.train_step()["total"], again.train_step()["total"])
+
+
+def test_a_warm_started_offline_run_stops_before_the_warm_up_ends(tmp_path):
+    # the trajectories start fitted to the key poses: the loss is near its floor from step 1,
+    # and the offline rule (raw loss, patience 6) ends the run long before the 50-step warm-up
+    cfg = _config(tmp_path)
+    cfg.optim.steps = 45
+    assert cfg.optim.warmup_steps == 50 and cfg.optim.plateau_patience is None
+    result = animate(cfg, progress=False)
+    records = [json.loads(x) for x in (tmp_path / "run" / "log.jsonl").read_text().splitlines()]
+    assert result.steps_done == len(records) < 45 and records[-1].get("stopped") == "plateau"
+    losses = [r["total"] for r in records]
+    best = min(range(len(losses)), key=losses.__getitem__)
+    assert len(losses) - 1 - best <= 6  # stopped within the patience of its best step
+    # the same run from the rest pose (no fit) may not stop before the warm-up's end
+    cfg.optim.fit_key_poses, cfg.out = False, str(tmp_path / "cold")
+    assert animate(cfg, progress=False).steps_done == 45
