@@ -85,3 +85,28 @@ def test_gradient_reaches_every_layer_with_segments() -> None:
     model.keypoint_trajectories(16).square().sum().backward()
     for name, p in model.named_parameters():
         assert p.grad is not None and p.grad.abs().sum() > 0, name
+
+
+def test_a_target_video_gets_segments_enough_for_an_out_and_back_motion(tmp_path) -> None:
+    from flexiclip.train.components import trajectory_shape
+    from flexiclip.train.config import RunConfig
+
+    def segments(guidance: str, frames: int, explicit: int | None = None) -> int:
+        cfg = RunConfig(clipart="x.svg", out=str(tmp_path), frames=frames, guidance=guidance)
+        cfg.trajectory.segments = explicit
+        return trajectory_shape(cfg, None)[0]
+
+    assert [segments("target", n) for n in (2, 4, 8, 16, 24, 48)] == [1, 1, 1, 2, 3, 6]
+    assert segments("target", 24, explicit=1) == 1 and segments("sds", 24) == 1  # explicit K, the paper's K = 1
+    # what the default buys: the least-squares fit of an out-and-back move (a raise held
+    # for a moment and lowered again, back at rest at the end) over 24 frames
+    t = torch.linspace(0, 1, 24, dtype=torch.float64)
+    target = torch.sin(torch.pi * t) ** 4  # 0 → 1 → 0, zero slope at both ends
+    errors = {}
+    for k in (1, segments("target", 24)):
+        mlp = BezierTrajectoryMLP(torch.zeros(1, 2, dtype=torch.float64), 64, TrajectoryConfig(), segments=k).double()
+        a = mlp.sampling_matrix(24)
+        fit = a @ torch.linalg.lstsq(a, target[:, None]).solution
+        errors[k] = float((fit[:, 0] - target).abs().max())
+    # (measured: K = 1 is 0.31 off at worst and ends 0.31 below rest, K = 3 is 0.017 off)
+    assert errors[3] < 0.05 < 0.15 < errors[1], errors

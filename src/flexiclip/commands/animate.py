@@ -60,7 +60,8 @@ def add_animate_arguments(p: argparse.ArgumentParser, add_rig_options: Callable[
     p.add_argument("--cycles", type=float, default=1.0, help="repetitions of the built-in motion (default 1)")
     p.add_argument("--amplitude", type=float, default=1.0, help="size of the built-in motion (default 1)")
     p.add_argument("--segments", type=int, default=None,
-                   help="cubic segments per keypoint trajectory (default: 1, or from the key poses)")
+                   help="cubic segments per keypoint trajectory (default: from the key poses; one per 8 "
+                        "frames for --guidance target; 1 for sds)")
     p.add_argument("--deformer", default="poisson", choices=["poisson", "arap"],
                    help="poisson = FlexiClip; arap = AniClipart-style baseline")
     p.add_argument("--posing-iterations", type=int, default=5,

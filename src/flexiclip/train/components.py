@@ -78,16 +78,26 @@ def resolve_key_poses(cfg: RunConfig, clipart: Clipart) -> KeyPoses | None:
     return KeyPoses(times, poses, loop)
 
 
+#: Frames per spline segment of a target video's trajectories (no key poses to count).
+FRAMES_PER_VIDEO_SEGMENT = 8
+
+
 def trajectory_shape(cfg: RunConfig, key: KeyPoses | None) -> tuple[int, bool]:
     """Spline segments and looping of the run's trajectories.
 
-    ``cfg.trajectory.segments`` when set; otherwise 1, or for key poses
+    ``cfg.trajectory.segments`` when set; otherwise, for key poses,
     :func:`~flexiclip.guidance.keyframes.segments_for_keys` (and a looping
-    keyframes file then loops the trajectories too).
+    keyframes file then loops the trajectories too); for a target video one segment
+    per :data:`FRAMES_PER_VIDEO_SEGMENT` frames (at most two frames per segment): a
+    single cubic cannot follow a video that goes out and back, say, and still ends
+    where it should; and 1 (the paper) for the diffusion prior.
     """
     if cfg.trajectory.segments is not None:
         return int(cfg.trajectory.segments), cfg.trajectory.looping
     if key is None:
+        if cfg.guidance == "target":
+            k = round((cfg.frames - 1) / FRAMES_PER_VIDEO_SEGMENT)
+            return int(max(1, min(k, (cfg.frames - 1) // 2))), cfg.trajectory.looping
         return 1, cfg.trajectory.looping
     k = segments_for_keys(key.times, cfg.frames)
     return k, cfg.trajectory.looping or (key.loop and k > 1)
