@@ -216,5 +216,9 @@ def segments_for_keys(times: np.ndarray, num_frames: int) -> int:
     gaps = gaps[gaps > 1e-9]
     if gaps.size == 0:
         return 1
-    k = int(round(1.0 / gaps.min()))
-    return int(max(1, min(k, max(1, (num_frames - 1) // 2))))
+    return clamp_segments(round(1.0 / gaps.min()), num_frames)
+
+
+def clamp_segments(k: int, num_frames: int) -> int:
+    """``k`` spline segments limited to ``[1, (N − 1) // 2]``: at least two frames per segment."""
+    return int(max(1, min(int(k), (num_frames - 1) // 2)))

@@ -15,8 +15,8 @@ from flexiclip.clipart.clipart import Clipart
 from flexiclip.clipart.load import load
 from flexiclip.deform.arap import ARAPDeformer
 from flexiclip.deform.poisson_solver import PoissonSolver
-from flexiclip.guidance.keyframes import (interpolate_poses, key_frames, keyframes_json, load_keyframes,
-                                          parse_keyframes, segments_for_keys)
+from flexiclip.guidance.keyframes import (clamp_segments, interpolate_poses, key_frames, keyframes_json,
+                                          load_keyframes, parse_keyframes, segments_for_keys)
 from flexiclip.guidance.target_guidance import TargetGuidance, load_target_video
 from flexiclip.mesh.build_mesh import build_mesh
 from flexiclip.mesh.mesh import Mesh
@@ -97,7 +97,7 @@ def trajectory_shape(cfg: RunConfig, key: KeyPoses | None) -> tuple[int, bool]:
     if key is None:
         if cfg.guidance == "target":
             k = round((cfg.frames - 1) / FRAMES_PER_VIDEO_SEGMENT)
-            return int(max(1, min(k, (cfg.frames - 1) // 2))), cfg.trajectory.looping
+            return clamp_segments(k, cfg.frames), cfg.trajectory.looping
         return 1, cfg.trajectory.looping
     k = segments_for_keys(key.times, cfg.frames)
     return k, cfg.trajectory.looping or (key.loop and k > 1)
