@@ -237,7 +237,7 @@ def target_reference(target: dict[str, Any], mesh: Any) -> dict[str, Any]:
 
 def file_target(cfg: Any) -> np.ndarray:
     """``(N, H, W, 3)`` float 0–255: the target video as the guidance loads it."""
-    from flexiclip.guidance.target_guidance import load_target_video
+    from flexiclip.guidance.target import load_target_video
 
     rgb = load_target_video(Path(cfg.target), cfg.size, cfg.frames)
     return rgb.permute(0, 2, 3, 1).numpy().astype(np.float64) * 255.0

@@ -42,7 +42,7 @@ def real_size_components() -> dict:
     from diffusers import AutoencoderKL, DDIMScheduler, UNet3DConditionModel
     from transformers import CLIPTextConfig, CLIPTextModel
 
-    from flexiclip.guidance.tiny_text_to_video import tiny_clip_tokenizer
+    from flexiclip.guidance.sds.tiny import tiny_clip_tokenizer
 
     tokenizer = tiny_clip_tokenizer()
     torch.manual_seed(0)
@@ -75,7 +75,7 @@ def write_folder(folder: Path) -> dict:
     marker = folder / ".complete"
     if marker.exists():
         return json.loads(marker.read_text())
-    from flexiclip.guidance.tiny_text_to_video import save_text_to_video_components
+    from flexiclip.guidance.sds.tiny import save_text_to_video_components
 
     t0 = time.perf_counter()
     parts = real_size_components()

@@ -7,7 +7,7 @@ import torch
 
 from flexiclip.guidance.base import GuidanceOutput
 from flexiclip.guidance.flow_loss import FLOW_WEIGHT, flow_matching_loss, total_loss
-from flexiclip.guidance.target_guidance import TargetConfig, TargetGuidance
+from flexiclip.guidance.target import TargetConfig, TargetGuidance
 
 
 def _jacobians(seed: int = 0) -> tuple[torch.Tensor, torch.Tensor]:

@@ -11,7 +11,7 @@ import torch
 
 from flexiclip.errors import InputError
 from flexiclip.guidance.base import Guidance, NoiseDraw
-from flexiclip.guidance.target_guidance import TargetConfig, TargetGuidance, load_target_video
+from flexiclip.guidance.target import TargetConfig, TargetGuidance, load_target_video
 
 
 def _videos(seed: int = 0, shape: tuple[int, ...] = (4, 3, 8, 8)) -> tuple[torch.Tensor, torch.Tensor]:

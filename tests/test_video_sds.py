@@ -10,9 +10,9 @@ import torch
 
 from flexiclip.errors import ModelNotFoundError
 from flexiclip.guidance.base import Guidance, NoiseDraw
-from flexiclip.guidance.text_to_video_loading import load_text_to_video_components
-from flexiclip.guidance.tiny_text_to_video import save_text_to_video_components, tiny_text_to_video_components
-from flexiclip.guidance.video_sds import SDSConfig, VideoSDSGuidance, classifier_free_guidance
+from flexiclip.guidance.sds.loading import load_text_to_video_components
+from flexiclip.guidance.sds.tiny import save_text_to_video_components, tiny_text_to_video_components
+from flexiclip.guidance.sds.video_sds import SDSConfig, VideoSDSGuidance, classifier_free_guidance
 
 FRAMES, SIZE = 8, 64
 

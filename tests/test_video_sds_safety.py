@@ -9,15 +9,12 @@ import pytest
 import torch
 
 from flexiclip.errors import ModelNotFoundError
-from flexiclip.guidance import text_to_video_loading as loading
-from flexiclip.guidance.text_to_video_loading import load_text_to_video_components, vae_dtype_for
-from flexiclip.guidance.tiny_text_to_video import save_text_to_video_components, tiny_text_to_video_components
-from flexiclip.guidance.video_sds import (
-    SDSConfig,
-    VideoSDSGuidance,
-    use_vae_checkpoint,
-    vae_activation_bytes,
-)
+from flexiclip.guidance.sds import loading
+from flexiclip.guidance.sds.components import vae_dtype_for
+from flexiclip.guidance.sds.loading import load_text_to_video_components
+from flexiclip.guidance.sds.tiny import save_text_to_video_components, tiny_text_to_video_components
+from flexiclip.guidance.sds.vae_memory import use_vae_checkpoint, vae_activation_bytes
+from flexiclip.guidance.sds.video_sds import SDSConfig, VideoSDSGuidance
 
 FRAMES, SIZE = 4, 64
 

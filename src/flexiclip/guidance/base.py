@@ -9,7 +9,7 @@ named losses whose gradients w.r.t. ``X`` carry the prior's signal (threestudio 
     (or the exact negative score for an analytic density).
 ``"flow_score"``
     Only when a ``reference`` video ``X_{J^P}`` is given: the score term of the
-    flow-matching loss ``‖score(X_J) − score(X_{J^P})‖²`` (DESIGN.md), evaluated at the
+    flow-matching loss ``‖score(X_J) − score(X_{J^P})‖²`` (docs/maths.md §6), evaluated at the
     SAME noise draw ``(t', ε)`` for both videos, with the reference side detached
     (it is the target). Identical videos give exactly zero.
 
@@ -149,3 +149,14 @@ def surrogate_loss(z: Tensor, grad: Tensor, reduction: Reduction = "mean") -> Te
 def reduction_norm(reference: Tensor, reduction: Reduction) -> float:
     """Normaliser used by :func:`surrogate_loss` for a tensor shaped like ``reference``."""
     return float(reference.numel()) if reduction == "mean" else 1.0
+
+
+def check_reference(video: Tensor, reference: Tensor | None) -> None:
+    """Raise ``ValueError`` unless ``reference`` is ``None`` or shaped like ``video``."""
+    if reference is not None and reference.shape != video.shape:
+        raise ValueError(f"reference {tuple(reference.shape)} does not match video {tuple(video.shape)}")
+
+
+def rng_device(generator: torch.Generator | None) -> torch.device:
+    """Where a draw from ``generator`` is made: its own device, the CPU for the global RNG."""
+    return generator.device if generator is not None else torch.device("cpu")

@@ -3,7 +3,7 @@
 A keyframes file lists keypoint poses at a few moments; the in-betweens are a
 cubic spline through them (periodic when the clip loops), the poses deform the
 rest mesh with the ARAP deformer, and the rendered frames become the target of
-:class:`~flexiclip.guidance.target_guidance.TargetGuidance`. This is the offline
+:class:`~flexiclip.guidance.target.TargetGuidance`. This is the offline
 way to get a real animation.
 
 File format (JSON)::

@@ -17,7 +17,7 @@ from flexiclip.deform.arap import ARAPDeformer
 from flexiclip.deform.poisson_solver import PoissonSolver
 from flexiclip.guidance.keyframes import (clamp_segments, interpolate_poses, key_frames, keyframes_json,
                                           load_keyframes, parse_keyframes, segments_for_keys)
-from flexiclip.guidance.target_guidance import TargetGuidance, load_target_video
+from flexiclip.guidance.target import TargetGuidance, load_target_video
 from flexiclip.mesh.build_mesh import build_mesh
 from flexiclip.mesh.mesh import Mesh
 from flexiclip.motion.arap_motion import ArapMotion
@@ -150,8 +150,9 @@ def build_guidance(cfg: RunConfig, clipart: Clipart, mesh: Mesh, renderer: MeshR
     (:meth:`KeyPoses.in_betweens`); ``None`` resolves them from ``cfg``.
     """
     if cfg.guidance == "sds":
-        from flexiclip.guidance.text_to_video_loading import load_text_to_video_components, resolve_dtype
-        from flexiclip.guidance.video_sds import VideoSDSGuidance
+        from flexiclip.guidance.sds.components import resolve_dtype
+        from flexiclip.guidance.sds.loading import load_text_to_video_components
+        from flexiclip.guidance.sds.video_sds import VideoSDSGuidance
 
         # fp16 weights on CUDA by default (the UNet gets no gradient); fp32 on CPU
         default = torch.float16 if device.type == "cuda" else torch.float32

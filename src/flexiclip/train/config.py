@@ -20,8 +20,8 @@ from flexiclip.errors import InputError
 from flexiclip.io_utils import atomic_write_text
 from flexiclip.guidance.augment import AugmentConfig
 from flexiclip.guidance.flow_loss import FLOW_WEIGHT
-from flexiclip.guidance.target_guidance import TargetConfig
-from flexiclip.guidance.video_sds import SDSConfig
+from flexiclip.guidance.sds.video_sds import SDSConfig
+from flexiclip.guidance.target import TargetConfig
 from flexiclip.mesh.build_mesh import MeshConfig
 from flexiclip.motion.temporal_correction import TemporalConfig
 from flexiclip.motion.trajectory_mlp import TrajectoryConfig

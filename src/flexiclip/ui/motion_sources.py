@@ -55,7 +55,7 @@ def model_note(model: str) -> str:
     """One line on whether text-prompt runs can work here with ``model``."""
     import torch
 
-    from flexiclip.guidance.text_to_video_loading import TINY_RANDOM
+    from flexiclip.guidance.sds.loading import TINY_RANDOM
 
     gpu = "" if torch.cuda.is_available() else " No CUDA GPU here: a real model would take hours on this CPU."
     if not model:

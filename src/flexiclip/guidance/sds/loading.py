@@ -6,7 +6,7 @@ A checkpoint is a diffusers pipeline folder (or hub id) with the subfolders
 loaded one by one (no pipeline object, whose class is deprecated in diffusers), so any
 checkpoint with this layout works: ``ali-vilab/text-to-video-ms-1.7b``,
 ``cerspense/zeroscope_v2_576w``, or a folder written by
-:func:`flexiclip.guidance.tiny_text_to_video.save_text_to_video_components`.
+:func:`flexiclip.guidance.sds.tiny.save_text_to_video_components`.
 """
 
 from __future__ import annotations
@@ -20,6 +20,7 @@ from typing import Any
 import torch
 
 from flexiclip.errors import ModelNotFoundError
+from flexiclip.guidance.sds.components import COMPONENTS, MODELS, resolve_dtype, text_to_video_components, vae_dtype_for
 
 logger = logging.getLogger(__name__)
 
@@ -28,35 +29,10 @@ DEFAULT_TEXT_TO_VIDEO_MODEL = "ali-vilab/text-to-video-ms-1.7b"
 #: Name that selects the in-code tiny random stack (tests, offline smoke runs).
 TINY_RANDOM = "tiny-random"
 
-_SUBFOLDERS = ("unet", "vae", "text_encoder", "tokenizer", "scheduler")
-
 
 def _hub_offline() -> bool:
     """Whether ``HF_HUB_OFFLINE`` asks for cached files only (read at call time)."""
     return os.environ.get("HF_HUB_OFFLINE", "").strip().upper() in {"1", "ON", "YES", "TRUE"}
-
-
-def resolve_dtype(dtype: torch.dtype | str) -> torch.dtype:
-    """``torch.float16`` or ``"float16"`` / ``"fp16"`` / ``"bf16"`` → ``torch.dtype``."""
-    if isinstance(dtype, torch.dtype):
-        return dtype
-    aliases = {"fp16": "float16", "half": "float16", "bf16": "bfloat16", "fp32": "float32"}
-    name = aliases.get(dtype, dtype)
-    value = getattr(torch, name, None)
-    if not isinstance(value, torch.dtype):
-        raise ValueError(f"unknown dtype {dtype!r}; use float32, float16 or bfloat16")
-    return value
-
-
-def vae_dtype_for(weights_dtype: torch.dtype) -> torch.dtype:
-    """The VAE's dtype when the UNet and text encoder run in ``weights_dtype``.
-
-    float16 becomes float32: the SDS gradient reaches the pixels through the VAE's
-    backward, and with ``reduction="mean"`` it is about ``2·10⁻⁶·g`` on the latents,
-    below float16's smallest normal number (6·10⁻⁵), so an fp16 VAE would flush
-    most of it to zero. bfloat16 (float32's exponent range) and float32 are kept.
-    """
-    return torch.float32 if weights_dtype == torch.float16 else weights_dtype
 
 
 def _not_found(model: str, reason: str, hub_id: str | None = None) -> ModelNotFoundError:
@@ -123,21 +99,18 @@ def load_text_to_video_components(
     """
     torch_dtype = resolve_dtype(dtype)
     if model == TINY_RANDOM:
-        from flexiclip.guidance.tiny_text_to_video import tiny_text_to_video_components
+        from flexiclip.guidance.sds.tiny import tiny_text_to_video_components
 
         components = tiny_text_to_video_components(seed=0)
         if torch_dtype != torch.float32:
-            for key in ("unet", "vae", "text_encoder"):
+            for key in MODELS:
                 components[key].to(dtype=vae_dtype_for(torch_dtype) if key == "vae" else torch_dtype)
     else:
         if variant is None and torch_dtype == torch.float16:
             variant = "fp16"
         components = _load_from_pretrained(model, torch_dtype, variant)
-    for key in ("unet", "vae", "text_encoder"):
-        module = components[key]
-        module.to(device=device)
-        module.eval()
-        module.requires_grad_(False)
+    for key in MODELS:  # frozen already (text_to_video_components)
+        components[key].to(device=device)
     return components
 
 
@@ -163,7 +136,7 @@ def _load_from_pretrained(model: str, dtype: torch.dtype, variant: str | None) -
     if looks_like_path and not folder.is_dir():
         raise _not_found(model, "no such folder")
     if folder.is_dir():
-        missing = [name for name in _SUBFOLDERS if not (folder / name).is_dir()]
+        missing = [name for name in COMPONENTS if not (folder / name).is_dir()]
         if missing:
             raise _not_found(model, f"folder lacks {', '.join(missing)}/")
         source, local_only = str(folder), True
@@ -183,10 +156,4 @@ def _load_from_pretrained(model: str, dtype: torch.dtype, variant: str | None) -
         reason = str(error).splitlines()[0] if str(error) else type(error).__name__
         raise _not_found(model, reason, hub_id=None if folder.is_dir() else model) from error
     logger.info("loaded text-to-video model %s (%s)", model, dtype)
-    return {
-        "unet": unet,
-        "vae": vae,
-        "text_encoder": text_encoder,
-        "tokenizer": tokenizer,
-        "scheduler": scheduler,
-    }
+    return text_to_video_components(unet, vae, text_encoder, tokenizer, scheduler)

@@ -1,12 +1,13 @@
 """Video score distillation (SDS) with a diffusers text-to-video model.
 
-Maths (DESIGN.md, paper §3.4), for a rendered video ``X`` (``N×3×H×W`` in ``[0, 1]``):
+Maths (docs/maths.md §6, paper §3.4), for a rendered video ``X`` (``N×3×H×W`` in ``[0, 1]``):
 
 * ``z = E(2X − 1) · scaling_factor``: VAE posterior means, encoded WITH gradient,
-  ``vae_chunk`` frames at a time, arranged as UNet3D latents ``(1, C, N, h, w)``.
+  ``vae_chunk`` frames at a time (:mod:`~flexiclip.guidance.sds.vae_memory`), arranged
+  as UNet3D latents ``(1, C, N, h, w)``.
 * ``t' ~ U{t_min·T, …, t_max·T}`` (integer training timesteps), ``ε ~ N(0, I)``,
   ``z_t' = √ᾱ_t' z + √(1 − ᾱ_t') ε`` (``scheduler.add_noise``).
-* Classifier-free guidance in the convention of the paper and DESIGN.md:
+* Classifier-free guidance in the convention of the paper and docs/maths.md:
   ``ε̂ = (1 + s) ε̂(z_t'; y) − s ε̂(z_t'; ∅) = ε̂_c + s (ε̂_c − ε̂_u)``. diffusers'
   pipelines write ``ε̂_u + g (ε̂_c − ε̂_u)``; the two agree for ``g = 1 + s``, so the
   default ``s = 50`` (the paper's) is diffusers' ``guidance_scale = 51``, and ``s = 0``
@@ -37,10 +38,11 @@ from typing import Any
 import torch
 import torch.nn.functional as F
 from torch import Tensor
-from torch.utils.checkpoint import checkpoint
 
-from flexiclip.guidance.base import GuidanceOutput, NoiseDraw, Reduction, surrogate_loss
-from flexiclip.guidance.text_to_video_loading import resolve_dtype, vae_dtype_for
+from flexiclip.errors import ModelNotFoundError
+from flexiclip.guidance.base import GuidanceOutput, NoiseDraw, Reduction, check_reference, rng_device, surrogate_loss
+from flexiclip.guidance.sds.components import freeze, resolve_dtype, vae_dtype_for
+from flexiclip.guidance.sds.vae_memory import encode_frames
 
 logger = logging.getLogger(__name__)
 
@@ -77,7 +79,8 @@ class SDSConfig:
     vae_checkpoint:
         Recompute each VAE chunk in the backward pass (activation checkpointing):
         memory of one chunk instead of all frames, one more VAE forward per step.
-        ``None`` (default) decides per call with :func:`use_vae_checkpoint`: always
+        ``None`` (default) decides per call with
+        :func:`~flexiclip.guidance.sds.vae_memory.use_vae_checkpoint`: always
         on the CPU, on a GPU when the estimated activations of all frames exceed
         half of the free memory.
     cpu_offload:
@@ -101,30 +104,6 @@ class SDSConfig:
 
 #: Prediction types of the UNet the guidance understands (scheduler ``prediction_type``).
 PREDICTION_TYPES = ("epsilon", "v_prediction")
-
-
-def vae_activation_bytes(vae: Any, frames: int, height: int, width: int, dtype: torch.dtype) -> int:
-    """Rough size of the VAE encoder activations kept for backward for ``frames`` frames.
-
-    Per down block ``i`` (channels ``c_i``, resolution ``(H/2^i)·(W/2^i)``) each of its
-    ResNet layers keeps about 8 tensors of the block's size (norms, activations,
-    convolution inputs); the mid block counts as one more block at the lowest level.
-    Calibrated on the SD VAE (within 2x of autograd's saved tensors).
-    """
-    channels = list(getattr(vae.config, "block_out_channels", (128, 256, 512, 512)))
-    layers = int(getattr(vae.config, "layers_per_block", 2))
-    elems = 0
-    for i, c in enumerate(channels + channels[-1:]):
-        level = min(i, len(channels) - 1)
-        elems += 8 * (layers + 1) * c * (height >> level) * (width >> level)
-    return int(elems * frames * torch.finfo(dtype).bits // 8)
-
-
-def use_vae_checkpoint(device: torch.device, needed_bytes: int, free_bytes: int | None) -> bool:
-    """Checkpoint the VAE? Always on the CPU; on a GPU when ``needed > free / 2``."""
-    if device.type == "cpu" or free_bytes is None:
-        return True
-    return needed_bytes > free_bytes // 2
 
 
 def classifier_free_guidance(eps_cond: Tensor, eps_uncond: Tensor, scale: float) -> Tensor:
@@ -192,9 +171,7 @@ class VideoSDSGuidance:
         self.unet, self.vae, self.text_encoder = unet, vae, text_encoder
         self.tokenizer, self.scheduler = tokenizer, scheduler
         self.prompt, self.negative_prompt = prompt, negative_prompt
-        for model in (unet, vae, text_encoder):
-            model.eval()
-            model.requires_grad_(False)
+        freeze((unet, vae, text_encoder))
         if self.config.weights_dtype is not None:
             wanted = resolve_dtype(self.config.weights_dtype)
             for model in (unet, text_encoder):
@@ -204,8 +181,6 @@ class VideoSDSGuidance:
             vae.to(dtype=vae_dtype_for(vae.dtype))
         self.prediction_type = str(getattr(scheduler.config, "prediction_type", "epsilon") or "epsilon")
         if self.prediction_type not in PREDICTION_TYPES:
-            from flexiclip.errors import ModelNotFoundError
-
             raise ModelNotFoundError(
                 f"the model's scheduler predicts {self.prediction_type!r}; video SDS supports "
                 f"{' and '.join(PREDICTION_TYPES)} models")
@@ -263,32 +238,10 @@ class VideoSDSGuidance:
             )
         return video * 2.0 - 1.0
 
-    def _encode_chunk(self, frames: Tensor) -> Tensor:
-        """VAE posterior means ``(n, C, h, w)`` (float32) of ``(n,3,H,W)`` in ``[−1,1]``."""
-        return self.vae.encode(frames.to(self.vae.dtype)).latent_dist.mean.float()
-
     def encode(self, video: Tensor) -> Tensor:
         """Latents ``(1, C, N, h, w)`` (float32, × scaling factor), differentiable w.r.t. ``video``."""
-        frames = self._frames(video)
-        chunks = []
-        chunk_size = self.config.vae_chunk or (2 if frames.device.type == "cpu" else 4)
-        grad = torch.is_grad_enabled() and frames.requires_grad
-        use_checkpoint = grad and self._checkpoint_vae(frames)
-        for chunk in frames.split(chunk_size):
-            if use_checkpoint:
-                chunks.append(checkpoint(self._encode_chunk, chunk, use_reentrant=False))
-            else:
-                chunks.append(self._encode_chunk(chunk))
-        latents = torch.cat(chunks) * float(self.vae.config.scaling_factor)
+        latents = encode_frames(self.vae, self._frames(video), self.config.vae_chunk, self.config.vae_checkpoint)
         return latents.permute(1, 0, 2, 3).unsqueeze(0)
-
-    def _checkpoint_vae(self, frames: Tensor) -> bool:
-        """``config.vae_checkpoint``, or :func:`use_vae_checkpoint` when it is ``None``."""
-        if self.config.vae_checkpoint is not None:
-            return bool(self.config.vae_checkpoint)
-        free = torch.cuda.mem_get_info(frames.device)[0] if frames.device.type == "cuda" else None
-        needed = vae_activation_bytes(self.vae, frames.shape[0], frames.shape[-2], frames.shape[-1], self.vae.dtype)
-        return use_vae_checkpoint(frames.device, needed, free)
 
     def latent_shape(self, video: Tensor) -> tuple[int, int, int, int, int]:
         """``(1, C, N, h, w)``: the latent shape of ``video`` ``(N,3,H,W)``."""
@@ -309,9 +262,9 @@ class VideoSDSGuidance:
         t_count = self.num_train_timesteps
         low = min(max(int(round(self.config.t_min * t_count)), 0), t_count - 1)
         high = min(max(int(round(self.config.t_max * t_count)), low), t_count - 1)
-        rng_device = generator.device if generator is not None else torch.device("cpu")
-        timestep = torch.randint(low, high + 1, (), generator=generator, device=rng_device)
-        noise = torch.randn(self.latent_shape(video), generator=generator, device=rng_device)
+        device = rng_device(generator)
+        timestep = torch.randint(low, high + 1, (), generator=generator, device=device)
+        noise = torch.randn(self.latent_shape(video), generator=generator, device=device)
         weight = 1.0 - self.alphas_cumprod[int(timestep)]
         return NoiseDraw(timestep=timestep, noise=noise, weight=weight).to(video.device)
 
@@ -350,13 +303,8 @@ class VideoSDSGuidance:
         eps = self.predict_noise(noisy, draw.timestep, self.text_embeddings[:1])
         return -eps / self.sigma(draw)
 
-    def __call__(
-        self,
-        video: Tensor,
-        reference: Tensor | None = None,
-        draw: NoiseDraw | None = None,
-        generator: torch.Generator | None = None,
-    ) -> GuidanceOutput:
+    def __call__(self, video: Tensor, reference: Tensor | None = None, draw: NoiseDraw | None = None,
+                 generator: torch.Generator | None = None) -> GuidanceOutput:
         """SDS (and flow-score) losses of ``video`` ``(N,3,H,W)`` in ``[0,1]``.
 
         Parameters
@@ -377,8 +325,7 @@ class VideoSDSGuidance:
             tensors); ``logs`` t, w, sds, sds_grad_rms, flow_score; ``tensors``
             latents, eps_cond, eps_uncond, eps_guided, grad_sds (and eps_ref, grad_flow).
         """
-        if reference is not None and reference.shape != video.shape:
-            raise ValueError(f"reference {tuple(reference.shape)} does not match video {tuple(video.shape)}")
+        check_reference(video, reference)
         if draw is None:
             draw = self.draw_noise(video, generator)
         draw = draw.to(video.device)

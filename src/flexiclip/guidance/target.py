@@ -28,7 +28,7 @@ import torch.nn.functional as F
 from torch import Tensor
 
 from flexiclip.errors import InputError
-from flexiclip.guidance.base import GuidanceOutput, NoiseDraw, Reduction, reduction_norm
+from flexiclip.guidance.base import GuidanceOutput, NoiseDraw, Reduction, check_reference, reduction_norm, rng_device
 
 _VIDEO_SUFFIXES = {".gif", ".mp4", ".webm", ".mov", ".avi", ".mkv", ".apng", ".webp", ".png"}
 _PILLOW_SUFFIXES = {".gif", ".apng", ".webp", ".png"}
@@ -116,12 +116,16 @@ class TargetGuidance:
 
         ``weight`` is 1: the analytic score needs no weighting.
         """
-        rng_device = generator.device if generator is not None else torch.device("cpu")
-        unit = torch.rand((), generator=generator, device=rng_device)
-        std = self.config.noise_min + (self.config.noise_max - self.config.noise_min) * unit
-        noise = torch.randn(tuple(video.shape), generator=generator, device=rng_device)
-        draw = NoiseDraw(timestep=std, noise=noise, weight=torch.ones((), device=rng_device))
+        std = self._noise_level(generator)
+        device = rng_device(generator)
+        noise = torch.randn(tuple(video.shape), generator=generator, device=device)
+        draw = NoiseDraw(timestep=std, noise=noise, weight=torch.ones((), device=device))
         return draw.to(video.device)
+
+    def _noise_level(self, generator: torch.Generator | None) -> Tensor:
+        """``s ~ U(noise_min, noise_max)``, a ``()`` tensor on the generator's device."""
+        unit = torch.rand((), generator=generator, device=rng_device(generator))
+        return self.config.noise_min + (self.config.noise_max - self.config.noise_min) * unit
 
     def score(self, video: Tensor, draw: NoiseDraw) -> Tensor:
         """``−(X + s ε − X_ref) / (σ² + s²)`` ``(N,3,H,W)``, differentiable w.r.t. ``video``."""
@@ -130,13 +134,8 @@ class TargetGuidance:
         noisy = video + std * draw.noise.to(video)
         return -(noisy - target) / (self.config.sigma**2 + std**2)
 
-    def __call__(
-        self,
-        video: Tensor,
-        reference: Tensor | None = None,
-        draw: NoiseDraw | None = None,
-        generator: torch.Generator | None = None,
-    ) -> GuidanceOutput:
+    def __call__(self, video: Tensor, reference: Tensor | None = None, draw: NoiseDraw | None = None,
+                 generator: torch.Generator | None = None) -> GuidanceOutput:
         """Losses ``{"sds"[, "flow_score"]}`` of ``video`` ``(N,3,H,W)`` in ``[0,1]``.
 
         ``draw`` is only used for the flow score (drawn from ``generator`` when a
@@ -153,12 +152,9 @@ class TargetGuidance:
         losses = {"sds": sds}
         logs = {"sds": float(sds.detach()), "target_mse": float(residual.detach().square().mean())}
         if reference is not None:
-            if reference.shape != video.shape:
-                raise ValueError(f"reference {tuple(reference.shape)} does not match video {tuple(video.shape)}")
+            check_reference(video, reference)
             if draw is None:  # ε cancels in the difference below: only the level s is drawn
-                rng_device = generator.device if generator is not None else torch.device("cpu")
-                unit = torch.rand((), generator=generator, device=rng_device)
-                std = (self.config.noise_min + (self.config.noise_max - self.config.noise_min) * unit).to(video)
+                std = self._noise_level(generator).to(video)
             else:
                 std = draw.timestep.to(video)
             # s·(score(X_J) − score(X_{J^P})) at one draw = −s (X_J − X_{J^P}) / (σ² + s²)

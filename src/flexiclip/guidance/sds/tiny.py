@@ -16,6 +16,8 @@ import torch
 from diffusers import AutoencoderKL, DDPMScheduler, UNet3DConditionModel
 from transformers import CLIPTextConfig, CLIPTextModel, CLIPTokenizer
 
+from flexiclip.guidance.sds.components import text_to_video_components
+
 #: Maximum prompt length (tokens) of the tiny tokenizer / text encoder.
 TINY_MAX_LENGTH = 77
 BOS_TOKEN = "<|startoftext|>"
@@ -129,16 +131,7 @@ def tiny_text_to_video_components(seed: int = 0) -> dict[str, Any]:
         clip_sample=False,
         prediction_type="epsilon",
     )
-    for model in (unet, vae, text_encoder):
-        model.eval()
-        model.requires_grad_(False)
-    return {
-        "unet": unet,
-        "vae": vae,
-        "text_encoder": text_encoder,
-        "tokenizer": tokenizer,
-        "scheduler": scheduler,
-    }
+    return text_to_video_components(unet, vae, text_encoder, tokenizer, scheduler)
 
 
 def save_text_to_video_components(components: dict[str, Any], folder: Path) -> Path:
@@ -146,7 +139,7 @@ def save_text_to_video_components(components: dict[str, Any], folder: Path) -> P
 
     Writes ``model_index.json`` and the ``unet/ vae/ text_encoder/ tokenizer/
     scheduler/`` subfolders (safetensors), loadable with
-    :func:`flexiclip.guidance.text_to_video_loading.load_text_to_video_components`.
+    :func:`flexiclip.guidance.sds.loading.load_text_to_video_components`.
 
     Parameters
     ----------
