@@ -75,6 +75,19 @@ def as_points(x: ArrayLike, name: str, ndim: int, shape_text: str) -> np.ndarray
     return arr
 
 
+def require_frames(arr: np.ndarray, count: int, metric: str) -> np.ndarray:
+    """``arr`` itself if its first (frame) axis has at least ``count`` entries.
+
+    Raises
+    ------
+    ValueError
+        ``"{metric} needs at least {count} frames, got N"`` otherwise.
+    """
+    if arr.shape[0] < count:
+        raise ValueError(f"{metric} needs at least {count} frames, got {arr.shape[0]}")
+    return arr
+
+
 def frames_to_255(frames: ArrayLike, name: str = "frames") -> np.ndarray:
     """Frames as ``float64`` on the 0–255 intensity scale.
 

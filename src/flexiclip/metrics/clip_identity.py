@@ -8,18 +8,13 @@ import numpy as np
 import torch
 
 from flexiclip.metrics._arrays import ArrayLike, frames_to_uint8, to_numpy
-from flexiclip.metrics.model_loading import (
-    load_pretrained,
-    model_device_dtype,
-    pooled,
-    resolve_device,
-)
+from flexiclip.metrics.model_loading import PretrainedMetric, model_device_dtype, pooled
 
 DEFAULT_CLIP = "openai/clip-vit-base-patch32"
 """Hub id of the CLIP model used by default."""
 
 
-class ClipIdentity:
+class ClipIdentity(PretrainedMetric):
     """Mean CLIP image-embedding cosine similarity of frames with a reference.
 
     ``CLIP = mean_t cos(E(X_t), E(R))`` where ``E`` is the CLIP image embedding
@@ -39,65 +34,28 @@ class ClipIdentity:
         Frames embedded per forward pass (bounds memory).
     """
 
+    default_model = DEFAULT_CLIP
+    model_kind = "CLIP"
+
     def __init__(self, model: Any, processor: Any, batch_size: int = 16) -> None:
         if batch_size < 1:
             raise ValueError(f"batch_size must be >= 1, got {batch_size}")
-        self.model = model.eval()
-        self.processor = processor
+        super().__init__(model, processor)
         self.batch_size = int(batch_size)
 
-    @classmethod
-    def from_pretrained(
-        cls, name_or_path: str = DEFAULT_CLIP, device: str | torch.device = "cpu"
-    ) -> ClipIdentity:
-        """Load a CLIP model and processor from a hub id or a local folder.
-
-        Parameters
-        ----------
-        name_or_path : str
-            Hub id (default ``openai/clip-vit-base-patch32``) or a folder written
-            by ``save_pretrained``. With ``HF_HUB_OFFLINE=1`` only local files
-            and the cache are used.
-        device : str or torch.device
-            ``"cpu"``, ``"cuda"``, ... or ``"auto"``.
-
-        Returns
-        -------
-        ClipIdentity
-
-        Raises
-        ------
-        flexiclip.errors.ModelNotFoundError
-            When the weights cannot be found; the message says how to get them.
-        """
+    @staticmethod
+    def model_classes() -> tuple[Any, Any]:
+        """``transformers.CLIPModel`` and ``CLIPProcessor``."""
         from transformers import CLIPModel, CLIPProcessor
 
-        model, processor = load_pretrained(
-            CLIPModel, CLIPProcessor, name_or_path, "CLIP", resolve_device(device)
-        )
-        return cls(model, processor)
+        return CLIPModel, CLIPProcessor
 
-    @classmethod
-    def from_spec(cls, spec: str, device: str | torch.device = "cpu") -> ClipIdentity:
-        """Command-line form: ``tiny`` / ``tiny-random`` or a hub id / folder.
+    @staticmethod
+    def tiny_model() -> tuple[Any, Any]:
+        """:func:`~flexiclip.metrics.tiny_models.tiny_clip` with seed 0."""
+        from flexiclip.metrics.tiny_models import tiny_clip
 
-        Parameters
-        ----------
-        spec : str
-            ``tiny`` (or ``tiny-random``) for :func:`tiny_clip` with seed 0,
-            anything else for :meth:`from_pretrained`.
-        device : str or torch.device
-
-        Returns
-        -------
-        ClipIdentity
-        """
-        from flexiclip.metrics.tiny_models import TINY_NAMES, tiny_clip
-
-        if spec in TINY_NAMES:
-            model, processor = tiny_clip()
-            return cls(model.to(resolve_device(device)), processor)
-        return cls.from_pretrained(spec, device=device)
+        return tiny_clip()
 
     @torch.no_grad()
     def embed(self, images: ArrayLike) -> torch.Tensor:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from flexiclip.metrics._arrays import ArrayLike, as_points
+from flexiclip.metrics._arrays import ArrayLike, as_points, require_frames
 
 
 def deformation_smoothness(keypoints: ArrayLike) -> float:
@@ -33,9 +33,7 @@ def deformation_smoothness(keypoints: ArrayLike) -> float:
     ValueError
         On a shape other than ``(N, M, 2)``, fewer than 2 frames, or NaN/inf.
     """
-    p = as_points(keypoints, "keypoints", 3, "(N, M, 2)")
-    if p.shape[0] < 2:
-        raise ValueError(f"deformation_smoothness needs at least 2 frames, got {p.shape[0]}")
+    p = require_frames(as_points(keypoints, "keypoints", 3, "(N, M, 2)"), 2, "deformation_smoothness")
     d = p - p[:1]
     step = np.linalg.norm(d[1:] - d[:-1], axis=-1)  # (N-1, M)
     return float(step.mean())

@@ -12,13 +12,15 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar, TypeVar
 
 import torch
 
 from flexiclip.errors import ModelNotFoundError
 
 _TRUE = {"1", "true", "yes", "on"}
+
+_Metric = TypeVar("_Metric", bound="PretrainedMetric")
 
 
 def hub_offline() -> bool:
@@ -162,3 +164,84 @@ def pooled(output: Any) -> torch.Tensor:
     if isinstance(output, torch.Tensor):
         return output
     return output.pooler_output
+
+
+class PretrainedMetric:
+    """How a model-backed metric is built: from a hub id or folder, or the tiny model.
+
+    A subclass is constructed as ``cls(model, processor)`` and says which model it
+    uses with :attr:`default_model`, :attr:`model_kind`, :meth:`model_classes` and
+    :meth:`tiny_model`.
+    """
+
+    #: Hub id used when :meth:`from_pretrained` gets no name.
+    default_model: ClassVar[str]
+    #: Name of the model in error messages (``"CLIP"``, ``"X-CLIP"``).
+    model_kind: ClassVar[str]
+
+    def __init__(self, model: Any, processor: Any) -> None:
+        self.model = model.eval()
+        self.processor = processor
+
+    @staticmethod
+    def model_classes() -> tuple[Any, Any]:
+        """The ``transformers`` model and processor classes (imported when called)."""
+        raise NotImplementedError
+
+    @staticmethod
+    def tiny_model() -> tuple[Any, Any]:
+        """``(model, processor)`` of the seed-0 tiny model (:mod:`~flexiclip.metrics.tiny_models`)."""
+        raise NotImplementedError
+
+    @classmethod
+    def from_pretrained(
+        cls: type[_Metric], name_or_path: str | None = None, device: str | torch.device = "cpu"
+    ) -> _Metric:
+        """Load the model and its processor from a hub id or a local folder.
+
+        Parameters
+        ----------
+        name_or_path : str, optional
+            Hub id (default :attr:`default_model`) or a folder written by
+            ``save_pretrained``. With ``HF_HUB_OFFLINE=1`` only local files and the
+            cache are used.
+        device : str or torch.device
+            ``"cpu"``, ``"cuda"``, ... or ``"auto"``.
+
+        Returns
+        -------
+        PretrainedMetric
+            An instance of ``cls``.
+
+        Raises
+        ------
+        flexiclip.errors.ModelNotFoundError
+            When the weights cannot be found; the message says how to get them.
+        """
+        model_cls, processor_cls = cls.model_classes()
+        name = cls.default_model if name_or_path is None else name_or_path
+        model, processor = load_pretrained(model_cls, processor_cls, name, cls.model_kind, resolve_device(device))
+        return cls(model, processor)
+
+    @classmethod
+    def from_spec(cls: type[_Metric], spec: str, device: str | torch.device = "cpu") -> _Metric:
+        """Command-line form: ``tiny`` / ``tiny-random`` or a hub id / folder.
+
+        Parameters
+        ----------
+        spec : str
+            ``tiny`` (or ``tiny-random``) for :meth:`tiny_model`, anything else for
+            :meth:`from_pretrained`.
+        device : str or torch.device
+
+        Returns
+        -------
+        PretrainedMetric
+            An instance of ``cls``.
+        """
+        from flexiclip.metrics.tiny_models import TINY_NAMES
+
+        if spec in TINY_NAMES:
+            model, processor = cls.tiny_model()
+            return cls(model.to(resolve_device(device)), processor)
+        return cls.from_pretrained(spec, device=device)

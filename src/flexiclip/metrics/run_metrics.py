@@ -1,7 +1,7 @@
 """All metrics of a finished run folder, and ``metrics.json``.
 
-Reads the run folder written by ``flexiclip animate`` (see DESIGN.md,
-"Contracts"):
+Reads the run folder written by ``flexiclip animate`` (see docs/contracts.md,
+"Run folder"):
 
 * ``trajectories.json`` — ``{"fps", "size", "keypoints": N×M×2}``; its presence
   is what makes a folder a run folder.

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from flexiclip.metrics._arrays import ArrayLike, frames_to_255
+from flexiclip.metrics._arrays import ArrayLike, frames_to_255, require_frames
 
 
 def temporal_consistency(frames: ArrayLike) -> float:
@@ -32,9 +32,7 @@ def temporal_consistency(frames: ArrayLike) -> float:
         On a wrong shape or dtype, float values outside ``[0, 1]``, or fewer
         than 2 frames.
     """
-    x = frames_to_255(frames)
-    if x.shape[0] < 2:
-        raise ValueError(f"temporal_consistency needs at least 2 frames, got {x.shape[0]}")
+    x = require_frames(frames_to_255(frames), 2, "temporal_consistency")
     total = 0.0
     for t in range(1, x.shape[0]):  # frame by frame: no (N-1)xHxWx3 temporary
         total += float(np.abs(x[t] - x[t - 1]).mean())

@@ -87,6 +87,23 @@ def _text_ids(tokenizer: Any) -> dict[str, int]:
     }
 
 
+#: Width, depth and heads shared by every tiny tower (text, vision, video).
+_TOWER = {"hidden_size": 32, "intermediate_size": 64, "num_hidden_layers": 2, "num_attention_heads": 4}
+
+
+def _text_tower(tokenizer: Any) -> dict[str, Any]:
+    """Config dict of a tiny text tower for ``tokenizer``."""
+    return {**_TOWER, **_text_ids(tokenizer), "max_position_embeddings": TINY_TEXT_LENGTH}
+
+
+def _seeded(model_cls: Any, config: Any, seed: int) -> Any:
+    """``model_cls(config)`` in eval mode, its weights drawn from ``seed`` (global RNG untouched)."""
+    with torch.random.fork_rng(devices=[]):
+        torch.manual_seed(seed)
+        model = model_cls(config)
+    return model.eval()
+
+
 def tiny_clip(seed: int = 0) -> tuple[Any, Any]:
     """A tiny random ``CLIPModel`` and its ``CLIPProcessor``, seeded.
 
@@ -107,21 +124,13 @@ def tiny_clip(seed: int = 0) -> tuple[Any, Any]:
     from transformers import CLIPConfig, CLIPModel, CLIPProcessor
 
     tokenizer = byte_level_clip_tokenizer()
-    tower = {"hidden_size": 32, "intermediate_size": 64, "num_hidden_layers": 2,
-             "num_attention_heads": 4}
     config = CLIPConfig(
-        text_config={**tower, **_text_ids(tokenizer),
-                     "max_position_embeddings": TINY_TEXT_LENGTH},
-        vision_config={**tower, "image_size": TINY_IMAGE_SIZE, "patch_size": 8},
+        text_config=_text_tower(tokenizer),
+        vision_config={**_TOWER, "image_size": TINY_IMAGE_SIZE, "patch_size": 8},
         projection_dim=16,
     )
-    with torch.random.fork_rng(devices=[]):
-        torch.manual_seed(seed)
-        model = CLIPModel(config)
-    processor = CLIPProcessor(
-        image_processor=_clip_image_processor(TINY_IMAGE_SIZE), tokenizer=tokenizer
-    )
-    return model.eval(), processor
+    processor = CLIPProcessor(image_processor=_clip_image_processor(TINY_IMAGE_SIZE), tokenizer=tokenizer)
+    return _seeded(CLIPModel, config, seed), processor
 
 
 def tiny_xclip(seed: int = 0, num_frames: int = 8) -> tuple[Any, Any]:
@@ -148,13 +157,10 @@ def tiny_xclip(seed: int = 0, num_frames: int = 8) -> tuple[Any, Any]:
     from transformers import XCLIPConfig, XCLIPModel, XCLIPProcessor
 
     tokenizer = byte_level_clip_tokenizer()
-    tower = {"hidden_size": 32, "intermediate_size": 64, "num_hidden_layers": 2,
-             "num_attention_heads": 4}
     projection = 16
     config = XCLIPConfig(
-        text_config={**tower, **_text_ids(tokenizer),
-                     "max_position_embeddings": TINY_TEXT_LENGTH},
-        vision_config={**tower, "image_size": TINY_IMAGE_SIZE, "patch_size": 8,
+        text_config=_text_tower(tokenizer),
+        vision_config={**_TOWER, "image_size": TINY_IMAGE_SIZE, "patch_size": 8,
                        "num_frames": num_frames, "mit_hidden_size": projection,
                        "mit_intermediate_size": 32, "mit_num_hidden_layers": 1,
                        "mit_num_attention_heads": 2},
@@ -162,10 +168,5 @@ def tiny_xclip(seed: int = 0, num_frames: int = 8) -> tuple[Any, Any]:
         prompt_layers=1,
         prompt_num_attention_heads=2,
     )
-    with torch.random.fork_rng(devices=[]):
-        torch.manual_seed(seed)
-        model = XCLIPModel(config)
-    processor = XCLIPProcessor(
-        image_processor=_video_image_processor(TINY_IMAGE_SIZE), tokenizer=tokenizer
-    )
-    return model.eval(), processor
+    processor = XCLIPProcessor(image_processor=_video_image_processor(TINY_IMAGE_SIZE), tokenizer=tokenizer)
+    return _seeded(XCLIPModel, config, seed), processor

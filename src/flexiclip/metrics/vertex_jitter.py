@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from flexiclip.metrics._arrays import ArrayLike, as_points
+from flexiclip.metrics._arrays import ArrayLike, as_points, require_frames
 
 
 def vertex_jitter(vertices: ArrayLike) -> float:
@@ -32,8 +32,6 @@ def vertex_jitter(vertices: ArrayLike) -> float:
     ValueError
         On a shape other than ``(N, V, 2)``, fewer than 3 frames, or NaN/inf.
     """
-    v = as_points(vertices, "vertices", 3, "(N, V, 2)")
-    if v.shape[0] < 3:
-        raise ValueError(f"vertex_jitter needs at least 3 frames, got {v.shape[0]}")
+    v = require_frames(as_points(vertices, "vertices", 3, "(N, V, 2)"), 3, "vertex_jitter")
     acc = v[2:] - 2.0 * v[1:-1] + v[:-2]
     return float(np.linalg.norm(acc, axis=-1).mean())

@@ -8,7 +8,7 @@ import numpy as np
 import torch
 
 from flexiclip.metrics._arrays import ArrayLike, frames_to_uint8
-from flexiclip.metrics.model_loading import load_pretrained, model_device_dtype, resolve_device
+from flexiclip.metrics.model_loading import PretrainedMetric, model_device_dtype
 
 DEFAULT_XCLIP = "microsoft/xclip-base-patch32"
 """Hub id of the X-CLIP model used by default."""
@@ -37,7 +37,7 @@ def uniform_frame_indices(num_frames: int, count: int) -> np.ndarray:
     return np.rint(np.linspace(0, num_frames - 1, count)).astype(np.int64)
 
 
-class XClipAlignment:
+class XClipAlignment(PretrainedMetric):
     """X-CLIP video–text similarity of an animation with its prompt.
 
     The frames are sampled uniformly to the model's clip length (8 for X-CLIP
@@ -56,62 +56,22 @@ class XClipAlignment:
         and its ``tokenizer`` tokenises the prompt.
     """
 
-    def __init__(self, model: Any, processor: Any) -> None:
-        self.model = model.eval()
-        self.processor = processor
+    default_model = DEFAULT_XCLIP
+    model_kind = "X-CLIP"
 
-    @classmethod
-    def from_pretrained(
-        cls, name_or_path: str = DEFAULT_XCLIP, device: str | torch.device = "cpu"
-    ) -> XClipAlignment:
-        """Load an X-CLIP model and processor from a hub id or a local folder.
-
-        Parameters
-        ----------
-        name_or_path : str
-            Hub id (default ``microsoft/xclip-base-patch32``) or a folder written
-            by ``save_pretrained``. With ``HF_HUB_OFFLINE=1`` only local files
-            and the cache are used.
-        device : str or torch.device
-            ``"cpu"``, ``"cuda"``, ... or ``"auto"``.
-
-        Returns
-        -------
-        XClipAlignment
-
-        Raises
-        ------
-        flexiclip.errors.ModelNotFoundError
-            When the weights cannot be found; the message says how to get them.
-        """
+    @staticmethod
+    def model_classes() -> tuple[Any, Any]:
+        """``transformers.XCLIPModel`` and ``XCLIPProcessor``."""
         from transformers import XCLIPModel, XCLIPProcessor
 
-        model, processor = load_pretrained(
-            XCLIPModel, XCLIPProcessor, name_or_path, "X-CLIP", resolve_device(device)
-        )
-        return cls(model, processor)
+        return XCLIPModel, XCLIPProcessor
 
-    @classmethod
-    def from_spec(cls, spec: str, device: str | torch.device = "cpu") -> XClipAlignment:
-        """Command-line form: ``tiny`` / ``tiny-random`` or a hub id / folder.
+    @staticmethod
+    def tiny_model() -> tuple[Any, Any]:
+        """:func:`~flexiclip.metrics.tiny_models.tiny_xclip` with seed 0."""
+        from flexiclip.metrics.tiny_models import tiny_xclip
 
-        Parameters
-        ----------
-        spec : str
-            ``tiny`` (or ``tiny-random``) for :func:`tiny_xclip` with seed 0,
-            anything else for :meth:`from_pretrained`.
-        device : str or torch.device
-
-        Returns
-        -------
-        XClipAlignment
-        """
-        from flexiclip.metrics.tiny_models import TINY_NAMES, tiny_xclip
-
-        if spec in TINY_NAMES:
-            model, processor = tiny_xclip()
-            return cls(model.to(resolve_device(device)), processor)
-        return cls.from_pretrained(spec, device=device)
+        return tiny_xclip()
 
     @property
     def num_frames(self) -> int:
