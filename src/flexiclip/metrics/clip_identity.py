@@ -36,26 +36,14 @@ class ClipIdentity(PretrainedMetric):
 
     default_model = DEFAULT_CLIP
     model_kind = "CLIP"
+    model_classes = ("CLIPModel", "CLIPProcessor")
+    tiny_builder = "tiny_clip"
 
     def __init__(self, model: Any, processor: Any, batch_size: int = 16) -> None:
         if batch_size < 1:
             raise ValueError(f"batch_size must be >= 1, got {batch_size}")
         super().__init__(model, processor)
         self.batch_size = int(batch_size)
-
-    @staticmethod
-    def model_classes() -> tuple[Any, Any]:
-        """``transformers.CLIPModel`` and ``CLIPProcessor``."""
-        from transformers import CLIPModel, CLIPProcessor
-
-        return CLIPModel, CLIPProcessor
-
-    @staticmethod
-    def tiny_model() -> tuple[Any, Any]:
-        """:func:`~flexiclip.metrics.tiny_models.tiny_clip` with seed 0."""
-        from flexiclip.metrics.tiny_models import tiny_clip
-
-        return tiny_clip()
 
     @torch.no_grad()
     def embed(self, images: ArrayLike) -> torch.Tensor:

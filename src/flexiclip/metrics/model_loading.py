@@ -169,29 +169,22 @@ def pooled(output: Any) -> torch.Tensor:
 class PretrainedMetric:
     """How a model-backed metric is built: from a hub id or folder, or the tiny model.
 
-    A subclass is constructed as ``cls(model, processor)`` and says which model it
-    uses with :attr:`default_model`, :attr:`model_kind`, :meth:`model_classes` and
-    :meth:`tiny_model`.
+    A subclass is constructed as ``cls(model, processor)`` and names its model
+    with the class attributes below.
     """
 
     #: Hub id used when :meth:`from_pretrained` gets no name.
     default_model: ClassVar[str]
     #: Name of the model in error messages (``"CLIP"``, ``"X-CLIP"``).
     model_kind: ClassVar[str]
+    #: Names of the ``transformers`` model and processor classes (imported on first load).
+    model_classes: ClassVar[tuple[str, str]]
+    #: Name of the builder in :mod:`flexiclip.metrics.tiny_models` of the tiny model.
+    tiny_builder: ClassVar[str]
 
     def __init__(self, model: Any, processor: Any) -> None:
         self.model = model.eval()
         self.processor = processor
-
-    @staticmethod
-    def model_classes() -> tuple[Any, Any]:
-        """The ``transformers`` model and processor classes (imported when called)."""
-        raise NotImplementedError
-
-    @staticmethod
-    def tiny_model() -> tuple[Any, Any]:
-        """``(model, processor)`` of the seed-0 tiny model (:mod:`~flexiclip.metrics.tiny_models`)."""
-        raise NotImplementedError
 
     @classmethod
     def from_pretrained(
@@ -218,7 +211,9 @@ class PretrainedMetric:
         flexiclip.errors.ModelNotFoundError
             When the weights cannot be found; the message says how to get them.
         """
-        model_cls, processor_cls = cls.model_classes()
+        import transformers
+
+        model_cls, processor_cls = (getattr(transformers, attr) for attr in cls.model_classes)
         name = cls.default_model if name_or_path is None else name_or_path
         model, processor = load_pretrained(model_cls, processor_cls, name, cls.model_kind, resolve_device(device))
         return cls(model, processor)
@@ -230,8 +225,8 @@ class PretrainedMetric:
         Parameters
         ----------
         spec : str
-            ``tiny`` (or ``tiny-random``) for :meth:`tiny_model`, anything else for
-            :meth:`from_pretrained`.
+            ``tiny`` (or ``tiny-random``) for the seed-0 tiny model (:attr:`tiny_builder`),
+            anything else for :meth:`from_pretrained`.
         device : str or torch.device
 
         Returns
@@ -239,9 +234,9 @@ class PretrainedMetric:
         PretrainedMetric
             An instance of ``cls``.
         """
-        from flexiclip.metrics.tiny_models import TINY_NAMES
+        from flexiclip.metrics import tiny_models
 
-        if spec in TINY_NAMES:
-            model, processor = cls.tiny_model()
+        if spec in tiny_models.TINY_NAMES:
+            model, processor = getattr(tiny_models, cls.tiny_builder)()
             return cls(model.to(resolve_device(device)), processor)
         return cls.from_pretrained(spec, device=device)

@@ -58,20 +58,8 @@ class XClipAlignment(PretrainedMetric):
 
     default_model = DEFAULT_XCLIP
     model_kind = "X-CLIP"
-
-    @staticmethod
-    def model_classes() -> tuple[Any, Any]:
-        """``transformers.XCLIPModel`` and ``XCLIPProcessor``."""
-        from transformers import XCLIPModel, XCLIPProcessor
-
-        return XCLIPModel, XCLIPProcessor
-
-    @staticmethod
-    def tiny_model() -> tuple[Any, Any]:
-        """:func:`~flexiclip.metrics.tiny_models.tiny_xclip` with seed 0."""
-        from flexiclip.metrics.tiny_models import tiny_xclip
-
-        return tiny_xclip()
+    model_classes = ("XCLIPModel", "XCLIPProcessor")
+    tiny_builder = "tiny_xclip"
 
     @property
     def num_frames(self) -> int:
