@@ -34,9 +34,8 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 import torch
-from scipy.sparse.csgraph import connected_components
 
-from flexiclip.deform.poisson_solver import check_handles_cover_components
+from flexiclip.deform.handles import HandleDeformer, face_components
 from flexiclip.deform.sparse_cholesky import SparseCholesky, symmetric_solve
 from flexiclip.errors import MeshError
 from flexiclip.mesh.face_areas import face_areas
@@ -114,7 +113,7 @@ def _similarity_fit(rest: np.ndarray, nbhd: np.ndarray, valid: np.ndarray) -> np
     return np.linalg.solve(normal, np.swapaxes(design, 1, 2))[:, :2, :]
 
 
-class ARAPDeformer(torch.nn.Module):
+class ARAPDeformer(torch.nn.Module, HandleDeformer):
     """Batched, differentiable two-step ARAP deformation driven by keypoints.
 
     Parameters
@@ -139,20 +138,13 @@ class ARAPDeformer(torch.nn.Module):
         backend: str = "auto",
     ) -> None:
         super().__init__()
-        if not constraint_weight > 0:
-            raise ValueError(f"constraint_weight must be positive, got {constraint_weight}")
-        check_handles_cover_components(mesh)
-        self.mesh = mesh
-        self.constraint_weight = float(constraint_weight)
+        self._bind_handles(mesh, constraint_weight)
         rest = np.asarray(mesh.vertices, dtype=np.float64)
         faces = np.asarray(mesh.faces, dtype=np.int64)
         face_areas(rest, faces)  # validates non-degenerate faces
         num_v = rest.shape[0]
-        hv = np.asarray(mesh.handle_vertex, dtype=np.int64)
+        hv = self._handle_vertex
         self._rest = rest
-        self._handle_vertex = hv
-        self._handle_keypoint = np.asarray(mesh.handle_keypoint, dtype=np.int64)
-        self._handle_offset = np.asarray(mesh.handle_offset, dtype=np.float64)
         nbhd, valid = _edge_neighbourhoods(faces)
         fit = _similarity_fit(rest, nbhd, valid)  # (E, 2, 8)
         edge = rest[nbhd[:, 1]] - rest[nbhd[:, 0]]  # (E, 2)
@@ -184,17 +176,9 @@ class ARAPDeformer(torch.nn.Module):
         self._factor2 = SparseCholesky(system2, backend=backend)
         self._cache: dict[tuple[str, torch.dtype], dict[str, torch.Tensor]] = {}
 
-    @classmethod
-    def from_config(cls, mesh: Mesh, config: ARAPConfig) -> ARAPDeformer:
-        """Build from an :class:`ARAPConfig`."""
-        return cls(mesh, constraint_weight=config.constraint_weight, backend=config.backend)
-
     def _single_handle_parts(self, faces: np.ndarray, num_v: int) -> tuple[np.ndarray, np.ndarray]:
         """Vertices of parts with one distinct handle vertex, and that handle's index."""
-        rows = np.concatenate([faces[:, 0], faces[:, 1], faces[:, 2]])
-        cols = np.concatenate([faces[:, 1], faces[:, 2], faces[:, 0]])
-        graph = sp.coo_matrix((np.ones(rows.size), (rows, cols)), shape=(num_v, num_v))
-        _, labels = connected_components(graph, directed=False)
+        _, labels = face_components(faces, num_v)
         hv = self._handle_vertex
         parts, first = np.unique(labels[hv], return_index=True)
         distinct = np.unique(np.stack([labels[hv], hv], axis=1), axis=0)[:, 0]
@@ -233,11 +217,6 @@ class ARAPDeformer(torch.nn.Module):
     def backend(self) -> str:
         """The sparse Cholesky backend in use."""
         return self._factor1.backend
-
-    @property
-    def num_keypoints(self) -> int:
-        """M, the number of keypoints."""
-        return int(np.asarray(self.mesh.keypoint_ids).shape[0])
 
     def forward(self, targets: torch.Tensor) -> torch.Tensor:
         """Deform the rest mesh so the keypoints follow ``targets``.

@@ -23,11 +23,10 @@ from typing import Any, Callable
 import numpy as np
 import scipy.sparse as sp
 import torch
-from scipy.sparse.csgraph import connected_components
 from torch.autograd.function import FunctionCtx, once_differentiable
 
+from flexiclip.deform.handles import HandleDeformer
 from flexiclip.deform.sparse_cholesky import SparseCholesky, SparseOperator
-from flexiclip.errors import MeshError
 from flexiclip.mesh.cotangent_laplacian import cotangent_laplacian
 from flexiclip.mesh.face_areas import face_areas
 from flexiclip.mesh.gradient_operator import gradient_operator
@@ -58,38 +57,6 @@ class PoissonSolverConfig:
 
     constraint_weight: float = DEFAULT_CONSTRAINT_WEIGHT
     backend: str = "auto"
-
-
-def check_handles_cover_components(mesh: Mesh) -> None:
-    """Raise :class:`MeshError` unless every connected component has a handle.
-
-    Components are vertex sets joined by faces (vertices in no face are their own
-    component). Handle indices are checked against the vertex and keypoint counts.
-    """
-    num_v = mesh.num_vertices
-    hv = np.asarray(mesh.handle_vertex, dtype=np.int64)
-    hk = np.asarray(mesh.handle_keypoint, dtype=np.int64)
-    num_k = int(np.asarray(mesh.keypoint_ids).shape[0])
-    if hv.shape != hk.shape or np.asarray(mesh.handle_offset).shape != (hv.shape[0], 2):
-        raise MeshError("mesh handle arrays disagree in length; rebuild the mesh binding")
-    if hv.size and (hv.min() < 0 or hv.max() >= num_v):
-        raise MeshError("a mesh handle refers to a vertex that does not exist; rebuild the mesh")
-    if hk.size and (hk.min() < 0 or hk.max() >= num_k):
-        raise MeshError("a mesh handle refers to a keypoint that does not exist; check the rig")
-    f = np.asarray(mesh.faces, dtype=np.int64)
-    rows = np.concatenate([f[:, 0], f[:, 1], f[:, 2]])
-    cols = np.concatenate([f[:, 1], f[:, 2], f[:, 0]])
-    graph = sp.coo_matrix((np.ones(rows.size), (rows, cols)), shape=(num_v, num_v))
-    count, labels = connected_components(graph, directed=False)
-    covered = np.zeros(count, dtype=bool)
-    covered[labels[hv]] = True
-    if not covered.all():
-        comp = int(np.flatnonzero(~covered)[0])
-        members = np.flatnonzero(labels == comp)
-        raise MeshError(
-            f"mesh part with {members.size} vertices (vertex {int(members[0])}) has no handle, "
-            "so its position is undetermined; add a keypoint on it or bind it to one"
-        )
 
 
 class _PoissonSolve(torch.autograd.Function):
@@ -142,7 +109,7 @@ class _PoissonSolve(torch.autograd.Function):
         return grad_jac, grad_tgt, None
 
 
-class PoissonSolver:
+class PoissonSolver(HandleDeformer):
     """Prefactored ``g(J, K_c, T_c)`` for one rest mesh.
 
     Parameters
@@ -168,17 +135,10 @@ class PoissonSolver:
         constraint_weight: float = DEFAULT_CONSTRAINT_WEIGHT,
         backend: str = "auto",
     ) -> None:
-        if not constraint_weight > 0:
-            raise ValueError(f"constraint_weight must be positive, got {constraint_weight}")
-        check_handles_cover_components(mesh)
-        self.mesh = mesh
-        self.constraint_weight = float(constraint_weight)
+        self._bind_handles(mesh, constraint_weight)
         vertices = np.asarray(mesh.vertices, dtype=np.float64)
         faces = np.asarray(mesh.faces, dtype=np.int64)
         self._faces = faces
-        self._handle_vertex = np.asarray(mesh.handle_vertex, dtype=np.int64)
-        self._handle_keypoint = np.asarray(mesh.handle_keypoint, dtype=np.int64)
-        self._handle_offset = np.asarray(mesh.handle_offset, dtype=np.float64)
         grad = gradient_operator(vertices, faces)
         mass = sp.diags(np.repeat(face_areas(vertices, faces), 2))
         lap = cotangent_laplacian(vertices, faces)
@@ -190,11 +150,6 @@ class PoissonSolver:
         self._handle_indices: dict[str, torch.Tensor] = {}
         self._rest_inverse: dict[tuple[str, torch.dtype], tuple[torch.Tensor, torch.Tensor]] = {}
 
-    @classmethod
-    def from_config(cls, mesh: Mesh, config: PoissonSolverConfig) -> PoissonSolver:
-        """Build from a :class:`PoissonSolverConfig`."""
-        return cls(mesh, constraint_weight=config.constraint_weight, backend=config.backend)
-
     @property
     def num_vertices(self) -> int:
         """V, the number of mesh vertices."""
@@ -204,16 +159,6 @@ class PoissonSolver:
     def num_faces(self) -> int:
         """F, the number of faces."""
         return self.mesh.num_faces
-
-    @property
-    def num_keypoints(self) -> int:
-        """M, the number of keypoints (columns of ``targets``)."""
-        return int(np.asarray(self.mesh.keypoint_ids).shape[0])
-
-    @property
-    def num_handles(self) -> int:
-        """C, the number of constrained vertices."""
-        return int(self._handle_vertex.shape[0])
 
     @property
     def backend(self) -> str:

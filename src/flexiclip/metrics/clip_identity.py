@@ -9,6 +9,7 @@ import torch
 
 from flexiclip.metrics._arrays import ArrayLike, frames_to_uint8, to_numpy
 from flexiclip.metrics.model_loading import PretrainedMetric, model_device_dtype, pooled
+from flexiclip.metrics.tiny_models import tiny_clip
 
 DEFAULT_CLIP = "openai/clip-vit-base-patch32"
 """Hub id of the CLIP model used by default."""
@@ -37,7 +38,7 @@ class ClipIdentity(PretrainedMetric):
     default_model = DEFAULT_CLIP
     model_kind = "CLIP"
     model_classes = ("CLIPModel", "CLIPProcessor")
-    tiny_builder = "tiny_clip"
+    tiny_model = staticmethod(tiny_clip)
 
     def __init__(self, model: Any, processor: Any, batch_size: int = 16) -> None:
         if batch_size < 1:

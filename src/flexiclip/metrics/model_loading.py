@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
-from typing import Any, ClassVar, TypeVar
+from typing import Any, Callable, ClassVar, TypeVar
 
 import torch
 
@@ -179,8 +179,8 @@ class PretrainedMetric:
     model_kind: ClassVar[str]
     #: Names of the ``transformers`` model and processor classes (imported on first load).
     model_classes: ClassVar[tuple[str, str]]
-    #: Name of the builder in :mod:`flexiclip.metrics.tiny_models` of the tiny model.
-    tiny_builder: ClassVar[str]
+    #: Builder of the tiny model in :mod:`flexiclip.metrics.tiny_models` (``seed`` 0 by default).
+    tiny_model: ClassVar[Callable[[], tuple[Any, Any]]]
 
     def __init__(self, model: Any, processor: Any) -> None:
         self.model = model.eval()
@@ -225,7 +225,7 @@ class PretrainedMetric:
         Parameters
         ----------
         spec : str
-            ``tiny`` (or ``tiny-random``) for the seed-0 tiny model (:attr:`tiny_builder`),
+            ``tiny`` (or ``tiny-random``) for the seed-0 tiny model (:attr:`tiny_model`),
             anything else for :meth:`from_pretrained`.
         device : str or torch.device
 
@@ -234,9 +234,9 @@ class PretrainedMetric:
         PretrainedMetric
             An instance of ``cls``.
         """
-        from flexiclip.metrics import tiny_models
+        from flexiclip.metrics.tiny_models import TINY_NAMES
 
-        if spec in tiny_models.TINY_NAMES:
-            model, processor = getattr(tiny_models, cls.tiny_builder)()
+        if spec in TINY_NAMES:
+            model, processor = cls.tiny_model()
             return cls(model.to(resolve_device(device)), processor)
         return cls.from_pretrained(spec, device=device)

@@ -9,6 +9,7 @@ import torch
 
 from flexiclip.metrics._arrays import ArrayLike, frames_to_uint8
 from flexiclip.metrics.model_loading import PretrainedMetric, model_device_dtype
+from flexiclip.metrics.tiny_models import tiny_xclip
 
 DEFAULT_XCLIP = "microsoft/xclip-base-patch32"
 """Hub id of the X-CLIP model used by default."""
@@ -59,7 +60,7 @@ class XClipAlignment(PretrainedMetric):
     default_model = DEFAULT_XCLIP
     model_kind = "X-CLIP"
     model_classes = ("XCLIPModel", "XCLIPProcessor")
-    tiny_builder = "tiny_xclip"
+    tiny_model = staticmethod(tiny_xclip)
 
     @property
     def num_frames(self) -> int:
