@@ -16,7 +16,7 @@ from flexiclip.mesh.barycentric_binding import barycentric_binding
 from flexiclip.mesh.dilate_to_cover import dilate_to_cover
 from flexiclip.mesh.mesh import Mesh
 from flexiclip.mesh.silhouette_polygons import silhouette_polygons
-from flexiclip.mesh.triangulate_polygons import triangulate_polygons
+from flexiclip.mesh.triangulate_polygons import stack_meshes, triangulate_polygons
 from flexiclip.rig.rig import Layer
 
 logger = logging.getLogger(__name__)
@@ -177,9 +177,7 @@ def build_mesh(clipart: Clipart, config: MeshConfig | None = None) -> Mesh:
     )
     all_points = np.concatenate(shape_points or [np.zeros((0, 2))])
 
-    vertices: list[np.ndarray] = []
-    faces: list[np.ndarray] = []
-    face_layer: list[np.ndarray] = []
+    parts: list[tuple[np.ndarray, np.ndarray]] = []
     handle_vertex: list[int] = []
     handle_keypoint: list[int] = []
     handle_offset: list[np.ndarray] = []
@@ -210,14 +208,10 @@ def build_mesh(clipart: Clipart, config: MeshConfig | None = None) -> Mesh:
             handle_vertex.append(offset + vid)
             handle_keypoint.append(kp)
             handle_offset.append(verts[vid] - keypoints[kp])
-        vertices.append(verts)
-        faces.append(tris + offset)
-        face_layer.append(np.full(len(tris), li, dtype=np.int64))
+        parts.append((verts, tris))
         offset += len(verts)
 
-    all_vertices = np.concatenate(vertices)
-    all_faces = np.concatenate(faces)
-    all_face_layer = np.concatenate(face_layer)
+    all_vertices, all_faces, all_face_layer = stack_meshes(parts)
     point_face = np.zeros(len(all_points), dtype=np.int64)
     point_bary = np.zeros((len(all_points), 3), dtype=np.float64)
     for li in range(len(layers)):

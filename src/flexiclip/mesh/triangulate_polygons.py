@@ -16,6 +16,30 @@ DEGENERATE_AREA = 1e-8
 FEATURE_SIZE = 1e-3
 
 
+def stack_meshes(parts: list[tuple[np.ndarray, np.ndarray]]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """One mesh from several: vertices concatenated, faces renumbered.
+
+    Parameters
+    ----------
+    parts : list of (np.ndarray, np.ndarray)
+        ``(V_k, 2)`` vertices and ``(F_k, 3)`` int64 faces of each part (at least one).
+
+    Returns
+    -------
+    vertices : np.ndarray
+        ``(ΣV_k, 2)``, the parts' vertices in order.
+    faces : np.ndarray
+        ``(ΣF_k, 3)`` int64, each part's faces offset by the vertices before it.
+    face_part : np.ndarray
+        ``(ΣF_k,)`` int64, the part of every face.
+    """
+    offsets = np.cumsum([0] + [len(verts) for verts, _ in parts[:-1]])
+    vertices = np.concatenate([verts for verts, _ in parts])
+    faces = np.concatenate([tris + offset for (_, tris), offset in zip(parts, offsets)])
+    face_part = np.concatenate([np.full(len(tris), k, dtype=np.int64) for k, (_, tris) in enumerate(parts)])
+    return vertices, faces, face_part
+
+
 def triangulate_polygons(
     region: MultiPolygon,
     fixed_points: np.ndarray,
@@ -91,10 +115,7 @@ def triangulate_polygons(
     if max_steiner is not None:
         opts += f"S{int(max_steiner)}"
 
-    all_vertices: list[np.ndarray] = []
-    all_faces: list[np.ndarray] = []
-    all_component: list[np.ndarray] = []
-    offset = 0
+    parts: list[tuple[np.ndarray, np.ndarray]] = []
     for k, poly in enumerate(polygons):
         verts, faces = _triangulate_one(poly.simplify(FEATURE_SIZE, preserve_topology=True), fixed[owner == k], opts)
         if _min_area(verts, faces) <= DEGENERATE_AREA:
@@ -106,16 +127,12 @@ def triangulate_polygons(
             verts, faces = _triangulate_one(closed, fixed[owner == k], opts)
             if _min_area(verts, faces) <= DEGENERATE_AREA:
                 raise MeshError("triangulation produced a degenerate triangle; try a larger simplify tolerance")
-        all_vertices.append(verts)
-        all_faces.append(faces + offset)
-        all_component.append(np.full(len(faces), k, dtype=np.int64))
-        offset += len(verts)
-    vertices = np.concatenate(all_vertices)
-    faces = np.concatenate(all_faces)
+        parts.append((verts, faces))
+    vertices, faces, component = stack_meshes(parts)
     dist, fixed_ids = cKDTree(vertices).query(fixed, k=1) if len(fixed) else (np.zeros(0), np.zeros(0, np.int64))
     if len(fixed) and not np.all(dist == 0.0):
         raise MeshError("a keypoint did not become a mesh vertex; move it away from the outline")
-    return vertices, faces, np.concatenate(all_component), np.asarray(fixed_ids, dtype=np.int64)
+    return vertices, faces, component, np.asarray(fixed_ids, dtype=np.int64)
 
 
 def _triangulate_one(poly: Polygon, fixed: np.ndarray, opts: str) -> tuple[np.ndarray, np.ndarray]:
