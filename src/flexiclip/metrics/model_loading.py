@@ -12,13 +12,15 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable, ClassVar, TypeVar
 
 import torch
 
 from flexiclip.errors import ModelNotFoundError
 
 _TRUE = {"1", "true", "yes", "on"}
+
+_Metric = TypeVar("_Metric", bound="PretrainedMetric")
 
 
 def hub_offline() -> bool:
@@ -162,3 +164,79 @@ def pooled(output: Any) -> torch.Tensor:
     if isinstance(output, torch.Tensor):
         return output
     return output.pooler_output
+
+
+class PretrainedMetric:
+    """How a model-backed metric is built: from a hub id or folder, or the tiny model.
+
+    A subclass is constructed as ``cls(model, processor)`` and names its model
+    with the class attributes below.
+    """
+
+    #: Hub id used when :meth:`from_pretrained` gets no name.
+    default_model: ClassVar[str]
+    #: Name of the model in error messages (``"CLIP"``, ``"X-CLIP"``).
+    model_kind: ClassVar[str]
+    #: Names of the ``transformers`` model and processor classes (imported on first load).
+    model_classes: ClassVar[tuple[str, str]]
+    #: Builder of the tiny model in :mod:`flexiclip.metrics.tiny_models` (``seed`` 0 by default).
+    tiny_model: ClassVar[Callable[[], tuple[Any, Any]]]
+
+    def __init__(self, model: Any, processor: Any) -> None:
+        self.model = model.eval()
+        self.processor = processor
+
+    @classmethod
+    def from_pretrained(
+        cls: type[_Metric], name_or_path: str | None = None, device: str | torch.device = "cpu"
+    ) -> _Metric:
+        """Load the model and its processor from a hub id or a local folder.
+
+        Parameters
+        ----------
+        name_or_path : str, optional
+            Hub id (default :attr:`default_model`) or a folder written by
+            ``save_pretrained``. With ``HF_HUB_OFFLINE=1`` only local files and the
+            cache are used.
+        device : str or torch.device
+            ``"cpu"``, ``"cuda"``, ... or ``"auto"``.
+
+        Returns
+        -------
+        PretrainedMetric
+            An instance of ``cls``.
+
+        Raises
+        ------
+        flexiclip.errors.ModelNotFoundError
+            When the weights cannot be found; the message says how to get them.
+        """
+        import transformers
+
+        model_cls, processor_cls = (getattr(transformers, attr) for attr in cls.model_classes)
+        name = cls.default_model if name_or_path is None else name_or_path
+        model, processor = load_pretrained(model_cls, processor_cls, name, cls.model_kind, resolve_device(device))
+        return cls(model, processor)
+
+    @classmethod
+    def from_spec(cls: type[_Metric], spec: str, device: str | torch.device = "cpu") -> _Metric:
+        """Command-line form: ``tiny`` / ``tiny-random`` or a hub id / folder.
+
+        Parameters
+        ----------
+        spec : str
+            ``tiny`` (or ``tiny-random``) for the seed-0 tiny model (:attr:`tiny_model`),
+            anything else for :meth:`from_pretrained`.
+        device : str or torch.device
+
+        Returns
+        -------
+        PretrainedMetric
+            An instance of ``cls``.
+        """
+        from flexiclip.metrics.tiny_models import TINY_NAMES
+
+        if spec in TINY_NAMES:
+            model, processor = cls.tiny_model()
+            return cls(model.to(resolve_device(device)), processor)
+        return cls.from_pretrained(spec, device=device)
