@@ -1,11 +1,14 @@
-"""The repository documents itself: docs/ exists, its links resolve, nothing points outside
-the repository, and the README's Python example runs."""
+"""The repository documents itself: docs/ exists, its links and anchors resolve, nothing
+points outside the repository, the README's Python block runs, and so does the example of
+the parts in docs/contracts.md."""
 
 from __future__ import annotations
 
 import re
+from pathlib import Path
 
 import numpy as np
+import pytest
 import torch
 
 import flexiclip
@@ -15,14 +18,49 @@ from conftest import REPO
 
 DOCS = REPO / "docs"
 PAGES = [REPO / "README.md", REPO / "CONTRIBUTING.md", *sorted(DOCS.glob("*.md"))]
+LINK = re.compile(r"\]\(([^)#\s]*)(?:#([^)\s]*))?\)")
+
+
+def _slug(heading: str) -> str:
+    """GitHub's anchor for a markdown heading: lower case, punctuation dropped, spaces → ``-``."""
+    text = re.sub(r"[^\w\- ]", "", heading.strip().replace("`", "").lower())
+    return text.replace(" ", "-")
+
+
+def _anchors(page: Path) -> set[str]:
+    text = re.sub(r"```.*?```", "", page.read_text(encoding="utf-8"), flags=re.S)  # no headings in code
+    return {_slug(h) for h in re.findall(r"^#{1,6} +(.+)$", text, flags=re.M)}
+
+
+def _python_block(page: Path, heading: str) -> str:
+    """The first ```python block after ``heading`` in ``page``."""
+    text = page.read_text(encoding="utf-8")
+    start = text.index(heading)
+    match = re.search(r"```python\n(.*?)```", text[start:], flags=re.S)
+    assert match, f"no python block under {heading!r} in {page.name}"
+    return match.group(1)
 
 
 def test_docs_pages_exist_and_cover_the_design() -> None:
     names = {p.name for p in DOCS.glob("*.md")}
-    assert {"README.md", "maths.md", "contracts.md", "differences.md", "cliparts.md"} <= names
+    assert {"README.md", "maths.md", "contracts.md", "differences.md", "cliparts.md", "cli.md", "run-folder.md",
+            "exports.md", "metrics.md", "web-app.md", "batch.md", "motion.md", "training.md"} <= names
     maths = (DOCS / "maths.md").read_text(encoding="utf-8")
-    for topic in ("J0 = I", "nearest rotation", "Bézier", "J^R_0 = 0", "same** `t'`", "pyramid", "Metrics"):
+    for topic in ("J0 = I", "nearest rotation", "Bézier", "J^R_0 = 0", "same** `t'`", "pyramid"):
         assert topic in maths, topic
+    metrics = (DOCS / "metrics.md").read_text(encoding="utf-8")
+    for name in ("MV motion vibrancy", "TC temporal", "GD geometric", "DS deformation", "AE animation", "VJ vertex",
+                 "CLIP identity", "X-CLIP alignment"):
+        assert name in metrics, name
+
+
+def test_cli_page_lists_every_command() -> None:
+    from flexiclip.cli import build_parser
+
+    sub = next(a for a in build_parser()._actions if a.dest == "command")
+    cli = (DOCS / "cli.md").read_text(encoding="utf-8")
+    for command in sub.choices:
+        assert f"## {command}\n" in cli, f"docs/cli.md has no section for `flexiclip {command}`"
 
 
 def test_no_page_points_outside_the_repository() -> None:
@@ -31,14 +69,30 @@ def test_no_page_points_outside_the_repository() -> None:
         assert "../shared" not in text and "DESIGN.md" not in text, page.name
 
 
-def test_relative_links_resolve() -> None:
+def test_relative_links_and_anchors_resolve() -> None:
     for page in PAGES:
-        for target in re.findall(r"\]\(([^)#\s]+)(?:#[^)]*)?\)", page.read_text(encoding="utf-8")):
-            if "://" not in target:
-                assert (page.parent / target).exists(), f"{page.name} links to missing {target}"
+        for target, anchor in LINK.findall(page.read_text(encoding="utf-8")):
+            if "://" in target:
+                continue
+            path = (page.parent / target) if target else page
+            assert path.exists(), f"{page.name} links to missing {target}"
+            if anchor and path.suffix == ".md":
+                assert anchor in _anchors(path), f"{page.name} links to missing #{anchor} in {path.name}"
 
 
-def test_readme_python_example_runs() -> None:
+def test_readme_python_block_runs(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    if not hasattr(flexiclip, "animate"):  # the block is written against flexiclip.animate (api.py)
+        pytest.skip("flexiclip.animate is not in this tree yet")
+    monkeypatch.chdir(tmp_path)
+    namespace: dict[str, object] = {}
+    exec(compile(_python_block(REPO / "README.md", "### Python"), "README.md", "exec"), namespace)
+    result = namespace["result"]
+    assert (tmp_path / "runs" / "pip-wave" / "trajectories.json").is_file()
+    assert 1 <= result.steps_run <= 3 and np.isfinite(result.final_loss)  # type: ignore[attr-defined]
+
+
+def test_contracts_parts_example_runs() -> None:
+    """docs/contracts.md's example of the parts: load → build_mesh → PoissonSolver.solve."""
     clip = flexiclip.load(example_path("pip.svg"), size=128, supersample=1)
     mesh = flexiclip.build_mesh(clip)
     assert mesh.vertices.shape[1] == 2 and mesh.faces.shape[1] == 3 and len(mesh.keypoint_ids) == clip.rig.num_keypoints
