@@ -43,10 +43,10 @@ except ImportError:  # running from a checkout without installing
 
 from procedural_motion import load_rigged, make_motion  # noqa: E402
 
-from flexiclip.clipart.svg_texture import render_svg_string  # noqa: E402
+from flexiclip.svg.resvg_render import render_svg_string  # noqa: E402
 from flexiclip.deform.arap import ARAPDeformer  # noqa: E402
-from flexiclip.export.lottie import write_lottie  # noqa: E402
-from flexiclip.export.svg_frames import frame_svg_string  # noqa: E402
+from flexiclip.export.lottie.document import write_lottie  # noqa: E402
+from flexiclip.export.svg.frames import frame_svg_string  # noqa: E402
 from flexiclip.render.mesh_renderer import MeshRenderer, RenderConfig  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -38,9 +38,9 @@ except ImportError:  # running from a checkout without installing
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
 
 from flexiclip.clipart.load import load  # noqa: E402
-from flexiclip.export.animated_svg import write_animated_svg  # noqa: E402
-from flexiclip.export.raster_video import rasterize_svg_frames, write_gif, write_mp4, write_png_frames  # noqa: E402
-from flexiclip.export.svg_frames import write_svg_frames  # noqa: E402
+from flexiclip.export.svg.animated import write_animated_svg  # noqa: E402
+from flexiclip.export.raster import rasterize_svg_frames, write_gif, write_mp4, write_png_frames  # noqa: E402
+from flexiclip.export.svg.frames import write_svg_frames  # noqa: E402
 from flexiclip.mesh.build_mesh import MeshConfig, build_mesh  # noqa: E402
 from flexiclip.mesh.mesh import Mesh  # noqa: E402
 from flexiclip.render.mesh_renderer import MeshRenderer, RenderConfig  # noqa: E402

@@ -11,10 +11,10 @@ import pytest
 import triangle
 from PIL import Image
 
-from flexiclip.clipart.svg_shapes import parse_svg_shapes
-from flexiclip.clipart.svg_texture import render_svg_string
-from flexiclip.export.animated_svg import write_animated_svg
-from flexiclip.export.svg_frames import frame_svg_string
+from flexiclip.svg.document import parse_svg_shapes
+from flexiclip.svg.resvg_render import render_svg_string
+from flexiclip.export.svg.animated import write_animated_svg
+from flexiclip.export.svg.frames import frame_svg_string
 from flexiclip.mesh.barycentric_binding import barycentric_binding
 from flexiclip.mesh.mesh import Mesh
 

@@ -16,11 +16,11 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
 from flexiclip.clipart.load import load
-from flexiclip.clipart.svg_shapes import parse_svg_shapes
+from flexiclip.svg.document import parse_svg_shapes
 from flexiclip.mesh.build_mesh import build_mesh
 from flexiclip.rig.rig_json import load_rig_json
 from flexiclip.rig.validate import validate_rig
-from flexiclip.svg.svg_security import parse_svg_safely, read_svg_bytes
+from flexiclip.svg.security import parse_svg_safely, read_svg_bytes
 from flexiclip.train.animate import animate
 from flexiclip.train.config import RunConfig
 

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from flexiclip.clipart.load import layer_textures, load
-from flexiclip.clipart.svg_shapes import parse_svg_shapes
+from flexiclip.svg.document import parse_svg_shapes
 from flexiclip.errors import FlexiClipError, InputError, RigError
 from flexiclip.rig.rig import Layer, Rig
 

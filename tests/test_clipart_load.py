@@ -11,11 +11,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from flexiclip.clipart.clipart import SvgShape
+from flexiclip.svg.shape import SvgShape
 from flexiclip.clipart.load import load
-from flexiclip.clipart.svg_shapes import parse_svg_shapes
-from flexiclip.clipart.svg_texture import downsample, render_svg_string, render_texture
-from flexiclip.clipart.svg_write import shapes_to_svg_string
+from flexiclip.svg.document import parse_svg_shapes
+from flexiclip.svg.resvg_render import downsample, render_svg_string, render_texture
+from flexiclip.svg.write import shapes_to_svg_string
 from flexiclip.rig.rig import Layer, Rig
 
 from conftest import CLIPARTS, SVG_FILES, ClipartCase, _is_shaded

@@ -13,7 +13,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
 import flexiclip
-from flexiclip.svg.svg_security import parse_svg_safely, read_svg_bytes
+from flexiclip.svg.security import parse_svg_safely, read_svg_bytes
 from flexiclip.rig.resolve import resolve_rig
 from flexiclip.rig.rig_json import load_rig_json
 from flexiclip.rig.validate import validate_rig

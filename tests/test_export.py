@@ -12,20 +12,21 @@ import pytest
 import triangle
 from PIL import Image
 
-from flexiclip.clipart.clipart import COMMAND_POINTS
-from flexiclip.clipart.svg_shapes import parse_svg_shapes
-from flexiclip.clipart.svg_texture import render_svg_string
+from flexiclip.svg.shape import COMMAND_POINTS
+from flexiclip.svg.document import parse_svg_shapes
+from flexiclip.svg.resvg_render import render_svg_string
 from flexiclip.errors import MeshError
-from flexiclip.export.animated_svg import write_animated_svg
+from flexiclip.export.svg.animated import write_animated_svg
 from flexiclip.export.previews import contact_sheet, trajectory_plot
-from flexiclip.export.raster_video import (
+from flexiclip.export.raster import (
     gif_durations_ms,
     rasterize_svg_frames,
     write_gif,
     write_mp4,
     write_png_frames,
 )
-from flexiclip.export.svg_frames import deformed_shape_points, write_svg_frames
+from flexiclip.export.shape_points import deformed_shape_points
+from flexiclip.export.svg.frames import write_svg_frames
 from flexiclip.mesh.barycentric_binding import barycentric_binding
 from flexiclip.mesh.mesh import Mesh
 
@@ -121,7 +122,7 @@ def test_animated_svg_is_valid_and_plays_every_frame(scene, tmp_path: Path) -> N
 
 def frames_of(scene) -> np.ndarray:
     shapes, mesh, vertices = scene
-    from flexiclip.export.svg_frames import frame_svg_string
+    from flexiclip.export.svg.frames import frame_svg_string
 
     out = []
     for v in vertices:

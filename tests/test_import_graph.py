@@ -1,7 +1,7 @@
-"""The package import graph: no circles between subpackages, lower floors never import higher ones.
+"""The import graph: no circles between subpackages nor between files, lower floors never import higher ones.
 
 Every ``import`` counts, including imports inside functions and under
-``TYPE_CHECKING``: a lazy import still ties two packages together.
+``TYPE_CHECKING``: a lazy import still ties two packages (or two files) together.
 """
 
 from __future__ import annotations
@@ -25,6 +25,9 @@ ALLOWED: dict[str, set[str]] = {
     "mesh": {"errors", "io_utils", "svg", "rig", "clipart"},
     "deform": {"errors", "io_utils", "svg", "rig", "clipart", "mesh"},
 }
+#: Packages whose files still import each other in a circle, being untangled (issue 19):
+#: :func:`test_known_file_cycles_are_gone` reports them (xfail) instead of failing the build.
+KNOWN_FILE_CYCLES: tuple[str, ...] = ("flexiclip.ui",)
 
 
 def _unit(path: Path, src: Path) -> str:
@@ -64,6 +67,72 @@ def import_graph(src: Path = SRC) -> dict[str, dict[str, list[str]]]:
     return graph
 
 
+def module_graph(src: Path = SRC) -> dict[str, set[str]]:
+    """``{module: modules it imports}`` over every file of ``src`` (a package folder).
+
+    ``from a import b`` counts as an import of ``a`` and, when ``a.b`` is a module,
+    of ``a.b``; a package is its ``__init__.py``.
+    """
+    modules: dict[str, Path] = {}
+    for path in sorted(src.rglob("*.py")):
+        parts = list(path.relative_to(src.parent).with_suffix("").parts)
+        modules[".".join(parts[:-1] if parts[-1] == "__init__" else parts)] = path
+    graph: dict[str, set[str]] = {m: set() for m in modules}
+    for module, path in modules.items():
+        package = module if path.name == "__init__.py" else module.rsplit(".", 1)[0]
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"), str(path))):
+            names: list[str] = []
+            if isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom):
+                base = node.module or ""
+                if node.level:  # relative: resolve against this file's package
+                    head = package.split(".")
+                    base = ".".join(head[: len(head) - node.level + 1] + ([base] if base else []))
+                names = [base] + [f"{base}.{a.name}" for a in node.names]
+            graph[module].update(n for n in names if n in modules and n != module)
+    return graph
+
+
+def strongly_connected(graph: dict[str, set[str]]) -> list[list[str]]:
+    """The circles of ``graph``: its strongly connected components of two or more nodes (Tarjan)."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    on_stack: set[str] = set()
+    found: list[list[str]] = []
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on_stack.add(v)
+        for w in sorted(graph[v]):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on_stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            component = []
+            while True:
+                w = stack.pop()
+                on_stack.discard(w)
+                component.append(w)
+                if w == v:
+                    break
+            if len(component) > 1:
+                found.append(sorted(component))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return found
+
+
+def _in_package(modules: list[str], package: str) -> bool:
+    return all(m == package or m.startswith(package + ".") for m in modules)
+
+
 def find_cycle(graph: dict[str, dict[str, list[str]]]) -> list[str] | None:
     """One import circle as ``[a, b, ..., a]``, or ``None`` when the graph is acyclic."""
     state: dict[str, int] = {}  # 1 = on the stack, 2 = done
@@ -95,6 +164,28 @@ def test_no_import_circles_between_subpackages() -> None:
         f"{a}->{b}: {graph[a][b][0]}" for a, b in zip(cycle, cycle[1:])) + ")"
 
 
+def test_no_import_circles_between_files() -> None:
+    graph = module_graph()
+    assert {"flexiclip.svg.walk", "flexiclip.svg.document", "flexiclip.export.lottie.document"} <= set(graph)
+    circles = [c for c in strongly_connected(graph) if not any(_in_package(c, p) for p in KNOWN_FILE_CYCLES)]
+    assert not circles, "file-level import circles: " + "; ".join(" <-> ".join(c) for c in circles)
+
+
+@pytest.mark.xfail(strict=False, reason="known file-level import circles (KNOWN_FILE_CYCLES), being untangled")
+@pytest.mark.parametrize("package", KNOWN_FILE_CYCLES)
+def test_known_file_cycles_are_gone(package: str) -> None:
+    circles = [c for c in strongly_connected(module_graph()) if _in_package(c, package)]
+    assert not circles, f"{package} still has file-level import circles: {circles}"
+
+
+def test_export_uses_only_the_clipart_dataclass() -> None:
+    # export/ reads shapes and paint through svg/; of clipart/ it may know the Clipart class alone
+    graph = module_graph()
+    used = {m for e, deps in graph.items() if e.startswith("flexiclip.export") for m in deps
+            if m.startswith("flexiclip.clipart")}
+    assert used <= {"flexiclip.clipart.clipart"}, used
+
+
 @pytest.mark.parametrize("unit", sorted(ALLOWED))
 def test_lower_floors_import_only_lower_floors(unit: str) -> None:
     imported = import_graph().get(unit, {})
@@ -120,3 +211,24 @@ def test_the_checker_sees_circles_and_lazy_imports(tmp_path: Path) -> None:
     assert set(graph["clipart"]) == {"mesh"} and set(graph["mesh"]) == {"clipart", "errors"}
     assert find_cycle(graph) in (["clipart", "mesh", "clipart"], ["mesh", "clipart", "mesh"])
     assert find_cycle({"a": {"b": []}, "b": {"c": []}}) is None
+
+
+def test_the_file_checker_sees_lazy_type_checking_and_relative_circles(tmp_path: Path) -> None:
+    pkg = tmp_path / "flexiclip"
+    for name, text in {
+        "__init__.py": "",
+        "svg/__init__.py": "",
+        "svg/walk.py": "from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    from .document import X\n",
+        "svg/document.py": "def f():\n    from flexiclip.svg import walk\n",
+        "svg/write.py": "from . import shape\n",
+        "svg/shape.py": "import flexiclip.errors\n",
+        "errors.py": "",
+    }.items():
+        (pkg / name).parent.mkdir(parents=True, exist_ok=True)
+        (pkg / name).write_text(text)
+    graph = module_graph(pkg)
+    assert graph["flexiclip.svg.walk"] == {"flexiclip.svg.document"}
+    assert graph["flexiclip.svg.document"] == {"flexiclip.svg", "flexiclip.svg.walk"}
+    assert graph["flexiclip.svg.write"] == {"flexiclip.svg", "flexiclip.svg.shape"}
+    assert strongly_connected(graph) == [["flexiclip.svg.document", "flexiclip.svg.walk"]]
+    assert strongly_connected({"a": {"b"}, "b": {"c"}, "c": set()}) == []

@@ -8,10 +8,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from flexiclip.clipart.svg_shapes import parse_svg_shapes
-from flexiclip.clipart.svg_texture import render_svg_string
-from flexiclip.export.lottie import lottie_animation, write_lottie
-from flexiclip.export.svg_frames import deformed_shape_points, frame_svg_string
+from flexiclip.svg.document import parse_svg_shapes
+from flexiclip.svg.resvg_render import render_svg_string
+from flexiclip.export.lottie.document import lottie_animation, write_lottie
+from flexiclip.export.shape_points import deformed_shape_points
+from flexiclip.export.svg.frames import frame_svg_string
 from flexiclip.mesh.mesh import Mesh
 from lottie_tools import canvas_mesh, rlottie_frames, schema_errors
 

@@ -11,10 +11,10 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from flexiclip.clipart.svg_texture import render_svg_string
-from flexiclip.export.animated_svg import animated_svg_string
-from flexiclip.export.lottie import lottie_animation
-from flexiclip.export.svg_frames import frame_svg_string
+from flexiclip.svg.resvg_render import render_svg_string
+from flexiclip.export.svg.animated import animated_svg_string
+from flexiclip.export.lottie.document import lottie_animation
+from flexiclip.export.svg.frames import frame_svg_string
 from flexiclip.mesh.build_mesh import build_mesh
 from lottie_tools import LOTTIE_WEB, node_file
 import test_lottie_gradients as gradients

@@ -8,14 +8,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from flexiclip.clipart.paint import Gradient, GradientPaint, GradientStop, ShapePaint
-from flexiclip.clipart.svg_shapes import parse_svg_shapes
-from flexiclip.clipart.svg_texture import render_svg_string
-from flexiclip.clipart.svg_write import path_data
-from flexiclip.export.lottie import lottie_animation
-from flexiclip.export.lottie_paint import gradient_frames
+from flexiclip.svg.paint import Gradient, GradientPaint, GradientStop, ShapePaint
+from flexiclip.svg.document import parse_svg_shapes
+from flexiclip.svg.resvg_render import render_svg_string
+from flexiclip.svg.write import path_data
+from flexiclip.export.lottie.document import lottie_animation
+from flexiclip.export.lottie.paint import gradient_frames
 from flexiclip.export.shape_affine_fit import shape_affine_fit
-from flexiclip.export.svg_frames import deformed_shape_points, frame_svg_string
+from flexiclip.export.shape_points import deformed_shape_points
+from flexiclip.export.svg.frames import frame_svg_string
 from flexiclip.mesh.mesh import Mesh
 from flexiclip.mesh.build_mesh import build_mesh
 from lottie_tools import canvas_mesh, rlottie_frames, schema_errors

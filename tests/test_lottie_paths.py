@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from flexiclip.clipart.clipart import COMMAND_POINTS
-from flexiclip.clipart.svg_geometry import ellipse_commands, path_commands
-from flexiclip.export.lottie_paths import bezier_topology
+from flexiclip.svg.shape import COMMAND_POINTS
+from flexiclip.svg.geometry import ellipse_commands, path_commands
+from flexiclip.export.lottie.paths import bezier_topology
 
 T = np.linspace(0.0, 1.0, 11)[:, None]
 

@@ -13,7 +13,8 @@ from shapely.geometry import MultiPolygon, Point, box
 
 from conftest import triangle_angles
 
-from flexiclip.clipart.clipart import Clipart, SvgShape
+from flexiclip.clipart.clipart import Clipart
+from flexiclip.svg.shape import SvgShape
 from flexiclip.errors import InputError, MeshError, RigError
 from flexiclip.mesh.barycentric_binding import barycentric_binding
 from flexiclip.mesh.build_mesh import MeshConfig, build_mesh

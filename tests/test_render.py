@@ -7,7 +7,7 @@ import pytest
 import torch
 import triangle
 
-from flexiclip.clipart.svg_texture import render_svg_string
+from flexiclip.svg.resvg_render import render_svg_string
 from flexiclip.render.mesh_renderer import MeshRenderer, RenderConfig
 from flexiclip.render.rasterize import canonical_edge_corners, overlapping_samples, rasterize_triangles
 

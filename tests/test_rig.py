@@ -11,7 +11,7 @@ import pytest
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
-from flexiclip.clipart.svg_shapes import parse_svg_shapes
+from flexiclip.svg.document import parse_svg_shapes
 from flexiclip.errors import InputError, RigError
 from flexiclip.rig.aniclipart import read_keypoint_svg, read_layer_json, read_skeleton_txt
 from flexiclip.rig.discover import discover_rig_files

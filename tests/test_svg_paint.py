@@ -13,10 +13,10 @@ from PIL import Image
 
 from flexiclip.svg.canvas import apply_affine
 from flexiclip.clipart.load import layer_textures, load
-from flexiclip.clipart.svg_document import parse_svg_document
-from flexiclip.clipart.svg_geometry import curve_bounds
-from flexiclip.clipart.svg_source import sanitise, to_string
-from flexiclip.svg.svg_security import parse_svg_safely
+from flexiclip.svg.document import parse_svg_document
+from flexiclip.svg.geometry import curve_bounds
+from flexiclip.svg.source import sanitise, to_string
+from flexiclip.svg.security import parse_svg_safely
 from flexiclip.metrics.svg_fidelity import mae_255, reference_render, svg_fidelity
 from flexiclip.rig.rig import Layer, Rig
 from flexiclip.mesh.build_mesh import build_mesh

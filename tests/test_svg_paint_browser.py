@@ -10,9 +10,9 @@ import pytest
 from test_animated_svg_browser import SIZE, chromium, screenshot
 
 from flexiclip.clipart.load import load
-from flexiclip.clipart.svg_texture import render_svg_string
-from flexiclip.export.animated_svg import write_animated_svg
-from flexiclip.export.svg_frames import frame_svg_string
+from flexiclip.svg.resvg_render import render_svg_string
+from flexiclip.export.svg.animated import write_animated_svg
+from flexiclip.export.svg.frames import frame_svg_string
 from flexiclip.mesh.build_mesh import build_mesh
 
 pytestmark = pytest.mark.browser

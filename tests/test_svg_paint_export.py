@@ -11,12 +11,11 @@ import numpy as np
 import pytest
 
 from flexiclip.clipart.load import load
-from flexiclip.clipart.svg_source import to_string
-from flexiclip.clipart.svg_texture import render_svg_string
-from flexiclip.export.animated_svg import animated_svg_string
-from flexiclip.export.svg_frames import frame_svg_string, write_svg_frames
-from flexiclip.export.paint_animation import decompose_affine
-from flexiclip.export.svg_paint import frame_root, plan_paint
+from flexiclip.svg.source import to_string
+from flexiclip.svg.resvg_render import render_svg_string
+from flexiclip.export.svg.animated import animated_svg_string, decompose_affine
+from flexiclip.export.svg.frames import frame_svg_string, write_svg_frames
+from flexiclip.export.svg.paint import frame_root, plan_paint
 from flexiclip.metrics.svg_fidelity import mae_255, svg_fidelity
 from flexiclip.mesh.build_mesh import build_mesh
 

@@ -1,52 +1,14 @@
-"""The loaded clipart: vector shapes, raster texture and rig."""
+"""The loaded clipart: vector shapes, raster textures, the source document and the rig."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from flexiclip.rig.rig import Rig
-
-if TYPE_CHECKING:  # pragma: no cover
-    from flexiclip.clipart.paint import ShapePaint
-    from flexiclip.clipart.svg_source import SvgSource
-
-#: Number of points each path command consumes from ``SvgShape.points``.
-COMMAND_POINTS: dict[str, int] = {"M": 1, "L": 1, "Q": 2, "C": 3, "Z": 0}
-
-
-@dataclass
-class SvgShape:
-    """One drawable SVG path, flattened into canvas coordinates.
-
-    Transforms are already applied and arcs/basic shapes converted to path
-    commands, so deforming ``points`` and re-emitting ``commands`` reproduces
-    the shape.
-
-    Attributes
-    ----------
-    points : np.ndarray
-        ``(P, 2)`` float64, every anchor and control point in canvas pixels,
-        in drawing order.
-    commands : str
-        Absolute path commands, one letter each, from ``"MLQCZ"``; command
-        ``k`` consumes ``COMMAND_POINTS[k]`` consecutive points.
-    attributes : dict[str, str]
-        Paint attributes as SVG attribute strings (``fill``, ``fill-opacity``,
-        ``stroke``, ``stroke-width`` already scaled to the canvas,
-        ``stroke-opacity``, ``opacity``, ``fill-rule``, ...); a gradient
-        paint appears here as its mean colour.
-    paint : ShapePaint or None
-        The gradients painting the shape's fill / stroke, placed on the canvas
-        (:mod:`flexiclip.clipart.paint`); ``None`` for flat colours.
-    """
-
-    points: np.ndarray
-    commands: str
-    attributes: dict[str, str] = field(default_factory=dict)
-    paint: "ShapePaint | None" = None
+from flexiclip.svg.shape import SvgShape
+from flexiclip.svg.source import SvgSource
 
 
 @dataclass
@@ -82,7 +44,7 @@ class Clipart:
     shapes: list[SvgShape]
     rig: Rig
     kind: str = "svg"
-    source: "SvgSource | None" = field(default=None, repr=False)
+    source: SvgSource | None = field(default=None, repr=False)
 
     @property
     def texture(self) -> np.ndarray:

@@ -7,14 +7,15 @@ from pathlib import Path
 
 import numpy as np
 
-from flexiclip.clipart.clipart import Clipart, SvgShape
+from flexiclip.clipart.clipart import Clipart
 from flexiclip.clipart.raster import load_raster
-from flexiclip.clipart.svg_document import parse_svg_document
-from flexiclip.clipart.svg_source import SvgSource
-from flexiclip.clipart.svg_texture import render_texture
 from flexiclip.errors import InputError, RigError
 from flexiclip.rig.rig import Rig
-from flexiclip.svg.svg_security import DEFAULT_MAX_SVG_BYTES, read_svg_bytes
+from flexiclip.svg.document import parse_svg_document
+from flexiclip.svg.resvg_render import render_texture
+from flexiclip.svg.security import DEFAULT_MAX_SVG_BYTES, read_svg_bytes
+from flexiclip.svg.shape import SvgShape
+from flexiclip.svg.source import SvgSource
 
 logger = logging.getLogger(__name__)
 
@@ -153,7 +154,9 @@ def load(
     if float(alpha.max(initial=0.0)) < EMPTY_ALPHA:
         raise InputError(f"{path.name} is empty or fully transparent; nothing to animate")
 
-    from flexiclip.rig.resolve import resolve_rig  # rig package imports stay lazy (no cycles)
+    from flexiclip.rig.resolve import (
+        resolve_rig,  # on first load, not on `import flexiclip` (scipy)
+    )
 
     rig_arg = rig if isinstance(rig, Rig) else _optional_path(rig)
     if auto_rig_only and any(x is not None for x in (keypoints, skeleton, layers, rig)):

@@ -8,13 +8,13 @@ from pathlib import Path
 
 from flexiclip.clipart.clipart import Clipart
 from flexiclip.clipart.load import load
-from flexiclip.export.mesh_preview import write_mesh_preview
+from flexiclip.export.previews import write_mesh_preview
 from flexiclip.io_utils import atomic_write, inside
 from flexiclip.mesh.build_mesh import MeshConfig, build_mesh
 from flexiclip.mesh.mesh import Mesh
 from flexiclip.mesh.mesh_io import save_mesh_npz
 from flexiclip.rig.rig_json import save_rig_json
-from flexiclip.svg.svg_security import DEFAULT_MAX_SVG_BYTES
+from flexiclip.svg.security import DEFAULT_MAX_SVG_BYTES
 
 log = logging.getLogger(__name__)
 

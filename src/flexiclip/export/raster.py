@@ -8,18 +8,21 @@ from pathlib import Path
 
 import imageio_ffmpeg
 import numpy as np
-import resvg_py
 from PIL import Image
 
-from flexiclip.errors import InputError
 from flexiclip.io_utils import atomic_write
+from flexiclip.svg.resvg_render import resvg_png
 
 #: Frames sampled to build the GIF's global palette.
 GIF_PALETTE_FRAMES = 12
 
 
 def to_uint8_frames(frames: np.ndarray) -> np.ndarray:
-    """``(N, H, W, 3)`` uint8 from uint8 frames or floats in [0, 1] (clipped, rounded)."""
+    """``(N, H, W, 3)`` uint8 from uint8 frames or floats in [0, 1] (clipped, rounded).
+
+    Every writer here takes its ``frames`` in either form: ``(N, H, W, 3)`` (or one
+    ``(H, W, 3)`` frame) uint8, or float in [0, 1].
+    """
     f = np.asarray(frames)
     if f.ndim == 3:
         f = f[None]
@@ -32,6 +35,13 @@ def to_uint8_frames(frames: np.ndarray) -> np.ndarray:
     return (np.clip(np.nan_to_num(f), 0.0, 1.0) * 255.0 + 0.5).astype(np.uint8)
 
 
+def _video_frames(frames: np.ndarray, fps: float) -> np.ndarray:
+    """Checked ``fps`` and ``(N, H, W, 3)`` uint8 frames for an animation file."""
+    if not fps > 0:
+        raise ValueError(f"fps must be positive, got {fps}")
+    return to_uint8_frames(frames)
+
+
 def _frame_name(i: int, n: int, ext: str) -> str:
     return f"frame_{i:0{max(3, len(str(n - 1)))}d}.{ext}"
 
@@ -42,7 +52,7 @@ def write_png_frames(rgb: np.ndarray, folder: Path) -> list[Path]:
     Parameters
     ----------
     rgb : np.ndarray
-        ``(N, H, W, 3)`` uint8, or float in [0, 1].
+        The frames (see :func:`to_uint8_frames`).
     folder : Path
         Output folder (created if missing).
 
@@ -80,7 +90,7 @@ def write_gif(frames: np.ndarray, path: Path, fps: float) -> Path:
     Parameters
     ----------
     frames : np.ndarray
-        ``(N, H, W, 3)`` uint8, or float in [0, 1].
+        The frames (see :func:`to_uint8_frames`).
     path : Path
         Output file.
     fps : float
@@ -91,9 +101,7 @@ def write_gif(frames: np.ndarray, path: Path, fps: float) -> Path:
     Path
         ``path``.
     """
-    if not fps > 0:
-        raise ValueError(f"fps must be positive, got {fps}")
-    f = to_uint8_frames(frames)
+    f = _video_frames(frames, fps)
     pick = np.unique(np.linspace(0, len(f) - 1, min(len(f), GIF_PALETTE_FRAMES)).round().astype(int))
     mosaic = Image.fromarray(np.concatenate(f[pick], axis=0))
     palette = mosaic.quantize(colors=256, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE)
@@ -116,12 +124,8 @@ def write_mp4(frames: np.ndarray, path: Path, fps: float, crf: int = 18) -> Path
 
     Parameters
     ----------
-    frames : np.ndarray
-        ``(N, H, W, 3)`` uint8, or float in [0, 1].
-    path : Path
-        Output file.
-    fps : float
-        Frames per second.
+    frames, path, fps
+        As in :func:`write_gif`.
     crf : int
         x264 constant rate factor (0 lossless … 51 worst; 18 ≈ visually lossless).
 
@@ -130,9 +134,7 @@ def write_mp4(frames: np.ndarray, path: Path, fps: float, crf: int = 18) -> Path
     Path
         ``path``.
     """
-    if not fps > 0:
-        raise ValueError(f"fps must be positive, got {fps}")
-    f = to_uint8_frames(frames)
+    f = _video_frames(frames, fps)
     _, h, w, _ = f.shape
     if h % 2 or w % 2:
         f = np.pad(f, ((0, 0), (0, h % 2), (0, w % 2), (0, 0)), mode="edge")
@@ -158,7 +160,7 @@ def rasterize_svg_frames(svg_paths: Sequence[Path], scale: int = 4) -> np.ndarra
     Parameters
     ----------
     svg_paths : sequence of Path
-        Frame files (e.g. from :func:`~flexiclip.export.svg_frames.write_svg_frames`),
+        Frame files (e.g. from :func:`~flexiclip.export.svg.frames.write_svg_frames`),
         all of the same size.
     scale : int
         Zoom factor (default 4: a 256 px canvas gives 1024 px frames).
@@ -174,14 +176,8 @@ def rasterize_svg_frames(svg_paths: Sequence[Path], scale: int = 4) -> np.ndarra
         raise ValueError(f"scale must be >= 1, got {scale}")
     out: list[np.ndarray] = []
     for p in svg_paths:
-        text = Path(p).read_text(encoding="utf-8")
-        try:
-            png = resvg_py.svg_to_bytes(
-                svg_string=text, zoom=float(scale), background="#ffffff", skip_system_fonts=True
-            )
-        except ValueError as exc:
-            raise InputError(f"{Path(p).name}: cannot be rendered ({str(exc).splitlines()[0][:120]})") from None
-        with Image.open(io.BytesIO(bytes(png))) as im:
+        png = resvg_png(Path(p).read_text(encoding="utf-8"), Path(p).name, zoom=float(scale), background="#ffffff")
+        with Image.open(io.BytesIO(png)) as im:
             out.append(np.asarray(im.convert("RGB")))
         if out[-1].shape != out[0].shape:
             raise ValueError(f"{Path(p).name} is {out[-1].shape[:2]} px, the first frame {out[0].shape[:2]} px")

@@ -52,3 +52,12 @@ def shape_affine_fit(rest_points: np.ndarray, points: np.ndarray, rcond: float =
     a = cross @ inv + null                                     # identity along degenerate directions
     b = q_mean - np.einsum("...ij,j->...i", a, r_mean)
     return np.concatenate([a, b[..., None]], axis=-1)
+
+
+def homogeneous(affine: np.ndarray) -> np.ndarray:
+    """``(..., 2, 3)`` affine maps ``[A | b]`` (e.g. from :func:`shape_affine_fit`) → ``(..., 3, 3)``."""
+    a = np.asarray(affine, dtype=np.float64)
+    out = np.zeros(a.shape[:-2] + (3, 3))
+    out[..., :2, :] = a[..., :2, :]
+    out[..., 2, 2] = 1.0
+    return out

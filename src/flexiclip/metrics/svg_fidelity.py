@@ -14,10 +14,11 @@ from pathlib import Path
 
 import numpy as np
 
-from flexiclip.svg.svg_security import parse_svg_safely, read_svg_bytes
-from flexiclip.clipart.svg_source import SVG_NS, to_string
-from flexiclip.clipart.svg_style import fmt, parse_length, parse_numbers
-from flexiclip.clipart.svg_texture import render_svg_string
+from flexiclip.svg.names import SVG_NS
+from flexiclip.svg.resvg_render import render_svg_string
+from flexiclip.svg.security import parse_svg_safely, read_svg_bytes
+from flexiclip.svg.source import to_string
+from flexiclip.svg.style import fmt, parse_length, parse_numbers
 from flexiclip.mesh.build_mesh import build_mesh
 
 
@@ -98,8 +99,8 @@ def svg_fidelity(path: Path | str, size: int = 256, supersample: int = 4, vector
         texture) and ``vector_frame0`` (when ``vector``), each ``mae_255``.
     """
     from flexiclip.clipart.load import load
-    from flexiclip.clipart.svg_texture import render_texture
-    from flexiclip.export.svg_frames import frame_svg_string
+    from flexiclip.export.svg.frames import frame_svg_string
+    from flexiclip.svg.resvg_render import render_texture
 
     path = Path(path)
     clipart = load(path, size=size, supersample=supersample)

@@ -26,7 +26,7 @@ import svgelements
 from flexiclip.errors import InputError, RigError
 from flexiclip.rig.rig import Layer
 from flexiclip.svg.canvas import apply_affine, viewbox_to_canvas
-from flexiclip.svg.svg_security import parse_svg_safely, read_svg_bytes
+from flexiclip.svg.security import parse_svg_safely, read_svg_bytes
 
 _NUMBER = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?")
 _LENGTH = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*(px)?\s*$")

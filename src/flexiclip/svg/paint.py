@@ -28,10 +28,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from flexiclip.clipart.svg_geometry import curve_bounds, parse_transform
-from flexiclip.clipart.svg_style import CssRule, declared_properties, parse_color, parse_length, parse_opacity
+from flexiclip.svg.geometry import curve_bounds, parse_transform
+from flexiclip.svg.names import href_id
+from flexiclip.svg.style import (
+    CssRule,
+    declared_properties,
+    parse_color,
+    parse_length,
+    parse_opacity,
+)
 
-_XLINK_HREF = "{http://www.w3.org/1999/xlink}href"
 #: Geometry attributes of each gradient kind with their SVG defaults (in objectBoundingBox units).
 GEOMETRY_DEFAULTS: dict[str, dict[str, str]] = {
     "linear": {"x1": "0%", "y1": "0%", "x2": "100%", "y2": "0%"},
@@ -117,18 +123,13 @@ class GradientPaint:
 
 @dataclass(frozen=True)
 class ShapePaint:
-    """Gradient paint of one :class:`~flexiclip.clipart.clipart.SvgShape` (``None`` = flat colour or none).
+    """Gradient paint of one :class:`~flexiclip.svg.shape.SvgShape` (``None`` = flat colour or none).
 
     The flat ``SvgShape.attributes`` keep the gradient's mean colour as a fallback.
     """
 
     fill: GradientPaint | None = None
     stroke: GradientPaint | None = None
-
-
-def _href(el: ET.Element) -> str | None:
-    ref = (el.get("href") or el.get(_XLINK_HREF) or "").strip()
-    return ref[1:] if ref.startswith("#") else None
 
 
 def _kind(el: ET.Element) -> str | None:
@@ -174,7 +175,7 @@ def parse_gradient(
     kind = _kind(el)
     chain = [el]
     seen = {key}
-    while (ref := _href(chain[-1])) is not None and ref not in seen and ref in ids and _kind(ids[ref]):
+    while (ref := href_id(chain[-1])) is not None and ref not in seen and ref in ids and _kind(ids[ref]):
         seen.add(ref)
         chain.append(ids[ref])
 

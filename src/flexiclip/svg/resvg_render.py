@@ -1,4 +1,4 @@
-"""Rasterising shapes (or SVG text) into premultiplied RGBA textures with resvg."""
+"""Rasterising SVG text (or shapes) with resvg: premultiplied RGBA textures, PNG bytes."""
 
 from __future__ import annotations
 
@@ -9,9 +9,9 @@ import numpy as np
 import resvg_py
 from PIL import Image
 
-from flexiclip.clipart.clipart import SvgShape
-from flexiclip.clipart.svg_write import shapes_to_svg_string
 from flexiclip.errors import InputError
+from flexiclip.svg.shape import SvgShape
+from flexiclip.svg.write import shapes_to_svg_string
 
 
 def premultiply(rgba: np.ndarray) -> np.ndarray:
@@ -19,6 +19,30 @@ def premultiply(rgba: np.ndarray) -> np.ndarray:
     out = rgba.astype(np.float32) / 255.0
     out[..., :3] *= out[..., 3:4]
     return out
+
+
+def resvg_png(svg: str, name: str = "SVG", **options: float | str) -> bytes:
+    """PNG bytes of SVG markup drawn by resvg, system fonts skipped.
+
+    Parameters
+    ----------
+    svg : str
+        The document.
+    name : str
+        File name for messages.
+    **options
+        Further ``resvg_py.svg_to_bytes`` keywords (``width``, ``height``, ``zoom``,
+        ``background``, ...).
+
+    Raises
+    ------
+    InputError
+        If resvg cannot render the document.
+    """
+    try:
+        return bytes(resvg_py.svg_to_bytes(svg_string=svg, skip_system_fonts=True, **options))
+    except ValueError as exc:
+        raise InputError(f"{name}: cannot be rendered ({str(exc).splitlines()[0][:120]})") from None
 
 
 def render_svg_string(svg: str, width: int, height: int, name: str = "SVG") -> np.ndarray:
@@ -34,11 +58,8 @@ def render_svg_string(svg: str, width: int, height: int, name: str = "SVG") -> n
     InputError
         If resvg cannot render the document.
     """
-    try:
-        png = resvg_py.svg_to_bytes(svg_string=svg, width=int(width), height=int(height), skip_system_fonts=True)
-    except ValueError as exc:
-        raise InputError(f"{name}: cannot be rendered ({str(exc).splitlines()[0][:120]})") from None
-    with Image.open(io.BytesIO(bytes(png))) as im:
+    png = resvg_png(svg, name, width=int(width), height=int(height))
+    with Image.open(io.BytesIO(png)) as im:
         rgba = np.asarray(im.convert("RGBA"))
     if rgba.shape[:2] != (height, width):  # resvg keeps the document's aspect ratio
         canvas = np.zeros((height, width, 4), dtype=np.uint8)

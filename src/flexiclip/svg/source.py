@@ -7,7 +7,7 @@ geometry (silhouette, binding, vector export).
 
 What resvg gets is the document already refused for DOCTYPE / entities /
 external ``href`` / ``<script>`` / ``<foreignObject>`` by
-:func:`svg_security.parse_svg_safely`, and further:
+:func:`flexiclip.svg.security.parse_svg_safely`, and further:
 
 - every ``url(...)`` that does not point inside the document (in attributes,
   ``style=`` and ``<style>`` sheets) becomes ``none``; ``@import`` and
@@ -34,15 +34,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from flexiclip.clipart.svg_geometry import fit_viewbox, translate
-from flexiclip.clipart.svg_style import fmt, parse_length, parse_numbers
+from flexiclip.svg.geometry import fit_viewbox, translate
+from flexiclip.svg.names import HREF_KEYS, SVG_NS, XLINK_NS, href_id, local_tag
+from flexiclip.svg.resvg_render import render_svg_string
+from flexiclip.svg.style import fmt, parse_length, parse_numbers
+from flexiclip.svg.walk import CONTAINER_TAGS
 
 logger = logging.getLogger(__name__)
 
-SVG_NS = "http://www.w3.org/2000/svg"
-_XLINK_HREF = "{http://www.w3.org/1999/xlink}href"
-_HREF_KEYS = ("href", _XLINK_HREF)
-_CONTAINER_TAGS = frozenset({"g", "a", "svg", "switch"})
 #: Largest embedded image, encoded bytes.
 MAX_IMAGE_BYTES = 10_000_000
 #: Largest embedded image, decoded pixels (width × height).
@@ -53,16 +52,7 @@ _CSS_AT_RULE = re.compile(r"@import[^;]*;|@font-face\s*\{[^}]*\}", re.IGNORECASE
 _DATA_URI = re.compile(r"^\s*data:([\w/+.-]+)?((?:;[\w-]+=[^;,]*)*)(;base64)?,(.*)$", re.IGNORECASE | re.DOTALL)
 
 ET.register_namespace("", SVG_NS)
-ET.register_namespace("xlink", "http://www.w3.org/1999/xlink")
-
-
-def local_tag(el: ET.Element) -> str | None:
-    """Tag name in the SVG namespace (or none), ``None`` for foreign elements."""
-    text = str(el.tag)
-    if text.startswith("{"):
-        ns, _, local = text[1:].partition("}")
-        return local if ns == SVG_NS else None
-    return text
+ET.register_namespace("xlink", XLINK_NS)
 
 
 def _safe_data_image(uri: str, name: str) -> bool:
@@ -103,18 +93,13 @@ def sanitise(root: ET.Element, name: str = "SVG") -> None:
         if tag == "style" and el.text:
             el.text = _EXTERNAL_URL.sub("none", _CSS_AT_RULE.sub("", el.text))
         for key, value in list(el.attrib.items()):
-            if key in _HREF_KEYS:
+            if key in HREF_KEYS:
                 if value.strip().startswith("#"):
                     continue
                 if not (tag in ("image", "feImage") and _safe_data_image(value, name)):
                     del el.attrib[key]
             elif "url(" in value.lower():
                 el.set(key, _EXTERNAL_URL.sub("none", value))
-
-
-def _href_id(el: ET.Element) -> str | None:
-    ref = (el.get("href") or el.get(_XLINK_HREF) or "").strip()
-    return ref[1:] if ref.startswith("#") else None
 
 
 def _matrix_text(m: np.ndarray) -> str:
@@ -124,7 +109,7 @@ def _matrix_text(m: np.ndarray) -> str:
 def inline_uses(root: ET.Element, ids: dict[str, ET.Element], viewport: tuple[float, float]) -> ET.Element:
     """A copy of ``root`` whose drawn ``<use>`` elements are ``<g>`` copies of their targets.
 
-    Mirrors the shape walk of :mod:`svg_shapes`: only containers the walk
+    Mirrors the shape walk of :mod:`flexiclip.svg.walk`: only containers the walk
     enters are searched; a ``<use>`` whose target is missing or one of its own
     ancestors is removed; ``x``/``y`` and a ``<symbol>``'s view box become the
     group's transform. Element counts were bounded before (``expanded_count``).
@@ -140,7 +125,7 @@ def _inline_children(el: ET.Element, ids: dict[str, ET.Element], viewport: tuple
         tag = local_tag(child)
         own = ancestors + ((child.get("id"),) if child.get("id") else ())
         if tag == "use":
-            key = _href_id(child)
+            key = href_id(child)
             target = ids.get(key) if key is not None else None
             if target is None or key in own:
                 el.remove(child)
@@ -155,7 +140,7 @@ def _inline_children(el: ET.Element, ids: dict[str, ET.Element], viewport: tuple
                 if len(vb) == 4 and vb[2] > 0 and vb[3] > 0:
                     sub_viewport = (vb[2], vb[3])
             _inline_children(group, ids, sub_viewport, own + ((key,) if key else ()))
-        elif tag in _CONTAINER_TAGS:
+        elif tag in CONTAINER_TAGS:
             sub = viewport
             if tag == "svg":
                 vb = parse_numbers(child.get("viewBox"))
@@ -166,7 +151,7 @@ def _inline_children(el: ET.Element, ids: dict[str, ET.Element], viewport: tuple
 
 def _use_group(use: ET.Element, target: ET.Element, viewport: tuple[float, float]) -> ET.Element:
     """``<g>`` standing for ``use``: its attributes, the x/y (and symbol) transform, a copy of ``target``."""
-    attrs = {k: v for k, v in use.attrib.items() if k not in ("x", "y", "width", "height", *_HREF_KEYS)}
+    attrs = {k: v for k, v in use.attrib.items() if k not in ("x", "y", "width", "height", *HREF_KEYS)}
     x = parse_length(use.get("x"), viewport[0]) or 0.0
     y = parse_length(use.get("y"), viewport[1]) or 0.0
     m = translate(x, y)
@@ -218,6 +203,24 @@ class SvgSource:
     element_matrices: dict[int, np.ndarray] = field(default_factory=dict)
     rules: list = field(default_factory=list)
 
+    def parents(self) -> dict[int, ET.Element]:
+        """``id(element)`` → its parent, for every element of :attr:`root` but the root."""
+        return {id(c): p for p in self.root.iter() for c in p}
+
+    def shapes_under(self, parents: dict[int, ET.Element] | None = None) -> dict[int, list[int]]:
+        """``id(element)`` → the indices of the shapes it draws itself or through its descendants.
+
+        ``parents`` is :meth:`parents` when the caller has it already.
+        """
+        parent = self.parents() if parents is None else parents
+        under: dict[int, list[int]] = {}
+        for k, el in enumerate(self.elements):
+            node: ET.Element | None = el
+            while node is not None:
+                under.setdefault(id(node), []).append(k)
+                node = parent.get(id(node))
+        return under
+
     def canvas_document(self, size: int, root: ET.Element | None = None) -> ET.Element:
         """A copy of ``root`` (default :attr:`root`) whose viewport is the ``size × size`` canvas."""
         doc = copy.deepcopy(self.root if root is None else root)
@@ -247,8 +250,6 @@ class SvgSource:
         np.ndarray
             ``(N, N, 4)`` float32 premultiplied RGBA in [0, 1].
         """
-        from flexiclip.clipart.svg_texture import render_svg_string
-
         root = self.root
         if hidden:
             root = copy.deepcopy(self.root)

@@ -1,18 +1,22 @@
-"""SVG document → flat list of :class:`SvgShape` in canvas coordinates.
+"""The document-order walk of an SVG tree: every drawable element → one raw shape in root user units.
 
-The document is parsed once, safely (:func:`svg_security.parse_svg_safely`),
-and its element tree walked in document order. Each drawable element
-(``path``, ``rect``, ``circle``, ``ellipse``, ``line``, ``polyline``,
-``polygon``, also through ``<use>``) gives exactly one shape, hidden or not, so
-AniClipart layer files (1-based ``<path>`` order) index ``shapes`` directly.
-Group transforms are composed and applied to the points; the view box is
-mapped onto the square canvas with :func:`canvas.viewbox_to_canvas`.
+The document is parsed once, safely (:func:`flexiclip.svg.security.parse_svg_safely`),
+and its element tree walked in document order by :class:`Walker`. Each drawable
+element (``path``, ``rect``, ``circle``, ``ellipse``, ``line``, ``polyline``,
+``polygon``, also through ``<use>``) gives exactly one :class:`RawShape`, hidden or
+not, so AniClipart layer files (1-based ``<path>`` order) index the shapes
+directly. Group transforms are composed and applied to the points; the CSS cascade
+gives each shape its computed style. :mod:`flexiclip.svg.document` then maps the
+raw shapes onto the canvas as :class:`~flexiclip.svg.shape.SvgShape`.
 
 Not represented in the flattened shapes: text and ``<image>`` (skipped with a
 warning), clip paths, masks, filters and markers (ignored); gradient and
 pattern paints become their mean colour. Textures do not come from the shapes
-but from the source document itself (:mod:`svg_document`, :mod:`svg_source`),
-and gradients are kept beside each shape as :class:`paint.ShapePaint`.
+but from the source document itself (:mod:`flexiclip.svg.source`), and
+gradients are kept beside each shape as :class:`~flexiclip.svg.paint.ShapePaint`.
+
+Coordinates, lengths and transform entries beyond :data:`MAX_COORDINATE` are
+refused (:func:`check_range`) before any arithmetic on them could overflow.
 """
 
 from __future__ import annotations
@@ -21,15 +25,15 @@ import logging
 import math
 import re
 import xml.etree.ElementTree as ET
+from collections.abc import Iterable
 from dataclasses import dataclass
 
 import numpy as np
 
+from flexiclip.errors import InputError
 from flexiclip.svg.canvas import apply_affine
-from flexiclip.clipart.clipart import SvgShape
-from flexiclip.clipart.svg_geometry import (
+from flexiclip.svg.geometry import (
     Commands,
-    curve_bounds,
     ellipse_commands,
     fit_viewbox,
     parse_transform,
@@ -38,57 +42,107 @@ from flexiclip.clipart.svg_geometry import (
     rect_commands,
     translate,
 )
-from flexiclip.clipart.svg_style import (
+from flexiclip.svg.names import XLINK_HREF, href_id, local_tag
+from flexiclip.svg.style import (
     ComputedStyle,
     CssRule,
-    PaintLookup,
     declared_properties,
-    fmt,
     gradient_mean_color,
     parse_color,
     parse_length,
     parse_numbers,
     parse_opacity,
     parse_stylesheet,
-    resolve_paint,
 )
-from flexiclip.errors import InputError
-from flexiclip.svg.canvas import apply_affine, viewbox_to_canvas
-from flexiclip.svg.svg_security import parse_svg_safely
 
 logger = logging.getLogger(__name__)
 
-SVG_NS = "http://www.w3.org/2000/svg"
-_XLINK_HREF = "{http://www.w3.org/1999/xlink}href"
 _SHAPE_TAGS = frozenset({"path", "rect", "circle", "ellipse", "line", "polyline", "polygon"})
-_CONTAINER_TAGS = frozenset({"g", "a", "svg", "switch"})
+#: Elements whose children the walk enters (and ``<symbol>`` through a ``<use>``).
+CONTAINER_TAGS = frozenset({"g", "a", "svg", "switch"})
 _MAX_DEPTH = 200
 _PATH_LETTERS = re.compile(r"[MLHVCSQTZmlhvcsqtz]")
+#: Largest magnitude of a coordinate, length or transform entry accepted (user units, and
+#: canvas pixels once mapped): far beyond any drawing, far below where float arithmetic overflows.
+MAX_COORDINATE = 1e9
 
 
-def _local(tag: object) -> str | None:
-    """Tag name in the SVG namespace (or none), ``None`` for foreign elements."""
-    text = str(tag)
-    if text.startswith("{"):
-        ns, _, local = text[1:].partition("}")
-        return local if ns == SVG_NS else None
-    return text
+def check_range(values: float | Iterable[float] | np.ndarray, name: str, what: str) -> None:
+    """Refuse values whose magnitude is over :data:`MAX_COORDINATE` (or that are not finite).
+
+    Parameters
+    ----------
+    values : float, iterable of float or np.ndarray
+        Any shape.
+    name : str
+        File name for the message.
+    what : str
+        What the values are (``"<rect> coordinate"``, ``"transform"``, ...).
+
+    Raises
+    ------
+    InputError
+        One line naming the file, the offending value and the limit.
+    """
+    a = np.asarray(values, dtype=np.float64)
+    inside = np.abs(a) <= MAX_COORDINATE  # False for NaN too
+    if not inside.all():
+        bad = float(a[~inside].flat[0])
+        raise InputError(f"{name}: {what} {bad:.3g} is out of range (the limit is ±{MAX_COORDINATE:.0e} "
+                         "user units); scale the drawing down")
 
 
 @dataclass
-class _Raw:
-    """A shape in root user units before the canvas map."""
+class RawShape:
+    """A shape in root user units before the canvas map.
+
+    Attributes
+    ----------
+    commands : str
+        Absolute commands from ``"MLQCZ"``.
+    points : np.ndarray
+        ``(P, 2)`` float64 points in root user units (the element's transforms applied).
+    style : ComputedStyle
+        The element's computed style.
+    scale : float
+        ``sqrt |det|`` of the element → root linear map (scales stroke widths).
+    element : xml.etree.ElementTree.Element
+        The element that draws the shape.
+    matrix : np.ndarray
+        ``(3, 3)`` element user units → root user units.
+    """
 
     commands: str
     points: np.ndarray
     style: ComputedStyle
-    scale: float  # sqrt |det| of the element → root linear map
+    scale: float
     element: ET.Element
-    matrix: np.ndarray  # (3, 3) element user units → root user units
+    matrix: np.ndarray
 
 
-class _Walker:
-    """Document-order traversal with the CSS cascade and transform stack."""
+class Walker:
+    """Document-order traversal with the CSS cascade and transform stack.
+
+    Parameters
+    ----------
+    root : xml.etree.ElementTree.Element
+        The document; its ``<style>`` sheets and ids are read at once.
+    name : str
+        File name for messages.
+    max_commands : int
+        Limit on the total number of path commands.
+    ids : dict of str to Element, optional
+        The ids to resolve ``<use>`` and paint references with (default: those of ``root``).
+
+    Attributes
+    ----------
+    shapes : list of RawShape
+        After :meth:`walk`, one per drawable element in document order.
+    element_matrices : dict of int to np.ndarray
+        ``id(element)`` → ``(3, 3)`` its user units → root user units, for every visited element.
+    ids, rules, paint_servers
+        The document's ids, simple-selector style rules and gradient/pattern mean colours.
+    """
 
     def __init__(self, root: ET.Element, name: str, max_commands: int,
                  ids: dict[str, ET.Element] | None = None) -> None:
@@ -97,12 +151,12 @@ class _Walker:
         self.max_elements = max(max_commands, 10_000)
         self.visited = 0
         self.num_commands = 0
-        self.shapes: list[_Raw] = []
+        self.shapes: list[RawShape] = []
         self.element_matrices: dict[int, np.ndarray] = {}
         self.ids: dict[str, ET.Element] = {}
         self.rules: list[CssRule] = []
         for el in root.iter():
-            if _local(el.tag) == "style" and el.text:
+            if local_tag(el) == "style" and el.text:
                 self.rules += parse_stylesheet(el.text, start_order=len(self.rules))
             if el.get("id") is not None:
                 self.ids.setdefault(el.get("id", ""), el)
@@ -110,7 +164,7 @@ class _Walker:
             self.ids = dict(ids)
         self.paint_servers: dict[str, tuple[float, float, float, float] | None] = {}
         for key, el in self.ids.items():
-            tag = _local(el.tag)
+            tag = local_tag(el)
             if tag in ("linearGradient", "radialGradient"):
                 self.paint_servers[key] = gradient_mean_color(self._stops(el, set()))
             elif tag == "pattern":
@@ -120,7 +174,7 @@ class _Walker:
     def _stops(self, grad: ET.Element, seen: set[str]) -> list[tuple[float, tuple[float, float, float, float]]]:
         stops = []
         for st in grad:
-            if _local(st.tag) != "stop":
+            if local_tag(st) != "stop":
                 continue
             decl = declared_properties(dict(st.attrib), "stop", self.rules)
             off_text = st.get("offset", "0").strip()
@@ -128,11 +182,11 @@ class _Walker:
             rgba = parse_color(decl.get("stop-color", "black")) or (0.0, 0.0, 0.0, 1.0)
             op = parse_opacity(decl.get("stop-opacity"))
             stops.append((off, rgba[:3] + (rgba[3] * (1.0 if op is None else op),)))
-        href = (grad.get("href") or grad.get(_XLINK_HREF) or "").strip()
-        if not stops and href.startswith("#") and href[1:] not in seen:
-            ref = self.ids.get(href[1:])
+        key = href_id(grad)
+        if not stops and key is not None and key not in seen:
+            ref = self.ids.get(key)
             if ref is not None:
-                return self._stops(ref, seen | {href[1:]})
+                return self._stops(ref, seen | {key})
         return stops
 
     def expanded_count(self, el: ET.Element, depth: int = 0, active: set[int] | None = None,
@@ -152,14 +206,14 @@ class _Walker:
         if key in active:  # a cycle: the walk skips it
             return 0
         active.add(key)
-        tag = _local(el.tag)
+        tag = local_tag(el)
         n = 1
         if tag == "use":
-            href = (el.get("href") or el.get(_XLINK_HREF) or "").strip()
-            target = self.ids.get(href[1:]) if href.startswith("#") else None
+            key_id = href_id(el)
+            target = self.ids.get(key_id) if key_id is not None else None
             if target is not None:
                 n += self.expanded_count(target, depth + 1, active, memo)
-        elif tag in _CONTAINER_TAGS or tag == "symbol":
+        elif tag in CONTAINER_TAGS or tag == "symbol":
             n += sum(self.expanded_count(child, depth + 1, active, memo) for child in el)
         if n > self.max_elements:
             raise InputError(f"{self.name}: more than {self.max_elements} elements (after expanding <use>); "
@@ -182,7 +236,7 @@ class _Walker:
                              "simplify the drawing")
         if depth > _MAX_DEPTH:
             raise InputError(f"{self.name}: elements nested more than {_MAX_DEPTH} deep; flatten the groups")
-        tag = _local(el.tag)
+        tag = local_tag(el)
         if tag is None:
             return
         attrib = dict(el.attrib)
@@ -192,23 +246,30 @@ class _Walker:
         diag = math.sqrt((viewport[0] ** 2 + viewport[1] ** 2) / 2.0)
         style = style.child(declared, diag)
         if depth > 0:  # the root's transform is applied by the caller
-            matrix = matrix @ parse_transform(declared.get("transform"), self.name)
+            matrix = self._compose(matrix, parse_transform(declared.get("transform"), self.name), f"<{tag}> transform")
         self.element_matrices[id(el)] = matrix
         if tag in _SHAPE_TAGS:
             self._add_shape(el, tag, attrib, style, matrix, viewport)
         elif tag == "use":
             self._use(attrib, style, matrix, viewport, depth, ancestors)
-        elif tag in _CONTAINER_TAGS or (tag == "symbol" and via_use):
+        elif tag in CONTAINER_TAGS or (tag == "symbol" and via_use):
             if tag == "svg" and depth > 0:
                 matrix, viewport = self._nested_viewport(attrib, matrix, viewport)
             for child in el:
                 self.walk(child, style, matrix, viewport, depth + 1, ancestors)
-                if tag == "switch" and _local(child.tag) is not None:
+                if tag == "switch" and local_tag(child) is not None:
                     break  # <switch> renders its first direct child only
         elif tag == "image":
             logger.info("%s: <image> is drawn in the texture and moves as a whole in vector frames", self.name)
         elif tag == "text":
             logger.warning("%s: <text> elements are not supported and are skipped", self.name)
+
+    def _compose(self, matrix: np.ndarray, local: np.ndarray, what: str) -> np.ndarray:
+        """``matrix @ local``, both factors and the product checked by :func:`check_range`."""
+        check_range(local, self.name, what)
+        out = matrix @ local
+        check_range(out, self.name, what)
+        return out
 
     def _nested_viewport(self, attrib: dict[str, str], matrix: np.ndarray,
                          viewport: tuple[float, float]) -> tuple[np.ndarray, tuple[float, float]]:
@@ -216,16 +277,18 @@ class _Walker:
         y = parse_length(attrib.get("y"), viewport[1]) or 0.0
         w = parse_length(attrib.get("width", "100%"), viewport[0]) or viewport[0]
         h = parse_length(attrib.get("height", "100%"), viewport[1]) or viewport[1]
-        matrix = matrix @ translate(x, y)
+        check_range((x, y, w, h), self.name, "nested <svg> position or size")
+        matrix = self._compose(matrix, translate(x, y), "nested <svg> position")
         vb = parse_numbers(attrib.get("viewBox"))
         if len(vb) == 4 and vb[2] > 0 and vb[3] > 0:
-            matrix = matrix @ fit_viewbox((vb[0], vb[1], vb[2], vb[3]), w, h)
+            check_range(vb, self.name, "nested <svg> viewBox")
+            matrix = self._compose(matrix, fit_viewbox((vb[0], vb[1], vb[2], vb[3]), w, h), "nested <svg> viewBox")
             return matrix, (vb[2], vb[3])
         return matrix, (w, h)
 
     def _use(self, attrib: dict[str, str], style: ComputedStyle, matrix: np.ndarray,
              viewport: tuple[float, float], depth: int, ancestors: tuple[str, ...]) -> None:
-        href = (attrib.get("href") or attrib.get(_XLINK_HREF) or "").strip()
+        href = (attrib.get("href") or attrib.get(XLINK_HREF) or "").strip()
         if not href.startswith("#"):
             return
         key = href[1:]
@@ -236,13 +299,14 @@ class _Walker:
             return
         x = parse_length(attrib.get("x"), viewport[0]) or 0.0
         y = parse_length(attrib.get("y"), viewport[1]) or 0.0
-        matrix = matrix @ translate(x, y)
-        if _local(target.tag) == "symbol":
+        matrix = self._compose(matrix, translate(x, y), "<use> position")
+        if local_tag(target) == "symbol":
             vb = parse_numbers(target.get("viewBox"))
             w = parse_length(attrib.get("width", "100%"), viewport[0]) or viewport[0]
             h = parse_length(attrib.get("height", "100%"), viewport[1]) or viewport[1]
             if len(vb) == 4 and vb[2] > 0 and vb[3] > 0:
-                matrix = matrix @ fit_viewbox((vb[0], vb[1], vb[2], vb[3]), w, h)
+                check_range((*vb, w, h), self.name, "<symbol> viewBox or <use> size")
+                matrix = self._compose(matrix, fit_viewbox((vb[0], vb[1], vb[2], vb[3]), w, h), "<symbol> viewBox")
                 viewport = (vb[2], vb[3])
         self.walk(target, style, matrix, viewport, depth + 1, ancestors, via_use=True)
 
@@ -283,16 +347,19 @@ class _Walker:
         if self.num_commands > self.max_commands:
             raise InputError(f"{self.name}: more than {self.max_commands} path commands; "
                              "simplify the drawing or raise max_path_commands")
-        points = apply_affine(matrix, np.asarray(pts, dtype=np.float64).reshape(-1, 2))
+        local = np.asarray(pts, dtype=np.float64).reshape(-1, 2)
+        check_range(local, self.name, f"<{tag}> coordinate")
+        points = apply_affine(matrix, local)
+        check_range(points, self.name, f"<{tag}> coordinate (transformed)")
         scale = math.sqrt(abs(float(np.linalg.det(matrix[:2, :2]))))
-        self.shapes.append(_Raw(commands, points, style, scale, el, matrix))
+        self.shapes.append(RawShape(commands, points, style, scale, el, matrix))
 
 
-def _precheck(root: ET.Element, name: str, max_commands: int) -> None:
+def precheck_commands(root: ET.Element, name: str, max_commands: int) -> None:
     """Refuse huge documents before the (slow) path parse: count command letters."""
     total = 0
     for el in root.iter():
-        tag = _local(el.tag)
+        tag = local_tag(el)
         if tag == "path":
             total += len(_PATH_LETTERS.findall(el.get("d", "")))
         elif tag in ("polyline", "polygon"):
@@ -302,93 +369,3 @@ def _precheck(root: ET.Element, name: str, max_commands: int) -> None:
                              "simplify the drawing or raise max_path_commands")
 
 
-def _paint_attributes(raw: _Raw, canvas_scale: float, servers: PaintLookup) -> dict[str, str]:
-    """SVG paint attribute strings of a shape, lengths scaled to canvas pixels."""
-    st = raw.style
-    v = st.values
-    fill, fill_alpha = resolve_paint(v["fill"], v["color"], servers)
-    stroke, stroke_alpha = resolve_paint(v["stroke"], v["color"], servers)
-    scale = raw.scale * canvas_scale
-    attrs = {
-        "fill": fill,
-        "fill-opacity": fmt(float(v["fill-opacity"]) * fill_alpha),
-        "fill-rule": "evenodd" if v["fill-rule"].strip().lower() == "evenodd" else "nonzero",
-        "stroke": stroke,
-        "stroke-width": fmt(st.stroke_width * scale),
-        "stroke-opacity": fmt(float(v["stroke-opacity"]) * stroke_alpha),
-        "opacity": fmt(st.opacity),
-    }
-    if stroke != "none":
-        for key, default in (("stroke-linecap", "butt"), ("stroke-linejoin", "miter"), ("stroke-miterlimit", "4")):
-            if v[key].strip().lower() != default:
-                attrs[key] = v[key].strip()
-        if st.dasharray is not None:
-            attrs["stroke-dasharray"] = " ".join(fmt(d * scale) for d in st.dasharray)
-            if st.dashoffset:
-                attrs["stroke-dashoffset"] = fmt(st.dashoffset * scale)
-    if "paint-order" in v:
-        attrs["paint-order"] = v["paint-order"]
-    if v["visibility"].strip().lower() in ("hidden", "collapse"):
-        attrs["visibility"] = "hidden"
-    if st.hidden:
-        attrs["display"] = "none"
-    return attrs
-
-
-def _root_viewbox(root: ET.Element, raws: list[_Raw]) -> tuple[float, float, float, float] | None:
-    """The root view box, else ``0 0 width height``, else the visible drawing's bounds."""
-    vb = parse_numbers(root.get("viewBox"))
-    if len(vb) == 4 and vb[2] > 0 and vb[3] > 0:
-        return (vb[0], vb[1], vb[2], vb[3])
-    w = parse_length(root.get("width"), 0.0)
-    h = parse_length(root.get("height"), 0.0)
-    if w and h and w > 0 and h > 0 and not str(root.get("width")).strip().endswith("%"):
-        return (0.0, 0.0, w, h)
-    boxes = []
-    for r in raws:
-        b = curve_bounds(r.commands, r.points)
-        if b is not None and not r.style.hidden:
-            pad = 0.5 * r.style.stroke_width * r.scale if r.style.values["stroke"] != "none" else 0.0
-            boxes.append(b + np.array([-pad, -pad, pad, pad]))
-    if not boxes:
-        return None
-    lo = np.min([b[:2] for b in boxes], axis=0)
-    hi = np.max([b[2:] for b in boxes], axis=0)
-    extent = max(float(hi[0] - lo[0]), float(hi[1] - lo[1]))
-    if not (extent > 0 and np.isfinite(extent)):
-        return None
-    w_box = max(float(hi[0] - lo[0]), 1e-9 * extent)  # a straight line still gets a box
-    h_box = max(float(hi[1] - lo[1]), 1e-9 * extent)
-    return (float(lo[0]), float(lo[1]), w_box, h_box)
-
-
-def parse_svg_shapes(data: bytes, size: int, name: str = "SVG", max_commands: int = 200_000) -> list[SvgShape]:
-    """Parse an SVG document into shapes on a ``size × size`` canvas.
-
-    Parameters
-    ----------
-    data : bytes
-        The SVG document (checked by :func:`svg_security.parse_svg_safely`).
-    size : int
-        Canvas side in pixels; the view box (else ``width``/``height``, else
-        the drawing's bounds) is fitted onto it keeping aspect ratio, centred.
-    name : str
-        File name used in messages.
-    max_commands : int
-        Limit on the total number of path commands.
-
-    Returns
-    -------
-    list of SvgShape
-        One per drawable element in document order; each ``points`` is
-        ``(P, 2)`` float64 canvas pixels. Hidden elements are kept with
-        ``display="none"`` / ``visibility="hidden"`` attributes.
-
-    Raises
-    ------
-    InputError
-        Unsafe or malformed XML, or more than ``max_commands`` commands.
-    """
-    from flexiclip.clipart.svg_document import parse_svg_document  # the walk lives there (module size)
-
-    return parse_svg_document(data, size, name, max_commands).shapes

@@ -7,9 +7,8 @@ from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
-from flexiclip.clipart.clipart import COMMAND_POINTS, SvgShape
-
-SVG_NS = "http://www.w3.org/2000/svg"
+from flexiclip.svg.names import SVG_NS
+from flexiclip.svg.shape import COMMAND_POINTS, SvgShape
 
 
 def path_data(commands: str, points: np.ndarray, precision: int = 3) -> str:

@@ -18,12 +18,11 @@ import torch
 
 from flexiclip.clipart.clipart import Clipart
 from flexiclip.deform.flip_free_refine import flip_free_refine
-from flexiclip.export.animated_svg import write_animated_svg
-from flexiclip.export.lottie import write_lottie
-from flexiclip.export.mesh_preview import composite_over_white
-from flexiclip.export.previews import contact_sheet, trajectory_plot
-from flexiclip.export.raster_video import rasterize_svg_frames, write_gif, write_mp4, write_png_frames
-from flexiclip.export.svg_frames import write_svg_frames
+from flexiclip.export.lottie.document import write_lottie
+from flexiclip.export.previews import composite_over_white, contact_sheet, trajectory_plot
+from flexiclip.export.raster import rasterize_svg_frames, write_gif, write_mp4, write_png_frames
+from flexiclip.export.svg.animated import write_animated_svg
+from flexiclip.export.svg.frames import write_svg_frames
 from flexiclip.io_utils import atomic_write, atomic_write_text, inside, run_concurrently
 from flexiclip.mesh.mesh import Mesh
 from flexiclip.mesh.mesh_io import save_mesh_npz

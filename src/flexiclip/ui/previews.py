@@ -16,7 +16,7 @@ from PIL import Image, ImageDraw, ImageFont
 from flexiclip.clipart.clipart import Clipart
 from flexiclip.clipart.load import load
 from flexiclip.deform.arap import ARAPDeformer
-from flexiclip.export.mesh_preview import write_mesh_preview
+from flexiclip.export.previews import write_mesh_preview
 from flexiclip.io_utils import atomic_write
 from flexiclip.mesh.build_mesh import build_mesh
 from flexiclip.mesh.mesh import Mesh

@@ -23,33 +23,33 @@ from typing import Any
 
 import numpy as np
 
+from flexiclip.export.lottie.paint import (
+    drawable_gradient,
+    fill_item,
+    gradient_frames,
+    static,
+    static_transform,
+)
+from flexiclip.export.lottie.paths import bezier_topology, path_item, path_property
+from flexiclip.export.shape_affine_fit import homogeneous, shape_affine_fit
 from flexiclip.svg.canvas import apply_affine
-from flexiclip.clipart.svg_geometry import (
+from flexiclip.svg.geometry import (
     ellipse_commands,
     parse_transform,
     path_commands,
     poly_commands,
     rect_commands,
 )
-from flexiclip.clipart.paint import gradient_paint, parse_gradient
-from flexiclip.clipart.svg_style import (
+from flexiclip.svg.paint import ShapePaint, gradient_paint, parse_gradient
+from flexiclip.svg.shape import SvgShape
+from flexiclip.svg.source import SvgSource
+from flexiclip.svg.style import (
     declared_properties,
     parse_color,
     parse_declarations,
     parse_length,
     parse_numbers,
 )
-from flexiclip.export.lottie_paint import drawable_gradient, fill_item, gradient_frames, keyframed, rounded, static
-from flexiclip.export.lottie_paths import bezier_topology
-from flexiclip.export.shape_affine_fit import shape_affine_fit
-
-
-@dataclass
-class _FillPaint:
-    """A ``ShapePaint``-like holder of one fill gradient."""
-
-    fill: Any
-    stroke: Any = None
 
 
 @dataclass
@@ -57,11 +57,16 @@ class _MaskChild:
     """What :func:`fill_item` reads of a shape, for a mask's child element."""
 
     attributes: dict[str, str]
-    paint: _FillPaint | None = None
+    paint: ShapePaint | None = None
 
 
 def _local(el: ET.Element) -> str:
     return str(el.tag).rsplit("}", 1)[-1]
+
+
+def _moved(fit: np.ndarray, canvas: np.ndarray) -> np.ndarray:
+    """``(P, 2)`` canvas points moved by each ``(N, 2, 3)`` fit → ``(N, P, 2)``."""
+    return np.einsum("nij,pj->npi", fit[:, :, :2], canvas) + fit[:, None, :, 2]
 
 
 def _geometry(el: ET.Element) -> tuple[str, np.ndarray] | None:
@@ -91,18 +96,13 @@ def _geometry(el: ET.Element) -> tuple[str, np.ndarray] | None:
 
 
 class ClipIndex:
-    """The clip paths of a source document (``flexiclip.clipart.svg_source.SvgSource``)."""
+    """The clip paths and masks of a source document."""
 
-    def __init__(self, source: Any) -> None:
+    def __init__(self, source: SvgSource) -> None:
         self.source = source
         self.ids = {el.get("id"): el for el in source.root.iter() if el.get("id")}
-        self.parent = {id(c): p for p in source.root.iter() for c in p}
-        self.under: dict[int, list[int]] = {}
-        for k, el in enumerate(source.elements):
-            node = el
-            while node is not None:
-                self.under.setdefault(id(node), []).append(k)
-                node = self.parent.get(id(node))
+        self.parent = source.parents()
+        self.under = source.shapes_under(self.parent)
 
     def clip_of(self, k: int, prop: str = "clip-path") -> tuple[ET.Element, ET.Element] | None:
         """(referencing element, ``<clipPath>`` / ``<mask>``) nearest to shape ``k``, if any."""
@@ -120,25 +120,27 @@ class ClipIndex:
             node = self.parent.get(id(node))
         return None
 
-    def _fit(self, node: ET.Element, shapes: list, points: list[np.ndarray]) -> np.ndarray | None:
+    def _moving_clip(self, k: int, prop: str, shapes: list[SvgShape],
+                     points: list[np.ndarray]) -> tuple[ET.Element, ET.Element, np.ndarray] | None:
+        """(referencing element, clip / mask, ``(N, 2, 3)`` fit of the shapes under it) of shape ``k``."""
+        found = self.clip_of(k, prop)
+        if found is None:
+            return None
+        node, target = found
         ks = self.under[id(node)]
         rest = np.concatenate([np.asarray(shapes[j].points, dtype=np.float64) for j in ks])
         if len(rest) == 0:
             return None
-        return shape_affine_fit(rest, np.concatenate([points[j] for j in ks], axis=-2))  # (N, 2, 3)
+        return node, target, shape_affine_fit(rest, np.concatenate([points[j] for j in ks], axis=-2))
 
-    def matte(self, k: int, shapes: list, points: list[np.ndarray], precision: int) -> list[dict[str, Any]]:
+    def matte(self, k: int, shapes: list[SvgShape], points: list[np.ndarray], precision: int) -> list[dict[str, Any]]:
         """Shape items of the luma matte of shape ``k`` (empty without a usable mask)."""
-        found = self.clip_of(k, "mask")
+        found = self._moving_clip(k, "mask", shapes, points)
         if found is None:
             return []
-        node, mask = found
-        fit = self._fit(node, shapes, points)
-        if fit is None:
-            return []
+        node, mask, fit = found
         m = self.source.element_matrices[id(node)]
-        a = np.tile(np.eye(3), (len(fit), 1, 1))
-        a[:, :2] = fit
+        a = homogeneous(fit)
         items: list[dict[str, Any]] = []
         for child in mask:
             geo = _geometry(child)
@@ -147,7 +149,7 @@ class ClipIndex:
             cmds, pts = geo
             to_canvas = m @ parse_transform(child.get("transform"))
             canvas = apply_affine(to_canvas, pts)
-            frames = np.einsum("nij,pj->npi", fit[:, :, :2], canvas) + fit[:, None, :, 2]
+            frames = _moved(fit, canvas)
             declared = declared_properties(dict(child.attrib), _local(child), self.source.rules)
             fill = (declared.get("fill") or "black").strip()
             child_paint = _MaskChild({"fill": fill if parse_color(fill) else "none",
@@ -160,30 +162,22 @@ class ClipIndex:
                 if paint is not None:
                     maps = a @ paint.to_canvas
                     if drawable_gradient(paint, maps):
-                        child_paint.paint = _FillPaint(paint)
+                        child_paint.paint = ShapePaint(fill=paint)
                         geometry = gradient_frames(paint, maps, allow_group=False)
             item = fill_item(child_paint, geometry, precision)
             if item is None:
                 continue
-            paths = []
-            for j, sub in enumerate(bezier_topology(cmds, canvas)):
-                v, tin, tout = (rounded(x, precision) for x in sub.evaluate(frames))
-                paths.append({"ty": "sh", "nm": f"mask path {j}", "ks": keyframed(
-                    [{"c": sub.closed, "v": v[f], "i": tin[f], "o": tout[f]} for f in range(len(v))], wrap=True)})
-            items.append({"ty": "gr", "nm": "mask child", "it": paths + [item, {
-                "ty": "tr", "a": static([0, 0]), "p": static([0, 0]), "s": static([100, 100]), "r": static(0),
-                "o": static(100)}]})
+            paths = [path_item(sub, frames, precision, f"mask path {j}")
+                     for j, sub in enumerate(bezier_topology(cmds, canvas))]
+            items.append({"ty": "gr", "nm": "mask child", "it": paths + [item, {"ty": "tr", **static_transform()}]})
         return items[::-1]  # Lottie lists the top item first
 
-    def masks(self, k: int, shapes: list, points: list[np.ndarray], precision: int) -> list[dict[str, Any]]:
+    def masks(self, k: int, shapes: list[SvgShape], points: list[np.ndarray], precision: int) -> list[dict[str, Any]]:
         """Lottie masks of shape ``k`` (empty without a clip); ``points[j]`` is ``(N, P_j, 2)``."""
-        found = self.clip_of(k)
+        found = self._moving_clip(k, "clip-path", shapes, points)
         if found is None:
             return []
-        node, clip = found
-        fit = self._fit(node, shapes, points)
-        if fit is None:
-            return []
+        node, clip, fit = found
         m = self.source.element_matrices[id(node)] @ parse_transform(clip.get("transform"))
         out = []
         for child in clip:
@@ -192,11 +186,9 @@ class ClipIndex:
                 continue
             cmds, pts = geo
             canvas = apply_affine(m @ parse_transform(child.get("transform")), pts)
-            frames = np.einsum("nij,pj->npi", fit[:, :, :2], canvas) + fit[:, None, :, 2]
-            for sub in bezier_topology(cmds, canvas):
-                v, tin, tout = (rounded(x, precision) for x in sub.evaluate(frames))
-                # a clip region is a filled area: close every subpath
-                beziers = [{"c": True, "v": v[f], "i": tin[f], "o": tout[f]} for f in range(len(v))]
+            frames = _moved(fit, canvas)
+            for sub in bezier_topology(cmds, canvas):  # a clip region is a filled area: every subpath closed
                 out.append({"nm": f"clip {clip.get('id', '')}", "mode": "a", "inv": False,
-                            "pt": keyframed(beziers, wrap=True), "o": static(100), "x": static(0)})
+                            "pt": path_property(sub, frames, precision, closed=True), "o": static(100),
+                            "x": static(0)})
         return out

@@ -5,7 +5,7 @@ The document follows the Lottie specification 1.0 (lottie.github.io/lottie-spec)
 * ``fr`` = fps, ``ip`` = 0, ``op`` = number of frames; players loop ``[ip, op)``.
 * Layers are listed top first (Lottie's order), i.e. the shapes' paint order
   reversed; each layer is one visible shape with its element opacity as the
-  layer opacity, its subpaths (:mod:`flexiclip.export.lottie_paths`), then its
+  layer opacity, its subpaths (:mod:`flexiclip.export.lottie.paths`), then its
   stroke and fill (stroke above fill unless ``paint-order`` says otherwise).
 * Paths are keyframed at every frame ``k`` (time ``t = k``) with linear easing,
   plus one keyframe at ``t = N`` repeating frame 0 so the loop closes; at integer
@@ -25,42 +25,29 @@ from typing import Any
 
 import numpy as np
 
-from flexiclip.clipart.clipart import SvgShape
-from flexiclip.export.lottie_clip import ClipIndex
-from flexiclip.export.lottie_paint import (
+from flexiclip.export.lottie.clip import ClipIndex
+from flexiclip.export.lottie.paint import (
     drawable_gradient,
     fill_item,
     gradient_frames,
     gradient_of,
     group_transform,
     is_drawn,
-    keyframed,
     num,
-    rounded,
-    static,
+    static_transform,
     stroke_item,
 )
-from flexiclip.export.lottie_paths import BezierTopology, bezier_topology
-from flexiclip.export.shape_affine_fit import shape_affine_fit
-from flexiclip.export.svg_frames import bound_frame_points
+from flexiclip.export.lottie.paths import BezierTopology, bezier_topology, path_item
+from flexiclip.export.shape_affine_fit import homogeneous, shape_affine_fit
+from flexiclip.export.shape_points import bound_frame_points, per_shape
 from flexiclip.io_utils import atomic_write_text
 from flexiclip.mesh.mesh import Mesh
+from flexiclip.svg.shape import SvgShape
+from flexiclip.svg.source import SvgSource
 
 #: Decimal places of coordinates in ``animation.json``.
 LOTTIE_PRECISION = 2
 _INTEGRAL_FLOAT = re.compile(r"(?<=[\[,:])(-?\d+)\.0(?=[,\]}])")
-_IDENTITY_TR = {"ty": "tr", "a": static([0, 0]), "p": static([0, 0]), "s": static([100, 100]), "r": static(0),
-                "o": static(100)}
-
-
-def path_item(sub: BezierTopology, points: np.ndarray, precision: int, name: str) -> dict[str, Any]:
-    """A Lottie path (``sh``) keyframed over frames; static when it never moves.
-
-    ``points`` is ``(N, P, 2)``, the shape's points per frame.
-    """
-    v, tin, tout = (rounded(x, precision) for x in sub.evaluate(points))
-    return {"ty": "sh", "nm": name, "ks": keyframed([{"c": sub.closed, "v": v[k], "i": tin[k], "o": tout[k]}
-                                                     for k in range(len(v))], wrap=True)}
 
 
 def _moves(shape: SvgShape, pts: np.ndarray, which: str) -> np.ndarray | None:
@@ -68,9 +55,7 @@ def _moves(shape: SvgShape, pts: np.ndarray, which: str) -> np.ndarray | None:
     grad = gradient_of(shape, which)
     if grad is None:
         return None
-    fit = shape_affine_fit(np.asarray(shape.points, dtype=np.float64), pts)  # (N, 2, 3)
-    a = np.tile(np.eye(3), (len(pts), 1, 1))
-    a[:, :2] = fit
+    a = homogeneous(shape_affine_fit(np.asarray(shape.points, dtype=np.float64), pts))  # (N, 3, 3)
     maps = a @ np.asarray(grad.to_canvas, dtype=np.float64)
     return maps if drawable_gradient(grad, maps) else None  # else the flat mean colour is drawn
 
@@ -96,13 +81,8 @@ def shape_items(shape: SvgShape, subs: list[BezierTopology], pts: np.ndarray, pr
                   + [fill, group_transform(g, precision)]}
     if stroke is None:
         return [fill_group]
-    stroke_group = {"ty": "gr", "nm": "stroke", "np": len(subs) + 1, "it": paths + [stroke, _IDENTITY_TR]}
+    stroke_group = {"ty": "gr", "nm": "stroke", "np": len(subs) + 1, "it": paths + [stroke, {"ty": "tr", **static_transform()}]}
     return [fill_group, stroke_group] if stroke_below else [stroke_group, fill_group]
-
-
-def _layer_transform(opacity: float) -> dict[str, Any]:
-    return {"a": static([0, 0]), "p": static([0, 0]), "s": static([100, 100]), "r": static(0),
-            "o": static(round(100.0 * opacity, 3))}
 
 
 def lottie_animation(
@@ -113,18 +93,15 @@ def lottie_animation(
     fps: float,
     name: str = "flexiclip",
     precision: int = LOTTIE_PRECISION,
-    source: Any = None,
+    source: SvgSource | None = None,
 ) -> dict[str, Any]:
     """The Lottie document of a run as a JSON-ready dict.
 
     Parameters
     ----------
-    shapes : sequence of SvgShape
-        The clipart's shapes, in binding (= paint) order.
-    mesh : Mesh
-        Rest mesh with its point binding.
-    vertices : np.ndarray
-        ``(N, V, 2)`` deformed vertices per frame (canvas pixels).
+    shapes, mesh, vertices
+        As in :func:`~flexiclip.export.shape_points.bound_frame_points` (binding
+        order is paint order).
     size : int
         Canvas side in pixels (``w = h = size``).
     fps : float
@@ -135,7 +112,7 @@ def lottie_animation(
         Decimal places of path coordinates.
     source : SvgSource, optional
         The clipart's source document (``Clipart.source``): its clip paths become
-        layer masks (:mod:`flexiclip.export.lottie_clip`).
+        layer masks (:mod:`flexiclip.export.lottie.clip`).
 
     Returns
     -------
@@ -148,8 +125,8 @@ def lottie_animation(
     n = v.shape[0]
     layers: list[dict[str, Any]] = []
     clips = ClipIndex(source) if source is not None and len(source.elements) == len(shapes) else None
-    per_shape = [points[:, offsets[j] : offsets[j + 1]] for j in range(len(shapes))]
-    for k, shape in enumerate(shapes):
+    shape_points = per_shape(points, offsets)
+    for k, (shape, pts) in enumerate(zip(shapes, shape_points)):
         if not is_drawn(shape):
             continue
         rest_k = np.asarray(shape.points, dtype=np.float64)
@@ -158,20 +135,19 @@ def lottie_animation(
         subs = bezier_topology(shape.commands, rest_k)
         if not subs:
             continue
-        pts = points[:, offsets[k] : offsets[k + 1]]
         layers.append({
             "ty": 4, "nm": f"shape {k}", "ip": 0, "op": n, "st": 0, "sr": 1, "ddd": 0,
-            "ks": _layer_transform(num(shape.attributes, "opacity", 1.0)),
+            "ks": static_transform(round(100.0 * num(shape.attributes, "opacity", 1.0), 3)),
             "shapes": shape_items(shape, subs, pts, precision),
         })
-        masks = clips.masks(k, list(shapes), per_shape, precision) if clips is not None else []
+        masks = clips.masks(k, list(shapes), shape_points, precision) if clips is not None else []
         if masks:
             layers[-1].update({"hasMask": True, "masksProperties": masks})
-        matte = clips.matte(k, list(shapes), per_shape, precision) if clips is not None else []
+        matte = clips.matte(k, list(shapes), shape_points, precision) if clips is not None else []
         if matte:  # a luma track matte: the layer listed just above (in Lottie order) the masked one
             layers[-1]["tt"] = 3
             layers.append({"ty": 4, "nm": f"mask of shape {k}", "ip": 0, "op": n, "st": 0, "sr": 1, "ddd": 0,
-                           "td": 1, "ks": _layer_transform(1.0), "shapes": matte})
+                           "td": 1, "ks": static_transform(100.0), "shapes": matte})
     layers.reverse()  # Lottie lists the top layer first
     for i, layer in enumerate(layers):
         layer["ind"] = i + 1
@@ -193,7 +169,7 @@ def write_lottie(
     path: Path,
     name: str = "flexiclip",
     precision: int = LOTTIE_PRECISION,
-    source: Any = None,
+    source: SvgSource | None = None,
 ) -> Path:
     """Write ``animation.json`` (compact JSON) atomically; arguments as :func:`lottie_animation`.
 

@@ -1,6 +1,6 @@
 """Lottie paint items of one shape: flat fills/strokes and gradients that move with their part.
 
-A gradient paint (``shape.paint.fill`` / ``.stroke``, see ``flexiclip.clipart.paint``)
+A gradient paint (``shape.paint.fill`` / ``.stroke``, see ``flexiclip.svg.paint``)
 carries ``to_canvas``, the ``(3, 3)`` map from the gradient's own coordinates to canvas
 pixels at rest. Each frame ``k`` moves it by the least-squares affine map ``A_k`` of
 the shape's points (:func:`flexiclip.export.shape_affine_fit.shape_affine_fit`), as
@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from flexiclip.clipart.svg_style import parse_color, parse_numbers
+from flexiclip.svg.style import parse_color, parse_numbers
 
 _LINECAP = {"butt": 1, "round": 2, "square": 3}
 _LINEJOIN = {"miter": 1, "miter-clip": 1, "arcs": 1, "round": 2, "bevel": 3}
@@ -41,6 +41,11 @@ ISOTROPY_TOLERANCE = 1e-3
 
 def static(value: Any) -> dict[str, Any]:
     return {"a": 0, "k": value}
+
+
+def static_transform(opacity: float = 100) -> dict[str, Any]:
+    """A Lottie transform that moves nothing (anchor, position, scale, rotation at rest), ``opacity`` in %."""
+    return {"a": static([0, 0]), "p": static([0, 0]), "s": static([100, 100]), "r": static(0), "o": static(opacity)}
 
 
 def keyframed(values: list, wrap: bool = False) -> dict[str, Any]:

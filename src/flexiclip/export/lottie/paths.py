@@ -2,7 +2,7 @@
 
 A Lottie Bezier (``{"c", "v", "i", "o"}``) lists vertices with *in* and *out*
 tangents relative to each vertex. A shape's commands (``"MLQCZ"``, see
-``flexiclip.clipart.clipart.COMMAND_POINTS``) fix, once for all frames, which of
+``flexiclip.svg.shape.COMMAND_POINTS``) fix, once for all frames, which of
 the shape's points is each vertex and which control point each tangent points
 to; every frame then just gathers its moved points:
 
@@ -15,15 +15,18 @@ to; every frame then just gathers its moved points:
   curve), the two are merged and the first vertex takes the last one's in tangent.
 
 Arcs and basic shapes already arrive as cubics from the clipart loader.
+:func:`path_property` then keyframes a subpath over the frames' points.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
-from flexiclip.clipart.clipart import COMMAND_POINTS
+from flexiclip.export.lottie.paint import keyframed, rounded
+from flexiclip.svg.shape import COMMAND_POINTS
 
 #: Rest points closer than this (px) are the same vertex when closing a subpath.
 MERGE_TOLERANCE = 1e-7
@@ -147,3 +150,28 @@ def bezier_topology(commands: str, rest_points: np.ndarray) -> list[BezierTopolo
     if cur is not None and (sub := cur.finish(False, rest)) is not None:
         out.append(sub)
     return out
+
+
+def path_property(sub: BezierTopology, points: np.ndarray, precision: int,
+                  closed: bool | None = None) -> dict[str, Any]:
+    """A Lottie Bezier property keyframed over frames; static when the subpath never moves.
+
+    Parameters
+    ----------
+    sub : BezierTopology
+        The subpath.
+    points : np.ndarray
+        ``(N, P, 2)`` its shape's points per frame.
+    precision : int
+        Decimal places of the coordinates.
+    closed : bool, optional
+        Override of ``sub.closed`` (a clip region closes every subpath).
+    """
+    v, tin, tout = (rounded(x, precision) for x in sub.evaluate(points))
+    c = sub.closed if closed is None else closed
+    return keyframed([{"c": c, "v": v[k], "i": tin[k], "o": tout[k]} for k in range(len(v))], wrap=True)
+
+
+def path_item(sub: BezierTopology, points: np.ndarray, precision: int, name: str) -> dict[str, Any]:
+    """A Lottie path (``sh``) of :func:`path_property`, named ``name``."""
+    return {"ty": "sh", "nm": name, "ks": path_property(sub, points, precision)}

@@ -10,7 +10,7 @@ deformation (:func:`shape_affine_fit`):
 - a gradient of a moved shape gets a per-shape copy in ``userSpaceOnUse``
   units whose ``gradientTransform`` is ``M⁻¹ · A · to_canvas`` (``M`` the
   element's user units → canvas, ``A`` the fit, ``to_canvas`` from
-  :class:`~flexiclip.clipart.paint.GradientPaint`);
+  :class:`~flexiclip.svg.paint.GradientPaint`);
 - a clip path or mask of a moved element (shape or group) gets a copy moved by
   ``M⁻¹ · A · M``, ``A`` fitted over all the shapes under the element; a
   filter (or mask) region in user units is replaced by the box of the moved
@@ -32,14 +32,21 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from flexiclip.export.shape_affine_fit import homogeneous, shape_affine_fit
 from flexiclip.svg.canvas import apply_affine
-from flexiclip.clipart.clipart import SvgShape
-from flexiclip.clipart.paint import Gradient
-from flexiclip.clipart.svg_geometry import parse_transform
-from flexiclip.clipart.svg_source import SVG_NS, SvgSource, local_tag
-from flexiclip.clipart.svg_style import INHERITED, declared_properties, parse_declarations, parse_length
-from flexiclip.clipart.svg_write import path_data
-from flexiclip.export.shape_affine_fit import shape_affine_fit
+from flexiclip.svg.geometry import parse_transform
+from flexiclip.svg.names import SVG_NS, local_tag
+from flexiclip.svg.paint import Gradient
+from flexiclip.svg.shape import SvgShape
+from flexiclip.svg.source import SvgSource
+from flexiclip.svg.style import (
+    INHERITED,
+    declared_properties,
+    hex_color,
+    parse_declarations,
+    parse_length,
+)
+from flexiclip.svg.write import path_data
 
 #: Largest entry of ``A − I`` (linear part) and translation (px) still treated as "not moved".
 IDENTITY_TOL = 1e-6
@@ -54,12 +61,6 @@ _USER_UNITS = {"clipPath": ("clipPathUnits", "userSpaceOnUse"), "mask": ("maskCo
 def matrix_text(m: np.ndarray) -> str:
     """SVG ``matrix(a b c d e f)`` of a ``(3, 3)`` (or ``(2, 3)``) affine map."""
     return "matrix(" + " ".join(f"{float(v):.10g}" for v in (m[0, 0], m[1, 0], m[0, 1], m[1, 1], m[0, 2], m[1, 2])) + ")"
-
-
-def _as3(a: np.ndarray) -> np.ndarray:
-    out = np.eye(3)
-    out[:2] = np.asarray(a, dtype=np.float64)[..., :2, :]
-    return out
 
 
 def _moved(a: np.ndarray) -> bool:
@@ -85,8 +86,7 @@ def gradient_element(gradient: Gradient, matrix: np.ndarray, new_id: str) -> ET.
     attrs.update({k: f"{v:.10g}" for k, v in gradient.geometry.items()})
     el = ET.Element(f"{{{SVG_NS}}}{tag}", attrs)
     for st in gradient.stops:
-        rgb = "#" + "".join(f"{min(max(round(c * 255.0), 0), 255):02x}" for c in st.color)
-        ET.SubElement(el, f"{{{SVG_NS}}}stop", {"offset": f"{st.offset:.6g}", "stop-color": rgb,
+        ET.SubElement(el, f"{{{SVG_NS}}}stop", {"offset": f"{st.offset:.6g}", "stop-color": hex_color(st.color),
                                                  "stop-opacity": f"{st.opacity:.6g}"})
     return el
 
@@ -182,7 +182,7 @@ def plan_paint(source: SvgSource, shapes: Sequence[SvgShape], points: Sequence[n
         d.append([path_data(shape.commands, apply_affine(inv, p), digits) for p in pts])
         n = pts.shape[0]
         fit = (shape_affine_fit(shape.points, pts) if len(shape.points) else np.broadcast_to(np.eye(3)[:2], (n, 2, 3)))
-        a = np.stack([_as3(f) for f in fit])
+        a = homogeneous(fit)
         if shape.paint is None or not any(_moved(x) for x in a):
             continue
         for prop in ("fill", "stroke"):
@@ -211,7 +211,7 @@ def _plan_images(source: SvgSource, rest: np.ndarray, frames: np.ndarray, plan: 
                   & (local[:, 1] > min(y, y + h)) & (local[:, 1] < max(y, y + h)))
         if inside.sum() < 3:
             continue
-        a = np.stack([_as3(f) for f in shape_affine_fit(rest[inside], frames[:, inside])])
+        a = homogeneous(shape_affine_fit(rest[inside], frames[:, inside]))
         if not any(_moved(x) for x in a):
             continue
         own = parse_transform(el.get("transform"))
@@ -223,13 +223,7 @@ def _plan_references(source: SvgSource, shapes: Sequence[SvgShape], points: Sequ
                      taken: set[str], plan: PaintPlan) -> None:
     """Moved copies of the clip paths and masks of drawn elements whose shapes moved."""
     ids = {el.get("id"): el for el in source.root.iter() if el.get("id")}
-    parent = {id(c): p for p in source.root.iter() for c in p}
-    under: dict[int, list[int]] = {}
-    for k, el in enumerate(source.elements):
-        node = el
-        while node is not None:
-            under.setdefault(id(node), []).append(k)
-            node = parent.get(id(node))
+    under = source.shapes_under()
     for el in source.root.iter():
         ks = under.get(id(el))
         if not ks or id(el) not in source.element_matrices:
@@ -237,7 +231,7 @@ def _plan_references(source: SvgSource, shapes: Sequence[SvgShape], points: Sequ
         if local_tag(el) == "svg" and el is not source.root:
             rest = np.concatenate([shapes[k].points for k in ks])
             moved = np.concatenate([np.asarray(points[k], dtype=np.float64) for k in ks], axis=-2)
-            if len(rest) and any(_moved(_as3(f)) for f in shape_affine_fit(rest, moved)):
+            if len(rest) and any(_moved(x) for x in homogeneous(shape_affine_fit(rest, moved))):
                 plan.unclipped.append(id(el))
         style = parse_declarations(el.get("style", ""))
         for prop in _REFERENCES:
@@ -253,7 +247,7 @@ def _plan_references(source: SvgSource, shapes: Sequence[SvgShape], points: Sequ
             if len(rest) == 0:
                 continue
             moved = np.concatenate([np.asarray(points[k], dtype=np.float64) for k in ks], axis=-2)
-            a = np.stack([_as3(f) for f in shape_affine_fit(rest, moved)])
+            a = homogeneous(shape_affine_fit(rest, moved))
             if not any(_moved(x) for x in a):
                 continue
             m = source.element_matrices[id(el)]
