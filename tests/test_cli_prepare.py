@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -15,7 +18,7 @@ from flexiclip.commands.prepare import prepare
 from flexiclip.mesh.mesh_io import load_mesh_npz
 from flexiclip.rig.rig_json import load_rig_json
 
-from conftest import CLIPARTS, ClipartCase, triangle_angles
+from conftest import CLIPARTS, REPO, ClipartCase, triangle_angles
 
 
 
@@ -112,3 +115,17 @@ def test_every_bad_input_is_one_line_exit_2_and_keeps_earlier_outputs(tmp_path, 
         assert "Traceback" not in err
         assert (out / "rig.json").read_text() == "EARLIER", name
         assert sorted(p.name for p in out.iterdir()) == ["rig.json"], name
+
+
+def test_huge_coordinates_at_the_cli_are_one_line_naming_the_file(tmp_path: Path) -> None:
+    # a real process: numpy's overflow RuntimeWarnings go to its stderr, which pytest would capture in-process
+    svg = tmp_path / "huge.svg"
+    svg.write_text(SVG_HEAD + '<circle cx="128" cy="128" r="60"/><rect x="10" y="10" width="1e308" height="50"/></svg>')
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(REPO / "src"), os.environ.get("PYTHONPATH", "")])}
+    code = "import sys; from flexiclip.cli import main; sys.exit(main(sys.argv[1:]))"
+    run = subprocess.run([sys.executable, "-c", code, "prepare", str(svg), "--out", str(tmp_path / "out")],
+                         capture_output=True, text=True, env=env, timeout=300)
+    lines = [ln for ln in run.stderr.splitlines() if ln.strip()]
+    assert run.returncode == 2, run.stderr
+    assert len(lines) == 1 and lines[0].startswith("flexiclip: error: huge.svg: "), run.stderr
+    assert "out of range" in lines[0] and not (tmp_path / "out" / "mesh.npz").exists()

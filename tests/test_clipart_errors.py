@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -80,6 +81,39 @@ def test_too_many_path_commands(tmp_path: Path) -> None:
     # commands created by <use> expansion are counted too
     uses = '<defs><path id="p" d="M0 0 L 5 5 L 9 0 Z"/></defs>' + '<use href="#p"/>' * 5
     raises(InputError, "path commands", write(tmp_path, "u.svg", f"<svg {NS}>{uses}</svg>"), max_path_commands=12)
+
+
+HUGE = {
+    "rect-width": '<rect x="10" y="10" width="1e308" height="20"/>',
+    "path-coordinates": '<path d="M 1e300 1e300 L 10 10 L 20 5 Z"/>',
+    "arc-radius": '<path d="M 0 0 A 1e300 1e300 0 0 1 10 10 Z"/>',
+    "circle-radius": '<circle cx="30" cy="30" r="1e308"/>',
+    "transform": '<rect width="9" height="9" transform="scale(1e300)"/>',
+    "nested-svg": '<svg x="1e308" width="9" height="9"><rect width="5" height="5"/></svg>',
+}
+
+
+@pytest.mark.parametrize("body", HUGE.values(), ids=HUGE.keys())
+def test_huge_coordinates_are_one_error_naming_the_file_and_no_overflow_warning(tmp_path: Path, body: str) -> None:
+    path = write(tmp_path, "huge.svg", f'<svg {NS} viewBox="0 0 64 64"><rect width="30" height="30"/>{body}</svg>')
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # numpy's overflow RuntimeWarning would fail the load here
+        raises(InputError, r"^huge\.svg: .* out of range", path)
+
+
+@pytest.mark.parametrize("head", ['viewBox="0 0 1e308 1e308"', 'width="1e308" height="1e308"',
+                                  'viewBox="0 0 1e-300 1e-300"'])
+def test_huge_or_tiny_view_boxes_are_one_error_and_no_overflow_warning(tmp_path: Path, head: str) -> None:
+    path = write(tmp_path, "box.svg", f'<svg {NS} {head}><rect width="30" height="30"/></svg>')
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        raises(InputError, r"^box\.svg: .* out of range", path)
+
+
+def test_arc_of_vanishing_radii_is_drawn_up_to_the_arc(tmp_path: Path) -> None:
+    doc = f'<svg {NS} viewBox="0 0 64 64"><path d="M 8 8 L 40 8 A 1e-300 1e-300 0 0 1 40 40 Z"/></svg>'
+    shapes = parse_svg_shapes(doc.encode(), 64)  # svgelements divides by the radii: the part before is kept
+    assert len(shapes) == 1 and shapes[0].commands.startswith("ML")
 
 
 def test_exponential_use_expansion_is_refused_quickly() -> None:

@@ -175,7 +175,8 @@ def parse_svg_document(data: bytes, size: int, name: str = "SVG", max_commands: 
     walker.walk(inlined, ComputedStyle(), root_matrix, viewport)
     box = _root_viewbox(inlined, walker.shapes)
     canvas = viewbox_to_canvas(box, size) if box is not None else np.eye(3)
-    check_range(canvas, name, "canvas scale or offset (view box too small or too far out)")
+    check_range(canvas, name, "view box → canvas scale or offset", "canvas pixels",
+                "the view box is too small for its drawing or too far from it")
     canvas_scale = float(canvas[0, 0])
     gradients = {k: g for k in walker.ids if (g := parse_gradient(k, walker.ids, walker.rules, viewport)) is not None}
     shapes = [

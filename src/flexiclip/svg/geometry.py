@@ -42,7 +42,7 @@ def path_commands(d: str, name: str = "SVG") -> Commands:
     path = se.Path()
     try:
         path.parse(d)
-    except (ValueError, IndexError):
+    except (ValueError, IndexError, ZeroDivisionError, OverflowError):  # the last two: arcs of extreme radii
         logger.warning("%s: malformed path data %r…; drawing the part before the error", name, d[:40])
     cmds: list[str] = []
     pts: list[tuple[float, float]] = []
@@ -74,7 +74,12 @@ def path_commands(d: str, name: str = "SVG") -> Commands:
         elif isinstance(seg, se.Arc):
             if seg.start == seg.end:
                 continue  # zero-length arc: omitted (SVG implementation notes F.6.2)
-            cubics = list(seg.as_cubic_curves())
+            try:
+                cubics = list(seg.as_cubic_curves())
+            except (ValueError, ZeroDivisionError, OverflowError):  # radii too small / too large for floats
+                logger.warning("%s: arc to %s cannot be converted (radii out of range); drawn as a straight line",
+                               name, _pt(seg.end))
+                cubics = []
             if not cubics:  # rx or ry = 0: a straight line
                 cmds.append("L")
                 pts.append(_pt(seg.end))

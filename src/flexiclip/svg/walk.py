@@ -67,7 +67,8 @@ _PATH_LETTERS = re.compile(r"[MLHVCSQTZmlhvcsqtz]")
 MAX_COORDINATE = 1e9
 
 
-def check_range(values: float | Iterable[float] | np.ndarray, name: str, what: str) -> None:
+def check_range(values: float | Iterable[float] | np.ndarray, name: str, what: str,
+                units: str = "user units", hint: str = "scale the drawing down") -> None:
     """Refuse values whose magnitude is over :data:`MAX_COORDINATE` (or that are not finite).
 
     Parameters
@@ -77,7 +78,9 @@ def check_range(values: float | Iterable[float] | np.ndarray, name: str, what: s
     name : str
         File name for the message.
     what : str
-        What the values are (``"<rect> coordinate"``, ``"transform"``, ...).
+        What the values are (``"<rect> coordinate"``, ``"<g> transform"``, ...).
+    units, hint : str
+        The values' units and what to do, for the message.
 
     Raises
     ------
@@ -88,8 +91,7 @@ def check_range(values: float | Iterable[float] | np.ndarray, name: str, what: s
     inside = np.abs(a) <= MAX_COORDINATE  # False for NaN too
     if not inside.all():
         bad = float(a[~inside].flat[0])
-        raise InputError(f"{name}: {what} {bad:.3g} is out of range (the limit is ±{MAX_COORDINATE:.0e} "
-                         "user units); scale the drawing down")
+        raise InputError(f"{name}: {what} {bad:.3g} is out of range (over ±{MAX_COORDINATE:.0e} {units}); {hint}")
 
 
 @dataclass
@@ -321,7 +323,9 @@ class Walker:
 
         geometry: Commands
         if tag == "path":
-            geometry = path_commands(attrib.get("d", ""), self.name)
+            d = attrib.get("d", "")
+            check_range(parse_numbers(d), self.name, "<path> number")  # radii too: before the arc maths
+            geometry = path_commands(d, self.name)
         elif tag == "rect":
             rx_v = parse_length(attrib.get("rx"), vw)
             ry_v = parse_length(attrib.get("ry"), vh)
