@@ -40,23 +40,34 @@ def _units(src: Path) -> set[str]:
     return {p.name.removesuffix(".py") for p in src.iterdir() if p.suffix == ".py" or (p / "__init__.py").is_file()}
 
 
+def imports(path: Path, src: Path) -> list[tuple[str, list[str]]]:
+    """``(module, names)`` of every import statement in ``path``, relative ones resolved.
+
+    ``import a.b`` gives ``("a.b", [])``, ``from a import b, c`` gives ``("a", ["b", "c"])``;
+    ``src`` is the package folder ``path`` lies in (``.../flexiclip``).
+    """
+    package = list(path.relative_to(src.parent).parts[:-1])
+    out: list[tuple[str, list[str]]] = []
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"), str(path))):
+        if isinstance(node, ast.Import):
+            out += [(a.name, []) for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ""
+            if node.level:  # relative: resolve against this file's package
+                base = ".".join(package[: len(package) - node.level + 1] + ([base] if base else []))
+            out.append((base, [a.name for a in node.names]))
+    return out
+
+
 def import_graph(src: Path = SRC) -> dict[str, dict[str, list[str]]]:
     """``{unit: {imported unit: [files importing it]}}`` over every ``flexiclip`` import in ``src``."""
     units = _units(src)
     graph: dict[str, dict[str, list[str]]] = {}
     for path in sorted(src.rglob("*.py")):
         unit = _unit(path, src)
-        package = ["flexiclip", *path.relative_to(src).parts[:-1]]
         edges = graph.setdefault(unit, {})
-        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"), str(path))):
-            targets: list[str] = []
-            if isinstance(node, ast.Import):
-                targets = [a.name for a in node.names]
-            elif isinstance(node, ast.ImportFrom):
-                base = node.module or ""
-                if node.level:  # relative: resolve against this file's package
-                    base = ".".join(package[: len(package) - node.level + 1] + ([base] if base else []))
-                targets = [base] if base != "flexiclip" else [f"flexiclip.{a.name}" for a in node.names]
+        for base, names in imports(path, src):
+            targets = [base] if base != "flexiclip" or not names else [f"flexiclip.{n}" for n in names]
             for name in targets:
                 parts = name.split(".")
                 if parts[0] != "flexiclip":
@@ -79,18 +90,8 @@ def module_graph(src: Path = SRC) -> dict[str, set[str]]:
         modules[".".join(parts[:-1] if parts[-1] == "__init__" else parts)] = path
     graph: dict[str, set[str]] = {m: set() for m in modules}
     for module, path in modules.items():
-        package = module if path.name == "__init__.py" else module.rsplit(".", 1)[0]
-        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"), str(path))):
-            names: list[str] = []
-            if isinstance(node, ast.Import):
-                names = [a.name for a in node.names]
-            elif isinstance(node, ast.ImportFrom):
-                base = node.module or ""
-                if node.level:  # relative: resolve against this file's package
-                    head = package.split(".")
-                    base = ".".join(head[: len(head) - node.level + 1] + ([base] if base else []))
-                names = [base] + [f"{base}.{a.name}" for a in node.names]
-            graph[module].update(n for n in names if n in modules and n != module)
+        for base, names in imports(path, src):
+            graph[module].update(n for n in [base] + [f"{base}.{x}" for x in names] if n in modules and n != module)
     return graph
 
 
@@ -193,42 +194,47 @@ def test_lower_floors_import_only_lower_floors(unit: str) -> None:
     assert not bad, f"{unit} imports higher floors: {bad}"
 
 
-def test_the_checker_sees_circles_and_lazy_imports(tmp_path: Path) -> None:
-    # a package whose lower floor imports a higher one inside a function: the checker must see it
+#: A package with a lazy circle between two subpackages and a ``TYPE_CHECKING`` / lazy circle
+#: between two files of a third, for the checkers' own tests.
+FIXTURE = {
+    "__init__.py": "",
+    "errors.py": "",
+    "clipart/__init__.py": "",
+    "clipart/clipart.py": "def mesh():\n    from flexiclip.mesh.build_mesh import build_mesh\n",
+    "mesh/__init__.py": "",
+    "mesh/build_mesh.py": "from flexiclip.clipart.clipart import mesh\nfrom . import other\n",
+    "mesh/other.py": "from ..errors import X\n",
+    "svg/__init__.py": "",
+    "svg/walk.py": "from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    from .document import X\n",
+    "svg/document.py": "def f():\n    from flexiclip.svg import walk\n",
+    "svg/write.py": "from . import shape\n",
+    "svg/shape.py": "import flexiclip.errors\n",
+}
+
+
+def _fixture(tmp_path: Path) -> Path:
     pkg = tmp_path / "flexiclip"
-    for name, text in {
-        "__init__.py": "",
-        "clipart/__init__.py": "",
-        "clipart/clipart.py": "def mesh():\n    from flexiclip.mesh.build_mesh import build_mesh\n",
-        "mesh/__init__.py": "",
-        "mesh/build_mesh.py": "from flexiclip.clipart.clipart import mesh\nfrom . import other\n",
-        "mesh/other.py": "from ..errors import X\n",
-        "errors.py": "",
-    }.items():
+    for name, text in FIXTURE.items():
         (pkg / name).parent.mkdir(parents=True, exist_ok=True)
         (pkg / name).write_text(text)
-    graph = import_graph(pkg)
+    return pkg
+
+
+def test_the_checker_sees_circles_and_lazy_imports(tmp_path: Path) -> None:
+    # a lower floor importing a higher one inside a function: the checker must see it
+    graph = import_graph(_fixture(tmp_path))
     assert set(graph["clipart"]) == {"mesh"} and set(graph["mesh"]) == {"clipart", "errors"}
+    assert set(graph["svg"]) == {"errors"}
     assert find_cycle(graph) in (["clipart", "mesh", "clipart"], ["mesh", "clipart", "mesh"])
     assert find_cycle({"a": {"b": []}, "b": {"c": []}}) is None
 
 
 def test_the_file_checker_sees_lazy_type_checking_and_relative_circles(tmp_path: Path) -> None:
-    pkg = tmp_path / "flexiclip"
-    for name, text in {
-        "__init__.py": "",
-        "svg/__init__.py": "",
-        "svg/walk.py": "from typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    from .document import X\n",
-        "svg/document.py": "def f():\n    from flexiclip.svg import walk\n",
-        "svg/write.py": "from . import shape\n",
-        "svg/shape.py": "import flexiclip.errors\n",
-        "errors.py": "",
-    }.items():
-        (pkg / name).parent.mkdir(parents=True, exist_ok=True)
-        (pkg / name).write_text(text)
-    graph = module_graph(pkg)
+    graph = module_graph(_fixture(tmp_path))
     assert graph["flexiclip.svg.walk"] == {"flexiclip.svg.document"}
     assert graph["flexiclip.svg.document"] == {"flexiclip.svg", "flexiclip.svg.walk"}
     assert graph["flexiclip.svg.write"] == {"flexiclip.svg", "flexiclip.svg.shape"}
-    assert strongly_connected(graph) == [["flexiclip.svg.document", "flexiclip.svg.walk"]]
+    assert graph["flexiclip.mesh.other"] == {"flexiclip.errors"}
+    assert strongly_connected(graph) == [["flexiclip.clipart.clipart", "flexiclip.mesh.build_mesh"],
+                                         ["flexiclip.svg.document", "flexiclip.svg.walk"]]
     assert strongly_connected({"a": {"b"}, "b": {"c"}, "c": set()}) == []

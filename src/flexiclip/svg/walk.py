@@ -87,10 +87,9 @@ def check_range(values: float | Iterable[float] | np.ndarray, name: str, what: s
     InputError
         One line naming the file, the offending value and the limit.
     """
-    a = np.asarray(values, dtype=np.float64)
-    inside = np.abs(a) <= MAX_COORDINATE  # False for NaN too
-    if not inside.all():
-        bad = float(a[~inside].flat[0])
+    a = np.abs(np.asarray(values, dtype=np.float64))
+    if a.size and not a.max() <= MAX_COORDINATE:  # NaN fails too
+        bad = float(np.asarray(values, dtype=np.float64)[~(a <= MAX_COORDINATE)].flat[0])
         raise InputError(f"{name}: {what} {bad:.3g} is out of range (over ±{MAX_COORDINATE:.0e} {units}); {hint}")
 
 
@@ -248,7 +247,9 @@ class Walker:
         diag = math.sqrt((viewport[0] ** 2 + viewport[1] ** 2) / 2.0)
         style = style.child(declared, diag)
         if depth > 0:  # the root's transform is applied by the caller
-            matrix = self._compose(matrix, parse_transform(declared.get("transform"), self.name), f"<{tag}> transform")
+            text = declared.get("transform")
+            local = parse_transform(text, self.name)
+            matrix = matrix @ local if text is None else self._compose(matrix, local, f"<{tag}> transform")
         self.element_matrices[id(el)] = matrix
         if tag in _SHAPE_TAGS:
             self._add_shape(el, tag, attrib, style, matrix, viewport)
