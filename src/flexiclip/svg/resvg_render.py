@@ -21,7 +21,8 @@ def premultiply(rgba: np.ndarray) -> np.ndarray:
     return out
 
 
-def resvg_png(svg: str, name: str = "SVG", **options: float | str) -> bytes:
+def resvg_png(svg: str, name: str = "SVG", *, width: int | None = None, height: int | None = None,
+              zoom: float | None = None, background: str | None = None) -> bytes:
     """PNG bytes of SVG markup drawn by resvg, system fonts skipped.
 
     Parameters
@@ -30,9 +31,12 @@ def resvg_png(svg: str, name: str = "SVG", **options: float | str) -> bytes:
         The document.
     name : str
         File name for messages.
-    **options
-        Further ``resvg_py.svg_to_bytes`` keywords (``width``, ``height``, ``zoom``,
-        ``background``, ...).
+    width, height : int, optional
+        Output size in pixels (resvg keeps the document's aspect ratio).
+    zoom : float, optional
+        Scale factor instead of a size.
+    background : str, optional
+        CSS colour under the drawing (transparent by default).
 
     Raises
     ------
@@ -40,7 +44,8 @@ def resvg_png(svg: str, name: str = "SVG", **options: float | str) -> bytes:
         If resvg cannot render the document.
     """
     try:
-        return bytes(resvg_py.svg_to_bytes(svg_string=svg, skip_system_fonts=True, **options))
+        return bytes(resvg_py.svg_to_bytes(svg_string=svg, skip_system_fonts=True, width=width, height=height,
+                                           zoom=zoom, background=background))
     except ValueError as exc:
         raise InputError(f"{name}: cannot be rendered ({str(exc).splitlines()[0][:120]})") from None
 

@@ -100,14 +100,14 @@ class ClipIndex:
 
     def __init__(self, source: SvgSource) -> None:
         self.source = source
-        self.ids = {el.get("id"): el for el in source.root.iter() if el.get("id")}
+        self.ids = {key: el for el in source.root.iter() if (key := el.get("id"))}
         self.parent = source.parents()
         self.under = source.shapes_under(self.parent)
 
     def clip_of(self, k: int, prop: str = "clip-path") -> tuple[ET.Element, ET.Element] | None:
         """(referencing element, ``<clipPath>`` / ``<mask>``) nearest to shape ``k``, if any."""
         tag, units = ("clipPath", "clipPathUnits") if prop == "clip-path" else ("mask", "maskContentUnits")
-        node = self.source.elements[k]
+        node: ET.Element | None = self.source.elements[k]
         while node is not None:
             style = parse_declarations(node.get("style", ""))
             ref = (style.get(prop) or node.get(prop) or "").strip()
