@@ -11,7 +11,7 @@ import torch
 import flexiclip
 from flexiclip.commands.demo import example_path
 
-from conftest import REPO
+from tests._support.cliparts import REPO
 
 DOCS = REPO / "docs"
 PAGES = [REPO / "README.md", REPO / "CONTRIBUTING.md", *sorted(DOCS.glob("*.md"))]

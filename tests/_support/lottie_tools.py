@@ -12,7 +12,8 @@ import pytest
 
 from flexiclip.mesh.mesh import Mesh
 
-REPO = Path(__file__).resolve().parents[1]
+from tests._support.cliparts import REPO
+
 NODE_DIR = REPO / ".ci" / "node"  # package.json pins the versions; `make test` installs them here
 SPECS = NODE_DIR / "node_modules" / "@lottie-animation-community" / "lottie-specs"
 SCHEMA = SPECS / "src" / "data" / "lottie.schema.json"

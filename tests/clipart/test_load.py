@@ -18,7 +18,7 @@ from flexiclip.clipart.svg_texture import downsample, render_svg_string, render_
 from flexiclip.clipart.svg_write import shapes_to_svg_string
 from flexiclip.rig.rig import Layer, Rig
 
-from conftest import CLIPARTS, SVG_FILES, ClipartCase, _is_shaded
+from tests._support.cliparts import CLIPARTS, SVG_FILES, ClipartCase, is_shaded
 
 NS = 'xmlns="http://www.w3.org/2000/svg"'
 
@@ -231,7 +231,7 @@ def test_round_trip_through_svg_writer() -> None:
 
 
 # --- textures -----------------------------------------------------------------------------
-@pytest.mark.parametrize("svg", [f for f in SVG_FILES if not _is_shaded(f)], ids=lambda p: p.name)
+@pytest.mark.parametrize("svg", [f for f in SVG_FILES if not is_shaded(f)], ids=lambda p: p.name)
 def test_flattened_shapes_of_flat_art_render_like_the_original(svg: Path) -> None:
     """The flattened shapes (geometry for binding and export) keep flat paint exactly;
     the texture itself is the source document's render (tests/test_svg_paint.py)."""

@@ -14,7 +14,7 @@ from flexiclip.commands.demo import example_path
 from flexiclip.metrics.run_folder import read_frames
 from flexiclip.train.animate import animate
 from flexiclip.train.config import RunConfig
-from lottie_tools import rlottie_frames, schema_errors
+from tests._support.lottie_tools import rlottie_frames, schema_errors
 
 SIZE = 96
 FRAMES = 8

@@ -15,7 +15,8 @@ from flexiclip.commands.prepare import prepare
 from flexiclip.mesh.mesh_io import load_mesh_npz
 from flexiclip.rig.rig_json import load_rig_json
 
-from conftest import CLIPARTS, ClipartCase, triangle_angles
+from tests._support.cliparts import CLIPARTS, ClipartCase
+from tests._support.meshes import triangle_angles
 
 
 

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 import torch
@@ -17,7 +16,9 @@ from flexiclip.mesh.nearest_rotation import nearest_rotation
 from flexiclip.motion.presets import wave_limb
 from flexiclip.rig.limb_chains import limb_chains, rotate_about
 
-CLIPARTS = Path(__file__).resolve().parents[1] / "src" / "flexiclip" / "examples" / "cliparts"
+from tests._support.cliparts import EXAMPLES
+
+CLIPARTS = EXAMPLES / "cliparts"
 
 
 def _signed_areas(v: np.ndarray, f: np.ndarray) -> np.ndarray:

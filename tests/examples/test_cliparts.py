@@ -24,7 +24,7 @@ from flexiclip.svg.svg_security import parse_svg_safely, read_svg_bytes
 from flexiclip.train.animate import animate
 from flexiclip.train.config import RunConfig
 
-from conftest import BUNDLED, EXAMPLES, REPO, ClipartCase, bundled_cliparts
+from tests._support.cliparts import BUNDLED, EXAMPLES, REPO, ClipartCase, bundled_cliparts
 
 OWN = [c for c in bundled_cliparts() if c.svg.parent.name == "cliparts"]
 SIZE, SS = 256, 2

@@ -11,7 +11,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from shapely.geometry import MultiPolygon, Point, box
 
-from conftest import triangle_angles
+from tests._support.meshes import triangle_angles
 
 from flexiclip.clipart.clipart import Clipart, SvgShape
 from flexiclip.errors import InputError, MeshError, RigError

@@ -12,7 +12,8 @@ from flexiclip.clipart.load import load
 from flexiclip.mesh.build_mesh import build_mesh
 from flexiclip.mesh.mesh import Mesh
 
-from conftest import CLIPARTS, ClipartCase, triangle_angles
+from tests._support.cliparts import CLIPARTS, ClipartCase
+from tests._support.meshes import triangle_angles
 
 
 @pytest.fixture(scope="module", params=CLIPARTS, ids=str)

@@ -15,7 +15,7 @@ from flexiclip.motion.presets import available_motions, build_keyframes, limb_le
 from flexiclip.rig.limb_chains import limb_chains
 from flexiclip.rig.rig import Rig
 
-from conftest import CLIPART_NAMES
+from tests._support.cliparts import SHARED_NAMES
 
 SIZE = 256
 
@@ -24,7 +24,7 @@ def _rigs(shared_dir) -> list[tuple[str, Rig]]:
     rigs = [("pip", load(example_path("pip.svg"), size=SIZE).rig),
             ("pip-auto", load(example_path("pip.svg"), size=SIZE, auto_rig_only=True).rig)]
     if shared_dir.is_dir():
-        for name in CLIPART_NAMES:
+        for name in SHARED_NAMES:
             rigs.append((name, load(shared_dir / name / f"{name}_scaled.svg", size=SIZE).rig))
             rigs.append((f"{name}-auto", load(shared_dir / name / f"{name}_scaled.svg", size=SIZE,
                                               auto_rig_only=True).rig))
@@ -42,7 +42,7 @@ def test_the_agreed_presets_are_listed() -> None:
 
 
 def test_every_preset_on_every_rig_is_finite_in_canvas_and_keeps_limb_lengths() -> None:
-    from conftest import SHARED_CLIPARTS
+    from tests._support.cliparts import SHARED_CLIPARTS
 
     rigs = _rigs(SHARED_CLIPARTS)
     for name, rig in rigs:
@@ -165,7 +165,7 @@ def test_demo_key_poses_need_several_segments_and_loop(tmp_path) -> None:
 
 def test_wave_moves_a_long_limb_not_an_ear() -> None:
     """An auto rig of a bat has two ears above two long wings: the wave moves a wing."""
-    from conftest import SHARED_CLIPARTS
+    from tests._support.cliparts import SHARED_CLIPARTS
 
     rigs = _rigs(SHARED_CLIPARTS) + [("pip", load(example_path("pip.svg"), size=SIZE).rig)]
     for name, rig in rigs:

@@ -11,7 +11,7 @@ from flexiclip.clipart.svg_texture import render_svg_string
 from flexiclip.render.mesh_renderer import MeshRenderer, RenderConfig
 from flexiclip.render.rasterize import canonical_edge_corners, overlapping_samples, rasterize_triangles
 
-from conftest import BUNDLED, CLIPARTS, ClipartCase
+from tests._support.cliparts import BUNDLED, CLIPARTS, ClipartCase
 
 MAE_LIMIT = 1.5 / 255
 

@@ -18,7 +18,7 @@ from flexiclip.rig.auto_rig import AutoRigConfig, auto_rig
 from flexiclip.rig.rig import Rig
 from flexiclip.rig.validate import validate_rig
 
-from conftest import BUNDLED, CLIPARTS, ClipartCase
+from tests._support.cliparts import BUNDLED, CLIPARTS, ClipartCase
 
 SIZE, SS = 256, 4
 H = SIZE * SS

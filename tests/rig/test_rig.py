@@ -20,7 +20,7 @@ from flexiclip.rig.rig import Layer, Rig
 from flexiclip.rig.rig_json import load_rig_json, save_rig_json
 from flexiclip.rig.validate import validate_rig
 
-from conftest import BUNDLED, CLIPARTS, ClipartCase, write_aniclipart_copy
+from tests._support.cliparts import BUNDLED, CLIPARTS, ClipartCase, write_aniclipart_copy
 
 # Shared AniClipart samples (extra data when ../shared exists); man_dance has 13 <circle>
 # tags but one sits inside an XML comment. Bundled cliparts are checked against their rig.json.

@@ -21,10 +21,8 @@ from flexiclip.metrics.svg_fidelity import mae_255, reference_render, svg_fideli
 from flexiclip.rig.rig import Layer, Rig
 from flexiclip.mesh.build_mesh import build_mesh
 
-from conftest import shared_clipart_cases
+from tests._support.cliparts import PAINT, REPO, shared_clipart_cases
 
-REPO = Path(__file__).resolve().parents[1]
-PAINT = REPO / "tests" / "data" / "paint"
 NS = 'xmlns="http://www.w3.org/2000/svg" xmlns:xlink="http://www.w3.org/1999/xlink"'
 LIMIT = 1.0  # mean |Δ| of premultiplied RGBA, in 1/255
 

@@ -18,7 +18,7 @@ from flexiclip.train.components import build_components
 from flexiclip.train.config import RunConfig
 from flexiclip.train.trainer import Trainer
 
-from conftest import BUNDLED
+from tests._support.cliparts import BUNDLED
 
 
 def small_config(tmp_path, clipart, size=64, frames=8, **kw) -> RunConfig:

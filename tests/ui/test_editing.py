@@ -19,8 +19,9 @@ from flexiclip.ui.previews import PREVIEW_SCALE
 from flexiclip.ui.runs import RunCancelled, Runner, check_limits
 from flexiclip.ui.workdir import Workdir, safe_file_name
 
-REPO = Path(__file__).resolve().parents[1]
-PIP = REPO / "src" / "flexiclip" / "examples" / "pip.svg"
+from tests._support.cliparts import EXAMPLES
+
+PIP = EXAMPLES / "pip.svg"
 HOSTILE = ('<?xml version="1.0"?><!DOCTYPE svg [<!ENTITY a "aaaaaaaa"><!ENTITY b "&a;&a;&a;&a;">]>'
            '<svg xmlns="http://www.w3.org/2000/svg" width="10" height="10"><text>&b;</text></svg>')
 

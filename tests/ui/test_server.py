@@ -18,13 +18,13 @@ from PIL import Image
 pytest.importorskip("gradio")
 gradio_client = pytest.importorskip("gradio_client")
 
-from ui_server import UIServer
+from tests._support.cliparts import EXAMPLES
+from tests._support.ui_server import UIServer
 
 import flexiclip
 from flexiclip.ui.motion_sources import builtin_motions
 
-REPO = Path(__file__).resolve().parents[1]
-PIP = REPO / "src" / "flexiclip" / "examples" / "pip.svg"
+PIP = EXAMPLES / "pip.svg"
 HOSTILE = ('<?xml version="1.0"?><!DOCTYPE svg [<!ENTITY a "aaaaaaaa"><!ENTITY b "&a;&a;&a;&a;">]>'
            '<svg xmlns="http://www.w3.org/2000/svg" width="10" height="10"><text>&b;</text></svg>')
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser") or "/usr/bin/chromium"

@@ -16,10 +16,11 @@ from flexiclip.export.animated_svg import animated_svg_string
 from flexiclip.export.lottie import lottie_animation
 from flexiclip.export.svg_frames import frame_svg_string
 from flexiclip.mesh.build_mesh import build_mesh
-from lottie_tools import LOTTIE_WEB, node_file
-import test_lottie_gradients as gradients
-from test_animated_svg_browser import FPS, N, SIZE, chromium, scene
-from test_lottie_gradients import gradient_scene, reference_frame
+from tests._support.cliparts import PAINT
+from tests._support.lottie_tools import LOTTIE_WEB, node_file
+import tests.export.lottie.test_paint as gradients
+from tests.export.svg.test_animated_browser import FPS, N, SIZE, chromium, scene
+from tests.export.lottie.test_paint import gradient_scene, reference_frame
 
 pytestmark = pytest.mark.browser
 
@@ -128,7 +129,7 @@ def test_lottie_web_draws_clip_masks_and_parsed_gradients(tmp_path: Path, name: 
 
     size = gradients.SIZE
     path = tmp_path / "badge.svg"
-    data = Path(__file__).parent / "data" / "paint" / name
+    data = PAINT / name
     path.write_text(gradients.CLIPPED if name == "clipped" else data.read_text(encoding="utf-8"), encoding="utf-8")
     clip = load(path, size=size)
     mesh = build_mesh(clip)

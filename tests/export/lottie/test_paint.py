@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -18,7 +17,8 @@ from flexiclip.export.shape_affine_fit import shape_affine_fit
 from flexiclip.export.svg_frames import deformed_shape_points, frame_svg_string
 from flexiclip.mesh.mesh import Mesh
 from flexiclip.mesh.build_mesh import build_mesh
-from lottie_tools import canvas_mesh, rlottie_frames, schema_errors
+from tests._support.cliparts import PAINT
+from tests._support.lottie_tools import canvas_mesh, rlottie_frames, schema_errors
 
 SIZE = 128
 N = 5
@@ -213,7 +213,7 @@ def test_rlottie_matches_the_run_frames_of_a_gradient_clipart(name: str) -> None
     from flexiclip.train.run_outputs import render_export_frames
 
     size = 128
-    clip = load(Path(__file__).parent / "data" / "paint" / name, size=size)
+    clip = load(PAINT / name, size=size)
     mesh = build_mesh(clip)
     v0 = mesh.vertices
     base = np.array([size / 2, v0[:, 1].max()])
@@ -240,7 +240,7 @@ def test_luminance_masks_become_luma_track_mattes() -> None:
     """clip_mask_badge: a clip path on a group and a gradient luminance mask on a shape."""
     from flexiclip.clipart.load import load
 
-    clip = load(Path(__file__).parent / "data" / "paint" / "clip_mask_badge.svg", size=SIZE)
+    clip = load(PAINT / "clip_mask_badge.svg", size=SIZE)
     mesh = build_mesh(clip)
     v0 = mesh.vertices
     c = v0 - SIZE / 2

@@ -20,10 +20,8 @@ from flexiclip.export.svg_paint import frame_root, plan_paint
 from flexiclip.metrics.svg_fidelity import mae_255, svg_fidelity
 from flexiclip.mesh.build_mesh import build_mesh
 
-from conftest import shared_clipart_cases
+from tests._support.cliparts import PAINT, REPO, shared_clipart_cases
 
-REPO = Path(__file__).resolve().parents[1]
-PAINT = REPO / "tests" / "data" / "paint"
 LIMIT = 1.0
 SIZE, SS = 128, 2
 

@@ -7,7 +7,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from test_animated_svg_browser import SIZE, chromium, screenshot
 
 from flexiclip.clipart.load import load
 from flexiclip.clipart.svg_texture import render_svg_string
@@ -15,8 +14,10 @@ from flexiclip.export.animated_svg import write_animated_svg
 from flexiclip.export.svg_frames import frame_svg_string
 from flexiclip.mesh.build_mesh import build_mesh
 
+from tests._support.cliparts import PAINT
+from tests.export.svg.test_animated_browser import SIZE, chromium, screenshot
+
 pytestmark = pytest.mark.browser
-PAINT = Path(__file__).resolve().parent / "data" / "paint"
 FPS, N = 6.0, 6
 
 
