@@ -33,9 +33,14 @@ ui: $(VENV)/.installed
 test: $(VENV)/.installed $(NODE_TOOLS)
 	$(PY) -m pytest -q
 
+# The quick speed set: the deformer, the posing chain and the renderer (each prints JSON,
+# under a minute on 2 cores, bundled data only). The slower ones (a whole step, the
+# command against an old commit, batch, real size) and the quality benchmarks and studies
+# run by hand: python -m benchmarks.speed.step --help, see benchmarks/README.md.
 bench: $(VENV)/.installed
-	$(PY) benchmarks/deform.py
-	$(PY) benchmarks/render.py
+	$(PY) -m benchmarks.speed.deform
+	$(PY) -m benchmarks.speed.motion
+	$(PY) -m benchmarks.speed.render
 
 clean:
 	rm -rf $(VENV) $(DEMO_OUT) flexiclip_ui .pytest_cache .ci/node/node_modules

@@ -57,6 +57,7 @@ REFERENCE_SIZE = 256
 # --------------------------------------------------------------------- helpers
 # Rigid rotations and the skeleton graph live in the package (the built-in motions
 # of ``flexiclip animate --motion`` use them too).
+from benchmarks._lib.paths import SHARED_CLIPARTS  # noqa: E402
 from flexiclip.rig.limb_chains import rotate_about  # noqa: E402
 from flexiclip.rig.limb_chains import skeleton_adjacency as _adjacency  # noqa: E402
 
@@ -355,15 +356,18 @@ def load_rigged(path: Path, size: int) -> tuple[Any, Any]:
 
 
 def _main() -> None:
-    """Write a contact sheet of each motion for cliparts, to look at (``--out`` folder)."""
+    """Write a contact sheet of each motion for cliparts, to look at (``--out`` folder).
+
+    ``python -m benchmarks._lib.procedural_motion [--names man_jump] [--out runs/motions]``
+    """
     import argparse
 
     import torch
 
     from flexiclip.export.previews import contact_sheet
 
-    parser = argparse.ArgumentParser(description=_main.__doc__)
-    parser.add_argument("--cliparts", default=str(Path(__file__).resolve().parents[2] / "shared" / "cliparts"))
+    parser = argparse.ArgumentParser(description=_main.__doc__.splitlines()[0])
+    parser.add_argument("--cliparts", default=str(SHARED_CLIPARTS))
     parser.add_argument("--names", nargs="*", default=None)
     parser.add_argument("--motions", nargs="*", default=list(MOTIONS))
     parser.add_argument("--size", type=int, default=256)

@@ -8,29 +8,25 @@ The cheering key poses were the demo of commit ``35ec7d2`` (issue 12's reference
 
 Usage::
 
-    python benchmarks/demo_error.py [--keys wave|cheer] [--set optim.pin_key_poses=false ...]
+    python -m benchmarks.quality.demo_error [--keys wave|cheer] [--set optim.pin_key_poses=false ...]
         [--threads 1] [--out runs/demo_error]
 """
 
 from __future__ import annotations
 
 import argparse
-import json
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 import torch
 
+from benchmarks._lib.harness import apply_overrides
+from benchmarks._lib.report import print_json
 from flexiclip.commands.demo import demo_config, example_path
 from flexiclip.render.mesh_renderer import MeshRenderer
 from flexiclip.train.animate import animate
 from flexiclip.train.components import build_components, keyframes_target_video
-
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-from evaluate import apply_overrides  # noqa: E402
 
 KEYS = {"wave": "pip_wave_keyframes.json", "cheer": "pip_cheer_keyframes.json"}
 
@@ -57,12 +53,12 @@ def main() -> None:
     vertices = torch.as_tensor(np.load(out / "meshes.npz")["vertices"], dtype=torch.float32)
     with torch.no_grad():
         per_frame = (renderer(vertices).rgb - target).abs().mean(dim=(1, 2, 3)) * 255
-    print(json.dumps({
+    print_json({
         "keys": args.keys, "overrides": args.overrides, "steps": result.steps_done,
         "seconds": round(seconds, 1), "final_loss": round(result.final_losses.get("total", float("nan")), 5),
         "error": round(float(per_frame.mean()), 3), "error_per_frame": [round(float(e), 2) for e in per_frame],
         "threads": args.threads,
-    }, indent=1))
+    }, indent=1)
 
 
 if __name__ == "__main__":

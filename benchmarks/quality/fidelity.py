@@ -1,6 +1,6 @@
 """Paint fidelity of SVG cliparts: texture and vector frame 0 against resvg's render of the original.
 
-Run ``python benchmarks/fidelity.py [PATH ...] [--size 256] [--supersample 4] [--no-vector]``
+Run ``python -m benchmarks.quality.fidelity [PATH ...] [--size 256] [--supersample 4] [--no-vector]``
 from the repository root. ``PATH`` is an SVG file or a folder (searched
 recursively for ``*.svg``, rig keypoint files ``*_keypoint*.svg`` left out); the
 default is every SVG of the repository (``src/flexiclip/examples``, ``tests/data/paint``)
@@ -20,23 +20,16 @@ maximum of each figure and the files over 1.0/255.
 from __future__ import annotations
 
 import argparse
-import json
-import os
-import platform
 import statistics
-import sys
 import time
 from pathlib import Path
 
-try:
-    import flexiclip  # noqa: F401
-except ImportError:  # running from a checkout without installing
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
+from benchmarks._lib.machine import machine_info
+from benchmarks._lib.paths import EXAMPLES, REPO, SHARED_CLIPARTS
+from benchmarks._lib.report import print_json
+from flexiclip.errors import FlexiClipError
+from flexiclip.metrics.svg_fidelity import svg_fidelity
 
-from flexiclip.errors import FlexiClipError  # noqa: E402
-from flexiclip.metrics.svg_fidelity import svg_fidelity  # noqa: E402
-
-ROOT = Path(__file__).resolve().parents[1]
 LIMIT = 1.0
 
 
@@ -60,9 +53,9 @@ def main(argv: list[str] | None = None) -> int:
     import torch
 
     torch.set_num_threads(args.threads)
-    paths = args.paths or [ROOT / "src" / "flexiclip" / "examples", ROOT / "tests" / "data" / "paint"]
-    if not args.paths and (ROOT.parent / "shared" / "cliparts").is_dir():
-        paths.append(ROOT.parent / "shared" / "cliparts")
+    paths = args.paths or [EXAMPLES, REPO / "tests" / "data" / "paint"]
+    if not args.paths and SHARED_CLIPARTS.is_dir():
+        paths.append(SHARED_CLIPARTS)
     rows = []
     for f in svg_files(paths):
         t0 = time.perf_counter()
@@ -79,12 +72,12 @@ def main(argv: list[str] | None = None) -> int:
             summary[key] = {"median": statistics.median(vals), "max": max(vals),
                             "over_1": [Path(r["file"]).name for r in rows if r.get(key, 0) > LIMIT]}
     summary["errors"] = [Path(r["file"]).name for r in rows if "error" in r]
-    print(json.dumps({
-        "machine": {"platform": platform.platform(), "cpus": os.cpu_count(), "threads": args.threads},
+    print_json({
+        "machine": machine_info(threads=args.threads),
         "config": {"size": args.size, "supersample": args.supersample, "vector": not args.no_vector},
         "files": rows,
         "summary": summary,
-    }, indent=1))
+    }, indent=1)
     return 0
 
 

@@ -18,7 +18,7 @@ Settings: ``k1`` = one Bézier per keypoint, no keypoint term and no warm start
 start, ``default`` = the current defaults (segments from the key poses, key
 times snapped to frames, warm start, keypoint term on). Prints one JSON object per run and a summary.
 
-    .venv/bin/python benchmarks/key_poses.py --threads 1 --out runs/key_poses
+    python -m benchmarks.quality.key_poses --threads 1 --out runs/key_poses
 """
 
 from __future__ import annotations
@@ -33,15 +33,13 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from benchmarks._lib.paths import EXAMPLES, SHARED_CLIPARTS
 from flexiclip.clipart.load import load
 from flexiclip.guidance.keyframes import keyframes_json
 from flexiclip.motion.presets import wave_limb
 from flexiclip.rig.limb_chains import limb_chains, rotate_about
 from flexiclip.train.animate import animate
 from flexiclip.train.config import RunConfig
-
-SHARED = Path(__file__).resolve().parents[2] / "shared" / "cliparts"
-EXAMPLES = Path(__file__).resolve().parents[1] / "src" / "flexiclip" / "examples"
 
 
 def raise_and_wave(rest: np.ndarray, edges: np.ndarray, angle_deg: float, tip: int | None = None,
@@ -99,7 +97,8 @@ def main() -> None:
     args = p.parse_args()
     torch.set_num_threads(args.threads)
     paths = [Path(c) for c in args.cliparts] if args.cliparts else [
-        EXAMPLES / "pip.svg", SHARED / "man_jump" / "man_jump_scaled.svg", SHARED / "woman_wave" / "woman_wave_scaled.svg"]
+        EXAMPLES / "pip.svg", SHARED_CLIPARTS / "man_jump" / "man_jump_scaled.svg",
+        SHARED_CLIPARTS / "woman_wave" / "woman_wave_scaled.svg"]
     rows = []
     for path in paths:
         clip = load(path, size=args.size)

@@ -1,12 +1,12 @@
 """Lottie export: file size and rlottie fidelity for a 24-frame clip.
 
-Run ``python benchmarks/lottie_export.py [--frames 24] [--size 256] [--motion wave]
+Run ``python -m benchmarks.quality.lottie_export [--frames 24] [--size 256] [--motion wave]
 [--threads 1] [CLIPART ...]`` from the repository root; it prints one JSON object::
 
     {"machine": {...}, "config": {...}, "rows": [{...}, ...]}
 
 Each clipart (default: the bundled Pip plus ``../shared`` cliparts when present) is
-moved by a procedural motion (``procedural_motion.py``, ARAP-deformed mesh), then for
+moved by a procedural motion (:mod:`benchmarks._lib.procedural_motion`, ARAP-deformed mesh), then for
 each coordinate precision (2, 3 and 5 decimals) the row gives the ``animation.json``
 size (bytes, and gzipped) and rlottie's mean absolute error (0-255) against
 
@@ -23,10 +23,6 @@ from __future__ import annotations
 
 import argparse
 import gzip
-import json
-import os
-import platform
-import sys
 import tempfile
 import time
 from pathlib import Path
@@ -35,26 +31,20 @@ from typing import Any
 import numpy as np
 import torch
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-try:
-    import flexiclip  # noqa: F401
-except ImportError:  # running from a checkout without installing
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
-
-from procedural_motion import load_rigged, make_motion  # noqa: E402
-
-from flexiclip.clipart.svg_texture import render_svg_string  # noqa: E402
-from flexiclip.deform.arap import ARAPDeformer  # noqa: E402
-from flexiclip.export.lottie import write_lottie  # noqa: E402
-from flexiclip.export.svg_frames import frame_svg_string  # noqa: E402
-from flexiclip.render.mesh_renderer import MeshRenderer, RenderConfig  # noqa: E402
-
-ROOT = Path(__file__).resolve().parents[1]
+from benchmarks._lib.machine import machine_info
+from benchmarks._lib.paths import EXAMPLES, SHARED_CLIPARTS
+from benchmarks._lib.procedural_motion import load_rigged, make_motion
+from benchmarks._lib.report import print_json
+from flexiclip.clipart.svg_texture import render_svg_string
+from flexiclip.deform.arap import ARAPDeformer
+from flexiclip.export.lottie import write_lottie
+from flexiclip.export.svg_frames import frame_svg_string
+from flexiclip.render.mesh_renderer import MeshRenderer, RenderConfig
 
 
 def default_cliparts() -> list[Path]:
-    paths = [ROOT / "src" / "flexiclip" / "examples" / "pip.svg"]
-    shared = ROOT.parent / "shared" / "cliparts"
+    paths = [EXAMPLES / "pip.svg"]
+    shared = SHARED_CLIPARTS
     for name in ("man_dance", "bat2", "woman_wave"):
         path = shared / name / f"{name}_scaled.svg"
         if path.is_file():
@@ -126,13 +116,11 @@ def main() -> None:
     torch.set_num_threads(max(1, args.threads))
     rows = [r for path in (args.cliparts or default_cliparts()) for r in row_for(path, args.frames, args.size,
                                                                                  args.motion)]
-    print(json.dumps({
-        "machine": {"platform": platform.platform(), "cpu_count": os.cpu_count(),
-                    "torch_threads": torch.get_num_threads(),
-                    "load_average": os.getloadavg()[0] if hasattr(os, "getloadavg") else None},
+    print_json({
+        "machine": machine_info(),
         "config": {"frames": args.frames, "size": args.size, "motion": args.motion, "fps": 24},
         "rows": rows,
-    }, indent=1))
+    }, indent=1)
 
 
 if __name__ == "__main__":

@@ -1,13 +1,13 @@
 """Does ``flip_free_refine`` unfold the posing of a 110° limb raise? (exact posing, no training)
 
-For each clipart the raise-and-wave key poses of ``key_poses.py`` are interpolated to
+For each clipart the raise-and-wave key poses of :mod:`benchmarks.quality.key_poses` are interpolated to
 ``--frames`` frames and posed exactly as ``animate`` poses them (``g(I, K, p)``, then
 ``--iterations`` nearest-rotation re-solves), then refined by
 :func:`flexiclip.deform.flip_free_refine.flip_free_refine`. Prints one JSON object per
 clipart: flipped face-frames at the key frames and in all frames, before and after,
 the largest keypoint error after (px), the largest vertex move (px) and the seconds.
 
-    .venv/bin/python benchmarks/unfold_flips.py --threads 1
+    python -m benchmarks.quality.unfold_flips --threads 1
 """
 
 from __future__ import annotations
@@ -19,8 +19,9 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from key_poses import EXAMPLES, SHARED, raise_and_wave, signed_areas
 
+from benchmarks._lib.paths import EXAMPLES, SHARED_CLIPARTS
+from benchmarks.quality.key_poses import raise_and_wave, signed_areas
 from flexiclip.clipart.load import load
 from flexiclip.deform.flip_free_refine import flip_free_refine
 from flexiclip.deform.poisson_solver import PoissonSolver
@@ -41,8 +42,8 @@ def main() -> None:
     torch.set_num_threads(args.threads)
     paths = [Path(c) for c in args.cliparts] if args.cliparts else (
         [EXAMPLES / "pip.svg"] + sorted((EXAMPLES / "cliparts").glob("*.svg"))
-        + [q for q in (SHARED / "man_jump" / "man_jump_scaled.svg", SHARED / "woman_wave" / "woman_wave_scaled.svg")
-           if q.exists()])
+        + [q for q in (SHARED_CLIPARTS / "man_jump" / "man_jump_scaled.svg",
+                       SHARED_CLIPARTS / "woman_wave" / "woman_wave_scaled.svg") if q.exists()])
     for path in paths:
         clip = load(path, size=args.size)
         times, poses, _ = raise_and_wave(clip.rig.keypoints, clip.rig.edges, args.angle)

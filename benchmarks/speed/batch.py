@@ -1,6 +1,6 @@
 """Overhead of ``flexiclip batch``: executors against the jobs' own run time.
 
-Run ``python benchmarks/batch.py [--jobs 4] [--steps 3] [--size 32] [--frames 4]
+Run ``python -m benchmarks.speed.batch [--jobs 4] [--steps 3] [--size 32] [--frames 4]
 [--executors local,workers,ray]`` from the repository root; it prints one JSON object::
 
     {"machine": {...}, "config": {...}, "runs": [{"executor", "wall_s", "job_s", "overhead_s"}, ...],
@@ -21,9 +21,6 @@ from __future__ import annotations
 
 import argparse
 import csv
-import json
-import os
-import platform
 import shutil
 import subprocess
 import sys
@@ -31,8 +28,9 @@ import tempfile
 import time
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parents[1]
-EXAMPLES = REPO / "src" / "flexiclip" / "examples"
+from benchmarks._lib.machine import machine_info
+from benchmarks._lib.paths import EXAMPLES
+from benchmarks._lib.report import print_json
 
 
 def write_jobs(folder: Path, n: int, steps: int, size: int, frames: int) -> Path:
@@ -88,14 +86,12 @@ def main() -> None:
                          "overhead_s": round(wall - job_s / parallel, 2)})
             if name == "local":
                 rerun = round(run_batch(jobs, out, extra)[0], 2)
-    print(json.dumps({
-        "machine": {"platform": platform.platform(), "python": platform.python_version(),
-                    "cpus": os.cpu_count(), "load_average": [round(x, 1) for x in os.getloadavg()]},
+    print_json({
+        "machine": machine_info(),
         "config": {"jobs": a.jobs, "steps": a.steps, "size": a.size, "frames": a.frames,
                    "threads_per_job": 1},
         "runs": runs, "rerun_skip_s": rerun,
-    }, indent=2))
-
+    })
 
 if __name__ == "__main__":
     main()

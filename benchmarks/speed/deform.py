@@ -1,43 +1,34 @@
 """Speed of the deformation stack: operators, PoissonSolver, ARAP baseline.
 
-Run ``python benchmarks/deform.py`` (from the repository root, with ``src`` on the
-path or the package installed); it prints one JSON object::
+Run ``python -m benchmarks.speed.deform`` from the repository root (with the package
+installed, or ``src`` on ``PYTHONPATH``); it prints one JSON object::
 
     {"machine": {...}, "config": {...}, "results": {"<entry>": [ {...}, ... ]}}
 
 Times are medians over repeats, in milliseconds. Inputs are float32 (the library
 default); the factors are float64. Other benchmarks can reuse
-:func:`make_benchmark_mesh`, :func:`median_ms` and :func:`machine_info`, and add
-entries to :data:`ENTRIES` (name → function of the run settings returning a list of
-JSON-able rows).
+:func:`make_benchmark_mesh`, and add entries to :data:`ENTRIES` (name → function of the
+run settings returning a list of JSON-able rows).
 """
 
 from __future__ import annotations
 
 import argparse
-import importlib.metadata
-import json
-import os
-import platform
 import statistics
-import sys
 import time
-from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
 import torch
 import triangle
 
-try:
-    import flexiclip  # noqa: F401
-except ImportError:  # running from a checkout without installing
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
-
-from flexiclip.deform.arap import ARAPDeformer  # noqa: E402
-from flexiclip.deform.poisson_solver import PoissonSolver  # noqa: E402
-from flexiclip.mesh.jacobians import jacobians, rest_edge_inverse  # noqa: E402
-from flexiclip.mesh.mesh import Mesh  # noqa: E402
+from benchmarks._lib.machine import machine_info
+from benchmarks._lib.report import print_json
+from benchmarks._lib.timing import median_ms
+from flexiclip.deform.arap import ARAPDeformer
+from flexiclip.deform.poisson_solver import PoissonSolver
+from flexiclip.mesh.jacobians import jacobians, rest_edge_inverse
+from flexiclip.mesh.mesh import Mesh
 
 Row = dict[str, Any]
 
@@ -98,40 +89,6 @@ def make_benchmark_mesh(num_faces: int, num_keypoints: int = 10, size: float = 2
         handle_keypoint=np.arange(num_keypoints, dtype=np.int64),
         handle_offset=np.zeros((num_keypoints, 2)), face_layer=np.zeros(len(f), np.int64),
     )
-
-
-def median_ms(fn: Callable[[], Any], repeats: int = 5, warmup: int = 1) -> float:
-    """Median wall time of ``fn()`` in milliseconds."""
-    for _ in range(warmup):
-        fn()
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-    return round(1e3 * statistics.median(times), 3)
-
-
-def machine_info() -> Row:
-    """CPU count, threads and library versions."""
-    import scipy
-
-    try:
-        cholespy_version: str | None = importlib.metadata.version("cholespy")
-    except importlib.metadata.PackageNotFoundError:
-        cholespy_version = None
-    return {
-        "platform": platform.platform(),
-        "processor": platform.processor() or platform.machine(),
-        "cpu_count": os.cpu_count(),
-        "torch_threads": torch.get_num_threads(),
-        "python": platform.python_version(),
-        "torch": torch.__version__,
-        "numpy": np.__version__,
-        "scipy": scipy.__version__,
-        "cholespy": cholespy_version,
-        "cuda": torch.cuda.get_device_name(0) if torch.cuda.is_available() else None,
-    }
 
 
 def _frames(mesh: Mesh, n: int, seed: int = 0) -> torch.Tensor:
@@ -237,7 +194,7 @@ def main(argv: list[str] | None = None) -> None:
     results = {name: ENTRIES[name](settings) for name in args.only}
     report = {"machine": machine_info(), "config": settings, "results": results,
               "total_s": round(time.perf_counter() - start, 2)}
-    print(json.dumps(report, indent=1))
+    print_json(report, indent=1)
 
 
 if __name__ == "__main__":

@@ -1,6 +1,6 @@
 """Speed of the temporal correction and of the whole posing chain (prints JSON).
 
-Cases: the blob mesh of ``benchmarks/deform.py`` (:func:`make_benchmark_mesh`)
+Cases: the blob mesh of :mod:`benchmarks.speed.deform` (:func:`make_benchmark_mesh`)
 at about 500 and 2000 faces, 10 keypoints, 24 frames, float32 on the CPU.
 For each case:
 
@@ -12,47 +12,27 @@ For each case:
 each the median (and min) of ``--repeats`` runs after one warm-up. The machine's
 1-minute load average is reported because other processes skew CPU timings.
 
-Usage: ``python benchmarks/motion.py [--faces 500 2000] [--frames 24] [--repeats 5] [--threads T]``
+Usage: ``python -m benchmarks.speed.motion [--faces 500 2000] [--frames 24] [--repeats 5] [--threads T]``
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import os
-import statistics
-import sys
-import time
-from pathlib import Path
 from typing import Callable
 
 import torch
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-from deform import machine_info, make_benchmark_mesh  # noqa: E402  (benchmarks/deform.py)
-
-from flexiclip.deform.poisson_solver import PoissonSolver  # noqa: E402
-from flexiclip.motion.motion_model import MotionModel  # noqa: E402
-from flexiclip.motion.temporal_correction import (  # noqa: E402
-    TemporalConfig,
-    TemporalCorrection,
-    face_context,
-)
-from flexiclip.motion.trajectory_mlp import BezierTrajectoryMLP, TrajectoryConfig  # noqa: E402
+from benchmarks._lib.machine import machine_info
+from benchmarks._lib.report import print_json
+from benchmarks._lib.timing import median_and_min_s
+from benchmarks.speed.deform import make_benchmark_mesh
+from flexiclip.deform.poisson_solver import PoissonSolver
+from flexiclip.motion.motion_model import MotionModel
+from flexiclip.motion.temporal_correction import TemporalConfig, TemporalCorrection, face_context
+from flexiclip.motion.trajectory_mlp import BezierTrajectoryMLP, TrajectoryConfig
 
 SIZE = 256
-
-
-def _time(fn: Callable[[], None], repeats: int) -> dict[str, float]:
-    fn()  # warm-up
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - start)
-    return {"median": round(statistics.median(times), 4), "min": round(min(times), 4)}
 
 
 def run_case(num_faces: int, num_frames: int, repeats: int, posing_iterations: int = 5) -> dict[str, object]:
@@ -93,10 +73,10 @@ def run_case(num_faces: int, num_frames: int, repeats: int, posing_iterations: i
         "vertices": mesh.num_vertices,
         "keypoints": int(len(mesh.keypoint_ids)),
         "frames": num_frames,
-        "temporal_fwd_bwd_s": _time(temporal_step, repeats),
-        "chain_fwd_bwd_s": _time(chain_step(model), repeats),
-        "chain_forward_no_grad_s": _time(chain_forward, repeats),
-        "chain_no_temporal_fwd_bwd_s": _time(chain_step(ablation), repeats),
+        "temporal_fwd_bwd_s": median_and_min_s(temporal_step, repeats),
+        "chain_fwd_bwd_s": median_and_min_s(chain_step(model), repeats),
+        "chain_forward_no_grad_s": median_and_min_s(chain_forward, repeats),
+        "chain_no_temporal_fwd_bwd_s": median_and_min_s(chain_step(ablation), repeats),
     }
 
 
@@ -119,7 +99,7 @@ def main() -> None:
         "posing_iterations": args.posing_iterations,
         "cases": [run_case(f, args.frames, args.repeats, args.posing_iterations) for f in args.faces],
     }
-    print(json.dumps(result, indent=2))
+    print_json(result)
 
 
 if __name__ == "__main__":

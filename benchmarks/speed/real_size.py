@@ -12,14 +12,14 @@
 
 Usage::
 
-    python benchmarks/real_size.py [--folder /tmp/flexiclip-real-size] [--steps 1]
+    python -m benchmarks.speed.real_size [--folder /tmp/flexiclip-real-size] [--steps 1]
         [--threads 1] [--device auto] [--write-only] [--stages]
 
 The folder is written once (about 7.4 GB) and reused; it must lie outside the
 repository. ``--stages`` runs one step of the same command's configuration in this
 process instead and reports seconds and peak memory per stage (motion, render, encode,
 unet, backward; peak RSS after each stage on the CPU, peak allocated memory on CUDA),
-with ``benchmarks/step.py``'s stage timer.
+with the stage timer of :mod:`benchmarks._lib.timing` (as ``benchmarks.speed.step``).
 """
 
 from __future__ import annotations
@@ -33,7 +33,9 @@ import tempfile
 import time
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parents[1]
+from benchmarks._lib.paths import REPO
+from benchmarks._lib.report import print_json
+from benchmarks._lib.timing import StageTimer, peak_rss_gb, staged_step
 
 
 def real_size_components() -> dict:
@@ -97,9 +99,6 @@ def staged_step_row(folder: Path, threads: int, device: str) -> dict:
     """One step of the real-size run in this process, timed per stage."""
     import torch
 
-    sys.path.insert(0, str(Path(__file__).resolve().parent))
-    from step import StageTimer, peak_rss_gb, staged_step
-
     from flexiclip.cli import build_parser
     from flexiclip.commands.animate import config_from_args
     from flexiclip.train.components import build_components
@@ -158,7 +157,7 @@ def main() -> None:
         })
         if proc.returncode:
             result["stderr_tail"] = proc.stderr[-2000:]
-    print(json.dumps(result, indent=2))
+    print_json(result)
 
 
 if __name__ == "__main__":

@@ -1,7 +1,7 @@
 """Speed of the differentiable renderer and of the exports.
 
-Run ``python benchmarks/render.py [--clipart FILE] [--frames 24] [--threads T]`` from
-the repository root; it prints one JSON object::
+Run ``python -m benchmarks.speed.render [--clipart FILE] [--frames 24] [--threads T]``
+from the repository root; it prints one JSON object::
 
     {"machine": {...}, "config": {...}, "render": [{...}, ...], "export": {...}}
 
@@ -19,11 +19,6 @@ bundled example.
 from __future__ import annotations
 
 import argparse
-import json
-import os
-import platform
-import statistics
-import sys
 import tempfile
 import time
 from pathlib import Path
@@ -32,41 +27,24 @@ from typing import Any, Callable
 import numpy as np
 import torch
 
-try:
-    import flexiclip  # noqa: F401
-except ImportError:  # running from a checkout without installing
-    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src"))
-
-from flexiclip.clipart.load import load  # noqa: E402
-from flexiclip.export.animated_svg import write_animated_svg  # noqa: E402
-from flexiclip.export.raster_video import rasterize_svg_frames, write_gif, write_mp4, write_png_frames  # noqa: E402
-from flexiclip.export.svg_frames import write_svg_frames  # noqa: E402
-from flexiclip.mesh.build_mesh import MeshConfig, build_mesh  # noqa: E402
-from flexiclip.mesh.mesh import Mesh  # noqa: E402
-from flexiclip.render.mesh_renderer import MeshRenderer, RenderConfig  # noqa: E402
+from benchmarks._lib.machine import machine_info
+from benchmarks._lib.paths import EXAMPLES, SHARED_CLIPARTS
+from benchmarks._lib.report import print_json
+from benchmarks._lib.timing import first_and_median_ms
+from flexiclip.clipart.load import load
+from flexiclip.export.animated_svg import write_animated_svg
+from flexiclip.export.raster_video import rasterize_svg_frames, write_gif, write_mp4, write_png_frames
+from flexiclip.export.svg_frames import write_svg_frames
+from flexiclip.mesh.build_mesh import MeshConfig, build_mesh
+from flexiclip.mesh.mesh import Mesh
+from flexiclip.render.mesh_renderer import MeshRenderer, RenderConfig
 
 Row = dict[str, Any]
-ROOT = Path(__file__).resolve().parents[1]
 
 
 def default_clipart() -> Path:
-    shared = ROOT.parent / "shared" / "cliparts" / "man_dance" / "man_dance_scaled.svg"
-    return shared if shared.is_file() else ROOT / "src" / "flexiclip" / "examples" / "pip.svg"
-
-
-def times_ms(fn: Callable[[], Any], repeats: int, warmup: int) -> tuple[float, float]:
-    """(first call, median of ``repeats`` calls after ``warmup`` more) in milliseconds."""
-    start = time.perf_counter()
-    fn()
-    first = time.perf_counter() - start
-    for _ in range(warmup):
-        fn()
-    runs = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        fn()
-        runs.append(time.perf_counter() - start)
-    return round(1e3 * first, 1), round(1e3 * statistics.median(runs), 1)
+    shared = SHARED_CLIPARTS / "man_dance" / "man_dance_scaled.svg"
+    return shared if shared.is_file() else EXAMPLES / "pip.svg"
 
 
 def mesh_with_faces(clipart: Any, target: int) -> Mesh:
@@ -107,8 +85,8 @@ def render_rows(clipart: Any, frames: int, repeats: int, device: str) -> list[Ro
                 x = verts.clone().requires_grad_()
                 r(x).rgb.square().mean().backward()
 
-            f_first, f_med = times_ms(forward, repeats, 1)
-            fb_first, fb_med = times_ms(forward_backward, repeats, 1)
+            f_first, f_med = first_and_median_ms(forward, repeats, 1)
+            fb_first, fb_med = first_and_median_ms(forward_backward, repeats, 1)
             rows.append({
                 "faces": mesh.num_faces, "active_faces": r.num_active_faces, "vertices": mesh.num_vertices,
                 "supersample": ss, "frames": frames, "size": 256,
@@ -162,17 +140,12 @@ def main() -> None:
         torch.set_num_threads(args.threads)
     clipart = load(args.clipart, size=256, supersample=4)
     result = {
-        "machine": {
-            "platform": platform.platform(), "cpu_count": os.cpu_count(), "torch_threads": torch.get_num_threads(),
-            "torch": torch.__version__, "numpy": np.__version__, "device": args.device,
-            "cuda": torch.cuda.get_device_name(0) if torch.cuda.is_available() else None,
-            "load_average": os.getloadavg()[0] if hasattr(os, "getloadavg") else None,
-        },
+        "machine": machine_info(device=args.device),
         "config": {"clipart": args.clipart.name, "frames": args.frames, "repeats": args.repeats},
         "render": render_rows(clipart, args.frames, args.repeats, args.device),
         "export": None if args.skip_export else export_times(clipart, args.frames, args.device),
     }
-    print(json.dumps(result, indent=1))
+    print_json(result, indent=1)
 
 
 if __name__ == "__main__":

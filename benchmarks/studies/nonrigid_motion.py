@@ -1,9 +1,9 @@
 """Non-rigid target motions: fields that move every vertex of a rest mesh (benchmark targets).
 
-Unlike :mod:`procedural_motion` (keypoint poses, posed by ARAP), these act on any points
+Unlike :mod:`benchmarks._lib.procedural_motion` (keypoint poses, posed by ARAP), these act on any points
 directly, so a target video can change shape *between* keypoints — what keypoint motion
 cannot explain. Each returns ``(N, V, 2)`` for ``(V, 2)`` rest points; frames 0 and
-``N − 1`` are the rest points. Used by ``temporal_study.py``.
+``N − 1`` are the rest points. Used by :mod:`benchmarks.studies.temporal_study`.
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from procedural_motion import REFERENCE_SIZE, clip_times
+from benchmarks._lib.procedural_motion import REFERENCE_SIZE, clip_times
 
 
 def squash_stretch(vertices: np.ndarray, frames: int, size: int, height_px: float = 24.0,

@@ -2,12 +2,12 @@
 
 The paper claims the temporal Jacobians and the flow-matching loss remove temporal
 noise (jitter) from the animation. Here the noise is put in on purpose: a clean,
-smooth base motion (``sway`` by default, ``benchmarks/procedural_motion.py``) gets
+smooth base motion (``sway`` by default, :mod:`benchmarks._lib.procedural_motion`) gets
 independent per-frame Gaussian offsets on every keypoint (std ``σ`` px per
 coordinate, frame 0 untouched), the jittered poses are ARAP-deformed and rendered
 into a target video, and every method is fitted to it with ``guidance="target"``:
 
-* ``flexiclip``, ``no-temporal``, ``no-flow``, ``arap`` (as in ``evaluate.py``).
+* ``flexiclip``, ``no-temporal``, ``no-flow``, ``arap`` (as in :mod:`benchmarks.quality.evaluate`).
 
 For each run: DS, TC, GD (``compute_run_metrics``), the mean absolute pixel error
 (0–255) to the CLEAN target video (``err clean``: how much of the noise was
@@ -20,14 +20,13 @@ cliparts) per noise level and method, and the same numbers of the target itself.
 
 Usage::
 
-    python benchmarks/temporal_noise.py [--names man_jump] [--motion sway]
+    python -m benchmarks.studies.temporal_noise [--names man_jump] [--motion sway]
         [--sigmas 0 1 2 4] [--seeds 0 1 2] [--size 96] [--steps 120] [--out runs/temporal_noise]
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path
@@ -36,23 +35,22 @@ from typing import Any
 import numpy as np
 import torch
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-from evaluate import (  # noqa: E402
+from benchmarks._lib.harness import (
     DEFAULT_CLIPARTS,
     METHODS,
     base_config,
     find_cliparts,
-    fmt,
-    group_stats,
     load_run_clipart,
-    machine_info,
     method_config,
     pixel_error,
     read_prompts,
     run_one,
 )
-from procedural_motion import MOTIONS, add_jitter, make_motion, render_poses, write_png_folder  # noqa: E402
+from benchmarks._lib.machine import machine_info
+from benchmarks._lib.procedural_motion import MOTIONS, add_jitter, make_motion, render_poses, write_png_folder
+from benchmarks._lib.report import write_json
+from benchmarks._lib.stats import group_stats
+from benchmarks._lib.tables import fmt
 
 TARGET = "target"
 """Row name of the (noisy) target's own numbers."""
@@ -171,8 +169,7 @@ def main(argv: list[str] | None = None) -> int:
     table = markdown(summary)
     doc = {"benchmark": "temporal_noise", "settings": vars(args), "machine": machine,
            "total_seconds": total, "summary": summary, "runs": rows}
-    (out / "results.json").write_text(json.dumps(doc, indent=2, allow_nan=False, default=str) + "\n",
-                                      encoding="utf-8")
+    write_json(out / "results.json", doc)
     text = (f"Target guidance on `{args.motion}` + per-frame keypoint jitter σ (px at {args.size} px) on "
             f"{', '.join(n for n, _ in cliparts)}; {args.frames} frames, {args.steps} steps, seeds "
             f"{' '.join(map(str, args.seeds))}; mean ± std over seeds; total {total / 60:.1f} min.\n\n{table}\n")

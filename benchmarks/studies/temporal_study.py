@@ -9,7 +9,7 @@ all), the result is drawn with the project's renderer and fitted with
 
 ``squash`` (man_jump, AniClipart rig)
     a jump (parabola of ``height`` px at 256 px between u = 0.1 and 0.7, the
-    schedule of ``procedural_motion.jump``) whose whole body stretches
+    schedule of ``benchmarks._lib.procedural_motion.jump``) whose whole body stretches
     vertically while airborne (``1 + stretch·sin²(2π·air)``: fast rising and
     falling, none at the apex) and squashes on landing (``1 − squash·sin(π·land)``,
     u ∈ [0.7, 0.95]), both about the ground point, with the width scaled by the
@@ -25,13 +25,13 @@ all), the result is drawn with the project's renderer and fitted with
     ``s``/``h`` the position along/across the hip→tip segment of length ``L``,
     ``A = 0.35 L``. No keypoint moves at all.
 
-The fields are in ``nonrigid_motion.py``. Why these cliparts: each has a part that is a large area with few keypoints (man_jump's
+The fields are in :mod:`benchmarks.studies.nonrigid_motion`. Why these cliparts: each has a part that is a large area with few keypoints (man_jump's
 whole figure for a global squash, the octopus's head with two keypoints, the dog's tail
 with one keypoint at each end), so the target's shape change is far from every
 keypoint; man_jump is the AniClipart rig with the matching prompt, and the two
 examples ship with the package (no ``../shared`` needed for them).
 
-Methods (``benchmarks/evaluate.py``): ``flexiclip`` (defaults), ``no-temporal``,
+Methods (:mod:`benchmarks.quality.evaluate`): ``flexiclip`` (defaults), ``no-temporal``,
 ``no-flow``, ``arap``, plus any ``--variant LABEL:KEY=VALUE,...`` (``flexiclip`` with
 RunConfig overrides, for tuning). All share ``--segments`` Bézier segments so that the
 keypoints can follow the target's keypoint motion (the rest is shape), and all run every
@@ -47,7 +47,7 @@ Mean ± sample std over seeds.
 
 Usage::
 
-    python benchmarks/temporal_study.py [--targets squash breathe curl] [--seeds 0 1 2]
+    python -m benchmarks.studies.temporal_study [--targets squash breathe curl] [--seeds 0 1 2]
         [--size 96] [--frames 16] [--steps 150] [--segments 3]
         [--variant lrT1e-2:optim.lr_temporal=0.01] [--out runs/temporal_study]
 
@@ -73,24 +73,25 @@ from typing import Any
 import numpy as np
 import torch
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-from evaluate import (  # noqa: E402
+from benchmarks._lib.harness import (
     DEFAULT_CLIPARTS,
     METHODS,
     apply_overrides,
     base_config,
-    fmt,
-    group_stats,
+    keyframes_target,
     load_run_clipart,
-    machine_info,
     method_config,
     run_one,
 )
-from nonrigid_motion import bend_between, breathe, squash_stretch  # noqa: E402
-from procedural_motion import render_poses, render_vertices, write_png_folder  # noqa: E402
+from benchmarks._lib.machine import machine_info
+from benchmarks._lib.paths import EXAMPLES as BUNDLED
+from benchmarks._lib.procedural_motion import render_poses, render_vertices, write_png_folder
+from benchmarks._lib.report import json_row, write_json
+from benchmarks._lib.stats import group_stats
+from benchmarks._lib.tables import fmt
+from benchmarks.studies.nonrigid_motion import bend_between, breathe, squash_stretch
 
-EXAMPLES = Path(__file__).resolve().parents[1] / "src" / "flexiclip" / "examples" / "cliparts"
+EXAMPLES = BUNDLED / "cliparts"
 
 REFERENCES = ("target", "keypoints-only", "static")
 """Reference rows of every target (not methods)."""
@@ -192,9 +193,7 @@ def demo_row(method: str, overrides: list[str], out: Path, seed: int) -> dict[st
     ``key_err`` the mean distance (px) of all keypoints to the key poses at the key frames
     and ``flipped`` the flipped triangles of all frames (``key_poses.score``).
     """
-    from key_poses import score
-
-    from evaluate import keyframes_target
+    from benchmarks.quality.key_poses import score
     from flexiclip.commands.demo import demo_config
     from flexiclip.guidance.keyframes import load_keyframes
 
@@ -292,7 +291,7 @@ def main(argv: list[str] | None = None) -> int:
         for method in methods:
             row = demo_row(method, variants.get(method, []), out, args.seeds[0])
             demo.append(row)
-            print(json.dumps({k: v for k, v in row.items() if k != "final_losses"}, allow_nan=False, default=str),
+            print(json_row({k: v for k, v in row.items() if k != "final_losses"}),
                   flush=True)
         lines = ["| method | err ↓ | key err px ↓ | flipped | GD | VJ | dV_R px | steps | time s |",
                  "|---|---|---|---|---|---|---|---|---|"]
@@ -342,8 +341,8 @@ def main(argv: list[str] | None = None) -> int:
                        "overrides": variants.get(method, []), **row}
                 rows.append(row)
                 with store.open("a", encoding="utf-8") as f:
-                    f.write(json.dumps(row, allow_nan=False, default=str) + "\n")
-                print(json.dumps({k: v for k, v in row.items() if k != "final_losses"}, allow_nan=False, default=str),
+                    f.write(json_row(row) + "\n")
+                print(json_row({k: v for k, v in row.items() if k != "final_losses"}),
                       flush=True)
                 print(f"[{time.perf_counter() - start:7.1f}s] {name} seed={seed} {method:<14} "
                       + " ".join(f"{c}={fmt(row[c])}" for c in COLUMNS) + f" ({row['seconds']:.1f}s)",
@@ -353,8 +352,7 @@ def main(argv: list[str] | None = None) -> int:
     table = markdown(summary)
     doc = {"benchmark": "temporal_study", "settings": vars(args), "variants": variants, "machine": machine,
            "total_seconds": total, "summary": summary, "runs": rows}
-    (out / "results.json").write_text(json.dumps(doc, indent=2, allow_nan=False, default=str) + "\n",
-                                      encoding="utf-8")
+    write_json(out / "results.json", doc)
     print(json.dumps({"benchmark": "temporal_study", "summary": summary}, allow_nan=False))
     text = (f"Target guidance on non-rigid targets ({', '.join(args.targets)}); {args.size} px, {args.frames} frames, "
             f"{args.steps} steps, {args.segments} Bézier segments, seeds {' '.join(map(str, args.seeds))}, "

@@ -1,28 +1,15 @@
-"""benchmarks/procedural_motion.py: procedural target motions and jitter (fast, no rendering)."""
+"""benchmarks._lib.procedural_motion: procedural target motions and jitter (fast, no rendering)."""
 
 from __future__ import annotations
 
-import importlib.util
 import json
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
 
+from benchmarks._lib import procedural_motion as pm
 from flexiclip.guidance.keyframes import interpolate_poses, load_keyframes
-
-BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
-
-
-def _load(name: str):
-    spec = importlib.util.spec_from_file_location(f"benchmarks_{name}", BENCHMARKS / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-pm = _load("procedural_motion")
 
 # A small humanoid rig (canvas px, y down): 0 head, 1 neck, 2 hip, 3-4 left arm, 5-6 right arm,
 # 7 left foot, 8 right foot. The right hand (6) is the leaf farthest from the centroid.

@@ -1,31 +1,12 @@
-"""benchmarks/nonrigid_motion.py and temporal_study.py: the non-rigid target fields, variants (fast, no rendering)."""
+"""benchmarks.studies.nonrigid_motion and temporal_study: the non-rigid target fields, variants (fast, no rendering)."""
 
 from __future__ import annotations
-
-import importlib.util
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
-
-
-def _load(name: str):
-    sys.path.insert(0, str(BENCHMARKS))  # the study imports its sibling modules
-    try:
-        spec = importlib.util.spec_from_file_location(f"benchmarks_{name}", BENCHMARKS / f"{name}.py")
-        module = importlib.util.module_from_spec(spec)
-        sys.modules[spec.name] = module  # dataclasses look their module up
-        spec.loader.exec_module(module)
-    finally:
-        sys.path.remove(str(BENCHMARKS))
-    return module
-
-
-ts = _load("temporal_study")
-nm = _load("nonrigid_motion")
+from benchmarks.studies import nonrigid_motion as nm
+from benchmarks.studies import temporal_study as ts
 
 GRID = np.stack(np.meshgrid(np.linspace(40, 80, 9), np.linspace(30, 90, 13)), -1).reshape(-1, 2)
 TRIANGLE = np.array([[0, 1, 9]])  # one small triangle of GRID: (40,30), (45,30), (40,35)

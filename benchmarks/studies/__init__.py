@@ -1,0 +1,1 @@
+"""Controlled studies of the temporal module (``python -m benchmarks.studies.NAME --help``)."""
