@@ -8,6 +8,7 @@ import pytest
 import torch
 
 from tests._support.cliparts import SHARED_CLIPARTS
+from tests._support.runs import pip_run_config
 
 
 @pytest.fixture(scope="session")
@@ -30,3 +31,17 @@ def one_torch_thread():
     torch.set_num_threads(1)
     yield
     torch.set_num_threads(before)
+
+
+@pytest.fixture(scope="session")
+def pip_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A finished run folder of Pip (:func:`tests._support.runs.pip_run_config`), made once.
+
+    Shared by every test that needs a finished run: read it, or copy it to change it.
+    """
+    from flexiclip.train.animate import animate
+
+    out = tmp_path_factory.mktemp("pip_run") / "run"
+    animate(pip_run_config(out), progress=False)
+    return out
+

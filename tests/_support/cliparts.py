@@ -13,6 +13,10 @@ import re
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+
 REPO = Path(__file__).resolve().parents[2]
 EXAMPLES = REPO / "src" / "flexiclip" / "examples"
 SHARED_CLIPARTS = REPO.parent / "shared" / "cliparts"
@@ -129,3 +133,15 @@ def write_aniclipart_copy(case: ClipartCase, folder: Path) -> Path:
                    "control_index": [k + 1 for k in la["keypoint_ids"]]} for la in rig["layers"]]
         (folder / f"{name}_layer.json").write_text(json.dumps(layers, indent=2), encoding="utf-8")
     return folder / f"{name}_scaled.svg"
+
+
+def repo_svgs() -> list[Path]:
+    """Every SVG clipart of the repository (examples, later cliparts) and the paint test set."""
+    found = sorted(EXAMPLES.glob("**/*.svg")) + sorted(PAINT.glob("*.svg"))
+    return [p for p in found if "_keypoint" not in p.name]
+
+
+def skeleton_components(num_keypoints: int, edges: np.ndarray) -> int:
+    """Connected components of a skeleton: ``num_keypoints`` nodes, ``(E, 2)`` edges (1: connected)."""
+    g = coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(num_keypoints, num_keypoints))
+    return int(connected_components(g, directed=False)[0])

@@ -10,8 +10,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from flexiclip.mesh.mesh import Mesh
-
 from tests._support.cliparts import REPO
 
 NODE_DIR = REPO / ".ci" / "node"  # package.json pins the versions; `make test` installs them here
@@ -61,17 +59,3 @@ def rlottie_frames(text: str, frames: list[int], size: int) -> np.ndarray:
         a = np.asarray(im.convert("RGBA"), dtype=np.float64) / 255.0  # rlottie's pixels are premultiplied
         out.append(a[..., :3] + 1.0 - a[..., 3:])
     return np.stack(out)
-
-
-def canvas_mesh(shapes: list, size: int, quality: str) -> Mesh:
-    """A triangulated ``size × size`` square (``triangle`` switches ``quality``) with the shapes' points bound."""
-    import triangle
-
-    from flexiclip.mesh.barycentric_binding import barycentric_binding
-
-    box = np.array([[0, 0], [size, 0], [size, size], [0, size]], dtype=np.float64)
-    t = triangle.triangulate({"vertices": box}, quality)
-    v, f = t["vertices"], t["triangles"].astype(np.int64)
-    face, bary = barycentric_binding(np.concatenate([s.points for s in shapes]), v, f)
-    z = np.zeros(0, np.int64)
-    return Mesh(v, f, z, z, z, np.zeros((0, 2)), np.zeros(len(f), np.int64), point_face=face, point_bary=bary)

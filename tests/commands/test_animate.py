@@ -15,7 +15,6 @@ from PIL import Image
 
 from flexiclip.cli import build_parser, main
 from flexiclip.commands.animate import config_from_args
-from flexiclip.commands.demo import example_path
 from flexiclip.mesh.mesh_io import load_mesh_npz
 from flexiclip.motion.arap_motion import bone_length_loss
 from flexiclip.rig.rig_json import load_rig_json
@@ -24,21 +23,15 @@ from flexiclip.train.checkpoint import load_checkpoint, save_checkpoint
 from flexiclip.train.config import RunConfig, load_config, save_config
 from flexiclip.train.run_files import is_run_output
 
-PIP = str(example_path("pip.svg"))
-KEYFRAMES = str(example_path("pip_cheer_keyframes.json"))
+from tests._support.runs import KEYFRAMES, PIP, animate_argv, snapshot, tiny_config
+
 FRAMES, SIZE, FPS = 5, 32, 7
 
 
 def animate_args(out: Path, *extra: str, steps: int = 4) -> list[str]:
     """A tiny keyframes run: FRAMES frames at SIZE px, checkpoints every 2 steps."""
-    return ["animate", PIP, "--out", str(out), "--guidance", "keyframes", "--keyframes", KEYFRAMES,
-            "--frames", str(FRAMES), "--size", str(SIZE), "--fps", str(FPS), "--steps", str(steps),
-            "--checkpoint-every", "2", "--seed", "3", "--no-progress", "--threads", "1", *extra]
-
-
-def snapshot(folder: Path) -> dict[str, bytes]:
-    """Every file below ``folder`` → its bytes."""
-    return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
+    return animate_argv(out, "--guidance", "keyframes", "--keyframes", KEYFRAMES, "--fps", str(FPS),
+                        "--checkpoint-every", "2", "--seed", "3", *extra, frames=FRAMES, size=SIZE, steps=steps)
 
 
 @pytest.fixture(scope="module")
@@ -170,9 +163,7 @@ def test_corrupt_or_foreign_checkpoint_is_one_line_and_keeps_the_run(run, tmp_pa
 
 def arap_config(out: Path, bone_weight: float) -> RunConfig:
     """ARAP baseline with a lively start (init_scale 1: limbs move ~1 px), 8 steps."""
-    cfg = RunConfig(clipart=PIP, out=str(out), size=SIZE, frames=FRAMES, device="cpu", guidance="keyframes",
-                    keyframes=KEYFRAMES, deformer="arap")
-    cfg.render.size = SIZE
+    cfg = tiny_config(out, size=SIZE, frames=FRAMES, guidance="keyframes", keyframes=KEYFRAMES, deformer="arap")
     cfg.trajectory.init_scale = 1.0
     cfg.optim.steps, cfg.optim.warmup_steps, cfg.optim.bone_weight = 8, 1, bone_weight
     cfg.optim.plateau_patience = 0  # all 8 steps

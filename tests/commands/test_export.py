@@ -10,26 +10,18 @@ import numpy as np
 import pytest
 
 from flexiclip.cli import main
-from flexiclip.commands.demo import example_path
 from flexiclip.metrics.run_folder import read_frames
-from flexiclip.train.animate import animate
-from flexiclip.train.config import RunConfig
-from tests._support.lottie_tools import rlottie_frames, schema_errors
 
-SIZE = 96
-FRAMES = 8
+from tests._support.lottie_tools import rlottie_frames, schema_errors
+from tests._support.runs import PIP
+from tests._support.runs import PIP_RUN_FRAMES as FRAMES
+from tests._support.runs import PIP_RUN_SIZE as SIZE
 
 
 @pytest.fixture(scope="module")
-def run_dir(tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("export") / "run"
-    cfg = RunConfig(clipart=str(example_path("pip.svg")), prompt="a boy cheers", out=str(out), size=SIZE,
-                    frames=FRAMES, device="cpu", motion="sway")  # the issue's short check runs use sway
-    cfg.render.size = SIZE
-    cfg.mesh.max_area = SIZE * SIZE * 0.002
-    cfg.optim.steps = 10
-    animate(cfg, progress=False)
-    return out
+def run_dir(pip_run: Path) -> Path:
+    """The shared Pip run (``pip_run``, sway): these tests only read it, or change copies of it."""
+    return pip_run
 
 
 def test_every_run_folder_has_a_valid_lottie_matching_its_frames(run_dir: Path) -> None:
@@ -74,7 +66,7 @@ def test_export_errors_are_one_line(run_dir: Path, tmp_path: Path, capsys) -> No
     moved = tmp_path / "moved"
     shutil.copytree(run_dir, moved)
     cfg = (moved / "config.yaml").read_text(encoding="utf-8")
-    (moved / "config.yaml").write_text(cfg.replace(str(example_path("pip.svg")), str(tmp_path / "gone.svg")),
+    (moved / "config.yaml").write_text(cfg.replace(PIP, str(tmp_path / "gone.svg")),
                                        encoding="utf-8")
     broken = tmp_path / "broken"
     shutil.copytree(run_dir, broken)
@@ -89,5 +81,5 @@ def test_export_errors_are_one_line(run_dir: Path, tmp_path: Path, capsys) -> No
     assert not (not_run / "animation.json").exists()
     # --clipart points a moved run at its clipart
     (moved / "animation.json").unlink()
-    assert main(["export", str(moved), "--lottie", "--clipart", str(example_path("pip.svg"))]) == 0
+    assert main(["export", str(moved), "--lottie", "--clipart", PIP]) == 0
     assert (moved / "animation.json").read_bytes() == (run_dir / "animation.json").read_bytes()

@@ -3,24 +3,18 @@
 from __future__ import annotations
 
 import json
+import shutil
 
 import pytest
 
 from flexiclip.cli import main
-from flexiclip.commands.demo import example_path
-from flexiclip.train.animate import animate
-from flexiclip.train.config import RunConfig
 
 
 @pytest.fixture(scope="module")
-def run_dir(tmp_path_factory):
-    out = tmp_path_factory.mktemp("run")
-    cfg = RunConfig(clipart=str(example_path("pip.svg")), prompt="a boy waves", out=str(out), size=64, frames=8,
-                    device="cpu", guidance="keyframes", keyframes=str(example_path("pip_cheer_keyframes.json")))
-    cfg.render.size = 64
-    cfg.mesh.max_area = 10.0
-    cfg.optim.steps = 2
-    animate(cfg, progress=False)
+def run_dir(pip_run, tmp_path_factory):
+    """A copy of the shared 8-frame Pip run (``pip_run``): these tests write metrics.json into it."""
+    out = tmp_path_factory.mktemp("metrics") / "run"
+    shutil.copytree(pip_run, out)
     return out
 
 

@@ -7,42 +7,25 @@ import math
 import numpy as np
 import pytest
 import torch
-import triangle
 
 from flexiclip.deform.arap import ARAPDeformer
 from flexiclip.deform.poisson_solver import PoissonSolver
 from flexiclip.errors import MeshError
 from flexiclip.mesh.mesh import Mesh
 
-
-def _mesh_from_pslg(points: np.ndarray, segments: np.ndarray, keys: np.ndarray, opts: str) -> Mesh:
-    """Mesh a polygon with ``triangle``; ``keys`` become vertices and keypoints/handles."""
-    out = triangle.triangulate({"vertices": np.vstack([points, keys]), "segments": segments}, opts)
-    v, f = out["vertices"].astype(np.float64), out["triangles"].astype(np.int64)
-    e1, e2 = v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]]
-    flip = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0] < 0
-    f[flip] = f[flip][:, [0, 2, 1]]
-    ids = np.arange(len(points), len(points) + len(keys), dtype=np.int64)
-    return Mesh(
-        vertices=v, faces=f, keypoint_ids=ids, handle_vertex=ids.copy(),
-        handle_keypoint=np.arange(len(keys), dtype=np.int64), handle_offset=np.zeros((len(keys), 2)),
-        face_layer=np.zeros(len(f), np.int64),
-    )
+from tests._support.meshes import closed_polygon, ellipse, keypoint_mesh
 
 
 def _disk(n_boundary: int = 32, max_area: float = 120.0, num_keys: int = 8) -> Mesh:
-    t = np.linspace(0, 2 * np.pi, n_boundary, endpoint=False)
-    boundary = np.stack([128 + 90 * np.cos(t), 128 + 70 * np.sin(t)], axis=1)
     a = np.linspace(0, 2 * np.pi, num_keys, endpoint=False) + 0.3
     keys = np.stack([128 + 55 * np.cos(a), 128 + 40 * np.sin(a)], axis=1)
-    seg = np.stack([np.arange(n_boundary), (np.arange(n_boundary) + 1) % n_boundary], axis=1)
-    return _mesh_from_pslg(boundary, seg, keys, f"pq30a{max_area}")
+    return keypoint_mesh(ellipse(n_boundary, 90, 70), closed_polygon(n_boundary), keys, f"pq30a{max_area}")
 
 
 def _bar(length: float = 160.0, height: float = 20.0) -> Mesh:
     corners = np.array([[0, 0], [length, 0], [length, height], [0, height]], dtype=np.float64)
     keys = np.array([[4, 4], [4, height - 4], [length - 4, 4], [length - 4, height - 4]], dtype=np.float64)
-    return _mesh_from_pslg(corners, np.array([[0, 1], [1, 2], [2, 3], [3, 0]]), keys, "pq30a12")
+    return keypoint_mesh(corners, closed_polygon(4), keys, "pq30a12")
 
 
 def _rigid(points: torch.Tensor, theta: float, shift: tuple[float, float]) -> torch.Tensor:

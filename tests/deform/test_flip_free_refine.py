@@ -17,13 +17,9 @@ from flexiclip.motion.presets import wave_limb
 from flexiclip.rig.limb_chains import limb_chains, rotate_about
 
 from tests._support.cliparts import EXAMPLES
+from tests._support.meshes import signed_areas
 
 CLIPARTS = EXAMPLES / "cliparts"
-
-
-def _signed_areas(v: np.ndarray, f: np.ndarray) -> np.ndarray:
-    a, b, c = v[..., f[:, 0], :], v[..., f[:, 1], :], v[..., f[:, 2], :]
-    return (b[..., 0] - a[..., 0]) * (c[..., 1] - a[..., 1]) - (b[..., 1] - a[..., 1]) * (c[..., 0] - a[..., 0])
 
 
 def _raise_and_wave(rest: np.ndarray, edges: np.ndarray) -> np.ndarray:
@@ -49,13 +45,13 @@ def test_raised_limb_unfolds_and_keeps_keypoints() -> None:
     for _ in range(5):
         posed = solver.solve(nearest_rotation(solver.jacobians(posed)), poses)
     faces = np.asarray(mesh.faces)
-    rest_sign = np.sign(_signed_areas(mesh.vertices, faces))
-    before = np.sign(_signed_areas(posed.numpy(), faces)) != rest_sign
+    rest_sign = np.sign(signed_areas(mesh.vertices, faces))
+    before = np.sign(signed_areas(posed.numpy(), faces)) != rest_sign
     assert before.sum() > 0  # the 110° raise folds the plain posing at the shoulder
 
     fixed = torch.as_tensor(np.asarray(mesh.handle_vertex), dtype=torch.int64)
     refined = flip_free_refine(posed, torch.as_tensor(mesh.vertices), torch.as_tensor(faces), fixed)
-    after = np.sign(_signed_areas(refined.numpy(), faces)) != rest_sign
+    after = np.sign(signed_areas(refined.numpy(), faces)) != rest_sign
     assert after.sum() == 0
     assert torch.equal(refined[:, fixed], posed[:, fixed])  # handles stay exactly
     ids = np.asarray(mesh.keypoint_ids)
@@ -82,7 +78,7 @@ def test_folded_square_is_unfolded() -> None:
     posed[4] = torch.tensor([1.6, 1.6])  # the centre pushed out past corner 3: faces fold
     posed = posed[None]
     fixed = torch.tensor([0, 1, 2, 3])
-    areas = lambda v: _signed_areas(v.numpy(), faces.numpy())  # noqa: E731
+    areas = lambda v: signed_areas(v.numpy(), faces.numpy())  # noqa: E731
     assert (np.sign(areas(posed)) != np.sign(areas(rest))).any()
     out = flip_free_refine(posed, rest, faces, fixed)
     assert (np.sign(areas(out)) == np.sign(areas(rest))).all()
@@ -104,7 +100,7 @@ def test_local_solve_matches_the_whole_mesh_solve() -> None:
     posed = rest[None].repeat(3, 1, 1).clone()
     for frame, amount in ((1, 1.6), (2, 2.2)):
         posed[frame, v] = rest[v] + amount * (rest[neighbour] - rest[v])
-    areas = lambda x: _signed_areas(x.numpy(), faces.numpy())  # noqa: E731
+    areas = lambda x: signed_areas(x.numpy(), faces.numpy())  # noqa: E731
     rest_sign = np.sign(areas(rest))
     assert (np.sign(areas(posed)) != rest_sign).any()
     local = flip_free_refine(posed, rest, faces, fixed)  # the local solve (few moving vertices)

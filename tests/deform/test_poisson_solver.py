@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 import torch
-import triangle
 
 from flexiclip.deform.poisson_solver import PoissonSolver
 from flexiclip.deform.sparse_cholesky import SparseCholesky
@@ -18,6 +17,8 @@ from flexiclip.mesh.face_areas import face_areas
 from flexiclip.mesh.gradient_operator import gradient_operator
 from flexiclip.mesh.mesh import Mesh
 
+from tests._support.meshes import ellipse_mesh
+
 BACKENDS = ["cholespy", "scipy"]
 
 
@@ -25,24 +26,7 @@ def _disk_mesh(
     n_boundary: int = 40, max_area: float = 150.0, num_keypoints: int = 10, seed: int = 0
 ) -> Mesh:
     """Ellipse of ~200 px width on a 256 px canvas with keypoints as mesh vertices."""
-    t = np.linspace(0, 2 * np.pi, n_boundary, endpoint=False)
-    boundary = np.stack([128 + 100 * np.cos(t), 128 + 80 * np.sin(t)], axis=1)
-    rng = np.random.default_rng(seed)
-    ang = rng.uniform(0, 2 * np.pi, num_keypoints)
-    rad = rng.uniform(0.1, 0.85, num_keypoints)
-    keys = np.stack([128 + 100 * rad * np.cos(ang), 128 + 80 * rad * np.sin(ang)], axis=1)
-    seg = np.stack([np.arange(n_boundary), (np.arange(n_boundary) + 1) % n_boundary], axis=1)
-    out = triangle.triangulate({"vertices": np.vstack([boundary, keys]), "segments": seg}, f"pq30a{max_area}")
-    v, f = out["vertices"].astype(np.float64), out["triangles"].astype(np.int64)
-    e1, e2 = v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]]
-    flip = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0] < 0
-    f[flip] = f[flip][:, [0, 2, 1]]
-    ids = np.arange(n_boundary, n_boundary + num_keypoints, dtype=np.int64)
-    return Mesh(
-        vertices=v, faces=f, keypoint_ids=ids, handle_vertex=ids.copy(),
-        handle_keypoint=np.arange(num_keypoints, dtype=np.int64),
-        handle_offset=np.zeros((num_keypoints, 2)), face_layer=np.zeros(len(f), np.int64),
-    )
+    return ellipse_mesh(n_boundary, 100, 80, (0.1, 0.85), num_keypoints, max_area, seed)
 
 
 def _small_mesh() -> Mesh:

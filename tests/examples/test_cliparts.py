@@ -22,9 +22,9 @@ from flexiclip.rig.rig_json import load_rig_json
 from flexiclip.rig.validate import validate_rig
 from flexiclip.svg.svg_security import parse_svg_safely, read_svg_bytes
 from flexiclip.train.animate import animate
-from flexiclip.train.config import RunConfig
 
-from tests._support.cliparts import BUNDLED, EXAMPLES, REPO, ClipartCase, bundled_cliparts
+from tests._support.cliparts import BUNDLED, EXAMPLES, REPO, ClipartCase, bundled_cliparts, skeleton_components
+from tests._support.runs import tiny_config
 
 OWN = [c for c in bundled_cliparts() if c.svg.parent.name == "cliparts"]
 SIZE, SS = 256, 2
@@ -33,11 +33,6 @@ SIZE, SS = 256, 2
 def _alpha(svg: Path) -> np.ndarray:
     png = resvg_py.svg_to_bytes(svg_path=str(svg), width=SIZE * SS, height=SIZE * SS)
     return np.asarray(Image.open(io.BytesIO(bytes(png))).convert("RGBA"), dtype=np.float64)[..., 3] / 255.0
-
-
-def _components(m: int, edges: np.ndarray) -> int:
-    g = coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(m, m))
-    return int(connected_components(g, directed=False)[0])
 
 
 def test_the_six_kinds_are_there() -> None:
@@ -65,7 +60,7 @@ def test_drawing_and_rig_agree(case: ClipartCase) -> None:
     rig = load_rig_json(case.rig_file, SIZE)
     validate_rig(rig, SIZE, len(shapes))
     assert 8 <= rig.num_keypoints <= 16
-    assert _components(rig.num_keypoints, rig.edges) == 1 and len(rig.edges) == rig.num_keypoints - 1  # a tree
+    assert skeleton_components(rig.num_keypoints, rig.edges) == 1 and len(rig.edges) == rig.num_keypoints - 1  # a tree
     # every keypoint sits on a painted pixel of the drawing (on a joint, not beside it)
     alpha = _alpha(case.svg)
     rows, cols = (rig.keypoints[:, 1] * SS).astype(int), (rig.keypoints[:, 0] * SS).astype(int)
@@ -123,10 +118,8 @@ def test_short_keyframes_run(case: ClipartCase, tmp_path: Path) -> None:
     poses = {"format": "flexiclip-keyframes", "version": 1, "size": 64, "loop": True,
              "keyframes": [{"t": 0.0, "offsets": {}}, {"t": 0.5, "offsets": {str(tip): [3.0, -3.0]}}]}
     (tmp_path / "poses.json").write_text(json.dumps(poses))
-    cfg = RunConfig(clipart=str(case.svg), prompt="moves", out=str(tmp_path / "run"), size=64, frames=4,
-                    device="cpu", guidance="keyframes", keyframes=str(tmp_path / "poses.json"))
-    cfg.render.size = 64
-    cfg.mesh.max_area = 64 * 64 * 0.0025
+    cfg = tiny_config(tmp_path / "run", clipart=case.svg, size=64, frames=4, face_area=0.0025, prompt="moves",
+                      guidance="keyframes", keyframes=str(tmp_path / "poses.json"))
     cfg.optim.steps, cfg.optim.warmup_steps = 3, 1
     animate(cfg, progress=False)
     run = tmp_path / "run"

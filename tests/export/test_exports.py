@@ -9,7 +9,6 @@ import defusedxml.ElementTree as DET
 import imageio.v3 as iio
 import numpy as np
 import pytest
-import triangle
 from PIL import Image
 
 from flexiclip.clipart.clipart import COMMAND_POINTS
@@ -26,8 +25,9 @@ from flexiclip.export.raster_video import (
     write_png_frames,
 )
 from flexiclip.export.svg_frames import deformed_shape_points, write_svg_frames
-from flexiclip.mesh.barycentric_binding import barycentric_binding
 from flexiclip.mesh.mesh import Mesh
+
+from tests._support.meshes import canvas_mesh
 
 SIZE = 64
 SVG = f"""<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 {SIZE} {SIZE}">
@@ -40,20 +40,10 @@ N = 5
 FPS = 10.0
 
 
-def grid_mesh_for(points: np.ndarray) -> Mesh:
-    """Mesh of the canvas with every point bound to its face."""
-    box = np.array([[0, 0], [SIZE, 0], [SIZE, SIZE], [0, SIZE]], dtype=np.float64)
-    t = triangle.triangulate({"vertices": box}, "qa20")
-    v, f = t["vertices"], t["triangles"].astype(np.int64)
-    face, bary = barycentric_binding(points, v, f)
-    z = np.zeros(0, np.int64)
-    return Mesh(v, f, z, z, z, np.zeros((0, 2)), np.zeros(len(f), np.int64), point_face=face, point_bary=bary)
-
-
 @pytest.fixture(scope="module")
 def scene() -> tuple[list, Mesh, np.ndarray]:
     shapes = parse_svg_shapes(SVG.encode(), SIZE)
-    mesh = grid_mesh_for(np.concatenate([s.points for s in shapes]))
+    mesh = canvas_mesh(shapes, SIZE, "qa20")
     v0 = mesh.vertices
     t = np.linspace(0.0, 1.0, N)[:, None, None]
     c = v0 - SIZE / 2

@@ -11,7 +11,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from shapely.geometry import MultiPolygon, Point, box
 
-from tests._support.meshes import triangle_angles
+from tests._support.meshes import signed_areas, triangle_angles
 
 from flexiclip.clipart.clipart import Clipart, SvgShape
 from flexiclip.errors import InputError, MeshError, RigError
@@ -103,11 +103,6 @@ def built() -> dict[str, tuple[Clipart, Mesh]]:
 
 
 
-def _signed_areas(v: np.ndarray, f: np.ndarray) -> np.ndarray:
-    a, b, c = v[f[:, 0]], v[f[:, 1]], v[f[:, 2]]
-    return 0.5 * ((b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0]))
-
-
 def _points(c: Clipart) -> np.ndarray:
     return np.concatenate([s.points for s in c.shapes])
 
@@ -125,7 +120,7 @@ def test_keypoints_are_exact_vertices_and_handles(built, name: str) -> None:
 def test_faces_oriented_non_degenerate_no_unused_vertices(built, name: str) -> None:
     _, m = built[name]
     assert m.faces.dtype == np.int64 and m.vertices.dtype == np.float64
-    assert (_signed_areas(m.vertices, m.faces) > 1e-8).all()
+    assert (signed_areas(m.vertices, m.faces) > 1e-8).all()
     assert np.array_equal(np.unique(m.faces), np.arange(m.num_vertices))
     assert len(np.unique(np.sort(m.faces, axis=1), axis=0)) == m.num_faces
 
@@ -161,7 +156,7 @@ def test_min_angle_respected(name: str, min_angle: float) -> None:
 @pytest.mark.parametrize("name", list(CASES))
 def test_mesh_covers_the_silhouette(built, name: str) -> None:
     c, m = built[name]
-    areas = _signed_areas(m.vertices, m.faces)
+    areas = signed_areas(m.vertices, m.faces)
     for li in range(len(c.textures)):
         alpha = c.textures[li, ..., 3]
         sil = silhouette_polygons(alpha, SS)
@@ -200,7 +195,7 @@ def test_far_control_points_are_covered_by_capsules() -> None:
     m = build_mesh(c)
     np.testing.assert_allclose(m.bound_points(m.vertices), _points(c), atol=1e-9, rtol=0)
     # the point adds one thin capsule (radius 1, length < 21 px), not a 20 px dilation
-    extra = _signed_areas(m.vertices, m.faces).sum() - _signed_areas(base.vertices, base.faces).sum()
+    extra = signed_areas(m.vertices, m.faces).sum() - signed_areas(base.vertices, base.faces).sum()
     r = MeshConfig().capsule_radius
     assert 0 < extra < 2 * r * 21 + np.pi * r**2
 
@@ -229,7 +224,7 @@ def test_max_area_controls_face_count() -> None:
     coarse = build_mesh(c, MeshConfig(max_area=40.0))
     fine = build_mesh(c, MeshConfig(max_area=10.0))
     for m, bound in ((coarse, 40.0), (fine, 10.0)):
-        assert _signed_areas(m.vertices, m.faces).max() <= bound * (1 + 1e-9)
+        assert signed_areas(m.vertices, m.faces).max() <= bound * (1 + 1e-9)
     assert 3.0 < fine.num_faces / coarse.num_faces < 5.0  # ~4x fewer area per face
     # the default bound scales with size², so face counts are resolution independent
     assert MeshConfig().area_bound(512) == pytest.approx(4 * MeshConfig().area_bound(256))
@@ -278,9 +273,9 @@ def test_save_load_round_trip(built, tmp_path: Path) -> None:
 def test_hairline_gaps_mesh_without_degenerate_faces(cut: tuple[float, float, float, float]) -> None:
     region = MultiPolygon([box(0, 0, 20, 20).difference(box(*cut))])
     v, f, comp, ids = triangulate_polygons(region, np.array([[10.0, 15.0]]), 20.0, 5.0)
-    assert (_signed_areas(v, f) > 1e-8).all() and (comp == 0).all()
+    assert (signed_areas(v, f) > 1e-8).all() and (comp == 0).all()
     assert np.array_equal(v[ids], [[10.0, 15.0]])
-    assert abs(_signed_areas(v, f).sum() - region.area) < 0.1
+    assert abs(signed_areas(v, f).sum() - region.area) < 0.1
 
 
 @pytest.mark.parametrize(

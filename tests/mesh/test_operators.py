@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
-import triangle
 
 from flexiclip.errors import MeshError
 from flexiclip.mesh.cotangent_laplacian import cotangent_laplacian
@@ -13,19 +12,15 @@ from flexiclip.mesh.face_areas import face_areas
 from flexiclip.mesh.gradient_operator import gradient_operator
 from flexiclip.mesh.jacobians import jacobians, rest_edge_inverse
 
+from tests._support.meshes import ccw_triangulation, closed_polygon
+
 
 def _blob(n_boundary: int = 24, max_area: float = 60.0, offset: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """Irregular star-shaped polygon meshed by ``triangle``; CCW faces (positive cross)."""
     t = np.linspace(0, 2 * np.pi, n_boundary, endpoint=False)
     r = 40.0 * (1.0 + 0.25 * np.sin(3 * t) + 0.1 * np.cos(5 * t))
     boundary = np.stack([100 + offset + r * np.cos(t), 90 + 0.7 * r * np.sin(t)], axis=1)
-    seg = np.stack([np.arange(n_boundary), (np.arange(n_boundary) + 1) % n_boundary], axis=1)
-    out = triangle.triangulate({"vertices": boundary, "segments": seg}, f"pq30a{max_area}")
-    v, f = out["vertices"].astype(np.float64), out["triangles"].astype(np.int64)
-    e1, e2 = v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]]
-    flip = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0] < 0
-    f[flip] = f[flip][:, [0, 2, 1]]
-    return v, f
+    return ccw_triangulation(boundary, closed_polygon(n_boundary), f"pq30a{max_area}")
 
 
 def _polygon_area(points: np.ndarray) -> float:

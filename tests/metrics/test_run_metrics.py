@@ -13,8 +13,9 @@ from PIL import Image
 from flexiclip.errors import InputError
 from flexiclip.metrics import compute_run_metrics, is_run_dir, write_metrics_json
 
-REST = np.array([[0.0, 0.0], [8.0, 0.0], [8.0, 8.0], [0.0, 8.0]])
-FACES = np.array([[0, 1, 2], [0, 2, 3]])
+from tests._support.meshes import square_mesh
+
+REST, FACES = square_mesh(8.0)
 
 
 def write_run(

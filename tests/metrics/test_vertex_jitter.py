@@ -10,6 +10,8 @@ import pytest
 from flexiclip.metrics import compute_run_metrics
 from flexiclip.metrics.vertex_jitter import vertex_jitter
 
+from tests._support.meshes import square_mesh
+
 
 def test_constant_velocity_has_no_jitter_and_alternation_has_4a() -> None:
     t = np.arange(6.0)[:, None, None]
@@ -25,8 +27,7 @@ def test_constant_velocity_has_no_jitter_and_alternation_has_4a() -> None:
 def test_run_metrics_read_the_final_mesh_keypoints_and_report_vj(tmp_path) -> None:
     run = tmp_path / "run"
     run.mkdir()
-    rest = np.array([[0.0, 0.0], [8.0, 0.0], [8.0, 8.0], [0.0, 8.0]])
-    faces = np.array([[0, 1, 2], [0, 2, 3]])
+    rest, faces = square_mesh(8.0)
     n = 5
     t = np.arange(n, dtype=np.float64)[:, None, None]
     vertices = rest + t * np.array([3.0, 4.0])  # rigid translation at 5 px/frame

@@ -6,7 +6,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
-import triangle
 
 from flexiclip.deform.poisson_solver import PoissonSolver
 from flexiclip.errors import FlexiClipError
@@ -14,6 +13,8 @@ from flexiclip.mesh.mesh import Mesh
 from flexiclip.motion.motion_model import MotionModel
 from flexiclip.motion.temporal_correction import TemporalConfig, TemporalCorrection
 from flexiclip.motion.trajectory_mlp import BezierTrajectoryMLP, TrajectoryConfig
+
+from tests._support.meshes import ellipse_mesh
 
 N_FRAMES = 8
 SIZE = 256
@@ -23,26 +24,7 @@ SIZE = 256
 
 def _mesh(num_keypoints: int = 5, max_area: float = 300.0, seed: int = 0) -> Mesh:
     """Ellipse on a 256 px canvas, keypoints as vertices and as handles."""
-    nb = 24
-    t = np.linspace(0, 2 * np.pi, nb, endpoint=False)
-    boundary = np.stack([128 + 100 * np.cos(t), 128 + 70 * np.sin(t)], axis=1)
-    rng = np.random.default_rng(seed)
-    ang = rng.uniform(0, 2 * np.pi, num_keypoints)
-    rad = rng.uniform(0.2, 0.8, num_keypoints)
-    keys = np.stack([128 + 100 * rad * np.cos(ang), 128 + 70 * rad * np.sin(ang)], axis=1)
-    seg = np.stack([np.arange(nb), (np.arange(nb) + 1) % nb], axis=1)
-    out = triangle.triangulate({"vertices": np.vstack([boundary, keys]), "segments": seg}, f"pq30a{max_area}")
-    v, f = out["vertices"].astype(np.float64), out["triangles"].astype(np.int64)
-    e1, e2 = v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]]
-    flip = e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0] < 0
-    f[flip] = f[flip][:, [0, 2, 1]]
-    ids = np.arange(nb, nb + num_keypoints, dtype=np.int64)
-    assert np.allclose(v[ids], keys)
-    return Mesh(
-        vertices=v, faces=f, keypoint_ids=ids, handle_vertex=ids.copy(),
-        handle_keypoint=np.arange(num_keypoints, dtype=np.int64),
-        handle_offset=np.zeros((num_keypoints, 2)), face_layer=np.zeros(len(f), np.int64),
-    )
+    return ellipse_mesh(24, 100, 70, (0.2, 0.8), num_keypoints, max_area, seed)
 
 
 @pytest.fixture(scope="module")

@@ -5,13 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
-import triangle
 
 from flexiclip.clipart.svg_texture import render_svg_string
 from flexiclip.render.mesh_renderer import MeshRenderer, RenderConfig
 from flexiclip.render.rasterize import canonical_edge_corners, overlapping_samples, rasterize_triangles
 
 from tests._support.cliparts import BUNDLED, CLIPARTS, ClipartCase
+from tests._support.meshes import ccw_triangulation
 
 MAE_LIMIT = 1.5 / 255
 
@@ -19,12 +19,7 @@ MAE_LIMIT = 1.5 / 255
 def rect_mesh(x0: float, y0: float, x1: float, y1: float, area: float) -> tuple[np.ndarray, np.ndarray]:
     """Quality triangulation of a rectangle: ``(V, 2)`` vertices, ``(F, 3)`` CCW faces."""
     box = np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]], dtype=np.float64)
-    t = triangle.triangulate({"vertices": box}, f"qa{area}")
-    v, f = t["vertices"], t["triangles"].astype(np.int64)
-    a, b, c = v[f[:, 0]], v[f[:, 1]], v[f[:, 2]]
-    cross = (b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0])
-    f[cross < 0] = f[cross < 0][:, [0, 2, 1]]
-    return v, f
+    return ccw_triangulation(box, None, f"qa{area}")
 
 
 def grid_mesh(x0: float, y0: float, step: float, n: int) -> tuple[np.ndarray, np.ndarray]:

@@ -8,8 +8,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
 
 from flexiclip.clipart.svg_shapes import parse_svg_shapes
 from flexiclip.errors import InputError, RigError
@@ -20,7 +18,7 @@ from flexiclip.rig.rig import Layer, Rig
 from flexiclip.rig.rig_json import load_rig_json, save_rig_json
 from flexiclip.rig.validate import validate_rig
 
-from tests._support.cliparts import BUNDLED, CLIPARTS, ClipartCase, write_aniclipart_copy
+from tests._support.cliparts import BUNDLED, CLIPARTS, ClipartCase, skeleton_components, write_aniclipart_copy
 
 # Shared AniClipart samples (extra data when ../shared exists); man_dance has 13 <circle>
 # tags but one sits inside an XML comment. Bundled cliparts are checked against their rig.json.
@@ -32,11 +30,6 @@ NO_EDGES = np.zeros((0, 2), np.int64)
 
 def _svg(body: str, viewbox: str = "0 0 100 100") -> str:
     return f'<svg xmlns="http://www.w3.org/2000/svg" viewBox="{viewbox}">{body}</svg>'
-
-
-def _connected(m: int, edges: np.ndarray) -> bool:
-    g = coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(m, m))
-    return connected_components(g, directed=False)[0] == 1
 
 
 # ----------------------------------------------------------------------------- AniClipart readers
@@ -114,7 +107,7 @@ def test_skeleton_txt_on_cliparts(aniclipart, case: ClipartCase) -> None:
     edges = read_skeleton_txt(aniclipart(case).parent / f"{case.name}_skeleton.txt", m)
     assert edges.shape == (e, 2) and edges.dtype == np.int64
     assert edges.min() >= 0 and edges.max() < m
-    assert _connected(m, edges)
+    assert skeleton_components(m, edges) == 1
     if case.source == "bundled":
         np.testing.assert_array_equal(edges, load_rig_json(case.rig_file, 256).edges)
 
@@ -306,7 +299,7 @@ def test_resolve_minimum_spanning_tree_without_skeleton(tmp_path: Path) -> None:
     assert {tuple(e) for e in rig.edges.tolist()} == {(0, 2), (2, 3), (1, 3), (3, 4)}
     pts = np.random.default_rng(0).uniform(0, 100, (12, 2))
     mst = minimum_spanning_tree_edges(pts)
-    assert mst.shape == (11, 2) and _connected(12, mst)
+    assert mst.shape == (11, 2) and skeleton_components(12, mst) == 1
 
 
 def test_resolve_nothing_found_and_errors(tmp_path: Path) -> None:

@@ -14,27 +14,20 @@ from pathlib import Path
 import pytest
 
 from flexiclip.cli import main
-from flexiclip.commands.demo import example_path
 from flexiclip.metrics.run_metrics import compute_run_metrics
 from flexiclip.train.config import load_config
 from flexiclip.train.run_files import clean_stale_staging
 from flexiclip.train.trainer import Trainer
 
-PIP = str(example_path("pip.svg"))
-KEYFRAMES = str(example_path("pip_cheer_keyframes.json"))
+from tests._support.runs import KEYFRAMES, animate_argv, snapshot
 
 
 def tiny(out: Path, frames: int, *extra: str, steps: int = 2) -> list[str]:
-    return ["animate", PIP, "--out", str(out), "--frames", str(frames), "--size", "32", "--steps", str(steps),
-            "--no-progress", "--threads", "1", *extra]
+    return animate_argv(out, *extra, frames=frames, size=32, steps=steps)
 
 
 def keyframes_run(out: Path, frames: int, *extra: str, steps: int = 2) -> list[str]:
     return tiny(out, frames, "--guidance", "keyframes", "--keyframes", KEYFRAMES, *extra, steps=steps)
-
-
-def snapshot(folder: Path) -> dict[str, bytes]:
-    return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
 
 
 def frame_files(run: Path) -> tuple[list[str], list[str]]:

@@ -21,16 +21,10 @@ from flexiclip.metrics.svg_fidelity import mae_255, reference_render, svg_fideli
 from flexiclip.rig.rig import Layer, Rig
 from flexiclip.mesh.build_mesh import build_mesh
 
-from tests._support.cliparts import PAINT, REPO, shared_clipart_cases
+from tests._support.cliparts import PAINT, repo_svgs, shared_clipart_cases
 
 NS = 'xmlns="http://www.w3.org/2000/svg" xmlns:xlink="http://www.w3.org/1999/xlink"'
 LIMIT = 1.0  # mean |Δ| of premultiplied RGBA, in 1/255
-
-
-def repo_svgs() -> list[Path]:
-    """Every SVG clipart of the repository (examples, later cliparts) and the paint test set."""
-    found = sorted((REPO / "src" / "flexiclip" / "examples").glob("**/*.svg")) + sorted(PAINT.glob("*.svg"))
-    return [p for p in found if "_keypoint" not in p.name]
 
 
 def png_data_uri(w: int, h: int, mode: str = "RGBA") -> str:

@@ -19,14 +19,13 @@ from flexiclip.train.config import RunConfig
 from flexiclip.train.trainer import Trainer
 
 from tests._support.cliparts import BUNDLED
+from tests._support.runs import tiny_config
 
 
 def small_config(tmp_path, clipart, size=64, frames=8, **kw) -> RunConfig:
-    cfg = RunConfig(clipart=str(clipart), prompt="a boy waves", out=str(tmp_path / "run"), size=size,
-                    frames=frames, device="cpu", **kw)
-    cfg.render.size = size
-    cfg.mesh.max_area = size * size * 0.0025  # a coarse mesh: a few hundred faces
-    return cfg
+    # a coarse mesh: a few hundred faces
+    return tiny_config(tmp_path / "run", clipart=clipart, size=size, frames=frames, face_area=0.0025,
+                       prompt="a boy waves", **kw)
 
 
 def rotation_angles(cfg: RunConfig, degrees: float = 10.0) -> torch.Tensor:

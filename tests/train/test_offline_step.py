@@ -7,7 +7,6 @@ import json
 import numpy as np
 import torch
 
-from flexiclip.commands.demo import example_path
 from flexiclip.mesh.jacobians import jacobians
 from flexiclip.mesh.nearest_rotation import nearest_rotation
 from flexiclip.train.animate import animate
@@ -15,15 +14,13 @@ from flexiclip.train.components import build_components, training_render_config
 from flexiclip.train.config import RunConfig
 from flexiclip.train.trainer import Trainer
 
+from tests._support.runs import KEYFRAMES, tiny_config
+
 
 def _config(tmp_path, size=64, **kw) -> RunConfig:
     kw = {"guidance": "keyframes", **kw}
-    cfg = RunConfig(clipart=str(example_path("pip.svg")), prompt="a boy waves", out=str(tmp_path / "run"),
-                    size=size, frames=6, device="cpu",
-                    keyframes=str(example_path("pip_cheer_keyframes.json")), **kw)
-    cfg.render.size = size
-    cfg.mesh.max_area = size * size * 0.0025
-    return cfg
+    return tiny_config(tmp_path / "run", size=size, frames=6, face_area=0.0025, prompt="a boy waves",
+                       keyframes=KEYFRAMES, **kw)
 
 
 def test_warm_started_posing_converges_to_the_cold_rotation_aware_pose(tmp_path):

@@ -19,7 +19,7 @@ from flexiclip.ui.previews import PREVIEW_SCALE
 from flexiclip.ui.runs import RunCancelled, Runner, check_limits
 from flexiclip.ui.workdir import Workdir, safe_file_name
 
-from tests._support.cliparts import EXAMPLES
+from tests._support.cliparts import EXAMPLES, skeleton_components
 
 PIP = EXAMPLES / "pip.svg"
 HOSTILE = ('<?xml version="1.0"?><!DOCTYPE svg [<!ENTITY a "aaaaaaaa"><!ENTITY b "&a;&a;&a;&a;">]>'
@@ -32,18 +32,6 @@ def chain_rig() -> Rig:
     return Rig(kp, np.array([[0, 1], [1, 2], [2, 3]]), [Layer("a", [0], [0, 1]), Layer("b", [1], [1, 2, 3])])
 
 
-def connected(num: int, edges: np.ndarray) -> bool:
-    seen, todo = {0}, [0]
-    while todo:
-        i = todo.pop()
-        for a, b in edges:
-            for u, v in ((a, b), (b, a)):
-                if u == i and v not in seen:
-                    seen.add(int(v))
-                    todo.append(int(v))
-    return len(seen) == num
-
-
 def test_rig_edits_move_add_remove_keep_a_connected_skeleton() -> None:
     rig = chain_rig()
     assert rig_edits.nearest_keypoint(rig.keypoints, (31, 52)) == 1
@@ -53,7 +41,7 @@ def test_rig_edits_move_add_remove_keep_a_connected_skeleton() -> None:
     added = rig_edits.add_keypoint(rig, (72, 70))
     assert added.num_keypoints == 5 and [3, 4] in added.edges.tolist() and 4 in added.layers[1].keypoint_ids
     removed = rig_edits.remove_keypoint(rig, 1)  # the middle joint, shared by both layers
-    assert removed.num_keypoints == 3 and connected(3, removed.edges)
+    assert removed.num_keypoints == 3 and skeleton_components(3, removed.edges) == 1
     assert removed.keypoints.tolist() == [[10, 50], [50, 50], [70, 50]]
     assert removed.layers[0].keypoint_ids == [0] and removed.layers[1].keypoint_ids == [1, 2]
     with pytest.raises(RigError):

@@ -18,6 +18,7 @@ from PIL import Image
 pytest.importorskip("gradio")
 gradio_client = pytest.importorskip("gradio_client")
 
+from tests._support.browser import chromium
 from tests._support.cliparts import EXAMPLES
 from tests._support.ui_server import UIServer
 
@@ -27,7 +28,7 @@ from flexiclip.ui.motion_sources import builtin_motions
 PIP = EXAMPLES / "pip.svg"
 HOSTILE = ('<?xml version="1.0"?><!DOCTYPE svg [<!ENTITY a "aaaaaaaa"><!ENTITY b "&a;&a;&a;&a;">]>'
            '<svg xmlns="http://www.w3.org/2000/svg" width="10" height="10"><text>&b;</text></svg>')
-CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser") or "/usr/bin/chromium"
+CHROMIUM = chromium() or "/usr/bin/chromium"
 CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
                   "--disable-component-update", "--disable-sync"]
 

@@ -16,11 +16,13 @@ from flexiclip.export.animated_svg import animated_svg_string
 from flexiclip.export.lottie import lottie_animation
 from flexiclip.export.svg_frames import frame_svg_string
 from flexiclip.mesh.build_mesh import build_mesh
+
+import tests.export.lottie.test_paint as gradients
+from tests._support.browser import chromium
 from tests._support.cliparts import PAINT
 from tests._support.lottie_tools import LOTTIE_WEB, node_file
-import tests.export.lottie.test_paint as gradients
-from tests.export.svg.test_animated_browser import FPS, N, SIZE, chromium, scene
 from tests.export.lottie.test_paint import gradient_scene, reference_frame
+from tests.export.svg.test_animated_browser import FPS, N, SIZE, scene
 
 pytestmark = pytest.mark.browser
 

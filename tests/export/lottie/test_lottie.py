@@ -13,7 +13,9 @@ from flexiclip.clipart.svg_texture import render_svg_string
 from flexiclip.export.lottie import lottie_animation, write_lottie
 from flexiclip.export.svg_frames import deformed_shape_points, frame_svg_string
 from flexiclip.mesh.mesh import Mesh
-from tests._support.lottie_tools import canvas_mesh, rlottie_frames, schema_errors
+
+from tests._support.lottie_tools import rlottie_frames, schema_errors
+from tests._support.meshes import canvas_mesh
 
 SIZE = 96
 N = 6

@@ -17,8 +17,10 @@ from flexiclip.export.shape_affine_fit import shape_affine_fit
 from flexiclip.export.svg_frames import deformed_shape_points, frame_svg_string
 from flexiclip.mesh.mesh import Mesh
 from flexiclip.mesh.build_mesh import build_mesh
+
 from tests._support.cliparts import PAINT
-from tests._support.lottie_tools import canvas_mesh, rlottie_frames, schema_errors
+from tests._support.lottie_tools import rlottie_frames, schema_errors
+from tests._support.meshes import canvas_mesh
 
 SIZE = 128
 N = 5

@@ -2,21 +2,19 @@
 
 from __future__ import annotations
 
-import shutil
-import subprocess
 from pathlib import Path
 
 import numpy as np
 import pytest
-import triangle
-from PIL import Image
 
 from flexiclip.clipart.svg_shapes import parse_svg_shapes
 from flexiclip.clipart.svg_texture import render_svg_string
 from flexiclip.export.animated_svg import write_animated_svg
 from flexiclip.export.svg_frames import frame_svg_string
-from flexiclip.mesh.barycentric_binding import barycentric_binding
 from flexiclip.mesh.mesh import Mesh
+
+from tests._support.browser import chromium, screenshot
+from tests._support.meshes import canvas_mesh
 
 pytestmark = pytest.mark.browser
 
@@ -29,49 +27,12 @@ SVG = f"""<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 {SIZE} {SIZE}">
 </svg>"""
 
 
-def chromium() -> str | None:
-    for name in ("chromium", "chromium-browser"):
-        path = shutil.which(name)
-        if path:
-            return path
-    return None
-
-
 def scene() -> tuple[list, Mesh, np.ndarray]:
     shapes = parse_svg_shapes(SVG.encode(), SIZE)
-    box = np.array([[0, 0], [SIZE, 0], [SIZE, SIZE], [0, SIZE]], dtype=np.float64)
-    t = triangle.triangulate({"vertices": box}, "qa200")
-    v, f = t["vertices"], t["triangles"].astype(np.int64)
-    face, bary = barycentric_binding(np.concatenate([s.points for s in shapes]), v, f)
-    z = np.zeros(0, np.int64)
-    mesh = Mesh(v, f, z, z, z, np.zeros((0, 2)), np.zeros(len(f), np.int64), point_face=face, point_bary=bary)
+    mesh = canvas_mesh(shapes, SIZE, "qa200")
     k = np.arange(N)[:, None, None]
-    vertices = v[None] + np.concatenate([4.0 * k, 2.5 * k], axis=-1)  # 4 px right, 2.5 px down per frame
+    vertices = mesh.vertices[None] + np.concatenate([4.0 * k, 2.5 * k], axis=-1)  # 4 px right, 2.5 px down per frame
     return shapes, mesh, vertices
-
-
-def screenshot(exe: str, svg: str, t: float, work: Path, tag: str) -> np.ndarray:
-    """Chromium's picture of ``svg`` inlined in a page, paused at animation time ``t`` seconds."""
-    page = work / f"page_{tag}.html"
-    page.write_text(
-        "<!DOCTYPE html><html><head><meta charset='utf-8'><style>html,body{margin:0;padding:0;"
-        "background:#fff;overflow:hidden}svg{display:block}</style></head><body>"
-        f"{svg}<script>const s=document.querySelector('svg');s.pauseAnimations();s.setCurrentTime({t});"
-        "</script></body></html>",
-        encoding="utf-8",
-    )
-    shot = work / f"shot_{tag}.png"
-    cmd = [
-        exe, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-        "--disable-background-networking", "--disable-component-update", "--disable-sync",
-        f"--user-data-dir={work / 'profile'}", "--hide-scrollbars", f"--window-size={SIZE},{SIZE}",
-        f"--screenshot={shot}", page.as_uri(),
-    ]
-    subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, timeout=60, check=False)
-    if not shot.is_file():
-        pytest.skip("chromium ran but wrote no screenshot (headless mode unavailable here)")
-    with Image.open(shot) as im:
-        return np.asarray(im.convert("RGB"), dtype=np.float64)[:SIZE, :SIZE] / 255.0
 
 
 def test_animated_svg_plays_in_chromium(tmp_path: Path) -> None:
@@ -84,9 +45,9 @@ def test_animated_svg_plays_in_chromium(tmp_path: Path) -> None:
 
     early = (1 + 0.5) / FPS  # middle of frame 1
     late = (5 + 0.5) / FPS  # middle of frame 5
-    a = screenshot(exe, svg, early, tmp_path, "a")
-    b = screenshot(exe, svg, late, tmp_path, "b")
-    a2 = screenshot(exe, svg, early, tmp_path, "a2")
+    a = screenshot(exe, svg, early, tmp_path, "a", SIZE)
+    b = screenshot(exe, svg, late, tmp_path, "b", SIZE)
+    a2 = screenshot(exe, svg, early, tmp_path, "a2", SIZE)
     assert np.abs(a - a2).max() < 1e-9  # same time, same picture
     assert np.abs(a - b).mean() > 5.0 / 255  # different times, different pictures
 
@@ -102,5 +63,5 @@ def test_animated_svg_plays_in_chromium(tmp_path: Path) -> None:
         assert np.abs(shot - ref).mean() < 2.0 / 255
 
     # One loop lasts N / fps seconds: time t and t + N / fps show the same frame.
-    wrapped = screenshot(exe, svg, early + N / FPS, tmp_path, "wrapped")
+    wrapped = screenshot(exe, svg, early + N / FPS, tmp_path, "wrapped", SIZE)
     assert np.abs(wrapped - a).mean() < 0.5 / 255

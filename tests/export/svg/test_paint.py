@@ -20,15 +20,10 @@ from flexiclip.export.svg_paint import frame_root, plan_paint
 from flexiclip.metrics.svg_fidelity import mae_255, svg_fidelity
 from flexiclip.mesh.build_mesh import build_mesh
 
-from tests._support.cliparts import PAINT, REPO, shared_clipart_cases
+from tests._support.cliparts import PAINT, repo_svgs, shared_clipart_cases
 
 LIMIT = 1.0
 SIZE, SS = 128, 2
-
-
-def repo_svgs() -> list[Path]:
-    found = sorted((REPO / "src" / "flexiclip" / "examples").glob("**/*.svg")) + sorted(PAINT.glob("*.svg"))
-    return [p for p in found if "_keypoint" not in p.name]
 
 
 def moved_original(clip, affine: np.ndarray) -> np.ndarray:

@@ -15,10 +15,10 @@ from flexiclip.export.svg_frames import frame_svg_string
 from flexiclip.mesh.build_mesh import build_mesh
 
 from tests._support.cliparts import PAINT
-from tests.export.svg.test_animated_browser import SIZE, chromium, screenshot
+from tests._support.browser import chromium, screenshot
 
 pytestmark = pytest.mark.browser
-FPS, N = 6.0, 6
+SIZE, FPS, N = 160, 6.0, 6
 
 
 def over_white(rgba: np.ndarray) -> np.ndarray:
@@ -45,7 +45,7 @@ def test_moved_paint_plays_in_chromium(name: str, tmp_path: Path) -> None:
     refs = [over_white(render_svg_string(frame_svg_string(clip.shapes, mesh, v, SIZE, source=clip.source),
                                          SIZE, SIZE)) for v in vertices]
     for k in (1, 4):
-        shot = screenshot(exe, svg, (k + 0.5) / FPS, tmp_path, f"f{k}")
+        shot = screenshot(exe, svg, (k + 0.5) / FPS, tmp_path, f"f{k}", SIZE)
         errors = [float(np.abs(shot - ref).mean()) for ref in refs]
         assert int(np.argmin(errors)) == k, errors
         assert errors[k] < 2.0 / 255, f"{name} frame {k}: browser vs resvg {errors[k] * 255:.2f}/255"
