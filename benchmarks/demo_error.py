@@ -23,7 +23,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from flexiclip.commands.demo import demo_config, example_path
+from flexiclip.commands.demo import demo_config
+from flexiclip.examples import example_path
 from flexiclip.render.mesh_renderer import MeshRenderer
 from flexiclip.train.animate import animate
 from flexiclip.train.components import build_components, keyframes_target_video

@@ -127,7 +127,6 @@ def base_config(clipart: Path, prompt: str, out: Path, size: int, frames: int, s
 
     cfg = RunConfig(clipart=str(clipart), prompt=prompt, out=str(out), size=size, frames=frames, seed=seed,
                     guidance=guidance, **kw)
-    cfg.render.size = size
     cfg.optim.steps = steps
     cfg.optim.checkpoint_every = max(steps, 1)  # one checkpoint at the end: less I/O
     return apply_overrides(cfg, overrides or [])
@@ -247,7 +246,7 @@ def pixel_error(run_dir: Path, target: np.ndarray | None) -> float | None:
     """Mean |frame − target| over frames, pixels and channels (0–255); None without a target."""
     if target is None:
         return None
-    from flexiclip.metrics.run_folder import read_frames
+    from flexiclip.runs.read import read_frames
 
     frames = read_frames(Path(run_dir)).astype(np.float64)
     if frames.shape != target.shape:

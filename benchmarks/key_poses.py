@@ -111,7 +111,6 @@ def main() -> None:
             run = Path(args.out) / f"{path.stem}_{setting}"
             cfg = RunConfig(clipart=str(path), out=str(run), size=args.size, frames=args.frames, device="cpu",
                             guidance="keyframes", keyframes=str(keyfile))
-            cfg.render.size = args.size
             cfg.optim.steps = args.steps
             if args.posing_iterations is not None:
                 cfg.posing_iterations = args.posing_iterations

@@ -100,14 +100,17 @@ def staged_step_row(folder: Path, threads: int, device: str) -> dict:
     sys.path.insert(0, str(Path(__file__).resolve().parent))
     from step import StageTimer, peak_rss_gb, staged_step
 
-    from flexiclip.cli import build_parser
-    from flexiclip.commands.animate import config_from_args
+    from flexiclip.commands.animate import add_arguments
     from flexiclip.train.components import build_components
+    from flexiclip.train.config import RunConfig
     from flexiclip.train.trainer import Trainer
 
     torch.set_num_threads(threads)
     with tempfile.TemporaryDirectory() as run:
-        cfg = config_from_args(build_parser().parse_args(animate_arguments(folder, run, 1, threads, device)))
+        parser = argparse.ArgumentParser()
+        add_arguments(parser)
+        argv = animate_arguments(folder, run, 1, threads, device)[1:]  # without the word "animate"
+        cfg = RunConfig.from_options(vars(parser.parse_args(argv))).resolve()
         t0 = time.perf_counter()
         comps = build_components(cfg)
         build = time.perf_counter() - t0

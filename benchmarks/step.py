@@ -36,7 +36,7 @@ from typing import Any, Callable, Iterator
 
 import torch
 
-from flexiclip.commands.demo import example_path
+from flexiclip.examples import example_path
 from flexiclip.train.components import build_components
 from flexiclip.train.config import RunConfig
 from flexiclip.train.trainer import Trainer
@@ -137,7 +137,6 @@ def time_steps(cfg: RunConfig, steps: int, stages: bool = False) -> dict:
 def base_config(frames: int, size: int, device: str) -> RunConfig:
     cfg = RunConfig(clipart=str(example_path("pip.svg")), prompt="a boy waves hello", frames=frames, size=size,
                     device=device, guidance="keyframes", keyframes=str(example_path("pip_cheer_keyframes.json")))
-    cfg.render.size = size
     return cfg
 
 

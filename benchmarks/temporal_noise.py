@@ -128,7 +128,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from flexiclip.metrics.run_folder import read_meshes
+    from flexiclip.runs.read import read_meshes
 
     args = parse_args(argv)
     torch.set_num_threads(args.threads)

@@ -11,7 +11,7 @@ import torch
 from PIL import Image
 
 from flexiclip.cli import main
-from flexiclip.commands.demo import example_path
+from flexiclip.examples import example_path
 from flexiclip.errors import FlexiClipError
 from flexiclip.train.animate import animate
 from flexiclip.train.components import build_components
@@ -24,7 +24,6 @@ from conftest import BUNDLED
 def small_config(tmp_path, clipart, size=64, frames=8, **kw) -> RunConfig:
     cfg = RunConfig(clipart=str(clipart), prompt="a boy waves", out=str(tmp_path / "run"), size=size,
                     frames=frames, device="cpu", **kw)
-    cfg.render.size = size
     cfg.mesh.max_area = size * size * 0.0025  # a coarse mesh: a few hundred faces
     return cfg
 
@@ -200,6 +199,6 @@ def test_cli_animate_bad_inputs_are_one_line_errors(tmp_path, capsys):
 
 
 def test_cpu_runs_leave_a_core_free():
-    from flexiclip.commands.animate import default_threads
+    from flexiclip.hardware import default_threads
 
     assert [default_threads(n) for n in (None, 1, 2, 3, 8, 64)] == [1, 1, 1, 2, 4, 4]

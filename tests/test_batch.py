@@ -8,13 +8,15 @@ from __future__ import annotations
 import csv
 import json
 import shutil
+from pathlib import Path
 
 import pytest
 
 from flexiclip.batch.job_spec import JobSchema, validate_jobs
 from flexiclip.batch.jobs_file import read_jobs_file
-from flexiclip.cli import add_full_animate_arguments, build_parser, main
-from flexiclip.commands.demo import example_path
+from flexiclip.cli import build_parser, main
+from flexiclip.commands.animate import add_arguments as add_animate_arguments
+from flexiclip.examples import example_path
 from flexiclip.train.trainer import Trainer
 
 HOSTILE_SVG = """<?xml version="1.0"?>
@@ -91,11 +93,11 @@ def test_rerun_skips_done_jobs(local_batch, tmp_path, monkeypatch, capsys):
     before = summary(out)
     attempted = []
 
-    def no_run(args):  # a rerun must not start the finished jobs again
-        attempted.append(args.out.name)
+    def no_run(cfg, **kwargs):  # a rerun must not start the finished jobs again
+        attempted.append(Path(cfg.out).name)
         raise RuntimeError("not expected to run")
 
-    monkeypatch.setattr("flexiclip.commands.animate.run_animate", no_run)
+    monkeypatch.setattr("flexiclip.api.animate", no_run)
     assert main(["batch", str(jobs), "--out", str(out), "--device", "cpu", "--no-progress"]) == 1
     assert attempted == ["evil"]  # only the failed job is tried again
     after = summary(out)
@@ -210,7 +212,7 @@ def test_jobs_with_built_in_motions(tmp_path):
                     " frames: 4, size: 32, steps: 2}\n"
                     "- {name: typo, clipart: girl.svg, motion: swey, frames: 4}\n"
                     "- {name: evil, clipart: hostile.svg, motion: " + motion + ", frames: 4, size: 32, steps: 2}\n")
-    good, bad = validate_jobs(read_jobs_file(jobs), JobSchema(add_full_animate_arguments), jobs, tmp_path / "out")
+    good, bad = validate_jobs(read_jobs_file(jobs), JobSchema(add_animate_arguments), jobs, tmp_path / "out")
     assert [j.name for j in good] == [f"girl-{motion}", "evil"] and good[0].args.motion == motion
     assert [b.line for b in bad] == [2] and "unknown motion 'swey'" in bad[0].reason
     out = tmp_path / "out"
@@ -225,11 +227,11 @@ def test_jobs_with_built_in_motions(tmp_path):
 def test_job_columns_are_animate_options_and_follow_its_parser(tmp_path):
     animate = next(a for a in build_parser()._subparsers._group_actions[0].choices.items() if a[0] == "animate")[1]
     dests = {a.dest for a in animate._actions if a.option_strings} - {"help"}
-    schema = JobSchema(add_full_animate_arguments)
+    schema = JobSchema(add_animate_arguments)
     assert set(schema.options) == dests - {"out", "resume", "overwrite", "no_progress", "threads"}
 
     def with_new_option(p):  # an option added to `animate` later is a job column at once, typed
-        add_full_animate_arguments(p)
+        add_animate_arguments(p)
         p.add_argument("--wobble", type=float, default=1.0)
 
     folder = job_folder(tmp_path)

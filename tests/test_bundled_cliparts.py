@@ -125,7 +125,6 @@ def test_short_keyframes_run(case: ClipartCase, tmp_path: Path) -> None:
     (tmp_path / "poses.json").write_text(json.dumps(poses))
     cfg = RunConfig(clipart=str(case.svg), prompt="moves", out=str(tmp_path / "run"), size=64, frames=4,
                     device="cpu", guidance="keyframes", keyframes=str(tmp_path / "poses.json"))
-    cfg.render.size = 64
     cfg.mesh.max_area = 64 * 64 * 0.0025
     cfg.optim.steps, cfg.optim.warmup_steps = 3, 1
     animate(cfg, progress=False)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import json
 import shutil
 from pathlib import Path
@@ -13,16 +14,18 @@ import pytest
 import torch
 from PIL import Image
 
-from flexiclip.cli import build_parser, main
-from flexiclip.commands.animate import config_from_args
-from flexiclip.commands.demo import example_path
+from flexiclip.api import RunResult
+from flexiclip.cli import main
+from flexiclip.commands.animate import add_arguments
+from flexiclip.examples import example_path
 from flexiclip.mesh.mesh_io import load_mesh_npz
 from flexiclip.motion.arap_motion import bone_length_loss
 from flexiclip.rig.rig_json import load_rig_json
 from flexiclip.train.animate import animate
 from flexiclip.train.checkpoint import load_checkpoint, save_checkpoint
+from flexiclip.runs.layout import is_run_output
 from flexiclip.train.config import RunConfig, load_config, save_config
-from flexiclip.train.run_files import is_run_output
+from flexiclip.train.options import OPTIONS, RUN_CONTROL
 
 PIP = str(example_path("pip.svg"))
 KEYFRAMES = str(example_path("pip_cheer_keyframes.json"))
@@ -34,6 +37,13 @@ def animate_args(out: Path, *extra: str, steps: int = 4) -> list[str]:
     return ["animate", PIP, "--out", str(out), "--guidance", "keyframes", "--keyframes", KEYFRAMES,
             "--frames", str(FRAMES), "--size", str(SIZE), "--fps", str(FPS), "--steps", str(steps),
             "--checkpoint-every", "2", "--seed", "3", "--no-progress", "--threads", "1", *extra]
+
+
+def config_of(argv: list[str]) -> RunConfig:
+    """The config ``flexiclip animate`` makes of ``argv`` (``["animate", CLIPART, ...]``)."""
+    parser = argparse.ArgumentParser()
+    add_arguments(parser)
+    return RunConfig.from_options(vars(parser.parse_args(argv[1:])))
 
 
 def snapshot(folder: Path) -> dict[str, bytes]:
@@ -54,9 +64,9 @@ def test_every_animate_option_lands_in_its_config_field(tmp_path, monkeypatch, c
 
     def fake_animate(cfg, **kwargs):
         captured.update(cfg=cfg, **kwargs)
-        return SimpleNamespace(steps_done=0, outputs=SimpleNamespace(svg=None, lottie=None))
+        return RunResult(Path(cfg.out), {}, steps_run=0, stopped=None, final_loss=0.0)
 
-    monkeypatch.setattr("flexiclip.train.animate.animate", fake_animate)
+    monkeypatch.setattr("flexiclip.api.animate", fake_animate)
     out = tmp_path / "mapped"
     argv = ["animate", PIP, "--out", str(out), "--prompt", "a cat naps", "--frames", "9", "--fps", "12",
             "--size", "48", "--steps", "17", "--seed", "5", "--guidance", "target", "--model", "tiny-random",
@@ -68,7 +78,7 @@ def test_every_animate_option_lands_in_its_config_field(tmp_path, monkeypatch, c
             "--threads", "1"]
     assert main(argv) == 0
     cfg = captured["cfg"]
-    assert captured == {"cfg": cfg, "resume": False, "progress": False}
+    assert captured == {"cfg": cfg, "replace": False, "resume": False, "progress": False}
     assert (cfg.clipart, cfg.prompt, cfg.out) == (PIP, "a cat naps", str(out))
     assert (cfg.frames, cfg.fps, cfg.size, cfg.render.size, cfg.seed) == (9, 12, 48, 48, 5)
     assert (cfg.guidance, cfg.model, cfg.target, cfg.keyframes) == ("target", "tiny-random", "t.gif", "k.json")
@@ -82,12 +92,19 @@ def test_every_animate_option_lands_in_its_config_field(tmp_path, monkeypatch, c
     save_config(cfg, tmp_path / "config.yaml")
     assert load_config(tmp_path / "config.yaml") == cfg
     # and without options every field keeps the config's documented default
-    defaults = config_from_args(build_parser().parse_args(["animate", PIP, "--out", str(out)]))
+    defaults = config_of(["animate", PIP, "--out", str(out)])
     assert defaults == RunConfig(clipart=PIP, out=str(out))
 
 
+def test_every_animate_option_maps_onto_the_config_or_steers_the_run():
+    parser = argparse.ArgumentParser()
+    add_arguments(parser)
+    dests = {a.dest for a in parser._actions} - {"help"}
+    assert dests == set(OPTIONS) | set(RUN_CONTROL)
+
+
 def test_config_yaml_is_what_the_options_said(run):
-    expected = config_from_args(build_parser().parse_args(animate_args(run)))
+    expected = config_of(animate_args(run))
     assert load_config(run / "config.yaml") == expected
 
 
@@ -172,7 +189,6 @@ def arap_config(out: Path, bone_weight: float) -> RunConfig:
     """ARAP baseline with a lively start (init_scale 1: limbs move ~1 px), 8 steps."""
     cfg = RunConfig(clipart=PIP, out=str(out), size=SIZE, frames=FRAMES, device="cpu", guidance="keyframes",
                     keyframes=KEYFRAMES, deformer="arap")
-    cfg.render.size = SIZE
     cfg.trajectory.init_scale = 1.0
     cfg.optim.steps, cfg.optim.warmup_steps, cfg.optim.bone_weight = 8, 1, bone_weight
     cfg.optim.plateau_patience = 0  # all 8 steps

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from flexiclip.cli import main
-from flexiclip.commands.demo import example_path
-from flexiclip.metrics.run_folder import read_frames
+from flexiclip.examples import example_path
+from flexiclip.runs.read import read_frames
 from flexiclip.train.animate import animate
 from flexiclip.train.config import RunConfig
 from lottie_tools import rlottie_frames, schema_errors
@@ -25,7 +25,6 @@ def run_dir(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("export") / "run"
     cfg = RunConfig(clipart=str(example_path("pip.svg")), prompt="a boy cheers", out=str(out), size=SIZE,
                     frames=FRAMES, device="cpu", motion="sway")  # the short check runs use sway
-    cfg.render.size = SIZE
     cfg.mesh.max_area = SIZE * SIZE * 0.002
     cfg.optim.steps = 10
     animate(cfg, progress=False)

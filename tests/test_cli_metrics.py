@@ -7,7 +7,7 @@ import json
 import pytest
 
 from flexiclip.cli import main
-from flexiclip.commands.demo import example_path
+from flexiclip.examples import example_path
 from flexiclip.train.animate import animate
 from flexiclip.train.config import RunConfig
 
@@ -17,7 +17,6 @@ def run_dir(tmp_path_factory):
     out = tmp_path_factory.mktemp("run")
     cfg = RunConfig(clipart=str(example_path("pip.svg")), prompt="a boy waves", out=str(out), size=64, frames=8,
                     device="cpu", guidance="keyframes", keyframes=str(example_path("pip_cheer_keyframes.json")))
-    cfg.render.size = 64
     cfg.mesh.max_area = 10.0
     cfg.optim.steps = 2
     animate(cfg, progress=False)

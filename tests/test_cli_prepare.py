@@ -10,8 +10,8 @@ import pytest
 
 from flexiclip.clipart.load import load
 from flexiclip.cli import main
-from flexiclip.commands.demo import example_path
-from flexiclip.commands.prepare import prepare
+from flexiclip.examples import example_path
+from flexiclip.api import prepare
 from flexiclip.mesh.mesh_io import load_mesh_npz
 from flexiclip.rig.rig_json import load_rig_json
 

@@ -9,7 +9,7 @@ import numpy as np
 import torch
 
 import flexiclip
-from flexiclip.commands.demo import example_path
+from flexiclip.examples import example_path
 
 from conftest import REPO
 

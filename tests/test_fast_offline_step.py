@@ -7,7 +7,7 @@ import json
 import numpy as np
 import torch
 
-from flexiclip.commands.demo import example_path
+from flexiclip.examples import example_path
 from flexiclip.mesh.jacobians import jacobians
 from flexiclip.mesh.nearest_rotation import nearest_rotation
 from flexiclip.train.animate import animate
@@ -21,7 +21,6 @@ def _config(tmp_path, size=64, **kw) -> RunConfig:
     cfg = RunConfig(clipart=str(example_path("pip.svg")), prompt="a boy waves", out=str(tmp_path / "run"),
                     size=size, frames=6, device="cpu",
                     keyframes=str(example_path("pip_cheer_keyframes.json")), **kw)
-    cfg.render.size = size
     cfg.mesh.max_area = size * size * 0.0025
     return cfg
 

@@ -6,7 +6,7 @@ import json
 import subprocess
 import sys
 
-from flexiclip.commands.demo import example_path
+from flexiclip.examples import example_path
 
 #: Imported on first use by torch.optim (the compiler), torch.broadcast_shapes (sympy), the
 #: raster-clipart loader (scipy.ndimage), plotting (matplotlib, now only the mesh preview of

@@ -13,17 +13,27 @@ import pytest
 
 SRC = Path(__file__).resolve().parents[1] / "src" / "flexiclip"
 
-#: Bottom floors of the pipeline, low to high, and what each may import besides itself.
+#: Floors of the pipeline, low to high, and what each may import besides itself.
 #: ``rig`` sits below ``clipart`` because a ``Clipart`` holds a ``Rig``; both read SVG
-#: through ``svg`` (safe parsing, view-box map), which sits with ``errors`` at the bottom.
+#: through ``svg`` (safe parsing, view-box map), which sits with ``errors`` at the bottom,
+#: beside ``examples`` (the bundled files) and ``hardware`` (device and threads).
+#: ``runs`` (the run folder's names, reader, writer, staging) sits above ``export`` and
+#: ``render`` and below ``metrics``, ``train`` and ``api``; ``motion``, ``guidance``,
+#: ``render`` and ``export`` are held only by the no-circle test.
+_BOTTOM = {"errors", "io_utils", "svg", "examples", "hardware"}
+_GEOMETRY = _BOTTOM | {"rig", "clipart", "mesh", "deform"}
 ALLOWED: dict[str, set[str]] = {
     "errors": set(),
+    "examples": set(),
+    "hardware": {"errors"},
     "io_utils": {"errors"},
     "svg": {"errors"},
     "rig": {"errors", "io_utils", "svg"},
     "clipart": {"errors", "io_utils", "svg", "rig"},
     "mesh": {"errors", "io_utils", "svg", "rig", "clipart"},
     "deform": {"errors", "io_utils", "svg", "rig", "clipart", "mesh"},
+    "runs": _GEOMETRY | {"render", "export"},
+    "metrics": _GEOMETRY | {"render", "export", "runs"},
 }
 
 

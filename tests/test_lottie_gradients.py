@@ -210,7 +210,7 @@ def test_rlottie_matches_the_run_frames_of_a_gradient_clipart(name: str) -> None
 
     from flexiclip.clipart.load import load
     from flexiclip.train.config import RunConfig
-    from flexiclip.train.run_outputs import render_export_frames
+    from flexiclip.runs.write import render_export_frames
 
     size = 128
     clip = load(Path(__file__).parent / "data" / "paint" / name, size=size)
@@ -223,7 +223,6 @@ def test_rlottie_matches_the_run_frames_of_a_gradient_clipart(name: str) -> None
     cos, sin = np.cos(angles)[..., None], np.sin(angles)[..., None]
     vertices = base + np.concatenate([cos * rel[:, :1] - sin * rel[:, 1:], sin * rel[:, :1] + cos * rel[:, 1:]], -1)
     cfg = RunConfig(clipart=str(name), size=size)
-    cfg.render.size = size
     frames = render_export_frames(cfg, clip, mesh, torch.as_tensor(vertices, dtype=torch.float32)) / 255.0
     doc = lottie_animation(clip.shapes, mesh, vertices, size, 10.0, source=clip.source)
     assert schema_errors(doc) == []

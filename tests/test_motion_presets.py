@@ -9,7 +9,7 @@ import pytest
 
 from flexiclip.cli import main
 from flexiclip.clipart.load import load
-from flexiclip.commands.demo import example_path
+from flexiclip.examples import example_path
 from flexiclip.errors import InputError
 from flexiclip.motion.presets import available_motions, build_keyframes, limb_length, wave_limb
 from flexiclip.rig.limb_chains import limb_chains

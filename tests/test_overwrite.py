@@ -14,10 +14,10 @@ from pathlib import Path
 import pytest
 
 from flexiclip.cli import main
-from flexiclip.commands.demo import example_path
+from flexiclip.examples import example_path
 from flexiclip.metrics.run_metrics import compute_run_metrics
 from flexiclip.train.config import load_config
-from flexiclip.train.run_files import clean_stale_staging
+from flexiclip.runs.staging import clean_stale_staging
 from flexiclip.train.trainer import Trainer
 
 PIP = str(example_path("pip.svg"))

@@ -11,7 +11,8 @@ import pytest
 from PIL import Image
 
 from flexiclip.errors import InputError
-from flexiclip.metrics import compute_run_metrics, is_run_dir, write_metrics_json
+from flexiclip.metrics import compute_run_metrics, write_metrics_json
+from flexiclip.runs.layout import is_run_dir
 
 REST = np.array([[0.0, 0.0], [8.0, 0.0], [8.0, 8.0], [0.0, 8.0]])
 FACES = np.array([[0, 1, 2], [0, 2, 3]])

@@ -6,7 +6,7 @@ from __future__ import annotations
 import pytest
 import torch
 
-from flexiclip.commands.demo import example_path
+from flexiclip.examples import example_path
 from flexiclip.train.components import build_components
 from flexiclip.train.config import RunConfig
 from flexiclip.train.trainer import Trainer
@@ -18,7 +18,6 @@ def trainer_losses(tmp_path, **options) -> dict[str, torch.Tensor]:
     cfg = RunConfig(clipart=str(example_path("pip.svg")), out=str(tmp_path), size=32, frames=4, device="cpu",
                     guidance="keyframes", keyframes=str(example_path("pip_cheer_keyframes.json")),
                     deformer=options.pop("deformer", "poisson"))
-    cfg.render.size = 32
     cfg.trajectory.init_scale = 1.0  # a visible motion, so that every term is non-zero
     for name, value in options.items():
         setattr(cfg.optim, name, value)

@@ -76,6 +76,9 @@ class Job:
     crash_once : bool
         Test hook (``FLEXICLIP_BATCH_CRASH_ONCE=1``): the job's process exits
         hard after its first checkpoint, on the first attempt only.
+    clip, xclip : str or None
+        The batch's CLIP / X-CLIP models (``--clip`` / ``--xclip``) for the job's
+        metrics; None leaves that metric empty. Not part of the fingerprint.
     """
 
     name: str
@@ -84,6 +87,21 @@ class Job:
     options: dict[str, Any]
     fingerprint: str
     crash_once: bool = False
+    clip: str | None = None
+    xclip: str | None = None
+
+    @property
+    def config_options(self) -> dict[str, Any]:
+        """The parsed options that make the job's :class:`~flexiclip.train.config.RunConfig`
+        (:meth:`~flexiclip.train.config.RunConfig.from_options`)."""
+        return config_options(self.args)
+
+
+def config_options(args: argparse.Namespace) -> dict[str, Any]:
+    """The options of a parsed ``animate`` namespace that map onto the config (:data:`~flexiclip.train.options.OPTIONS`)."""
+    from flexiclip.train.options import OPTIONS
+
+    return {k: v for k, v in vars(args).items() if k in OPTIONS}
 
 
 @dataclass
@@ -103,7 +121,7 @@ class JobSchema:
     ----------
     add_animate_arguments : callable
         ``f(parser)`` adding ``flexiclip animate``'s arguments to ``parser``
-        (``flexiclip.cli.add_full_animate_arguments``).
+        (:func:`flexiclip.commands.animate.add_arguments`).
     """
 
     add_animate_arguments: Callable[[argparse.ArgumentParser], None]
@@ -237,10 +255,10 @@ def build_job(row: RawRow, schema: JobSchema, base: Path, out_dir: Path,
         args = schema.parser.parse_args(argv)
     except _ParseError as exc:
         raise ValueError(str(exc)) from None
-    from flexiclip.commands.animate import config_from_args
+    from flexiclip.train.config import RunConfig
 
     try:
-        config_from_args(args).validate()
+        RunConfig.from_options(config_options(args)).validate()
     except FlexiClipError as exc:
         raise ValueError(" ".join(str(exc).split())) from None
     _check_motion_name(getattr(args, "motion", None))

@@ -25,7 +25,7 @@ from flexiclip.batch.run_job import JobResult, died_result, read_record, run_job
 
 
 #: Imported once by the forkserver, so that each job process starts warm.
-PRELOAD = ["flexiclip.batch.run_job", "flexiclip.commands.animate", "flexiclip.train.animate",
+PRELOAD = ["flexiclip.batch.run_job", "flexiclip.api", "flexiclip.train.animate",
            "flexiclip.metrics.run_metrics"]
 
 

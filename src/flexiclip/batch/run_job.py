@@ -16,7 +16,6 @@ error and metrics), ``job.log`` (what the run printed) and ``metrics.json``
 from __future__ import annotations
 
 import contextlib
-import copy
 import json
 import os
 import socket
@@ -29,6 +28,7 @@ from typing import Any
 from flexiclip.batch.job_spec import Job
 from flexiclip.errors import FlexiClipError
 from flexiclip.io_utils import atomic_write_text, inside
+from flexiclip.runs import layout
 
 RECORD = "batch_job.json"
 LOG = "job.log"
@@ -51,8 +51,8 @@ class JobResult:
     error : str
         One-line reason of a failure (empty when done).
     metrics : dict
-        ``compute_run_metrics`` values (MV, TC, GD, DS, AE, CLIP, XCLIP; None
-        where not computed).
+        ``compute_run_metrics`` values (MV, TC, GD, DS, AE, VJ, CLIP, XCLIP; None
+        where not computed: CLIP and XCLIP need the batch's ``--clip`` / ``--xclip``).
     skipped : bool
         Done by an earlier batch run and not rerun.
     """
@@ -95,20 +95,18 @@ def finished_result(job: Job, out_dir: Path) -> JobResult | None:
     Also returns a ``failed`` result (without touching the folder) when the folder
     holds a run that is not this job's, so that it is never overwritten.
     """
-    from flexiclip.commands.animate import RUN_MARKERS
-
     run = inside(out_dir, job.name)
     record = read_record(run)
     if record is None:
-        earlier = [m for m in RUN_MARKERS if (run / m).exists()]
+        earlier = layout.run_marker(run)
         if earlier:
-            return JobResult(job.name, "failed", error=f"{run} already holds a run ({earlier[0]}) not made by "
+            return JobResult(job.name, "failed", error=f"{run} already holds a run ({earlier}) not made by "
                              "this batch; move it away or rename the job")
         return None
     if record.get("fingerprint") != job.fingerprint:
         return JobResult(job.name, "failed", error=f"{run} holds a run of other options (jobs file changed?); "
                          "delete it to redo the job, or give the job another name")
-    if record.get("status") == "done" and (run / "trajectories.json").is_file():
+    if record.get("status") == "done" and layout.is_run_dir(run):
         result = JobResult(job.name, "done", seconds=float(record.get("seconds", 0.0)),
                            steps=int(record.get("steps", 0)), metrics=dict(record.get("metrics") or {}),
                            skipped=True)
@@ -118,7 +116,7 @@ def finished_result(job: Job, out_dir: Path) -> JobResult | None:
 
 def _steps_in_log(run: Path) -> int:
     try:
-        lines = [ln for ln in (run / "log.jsonl").read_text(encoding="utf-8").splitlines() if ln.strip()]
+        lines = [ln for ln in (run / layout.LOG).read_text(encoding="utf-8").splitlines() if ln.strip()]
         return int(json.loads(lines[-1]).get("step", len(lines))) if lines else 0
     except (OSError, ValueError, AttributeError):
         return 0
@@ -131,7 +129,7 @@ def _exit_after_first_checkpoint(run: Path) -> None:
         return
 
     def watch() -> None:
-        while not (run / "checkpoint.pt").exists():
+        while not (run / layout.CHECKPOINT).exists():
             time.sleep(0.005)
         mark.touch()
         os._exit(70)
@@ -154,23 +152,22 @@ def run_job(job: Job, threads: int = 0) -> JobResult:
     JobResult
         ``done`` with steps and metrics, or ``failed`` with a one-line error.
     """
-    from flexiclip.commands.animate import run_animate
-    from flexiclip.metrics.run_metrics import METRIC_KEYS, compute_run_metrics, write_metrics_json
-    from flexiclip.train.run_files import remove_run_outputs
+    import flexiclip.api as api
+    from flexiclip.hardware import apply_threads
+    from flexiclip.metrics.run_metrics import METRIC_KEYS
+    from flexiclip.runs.staging import remove_run_outputs
+    from flexiclip.train.config import RunConfig
 
     run = Path(job.args.out)
     run.mkdir(parents=True, exist_ok=True)
     record = read_record(run)
     ours = record is not None and record.get("fingerprint") == job.fingerprint
-    args = copy.copy(job.args)
-    args.threads, args.no_progress = threads, True
-    args.resume = ours and (run / "config.yaml").is_file() and (run / "checkpoint.pt").is_file()
-    args.overwrite = False
-    if ours and not args.resume:  # an earlier attempt that never reached a checkpoint: start afresh
+    resume = ours and (run / layout.CONFIG).is_file() and (run / layout.CHECKPOINT).is_file()
+    if ours and not resume:  # an earlier attempt that never reached a checkpoint: start afresh
         remove_run_outputs(run, keep=())
     attempt = int(record.get("attempt", 0)) + 1 if ours else 1
     _write_record(run, job, status="running", attempt=attempt, pid=os.getpid(), host=socket.gethostname(),
-                  resumed=args.resume)
+                  resumed=resume)
     if job.crash_once:
         _exit_after_first_checkpoint(run)
     t0 = time.perf_counter()
@@ -178,10 +175,14 @@ def run_job(job: Job, threads: int = 0) -> JobResult:
     try:
         with open(inside(run, LOG), "a", encoding="utf-8") as log, \
                 contextlib.redirect_stdout(log), contextlib.redirect_stderr(log):
-            print(f"--- attempt {attempt} ({'resumed' if args.resume else 'started'}) pid {os.getpid()}", flush=True)
-            run_animate(args)
-        metrics = compute_run_metrics(run)
-        write_metrics_json(run, metrics)
+            print(f"--- attempt {attempt} ({'resumed' if resume else 'started'}) pid {os.getpid()}", flush=True)
+            apply_threads(threads)
+            if resume:
+                cfg = api.resume_config(run, steps=job.args.steps, hq_scale=job.args.hq_scale)
+            else:
+                cfg = RunConfig.from_options(job.config_options)
+            print(api.animate(cfg, resume=resume).summary(time.perf_counter() - t0))
+            metrics = api.compute_metrics(run, clip=job.clip, xclip=job.xclip, device=job.args.device)
         result = JobResult(job.name, "done", metrics={k: metrics.get(k) for k in METRIC_KEYS})
     except Exception as exc:  # noqa: BLE001 - any failure of one job is recorded, the batch goes on
         result.error = one_line(exc)
@@ -189,7 +190,7 @@ def run_job(job: Job, threads: int = 0) -> JobResult:
     result.steps = _steps_in_log(run)
     fields = {k: v for k, v in asdict(result).items() if k not in ("name", "skipped")}
     _write_record(run, job, attempt=attempt, pid=os.getpid(), host=socket.gethostname(),
-                  resumed=args.resume, **fields)
+                  resumed=resume, **fields)
     return result
 
 

@@ -3,46 +3,18 @@
 from __future__ import annotations
 
 import argparse
-import logging
 import sys
 import time
-from collections.abc import Callable
 from pathlib import Path
 
-from flexiclip.errors import FlexiClipError
+from flexiclip.commands.options import add_rig_options, add_threads_option
 
-log = logging.getLogger(__name__)
-
-RUN_MARKERS = ("config.yaml", "checkpoint.pt", "trajectories.json")
+HELP = "optimise an animation for a prompt"
 
 
-def add_threads_option(p: argparse.ArgumentParser) -> None:
-    """``--threads``: CPU threads for torch (0 = automatic)."""
-    p.add_argument("--threads", type=int, default=0,
-                   help="CPU threads for torch (default: cores − 1, at most 4, at least 1)")
-
-
-def default_threads(cpu_count: int | None) -> int:
-    """Threads for CPU runs: one core left free, at most 4.
-
-    torch's default (every core) stalls badly whenever anything else runs: on a
-    2-core machine with the other core busy a demo step went from 0.9 s (1 thread)
-    to 18 s (2 threads). The small per-frame ops here gain little beyond 4 threads.
-    """
-    return max(1, min(4, (cpu_count or 2) - 1))
-
-
-def apply_threads(threads: int) -> None:
-    """Set torch's CPU thread count (``0``: :func:`default_threads`)."""
-    import os
-
-    import torch
-
-    torch.set_num_threads(threads if threads > 0 else default_threads(os.cpu_count()))
-
-
-def add_animate_arguments(p: argparse.ArgumentParser, add_rig_options: Callable[[argparse.ArgumentParser], None]) -> None:
-    """Options of ``flexiclip animate`` (they map onto :class:`~flexiclip.train.config.RunConfig`)."""
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """Options of ``flexiclip animate``: they map onto :class:`~flexiclip.train.config.RunConfig`
+    (:mod:`flexiclip.train.options`), and ``flexiclip batch`` derives its job columns from them."""
     p.add_argument("clipart", type=Path, help="SVG, PNG, WebP or JPEG clipart")
     p.add_argument("--prompt", default="", help="text prompt (required for --guidance sds)")
     p.add_argument("--out", type=Path, required=True, help="run folder")
@@ -92,106 +64,29 @@ def add_animate_arguments(p: argparse.ArgumentParser, add_rig_options: Callable[
     add_rig_options(p)
 
 
-def config_from_args(args: argparse.Namespace):  # -> RunConfig
-    """Map parsed options onto a fresh :class:`RunConfig`."""
+def note_kept(kept: list[str]) -> None:
+    """The note on stderr naming the earlier run's user files that ``--overwrite`` kept."""
+    if kept:
+        print(f"flexiclip: note: --overwrite kept {len(kept)} file(s) FlexiClip does not write: "
+              f"{', '.join(kept)}", file=sys.stderr)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run ``flexiclip animate``; returns the exit status."""
+    from flexiclip.api import animate, resume_config
+    from flexiclip.hardware import apply_threads
     from flexiclip.train.config import RunConfig
 
-    cfg = RunConfig(clipart=str(args.clipart), prompt=args.prompt, out=str(args.out), size=args.size,
-                    frames=args.frames, fps=args.fps, seed=args.seed, device=args.device,
-                    guidance=args.guidance, deformer=args.deformer, auto_rig=args.auto_rig,
-                    posing_iterations=args.posing_iterations)
-    if args.model is not None:
-        cfg.model = args.model
-    if args.motion is not None:
-        cfg.motion, cfg.motion_cycles, cfg.motion_amplitude = args.motion, args.cycles, args.amplitude
-        if args.guidance == "sds":
-            cfg.guidance = "keyframes"
-    cfg.trajectory.segments = args.segments
-    for name in ("target", "keyframes", "keypoints", "skeleton", "layers", "rig"):
-        value = getattr(args, name)
-        setattr(cfg, name, None if value is None else str(value))
-    if args.steps is not None:
-        cfg.optim.steps = args.steps
-    if args.lr is not None:
-        cfg.optim.lr = args.lr
-    if args.lr_temporal is not None:
-        cfg.optim.lr_temporal = args.lr_temporal
-    if args.flow_weight is not None:
-        cfg.optim.flow_weight = args.flow_weight
-    if args.checkpoint_every is not None:
-        cfg.optim.checkpoint_every = args.checkpoint_every
-    if args.hq_scale is not None:
-        cfg.hq_scale = args.hq_scale
-    if args.guidance_scale is not None:
-        cfg.sds.guidance_scale = args.guidance_scale
-    if args.train_size is not None:
-        cfg.train_size = args.train_size or None
-    if args.plateau_patience is not None:
-        cfg.optim.plateau_patience = args.plateau_patience
-    cfg.optim.use_flow = not args.no_flow
-    cfg.temporal.enabled = not args.no_temporal
-    cfg.augment.enabled = not args.no_augment
-    cfg.max_svg_mb, cfg.max_path_commands = args.max_svg_mb, args.max_path_commands
-    cfg.render.size = cfg.size
-    return cfg
-
-
-def run_animate(args: argparse.Namespace) -> int:
-    """Run ``flexiclip animate``; returns the exit status."""
-    from flexiclip.errors import InputError
-    from flexiclip.train.config import load_config
-
     apply_threads(args.threads)
-    out = Path(args.out)
-    earlier = [m for m in RUN_MARKERS if (out / m).exists()]
     if args.resume:
-        if not (out / "config.yaml").exists():
-            raise InputError(f"--resume: {out} holds no run to resume (no config.yaml)")
-        cfg = load_config(out / "config.yaml")
-        cfg.out = str(out)  # the folder may have moved since
-        if args.steps is not None:
-            cfg.optim.steps = args.steps
-        if args.hq_scale is not None:
-            cfg.hq_scale = args.hq_scale
+        cfg = resume_config(args.out, steps=args.steps, hq_scale=args.hq_scale)
     else:
-        if earlier and not args.overwrite:
-            raise InputError(f"{out} already holds a run ({earlier[0]}); use --resume to continue it, "
-                             "--overwrite to replace it, or another --out")
-        cfg = config_from_args(args)
-        if cfg.guidance == "sds" and not cfg.prompt.strip() and not cfg.motion:
-            raise InputError("--prompt is required with --guidance sds")
+        cfg = RunConfig.from_options(vars(args))
     if cfg.model == "tiny-random" and cfg.guidance == "sds":
         print("flexiclip: note: --model tiny-random is a tiny random network; the motion it gives is "
               "meaningless (for tests and smoke runs)", file=sys.stderr)
     t0 = time.perf_counter()
-    result = animate_into(out, cfg, replace=bool(earlier) and args.overwrite and not args.resume,
-                          resume=args.resume, progress=not args.no_progress)
-    print(f"{result.steps_done} steps in {time.perf_counter() - t0:.1f} s; wrote {out}/animation.gif, "
-          f"animation.mp4{', animation.svg' if result.outputs.svg else ''}"
-          f"{', animation.json' if result.outputs.lottie else ''}, contact_sheet.png")
+    result = animate(cfg, replace=args.overwrite, resume=args.resume, progress=not args.no_progress)
+    note_kept(result.kept_files)
+    print(result.summary(time.perf_counter() - t0))
     return 0
-
-
-def animate_into(out: Path, cfg, replace: bool, **kwargs):  # -> AnimateResult
-    """Run :func:`~flexiclip.train.animate.animate` into ``out``.
-
-    With ``replace`` (``--overwrite`` of an earlier run) the new run is written beside
-    ``out`` and swapped in only once it has finished
-    (:func:`~flexiclip.train.run_files.staged_replacement`): an interrupted or failed
-    run leaves the earlier one as it was, and none of its files survive beside the new one.
-    """
-    from flexiclip.train.animate import animate
-    from flexiclip.train.run_files import clean_stale_staging, staged_replacement
-
-    if not replace:
-        clean_stale_staging(out)
-        return animate(cfg, **kwargs)
-    try:
-        with staged_replacement(out) as staged:
-            result = animate(cfg, out_dir=staged.path, **kwargs)
-    except FlexiClipError as exc:
-        raise type(exc)(f"{exc} (--overwrite: the new run was discarded; {out} still holds the earlier run)") from None
-    if staged.carried:
-        print(f"flexiclip: note: --overwrite kept {len(staged.carried)} file(s) FlexiClip does not write: "
-              f"{', '.join(staged.carried)}", file=sys.stderr)
-    return result

@@ -15,16 +15,23 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from importlib.resources import files
 from pathlib import Path
 
+from flexiclip.commands.options import add_threads_option
+from flexiclip.examples import example_path
+
+HELP = "offline demo on the bundled example character"
 DEMO_PROMPT = "a cheerful boy waves hello"
 DEMO_STEPS = 150
 
 
-def example_path(name: str) -> Path:
-    """Path of a bundled example file (``pip.svg``, ``pip_rig.json``, ...)."""
-    return Path(str(files("flexiclip") / "examples" / name))
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """Options of ``flexiclip demo``."""
+    p.add_argument("--out", type=Path, default=Path("demo_out"), help="output folder (default demo_out)")
+    p.add_argument("--steps", type=int, default=None, help="optimisation steps (default: the demo's)")
+    p.add_argument("--frames", type=int, default=None, help="number of frames (default 24)")
+    p.add_argument("--size", type=int, default=None, help="canvas size in px (default 256; 128 is 4x quicker)")
+    add_threads_option(p)
 
 
 def demo_config(out: Path, steps: int | None = None, frames: int | None = None,
@@ -35,30 +42,31 @@ def demo_config(out: Path, steps: int | None = None, frames: int | None = None,
     cfg = RunConfig(clipart=str(example_path("pip.svg")), prompt=DEMO_PROMPT, out=str(out),
                     guidance="keyframes", keyframes=str(example_path("pip_wave_keyframes.json")),
                     device="cpu", frames=frames or 24, fps=10, size=size or 256)
-    cfg.render.size = cfg.size
     cfg.optim.steps = DEMO_STEPS if steps is None else steps
     cfg.trajectory.looping = True
     return cfg
 
 
-def run_demo(args: argparse.Namespace) -> int:
+def run(args: argparse.Namespace) -> int:
     """Run the demo into ``args.out``; returns the exit status."""
+    from flexiclip.api import animate
+    from flexiclip.commands.animate import note_kept
     from flexiclip.errors import InputError
+    from flexiclip.hardware import apply_threads
+    from flexiclip.runs.layout import CONFIG
     from flexiclip.train.config import load_config
-
-    from flexiclip.commands.animate import animate_into, apply_threads
 
     apply_threads(args.threads)
     out = Path(args.out)
-    earlier = (out / "config.yaml").exists()
-    if earlier:
-        if Path(load_config(out / "config.yaml").clipart).name != "pip.svg":
+    if (out / CONFIG).exists():
+        if Path(load_config(out / CONFIG).clipart).name != "pip.svg":
             raise InputError(f"{out} holds another run; give the demo an empty or earlier demo folder with --out")
     cfg = demo_config(out, args.steps, frames=args.frames, size=args.size)
     print(f"FlexiClip demo: animating the bundled character Pip ({cfg.frames} frames, {cfg.size} px, "
           f"{cfg.optim.steps} steps, CPU) into {out}/", file=sys.stderr)
     t0 = time.perf_counter()
-    animate_into(out, cfg, replace=earlier, progress=True)  # an earlier demo is replaced as a whole
+    result = animate(cfg, replace=True, progress=True)  # an earlier demo is replaced as a whole
+    note_kept(result.kept_files)
     print(f"done in {time.perf_counter() - t0:.0f} s: {out}/animation.gif, {out}/animation.mp4, "
           f"{out}/animation.svg (open in a browser), {out}/contact_sheet.png")
     return 0

@@ -6,6 +6,8 @@ import argparse
 import json
 from pathlib import Path
 
+HELP = "compute MV, TC, GD, DS, AE, VJ (+ CLIP, X-CLIP) of a finished run"
+
 #: Metric → (unit, which direction is better), for the printed table.
 METRIC_INFO: dict[str, tuple[str, str]] = {
     "MV": ("px", "higher = livelier"),
@@ -17,19 +19,6 @@ METRIC_INFO: dict[str, tuple[str, str]] = {
     "CLIP": ("cosine", "higher = keeps identity"),
     "XCLIP": ("cosine", "higher = matches prompt"),
 }
-
-
-def _model(name: str | None, kind: str, device: str):
-    """``None``, a tiny test model (``tiny``) or a pretrained one (hub id / folder)."""
-    if name is None:
-        return None
-    if kind == "clip":
-        from flexiclip.metrics.clip_identity import ClipIdentity
-
-        return ClipIdentity.from_spec(name, device)
-    from flexiclip.metrics.xclip_alignment import XClipAlignment
-
-    return XClipAlignment.from_spec(name, device)
 
 
 def format_table(metrics: dict) -> str:
@@ -44,21 +33,25 @@ def format_table(metrics: dict) -> str:
     return "\n".join(lines)
 
 
-def run_metrics(args: argparse.Namespace) -> int:
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """Options of ``flexiclip metrics``."""
+    p.add_argument("run_dir", type=Path, help="run folder written by `flexiclip animate`")
+    p.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    p.add_argument("--clip", default=None, help="CLIP model id or folder ('tiny' = tiny random test model)")
+    p.add_argument("--xclip", default=None, help="X-CLIP model id or folder ('tiny' = tiny random test model)")
+    p.add_argument("--device", default="auto", choices=["auto", "cpu", "cuda"])
+
+
+def run(args: argparse.Namespace) -> int:
     """Run ``flexiclip metrics``; returns the exit status."""
-    import torch
+    from flexiclip.api import compute_metrics
+    from flexiclip.runs.layout import METRICS, require_run_dir
 
-    from flexiclip.metrics.run_metrics import compute_run_metrics, require_run_dir, write_metrics_json
-
-    run_dir = Path(args.run_dir)
-    require_run_dir(run_dir)
-    device = ("cuda" if torch.cuda.is_available() else "cpu") if args.device == "auto" else args.device
-    metrics = compute_run_metrics(run_dir, clip=_model(args.clip, "clip", device),
-                                  xclip=_model(args.xclip, "xclip", device))
-    path = write_metrics_json(run_dir, metrics)
+    run_dir = require_run_dir(args.run_dir)
+    metrics = compute_metrics(run_dir, clip=args.clip, xclip=args.xclip, device=args.device)
     if args.json:
         print(json.dumps(metrics, indent=2))
     else:
         print(format_table(metrics))
-        print(f"wrote {path}")
+        print(f"wrote {run_dir / METRICS}")
     return 0

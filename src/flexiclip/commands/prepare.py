@@ -1,65 +1,37 @@
-"""``flexiclip prepare``: load a clipart, rig and mesh it, write rig.json / mesh.npz / mesh.png."""
+"""``flexiclip prepare``: rig and mesh a clipart, write rig.json / mesh.npz / mesh.png (:func:`flexiclip.api.prepare`)."""
 
 from __future__ import annotations
 
-import logging
-from dataclasses import dataclass
+import argparse
 from pathlib import Path
 
-from flexiclip.clipart.clipart import Clipart
-from flexiclip.clipart.load import load
-from flexiclip.export.mesh_preview import write_mesh_preview
-from flexiclip.io_utils import atomic_write, inside
-from flexiclip.mesh.build_mesh import MeshConfig, build_mesh
-from flexiclip.mesh.mesh import Mesh
-from flexiclip.mesh.mesh_io import save_mesh_npz
-from flexiclip.rig.rig_json import save_rig_json
-from flexiclip.svg.svg_security import DEFAULT_MAX_SVG_BYTES
+from flexiclip.commands.options import add_rig_options
 
-log = logging.getLogger(__name__)
+HELP = "rig and mesh a clipart; write rig.json, mesh.npz, mesh.png"
 
 
-@dataclass
-class PrepareResult:
-    """What ``prepare`` produced."""
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """Options of ``flexiclip prepare``."""
+    p.add_argument("clipart", type=Path, help="SVG, PNG, WebP or JPEG clipart")
+    p.add_argument("--out", type=Path, required=True, help="output folder")
+    p.add_argument("--size", type=int, default=256, help="canvas size in pixels (default 256)")
+    p.add_argument("--min-angle", type=float, default=20.0, help="minimum triangle angle in degrees")
+    p.add_argument("--max-area", type=float, default=None, help="maximum triangle area in px² (default: by size)")
+    add_rig_options(p)
 
-    clipart: Clipart
-    mesh: Mesh
-    rig_json: Path
-    mesh_npz: Path
-    mesh_png: Path
 
+def run(args: argparse.Namespace) -> int:
+    """Run ``flexiclip prepare``; prints what was built and written."""
+    from flexiclip.api import prepare
+    from flexiclip.mesh.build_mesh import MeshConfig
 
-def prepare(
-    clipart_path: Path,
-    out: Path,
-    *,
-    size: int = 256,
-    keypoints: Path | None = None,
-    skeleton: Path | None = None,
-    layers: Path | None = None,
-    rig: Path | None = None,
-    auto_rig: bool = False,
-    mesh_config: MeshConfig | None = None,
-    max_svg_bytes: int = DEFAULT_MAX_SVG_BYTES,
-    max_path_commands: int = 200_000,
-) -> PrepareResult:
-    """Load ``clipart_path``, build its rig and mesh, and write them into ``out``.
-
-    Everything is computed before anything is written, so bad input leaves an
-    existing ``out`` untouched; each file is written atomically.
-    """
-    clipart = load(
-        clipart_path, size=size, keypoints=keypoints, skeleton=skeleton, layers=layers, rig=rig,
-        auto_rig_only=auto_rig, max_svg_bytes=max_svg_bytes, max_path_commands=max_path_commands,
-    )
-    mesh = build_mesh(clipart, mesh_config)
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    rig_json = inside(out, "rig.json")
-    atomic_write(rig_json, lambda p: save_rig_json(clipart.rig, p, clipart.size))
-    mesh_npz = inside(out, "mesh.npz")
-    atomic_write(mesh_npz, lambda p: save_mesh_npz(mesh, p))
-    mesh_png = write_mesh_preview(clipart, mesh, inside(out, "mesh.png"))
-    log.info("prepared %s: %d keypoints, %d faces", clipart.name, clipart.rig.num_keypoints, mesh.num_faces)
-    return PrepareResult(clipart, mesh, rig_json, mesh_npz, mesh_png)
+    cfg = MeshConfig(min_angle=args.min_angle) if args.max_area is None else MeshConfig(
+        min_angle=args.min_angle, max_area=args.max_area)
+    res = prepare(args.clipart, args.out, size=args.size, keypoints=args.keypoints,
+                  skeleton=args.skeleton, layers=args.layers, rig=args.rig,
+                  auto_rig=args.auto_rig, mesh_config=cfg,
+                  max_svg_bytes=int(args.max_svg_mb * 1e6), max_path_commands=args.max_path_commands)
+    print(f"{res.clipart.name}: {res.clipart.rig.num_keypoints} keypoints ({res.clipart.rig.source} rig), "
+          f"{res.mesh.num_faces} faces, {res.mesh.num_vertices} vertices")
+    print(f"wrote {res.rig_json}, {res.mesh_npz}, {res.mesh_png}")
+    return 0

@@ -27,7 +27,6 @@ from flexiclip.metrics.animation_energy import animation_energy
 from flexiclip.metrics.deformation_smoothness import deformation_smoothness
 from flexiclip.metrics.geometric_deviation import geometric_deviation
 from flexiclip.metrics.motion_vibrancy import motion_vibrancy
-from flexiclip.metrics.run_folder import is_run_dir, require_run_dir
 from flexiclip.metrics.run_metrics import compute_run_metrics, write_metrics_json
 from flexiclip.metrics.temporal_consistency import temporal_consistency
 
@@ -45,9 +44,7 @@ __all__ = [
     "compute_run_metrics",
     "deformation_smoothness",
     "geometric_deviation",
-    "is_run_dir",
     "motion_vibrancy",
-    "require_run_dir",
     "temporal_consistency",
     "tiny_clip",
     "tiny_xclip",

@@ -7,12 +7,12 @@ from typing import Any
 import numpy as np
 import torch
 
+from flexiclip.hardware import resolve_device
 from flexiclip.metrics._arrays import ArrayLike, frames_to_uint8, to_numpy
 from flexiclip.metrics.model_loading import (
     load_pretrained,
     model_device_dtype,
     pooled,
-    resolve_device,
 )
 
 DEFAULT_CLIP = "openai/clip-vit-base-patch32"

@@ -35,23 +35,6 @@ def hub_offline() -> bool:
     )
 
 
-def resolve_device(device: str | torch.device) -> torch.device:
-    """Turn ``"auto"`` into ``cuda`` when available (else ``cpu``).
-
-    Parameters
-    ----------
-    device : str or torch.device
-        ``"auto"``, ``"cpu"``, ``"cuda"``, ``"cuda:1"``, ...
-
-    Returns
-    -------
-    torch.device
-    """
-    if isinstance(device, str) and device == "auto":
-        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
-    return torch.device(device)
-
-
 def _missing_message(name_or_path: str, what: str, reason: str) -> str:
     """One-line message saying which model is missing and how to get it."""
     reason = " ".join(str(reason).split())

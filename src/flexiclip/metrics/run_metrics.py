@@ -38,7 +38,9 @@ from flexiclip.metrics.deformation_smoothness import deformation_smoothness
 from flexiclip.metrics.geometric_deviation import geometric_deviation
 from flexiclip.metrics.motion_vibrancy import motion_vibrancy
 from flexiclip.metrics.vertex_jitter import vertex_jitter
-from flexiclip.metrics.run_folder import (
+from flexiclip.metrics.temporal_consistency import temporal_consistency
+from flexiclip.runs.layout import METRICS, REST, require_run_dir
+from flexiclip.runs.read import (
     frame_paths,
     read_final_keypoints,
     read_frames,
@@ -46,9 +48,7 @@ from flexiclip.metrics.run_folder import (
     read_meshes,
     read_prompt,
     read_rgb,
-    require_run_dir,
 )
-from flexiclip.metrics.temporal_consistency import temporal_consistency
 
 if TYPE_CHECKING:
     from flexiclip.metrics.clip_identity import ClipIdentity
@@ -166,7 +166,7 @@ def compute_run_metrics(
         if clip is None:
             skipped["CLIP"] = "no CLIP model given (e.g. openai/clip-vit-base-patch32)"
         else:
-            rest = run / "rest.png"
+            rest = run / REST
             reference_name = rest.name if rest.is_file() else frame_paths(run)[0].name
             reference = read_rgb(rest) if rest.is_file() else frames[0]
             attempt("CLIP", lambda: clip(frames, reference))
@@ -218,7 +218,7 @@ def write_metrics_json(run_dir: str | os.PathLike[str], metrics: dict[str, Any])
         When ``run_dir`` is not a run folder.
     """
     run = require_run_dir(run_dir)
-    path = run / "metrics.json"
+    path = run / METRICS
     text = json.dumps(metrics, indent=2, allow_nan=False) + "\n"
     tmp = path.with_name(path.name + ".tmp")
     tmp.write_text(text, encoding="utf-8")

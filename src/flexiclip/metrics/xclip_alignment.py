@@ -7,8 +7,9 @@ from typing import Any
 import numpy as np
 import torch
 
+from flexiclip.hardware import resolve_device
 from flexiclip.metrics._arrays import ArrayLike, frames_to_uint8
-from flexiclip.metrics.model_loading import load_pretrained, model_device_dtype, resolve_device
+from flexiclip.metrics.model_loading import load_pretrained, model_device_dtype
 
 DEFAULT_XCLIP = "microsoft/xclip-base-patch32"
 """Hub id of the X-CLIP model used by default."""

@@ -1,21 +1,22 @@
-"""Reading a FlexiClip run folder (see DESIGN.md, "Contracts").
+"""Reading a finished FlexiClip run folder (see docs/contracts.md).
 
 * ``trajectories.json`` — ``{"fps", "size", "keypoints": N×M×2}``; its presence
-  is what makes a folder a run folder.
+  is what makes a folder a run folder (:func:`~flexiclip.runs.layout.is_run_dir`).
 * ``meshes.npz`` — ``vertices`` (N×V×2), ``faces`` (F×3), ``rest`` (V×2).
+* ``mesh.npz`` — the rest mesh; its ``keypoint_ids`` (M,) index the vertices.
 * ``frames/frame_<i>.png`` — rendered frames, ordered by the integer ``i``;
   transparent pixels are composited over white.
 * ``config.yaml`` — the resolved config; its ``prompt``.
 
-Missing or malformed optional parts raise :class:`ValueError` (the caller
-reports the metric as skipped); a folder that is not a run, or a broken
-``trajectories.json``, raises :class:`flexiclip.errors.InputError`.
+Every reader takes ``run_dir``, a run folder (:class:`~pathlib.Path`). Missing or
+malformed optional parts raise :class:`ValueError` (the caller reports the metric
+as skipped); a folder that is not a run, or a broken ``trajectories.json``, raises
+:class:`flexiclip.errors.InputError`.
 """
 
 from __future__ import annotations
 
 import json
-import os
 import re
 import zipfile
 from pathlib import Path
@@ -24,57 +25,13 @@ from typing import Any
 import numpy as np
 
 from flexiclip.errors import InputError
+from flexiclip.runs.layout import CONFIG, FRAMES, MESH, MESHES, TRAJECTORIES
 
 _FRAME_NAME = re.compile(r"^frame_(\d+)\.png$")
 
 
-def is_run_dir(path: str | os.PathLike[str]) -> bool:
-    """Whether ``path`` is a FlexiClip run folder (a folder with ``trajectories.json``).
-
-    Parameters
-    ----------
-    path : str or PathLike
-
-    Returns
-    -------
-    bool
-    """
-    p = Path(path)
-    return p.is_dir() and (p / "trajectories.json").is_file()
-
-
-def require_run_dir(path: str | os.PathLike[str]) -> Path:
-    """Return ``path`` as a ``Path`` if it is a run folder, else raise.
-
-    Parameters
-    ----------
-    path : str or PathLike
-
-    Returns
-    -------
-    Path
-
-    Raises
-    ------
-    flexiclip.errors.InputError
-        ``"<path> is not a FlexiClip run folder (missing trajectories.json)"``.
-    """
-    p = Path(path)
-    if not is_run_dir(p):
-        raise InputError(
-            f"{p} is not a FlexiClip run folder (missing trajectories.json);"
-            " pass the --out folder of `flexiclip animate`"
-        )
-    return p
-
-
 def read_keypoints(run_dir: Path) -> np.ndarray:
     """Keypoint trajectories of a run, ``(N, M, 2)`` float64 canvas pixels.
-
-    Parameters
-    ----------
-    run_dir : Path
-        A run folder.
 
     Raises
     ------
@@ -83,7 +40,7 @@ def read_keypoints(run_dir: Path) -> np.ndarray:
     ValueError
         When ``keypoints`` is not a numeric ``N×M×2`` array.
     """
-    path = run_dir / "trajectories.json"
+    path = run_dir / TRAJECTORIES
     try:
         data = json.loads(path.read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
@@ -93,34 +50,34 @@ def read_keypoints(run_dir: Path) -> np.ndarray:
     try:
         kp = np.asarray(data["keypoints"], dtype=np.float64)
     except (TypeError, ValueError) as exc:
-        raise ValueError(f"trajectories.json keypoints are not an N×M×2 array ({exc})") from exc
+        raise ValueError(f"{TRAJECTORIES} keypoints are not an N×M×2 array ({exc})") from exc
     return kp
+
+
+def _read_npz(path: Path, keys: tuple[str, ...], what: str) -> list[np.ndarray]:
+    """The arrays ``keys`` of the ``.npz`` file ``path``; ``ValueError`` when missing or unreadable."""
+    if not path.is_file():
+        raise ValueError(f"{path.name}{what} not found in the run folder")
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            missing = [k for k in keys if k not in data.files]
+            if missing:
+                raise ValueError(f"{path.name} lacks {', '.join(missing)}")
+            return [data[k] for k in keys]
+    except (OSError, EOFError, zipfile.BadZipFile) as exc:
+        raise ValueError(f"{path.name} is not readable ({exc})") from exc
 
 
 def read_meshes(run_dir: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Per-frame vertices ``(N, V, 2)``, faces ``(F, 3)`` and rest ``(V, 2)``.
-
-    Parameters
-    ----------
-    run_dir : Path
-        A run folder.
 
     Raises
     ------
     ValueError
         When ``meshes.npz`` is missing, unreadable or lacks a key.
     """
-    path = run_dir / "meshes.npz"
-    if not path.is_file():
-        raise ValueError("meshes.npz not found in the run folder")
-    try:
-        with np.load(path, allow_pickle=False) as data:
-            missing = [k for k in ("vertices", "faces", "rest") if k not in data.files]
-            if missing:
-                raise ValueError(f"meshes.npz lacks {', '.join(missing)}")
-            return data["vertices"], data["faces"], data["rest"]
-    except (OSError, EOFError, zipfile.BadZipFile) as exc:
-        raise ValueError(f"meshes.npz is not readable ({exc})") from exc
+    vertices, faces, rest = _read_npz(run_dir / MESHES, ("vertices", "faces", "rest"), "")
+    return vertices, faces, rest
 
 
 def read_final_keypoints(run_dir: Path) -> np.ndarray:
@@ -135,33 +92,36 @@ def read_final_keypoints(run_dir: Path) -> np.ndarray:
         When either file is missing or unreadable, or the ids do not fit.
     """
     vertices, _, _ = read_meshes(run_dir)
-    path = run_dir / "mesh.npz"
-    if not path.is_file():
-        raise ValueError("mesh.npz (with keypoint_ids) not found in the run folder")
-    try:
-        with np.load(path, allow_pickle=False) as data:
-            if "keypoint_ids" not in data.files:
-                raise ValueError("mesh.npz lacks keypoint_ids")
-            ids = np.asarray(data["keypoint_ids"], dtype=np.int64)
-    except (OSError, EOFError, zipfile.BadZipFile) as exc:
-        raise ValueError(f"mesh.npz is not readable ({exc})") from exc
+    (ids,) = _read_npz(run_dir / MESH, ("keypoint_ids",), " (with keypoint_ids)")
+    ids = np.asarray(ids, dtype=np.int64)
     if vertices.ndim != 3 or ids.ndim != 1 or ids.size == 0 or ids.min() < 0 or ids.max() >= vertices.shape[1]:
-        raise ValueError("mesh.npz keypoint_ids do not index the vertices of meshes.npz")
+        raise ValueError(f"{MESH} keypoint_ids do not index the vertices of {MESHES}")
     return vertices[:, ids].astype(np.float64)
 
 
+def read_vertices(run_dir: Path, num_vertices: int) -> np.ndarray:
+    """The final meshes' vertices ``(N, V, 2)`` float64, checked against the rest mesh's ``V``.
+
+    Raises
+    ------
+    flexiclip.errors.InputError
+        When ``meshes.npz`` is unusable, of another mesh, or not finite.
+    """
+    try:
+        vertices, _, _ = read_meshes(run_dir)
+    except ValueError as exc:
+        raise InputError(f"{run_dir / MESHES} is not usable ({exc}); rerun `flexiclip animate`") from None
+    v = np.asarray(vertices, dtype=np.float64)
+    if v.ndim != 3 or v.shape[1:] != (num_vertices, 2) or v.shape[0] < 1:
+        raise InputError(f"{run_dir}/{MESHES} holds vertices of shape {v.shape}, but {MESH} has "
+                         f"{num_vertices} vertices; rerun `flexiclip animate`")
+    if not np.isfinite(v).all():
+        raise InputError(f"{run_dir}/{MESHES} holds NaN or infinite vertices; rerun `flexiclip animate`")
+    return v
+
+
 def read_rgb(path: Path) -> np.ndarray:
-    """An image file as ``(H, W, 3)`` uint8 RGB, transparency composited over white.
-
-    Parameters
-    ----------
-    path : Path
-        Any image Pillow reads (PNG with or without alpha, palette, grey).
-
-    Returns
-    -------
-    np.ndarray
-        ``(H, W, 3)`` uint8.
+    """An image file (any Pillow reads) as ``(H, W, 3)`` uint8 RGB, transparency composited over white.
 
     Raises
     ------
@@ -181,19 +141,8 @@ def read_rgb(path: Path) -> np.ndarray:
 
 
 def frame_paths(run_dir: Path) -> list[Path]:
-    """``frames/frame_<i>.png`` files sorted by their integer index ``i``.
-
-    Parameters
-    ----------
-    run_dir : Path
-        A run folder.
-
-    Returns
-    -------
-    list of Path
-        Empty when there is no ``frames`` folder or no PNG frame.
-    """
-    folder = run_dir / "frames"
+    """``frames/frame_<i>.png`` files sorted by their integer index ``i`` (empty when there are none)."""
+    folder = run_dir / FRAMES
     if not folder.is_dir():
         return []
     found = [(int(m.group(1)), p) for p in folder.iterdir() if (m := _FRAME_NAME.match(p.name))]
@@ -203,11 +152,6 @@ def frame_paths(run_dir: Path) -> list[Path]:
 def read_frames(run_dir: Path) -> np.ndarray:
     """Rendered frames ``(N, H, W, 3)`` uint8 RGB.
 
-    Parameters
-    ----------
-    run_dir : Path
-        A run folder.
-
     Raises
     ------
     ValueError
@@ -215,7 +159,7 @@ def read_frames(run_dir: Path) -> np.ndarray:
     """
     paths = frame_paths(run_dir)
     if not paths:
-        raise ValueError("no frames/frame_*.png in the run folder")
+        raise ValueError(f"no {FRAMES}/frame_*.png in the run folder")
     frames = [read_rgb(p) for p in paths]
     shapes = {f.shape for f in frames}
     if len(shapes) > 1:
@@ -224,18 +168,8 @@ def read_frames(run_dir: Path) -> np.ndarray:
 
 
 def find_prompt(config: Any) -> str | None:
-    """The ``prompt`` of a loaded config: top level first, then nested sections.
-
-    Parameters
-    ----------
-    config : Any
-        Result of ``yaml.safe_load``.
-
-    Returns
-    -------
-    str or None
-        The first non-empty string found under a ``prompt`` key (breadth first).
-    """
+    """The first non-empty ``prompt`` string of a loaded config (``yaml.safe_load``): top level first,
+    then nested sections, breadth first; None when there is none."""
     queue = [config]
     while queue:
         node = queue.pop(0)
@@ -250,11 +184,6 @@ def find_prompt(config: Any) -> str | None:
 def read_prompt(run_dir: Path) -> str:
     """The prompt stored in ``config.yaml``.
 
-    Parameters
-    ----------
-    run_dir : Path
-        A run folder.
-
     Raises
     ------
     ValueError
@@ -262,14 +191,14 @@ def read_prompt(run_dir: Path) -> str:
     """
     import yaml
 
-    path = run_dir / "config.yaml"
+    path = run_dir / CONFIG
     if not path.is_file():
-        raise ValueError("no prompt given and no config.yaml in the run folder")
+        raise ValueError(f"no prompt given and no {CONFIG} in the run folder")
     try:
         config = yaml.safe_load(path.read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
-        raise ValueError(f"config.yaml is not readable YAML ({exc})") from exc
+        raise ValueError(f"{CONFIG} is not readable YAML ({exc})") from exc
     prompt = find_prompt(config)
     if prompt is None:
-        raise ValueError("no prompt given and config.yaml has no 'prompt'")
+        raise ValueError(f"no prompt given and {CONFIG} has no 'prompt'")
     return prompt

@@ -1,9 +1,7 @@
-"""Which files of a run folder FlexiClip owns, and replacing a run as a whole.
+"""Replacing a run folder as a whole, and removing FlexiClip's files of an earlier run.
 
-A run folder holds what ``flexiclip animate`` writes (:data:`RUN_OUTPUTS`, plus
-any ``animation.*`` / ``animation_*.*`` export), what is derived from its frames
-afterwards (:data:`DERIVED_OUTPUTS`: ``metrics.json``), and possibly files a user
-put there (notes, prepare's ``mesh.png``, ...).
+Which names are FlexiClip's is :mod:`flexiclip.runs.layout`'s to say
+(:func:`~flexiclip.runs.layout.is_run_output`); this module acts on them.
 
 ``--overwrite`` goes through :func:`staged_replacement`: the new run is written
 into a fresh hidden folder beside ``--out`` (``.<name>.tmp-<pid>-XXXX``) and only
@@ -18,7 +16,6 @@ the same ``--out`` (:func:`clean_stale_staging`).
 
 from __future__ import annotations
 
-import fnmatch
 import glob
 import logging
 import os
@@ -31,29 +28,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from flexiclip.errors import InputError
+from flexiclip.runs.layout import DERIVED_OUTPUTS, PREPARED_OUTPUTS, is_run_output
 
 log = logging.getLogger(__name__)
-
-#: Files and folders ``flexiclip animate`` writes into a run folder.
-RUN_OUTPUTS: tuple[str, ...] = (
-    "config.yaml", "log.jsonl", "checkpoint.pt", "rig.json", "mesh.npz", "meshes.npz",
-    "trajectories.json", "trajectories.png", "rest.png", "contact_sheet.png", "keyframes.json", "frames",
-)
-#: Name patterns of the exported animations (GIF, MP4, SVG, HQ MP4, Lottie, ...).
-ANIMATION_PATTERNS: tuple[str, ...] = ("animation.*", "animation_*.*")
-#: Files computed from a finished run's frames; a run whose frames change drops them.
-DERIVED_OUTPUTS: tuple[str, ...] = ("metrics.json",)
-#: Written by ``flexiclip prepare`` too, and rewritten at the end of a run: a fresh
-#: run keeps them in place until then (its ``--rig`` may be the prepared rig.json).
-PREPARED_OUTPUTS: tuple[str, ...] = ("rig.json", "mesh.npz")
-#: Leftovers of an atomic write that was killed (see :func:`flexiclip.io_utils.atomic_write`).
-ATOMIC_LEFTOVER = ".*.tmp-*"
-
-
-def is_run_output(name: str) -> bool:
-    """Whether a top-level entry ``name`` of a run folder is FlexiClip's (not a user's)."""
-    return (name in RUN_OUTPUTS or name in DERIVED_OUTPUTS
-            or any(fnmatch.fnmatchcase(name, p) for p in (*ANIMATION_PATTERNS, ATOMIC_LEFTOVER)))
 
 
 def _remove(path: Path) -> None:

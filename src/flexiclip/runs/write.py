@@ -1,7 +1,9 @@
-"""Writing the run folder of DESIGN.md from the optimised motion.
+"""Writing a run folder from the final motion (names in :mod:`flexiclip.runs.layout`).
 
 ``write_exports`` (the animation files) is shared with ``flexiclip export``, which
-rebuilds them from a finished run.
+rebuilds them from a finished run; :func:`write_run_folder` writes everything at
+the end of ``flexiclip animate``. The settings they read are a
+:class:`RunSettings` (a :class:`~flexiclip.train.config.RunConfig` is one).
 """
 
 from __future__ import annotations
@@ -12,12 +14,12 @@ import logging
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Protocol
 
 import numpy as np
 import torch
 
 from flexiclip.clipart.clipart import Clipart
-from flexiclip.deform.flip_free_refine import flip_free_refine
 from flexiclip.export.animated_svg import write_animated_svg
 from flexiclip.export.lottie import write_lottie
 from flexiclip.export.mesh_preview import composite_over_white
@@ -27,12 +29,21 @@ from flexiclip.export.svg_frames import write_svg_frames
 from flexiclip.io_utils import atomic_write, atomic_write_text, inside, run_concurrently
 from flexiclip.mesh.mesh import Mesh
 from flexiclip.mesh.mesh_io import save_mesh_npz
-from flexiclip.render.mesh_renderer import MeshRenderer
+from flexiclip.render.mesh_renderer import MeshRenderer, RenderConfig
 from flexiclip.rig.rig_json import save_rig_json
-from flexiclip.train.components import Components
-from flexiclip.train.config import RunConfig
+from flexiclip.runs.layout import (ANIMATION_FILES, CONTACT_SHEET, FRAMES, MESH, MESHES, REST, RIG, TRAJECTORIES,
+                                   TRAJECTORY_PLOT)
 
 log = logging.getLogger(__name__)
+
+
+class RunSettings(Protocol):
+    """What the writers read of a run's config (:class:`~flexiclip.train.config.RunConfig` has it)."""
+
+    size: int
+    fps: int
+    render: RenderConfig
+    export_supersample: int
 
 
 @dataclass
@@ -45,6 +56,7 @@ class RunOutputs:
     contact_sheet: Path
     trajectories: Path
     lottie: Path | None = None
+    hq: Path | None = None
 
 
 def to_uint8(rgb: torch.Tensor) -> np.ndarray:
@@ -57,14 +69,14 @@ EXPORT_KINDS = ("lottie", "svg", "gif", "mp4")
 
 
 @torch.no_grad()
-def render_export_frames(cfg: RunConfig, clipart: Clipart, mesh: Mesh, vertices: torch.Tensor) -> np.ndarray:
+def render_export_frames(cfg: RunSettings, clipart: Clipart, mesh: Mesh, vertices: torch.Tensor) -> np.ndarray:
     """The exported raster frames ``(N, size, size, 3)`` uint8 of ``(N, V, 2)`` vertices."""
     export_cfg = dataclasses.replace(cfg.render, supersample=cfg.export_supersample)
     renderer = MeshRenderer.from_clipart(clipart, mesh, export_cfg).to(vertices.device)
     return to_uint8(renderer(vertices).rgb)
 
 
-def write_exports(cfg: RunConfig, clipart: Clipart, mesh: Mesh, vertices: np.ndarray, frames: np.ndarray | None,
+def write_exports(cfg: RunSettings, clipart: Clipart, mesh: Mesh, vertices: np.ndarray, frames: np.ndarray | None,
                   out: Path, kinds: Sequence[str] = EXPORT_KINDS, hq_scale: int = 0) -> dict[str, Path]:
     """Write the animation files of ``kinds`` into the run folder ``out``.
 
@@ -87,11 +99,11 @@ def write_exports(cfg: RunConfig, clipart: Clipart, mesh: Mesh, vertices: np.nda
     def raster() -> dict[str, Path]:
         written: dict[str, Path] = {}
         if {"gif", "mp4"} & set(kinds):
-            write_png_frames(frames, inside(out, "frames"))
+            write_png_frames(frames, inside(out, FRAMES))
             if "gif" in kinds:
-                written["gif"] = Path(write_gif(frames, inside(out, "animation.gif"), cfg.fps))
+                written["gif"] = Path(write_gif(frames, inside(out, ANIMATION_FILES["gif"]), cfg.fps))
             if "mp4" in kinds:
-                written["mp4"] = Path(write_mp4(frames, inside(out, "animation.mp4"), cfg.fps))
+                written["mp4"] = Path(write_mp4(frames, inside(out, ANIMATION_FILES["mp4"]), cfg.fps))
         return written
 
     def vector() -> dict[str, Path]:
@@ -99,16 +111,16 @@ def write_exports(cfg: RunConfig, clipart: Clipart, mesh: Mesh, vertices: np.nda
         if not clipart.shapes:
             return written
         if "svg" in kinds:
-            svg_frames = write_svg_frames(clipart.shapes, mesh, vertices, cfg.size, inside(out, "frames"),
+            svg_frames = write_svg_frames(clipart.shapes, mesh, vertices, cfg.size, inside(out, FRAMES),
                                           source=clipart.source)
             written["svg"] = write_animated_svg(clipart.shapes, mesh, vertices, cfg.size, cfg.fps,
-                                                inside(out, "animation.svg"), source=clipart.source)
+                                                inside(out, ANIMATION_FILES["svg"]), source=clipart.source)
             if hq_scale > 0:
                 hq = rasterize_svg_frames(svg_frames, scale=hq_scale)
-                written["hq"] = Path(write_mp4(hq, inside(out, "animation_hq.mp4"), cfg.fps))
+                written["hq"] = Path(write_mp4(hq, inside(out, ANIMATION_FILES["hq"]), cfg.fps))
         if "lottie" in kinds:
             written["lottie"] = write_lottie(clipart.shapes, mesh, vertices, cfg.size, cfg.fps,
-                                             inside(out, "animation.json"), name=clipart.name,
+                                             inside(out, ANIMATION_FILES["lottie"]), name=clipart.name,
                                              source=clipart.source)
         return written
 
@@ -118,15 +130,20 @@ def write_exports(cfg: RunConfig, clipart: Clipart, mesh: Mesh, vertices: np.nda
 
 
 @torch.no_grad()
-def write_run_outputs(cfg: RunConfig, c: Components, out: Path, hq_scale: int = 0) -> RunOutputs:
+def write_run_folder(cfg: RunSettings, clipart: Clipart, mesh: Mesh, vertices: torch.Tensor, keypoints: np.ndarray,
+                     out: Path, hq_scale: int = 0) -> RunOutputs:
     """Render the final motion and write frames, videos, vector files, previews and data.
 
     Parameters
     ----------
-    cfg : RunConfig
-        The run's config (fps, size).
-    c : Components
-        Trained components.
+    cfg : RunSettings
+        The run's settings (fps, size, renderer).
+    clipart, mesh : Clipart, Mesh
+        The run's clipart and rest mesh.
+    vertices : torch.Tensor
+        ``(N, V, 2)`` the final meshes' vertices (canvas px).
+    keypoints : np.ndarray
+        ``(N, M, 2)`` the keypoint trajectories.
     out : Path
         Run folder.
     hq_scale : int
@@ -134,35 +151,27 @@ def write_run_outputs(cfg: RunConfig, c: Components, out: Path, hq_scale: int = 
         from the vector frames by resvg at ``hq_scale × size`` pixels.
     """
     out = Path(out)
-    motion = c.motion()
-    mesh, clipart = c.mesh, c.clipart
-    final = motion.vertices.detach()
-    if cfg.unfold_flips and cfg.deformer == "poisson" and cfg.posing_iterations > 0:
-        final = flip_free_refine(final, torch.as_tensor(mesh.vertices, dtype=final.dtype, device=final.device),
-                                 torch.as_tensor(mesh.faces, dtype=torch.int64, device=final.device),
-                                 torch.as_tensor(mesh.handle_vertex, dtype=torch.int64, device=final.device))
-    frames = render_export_frames(cfg, clipart, mesh, final)
-    vertices = final.to("cpu", torch.float64).numpy()
-    keypoints = motion.keypoints.detach().to("cpu", torch.float64).numpy()
-
-    traj = inside(out, "trajectories.json")
+    frames = render_export_frames(cfg, clipart, mesh, vertices)
+    verts = vertices.to("cpu", torch.float64).numpy()
+    traj = inside(out, TRAJECTORIES)
 
     def previews_and_data() -> Path:
         from PIL import Image
 
         rest = (composite_over_white(clipart.texture) * 255 + 0.5).astype(np.uint8)
-        atomic_write(inside(out, "rest.png"), lambda p: Image.fromarray(rest).resize(
+        atomic_write(inside(out, REST), lambda p: Image.fromarray(rest).resize(
             (cfg.size, cfg.size), Image.LANCZOS).save(p, format="PNG"))
-        sheet = contact_sheet(frames, inside(out, "contact_sheet.png"))
-        trajectory_plot(frames[0], keypoints, inside(out, "trajectories.png"), edges=clipart.rig.edges)
+        sheet = contact_sheet(frames, inside(out, CONTACT_SHEET))
+        trajectory_plot(frames[0], keypoints, inside(out, TRAJECTORY_PLOT), edges=clipart.rig.edges)
         atomic_write_text(traj, json.dumps({"fps": cfg.fps, "size": [cfg.size, cfg.size],
                                             "keypoints": np.round(keypoints, 4).tolist()}))
-        atomic_write(inside(out, "meshes.npz"), lambda p: np.savez_compressed(
-            p, vertices=vertices, faces=mesh.faces, rest=mesh.vertices))
-        atomic_write(inside(out, "mesh.npz"), lambda p: save_mesh_npz(mesh, p))
-        atomic_write(inside(out, "rig.json"), lambda p: save_rig_json(clipart.rig, p, clipart.size))
+        atomic_write(inside(out, MESHES), lambda p: np.savez_compressed(
+            p, vertices=verts, faces=mesh.faces, rest=mesh.vertices))
+        atomic_write(inside(out, MESH), lambda p: save_mesh_npz(mesh, p))
+        atomic_write(inside(out, RIG), lambda p: save_rig_json(clipart.rig, p, clipart.size))
         return Path(sheet)
 
     written, sheet = run_concurrently(
-        lambda: write_exports(cfg, clipart, mesh, vertices, frames, out, hq_scale=hq_scale), previews_and_data)
-    return RunOutputs(written["gif"], written["mp4"], written.get("svg"), sheet, traj, written.get("lottie"))
+        lambda: write_exports(cfg, clipart, mesh, verts, frames, out, hq_scale=hq_scale), previews_and_data)
+    return RunOutputs(written["gif"], written["mp4"], written.get("svg"), sheet, traj, written.get("lottie"),
+                      written.get("hq"))

@@ -1,22 +1,28 @@
-"""``animate(config)``: the whole FlexiClip run as one function call."""
+"""``animate(config)``: build, optimise and write one run folder (:func:`flexiclip.api.animate` wraps it)."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+import torch
+
+from flexiclip.deform.flip_free_refine import flip_free_refine
 from flexiclip.io_utils import atomic_write_text
-from flexiclip.train.components import build_components
+from flexiclip.runs.layout import ANIMATION_FILES, CONFIG, KEYFRAMES
+from flexiclip.runs.staging import invalidate_derived, remove_run_outputs
+from flexiclip.runs.write import RunOutputs, write_run_folder
+from flexiclip.train.components import Components, build_components
 from flexiclip.train.config import RunConfig, save_config
-from flexiclip.train.run_files import invalidate_derived, remove_run_outputs
-from flexiclip.train.run_outputs import RunOutputs, write_run_outputs
 from flexiclip.train.trainer import StepCallback, Trainer
 
 
 @dataclass
 class AnimateResult:
-    """What :func:`animate` did."""
+    """What :func:`animate` did (``final_losses`` is the last step's ``log.jsonl`` record)."""
 
     steps_done: int
     seconds: float
@@ -24,16 +30,34 @@ class AnimateResult:
     outputs: RunOutputs
 
 
+@torch.no_grad()
+def final_motion(cfg: RunConfig, c: Components) -> tuple[torch.Tensor, np.ndarray]:
+    """The trained motion: ``(N, V, 2)`` mesh vertices (folds repaired) and ``(N, M, 2)`` keypoints.
+
+    With rotation-aware posing and the Poisson deformer (``cfg.unfold_flips``), triangles
+    that folded over are refined away (:func:`~flexiclip.deform.flip_free_refine.flip_free_refine`).
+    """
+    motion = c.motion()
+    mesh = c.mesh
+    final = motion.vertices.detach()
+    if cfg.unfold_flips and cfg.deformer == "poisson" and cfg.posing_iterations > 0:
+        final = flip_free_refine(final, torch.as_tensor(mesh.vertices, dtype=final.dtype, device=final.device),
+                                 torch.as_tensor(mesh.faces, dtype=torch.int64, device=final.device),
+                                 torch.as_tensor(mesh.handle_vertex, dtype=torch.int64, device=final.device))
+    return final, motion.keypoints.detach().to("cpu", torch.float64).numpy()
+
+
 def animate(cfg: RunConfig, resume: bool = False, progress: bool = True, hq_scale: int | None = None,
             out_dir: Path | None = None, callback: StepCallback | None = None) -> AnimateResult:
     """Build the components, optimise, and write the run folder ``cfg.out``.
 
-    1. Validate the config and build clipart, mesh, motion model, renderer, guidance
-       (bad input fails here, before anything is written).
+    1. Validate and resolve the config (:meth:`RunConfig.resolve`) and build clipart,
+       mesh, motion model, renderer, guidance (bad input fails here, before anything is
+       written).
     2. Fresh run: remove FlexiClip's files of an earlier run in the folder (user files
        stay) and save ``config.yaml`` (and ``keyframes.json``, the key poses of keyframes /
-       motion guidance). On ``resume`` restore ``checkpoint.pt`` instead (a corrupt or foreign one is an :class:`~flexiclip.errors.InputError`, and the
-       folder is left as it was).
+       motion guidance). On ``resume`` restore ``checkpoint.pt`` instead (a corrupt or
+       foreign one is an :class:`~flexiclip.errors.InputError`, and the folder is left as it was).
     3. Optimise with checkpoints every ``cfg.optim.checkpoint_every`` steps.
     4. Drop files derived from the old frames (``metrics.json``), then write frames,
        GIF, MP4, SVGs, previews, trajectories and meshes.
@@ -42,26 +66,30 @@ def animate(cfg: RunConfig, resume: bool = False, progress: bool = True, hq_scal
     folder than ``cfg.out`` (``--overwrite`` stages the new run there; ``config.yaml``
     still names ``cfg.out``). ``callback(step, total_steps, record)`` is called after
     every optimisation step (progress in a web page; an exception it raises stops the run).
+    ``config.yaml`` keeps the device as asked (``auto`` picks again when the run is resumed).
     """
     if hq_scale is not None:
         cfg.hq_scale = hq_scale
-    components = build_components(cfg)
-    out = Path(cfg.out if out_dir is None else out_dir)
+    run = cfg.resolve()
+    components = build_components(run)
+    out = Path(run.out if out_dir is None else out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    trainer = Trainer(cfg, components, out)
+    trainer = Trainer(run, components, out)
+    saved = dataclasses.replace(run, device=cfg.device)
     if resume:
         trainer.resume()
-        save_config(cfg, out / "config.yaml")  # --steps may have extended the run
+        save_config(saved, out / CONFIG)  # --steps may have extended the run
     else:
         remove_run_outputs(out)
-        save_config(cfg, out / "config.yaml")
+        save_config(saved, out / CONFIG)
         if components.key_poses is not None:  # the key poses used, editable and rerunnable with --keyframes
-            atomic_write_text(out / "keyframes.json",
-                              json.dumps(components.key_poses.to_json(cfg.size), indent=1) + "\n")
+            atomic_write_text(out / KEYFRAMES, json.dumps(components.key_poses.to_json(run.size), indent=1) + "\n")
     result = trainer.run(progress=progress, callback=callback)
     invalidate_derived(out)
-    if cfg.hq_scale <= 0:  # an HQ video of earlier frames would not match the new ones
-        for stale in out.glob("animation_hq.*"):
+    if run.hq_scale <= 0:  # an HQ video of earlier frames would not match the new ones
+        for stale in out.glob(Path(ANIMATION_FILES["hq"]).stem + ".*"):
             stale.unlink()
-    outputs = write_run_outputs(cfg, components, out, hq_scale=cfg.hq_scale)
+    vertices, keypoints = final_motion(run, components)
+    outputs = write_run_folder(run, components.clipart, components.mesh, vertices, keypoints, out,
+                               hq_scale=run.hq_scale)
     return AnimateResult(result.steps_done, result.seconds, result.final_losses, outputs)

@@ -15,9 +15,11 @@ from flexiclip.clipart.clipart import Clipart
 from flexiclip.clipart.load import load
 from flexiclip.deform.arap import ARAPDeformer
 from flexiclip.deform.poisson_solver import PoissonSolver
+from flexiclip.guidance.base import Guidance
 from flexiclip.guidance.keyframes import (clamp_segments, interpolate_poses, key_frames, keyframes_json,
                                           load_keyframes, parse_keyframes, segments_for_keys)
 from flexiclip.guidance.target_guidance import TargetGuidance, load_target_video
+from flexiclip.hardware import resolve_device
 from flexiclip.mesh.build_mesh import build_mesh
 from flexiclip.mesh.mesh import Mesh
 from flexiclip.motion.arap_motion import ArapMotion
@@ -38,7 +40,7 @@ class Components:
     mesh: Mesh
     motion: nn.Module
     renderer: MeshRenderer
-    guidance: object
+    guidance: Guidance
     device: torch.device
     uses_diffusion_prior: bool
     key_poses: KeyPoses | None = None
@@ -103,17 +105,6 @@ def trajectory_shape(cfg: RunConfig, key: KeyPoses | None) -> tuple[int, bool]:
     return k, cfg.trajectory.looping or (key.loop and k > 1)
 
 
-def resolve_device(name: str) -> torch.device:
-    """``auto`` → CUDA when available, else CPU."""
-    if name == "auto":
-        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
-    if name == "cuda" and not torch.cuda.is_available():
-        from flexiclip.errors import InputError
-
-        raise InputError("--device cuda was asked for but no CUDA device is available (use --device cpu)")
-    return torch.device(name)
-
-
 def load_clipart_for(cfg: RunConfig) -> Clipart:
     """Load the clipart with the rig options of ``cfg``."""
     opt = lambda v: None if v is None else Path(v)  # noqa: E731
@@ -143,7 +134,7 @@ def build_motion(cfg: RunConfig, clipart: Clipart, mesh: Mesh, device: torch.dev
 
 
 def build_guidance(cfg: RunConfig, clipart: Clipart, mesh: Mesh, renderer: MeshRenderer,
-                   device: torch.device, frame_poses: np.ndarray | None = None) -> tuple[object, bool]:
+                   device: torch.device, frame_poses: np.ndarray | None = None) -> tuple[Guidance, bool]:
     """The prior: diffusers video SDS, a target video, or keyframes turned into one.
 
     ``frame_poses`` are the ``(N, M, 2)`` in-between key poses of keyframes guidance
@@ -190,8 +181,12 @@ def training_render_config(cfg: RunConfig) -> RenderConfig:
 
 
 def build_components(cfg: RunConfig, clipart: Clipart | None = None) -> Components:
-    """Load the clipart (unless given), mesh it and build motion, renderer and guidance."""
-    cfg.validate()
+    """Load the clipart (unless given), mesh it and build motion, renderer and guidance.
+
+    ``cfg`` is validated and resolved first (:meth:`RunConfig.resolve`): a ``motion``
+    builds keyframes guidance, ``auto`` picks the device.
+    """
+    cfg = cfg.resolve()
     device = resolve_device(cfg.device)
     clipart = clipart if clipart is not None else load_clipart_for(cfg)
     mesh = build_mesh(clipart, cfg.mesh)

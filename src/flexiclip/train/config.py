@@ -3,13 +3,16 @@
 Each component owns its config dataclass (``MeshConfig``, ``TrajectoryConfig``,
 ``TemporalConfig``, ``RenderConfig``, ``SDSConfig``, ``TargetConfig``,
 ``AugmentConfig``); :class:`RunConfig` gathers them with the run's own options.
-The command line maps onto these fields.
+The command line, the batch's jobs and the web app map onto these fields through
+:meth:`RunConfig.from_options`; ``size`` also sets ``render.size``.
 """
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import typing
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -17,6 +20,7 @@ from typing import Any
 import yaml
 
 from flexiclip.errors import InputError
+from flexiclip.hardware import DEVICES, resolve_device
 from flexiclip.io_utils import atomic_write_text
 from flexiclip.guidance.augment import AugmentConfig
 from flexiclip.guidance.flow_loss import FLOW_WEIGHT
@@ -26,6 +30,7 @@ from flexiclip.mesh.build_mesh import MeshConfig
 from flexiclip.motion.temporal_correction import TemporalConfig
 from flexiclip.motion.trajectory_mlp import TrajectoryConfig
 from flexiclip.render.mesh_renderer import RenderConfig
+from flexiclip.train.options import apply_options
 
 DEFAULT_MODEL = "ali-vilab/text-to-video-ms-1.7b"
 
@@ -226,12 +231,42 @@ class RunConfig:
     motion_cycles: float = 1.0
     motion_amplitude: float = 1.0
 
+    def __setattr__(self, name: str, value: Any) -> None:
+        object.__setattr__(self, name, value)
+        if name in ("size", "render") and "size" in self.__dict__ and "render" in self.__dict__:
+            if self.render.size != self.size:  # render.size is derived from size (a copy: no shared config changes)
+                object.__setattr__(self, "render", dataclasses.replace(self.render, size=self.size))
+
+    @classmethod
+    def from_options(cls, options: Mapping[str, Any]) -> RunConfig:
+        """A config from ``flexiclip animate``'s options (:mod:`flexiclip.train.options`).
+
+        Parameters
+        ----------
+        options : mapping
+            Option dest name → value, e.g. ``{"clipart": "pip.svg", "out": "runs/pip",
+            "motion": "wave", "frames": 16}``; options left out (or ``None``) keep the
+            defaults. Nothing is checked but the names: call :meth:`validate`.
+
+        Raises
+        ------
+        InputError
+            A name that is not an option of ``flexiclip animate``.
+        """
+        cfg = cls()
+        apply_options(cfg, options)
+        return cfg
+
     def validate(self) -> None:
-        """Raise :class:`InputError` for inconsistent options (``motion`` sets keyframes guidance)."""
+        """Raise :class:`InputError` for inconsistent options; changes nothing.
+
+        ``motion`` implies keyframes guidance where ``guidance`` is left at ``sds``
+        (:meth:`resolve` sets it).
+        """
+        if self.guidance == "sds" and not self.motion and not self.prompt.strip():
+            raise InputError("--prompt is required with --guidance sds")
         if self.motion:
-            if self.guidance == "sds":
-                self.guidance = "keyframes"
-            if self.guidance != "keyframes" or self.keyframes:
+            if self.guidance not in ("sds", "keyframes") or self.keyframes:
                 raise InputError("--motion builds its own key poses; drop --keyframes / --guidance target")
             if not (self.motion_cycles > 0 and self.motion_amplitude > 0):
                 raise InputError("--cycles and --amplitude must be positive")
@@ -261,8 +296,29 @@ class RunConfig:
             raise InputError(f"optim.flow_jacobian_weight must be >= 0, got {self.optim.flow_jacobian_weight}")
         if self.optim.steps < 0:
             raise InputError(f"--steps must be >= 0, got {self.optim.steps}")
-        if self.device not in ("auto", "cpu", "cuda"):
+        if self.device not in DEVICES:
             raise InputError(f"--device must be auto, cpu or cuda, not {self.device!r}")
+        if self.render.size != self.size:
+            raise InputError(f"render.size ({self.render.size}) is derived from size ({self.size}); set size only")
+
+    def resolve(self) -> RunConfig:
+        """Validate, and return a copy with the implied values filled in.
+
+        ``motion`` with ``guidance`` ``sds`` becomes keyframes guidance, and ``device``
+        ``auto`` the device this machine has (:func:`flexiclip.hardware.resolve_device`).
+
+        Raises
+        ------
+        InputError
+            :meth:`validate` failed, or ``cuda`` was asked for and there is none.
+        """
+        self.validate()
+        cfg = copy.deepcopy(self)
+        if cfg.motion and cfg.guidance == "sds":
+            cfg.guidance = "keyframes"
+        cfg.device = str(resolve_device(cfg.device))
+        return cfg
+
 
 
 def config_to_dict(cfg: Any) -> dict[str, Any]:

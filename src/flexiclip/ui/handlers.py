@@ -14,20 +14,19 @@ from pathlib import Path
 
 import numpy as np
 
-import flexiclip
 from flexiclip.errors import FlexiClipError, InputError
+from flexiclip.examples import EXAMPLES
 from flexiclip.io_utils import atomic_write_text, inside
 from flexiclip.rig.rig_json import save_rig_json
-from flexiclip.ui import rig_edits
 from flexiclip.ui.motion_sources import builtin_keyframes
 from flexiclip.ui.pose_editor import PoseEditor, key_time
 from flexiclip.ui.previews import EDIT_SIZE, PREVIEW_SCALE, ClipartView
+from flexiclip.ui.rig_edits import add_keypoint, move_keypoint, nearest_keypoint, remove_keypoint
 from flexiclip.ui.runs import Report, RunFiles, Runner, RunRequest
 from flexiclip.ui.workdir import Session, Workdir
 
 log = logging.getLogger(__name__)
 
-EXAMPLES_DIR = Path(flexiclip.__file__).parent / "examples"
 SOURCES = ("Built-in motion", "Key poses", "Text prompt")
 RIG_MODES = ("Move keypoint", "Add keypoint", "Remove keypoint")
 
@@ -43,8 +42,8 @@ def error_line(exc: BaseException) -> str:
 
 def bundled_examples() -> dict[str, Path]:
     """Label → path of the bundled cliparts (``examples/**/*.svg``, rig files excluded)."""
-    found = sorted(p for p in EXAMPLES_DIR.rglob("*.svg") if "_keypoint" not in p.stem)
-    return {str(p.relative_to(EXAMPLES_DIR).with_suffix("")): p for p in found}
+    found = sorted(p for p in EXAMPLES.rglob("*.svg") if "_keypoint" not in p.stem)
+    return {str(p.relative_to(EXAMPLES).with_suffix("")): p for p in found}
 
 
 @dataclass
@@ -129,20 +128,20 @@ class Actions:
             view: ClipartView = sess.view
             rig = view.rig
             if mode == "Add keypoint":
-                new_rig, status = rig_edits.add_keypoint(rig, xy), f"keypoint {rig.num_keypoints} added"
+                new_rig, status = add_keypoint(rig, xy), f"keypoint {rig.num_keypoints} added"
             else:
-                hit = rig_edits.nearest_keypoint(rig.keypoints, xy)
+                hit = nearest_keypoint(rig.keypoints, xy)
                 if mode == "Remove keypoint":
                     if hit is None:
                         return ClipartShown("no keypoint there: click on a numbered dot to remove it")
-                    new_rig, status = rig_edits.remove_keypoint(rig, hit), f"keypoint {hit} removed"
+                    new_rig, status = remove_keypoint(rig, hit), f"keypoint {hit} removed"
                 elif sess.rig_pick is None:
                     if hit is None:
                         return ClipartShown("no keypoint there: click on a numbered dot to pick it")
                     sess.rig_pick = hit
                     return ClipartShown(f"keypoint {hit} picked: click its new place")
                 else:
-                    new_rig, status = rig_edits.move_keypoint(rig, sess.rig_pick, xy), f"keypoint {sess.rig_pick} moved"
+                    new_rig, status = move_keypoint(rig, sess.rig_pick, xy), f"keypoint {sess.rig_pick} moved"
                     sess.rig_pick = None
             new_view = ClipartView(view.path, rig=new_rig, max_svg_bytes=self.workdir.max_upload_bytes)
         except (FlexiClipError, OSError) as exc:

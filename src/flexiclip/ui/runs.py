@@ -108,7 +108,7 @@ def zip_folder(folder: Path, dest: Path) -> Path:
 
 
 class Runner:
-    """Runs :func:`flexiclip.train.animate.animate` for the page, one job at a time."""
+    """Runs :func:`flexiclip.api.animate` for the page, one job at a time."""
 
     def __init__(self) -> None:
         self._lock = threading.Lock()
@@ -122,20 +122,15 @@ class Runner:
             Bad input (same message as the CLI), a missing model, divergence, or
             :class:`RunCancelled`.
         """
-        from flexiclip.train.animate import animate
+        from flexiclip.api import animate
         from flexiclip.train.config import RunConfig
 
         frames, size, steps = check_limits(req.frames, req.size, req.steps)
-        cfg = RunConfig(clipart=str(req.clipart), prompt=req.prompt, out=str(req.out), size=size, frames=frames,
-                        seed=int(req.seed), guidance="keyframes" if req.keyframes else "sds",
-                        rig=None if req.rig is None else str(req.rig),
-                        keyframes=None if req.keyframes is None else str(req.keyframes))
-        if req.model:
-            cfg.model = req.model
-        cfg.optim.steps = steps
-        cfg.render.size = size
-        if cfg.guidance == "sds" and not cfg.prompt.strip():
-            raise InputError("give a built-in motion, key poses or a text prompt")
+        cfg = RunConfig.from_options({
+            "clipart": req.clipart, "prompt": req.prompt, "out": req.out, "size": size, "frames": frames,
+            "seed": int(req.seed), "guidance": "keyframes" if req.keyframes else "sds", "rig": req.rig,
+            "keyframes": req.keyframes, "model": req.model or None, "steps": steps})
+        cfg.validate()  # before waiting for the previous run
         report("waiting for the previous run to finish", None)
         with self._lock:
             cancel.clear()
@@ -151,12 +146,12 @@ class Runner:
                 if cancel.is_set():
                     raise RunCancelled(f"run cancelled at step {step}/{total}; the partial run folder is kept")
 
-            result = animate(cfg, progress=False, callback=on_step)
+            result = animate(cfg, callback=on_step)
             report("writing the zip", 1.0)
         out = Path(req.out)
         if req.keyframes is not None and not (out / "keyframes.json").exists():
             shutil.copyfile(req.keyframes, inside(out, "keyframes.json"))
-        log.info("run %s: %d steps in %.1f s", out.name, result.steps_done, result.seconds)
+        log.info("run %s: %d steps in %.1f s", out.name, result.steps_run, result.seconds)
         present = lambda name: (out / name) if (out / name).is_file() else None  # noqa: E731
         return RunFiles(folder=out, zip=zip_folder(out, out.with_suffix(".zip")), gif=out / "animation.gif",
                         mp4=present("animation.mp4"), svg=present("animation.svg"),

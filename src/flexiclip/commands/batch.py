@@ -14,15 +14,16 @@ from __future__ import annotations
 import argparse
 import os
 import sys
-from collections.abc import Callable
 from pathlib import Path
+
+HELP = "run many animate jobs from a CSV/JSONL/YAML file, locally or on a Ray cluster"
 
 #: Test hook: ``1`` (every job) or comma-separated job names whose process exits
 #: hard right after its first checkpoint, on the first attempt only.
 CRASH_ONCE_ENV = "FLEXICLIP_BATCH_CRASH_ONCE"
 
 
-def add_batch_arguments(p: argparse.ArgumentParser) -> None:
+def add_arguments(p: argparse.ArgumentParser) -> None:
     """Options of ``flexiclip batch``."""
     p.add_argument("jobs", type=Path, help="jobs file: .csv, .jsonl or .yaml; columns name, clipart and any "
                    "`flexiclip animate` option (prompt, guidance, motion, keyframes, frames, steps, seed, ...)")
@@ -44,6 +45,10 @@ def add_batch_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--skip-invalid", action="store_true", help="run the valid jobs even if some rows are invalid")
     p.add_argument("--device", default="auto", choices=["auto", "cpu", "cuda"],
                    help="default device of jobs that do not set one")
+    p.add_argument("--clip", default=None,
+                   help="CLIP model (id, folder or 'tiny') for each job's CLIP column (default: none, left empty)")
+    p.add_argument("--xclip", default=None,
+                   help="X-CLIP model (id, folder or 'tiny') for each job's XCLIP column (default: none, left empty)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
 
@@ -71,16 +76,11 @@ def _crash_once_names() -> set[str] | None:
     return None if value in ("1", "all") else {v.strip() for v in value.split(",")}
 
 
-def run_batch(args: argparse.Namespace, add_animate_arguments: Callable[[argparse.ArgumentParser], None]) -> int:
+def run(args: argparse.Namespace) -> int:
     """Run ``flexiclip batch``; returns the exit status.
 
-    Parameters
-    ----------
-    args : argparse.Namespace
-        Options of :func:`add_batch_arguments`.
-    add_animate_arguments : callable
-        Adds ``flexiclip animate``'s arguments to a parser: the job columns are
-        derived from it.
+    The job columns are derived from ``flexiclip animate``'s parser
+    (:func:`flexiclip.commands.animate.add_arguments`).
     """
     from tqdm.auto import tqdm
 
@@ -88,6 +88,7 @@ def run_batch(args: argparse.Namespace, add_animate_arguments: Callable[[argpars
     from flexiclip.batch.jobs_file import read_jobs_file
     from flexiclip.batch.report import format_table, write_summary
     from flexiclip.batch.run_job import JobResult, finished_result
+    from flexiclip.commands.animate import add_arguments as add_animate_arguments
     from flexiclip.errors import FlexiClipError, InputError
 
     _check_options(args)
@@ -118,6 +119,7 @@ def run_batch(args: argparse.Namespace, add_animate_arguments: Callable[[argpars
     crash = _crash_once_names()
     for job in to_run:
         job.crash_once = crash is None or job.name in crash
+        job.clip, job.xclip = args.clip, args.xclip
     line_of = {job.name: job.line for job in jobs}
 
     def ordered() -> list[JobResult]:

@@ -1,0 +1,22 @@
+"""``flexiclip motions``: list the built-in motions of ``animate --motion``."""
+
+from __future__ import annotations
+
+import argparse
+
+HELP = "list the built-in motions of `animate --motion`"
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    """``flexiclip motions`` takes no options."""
+
+
+def run(args: argparse.Namespace) -> int:
+    """Print one line per built-in motion: its name and what it does."""
+    from flexiclip.motion.presets import available_motions
+
+    motions = available_motions()
+    width = max(map(len, motions))
+    for name, description in motions.items():
+        print(f"{name:<{width}}  {description}")
+    return 0
