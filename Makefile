@@ -15,6 +15,12 @@ $(VENV)/.installed: pyproject.toml
 	$(PY) -m pip install -q -e ".[dev,ui-test]"
 	touch $@
 
+# `make test` also installs Ray, so that the tests of `flexiclip batch --executor ray` run
+# here as they do in CI instead of skipping.
+$(VENV)/.installed-test: $(VENV)/.installed
+	$(PY) -m pip install -q -e ".[dev,ui-test,ray]"
+	touch $@
+
 install: $(VENV)/.installed
 
 # Test-only JavaScript tools (the Lottie spec's JSON schema, lottie-web), pinned in
@@ -30,7 +36,7 @@ demo: $(VENV)/.installed
 ui: $(VENV)/.installed
 	$(VENV)/bin/flexiclip ui --workdir flexiclip_ui
 
-test: $(VENV)/.installed $(NODE_TOOLS)
+test: $(VENV)/.installed-test $(NODE_TOOLS)
 	$(PY) -m pytest -q
 
 bench: $(VENV)/.installed
