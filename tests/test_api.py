@@ -70,6 +70,8 @@ def test_validate_only_checks_and_resolve_fills_in() -> None:
         RunConfig(clipart=PIP).validate()
     with pytest.raises(InputError, match="--motion builds its own key poses"):
         RunConfig(clipart=PIP, motion="wave", guidance="target", target="t.gif").validate()
+    with pytest.raises(InputError, match="unknown motion 'spin'; choose from sway, jump"):
+        RunConfig(clipart=PIP, motion="spin").validate()
 
 
 def _cuda() -> bool:

@@ -20,25 +20,23 @@ from typing import TYPE_CHECKING, Any
 
 __version__ = "0.1.0"
 
-#: Public name → (module, attribute there).
+#: Module → the public names it gives the package.
+_EXPORTS: dict[str, tuple[str, ...]] = {
+    "flexiclip.api": ("animate", "prepare", "export_run", "compute_metrics", "RunResult", "PrepareResult"),
+    "flexiclip.train.config": ("RunConfig",),
+    "flexiclip.clipart.load": ("load",),
+    "flexiclip.clipart.clipart": ("Clipart",),
+    "flexiclip.rig.rig": ("Rig",),
+    "flexiclip.mesh.mesh": ("Mesh",),
+    "flexiclip.mesh.build_mesh": ("build_mesh",),
+    "flexiclip.deform.poisson_solver": ("PoissonSolver",),
+    "flexiclip.examples": ("EXAMPLES", "example_path"),
+}
+#: Public name → (module, attribute there): every export, the built-in motions under shorter names.
 _LAZY: dict[str, tuple[str, str]] = {
-    "animate": ("flexiclip.api", "animate"),
-    "prepare": ("flexiclip.api", "prepare"),
-    "export_run": ("flexiclip.api", "export_run"),
-    "compute_metrics": ("flexiclip.api", "compute_metrics"),
-    "RunResult": ("flexiclip.api", "RunResult"),
-    "PrepareResult": ("flexiclip.api", "PrepareResult"),
-    "RunConfig": ("flexiclip.train.config", "RunConfig"),
-    "load": ("flexiclip.clipart.load", "load"),
-    "Clipart": ("flexiclip.clipart.clipart", "Clipart"),
-    "Mesh": ("flexiclip.mesh.mesh", "Mesh"),
-    "Rig": ("flexiclip.rig.rig", "Rig"),
-    "build_mesh": ("flexiclip.mesh.build_mesh", "build_mesh"),
-    "PoissonSolver": ("flexiclip.deform.poisson_solver", "PoissonSolver"),
+    **{name: (module, name) for module, names in _EXPORTS.items() for name in names},
     "motion_names": ("flexiclip.motion.presets", "available_motions"),
     "builtin_motion": ("flexiclip.motion.presets", "build_keyframes"),
-    "EXAMPLES": ("flexiclip.examples", "EXAMPLES"),
-    "example_path": ("flexiclip.examples", "example_path"),
 }
 
 __all__ = [*_LAZY, "__version__"]

@@ -183,13 +183,11 @@ def check_name(name: Any) -> str:
 
 
 def _check_motion_name(name: str | None) -> None:
-    """A built-in ``motion`` must exist (``animate`` itself finds out only when the run starts)."""
+    """A built-in ``motion`` must exist (as :meth:`RunConfig.validate` checks, with a "did you mean")."""
     if not name:
         return
-    try:
-        from flexiclip.motion.presets import available_motions
-    except ImportError:  # no built-in motions in this version: animate reports it
-        return
+    from flexiclip.motion.presets import available_motions
+
     known = available_motions()
     if name not in known:
         close = difflib.get_close_matches(name, list(known), n=1)
@@ -257,11 +255,11 @@ def build_job(row: RawRow, schema: JobSchema, base: Path, out_dir: Path,
         raise ValueError(str(exc)) from None
     from flexiclip.train.config import RunConfig
 
+    _check_motion_name(getattr(args, "motion", None))  # before validate(): with a "did you mean"
     try:
         RunConfig.from_options(config_options(args)).validate()
     except FlexiClipError as exc:
         raise ValueError(" ".join(str(exc).split())) from None
-    _check_motion_name(getattr(args, "motion", None))
     options = {"clipart": clipart, **options}
     return Job(name=name, line=row.line, args=args, options=options, fingerprint=_fingerprint(options))
 

@@ -67,16 +67,7 @@ def run_marker(folder: str | os.PathLike[str]) -> str | None:
 
 
 def is_run_dir(path: str | os.PathLike[str]) -> bool:
-    """Whether ``path`` is a FlexiClip run folder (a folder with ``trajectories.json``).
-
-    Parameters
-    ----------
-    path : str or PathLike
-
-    Returns
-    -------
-    bool
-    """
+    """Whether ``path`` is a finished FlexiClip run folder (a folder with ``trajectories.json``)."""
     p = Path(path)
     return p.is_dir() and (p / TRAJECTORIES).is_file()
 

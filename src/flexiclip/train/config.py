@@ -27,6 +27,7 @@ from flexiclip.guidance.flow_loss import FLOW_WEIGHT
 from flexiclip.guidance.target_guidance import TargetConfig
 from flexiclip.guidance.video_sds import SDSConfig
 from flexiclip.mesh.build_mesh import MeshConfig
+from flexiclip.motion.presets import available_motions
 from flexiclip.motion.temporal_correction import TemporalConfig
 from flexiclip.motion.trajectory_mlp import TrajectoryConfig
 from flexiclip.render.mesh_renderer import RenderConfig
@@ -300,6 +301,9 @@ class RunConfig:
             raise InputError(f"--device must be auto, cpu or cuda, not {self.device!r}")
         if self.render.size != self.size:
             raise InputError(f"render.size ({self.render.size}) is derived from size ({self.size}); set size only")
+        if self.motion and self.motion not in available_motions():
+            raise InputError(f"unknown motion {self.motion!r}; choose from {', '.join(available_motions())} "
+                             "(see `flexiclip motions`)")
 
     def resolve(self) -> RunConfig:
         """Validate, and return a copy with the implied values filled in.
