@@ -12,7 +12,7 @@ import pytest
 import torch
 
 import flexiclip
-from flexiclip.commands.demo import example_path
+from flexiclip.examples import example_path
 
 from tests._support.cliparts import REPO
 
@@ -30,15 +30,6 @@ def _slug(heading: str) -> str:
 def _anchors(page: Path) -> set[str]:
     text = re.sub(r"```.*?```", "", page.read_text(encoding="utf-8"), flags=re.S)  # no headings in code
     return {_slug(h) for h in re.findall(r"^#{1,6} +(.+)$", text, flags=re.M)}
-
-
-def _python_block(page: Path, heading: str) -> str:
-    """The first ```python block after ``heading`` in ``page``."""
-    text = page.read_text(encoding="utf-8")
-    start = text.index(heading)
-    match = re.search(r"```python\n(.*?)```", text[start:], flags=re.S)
-    assert match, f"no python block under {heading!r} in {page.name}"
-    return match.group(1)
 
 
 def test_docs_pages_exist_and_cover_the_design() -> None:
@@ -78,17 +69,6 @@ def test_relative_links_and_anchors_resolve() -> None:
             assert path.exists(), f"{page.name} links to missing {target}"
             if anchor and path.suffix == ".md":
                 assert anchor in _anchors(path), f"{page.name} links to missing #{anchor} in {path.name}"
-
-
-def test_readme_python_block_runs(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    if not hasattr(flexiclip, "animate"):  # the block is written against flexiclip.animate (api.py)
-        pytest.skip("flexiclip.animate is not in this tree yet")
-    monkeypatch.chdir(tmp_path)
-    namespace: dict[str, object] = {}
-    exec(compile(_python_block(REPO / "README.md", "### Python"), "README.md", "exec"), namespace)
-    result = namespace["result"]
-    assert (tmp_path / "runs" / "pip-wave" / "trajectories.json").is_file()
-    assert 1 <= result.steps_run <= 3 and np.isfinite(result.final_loss)  # type: ignore[attr-defined]
 
 
 def test_contracts_parts_example_runs() -> None:

@@ -13,21 +13,28 @@ import pytest
 
 SRC = Path(__file__).resolve().parents[1] / "src" / "flexiclip"
 
-#: Bottom floors of the pipeline, low to high, and what each may import besides itself.
+#: Floors of the pipeline, low to high, and what each may import besides itself.
 #: ``rig`` sits below ``clipart`` because a ``Clipart`` holds a ``Rig``; both read SVG
-#: through ``svg`` (safe parsing, view-box map), which sits with ``errors`` at the bottom.
+#: through ``svg`` (safe parsing, view-box map), which sits with ``errors`` at the bottom,
+#: beside ``examples`` (the bundled files) and ``hardware`` (device and threads).
+#: ``runs`` (the run folder's names, reader, writer, staging) sits above ``export`` and
+#: ``render`` and below ``metrics``, ``train`` and ``api``; ``motion``, ``guidance``,
+#: ``render`` and ``export`` are held only by the no-circle test.
+_BOTTOM = {"errors", "io_utils", "svg", "examples", "hardware"}
+_GEOMETRY = _BOTTOM | {"rig", "clipart", "mesh", "deform"}
 ALLOWED: dict[str, set[str]] = {
     "errors": set(),
+    "examples": set(),
+    "hardware": {"errors"},
     "io_utils": {"errors"},
     "svg": {"errors"},
     "rig": {"errors", "io_utils", "svg"},
     "clipart": {"errors", "io_utils", "svg", "rig"},
     "mesh": {"errors", "io_utils", "svg", "rig", "clipart"},
     "deform": {"errors", "io_utils", "svg", "rig", "clipart", "mesh"},
+    "runs": _GEOMETRY | {"render", "export"},
+    "metrics": _GEOMETRY | {"render", "export", "runs"},
 }
-#: Packages whose files still import each other in a circle, being untangled (issue 19):
-#: :func:`test_known_file_cycles_are_gone` reports them (xfail) instead of failing the build.
-KNOWN_FILE_CYCLES: tuple[str, ...] = ("flexiclip.ui",)
 
 
 def _unit(path: Path, src: Path) -> str:
@@ -168,15 +175,8 @@ def test_no_import_circles_between_subpackages() -> None:
 def test_no_import_circles_between_files() -> None:
     graph = module_graph()
     assert {"flexiclip.svg.walk", "flexiclip.svg.document", "flexiclip.export.lottie.document"} <= set(graph)
-    circles = [c for c in strongly_connected(graph) if not any(_in_package(c, p) for p in KNOWN_FILE_CYCLES)]
+    circles = strongly_connected(graph)
     assert not circles, "file-level import circles: " + "; ".join(" <-> ".join(c) for c in circles)
-
-
-@pytest.mark.xfail(strict=False, reason="known file-level import circles (KNOWN_FILE_CYCLES), being untangled")
-@pytest.mark.parametrize("package", KNOWN_FILE_CYCLES)
-def test_known_file_cycles_are_gone(package: str) -> None:
-    circles = [c for c in strongly_connected(module_graph()) if _in_package(c, package)]
-    assert not circles, f"{package} still has file-level import circles: {circles}"
 
 
 def test_export_uses_only_the_clipart_dataclass() -> None:

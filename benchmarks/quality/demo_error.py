@@ -23,7 +23,8 @@ import torch
 
 from benchmarks._lib.harness import apply_overrides
 from benchmarks._lib.report import print_json
-from flexiclip.commands.demo import demo_config, example_path
+from flexiclip.commands.demo import demo_config
+from flexiclip.examples import example_path
 from flexiclip.render.mesh_renderer import MeshRenderer
 from flexiclip.train.animate import animate
 from flexiclip.train.components import build_components, keyframes_target_video

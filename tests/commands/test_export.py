@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from flexiclip.cli import main
-from flexiclip.metrics.run_folder import read_frames
+from flexiclip.runs.read import read_frames
 
 from tests._support.lottie_tools import rlottie_frames, schema_errors
 from tests._support.runs import PIP

@@ -11,7 +11,8 @@ import pytest
 from PIL import Image
 
 from flexiclip.errors import InputError
-from flexiclip.metrics import compute_run_metrics, is_run_dir, write_metrics_json
+from flexiclip.metrics import compute_run_metrics, write_metrics_json
+from flexiclip.runs.layout import is_run_dir
 
 from tests._support.meshes import square_mesh
 

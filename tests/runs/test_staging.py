@@ -16,7 +16,7 @@ import pytest
 from flexiclip.cli import main
 from flexiclip.metrics.run_metrics import compute_run_metrics
 from flexiclip.train.config import load_config
-from flexiclip.train.run_files import clean_stale_staging
+from flexiclip.runs.staging import clean_stale_staging
 from flexiclip.train.trainer import Trainer
 
 from tests._support.runs import KEYFRAMES, animate_argv, snapshot

@@ -11,7 +11,7 @@ import torch
 from PIL import Image
 
 from flexiclip.cli import main
-from flexiclip.commands.demo import example_path
+from flexiclip.examples import example_path
 from flexiclip.errors import FlexiClipError
 from flexiclip.train.animate import animate
 from flexiclip.train.components import build_components
@@ -199,6 +199,6 @@ def test_cli_animate_bad_inputs_are_one_line_errors(tmp_path, capsys):
 
 
 def test_cpu_runs_leave_a_core_free():
-    from flexiclip.commands.animate import default_threads
+    from flexiclip.hardware import default_threads
 
     assert [default_threads(n) for n in (None, 1, 2, 3, 8, 64)] == [1, 1, 1, 2, 4, 4]

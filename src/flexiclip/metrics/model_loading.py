@@ -17,6 +17,7 @@ from typing import Any, Callable, ClassVar, TypeVar
 import torch
 
 from flexiclip.errors import ModelNotFoundError
+from flexiclip.hardware import resolve_device
 
 _TRUE = {"1", "true", "yes", "on"}
 
@@ -35,23 +36,6 @@ def hub_offline() -> bool:
         os.environ.get(var, "").strip().lower() in _TRUE
         for var in ("HF_HUB_OFFLINE", "TRANSFORMERS_OFFLINE")
     )
-
-
-def resolve_device(device: str | torch.device) -> torch.device:
-    """Turn ``"auto"`` into ``cuda`` when available (else ``cpu``).
-
-    Parameters
-    ----------
-    device : str or torch.device
-        ``"auto"``, ``"cpu"``, ``"cuda"``, ``"cuda:1"``, ...
-
-    Returns
-    -------
-    torch.device
-    """
-    if isinstance(device, str) and device == "auto":
-        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
-    return torch.device(device)
 
 
 def _missing_message(name_or_path: str, what: str, reason: str) -> str:
