@@ -34,7 +34,7 @@ from flexiclip.train.trainer import StepCallback
 log = logging.getLogger(__name__)
 
 
-@dataclass
+@dataclass(frozen=True)
 class RunResult:
     """What :func:`animate` produced.
 

@@ -131,12 +131,8 @@ class ARAPDeformer(torch.nn.Module, HandleDeformer):
         If a part of the mesh has no handle or a face is degenerate.
     """
 
-    def __init__(
-        self,
-        mesh: Mesh,
-        constraint_weight: float = DEFAULT_ARAP_CONSTRAINT_WEIGHT,
-        backend: str = "auto",
-    ) -> None:
+    def __init__(self, mesh: Mesh, constraint_weight: float = DEFAULT_ARAP_CONSTRAINT_WEIGHT,
+                 backend: str = "auto") -> None:
         super().__init__()
         self._bind_handles(mesh, constraint_weight)
         rest = np.asarray(mesh.vertices, dtype=np.float64)

@@ -129,12 +129,8 @@ class PoissonSolver(HandleDeformer):
         If a component has no handle (singular system) or a face is degenerate.
     """
 
-    def __init__(
-        self,
-        mesh: Mesh,
-        constraint_weight: float = DEFAULT_CONSTRAINT_WEIGHT,
-        backend: str = "auto",
-    ) -> None:
+    def __init__(self, mesh: Mesh, constraint_weight: float = DEFAULT_CONSTRAINT_WEIGHT,
+                 backend: str = "auto") -> None:
         self._bind_handles(mesh, constraint_weight)
         vertices = np.asarray(mesh.vertices, dtype=np.float64)
         faces = np.asarray(mesh.faces, dtype=np.int64)

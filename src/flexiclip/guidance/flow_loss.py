@@ -26,6 +26,8 @@ from flexiclip.guidance.base import GuidanceOutput
 
 #: The paper's weight λ of the flow-matching loss.
 FLOW_WEIGHT = 15.0
+#: The paper's weight μ of the Jacobian term inside the flow-matching loss.
+FLOW_JACOBIAN_WEIGHT = 1.0
 
 
 def jacobian_deviation(jacobians: Tensor, jac_spatial: Tensor) -> Tensor:
@@ -46,7 +48,7 @@ def jacobian_deviation(jacobians: Tensor, jac_spatial: Tensor) -> Tensor:
 
 
 def flow_matching_loss(guidance_output: GuidanceOutput, jacobians: Tensor, jac_spatial: Tensor,
-                       jacobian_weight: float = 1.0) -> dict[str, Tensor]:
+                       jacobian_weight: float = FLOW_JACOBIAN_WEIGHT) -> dict[str, Tensor]:
     """The two terms of ``L_flow`` and their (weighted) sum.
 
     Parameters

@@ -13,7 +13,7 @@ from shapely.geometry import MultiPolygon
 from flexiclip.clipart.clipart import Clipart
 from flexiclip.errors import MeshError, RigError
 from flexiclip.mesh.barycentric_binding import barycentric_binding
-from flexiclip.mesh.dilate_to_cover import dilate_to_cover
+from flexiclip.mesh.dilate_to_cover import CAPSULE_RADIUS, DILATION_CAP, DILATION_MARGIN, MIN_DILATION, dilate_to_cover
 from flexiclip.mesh.mesh import Mesh
 from flexiclip.mesh.silhouette_polygons import silhouette_polygons
 from flexiclip.mesh.triangulate_polygons import stack_meshes, triangulate_polygons
@@ -68,14 +68,14 @@ class MeshConfig:
     min_angle: float = 20.0
     max_area: float | None = None
     max_area_fraction: float = 3e-4
-    alpha_threshold: float = 0.002
+    alpha_threshold: float = 2e-3
     simplify_tolerance: float = 0.5
     min_region_area: float = 0.25
     max_boundary_vertices: int = 2000
-    dilation_margin: float = 0.5
-    min_dilation: float = 0.25
-    dilation_cap: float = 1.5
-    capsule_radius: float = 1.0
+    dilation_margin: float = DILATION_MARGIN
+    min_dilation: float = MIN_DILATION
+    dilation_cap: float = DILATION_CAP
+    capsule_radius: float = CAPSULE_RADIUS
     keypoint_limit: float = 10.0
     max_steiner: int | None = 100_000
 

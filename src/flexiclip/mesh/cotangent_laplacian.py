@@ -20,10 +20,8 @@ def cotangent_laplacian(vertices: np.ndarray, faces: np.ndarray) -> sp.csr_matri
 
     Parameters
     ----------
-    vertices : np.ndarray
-        ``(V, 2)`` rest positions.
-    faces : np.ndarray
-        ``(F, 3)`` integer vertex indices.
+    vertices, faces : np.ndarray
+        ``(V, 2)`` rest positions and ``(F, 3)`` integer vertex indices.
 
     Returns
     -------

@@ -11,15 +11,21 @@ from flexiclip.errors import MeshError
 #: Mitre length limit of the offset, in multiples of the distance: corners turning
 #: by up to 120° stay sharp (interior angle ≥ 60°), sharper ones are bevelled.
 MITRE_LIMIT = 2.0
+#: Defaults of :func:`dilate_to_cover`, and of the ``MeshConfig`` fields that set it
+#: (``dilation_margin``, ``min_dilation``, ``dilation_cap``, ``capsule_radius``), canvas pixels.
+DILATION_MARGIN = 0.5
+MIN_DILATION = 0.25
+DILATION_CAP = 1.5
+CAPSULE_RADIUS = 1.0
 
 
 def dilate_to_cover(
     region: MultiPolygon,
     points: np.ndarray,
-    margin: float = 0.5,
-    min_dilation: float = 0.25,
-    cap: float = 1.5,
-    capsule_radius: float = 1.0,
+    margin: float = DILATION_MARGIN,
+    min_dilation: float = MIN_DILATION,
+    cap: float = DILATION_CAP,
+    capsule_radius: float = CAPSULE_RADIUS,
     arc_segments: int = 2,
 ) -> MultiPolygon:
     """Dilate ``region`` so that every point lies inside it with clearance.

@@ -12,10 +12,8 @@ def face_areas(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
 
     Parameters
     ----------
-    vertices : np.ndarray
-        ``(V, 2)`` vertex positions.
-    faces : np.ndarray
-        ``(F, 3)`` integer vertex indices (either orientation).
+    vertices, faces : np.ndarray
+        ``(V, 2)`` vertex positions and ``(F, 3)`` integer vertex indices; faces of either orientation.
 
     Returns
     -------

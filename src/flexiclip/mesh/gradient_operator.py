@@ -21,10 +21,8 @@ def gradient_operator(vertices: np.ndarray, faces: np.ndarray) -> sp.csr_matrix:
 
     Parameters
     ----------
-    vertices : np.ndarray
-        ``(V, 2)`` rest positions.
-    faces : np.ndarray
-        ``(F, 3)`` integer vertex indices (either orientation).
+    vertices, faces : np.ndarray
+        ``(V, 2)`` rest positions and ``(F, 3)`` integer vertex indices (either orientation).
 
     Returns
     -------

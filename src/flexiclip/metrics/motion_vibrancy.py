@@ -22,7 +22,7 @@ def motion_vibrancy(keypoints: ArrayLike) -> float:
     Parameters
     ----------
     keypoints : array-like or torch.Tensor
-        ``(N, M, 2)`` keypoint positions in canvas pixels.
+        ``(N, M, 2)`` positions of the ``M`` keypoints over ``N`` frames, canvas pixels.
 
     Returns
     -------

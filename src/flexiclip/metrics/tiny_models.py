@@ -144,15 +144,15 @@ def tiny_xclip(seed: int = 0, num_frames: int = 8) -> tuple[Any, Any]:
     Parameters
     ----------
     seed : int
-        Weights are a deterministic function of the seed.
+        As for :func:`tiny_clip`.
     num_frames : int
         Frames the video tower takes per clip.
 
     Returns
     -------
     tuple
-        ``(model, processor)``, the model in ``eval`` mode on the CPU, float32;
-        ``XClipAlignment(*tiny_xclip())`` is ready to use.
+        ``(model, processor)`` as from :func:`tiny_clip`; ``XClipAlignment(*tiny_xclip())``
+        is ready to use.
     """
     from transformers import XCLIPConfig, XCLIPModel, XCLIPProcessor
 

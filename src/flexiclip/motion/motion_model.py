@@ -35,7 +35,7 @@ from flexiclip.motion.trajectory_mlp import BezierTrajectoryMLP
 __all__ = ["MotionOutput", "MotionModel"]
 
 
-@dataclass
+@dataclass(frozen=True)
 class MotionOutput:
     """Everything the posing chain produced for one clip.
 

@@ -81,7 +81,7 @@ class TemporalConfig:
     hidden: int = 64
     time_frequencies: int = 2
     context_frequencies: int = 3
-    init_scale: float = 0.01
+    init_scale: float = 1e-2
     enabled: bool = True
 
 

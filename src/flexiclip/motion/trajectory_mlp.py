@@ -29,7 +29,7 @@ class TrajectoryConfig:
     Attributes
     ----------
     hidden : int
-        Width of the hidden layers (default 128).
+        Hidden layer width (default 128).
     num_layers : int
         Number of linear layers, the last one linear (no activation); the paper
         uses 4 (default). Must be at least 2.

@@ -72,11 +72,11 @@ class AutoRigConfig:
 
     alpha_threshold: float = 0.5
     max_grid: int = 512
-    hole_fraction: float = 0.08
-    min_component_fraction: float = 0.005
-    spur_length: float = 0.05
+    hole_fraction: float = 8e-2
+    min_component_fraction: float = 5e-3
+    spur_length: float = 5e-2
     spur_radius_factor: float = 1.5
-    merge_distance: float = 0.04
+    merge_distance: float = 4e-2
     split_length: float = 0.2
     min_keypoints: int = 5
     max_keypoints: int = 16

@@ -23,7 +23,7 @@ from flexiclip.errors import InputError
 from flexiclip.hardware import DEVICES, resolve_device
 from flexiclip.io_utils import atomic_write_text
 from flexiclip.guidance.augment import AugmentConfig
-from flexiclip.guidance.flow_loss import FLOW_WEIGHT
+from flexiclip.guidance.flow_loss import FLOW_JACOBIAN_WEIGHT, FLOW_WEIGHT
 from flexiclip.guidance.sds.video_sds import SDSConfig
 from flexiclip.guidance.target import TargetConfig
 from flexiclip.mesh.build_mesh import MeshConfig
@@ -113,7 +113,7 @@ class OptimConfig:
     warmup_steps: int = 50
     flow_weight: float = FLOW_WEIGHT
     use_flow: bool = True
-    flow_jacobian_weight: float = 1.0
+    flow_jacobian_weight: float = FLOW_JACOBIAN_WEIGHT
     bone_weight: float = 1.0
     grad_clip: float = 1.0
     checkpoint_every: int = 50

@@ -17,7 +17,7 @@ import gradio as gr
 from flexiclip.errors import FlexiClipError
 from flexiclip.ui.handlers import RIG_MODES, SOURCES, Actions, ClipartShown, bundled_examples, error_line, session_of
 from flexiclip.ui.motion_sources import builtin_motions, model_note
-from flexiclip.ui.runs import LIMITS, RunFiles
+from flexiclip.ui.runs import DEFAULTS, LIMITS, RunFiles
 from flexiclip.ui.workdir import Workdir
 
 TOUR = """# FlexiClip
@@ -93,12 +93,12 @@ def build_app(workdir: Workdir, actions: Actions) -> gr.Blocks:
             with gr.Column(scale=1):
                 gr.Markdown("### 3 Run")
                 with gr.Row():
-                    frames = gr.Number(24, label="Frames", precision=0, minimum=LIMITS["frames"][0],
+                    frames = gr.Number(DEFAULTS["frames"], label="Frames", precision=0, minimum=LIMITS["frames"][0],
                                        maximum=LIMITS["frames"][1], elem_id="frames")
-                    size = gr.Number(256, label="Size (px)", precision=0, minimum=LIMITS["size"][0],
+                    size = gr.Number(DEFAULTS["size"], label="Size (px)", precision=0, minimum=LIMITS["size"][0],
                                      maximum=LIMITS["size"][1], elem_id="size")
                 with gr.Row():
-                    steps = gr.Number(300, label="Steps", precision=0, minimum=LIMITS["steps"][0],
+                    steps = gr.Number(DEFAULTS["steps"], label="Steps", precision=0, minimum=LIMITS["steps"][0],
                                       maximum=LIMITS["steps"][1], elem_id="steps")
                     seed = gr.Number(0, label="Seed", precision=0, elem_id="seed")
                 with gr.Row():

@@ -22,6 +22,8 @@ log = logging.getLogger(__name__)
 
 #: Limits of the page's run options (a shared server should not take a 4K, 10 000-step job).
 LIMITS = {"frames": (2, 64), "size": (32, 512), "steps": (0, 2000)}
+#: What the page's run options start at (:class:`RunRequest`'s defaults too).
+DEFAULTS = {"frames": 24, "size": 256, "steps": 300}
 
 #: ``report(text, fraction or None)``: progress for the page.
 Report = Callable[[str, "float | None"], None]
@@ -53,9 +55,9 @@ class RunRequest:
 
     clipart: Path
     out: Path
-    frames: int = 24
-    size: int = 256
-    steps: int = 300
+    frames: int = DEFAULTS["frames"]
+    size: int = DEFAULTS["size"]
+    steps: int = DEFAULTS["steps"]
     seed: int = 0
     rig: Path | None = None
     keyframes: Path | None = None

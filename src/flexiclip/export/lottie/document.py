@@ -160,17 +160,8 @@ def lottie_json(doc: dict[str, Any]) -> str:
     return _INTEGRAL_FLOAT.sub(r"\1", json.dumps(doc, separators=(",", ":"), allow_nan=False))
 
 
-def write_lottie(
-    shapes: Sequence[SvgShape],
-    mesh: Mesh,
-    vertices: np.ndarray,
-    size: int,
-    fps: float,
-    path: Path,
-    name: str = "flexiclip",
-    precision: int = LOTTIE_PRECISION,
-    source: SvgSource | None = None,
-) -> Path:
+def write_lottie(shapes: Sequence[SvgShape], mesh: Mesh, vertices: np.ndarray, size: int, fps: float, path: Path,
+                 name: str = "flexiclip", precision: int = LOTTIE_PRECISION, source: SvgSource | None = None) -> Path:
     """Write ``animation.json`` (compact JSON) atomically; arguments as :func:`lottie_animation`.
 
     Returns

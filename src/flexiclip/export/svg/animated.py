@@ -80,17 +80,9 @@ def animated_svg_string(
     )
 
 
-def write_animated_svg(
-    shapes: Sequence[SvgShape],
-    mesh: Mesh,
-    vertices: np.ndarray,
-    size: int,
-    fps: float,
-    path: Path,
-    calc_mode: str = "discrete",
-    precision: int = 3,
-    source: SvgSource | None = None,
-) -> Path:
+def write_animated_svg(shapes: Sequence[SvgShape], mesh: Mesh, vertices: np.ndarray, size: int, fps: float,
+                       path: Path, calc_mode: str = "discrete", precision: int = 3,
+                       source: SvgSource | None = None) -> Path:
     """Write the looping animated SVG to ``path``.
 
     Parameters
