@@ -1,6 +1,6 @@
 """Reading a jobs file (CSV, JSONL or YAML) into raw rows with their line numbers.
 
-Formats (one job per row; see README, "Batch and clusters"):
+Formats (one job per row; see docs/batch.md, "Jobs file"):
 
 * ``.csv`` — a header row naming the columns, then one job per line. Empty cells
   mean "not given" (the option's default).

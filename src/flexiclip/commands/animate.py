@@ -44,7 +44,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--lr", type=float, default=None, help="Adam lr of the trajectory MLP (default 0.005)")
     p.add_argument("--lr-temporal", type=float, default=None, help="Adam lr of the temporal module")
     p.add_argument("--flow-weight", type=float, default=None,
-                   help="λ of L_SDS + λ·L_flow (default 15, the paper; see benchmarks/README.md, temporal_study)")
+                   help="λ of L_SDS + λ·L_flow (default 15, the paper; see benchmarks/README.md and "
+                        "python -m benchmarks.studies.temporal_study)")
     p.add_argument("--guidance-scale", type=float, default=None, help="classifier-free guidance scale (default 50)")
     p.add_argument("--checkpoint-every", type=int, default=None, help="steps between checkpoints (default 50)")
     p.add_argument("--train-size", type=int, default=None,

@@ -7,7 +7,7 @@ an ARAP target video plus a keypoint term, and FlexiClip's full chain (piecewise
 Bézier trajectories, one segment per key interval → Poisson posing → temporal
 Jacobians → renderer) is optimised to match, with the flow-matching loss on. The
 trajectories close C¹ on the rest pose, so the clip plays as a seamless loop. No model weights are
-needed, and it finishes in a few minutes on a laptop CPU.
+needed, and once installed it finishes in about 15 s on a laptop CPU.
 """
 
 from __future__ import annotations

@@ -63,7 +63,7 @@ class OptimConfig:
     flow_jacobian_weight : float
         Weight of ``‖J − J^P‖²`` inside ``L_flow`` (``L_flow = score term + w·‖J − J^P‖²``;
         the paper adds the two with ``w = 1``, the default). Lower values let the
-        temporal correction grow; see ``benchmarks/temporal_study.py``.
+        temporal correction grow; see ``python -m benchmarks.studies.temporal_study``.
     bone_weight : float
         Weight of the skeleton bone-length loss of the ARAP baseline (unused for Poisson).
     grad_clip : float

@@ -80,7 +80,7 @@ def test_missing_models_raise_one_line_model_not_found(tmp_path: Path, monkeypat
             load_text_to_video_components(model)
         message = str(info.value)
         assert "\n" not in message and model in message
-        assert "huggingface-cli download" in message and "--model" in message
+        assert "`hf download " in message and "--model" in message
 
 
 def test_one_sds_step_gives_finite_nonzero_video_gradient(guidance: VideoSDSGuidance) -> None:

@@ -12,7 +12,7 @@ The document follows the Lottie specification 1.0 (lottie.github.io/lottie-spec)
   times a player shows exactly the exported frames. Shapes that do not move are
   written static.
 * Coordinates are rounded to ``precision`` decimals (default 2: at most 0.005 px
-  off, see the README for the measured cost).
+  off; benchmarks/README.md, lottie_export.py, has the measured cost).
 """
 
 from __future__ import annotations

@@ -41,7 +41,8 @@ def _not_found(model: str, reason: str, hub_id: str | None = None) -> ModelNotFo
     download = hub_id or DEFAULT_TEXT_TO_VIDEO_MODEL
     return ModelNotFoundError(
         f"text-to-video model '{model}' not available ({reason}); on a connected machine run "
-        f"`huggingface-cli download {download} --local-dir FOLDER`, then pass --model FOLDER "
+        f"`hf download {download} --local-dir FOLDER` (older huggingface_hub: `huggingface-cli download`), "
+        "then pass --model FOLDER "
         "(or --model tiny-random for a smoke test)"
     )
 
