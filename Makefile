@@ -6,7 +6,7 @@ PY := $(VENV)/bin/python
 TORCH ?= torch==2.13.0
 DEMO_OUT ?= demo_out
 
-.PHONY: install demo test bench clean ui
+.PHONY: install demo lint test bench clean ui
 
 $(VENV)/.installed: pyproject.toml
 	python3 -m venv $(VENV)
@@ -36,7 +36,12 @@ demo: $(VENV)/.installed
 ui: $(VENV)/.installed
 	$(VENV)/bin/flexiclip ui --workdir flexiclip_ui
 
-test: $(VENV)/.installed-test $(NODE_TOOLS)
+# Lint (ruff) and types (mypy, settings in pyproject.toml); `make test` runs both first.
+lint: $(VENV)/.installed
+	$(VENV)/bin/ruff check src tests benchmarks
+	$(VENV)/bin/mypy
+
+test: $(VENV)/.installed-test $(NODE_TOOLS) lint
 	$(PY) -m pytest -q
 
 # The quick speed set: the deformer, the posing chain and the renderer (each prints JSON,
@@ -49,4 +54,4 @@ bench: $(VENV)/.installed
 	$(PY) -m benchmarks.speed.render
 
 clean:
-	rm -rf $(VENV) $(DEMO_OUT) flexiclip_ui .pytest_cache .ci/node/node_modules
+	rm -rf $(VENV) $(DEMO_OUT) flexiclip_ui .pytest_cache .mypy_cache .ruff_cache .ci/node/node_modules
