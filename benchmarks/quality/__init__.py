@@ -1,1 +1,4 @@
-"""Quality benchmarks: metrics, errors and fidelity of runs and exports (``python -m benchmarks.quality.NAME --help``)."""
+"""Quality benchmarks: metrics, errors and fidelity of runs and exports.
+
+Each runs as ``python -m benchmarks.quality.NAME --help``.
+"""

@@ -89,9 +89,11 @@ def main() -> None:
     p.add_argument("--steps", type=int, default=300)
     p.add_argument("--settings", nargs="*", default=["k1", "default"])
     p.add_argument("--posing-iterations", type=int, default=None)
-    p.add_argument("--keypoint-weight", type=float, default=None, help="override optim.keypoint_weight (default setting)")
+    p.add_argument("--keypoint-weight", type=float, default=None,
+                   help="override optim.keypoint_weight (default setting)")
     p.add_argument("--key-frame-weight", type=float, default=None, help="override optim.key_frame_weight")
-    p.add_argument("--plateau-patience", type=int, default=None, help="override optim.plateau_patience (0 = no early stop)")
+    p.add_argument("--plateau-patience", type=int, default=None,
+                   help="override optim.plateau_patience (0 = no early stop)")
     p.add_argument("--threads", type=int, default=1)
     p.add_argument("--out", default="runs/key_poses")
     args = p.parse_args()
@@ -125,7 +127,8 @@ def main() -> None:
                 cfg.optim.fit_key_poses = False
             t0 = time.perf_counter()
             animate(cfg, progress=False)
-            row = {"clipart": path.stem, "setting": setting, "angle": args.angle, "seconds": round(time.perf_counter() - t0, 1),
+            seconds = round(time.perf_counter() - t0, 1)
+            row = {"clipart": path.stem, "setting": setting, "angle": args.angle, "seconds": seconds,
                    **score(run, times, poses, moving)}
             rows.append(row)
             print(json.dumps(row), flush=True)

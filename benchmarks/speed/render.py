@@ -22,7 +22,8 @@ import argparse
 import tempfile
 import time
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
+from collections.abc import Callable
 
 import numpy as np
 import torch
@@ -77,11 +78,11 @@ def render_rows(clipart: Any, frames: int, repeats: int, device: str) -> list[Ro
         for ss in (1, 2):
             r = MeshRenderer.from_clipart(clipart, mesh, RenderConfig(size=256, supersample=ss)).to(device)
 
-            def forward() -> None:
+            def forward(r: MeshRenderer = r, verts: torch.Tensor = verts) -> None:
                 with torch.no_grad():
                     r(verts)
 
-            def forward_backward() -> None:
+            def forward_backward(r: MeshRenderer = r, verts: torch.Tensor = verts) -> None:
                 x = verts.clone().requires_grad_()
                 r(x).rgb.square().mean().backward()
 

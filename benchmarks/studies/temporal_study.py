@@ -25,11 +25,12 @@ all), the result is drawn with the project's renderer and fitted with
     ``s``/``h`` the position along/across the hip→tip segment of length ``L``,
     ``A = 0.35 L``. No keypoint moves at all.
 
-The fields are in :mod:`benchmarks.studies.nonrigid_motion`. Why these cliparts: each has a part that is a large area with few keypoints (man_jump's
-whole figure for a global squash, the octopus's head with two keypoints, the dog's tail
-with one keypoint at each end), so the target's shape change is far from every
-keypoint; man_jump is the AniClipart rig with the matching prompt, and the two
-examples ship with the package (no ``../shared`` needed for them).
+The fields are in :mod:`benchmarks.studies.nonrigid_motion`. Why these cliparts: each has a
+part that is a large area with few keypoints (man_jump's whole figure for a global squash,
+the octopus's head with two keypoints, the dog's tail with one keypoint at each end), so
+the target's shape change is far from every keypoint; man_jump is the AniClipart rig with
+the matching prompt, and the two examples ship with the package (no ``../shared`` needed
+for them).
 
 Methods (:mod:`benchmarks.quality.evaluate`): ``flexiclip`` (defaults), ``no-temporal``,
 ``no-flow``, ``arap``, plus any ``--variant LABEL:KEY=VALUE,...`` (``flexiclip`` with
@@ -316,7 +317,7 @@ def main(argv: list[str] | None = None) -> int:
     for name in args.targets:
         spec = TARGETS[name]
 
-        def config(seed: int, method: str, folder: Path | str) -> Any:
+        def config(seed: int, method: str, folder: Path | str, spec: Target = spec, name: str = name) -> Any:
             cfg = base_config(spec.clipart, spec.prompt, out / name / f"seed{seed}" / method, args.size, args.frames,
                               args.steps, seed, "target", [*FIXED, *args.overrides], target=str(folder), device="cpu")
             cfg.trajectory.segments = args.segments

@@ -84,7 +84,8 @@ def shared_clipart_cases() -> list[ClipartCase]:
     if not SHARED_CLIPARTS.is_dir():
         return []
     return [
-        ClipartCase(n, SHARED_CLIPARTS / n / f"{n}_scaled.svg", SHARED_CLIPARTS / n / f"{n}_keypoint_scaled.svg", "shared")
+        ClipartCase(n, SHARED_CLIPARTS / n / f"{n}_scaled.svg", SHARED_CLIPARTS / n / f"{n}_keypoint_scaled.svg",
+                    "shared")
         for n in SHARED_NAMES
         if (SHARED_CLIPARTS / n / f"{n}_scaled.svg").is_file()
     ]
@@ -126,7 +127,8 @@ def write_aniclipart_copy(case: ClipartCase, folder: Path) -> Path:
             for x, y in rig["keypoints"]
         )
         (folder / f"{name}{suffix}.svg").write_text(
-            f'<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 {side} {side}">\n{circles}\n</svg>\n', encoding="utf-8")
+            f'<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 {side} {side}">\n{circles}\n</svg>\n',
+            encoding="utf-8")
     (folder / f"{name}_skeleton.txt").write_text("".join(f"{i} {j}\n" for i, j in rig["edges"]), encoding="utf-8")
     if rig.get("layers"):
         layers = [{"path_index": [s + 1 for s in la["shape_ids"]], "layer": la["name"],

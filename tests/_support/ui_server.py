@@ -28,8 +28,8 @@ class UIServer:
         self.url = f"http://127.0.0.1:{self.port}/"
         self.log = self.workdir.parent / f"server-{self.port}.log"
         env = dict(os.environ, PYTHONUNBUFFERED="1")
-        cmd = [sys.executable, "-c", "import sys; from flexiclip.cli import main; sys.exit(main())", "ui", "--port", str(self.port), "--workdir", str(self.workdir),
-               "--threads", "1", *(extra or [])]
+        cmd = [sys.executable, "-c", "import sys; from flexiclip.cli import main; sys.exit(main())",
+               "ui", "--port", str(self.port), "--workdir", str(self.workdir), "--threads", "1", *(extra or [])]
         self._log = self.log.open("w")
         self.proc = subprocess.Popen(cmd, stdout=self._log, stderr=subprocess.STDOUT, env=env)
         self._wait()

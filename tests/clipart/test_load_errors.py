@@ -50,7 +50,7 @@ def test_png_that_is_not_an_image(tmp_path: Path) -> None:
 
 
 def test_billion_laughs_is_refused_quickly(tmp_path: Path) -> None:
-    lol = "".join(f'<!ENTITY lol{i} "{("&lol%d;" % (i - 1)) * 10}">' for i in range(1, 10))
+    lol = "".join(f'<!ENTITY lol{i} "{f"&lol{i - 1};" * 10}">' for i in range(1, 10))
     doc = f'<?xml version="1.0"?><!DOCTYPE svg [<!ENTITY lol0 "lol">{lol}]><svg {NS}><text>&lol9;</text></svg>'
     t0 = time.perf_counter()
     raises(InputError, "DOCTYPE/entity", write(tmp_path, "bomb.svg", doc))

@@ -17,7 +17,6 @@ from PIL import Image
 from flexiclip.api import RunResult
 from flexiclip.cli import main
 from flexiclip.commands.animate import add_arguments
-from flexiclip.examples import example_path
 from flexiclip.mesh.mesh_io import load_mesh_npz
 from flexiclip.motion.arap_motion import bone_length_loss
 from flexiclip.rig.rig_json import load_rig_json
@@ -66,7 +65,8 @@ def test_every_animate_option_lands_in_its_config_field(tmp_path, monkeypatch, c
             "--size", "48", "--steps", "17", "--seed", "5", "--guidance", "target", "--model", "tiny-random",
             "--target", "t.gif", "--keyframes", "k.json", "--deformer", "arap", "--posing-iterations", "2",
             "--no-temporal", "--no-flow", "--no-augment", "--lr", "0.03", "--lr-temporal", "0.002",
-            "--flow-weight", "1.5", "--guidance-scale", "7.5", "--checkpoint-every", "4", "--hq-scale", "3", "--device", "cpu",
+            "--flow-weight", "1.5", "--guidance-scale", "7.5", "--checkpoint-every", "4", "--hq-scale", "3",
+            "--device", "cpu",
             "--keypoints", "kp.svg", "--skeleton", "sk.txt", "--layers", "ly.json", "--rig", "r.json",
             "--auto-rig", "--max-svg-mb", "3.5", "--max-path-commands", "1234", "--no-progress",
             "--threads", "1"]

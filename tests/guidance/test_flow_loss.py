@@ -12,7 +12,8 @@ from flexiclip.guidance.target import TargetConfig, TargetGuidance
 
 def _jacobians(seed: int = 0) -> tuple[torch.Tensor, torch.Tensor]:
     generator = torch.Generator().manual_seed(seed)
-    spatial = torch.eye(2, dtype=torch.float64) + 0.1 * torch.randn(6, 10, 2, 2, generator=generator, dtype=torch.float64)
+    noise = torch.randn(6, 10, 2, 2, generator=generator, dtype=torch.float64)
+    spatial = torch.eye(2, dtype=torch.float64) + 0.1 * noise
     correction = 0.05 * torch.randn(6, 10, 2, 2, generator=generator, dtype=torch.float64)
     return spatial.requires_grad_(True), correction.requires_grad_(True)
 

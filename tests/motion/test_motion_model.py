@@ -37,12 +37,16 @@ def solver(mesh: Mesh) -> PoissonSolver:
     return PoissonSolver(mesh)
 
 
+_TEMPORAL = TemporalConfig()
+_TRAJECTORY = TrajectoryConfig(hidden=32)
+
+
 def _model(
     mesh: Mesh,
     solver: PoissonSolver,
-    temporal: TemporalConfig | None = TemporalConfig(),
+    temporal: TemporalConfig | None = _TEMPORAL,
     seed: int = 0,
-    trajectory: TrajectoryConfig = TrajectoryConfig(hidden=32),
+    trajectory: TrajectoryConfig = _TRAJECTORY,
 ) -> MotionModel:
     torch.manual_seed(seed)
     rest = torch.tensor(mesh.vertices)

@@ -58,7 +58,7 @@ def test_reference_video_is_rendered_without_an_autograd_graph(tmp_path):
         seen = {}
         original = comps.guidance
 
-        def spy(video, reference=None, **kw):
+        def spy(video, reference=None, seen=seen, original=original, **kw):
             seen["video"], seen["reference"] = video, reference
             return original(video, reference=reference, **kw)
 

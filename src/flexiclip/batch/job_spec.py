@@ -98,7 +98,10 @@ class Job:
 
 
 def config_options(args: argparse.Namespace) -> dict[str, Any]:
-    """The options of a parsed ``animate`` namespace that map onto the config (:data:`~flexiclip.train.options.OPTIONS`)."""
+    """The options of a parsed ``animate`` namespace that map onto the config.
+
+    Those are :data:`~flexiclip.train.options.OPTIONS`.
+    """
     from flexiclip.train.options import OPTIONS
 
     return {k: v for k, v in vars(args).items() if k in OPTIONS}

@@ -1,4 +1,7 @@
-"""``flexiclip prepare``: rig and mesh a clipart, write rig.json / mesh.npz / mesh.png (:func:`flexiclip.api.prepare`)."""
+"""``flexiclip prepare``: rig and mesh a clipart, write rig.json / mesh.npz / mesh.png.
+
+The command around :func:`flexiclip.api.prepare`.
+"""
 
 from __future__ import annotations
 

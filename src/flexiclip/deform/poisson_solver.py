@@ -18,7 +18,8 @@ exactly: the rest Jacobians ``J0`` are the identity in closed form.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any, Callable
+from typing import Any
+from collections.abc import Callable
 
 import numpy as np
 import scipy.sparse as sp

@@ -19,7 +19,8 @@ import atexit
 import weakref
 
 import logging
-from typing import Any, Callable
+from typing import Any
+from collections.abc import Callable
 
 import numpy as np
 import scipy.sparse as sp
@@ -45,7 +46,7 @@ def _cholespy_available() -> bool:
 
 #: Factorisations alive now. cholespy's nanobind objects still alive at interpreter
 #: shutdown make nanobind print "leaked instance" warnings; freeing them at exit avoids it.
-_LIVE: "weakref.WeakSet[SparseCholesky]" = weakref.WeakSet()
+_LIVE: weakref.WeakSet[SparseCholesky] = weakref.WeakSet()
 
 
 @atexit.register

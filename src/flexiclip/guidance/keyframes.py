@@ -118,7 +118,8 @@ def parse_keyframes(data: object, rest_keypoints: np.ndarray, size: int,
 def keyframes_json(times: np.ndarray, poses: np.ndarray, loop: bool, size: int) -> dict:
     """The keyframes JSON object (absolute keypoints) of key times and poses."""
     return {"format": "flexiclip-keyframes", "version": 1, "size": int(size), "loop": bool(loop),
-            "keyframes": [{"t": float(t), "keypoints": np.asarray(p, dtype=np.float64).tolist()} for t, p in zip(times, poses)]}
+            "keyframes": [{"t": float(t), "keypoints": np.asarray(p, dtype=np.float64).tolist()}
+                          for t, p in zip(times, poses)]}
 
 
 def key_frames(times: np.ndarray, num_frames: int) -> np.ndarray:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import torch
 from torch import Tensor
 
 __all__ = ["keypoint_loss"]
@@ -27,7 +26,8 @@ def keypoint_loss(keypoints: Tensor, targets: Tensor, size: int, weights: Tensor
         Scalar ``mean_t,i ‖p_t(i) − q_t(i)‖² / (size/2)²``.
     """
     if keypoints.shape != targets.shape or keypoints.ndim != 3 or keypoints.shape[-1] != 2:
-        raise ValueError(f"keypoints {tuple(keypoints.shape)} and targets {tuple(targets.shape)} must both be (N, M, 2)")
+        raise ValueError(f"keypoints {tuple(keypoints.shape)} and targets {tuple(targets.shape)} "
+                         "must both be (N, M, 2)")
     diff = (keypoints - targets.to(dtype=keypoints.dtype, device=keypoints.device)) / (0.5 * size)
     per_frame = diff.square().sum(dim=-1).mean(dim=-1)  # (N,)
     if weights is None:

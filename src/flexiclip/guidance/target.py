@@ -191,7 +191,8 @@ def _read_frames(path: Path) -> list[np.ndarray]:
         else:
             array = np.asarray(iio.imread(path, index=None))
     except Exception as error:  # imageio raises OSError, ValueError, RuntimeError, ...
-        raise InputError(f"cannot read target video {path} ({type(error).__name__}); give a GIF/MP4 file or a PNG folder") from error
+        raise InputError(f"cannot read target video {path} ({type(error).__name__}); "
+                         "give a GIF/MP4 file or a PNG folder") from error
     if array.ndim == 3:  # one still image
         array = array[None]
     if array.ndim != 4 or array.shape[0] == 0:
@@ -223,7 +224,8 @@ def _square(frame: Tensor, size: int) -> Tensor:
     canvas[:, top : top + height, left : left + width] = frame
     if side == size:
         return canvas
-    resized = F.interpolate(canvas[None], size=(size, size), mode="bilinear", align_corners=False, antialias=side > size)
+    resized = F.interpolate(canvas[None], size=(size, size), mode="bilinear", align_corners=False,
+                            antialias=side > size)
     return resized[0].clamp(0.0, 1.0)
 
 

@@ -282,7 +282,8 @@ def _keypoint_layers(
     for i in np.flatnonzero(nearest > limit):
         x, y = keypoints[i]
         raise RigError(
-            f"keypoint {i} at ({x:.1f}, {y:.1f}) lies outside the drawing ({nearest[i]:.1f} px away); move it onto the clipart"
+            f"keypoint {i} at ({x:.1f}, {y:.1f}) lies outside the drawing ({nearest[i]:.1f} px away); "
+            "move it onto the clipart"
         )
     members: list[set[int]] = [set() for _ in layers]
     listed: set[int] = set()

@@ -87,8 +87,8 @@ class BezierTrajectoryMLP(nn.Module):
     trajectory (all four control points on the keypoint), shape ``(8 M,)``;
     output ``(2 F M,)`` offsets of the ``F`` free control points
     (:func:`~flexiclip.motion.bezier_spline.free_point_count`; ``F = 3`` for one
-    segment) reshaped to ``(M, F, 2)`` and multiplied by the output scale. The module's dtype and device are those of ``keypoints``
-    (move it with ``.to()`` like any module).
+    segment) reshaped to ``(M, F, 2)`` and multiplied by the output scale. The module's dtype
+    and device are those of ``keypoints`` (move it with ``.to()`` like any module).
     """
 
     def __init__(self, keypoints: Tensor, size: int, config: TrajectoryConfig,

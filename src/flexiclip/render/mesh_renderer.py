@@ -209,7 +209,7 @@ class MeshRenderer(nn.Module):
         return (at(y1, x1) - at(y0, x1) - at(y1, x0) + at(y0, x0)) > 0
 
     @classmethod
-    def from_clipart(cls, clipart: "Clipart", mesh: "Mesh", config: RenderConfig | None = None) -> "MeshRenderer":
+    def from_clipart(cls, clipart: Clipart, mesh: Mesh, config: RenderConfig | None = None) -> MeshRenderer:
         """Renderer for ``clipart``'s layer textures on ``mesh`` (rest = ``mesh.vertices``)."""
         textures = torch.from_numpy(np.ascontiguousarray(clipart.textures, dtype=np.float32)).permute(0, 3, 1, 2)
         return cls(

@@ -67,7 +67,8 @@ def validate_rig(rig: Rig, size: int, num_shapes: int) -> None:
         _check_ids(layer.keypoint_ids, m, f"{label} keypoint index", "keypoints")
         for s in layer.shape_ids:
             if owner.setdefault(int(s), n) != n:
-                raise RigError(f"shape {s} is in both layer {owner[int(s)]} and layer {n}; a shape belongs to one layer")
+                raise RigError(f"shape {s} is in both layer {owner[int(s)]} and layer {n}; "
+                               "a shape belongs to one layer")
 
 
 def check_edges(edges: np.ndarray, num_keypoints: int) -> None:

@@ -114,7 +114,7 @@ class GradientPaint:
     to_canvas: np.ndarray
     opacity: float = 1.0
 
-    def moved(self, affine: np.ndarray) -> "GradientPaint":
+    def moved(self, affine: np.ndarray) -> GradientPaint:
         """This paint carried by the ``(2, 3)`` (or ``(3, 3)``) affine map of its part."""
         a = np.eye(3)
         a[:2] = np.asarray(affine, dtype=np.float64)[:2]

@@ -253,7 +253,7 @@ class ComputedStyle:
     opacity: float = 1.0
     hidden: bool = False
 
-    def child(self, declared: Mapping[str, str], viewport_diagonal: float) -> "ComputedStyle":
+    def child(self, declared: Mapping[str, str], viewport_diagonal: float) -> ComputedStyle:
         """The computed style of a child element declaring ``declared``.
 
         ``viewport_diagonal`` is the reference length for percentages

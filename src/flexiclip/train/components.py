@@ -124,7 +124,8 @@ def build_motion(cfg: RunConfig, clipart: Clipart, mesh: Mesh, device: torch.dev
     if cfg.deformer == "arap":
         deformer = ARAPDeformer(mesh)
         return ArapMotion(trajectory, deformer, cfg.frames).to(device)
-    solver = PoissonSolver(mesh, **({} if cfg.constraint_weight is None else {"constraint_weight": cfg.constraint_weight}))
+    weight = {} if cfg.constraint_weight is None else {"constraint_weight": cfg.constraint_weight}
+    solver = PoissonSolver(mesh, **weight)
     temporal = TemporalCorrection(cfg.temporal) if cfg.temporal.enabled else None
     rest = torch.as_tensor(mesh.vertices, dtype=torch.float32)
     faces = torch.as_tensor(mesh.faces, dtype=torch.int64)

@@ -290,7 +290,8 @@ class RunConfig:
         if self.train_size is not None and self.train_size < 16:
             raise InputError(f"--train-size must be at least 16 px (0 = the full --size), got {self.train_size}")
         if self.optim.plateau_patience is not None and self.optim.plateau_patience < 0:
-            raise InputError(f"--plateau-patience must be >= 0 (0 = never stop early), got {self.optim.plateau_patience}")
+            raise InputError("--plateau-patience must be >= 0 (0 = never stop early), "
+                             f"got {self.optim.plateau_patience}")
         if not self.optim.flow_weight >= 0:
             raise InputError(f"--flow-weight must be >= 0, got {self.optim.flow_weight}")
         if not self.optim.flow_jacobian_weight >= 0:

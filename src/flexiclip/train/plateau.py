@@ -68,7 +68,7 @@ class PlateauState:
         return {"ema": self.ema, "best": self.best, "best_step": self.best_step}
 
     @classmethod
-    def from_dict(cls, state: dict[str, float] | None) -> "PlateauState":
+    def from_dict(cls, state: dict[str, float] | None) -> PlateauState:
         state = state or {}
         return cls(float(state.get("ema", float("nan"))), float(state.get("best", float("inf"))),
                    float(state.get("best_step", 0.0)))

@@ -140,7 +140,8 @@ class Trainer:
         return record
 
     def _diverged(self, what: str) -> None:
-        kept = f"the last good checkpoint is {self.ckpt_path}" if self.ckpt_path.exists() else "no checkpoint was written yet"
+        kept = (f"the last good checkpoint is {self.ckpt_path}" if self.ckpt_path.exists()
+                else "no checkpoint was written yet")
         raise OptimisationError(
             f"optimisation diverged at step {self.step + 1}: {what}; {kept} — try a lower --lr or another --seed")
 

@@ -58,8 +58,8 @@ def build_app(workdir: Workdir, actions: Actions) -> gr.Blocks:
                 upload = gr.File(label="Clipart (SVG, PNG, WebP, JPEG)", file_types=[".svg", ".png", ".webp", ".jpg",
                                                                                     ".jpeg"], elem_id="clipart-upload")
                 rig_upload = gr.File(label="Rig (optional rig.json)", file_types=[".json"], elem_id="rig-upload")
-                example = gr.Dropdown(examples, value="pip" if "pip" in examples else (examples[0] if examples else None),
-                                      label="or a bundled example", elem_id="example")
+                first = "pip" if "pip" in examples else (examples[0] if examples else None)
+                example = gr.Dropdown(examples, value=first, label="or a bundled example", elem_id="example")
                 load_btn = gr.Button("Load", variant="primary", elem_id="load")
                 rig_mode = gr.Radio(list(RIG_MODES), value=RIG_MODES[0], label="Click on the rig to")
                 rig_img = gr.Image(label="Mesh, keypoints and skeleton", interactive=False, elem_id="rig-image")
@@ -180,7 +180,8 @@ def build_app(workdir: Workdir, actions: Actions) -> gr.Blocks:
         # -- runs -------------------------------------------------------------------------------
         run_out = [run_status, gif, svg, mp4, sheet, downloads]
 
-        def on_run(src, mot, cyc, amp, prm, mdl, n, sz, st, sd, request: gr.Request, progress=gr.Progress()):
+        def on_run(src, mot, cyc, amp, prm, mdl, n, sz, st, sd, request: gr.Request,
+                   progress=gr.Progress()):  # noqa: B008 - Gradio's way to hand an event its tracker
             sess = session_of(workdir, request)
             try:
                 files: RunFiles = actions.animate(sess, src, mot, cyc, amp, prm, mdl, n, sz, st, sd,
@@ -201,7 +202,8 @@ def build_app(workdir: Workdir, actions: Actions) -> gr.Blocks:
 
         cancel_btn.click(on_cancel, None, run_status, cancels=[run_event], queue=False, api_visibility="private")
 
-        def animate_api(clipart, motion_name, text, n, sz, st, sd, request: gr.Request, progress=gr.Progress()):
+        def animate_api(clipart, motion_name, text, n, sz, st, sd, request: gr.Request,
+                        progress=gr.Progress()):  # noqa: B008 - as in on_run
             try:
                 files = actions.animate_api(session_of(workdir, request), clipart, motion_name or "", text or "",
                                             n, sz, st, sd, _progress_reporter(progress))

@@ -97,7 +97,8 @@ class Actions:
         save_rig_json(sess.view.rig, path, EDIT_SIZE)
         return path
 
-    def load_clipart(self, sess: Session, upload: str | None, rig_upload: str | None, example: str | None) -> ClipartShown:
+    def load_clipart(self, sess: Session, upload: str | None, rig_upload: str | None,
+                     example: str | None) -> ClipartShown:
         """Load an uploaded clipart (with an optional rig.json) or a bundled example."""
         try:
             if upload:

@@ -56,7 +56,7 @@ def affine(a, b, c, d, e, f) -> np.ndarray:
     return np.array([[a, c, e], [b, d, f], [0.0, 0.0, 1.0]])
 
 
-def gradient_svg(gid: str, paint: GradPaint, m: np.ndarray) -> str:
+def gradient_svg(gid: str, paint: GradientPaint, m: np.ndarray) -> str:
     g = paint.gradient
     stops = "".join(f'<stop offset="{s.offset}" stop-color="rgb({",".join(str(round(255 * c)) for c in s.color)})" '
                     f'stop-opacity="{s.opacity}"/>' for s in g.stops)

@@ -81,7 +81,8 @@ def shape_items(shape: SvgShape, subs: list[BezierTopology], pts: np.ndarray, pr
                   + [fill, group_transform(g, precision)]}
     if stroke is None:
         return [fill_group]
-    stroke_group = {"ty": "gr", "nm": "stroke", "np": len(subs) + 1, "it": paths + [stroke, {"ty": "tr", **static_transform()}]}
+    stroke_group = {"ty": "gr", "nm": "stroke", "np": len(subs) + 1,
+                    "it": paths + [stroke, {"ty": "tr", **static_transform()}]}
     return [fill_group, stroke_group] if stroke_below else [stroke_group, fill_group]
 
 

@@ -60,7 +60,8 @@ _USER_UNITS = {"clipPath": ("clipPathUnits", "userSpaceOnUse"), "mask": ("maskCo
 
 def matrix_text(m: np.ndarray) -> str:
     """SVG ``matrix(a b c d e f)`` of a ``(3, 3)`` (or ``(2, 3)``) affine map."""
-    return "matrix(" + " ".join(f"{float(v):.10g}" for v in (m[0, 0], m[1, 0], m[0, 1], m[1, 1], m[0, 2], m[1, 2])) + ")"
+    entries = (m[0, 0], m[1, 0], m[0, 1], m[1, 1], m[0, 2], m[1, 2])
+    return "matrix(" + " ".join(f"{float(v):.10g}" for v in entries) + ")"
 
 
 def _moved(a: np.ndarray) -> bool:
