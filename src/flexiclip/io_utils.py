@@ -21,8 +21,10 @@ def inside(out_dir: Path, name: str | Path) -> Path:
     return path
 
 
-def atomic_write(path: Path, write: Callable[[Path], None]) -> Path:
+def atomic_write(path: Path, write: Callable[[Path], object]) -> Path:
     """Call ``write(tmp)`` on a temporary file beside ``path``, then rename it over ``path``.
+
+    What ``write`` returns is ignored.
 
     A crash or error mid-write leaves any earlier ``path`` untouched.
     """

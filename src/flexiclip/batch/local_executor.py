@@ -16,7 +16,7 @@ from __future__ import annotations
 import multiprocessing as mp
 import signal
 from collections import deque
-from collections.abc import Iterator
+from collections.abc import Generator
 from multiprocessing.connection import wait
 from pathlib import Path
 
@@ -29,7 +29,7 @@ PRELOAD = ["flexiclip.batch.run_job", "flexiclip.api", "flexiclip.train.animate"
            "flexiclip.metrics.run_metrics"]
 
 
-def _context() -> mp.context.BaseContext:
+def _context() -> mp.context.ForkServerContext | mp.context.SpawnContext:
     if "forkserver" in mp.get_all_start_methods():
         ctx = mp.get_context("forkserver")
         ctx.set_forkserver_preload(PRELOAD)
@@ -61,7 +61,8 @@ def _recorded(job: Job) -> JobResult | None:
                      metrics=dict(record.get("metrics") or {}))
 
 
-def run_local(jobs: list[Job], *, workers: int = 1, threads: int = 0, max_retries: int = 1) -> Iterator[JobResult]:
+def run_local(jobs: list[Job], *, workers: int = 1, threads: int = 0,
+              max_retries: int = 1) -> Generator[JobResult, None, None]:
     """Run ``jobs`` on this machine, yielding each result as its job finishes.
 
     Parameters
@@ -91,11 +92,12 @@ def run_local(jobs: list[Job], *, workers: int = 1, threads: int = 0, max_retrie
         while pending or running:
             while pending and len(running) < workers:
                 job, attempt = pending.popleft()
-                proc = ctx.Process(target=_process_main, args=(job, threads), name=f"flexiclip-batch:{job.name}")
+                proc: mp.process.BaseProcess = ctx.Process(target=_process_main, args=(job, threads),
+                                                           name=f"flexiclip-batch:{job.name}")
                 proc.start()
                 running[proc.sentinel] = (proc, job, attempt)
             for sentinel in wait(list(running)):
-                proc, job, attempt = running.pop(sentinel)  # type: ignore[index]
+                proc, job, attempt = running.pop(sentinel)  # type: ignore[arg-type]  # wait() gives back the int sentinels
                 proc.join()
                 result = _recorded(job) if proc.exitcode == 0 else None
                 if result is not None:

@@ -20,7 +20,7 @@ mounts at the same path, and flexiclip must be installed on every node.
 from __future__ import annotations
 
 import logging
-from collections.abc import Iterator
+from collections.abc import Generator
 
 from flexiclip.batch.job_spec import Job
 from flexiclip.batch.run_job import JobResult, died_result, one_line, run_job
@@ -45,7 +45,7 @@ def _ray_task(job: Job, threads: int) -> JobResult:
 
 def run_ray(jobs: list[Job], *, address: str | None = None, num_cpus: int | None = None,
             cpus_per_job: float = 1, gpus_per_job: float = 0, threads: int = 0,
-            max_retries: int = 1) -> Iterator[JobResult]:
+            max_retries: int = 1) -> Generator[JobResult, None, None]:
     """Run ``jobs`` as Ray tasks, yielding each result as its job finishes.
 
     Parameters

@@ -165,7 +165,7 @@ def run_job(job: Job, threads: int = 0) -> JobResult:
     resume = ours and (run / layout.CONFIG).is_file() and (run / layout.CHECKPOINT).is_file()
     if ours and not resume:  # an earlier attempt that never reached a checkpoint: start afresh
         remove_run_outputs(run, keep=())
-    attempt = int(record.get("attempt", 0)) + 1 if ours else 1
+    attempt = int(record.get("attempt", 0)) + 1 if ours and record is not None else 1
     _write_record(run, job, status="running", attempt=attempt, pid=os.getpid(), host=socket.gethostname(),
                   resumed=resume)
     if job.crash_once:

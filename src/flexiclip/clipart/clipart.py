@@ -49,7 +49,7 @@ class Clipart:
     @property
     def texture(self) -> np.ndarray:
         """``(H, W, 4)`` premultiplied RGBA of the whole clipart (layers composited)."""
-        out = np.zeros_like(self.textures[0])
+        out: np.ndarray = np.zeros_like(self.textures[0])
         for layer in self.textures:  # back to front, "over" operator
             out = layer + out * (1.0 - layer[..., 3:4])
         return out

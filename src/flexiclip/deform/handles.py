@@ -42,7 +42,8 @@ def face_components(faces: np.ndarray, num_vertices: int) -> tuple[int, np.ndarr
     rows = np.concatenate([faces[:, 0], faces[:, 1], faces[:, 2]])
     cols = np.concatenate([faces[:, 1], faces[:, 2], faces[:, 0]])
     graph = sp.coo_matrix((np.ones(rows.size), (rows, cols)), shape=(num_vertices, num_vertices))
-    return connected_components(graph, directed=False)
+    count, labels = connected_components(graph, directed=False)
+    return int(count), labels
 
 
 def check_handles_cover_components(mesh: Mesh) -> None:

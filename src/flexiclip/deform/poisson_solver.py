@@ -74,10 +74,10 @@ class _PoissonSolve(torch.autograd.Function):
         ctx: FunctionCtx, jac: torch.Tensor, handles: torch.Tensor, solver: PoissonSolver
     ) -> torch.Tensor:
         n, nf, nc, nv = jac.shape[0], jac.shape[1], handles.shape[1], solver.num_vertices
-        f64 = {"dtype": torch.float64, "device": jac.device}
+        f64, at = torch.float64, jac.device
         # (G X)[2f + a, k] = J[f, k, a]; column 2 n + k is coordinate k of frame n
-        jac_cols = torch.empty((nf, 2, n, 2), **f64).copy_(jac.permute(1, 3, 0, 2)).view(2 * nf, 2 * n)
-        tgt_cols = torch.empty((nc, n, 2), **f64).copy_(handles.permute(1, 0, 2)).view(nc, 2 * n)
+        jac_cols = torch.empty((nf, 2, n, 2), dtype=f64, device=at).copy_(jac.permute(1, 3, 0, 2)).view(2 * nf, 2 * n)
+        tgt_cols = torch.empty((nc, n, 2), dtype=f64, device=at).copy_(handles.permute(1, 0, 2)).view(nc, 2 * n)
         rhs = solver._laplacian @ (solver._grad_t_mass @ jac_cols)  # Lᵀ Gᵀ A J, L = Lᵀ
         rhs.index_add_(0, solver._handle_index(jac.device), tgt_cols, alpha=solver.constraint_weight)
         sol = solver.factor.solve(rhs)  # (V, 2N)
@@ -95,15 +95,16 @@ class _PoissonSolve(torch.autograd.Function):
         solver: PoissonSolver = ctx.solver  # type: ignore[attr-defined]
         jac_dtype, tgt_dtype = ctx.dtypes  # type: ignore[attr-defined]
         n, nv, nf, nc = grad.shape[0], solver.num_vertices, solver.num_faces, solver.num_handles
-        f64 = {"dtype": torch.float64, "device": grad.device}
-        grad_cols = torch.empty((nv, n, 2), **f64).copy_(grad.permute(1, 0, 2)).view(nv, 2 * n)
+        grad_cols = torch.empty((nv, n, 2), dtype=torch.float64, device=grad.device)
+        grad_cols = grad_cols.copy_(grad.permute(1, 0, 2)).view(nv, 2 * n)
         adj = solver.factor.solve(grad_cols)  # S symmetric: S⁻ᵀ = S⁻¹
         grad_jac = grad_tgt = None
-        if ctx.needs_input_grad[0]:
+        needs = ctx.needs_input_grad  # type: ignore[attr-defined]  # autograd sets it; FunctionCtx's stub lacks it
+        if needs[0]:
             cols = solver._grad_t_mass.T @ (solver._laplacian @ adj)  # A G L adj, (2F, 2N)
             grad_jac = torch.empty((n, nf, 2, 2), dtype=jac_dtype, device=grad.device)
             grad_jac.copy_(cols.view(nf, 2, n, 2).permute(2, 0, 3, 1))
-        if ctx.needs_input_grad[1]:
+        if needs[1]:
             rows = adj[solver._handle_index(grad.device)] * solver.constraint_weight  # (C, 2N)
             grad_tgt = torch.empty((n, nc, 2), dtype=tgt_dtype, device=grad.device)
             grad_tgt.copy_(rows.view(nc, n, 2).permute(1, 0, 2))

@@ -198,7 +198,8 @@ class SparseOperator:
             self._device_tensors[key] = torch.sparse_coo_tensor(
                 index, torch.from_numpy(coo.data), self.shape, check_invariants=False
             ).coalesce().to(dense.device)
-        return torch.sparse.mm(self._device_tensors[key], dense)
+        product: torch.Tensor = torch.sparse.mm(self._device_tensors[key], dense)
+        return product
 
 
 class _SymmetricSolve(torch.autograd.Function):
@@ -217,5 +218,5 @@ class _SymmetricSolve(torch.autograd.Function):
 
 def symmetric_solve(factor: SparseCholesky, rhs: torch.Tensor) -> torch.Tensor:
     """Differentiable ``S⁻¹ rhs`` (``(n, K)`` float64) with a prefactored symmetric ``S``."""
-    solve: Callable[..., torch.Tensor] = _SymmetricSolve.apply  # type: ignore[assignment]
+    solve: Callable[..., torch.Tensor] = _SymmetricSolve.apply
     return solve(rhs, factor)

@@ -120,7 +120,7 @@ def trajectory_plot(
     top, bar_w, gap = 28 * ss, 14 * ss, 12 * ss
     image = Image.new("RGB", (plot_w + 2 * gap + bar_w + 40 * ss, plot_h + top + gap), (255, 255, 255))
     faded = (255 - 0.55 * (255 - bg.astype(np.float64)) + 0.5).astype(np.uint8)  # 55 % over white
-    canvas = Image.fromarray(faded).resize((round(w * scale), round(h * scale)), Image.LANCZOS)
+    canvas = Image.fromarray(faded).resize((round(w * scale), round(h * scale)), Image.Resampling.LANCZOS)
     image.paste(canvas, (round(-x0 * scale), top + round(-y0 * scale)))
     draw = ImageDraw.Draw(image)
 
@@ -161,7 +161,7 @@ def trajectory_plot(
     for label, y in ((str(n - 1), top), ("0", top + plot_h - 11 * ss)):
         draw.text((bx + bar_w + 4 * ss, y), label, fill=(0, 0, 0), font=font)
     draw.text((bx + bar_w + 4 * ss, top + plot_h // 2 - 6 * ss), "frame", fill=(0, 0, 0), font=font)
-    final = image.resize((image.width // ss, image.height // ss), Image.LANCZOS)
+    final = image.resize((image.width // ss, image.height // ss), Image.Resampling.LANCZOS)
     return atomic_write(Path(path), lambda p: final.save(p, format="PNG"))
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import io
 from collections.abc import Sequence
+from functools import partial
 from pathlib import Path
 
 import imageio_ffmpeg
@@ -67,7 +68,7 @@ def write_png_frames(rgb: np.ndarray, folder: Path) -> list[Path]:
     paths = []
     for i, frame in enumerate(frames):
         path = folder / _frame_name(i, len(frames), "png")
-        atomic_write(path, lambda p, fr=frame: Image.fromarray(fr).save(p, format="PNG"))
+        atomic_write(path, partial(Image.fromarray(frame).save, format="PNG"))
         paths.append(path)
     return paths
 

@@ -110,13 +110,13 @@ class _SurrogateGradient(torch.autograd.Function):
     """
 
     @staticmethod
-    def forward(ctx: torch.autograd.function.FunctionCtx, z: Tensor, grad: Tensor, norm: float) -> Tensor:  # type: ignore[override]
+    def forward(ctx: torch.autograd.function.FunctionCtx, z: Tensor, grad: Tensor, norm: float) -> Tensor:
         scaled = grad.detach().to(z.dtype) / norm
         ctx.save_for_backward(scaled)
         return 0.5 * (grad.detach().to(z.dtype).square().sum() / norm)
 
     @staticmethod
-    def backward(ctx: torch.autograd.function.FunctionCtx, grad_out: Tensor) -> tuple[Tensor, None, None]:  # type: ignore[override]
+    def backward(ctx: torch.autograd.function.FunctionCtx, grad_out: Tensor) -> tuple[Tensor, None, None]:
         (scaled,) = ctx.saved_tensors  # type: ignore[attr-defined]
         return grad_out * scaled, None, None
 

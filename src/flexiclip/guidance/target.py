@@ -147,8 +147,8 @@ class TargetGuidance:
         residual = video - target
         scale = video.shape[-1] / 256.0
         levels = tuple(self.config.pyramid) or (1,)
-        sds = sum(pyramid_level(residual, max(1, round(f * scale))).square().sum() for f in levels)
-        sds = 0.5 * sds / len(levels) / sigma2 / norm
+        terms = [pyramid_level(residual, max(1, round(f * scale))).square().sum() for f in levels]
+        sds = 0.5 * sum(terms[1:], terms[0]) / len(levels) / sigma2 / norm
         losses = {"sds": sds}
         logs = {"sds": float(sds.detach()), "target_mse": float(residual.detach().square().mean())}
         if reference is not None:

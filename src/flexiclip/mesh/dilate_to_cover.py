@@ -102,7 +102,8 @@ def _signed_distance(region: Polygon | MultiPolygon, pts: np.ndarray) -> np.ndar
     """``(P,)`` distance of each point to ``region``'s boundary, negative outside."""
     inside = shapely.contains_xy(region, pts[:, 0], pts[:, 1])
     dist = shapely.distance(region.boundary, shapely.points(pts))
-    return np.where(inside, dist, -dist)
+    signed: np.ndarray = np.where(inside, dist, -dist)
+    return signed
 
 
 def _attach_capsules(

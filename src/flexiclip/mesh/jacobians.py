@@ -43,7 +43,8 @@ def rest_edge_inverse(rest_vertices: torch.Tensor, faces: torch.Tensor) -> torch
     scale = (rest_vertices.amax(0) - rest_vertices.amin(0)).max() if rest_vertices.numel() else 0
     if faces.shape[0] and bool((det.abs() <= 1e-12 * float(scale) ** 2).any()):
         raise MeshError("mesh has a degenerate (zero-area) face; re-mesh with a quality constraint")
-    return torch.linalg.inv(edges)
+    inverse: torch.Tensor = torch.linalg.inv(edges)
+    return inverse
 
 
 def jacobians(

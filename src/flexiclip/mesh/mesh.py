@@ -69,9 +69,11 @@ class Mesh:
 
     def handle_targets(self, keypoints: np.ndarray) -> np.ndarray:
         """Targets of the handles for keypoint positions ``(..., M, 2)`` → ``(..., C, 2)``."""
-        return keypoints[..., self.handle_keypoint, :] + self.handle_offset
+        targets: np.ndarray = keypoints[..., self.handle_keypoint, :] + self.handle_offset
+        return targets
 
     def bound_points(self, vertices: np.ndarray) -> np.ndarray:
         """SVG points carried by deformed ``vertices`` ``(..., V, 2)`` → ``(..., P, 2)``."""
         corners = vertices[..., self.faces[self.point_face], :]  # (..., P, 3, 2)
-        return (corners * self.point_bary[..., None]).sum(axis=-2)
+        points: np.ndarray = (corners * self.point_bary[..., None]).sum(axis=-2)
+        return points

@@ -34,13 +34,14 @@ def save_mesh_npz(mesh: Mesh, path: Path) -> None:
     ``point_face`` ``(P,)``, ``point_bary`` ``(P, 3)``. The file is written
     atomically (a temporary file renamed over ``path``).
     """
-    arrays = {key: np.asarray(getattr(mesh, key), dtype=dtype) for key, dtype in MESH_KEYS.items()}
+    arrays: dict[str, np.ndarray] = {key: np.asarray(getattr(mesh, key), dtype=dtype)
+                                     for key, dtype in MESH_KEYS.items()}
     names = [str(n) for n in mesh.layer_names]
     arrays["layer_names"] = np.array(names, dtype=f"<U{max([1, *map(len, names)])}")
 
     def write(tmp: Path) -> None:
         with open(tmp, "wb") as fh:
-            np.savez_compressed(fh, **arrays)
+            np.savez_compressed(fh, **arrays)  # type: ignore[arg-type]  # numpy's stub types **kwds as allow_pickle too
 
     atomic_write(Path(path), write)
 
@@ -61,7 +62,8 @@ def load_mesh_npz(path: Path) -> Mesh:
             missing = [k for k in [*MESH_KEYS, "layer_names"] if k not in data.files]
             if missing:
                 raise InputError(f"mesh file {path.name} lacks the keys {', '.join(missing)}; re-run prepare")
-            arrays = {key: np.asarray(data[key], dtype=dtype) for key, dtype in MESH_KEYS.items()}
+            arrays: dict[str, np.ndarray] = {key: np.asarray(data[key], dtype=dtype)
+                                             for key, dtype in MESH_KEYS.items()}
             names = [str(n) for n in data["layer_names"].tolist()]
     except (zipfile.BadZipFile, OSError, ValueError) as exc:
         raise InputError(f"mesh file {path.name} is not a readable .npz archive ({type(exc).__name__})") from None

@@ -51,6 +51,7 @@ def byte_level_clip_tokenizer(model_max_length: int = TINY_TEXT_LENGTH) -> Any:
 
 def _clip_image_processor(image_size: int) -> Any:
     """CLIP-normalising image processor resizing + centre-cropping to ``image_size``."""
+    ImageProcessor: type[Any]
     try:  # transformers 5 without torchvision: the PIL backend, without a warning
         from transformers import CLIPImageProcessorPil as ImageProcessor
     except ImportError:
@@ -63,6 +64,7 @@ def _clip_image_processor(image_size: int) -> Any:
 
 def _video_image_processor(image_size: int) -> Any:
     """VideoMAE-style frame processor (what X-CLIP checkpoints ship) at ``image_size``."""
+    ImageProcessor: type[Any]
     try:
         from transformers import VideoMAEImageProcessorPil as ImageProcessor
     except ImportError:

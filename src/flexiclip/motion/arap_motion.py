@@ -5,7 +5,9 @@ from __future__ import annotations
 import torch
 from torch import nn
 
+from flexiclip.deform.arap import ARAPDeformer
 from flexiclip.motion.motion_model import MotionOutput
+from flexiclip.motion.trajectory_mlp import BezierTrajectoryMLP
 
 
 class ArapMotion(nn.Module):
@@ -13,15 +15,15 @@ class ArapMotion(nn.Module):
 
     Parameters
     ----------
-    trajectory : nn.Module
-        Has ``keypoint_trajectories(num_frames) -> (N, M, 2)``.
-    deformer : nn.Module
-        ARAP deformer: ``forward(targets (N, M, 2)) -> (N, V, 2)``.
+    trajectory : BezierTrajectoryMLP
+        Its ``keypoint_trajectories(num_frames)`` gives the ``(N, M, 2)`` targets.
+    deformer : ARAPDeformer
+        ``forward(targets (N, M, 2)) -> (N, V, 2)``.
     num_frames : int
         ``N``.
     """
 
-    def __init__(self, trajectory: nn.Module, deformer: nn.Module, num_frames: int) -> None:
+    def __init__(self, trajectory: BezierTrajectoryMLP, deformer: ARAPDeformer, num_frames: int) -> None:
         super().__init__()
         self.trajectory = trajectory
         self.deformer = deformer
@@ -56,4 +58,5 @@ def bone_length_loss(keypoints: torch.Tensor, edges: torch.Tensor) -> torch.Tens
     vec = keypoints[:, edges[:, 0]] - keypoints[:, edges[:, 1]]
     length = vec.norm(dim=-1)
     rest = length[:1].detach().clamp_min(1e-6)
-    return (((length - rest) / rest) ** 2).mean()
+    loss: torch.Tensor = (((length - rest) / rest) ** 2).mean()
+    return loss

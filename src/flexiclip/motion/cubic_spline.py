@@ -81,5 +81,6 @@ def cubic_spline(x: np.ndarray, y: np.ndarray, u: np.ndarray, ends: str = "clamp
     m0, m1 = second[piece], second[piece + 1]
     y0, y1 = flat[piece], flat[piece + 1]
     hp = hp[:, None]
-    value = (m0 * left**3 + m1 * right**3) / (6 * hp) + (y0 / hp - m0 * hp / 6) * left + (y1 / hp - m1 * hp / 6) * right
+    value: np.ndarray = ((m0 * left**3 + m1 * right**3) / (6 * hp) + (y0 / hp - m0 * hp / 6) * left
+                         + (y1 / hp - m1 * hp / 6) * right)
     return value.reshape((len(u),) + y.shape[1:])

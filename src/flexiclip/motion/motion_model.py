@@ -106,6 +106,12 @@ class MotionModel(nn.Module):
         If the pieces disagree (vertex, face or keypoint counts) or ``num_frames < 1``.
     """
 
+    # buffers (registered in __init__)
+    faces: Tensor
+    rest_vertices: Tensor
+    rest_inverse: Tensor
+    context: Tensor
+
     def __init__(
         self,
         solver: PoissonSolver,

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -63,7 +64,7 @@ def _elbow(limb: Limb) -> int | None:
 
 def _rotate_limb(pose: Pose, limb: Limb, angle: float, pivot: int | None = None) -> Pose:
     """Rotate the limb (from ``pivot``, a chain keypoint or the base, outwards) by ``angle``."""
-    out = pose.copy()
+    out: Pose = pose.copy()
     start = 0 if pivot is None or pivot == limb.base else limb.chain.index(pivot) + 1
     moving = list(limb.chain[start:])
     centre = pose[limb.base if pivot is None else pivot]
@@ -77,7 +78,8 @@ def _limbs(rig: Rig) -> list[Limb]:
 
 
 def _centre(rest: np.ndarray) -> np.ndarray:
-    return rest.mean(axis=0)
+    centre: np.ndarray = rest.mean(axis=0)
+    return centre
 
 
 def _need(limbs: list[Limb], motion: str, what: str) -> list[Limb]:
@@ -254,7 +256,8 @@ def _walk(rig: Rig, cycles: float, amp: float) -> list[Pose]:
         pose = rest
         for k, leg in enumerate(legs):
             pose = _rotate_limb(pose, leg, sign * a * (1.0 if k == 0 else -1.0))
-        return pose + bob
+        moved: Pose = pose + bob
+        return moved
 
     keys = [rest]
     for _ in range(max(1, round(2 * cycles))):
@@ -274,7 +277,7 @@ def _in_canvas(keys: list[Pose], lo: np.ndarray, hi: np.ndarray) -> bool:
 
 
 def build_keyframes(name: str, rig: Rig, *, frames: int, cycles: float = 1.0, amplitude: float = 1.0,
-                    size: int | None = None) -> dict:
+                    size: int | None = None) -> dict[str, Any]:
     """Key poses of built-in motion ``name`` for ``rig``, as a keyframes JSON object.
 
     Parameters

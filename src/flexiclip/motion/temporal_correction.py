@@ -170,12 +170,16 @@ class WindowAttention(nn.Module):
 
     def queries(self, query: Tensor) -> Tensor:
         """``(..., query_dim)`` → ``(..., H, d)``."""
-        return self.query(query).unflatten(-1, (self.num_heads, self.head_dim))
+        projected: Tensor = self.query(query)
+        heads: Tensor = projected.unflatten(-1, (self.num_heads, self.head_dim))
+        return heads
 
     def keys_values(self, tokens: Tensor) -> tuple[Tensor, Tensor]:
         """``(..., token_dim)`` → keys and values, each ``(..., H, d)``."""
         shape = (self.num_heads, self.head_dim)
-        return self.key(tokens).unflatten(-1, shape), self.value(tokens).unflatten(-1, shape)
+        keys: Tensor = self.key(tokens)
+        values: Tensor = self.value(tokens)
+        return keys.unflatten(-1, shape), values.unflatten(-1, shape)
 
     def attend(self, q: Tensor, k: Tensor, v: Tensor, mask: Tensor | None = None) -> Tensor:
         """Attention from projected inputs.
@@ -196,7 +200,8 @@ class WindowAttention(nn.Module):
             ``(B, L, key_dim)``.
         """
         mixed = nn.functional.scaled_dot_product_attention(q, k, v, attn_mask=mask)
-        return self.out(mixed.transpose(1, 2).flatten(-2))
+        out: Tensor = self.out(mixed.transpose(1, 2).flatten(-2))
+        return out
 
     def attend_one(self, q: Tensor, k: Tensor, v: Tensor) -> Tensor:
         """Attention of a single query per batch row over a few tokens, unmasked.
@@ -220,7 +225,8 @@ class WindowAttention(nn.Module):
         scores = (q.unsqueeze(-2) * k).sum(-1) / math.sqrt(self.head_dim)  # (B, H, S)
         weights = torch.softmax(scores, dim=-1)
         mixed = (weights.unsqueeze(-1) * v).sum(-2)  # (B, H, d)
-        return self.out(mixed.flatten(-2))
+        out: Tensor = self.out(mixed.flatten(-2))
+        return out
 
     def forward(self, query: Tensor, tokens: Tensor, mask: Tensor | None = None) -> Tensor:
         """Attention of ``query (B, L, query_dim)`` over ``tokens (B, S, token_dim)``.
@@ -329,6 +335,7 @@ class TemporalCorrection(nn.Module):
         # keys and values, and f_R's first layer without its C^R input, into which the
         # attention's out-projection is folded. The Euler loop only does J^R work.
         temporal, first = self.temporal_attention, self.rate[0]
+        assert isinstance(first, nn.Linear)  # f_R's first layer (for the type checker)
         key_dim, heads, head_dim = self.config.key_dim, temporal.num_heads, temporal.head_dim
         q_frames = (temporal.queries(spatial_tokens) * (1.0 / math.sqrt(head_dim))).unbind(0)  # (F, H, d) each
         kv_weight = torch.cat((temporal.key.weight, temporal.value.weight), dim=0)  # (2K, 4 + E + C)

@@ -91,6 +91,12 @@ class BezierTrajectoryMLP(nn.Module):
     and device are those of ``keypoints`` (move it with ``.to()`` like any module).
     """
 
+    # buffers (registered in __init__)
+    keypoints: Tensor
+    net_input: Tensor
+    pin_projector: Tensor | None
+    pin_offset: Tensor | None
+
     def __init__(self, keypoints: Tensor, size: int, config: TrajectoryConfig,
                  segments: int | None = None) -> None:
         super().__init__()
@@ -137,7 +143,7 @@ class BezierTrajectoryMLP(nn.Module):
 
     def raw_offsets(self) -> Tensor:
         """The network's offsets before any pin, ``(M, F, 2)`` canvas pixels."""
-        raw = self.net(self.net_input)
+        raw: Tensor = self.net(self.net_input)
         return raw.view(self.num_keypoints, self.num_free, 2) * self.output_scale
 
     def offsets(self) -> Tensor:
@@ -147,7 +153,7 @@ class BezierTrajectoryMLP(nn.Module):
         onto the curves through the pinned poses.
         """
         raw = self.raw_offsets()
-        if self.pin_projector is None:
+        if self.pin_projector is None or self.pin_offset is None:  # (pin sets both)
             return raw
         return torch.einsum("gf,mfc->mgc", self.pin_projector, raw) + self.pin_offset
 
@@ -283,15 +289,17 @@ class BezierTrajectoryMLP(nn.Module):
             raise FlexiClipError(f"targets must be (N, {m}, 2), got {tuple(targets.shape)}")
         a = self.sampling_matrix(n).double()  # (N, F)
         rhs = (targets.double() - self.keypoints.double()[None]).reshape(n, 2 * m)  # (N, 2M)
-        if self.pinned:  # fit within the pinned curves: x = P y + c
-            rhs = rhs - a @ self.pin_offset.double().transpose(0, 1).reshape(self.num_free, 2 * m)
-            a = a @ self.pin_projector.double()
+        projector, offset = self.pin_projector, self.pin_offset
+        if projector is not None and offset is not None:  # pinned: fit within the pinned curves, x = P y + c
+            rhs = rhs - a @ offset.double().transpose(0, 1).reshape(self.num_free, 2 * m)
+            a = a @ projector.double()
         w = torch.ones(n, dtype=torch.float64, device=a.device) if weights is None else weights.double()
         root = w.clamp_min(0).sqrt()[:, None]
         # rcond: the pinned directions are zero only to float32 precision, keep them out of the fit
         fit = torch.linalg.lstsq((root * a).cpu(), (root * rhs).cpu(), rcond=1e-6, driver="gelsd").solution
         fit = fit.to(a.device).reshape(self.num_free, m, 2).transpose(0, 1)  # (M, F, 2)
         last = self.net[-1]
+        assert isinstance(last, nn.Linear)  # the output layer (for the type checker)
         raw = self.net(self.net_input).view(m, self.num_free, 2)
         shift = fit.to(raw.dtype) / self.output_scale - raw
         last.bias.add_(shift.reshape(-1))

@@ -123,6 +123,16 @@ class MeshRenderer(nn.Module):
         output is scaled by ``config.size / canvas_size``.
     """
 
+    # buffers (registered in __init__)
+    atlas: Tensor
+    faces: Tensor
+    face_layer: Tensor
+    rest_origin: Tensor
+    rest_edges: Tensor
+    edge_p: Tensor
+    edge_q: Tensor
+    background: Tensor
+
     def __init__(
         self,
         faces: Tensor,

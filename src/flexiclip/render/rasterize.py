@@ -236,4 +236,5 @@ def overlapping_samples(cov: Coverage, line: Tensor) -> Tensor:
         return torch.zeros(0, dtype=torch.int64, device=device)
     which = segment_ids(n, total)
     within = torch.arange(total, device=device) - (torch.cumsum(n, 0) - n).index_select(0, which)
-    return torch.unique(off.index_select(0, which) + within)
+    cells: Tensor = torch.unique(off.index_select(0, which) + within)
+    return cells

@@ -148,7 +148,7 @@ def _working_mask(a: np.ndarray, size: int, cfg: AutoRigConfig) -> np.ndarray:
         small = a.reshape(g, f, g, f).mean(axis=(1, 3))
     else:
         small = resize(a, (g, g), order=1, anti_aliasing=True, preserve_range=True)
-    mask = small > cfg.alpha_threshold
+    mask: np.ndarray = small > cfg.alpha_threshold
     holes, n = ndimage.label(~mask)
     if n:
         border = np.unique(np.concatenate([holes[0], holes[-1], holes[:, 0], holes[:, -1]]))
@@ -198,7 +198,7 @@ def _snap_inside(kp: np.ndarray, a: np.ndarray, size: int, threshold: float) -> 
     if not bad.any():
         return kp
     _, (ir, ic) = ndimage.distance_transform_edt(a <= threshold, return_indices=True)
-    out = kp.copy()
+    out: np.ndarray = kp.copy()
     r, c = ir[rows[bad], cols[bad]], ic[rows[bad], cols[bad]]
     out[bad] = np.stack([(c + 0.5) / sx, (r + 0.5) / sy], axis=1)
     return out

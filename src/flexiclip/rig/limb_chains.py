@@ -121,5 +121,7 @@ def rotate_about(points: np.ndarray, centre: np.ndarray, angles: np.ndarray | fl
     c, s = np.cos(a), np.sin(a)
     rot = np.stack([np.stack([c, -s], -1), np.stack([s, c], -1)], -2)  # (N, 2, 2)
     centre = np.asarray(centre, dtype=np.float64)
-    out = np.einsum("nij,mj->nmi", rot, np.asarray(points, dtype=np.float64) - centre) + centre
-    return out[0] if one else out
+    out: np.ndarray = np.einsum("nij,mj->nmi", rot, np.asarray(points, dtype=np.float64) - centre) + centre
+    if one:
+        out = out[0]
+    return out

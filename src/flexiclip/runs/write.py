@@ -61,7 +61,8 @@ class RunOutputs:
 
 def to_uint8(rgb: torch.Tensor) -> np.ndarray:
     """``(N, 3, H, W)`` float in [0, 1] → ``(N, H, W, 3)`` uint8."""
-    return (rgb.detach().clamp(0, 1).permute(0, 2, 3, 1).cpu().numpy() * 255.0 + 0.5).astype(np.uint8)
+    scaled: np.ndarray = rgb.detach().clamp(0, 1).permute(0, 2, 3, 1).cpu().numpy() * 255.0 + 0.5
+    return scaled.astype(np.uint8)
 
 
 #: What ``flexiclip export`` can rebuild (``write_exports``'s ``kinds``).
@@ -98,7 +99,7 @@ def write_exports(cfg: RunSettings, clipart: Clipart, mesh: Mesh, vertices: np.n
 
     def raster() -> dict[str, Path]:
         written: dict[str, Path] = {}
-        if {"gif", "mp4"} & set(kinds):
+        if frames is not None and {"gif", "mp4"} & set(kinds):  # (frames are there for gif/mp4: checked above)
             write_png_frames(frames, inside(out, FRAMES))
             if "gif" in kinds:
                 written["gif"] = Path(write_gif(frames, inside(out, ANIMATION_FILES["gif"]), cfg.fps))
@@ -160,7 +161,7 @@ def write_run_folder(cfg: RunSettings, clipart: Clipart, mesh: Mesh, vertices: t
 
         rest = (composite_over_white(clipart.texture) * 255 + 0.5).astype(np.uint8)
         atomic_write(inside(out, REST), lambda p: Image.fromarray(rest).resize(
-            (cfg.size, cfg.size), Image.LANCZOS).save(p, format="PNG"))
+            (cfg.size, cfg.size), Image.Resampling.LANCZOS).save(p, format="PNG"))
         sheet = contact_sheet(frames, inside(out, CONTACT_SHEET))
         trajectory_plot(frames[0], keypoints, inside(out, TRAJECTORY_PLOT), edges=clipart.rig.edges)
         atomic_write_text(traj, json.dumps({"fps": cfg.fps, "size": [cfg.size, cfg.size],

@@ -33,4 +33,5 @@ def viewbox_to_canvas(viewbox: tuple[float, float, float, float], size: int) -> 
 
 def apply_affine(matrix: np.ndarray, points: np.ndarray) -> np.ndarray:
     """Apply a ``(3, 3)`` homogeneous affine ``matrix`` to ``(..., 2)`` points."""
-    return points @ matrix[:2, :2].T + matrix[:2, 2]
+    moved: np.ndarray = points @ matrix[:2, :2].T + matrix[:2, 2]
+    return moved

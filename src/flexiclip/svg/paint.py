@@ -170,9 +170,9 @@ def parse_gradient(
         in ``userSpaceOnUse`` gradients.
     """
     el = ids.get(key)
-    if el is None or _kind(el) is None:
+    kind = _kind(el) if el is not None else None
+    if el is None or kind is None:
         return None
-    kind = _kind(el)
     chain = [el]
     seen = {key}
     while (ref := href_id(chain[-1])) is not None and ref not in seen and ref in ids and _kind(ids[ref]):
@@ -200,10 +200,10 @@ def parse_gradient(
     geometry: dict[str, float] = {}
     for name, default in GEOMETRY_DEFAULTS[kind].items():
         text = attr(name, same_kind=True)
-        ref = 1.0 if units == "objectBoundingBox" else vw if "x" in name else vh if "y" in name else diag
-        value = parse_length(text, ref) if text is not None else None
+        reference = 1.0 if units == "objectBoundingBox" else vw if "x" in name else vh if "y" in name else diag
+        value = parse_length(text, reference) if text is not None else None
         if value is None and default:
-            value = parse_length(default, ref)
+            value = parse_length(default, reference)
         if value is not None:
             geometry[name] = float(value)
     if kind == "radial":

@@ -110,4 +110,5 @@ def downsample(texture: np.ndarray, factor: int) -> np.ndarray:
     h, w, c = texture.shape
     if factor == 1:
         return texture
-    return texture.reshape(h // factor, factor, w // factor, factor, c).mean(axis=(1, 3))
+    small: np.ndarray = texture.reshape(h // factor, factor, w // factor, factor, c).mean(axis=(1, 3))
+    return small

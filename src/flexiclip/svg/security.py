@@ -64,7 +64,7 @@ def parse_svg_safely(data: bytes, name: str = "SVG") -> ET.Element:
     if b"<!doctype" in head or b"<!entity" in data.lower():
         raise InputError(f"{name}: DOCTYPE/entity declarations are not allowed in SVG input (refused, not expanded)")
     try:
-        root = DET.fromstring(data, forbid_dtd=True, forbid_entities=True, forbid_external=True)
+        root: ET.Element = DET.fromstring(data, forbid_dtd=True, forbid_entities=True, forbid_external=True)
     except DefusedXmlException as exc:
         raise InputError(f"{name}: unsafe XML refused ({type(exc).__name__})") from None
     except ET.ParseError as exc:

@@ -37,7 +37,7 @@ import numpy as np
 from flexiclip.svg.geometry import fit_viewbox, translate
 from flexiclip.svg.names import HREF_KEYS, SVG_NS, XLINK_NS, href_id, local_tag
 from flexiclip.svg.resvg_render import render_svg_string
-from flexiclip.svg.style import fmt, parse_length, parse_numbers
+from flexiclip.svg.style import CssRule, fmt, parse_length, parse_numbers
 from flexiclip.svg.walk import CONTAINER_TAGS
 
 logger = logging.getLogger(__name__)
@@ -115,15 +115,21 @@ def inline_uses(root: ET.Element, ids: dict[str, ET.Element], viewport: tuple[fl
     group's transform. Element counts were bounded before (``expanded_count``).
     """
     out = copy.deepcopy(root)
-    _inline_children(out, ids, viewport, (root.get("id"),) if root.get("id") else ())
+    _inline_children(out, ids, viewport, _own_id(root))
     return out
+
+
+def _own_id(el: ET.Element) -> tuple[str, ...]:
+    """``(id,)`` of an element that has a non-empty id, else ``()``."""
+    key = el.get("id")
+    return (key,) if key else ()
 
 
 def _inline_children(el: ET.Element, ids: dict[str, ET.Element], viewport: tuple[float, float],
                      ancestors: tuple[str, ...]) -> None:
     for i, child in enumerate(list(el)):
         tag = local_tag(child)
-        own = ancestors + ((child.get("id"),) if child.get("id") else ())
+        own = ancestors + _own_id(child)
         if tag == "use":
             key = href_id(child)
             target = ids.get(key) if key is not None else None
@@ -201,7 +207,7 @@ class SvgSource:
     elements: list[ET.Element] = field(default_factory=list)
     matrices: list[np.ndarray] = field(default_factory=list)
     element_matrices: dict[int, np.ndarray] = field(default_factory=dict)
-    rules: list = field(default_factory=list)
+    rules: list[CssRule] = field(default_factory=list)
 
     def parents(self) -> dict[int, ET.Element]:
         """``id(element)`` → its parent, for every element of :attr:`root` but the root."""

@@ -270,7 +270,7 @@ class Walker:
     def _compose(self, matrix: np.ndarray, local: np.ndarray, what: str) -> np.ndarray:
         """``matrix @ local``, both factors and the product checked by :func:`check_range`."""
         check_range(local, self.name, what)
-        out = matrix @ local
+        out: np.ndarray = matrix @ local
         check_range(out, self.name, what)
         return out
 

@@ -46,7 +46,8 @@ class WarmupAdam:
                  betas: tuple[float, float] = (0.9, 0.999), eps: float = 1e-8) -> None:
         if not groups or not all(g["params"] for g in groups):
             raise ValueError("the optimiser got an empty parameter group")
-        self.param_groups = [{"params": list(g["params"]), "lr": float(g["lr"])} for g in groups]
+        self.param_groups: list[dict[str, Any]] = [{"params": list(g["params"]), "lr": float(g["lr"])}
+                                                   for g in groups]
         self.warmup_steps = max(1, int(warmup_steps))
         self.betas = (float(betas[0]), float(betas[1]))
         self.eps = float(eps)

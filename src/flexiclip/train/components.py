@@ -9,12 +9,11 @@ from pathlib import Path
 
 import numpy as np
 import torch
-from torch import nn
 
 from flexiclip.clipart.clipart import Clipart
 from flexiclip.clipart.load import load
 from flexiclip.deform.arap import ARAPDeformer
-from flexiclip.deform.poisson_solver import PoissonSolver
+from flexiclip.deform.poisson_solver import DEFAULT_CONSTRAINT_WEIGHT, PoissonSolver
 from flexiclip.guidance.base import Guidance
 from flexiclip.guidance.keyframes import (clamp_segments, interpolate_poses, key_frames, keyframes_json,
                                           load_keyframes, parse_keyframes, segments_for_keys)
@@ -38,7 +37,7 @@ class Components:
 
     clipart: Clipart
     mesh: Mesh
-    motion: nn.Module
+    motion: MotionModel | ArapMotion
     renderer: MeshRenderer
     guidance: Guidance
     device: torch.device
@@ -76,6 +75,7 @@ def resolve_key_poses(cfg: RunConfig, clipart: Clipart) -> KeyPoses | None:
                                amplitude=cfg.motion_amplitude, size=clipart.size)
         times, poses, loop = parse_keyframes(data, clipart.rig.keypoints, clipart.size, f"motion {cfg.motion!r}")
     else:
+        assert cfg.keyframes is not None  # RunConfig.validate: keyframes guidance has a file or a motion
         times, poses, loop = load_keyframes(Path(cfg.keyframes), clipart.rig.keypoints, clipart.size)
     return KeyPoses(times, poses, loop)
 
@@ -114,7 +114,7 @@ def load_clipart_for(cfg: RunConfig) -> Clipart:
 
 
 def build_motion(cfg: RunConfig, clipart: Clipart, mesh: Mesh, device: torch.device,
-                 key: KeyPoses | None = None) -> nn.Module:
+                 key: KeyPoses | None = None) -> MotionModel | ArapMotion:
     """The trainable motion model: Poisson + temporal (FlexiClip) or ARAP (baseline)."""
     torch.manual_seed(cfg.seed)
     keypoints = torch.as_tensor(clipart.rig.keypoints, dtype=torch.float32)
@@ -124,8 +124,7 @@ def build_motion(cfg: RunConfig, clipart: Clipart, mesh: Mesh, device: torch.dev
     if cfg.deformer == "arap":
         deformer = ARAPDeformer(mesh)
         return ArapMotion(trajectory, deformer, cfg.frames).to(device)
-    weight = {} if cfg.constraint_weight is None else {"constraint_weight": cfg.constraint_weight}
-    solver = PoissonSolver(mesh, **weight)
+    solver = PoissonSolver(mesh, DEFAULT_CONSTRAINT_WEIGHT if cfg.constraint_weight is None else cfg.constraint_weight)
     temporal = TemporalCorrection(cfg.temporal) if cfg.temporal.enabled else None
     rest = torch.as_tensor(mesh.vertices, dtype=torch.float32)
     faces = torch.as_tensor(mesh.faces, dtype=torch.int64)
@@ -152,10 +151,13 @@ def build_guidance(cfg: RunConfig, clipart: Clipart, mesh: Mesh, renderer: MeshR
         parts = load_text_to_video_components(cfg.model, device=device, dtype=dtype)
         return VideoSDSGuidance(**parts, prompt=cfg.prompt, config=cfg.sds), True
     if cfg.guidance == "target":
+        assert cfg.target is not None  # RunConfig.validate: target guidance has a target
         target = load_target_video(Path(cfg.target), renderer.size, cfg.frames)
     else:
         if frame_poses is None:
-            frame_poses = resolve_key_poses(cfg, clipart).in_betweens(cfg.frames)
+            key = resolve_key_poses(cfg, clipart)
+            assert key is not None  # keyframes guidance
+            frame_poses = key.in_betweens(cfg.frames)
         target = keyframes_target_video(frame_poses, mesh, renderer, device)
     return TargetGuidance(target.to(device), cfg.target_prior), False
 

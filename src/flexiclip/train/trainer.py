@@ -29,6 +29,7 @@ from flexiclip.guidance.flow_loss import flow_matching_loss, total_loss
 from flexiclip.guidance.keypoint_loss import keypoint_loss
 from flexiclip.io_utils import atomic_write_text, inside
 from flexiclip.motion.arap_motion import bone_length_loss
+from flexiclip.motion.motion_model import MotionModel
 from flexiclip.train.adam import WarmupAdam
 from flexiclip.train.checkpoint import load_checkpoint, save_checkpoint
 from flexiclip.train.components import Components
@@ -165,7 +166,7 @@ class Trainer:
         self.optimizer.load_state_dict(state["optimizer"], steps_done=int(state["scheduler"]["last_epoch"]))
         self.generator.set_state(state["generator"])
         torch.set_rng_state(state["torch_rng"])
-        if hasattr(self.c.motion, "warm_rotations"):
+        if isinstance(self.c.motion, MotionModel):
             self.c.motion.warm_rotations = state.get("warm_rotations")
         self.plateau = PlateauState.from_dict(state.get("plateau"))
         self.step = int(state["step"])
@@ -211,7 +212,7 @@ class Trainer:
         steps = self.cfg.optim.steps
         every = max(1, self.cfg.optim.checkpoint_every)
         t0 = time.perf_counter()
-        last: dict[str, float] = {}
+        last: dict[str, Any] = {}  # the step's losses (floats), and "stopped" on the step a plateau ends
         bar = tqdm(total=steps, initial=self.step, disable=not progress, desc="animate", unit="step",
                    dynamic_ncols=True)
         try:
@@ -220,7 +221,7 @@ class Trainer:
                     last = self.train_step()
                     stop = self.plateaued(last["total"])
                     if stop:
-                        last["stopped"] = "plateau"
+                        last = {**last, "stopped": "plateau"}
                     logf.write(json.dumps(last) + "\n")
                     logf.flush()
                     bar.update(1)

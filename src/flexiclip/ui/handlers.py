@@ -104,9 +104,10 @@ class Actions:
             if upload:
                 path = sess.import_upload(upload, self.workdir.max_upload_bytes)
             elif example:
-                path = bundled_examples().get(example)
-                if path is None:
+                found = bundled_examples().get(example)
+                if found is None:
                     raise InputError(f"no bundled example named {example!r}")
+                path = found
             else:
                 raise InputError("upload a clipart (SVG, PNG, WebP or JPEG) or pick a bundled example")
             rig = None

@@ -12,6 +12,7 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -83,7 +84,7 @@ class PoseEditor:
 
     def to_keyframes(self) -> dict:
         """The keyframes-file dictionary; a looping clip gets the rest pose at t = 0 when no key is there."""
-        frames = [{"t": t, "offsets": {str(i): [dx, dy] for i, (dx, dy) in sorted(off.items())}}
+        frames: list[dict[str, Any]] = [{"t": t, "offsets": {str(i): [dx, dy] for i, (dx, dy) in sorted(off.items())}}
                   for t, off in sorted(self.keys.items())]
         if self.loop and (not frames or frames[0]["t"] > 0.0):
             frames.insert(0, {"t": 0.0, "offsets": {}})

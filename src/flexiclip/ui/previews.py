@@ -73,7 +73,7 @@ class ClipartView:
     @torch.no_grad()
     def posed_image(self, pose: np.ndarray) -> np.ndarray:
         """``(S, S, 3)`` uint8 render of the clipart ARAP-deformed to keypoints ``pose`` ``(M, 2)``."""
-        if self._arap is None:
+        if self._arap is None or self._renderer is None:  # (built together, on first use)
             self._arap = ARAPDeformer(self.mesh)
             self._renderer = MeshRenderer.from_clipart(self.clipart, self.mesh, RenderConfig(size=self.size))
         verts = self._arap(torch.as_tensor(np.asarray(pose)[None], dtype=torch.float32))
@@ -85,7 +85,7 @@ class ClipartView:
         """Posed render with the skeleton, numbered keypoints (moved ones in blue, the picked one
         ringed) and faint rest positions, ``PREVIEW_SCALE`` times the canvas."""
         s = PREVIEW_SCALE
-        img = Image.fromarray(self.posed_image(pose)).resize((self.size * s, self.size * s), Image.BILINEAR)
+        img = Image.fromarray(self.posed_image(pose)).resize((self.size * s, self.size * s), Image.Resampling.BILINEAR)
         draw = ImageDraw.Draw(img)
         font = ImageFont.load_default(size=8 * s)
         kp = np.asarray(pose, dtype=np.float64) * s

@@ -81,8 +81,8 @@ class RunFiles:
         return [str(p) for p in (self.zip, self.gif, self.mp4, self.svg, self.lottie) if p is not None]
 
 
-def check_limits(frames: int, size: int, steps: int) -> tuple[int, int, int]:
-    """Integers within :data:`LIMITS`, else :class:`InputError`."""
+def check_limits(frames: float, size: float, steps: float) -> tuple[int, int, int]:
+    """Integers within :data:`LIMITS` (the page's numbers may come as floats), else :class:`InputError`."""
     values = {}
     for name, value in (("frames", frames), ("size", size), ("steps", steps)):
         lo, hi = LIMITS[name]

@@ -161,7 +161,7 @@ def gradient_frames(grad: Any, maps: np.ndarray, allow_group: bool = True) -> Gr
 def _gradient_props(frames: GradientFrames, precision: int) -> dict[str, Any]:
     out: dict[str, Any] = {"t": frames.kind, "s": keyframed(rounded(frames.start, precision)),
                            "e": keyframed(rounded(frames.end, precision))}
-    if frames.kind == 2:
+    if frames.kind == 2 and frames.highlight is not None and frames.angle is not None:  # (radial: both set)
         out["h"] = keyframed(rounded(frames.highlight, 3), wrap=True)
         out["a"] = keyframed(rounded(np.unwrap(np.radians(frames.angle)) * 180 / math.pi, 3), wrap=True)
     return out

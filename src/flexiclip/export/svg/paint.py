@@ -238,7 +238,9 @@ def _plan_references(source: SvgSource, shapes: Sequence[SvgShape], points: Sequ
         for prop in _REFERENCES:
             ref = _url_id(style.get(prop, el.get(prop)))
             target = ids.get(ref) if ref else None
-            tag = local_tag(target) if target is not None else None
+            if ref is None or target is None:
+                continue
+            tag = local_tag(target)
             if tag not in _USER_UNITS:
                 continue
             units, default = _USER_UNITS[tag]
@@ -280,7 +282,7 @@ def _move_region(el: ET.Element, matrices: np.ndarray) -> None:
     """Replace a user-unit ``x y width height`` region by the box holding it moved by every matrix."""
     x, y = parse_length(el.get("x"), 0.0), parse_length(el.get("y"), 0.0)
     w, h = parse_length(el.get("width"), 0.0), parse_length(el.get("height"), 0.0)
-    if None in (x, y, w, h):
+    if x is None or y is None or w is None or h is None:
         return
     corners = np.array([[x, y], [x + w, y], [x, y + h], [x + w, y + h]], dtype=np.float64)
     c = np.concatenate([apply_affine(m, corners) for m in matrices])

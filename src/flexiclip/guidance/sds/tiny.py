@@ -166,5 +166,6 @@ def save_text_to_video_components(components: dict[str, Any], folder: Path) -> P
         unet=components["unet"],
         scheduler=components["scheduler"],
     )
-    pipeline.save_pretrained(str(folder), safe_serialization=True)
+    # (diffusers' __init__ also names its dummy placeholder class, which lacks the method)
+    pipeline.save_pretrained(str(folder), safe_serialization=True)  # type: ignore[attr-defined]
     return folder
