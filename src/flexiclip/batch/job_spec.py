@@ -19,7 +19,7 @@ import re
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 from flexiclip.batch.jobs_file import RawRow
 from flexiclip.errors import FlexiClipError
@@ -51,7 +51,7 @@ class _ParseError(Exception):
 
 
 class _RaisingParser(argparse.ArgumentParser):
-    def error(self, message: str):  # type: ignore[override]
+    def error(self, message: str) -> NoReturn:
         raise _ParseError(message)
 
 
@@ -98,7 +98,10 @@ class Job:
 
 
 def config_options(args: argparse.Namespace) -> dict[str, Any]:
-    """The options of a parsed ``animate`` namespace that map onto the config (:data:`~flexiclip.train.options.OPTIONS`)."""
+    """The options of a parsed ``animate`` namespace that map onto the config.
+
+    Those are :data:`~flexiclip.train.options.OPTIONS`.
+    """
     from flexiclip.train.options import OPTIONS
 
     return {k: v for k, v in vars(args).items() if k in OPTIONS}

@@ -19,7 +19,8 @@ import atexit
 import weakref
 
 import logging
-from typing import Any, Callable
+from typing import Any
+from collections.abc import Callable
 
 import numpy as np
 import scipy.sparse as sp
@@ -45,7 +46,7 @@ def _cholespy_available() -> bool:
 
 #: Factorisations alive now. cholespy's nanobind objects still alive at interpreter
 #: shutdown make nanobind print "leaked instance" warnings; freeing them at exit avoids it.
-_LIVE: "weakref.WeakSet[SparseCholesky]" = weakref.WeakSet()
+_LIVE: weakref.WeakSet[SparseCholesky] = weakref.WeakSet()
 
 
 @atexit.register
@@ -197,7 +198,8 @@ class SparseOperator:
             self._device_tensors[key] = torch.sparse_coo_tensor(
                 index, torch.from_numpy(coo.data), self.shape, check_invariants=False
             ).coalesce().to(dense.device)
-        return torch.sparse.mm(self._device_tensors[key], dense)
+        product: torch.Tensor = torch.sparse.mm(self._device_tensors[key], dense)
+        return product
 
 
 class _SymmetricSolve(torch.autograd.Function):
@@ -216,5 +218,5 @@ class _SymmetricSolve(torch.autograd.Function):
 
 def symmetric_solve(factor: SparseCholesky, rhs: torch.Tensor) -> torch.Tensor:
     """Differentiable ``S⁻¹ rhs`` (``(n, K)`` float64) with a prefactored symmetric ``S``."""
-    solve: Callable[..., torch.Tensor] = _SymmetricSolve.apply  # type: ignore[assignment]
+    solve: Callable[..., torch.Tensor] = _SymmetricSolve.apply
     return solve(rhs, factor)

@@ -11,15 +11,21 @@ from flexiclip.errors import MeshError
 #: Mitre length limit of the offset, in multiples of the distance: corners turning
 #: by up to 120° stay sharp (interior angle ≥ 60°), sharper ones are bevelled.
 MITRE_LIMIT = 2.0
+#: Defaults of :func:`dilate_to_cover`, and of the ``MeshConfig`` fields that set it
+#: (``dilation_margin``, ``min_dilation``, ``dilation_cap``, ``capsule_radius``), canvas pixels.
+DILATION_MARGIN = 0.5
+MIN_DILATION = 0.25
+DILATION_CAP = 1.5
+CAPSULE_RADIUS = 1.0
 
 
 def dilate_to_cover(
     region: MultiPolygon,
     points: np.ndarray,
-    margin: float = 0.5,
-    min_dilation: float = 0.25,
-    cap: float = 1.5,
-    capsule_radius: float = 1.0,
+    margin: float = DILATION_MARGIN,
+    min_dilation: float = MIN_DILATION,
+    cap: float = DILATION_CAP,
+    capsule_radius: float = CAPSULE_RADIUS,
     arc_segments: int = 2,
 ) -> MultiPolygon:
     """Dilate ``region`` so that every point lies inside it with clearance.
@@ -96,7 +102,8 @@ def _signed_distance(region: Polygon | MultiPolygon, pts: np.ndarray) -> np.ndar
     """``(P,)`` distance of each point to ``region``'s boundary, negative outside."""
     inside = shapely.contains_xy(region, pts[:, 0], pts[:, 1])
     dist = shapely.distance(region.boundary, shapely.points(pts))
-    return np.where(inside, dist, -dist)
+    signed: np.ndarray = np.where(inside, dist, -dist)
+    return signed
 
 
 def _attach_capsules(

@@ -35,7 +35,7 @@ from flexiclip.motion.trajectory_mlp import BezierTrajectoryMLP
 __all__ = ["MotionOutput", "MotionModel"]
 
 
-@dataclass
+@dataclass(frozen=True)
 class MotionOutput:
     """Everything the posing chain produced for one clip.
 
@@ -105,6 +105,12 @@ class MotionModel(nn.Module):
     FlexiClipError
         If the pieces disagree (vertex, face or keypoint counts) or ``num_frames < 1``.
     """
+
+    # buffers (registered in __init__)
+    faces: Tensor
+    rest_vertices: Tensor
+    rest_inverse: Tensor
+    context: Tensor
 
     def __init__(
         self,

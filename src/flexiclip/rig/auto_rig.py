@@ -72,11 +72,11 @@ class AutoRigConfig:
 
     alpha_threshold: float = 0.5
     max_grid: int = 512
-    hole_fraction: float = 0.08
-    min_component_fraction: float = 0.005
-    spur_length: float = 0.05
+    hole_fraction: float = 8e-2
+    min_component_fraction: float = 5e-3
+    spur_length: float = 5e-2
     spur_radius_factor: float = 1.5
-    merge_distance: float = 0.04
+    merge_distance: float = 4e-2
     split_length: float = 0.2
     min_keypoints: int = 5
     max_keypoints: int = 16
@@ -148,7 +148,7 @@ def _working_mask(a: np.ndarray, size: int, cfg: AutoRigConfig) -> np.ndarray:
         small = a.reshape(g, f, g, f).mean(axis=(1, 3))
     else:
         small = resize(a, (g, g), order=1, anti_aliasing=True, preserve_range=True)
-    mask = small > cfg.alpha_threshold
+    mask: np.ndarray = small > cfg.alpha_threshold
     holes, n = ndimage.label(~mask)
     if n:
         border = np.unique(np.concatenate([holes[0], holes[-1], holes[:, 0], holes[:, -1]]))
@@ -198,7 +198,7 @@ def _snap_inside(kp: np.ndarray, a: np.ndarray, size: int, threshold: float) -> 
     if not bad.any():
         return kp
     _, (ir, ic) = ndimage.distance_transform_edt(a <= threshold, return_indices=True)
-    out = kp.copy()
+    out: np.ndarray = kp.copy()
     r, c = ir[rows[bad], cols[bad]], ic[rows[bad], cols[bad]]
     out[bad] = np.stack([(c + 0.5) / sx, (r + 0.5) / sy], axis=1)
     return out

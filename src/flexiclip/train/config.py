@@ -23,7 +23,7 @@ from flexiclip.errors import InputError
 from flexiclip.hardware import DEVICES, resolve_device
 from flexiclip.io_utils import atomic_write_text
 from flexiclip.guidance.augment import AugmentConfig
-from flexiclip.guidance.flow_loss import FLOW_WEIGHT
+from flexiclip.guidance.flow_loss import FLOW_JACOBIAN_WEIGHT, FLOW_WEIGHT
 from flexiclip.guidance.sds.video_sds import SDSConfig
 from flexiclip.guidance.target import TargetConfig
 from flexiclip.mesh.build_mesh import MeshConfig
@@ -63,7 +63,7 @@ class OptimConfig:
     flow_jacobian_weight : float
         Weight of ``‖J − J^P‖²`` inside ``L_flow`` (``L_flow = score term + w·‖J − J^P‖²``;
         the paper adds the two with ``w = 1``, the default). Lower values let the
-        temporal correction grow; see ``benchmarks/temporal_study.py``.
+        temporal correction grow; see ``python -m benchmarks.studies.temporal_study``.
     bone_weight : float
         Weight of the skeleton bone-length loss of the ARAP baseline (unused for Poisson).
     grad_clip : float
@@ -113,7 +113,7 @@ class OptimConfig:
     warmup_steps: int = 50
     flow_weight: float = FLOW_WEIGHT
     use_flow: bool = True
-    flow_jacobian_weight: float = 1.0
+    flow_jacobian_weight: float = FLOW_JACOBIAN_WEIGHT
     bone_weight: float = 1.0
     grad_clip: float = 1.0
     checkpoint_every: int = 50
@@ -290,7 +290,8 @@ class RunConfig:
         if self.train_size is not None and self.train_size < 16:
             raise InputError(f"--train-size must be at least 16 px (0 = the full --size), got {self.train_size}")
         if self.optim.plateau_patience is not None and self.optim.plateau_patience < 0:
-            raise InputError(f"--plateau-patience must be >= 0 (0 = never stop early), got {self.optim.plateau_patience}")
+            raise InputError("--plateau-patience must be >= 0 (0 = never stop early), "
+                             f"got {self.optim.plateau_patience}")
         if not self.optim.flow_weight >= 0:
             raise InputError(f"--flow-weight must be >= 0, got {self.optim.flow_weight}")
         if not self.optim.flow_jacobian_weight >= 0:

@@ -97,15 +97,17 @@ class Actions:
         save_rig_json(sess.view.rig, path, EDIT_SIZE)
         return path
 
-    def load_clipart(self, sess: Session, upload: str | None, rig_upload: str | None, example: str | None) -> ClipartShown:
+    def load_clipart(self, sess: Session, upload: str | None, rig_upload: str | None,
+                     example: str | None) -> ClipartShown:
         """Load an uploaded clipart (with an optional rig.json) or a bundled example."""
         try:
             if upload:
                 path = sess.import_upload(upload, self.workdir.max_upload_bytes)
             elif example:
-                path = bundled_examples().get(example)
-                if path is None:
+                found = bundled_examples().get(example)
+                if found is None:
                     raise InputError(f"no bundled example named {example!r}")
+                path = found
             else:
                 raise InputError("upload a clipart (SVG, PNG, WebP or JPEG) or pick a bundled example")
             rig = None

@@ -12,7 +12,7 @@ The document follows the Lottie specification 1.0 (lottie.github.io/lottie-spec)
   times a player shows exactly the exported frames. Shapes that do not move are
   written static.
 * Coordinates are rounded to ``precision`` decimals (default 2: at most 0.005 px
-  off, see the README for the measured cost).
+  off; benchmarks/README.md, lottie_export.py, has the measured cost).
 """
 
 from __future__ import annotations
@@ -81,7 +81,8 @@ def shape_items(shape: SvgShape, subs: list[BezierTopology], pts: np.ndarray, pr
                   + [fill, group_transform(g, precision)]}
     if stroke is None:
         return [fill_group]
-    stroke_group = {"ty": "gr", "nm": "stroke", "np": len(subs) + 1, "it": paths + [stroke, {"ty": "tr", **static_transform()}]}
+    stroke_group = {"ty": "gr", "nm": "stroke", "np": len(subs) + 1,
+                    "it": paths + [stroke, {"ty": "tr", **static_transform()}]}
     return [fill_group, stroke_group] if stroke_below else [stroke_group, fill_group]
 
 
@@ -160,17 +161,8 @@ def lottie_json(doc: dict[str, Any]) -> str:
     return _INTEGRAL_FLOAT.sub(r"\1", json.dumps(doc, separators=(",", ":"), allow_nan=False))
 
 
-def write_lottie(
-    shapes: Sequence[SvgShape],
-    mesh: Mesh,
-    vertices: np.ndarray,
-    size: int,
-    fps: float,
-    path: Path,
-    name: str = "flexiclip",
-    precision: int = LOTTIE_PRECISION,
-    source: SvgSource | None = None,
-) -> Path:
+def write_lottie(shapes: Sequence[SvgShape], mesh: Mesh, vertices: np.ndarray, size: int, fps: float, path: Path,
+                 name: str = "flexiclip", precision: int = LOTTIE_PRECISION, source: SvgSource | None = None) -> Path:
     """Write ``animation.json`` (compact JSON) atomically; arguments as :func:`lottie_animation`.
 
     Returns
