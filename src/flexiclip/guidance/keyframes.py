@@ -28,6 +28,8 @@ import numpy as np
 
 from flexiclip.errors import InputError
 from flexiclip.motion.cubic_spline import cubic_spline
+from flexiclip.motion.monotone_spline import monotone_spline
+from flexiclip.motion.pose_angles import angles_to_pose, bone_tree, pose_to_angles
 
 log = logging.getLogger(__name__)
 
@@ -150,8 +152,34 @@ def snap_key_times(times: np.ndarray, num_frames: int) -> np.ndarray:
     return frames / float(num_frames - 1)
 
 
-def interpolate_poses(times: np.ndarray, poses: np.ndarray, num_frames: int, loop: bool = False) -> np.ndarray:
+def _knots(times: np.ndarray, poses: np.ndarray, num_frames: int, loop: bool) -> tuple[np.ndarray, np.ndarray]:
+    """Snapped key times with the ends filled in: ``(n + 1,)`` knots from 0 to 1 and their
+    ``(n + 1, M, 2)`` poses (looping: the last is the first pose; else the end keys are held)."""
+    times = snap_key_times(times, num_frames)
+    if loop:
+        keep = times < 1.0
+        t_arr = np.concatenate([times[keep], [1.0]])
+        p_arr = np.concatenate([poses[keep], poses[:1]], axis=0)
+        if t_arr[0] > 0.0:  # shift so the cycle starts at a key
+            t_arr = np.concatenate([[0.0], t_arr])
+            p_arr = np.concatenate([p_arr[-1:], p_arr], axis=0)
+        return t_arr, p_arr
+    t_arr, p_arr = times, poses
+    if t_arr[0] > 0.0:
+        t_arr, p_arr = np.concatenate([[0.0], t_arr]), np.concatenate([p_arr[:1], p_arr])
+    if t_arr[-1] < 1.0:
+        t_arr, p_arr = np.concatenate([t_arr, [1.0]]), np.concatenate([p_arr, p_arr[-1:]])
+    return t_arr, p_arr
+
+
+def interpolate_poses(times: np.ndarray, poses: np.ndarray, num_frames: int, loop: bool = False,
+                      edges: np.ndarray | None = None) -> np.ndarray:
     """Smooth in-between poses at the frame times ``u_t = t / (N - 1)``.
+
+    Without ``edges`` the keypoint positions follow a C² cubic spline. With the
+    skeleton's ``edges`` the poses are interpolated in joint-angle space
+    (:func:`interpolate_pose_angles`): limbs keep their length and nothing passes
+    beyond the keys.
 
     Parameters
     ----------
@@ -165,6 +193,8 @@ def interpolate_poses(times: np.ndarray, poses: np.ndarray, num_frames: int, loo
     loop : bool
         If true the motion is periodic: the pose at t = 1 equals the pose at t = 0
         (a key at t = 1 is replaced by the first pose) and the spline is periodic.
+    edges : np.ndarray | None
+        ``(E, 2)`` skeleton edges: interpolate bone angles instead of positions.
 
     Returns
     -------
@@ -176,24 +206,51 @@ def interpolate_poses(times: np.ndarray, poses: np.ndarray, num_frames: int, loo
     u = np.linspace(0.0, 1.0, num_frames)
     if len(times) == 1 or num_frames < 2:
         return np.repeat(poses[:1], num_frames, axis=0)
-    times = snap_key_times(times, num_frames)
-    if loop:
-        keep = times < 1.0
-        t_arr = np.concatenate([times[keep], [1.0]])
-        p_arr = np.concatenate([poses[keep], poses[:1]], axis=0)
-        if t_arr[0] > 0.0:  # shift so the cycle starts at a key
-            t_arr = np.concatenate([[0.0], t_arr])
-            p_arr = np.concatenate([p_arr[-1:], p_arr], axis=0)
-        if len(t_arr) < 3:
-            return np.repeat(p_arr[:1], num_frames, axis=0)
-        return cubic_spline(t_arr, p_arr, u, "periodic")
-    else:
-        t_arr, p_arr = times, poses
-        if t_arr[0] > 0.0:
-            t_arr, p_arr = np.concatenate([[0.0], t_arr]), np.concatenate([p_arr[:1], p_arr])
-        if t_arr[-1] < 1.0:
-            t_arr, p_arr = np.concatenate([t_arr, [1.0]]), np.concatenate([p_arr, p_arr[-1:]])
-        return cubic_spline(t_arr, p_arr, u, "clamped")
+    t_arr, p_arr = _knots(times, poses, num_frames, loop)
+    if loop and len(t_arr) < 3:
+        return np.repeat(p_arr[:1], num_frames, axis=0)
+    if edges is not None:
+        return interpolate_pose_angles(t_arr, p_arr, u, edges, "periodic" if loop else "clamped")
+    return cubic_spline(t_arr, p_arr, u, "periodic" if loop else "clamped")
+
+
+def interpolate_pose_angles(knots: np.ndarray, poses: np.ndarray, u: np.ndarray, edges: np.ndarray,
+                            ends: str = "clamped") -> np.ndarray:
+    """In-between poses in joint-angle space: roots, bone angles and bone lengths each
+    follow a monotone cubic (:func:`~flexiclip.motion.monotone_spline.monotone_spline`)
+    through the keys, and forward kinematics rebuilds the keypoints.
+
+    Each bone turns the shorter way between consecutive keys. Between two keys a
+    bone's angle, length and the root's coordinates stay within the two keys' values,
+    so the pose never passes beyond the user's own poses, and a bone of equal length
+    in both keys keeps that length throughout. Keypoints joined by no edge move as
+    roots of their own. Bones outside the spanning tree (the third side of a
+    head–shoulders triangle) follow from the tree bones.
+
+    Parameters
+    ----------
+    knots : np.ndarray
+        ``(n + 1,)`` increasing key times.
+    poses : np.ndarray
+        ``(n + 1, M, 2)`` key poses (``"periodic"``: the last equals the first).
+    u : np.ndarray
+        ``(P,)`` times to evaluate.
+    edges : np.ndarray
+        ``(E, 2)`` skeleton edges.
+    ends : str
+        ``"clamped"`` or ``"periodic"``.
+
+    Returns
+    -------
+    np.ndarray
+        ``(P, M, 2)`` poses; at a knot, exactly its key pose (to rounding).
+    """
+    poses = np.asarray(poses, dtype=np.float64)
+    tree = bone_tree(edges, poses.shape[1])
+    roots, angles, lengths = pose_to_angles(poses, tree)
+    angles = np.unwrap(angles, axis=0)  # the shorter turn between consecutive keys
+    return angles_to_pose(monotone_spline(knots, roots, u, ends), monotone_spline(knots, angles, u, ends),
+                          monotone_spline(knots, lengths, u, ends), tree)
 
 
 def segments_for_keys(times: np.ndarray, num_frames: int) -> int:
