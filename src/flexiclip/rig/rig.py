@@ -6,6 +6,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from flexiclip.rig.body import BodyPart
+
 
 @dataclass
 class Layer:
@@ -43,12 +45,22 @@ class Rig:
         Empty for a single-layer clipart (every shape and keypoint in one layer).
     source : str
         Where the rig came from: ``"aniclipart"``, ``"json"`` or ``"auto"``.
+    names : list[str | None] or None
+        Optional name of each keypoint (``M`` entries, ``None`` where unnamed).
+    parts : list[BodyPart] or None
+        Optional body-part labels (:mod:`flexiclip.rig.body`); ``None`` lets
+        :func:`flexiclip.rig.body_labels.body_of` infer them.
+    labels_uncertain : str or None
+        Why the stored labels are guesses (one line); ``None`` when they are sure.
     """
 
     keypoints: np.ndarray
     edges: np.ndarray
     layers: list[Layer] = field(default_factory=list)
     source: str = "json"
+    names: list[str | None] | None = None
+    parts: list[BodyPart] | None = None
+    labels_uncertain: str | None = None
 
     @property
     def num_keypoints(self) -> int:
