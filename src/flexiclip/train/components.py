@@ -53,6 +53,7 @@ class KeyPoses:
     times: np.ndarray  # (K,)
     poses: np.ndarray  # (K, M, 2)
     loop: bool
+    edges: np.ndarray | None = None  # (E, 2): in-betweens in joint-angle space
 
     def to_json(self, size: int) -> dict:
         """The keyframes JSON object (what ``keyframes.json`` in the run folder holds)."""
@@ -60,7 +61,7 @@ class KeyPoses:
 
     def in_betweens(self, num_frames: int) -> np.ndarray:
         """``(N, M, 2)`` the pose of every frame (:func:`~flexiclip.guidance.keyframes.interpolate_poses`)."""
-        return interpolate_poses(self.times, self.poses, num_frames, self.loop)
+        return interpolate_poses(self.times, self.poses, num_frames, self.loop, self.edges)
 
 
 def resolve_key_poses(cfg: RunConfig, clipart: Clipart) -> KeyPoses | None:
@@ -75,7 +76,7 @@ def resolve_key_poses(cfg: RunConfig, clipart: Clipart) -> KeyPoses | None:
         times, poses, loop = parse_keyframes(data, clipart.rig.keypoints, clipart.size, f"motion {cfg.motion!r}")
     else:
         times, poses, loop = load_keyframes(Path(cfg.keyframes), clipart.rig.keypoints, clipart.size)
-    return KeyPoses(times, poses, loop)
+    return KeyPoses(times, poses, loop, np.asarray(clipart.rig.edges, dtype=np.int64).reshape(-1, 2))
 
 
 #: Frames per spline segment of a target video's trajectories (no key poses to count).
