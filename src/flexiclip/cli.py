@@ -107,6 +107,7 @@ def _run(args: argparse.Namespace) -> int:
                       max_svg_bytes=int(args.max_svg_mb * 1e6), max_path_commands=args.max_path_commands)
         print(f"{res.clipart.name}: {res.clipart.rig.num_keypoints} keypoints ({res.clipart.rig.source} rig), "
               f"{res.mesh.num_faces} faces, {res.mesh.num_vertices} vertices")
+        print("\n".join(res.body.summary_lines()))
         print(f"wrote {res.rig_json}, {res.mesh_npz}, {res.mesh_png}")
         return 0
     if args.command == "animate":

@@ -64,8 +64,8 @@ def _best_roles(infos: list[ChainInfo], frame: BodyFrame, kp: np.ndarray, active
     return tried[0][2], margin
 
 
-def _main_piece(kp: np.ndarray, edges: np.ndarray, infos: list[ChainInfo]) -> list[int]:
-    """Chains on the skeleton's largest connected piece (most keypoints); detached pieces get no role."""
+def _main_piece(kp: np.ndarray, edges: np.ndarray, infos: list[ChainInfo]) -> tuple[list[int], set[int]]:
+    """Chains and keypoints of the skeleton's largest connected piece (detached pieces get no role)."""
     adj = skeleton_adjacency(edges, kp.shape[0])
     piece = [-1] * kp.shape[0]
     for start in range(kp.shape[0]):
@@ -78,7 +78,7 @@ def _main_piece(kp: np.ndarray, edges: np.ndarray, infos: list[ChainInfo]) -> li
                     piece[j] = start
                     stack.append(j)
     main = Counter(piece).most_common(1)[0][0]
-    return [i for i, c in enumerate(infos) if piece[c.base] == main]
+    return [i for i, c in enumerate(infos) if piece[c.base] == main], {k for k, p in enumerate(piece) if p == main}
 
 
 def _sides(roles: Roles, infos: list[ChainInfo], kp: np.ndarray, up: np.ndarray, size: float) -> list[str | None]:
@@ -187,14 +187,13 @@ def infer_body(keypoints: np.ndarray, edges: np.ndarray, mask: np.ndarray | None
         torso = BodyPart("torso", None, tuple(range(kp.shape[0])), ())
         return Body(parts=(torso,), names=tuple([None] * kp.shape[0]), view="front", orientation="upright",
                     up=(0.0, -1.0), confident=False, reason="the skeleton has no limb chains to label")
-    active = [i for i in _main_piece(kp, edges, infos) if not infos[i].detached]
+    on_main, main_keypoints = _main_piece(kp, edges, infos)
+    active = [i for i in on_main if not infos[i].detached]
     roles, margin = _best_roles(infos, frame, kp, active)
     if len(active) < len(infos):
         roles.notes.append(f"{len(infos) - len(active)} chains lie on detached pieces")
     parts = [BodyPart(label, None, c.chain, (c.base,)) for label, c in zip(roles.labels, infos)]
-    up = body_up(parts, kp, roles.up)
-    if float(up @ roles.up) < 0.5:
-        up = roles.up
+    up = body_up(parts, kp)
     view, facing = body_view(parts, kp, up)
     sides = _sides(roles, infos, kp, up, frame.size) if view == "front" else [None] * len(infos)
     parts = [BodyPart(p.label, s, p.chain, p.base) for p, s in zip(parts, sides)]
@@ -203,7 +202,7 @@ def infer_body(keypoints: np.ndarray, edges: np.ndarray, mask: np.ndarray | None
         parts[parts.index(head)] = head = BodyPart("head", None, head.chain[1:], head.chain[:1])
         parts.append(BodyPart("neck", None, head.base, (infos[roles.head].base,)))  # type: ignore[index]
     in_chain = {k for p in parts for k in p.chain}
-    torso = _torso(parts, [k for k in range(kp.shape[0]) if k not in in_chain], kp, head, up)
+    torso = _torso(parts, [k for k in sorted(main_keypoints) if k not in in_chain], kp, head, up)
     if torso is not None:
         parts.append(torso)
     order = ("head", "neck", "torso", "arm", "wing", "leg")

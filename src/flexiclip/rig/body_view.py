@@ -9,8 +9,8 @@ Rules
 * **up** (unit, canvas y down), first that applies: hips → shoulders (mean arm
   pivot minus mean leg pivot, when they are at least :data:`MIN_TORSO` of the
   body apart); away from the legs (minus the mean unit direction pivot → tip
-  of up to four legs); the torso from its base to its chain; centre → head tip;
-  else the canvas up.
+  of the legs, else of the tentacles); the torso from its base to its
+  chain; else the canvas up.
 * **view**: parts labelled left and right of the same kind (arms, legs, wings…)
   give the spread of the left ones over the right ones across the body axis
   (of their pivots, or of their chains where the pivots coincide):
@@ -87,19 +87,14 @@ def body_up(parts: list[BodyPart], keypoints: np.ndarray, fallback: np.ndarray |
         v = np.mean([_anchor(p, kp) for p in arms], 0) - np.mean([_anchor(p, kp) for p in legs], 0)
         if float(np.hypot(*v)) >= MIN_TORSO * _size(kp):
             return _unit(v)  # type: ignore[return-value]
-    if 0 < len(legs) <= 4:
-        dirs = [u for p in legs if (u := _unit(kp[p.tip] - _anchor(p, kp))) is not None]
-        v = _unit(-np.mean(dirs, 0)) if dirs else None
-        if v is not None:
-            return v
+    ground = legs or [p for p in parts if p.label == "tentacle"]
+    dirs = [u for p in ground if (u := _unit(kp[p.tip] - _anchor(p, kp))) is not None]
+    v = _unit(-np.mean(dirs, 0)) if dirs else None
+    if v is not None:
+        return v
     torso = next((p for p in parts if p.label == "torso" and p.base), None)
     if torso is not None:
         v = _unit(kp[list(torso.chain)].mean(0) - _anchor(torso, kp))
-        if v is not None:
-            return v
-    head = next((p for p in parts if p.label == "head"), None)
-    if head is not None:
-        v = _unit(kp[head.tip] - kp.mean(0))
         if v is not None:
             return v
     return np.array([0.0, -1.0]) if fallback is None else np.asarray(fallback, dtype=np.float64)

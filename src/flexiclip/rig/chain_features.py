@@ -247,11 +247,12 @@ def _detached(mask: np.ndarray, tips: np.ndarray, scale: float) -> list[bool]:
 def merge_forks(limbs: list[Limb], edges: np.ndarray, kp: np.ndarray) -> list[Limb]:
     """Join the one-keypoint twigs of a fork with the path leading to it into one branch.
 
-    A junction whose neighbours are two or more one-keypoint leaf chains (a
-    beak and a crest, two fingers, a claw's pincers) and exactly one other
-    keypoint is the end of a branch: the path from the next junction through
-    it and its twigs become one limb, ordered from the base outwards with the
-    farthest twig last. The skeleton's own junctions keep their limbs.
+    A junction whose neighbours are two one-keypoint leaf chains (a beak and a
+    crest, two fingers, a claw's pincers) and one other keypoint is the end of
+    a branch: the path from the next junction through it and its twigs become
+    one limb, ordered from the base outwards with the farthest twig last. The
+    branch must hold at most half the keypoints, so the body itself is never
+    a branch.
 
     Parameters
     ----------
@@ -270,14 +271,14 @@ def merge_forks(limbs: list[Limb], edges: np.ndarray, kp: np.ndarray) -> list[Li
     out, merged = list(limbs), set()
     for fork, its in twigs.items():
         others = adj[fork] - {t.chain[0] for t in its}
-        if len(its) < 2 or len(its) != len(adj[fork]) - 1 or len(others) != 1:
+        if len(its) != 2 or len(adj[fork]) != 3 or len(others) != 1:
             continue
         path, prev, node = [fork], fork, next(iter(others))
         while len(adj[node]) == 2 and node not in path:
             path.append(node)
             (nxt,) = adj[node] - {prev}
             prev, node = node, nxt
-        if len(adj[node]) < 3 or node in path:
+        if len(adj[node]) < 3 or node in path or 2 * (len(path) + 2) > kp.shape[0]:
             continue
         ends = sorted((t.chain[0] for t in its), key=lambda k: float(np.hypot(*(kp[k] - kp[node]))))
         merged |= {id(t) for t in its}

@@ -8,11 +8,14 @@ Format (version 1)::
       "size": 256,
       "keypoints": [[x, y], ...],
       "edges": [[i, j], ...],
-      "layers": [{"name": "layer_0", "shape_ids": [...], "keypoint_ids": [...]}]
+      "layers": [{"name": "layer_0", "shape_ids": [...], "keypoint_ids": [...]}],
+      "names": [...], "parts": [...], "labels_uncertain": "..."
     }
 
 Keypoints are canvas pixels on a ``size``-pixel canvas (x right, y down);
-indices are 0-based. ``edges`` and ``layers`` may be empty or omitted.
+indices are 0-based. ``edges`` and ``layers`` may be empty or omitted; the
+optional body labels (``names``, ``parts``, ``labels_uncertain``) are described
+in :mod:`flexiclip.rig.label_json`.
 Loading onto a canvas of another size rescales the keypoints by
 ``new_size / size``.
 """
@@ -27,6 +30,7 @@ from typing import Any
 import numpy as np
 
 from flexiclip.errors import InputError, RigError
+from flexiclip.rig.label_json import labels_from_dict, labels_to_dict
 from flexiclip.rig.rig import Layer, Rig
 from flexiclip.rig.validate import check_edges
 
@@ -50,6 +54,7 @@ def rig_to_dict(rig: Rig, size: int) -> dict[str, Any]:
             }
             for layer in rig.layers
         ],
+        **labels_to_dict(rig),
     }
 
 
@@ -148,7 +153,9 @@ def rig_from_dict(data: object, size: int, name: str = "rig.json") -> Rig:
     if not isinstance(layers_raw, list):
         raise RigError(f"{name}: 'layers' must be a list")
     layers = [_layer(entry, n, keypoints.shape[0], name) for n, entry in enumerate(layers_raw)]
-    return Rig(keypoints=keypoints, edges=edges, layers=layers, source="json")
+    names, parts, uncertain = labels_from_dict(data, keypoints.shape[0], edges, name)
+    return Rig(keypoints=keypoints, edges=edges, layers=layers, source="json", names=names, parts=parts,
+               labels_uncertain=uncertain)
 
 
 def _layer(entry: object, n: int, num_keypoints: int, name: str) -> Layer:
