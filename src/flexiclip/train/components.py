@@ -71,8 +71,13 @@ def resolve_key_poses(cfg: RunConfig, clipart: Clipart) -> KeyPoses | None:
     if cfg.motion:
         from flexiclip.motion.presets import build_keyframes
 
+        from flexiclip.rig.body_labels import body_of
+
+        body = body_of(clipart.rig, mask=clipart.alpha > 0.5, size=clipart.size)
+        if not body.confident:
+            log.warning("body labels uncertain (%s); --motion %s uses them as they are", body.reason, cfg.motion)
         data = build_keyframes(cfg.motion, clipart.rig, frames=cfg.frames, cycles=cfg.motion_cycles,
-                               amplitude=cfg.motion_amplitude, size=clipart.size)
+                               amplitude=cfg.motion_amplitude, size=clipart.size, body=body)
         times, poses, loop = parse_keyframes(data, clipart.rig.keypoints, clipart.size, f"motion {cfg.motion!r}")
     else:
         times, poses, loop = load_keyframes(Path(cfg.keyframes), clipart.rig.keypoints, clipart.size)

@@ -44,26 +44,54 @@ def wave_beats(rest: Pose, body: Body, edges: np.ndarray, frame: BodyFrame, arm:
                cycles: float, amp: float) -> Beats:
     """Raise the hand above the shoulder, wave the forearm to and fro, lower it.
 
-    The upper arm goes to 35° above the body's horizontal on its side and the forearm
-    to about 80°; the forearm then swings ±28° about the elbow (the upper arm follows
-    through by a fifth of that) ``2 + 2 × cycles`` times. A one-bone arm swings as a
-    whole about the shoulder instead.
+    The upper arm goes to 20° above the body's horizontal on its side and the forearm
+    to 70° (the hand well above the shoulder, clear of the head); the forearm then
+    swings ±25° about the elbow (the upper arm follows through by a fifth of that)
+    ``2 + 2 × cycles`` times. A one-bone arm rises to 65° and swings as a whole about
+    the shoulder instead.
     """
     out = outward_of(arm, rest, frame, body)
-    swing = math.radians(28.0) * amp
-    if len(arm.chain) >= 2:
-        elbow_at = max(1, len(arm.chain) // 2)  # chain position the forearm turns from
-        raised = turn_to(rest, body, edges, frame, arm, 0, math.radians(35.0), out)
-        raised = turn_to(raised, body, edges, frame, arm, elbow_at, math.radians(80.0), out)
+    swing = math.radians(25.0) * amp
+    head = body.part("head")
+    neck = head.pivot(rest) if head is not None else None
+    clear = 1.1 * float(np.linalg.norm(rest[head.tip] - neck)) if head is not None and neck is not None else 0.0
+    elbow_at = max(1, len(arm.chain) // 2)  # chain position the forearm turns from
 
-        def swung(sign: float) -> Pose:
-            p = turn(raised, body, edges, arm, -sign * out * 0.2 * swing, 0)
-            return turn(p, body, edges, arm, -sign * out * swing, elbow_at)
-    else:
-        raised = turn_to(rest, body, edges, frame, arm, 0, math.radians(70.0), out)
+    def pose_for(upper: float, fore: float) -> tuple[Pose, Pose, Pose]:
+        if len(arm.chain) >= 2:
+            raised = turn_to(rest, body, edges, frame, arm, 0, math.radians(upper), out)
+            raised = turn_to(raised, body, edges, frame, arm, elbow_at, math.radians(fore), out)
+            swings = []
+            for sign in (1.0, -1.0):
+                p = turn(raised, body, edges, arm, -sign * out * 0.2 * swing, 0)
+                swings.append(turn(p, body, edges, arm, -sign * out * swing, elbow_at))
+        else:
+            raised = turn_to(rest, body, edges, frame, arm, 0, math.radians(fore), out)
+            swings = [turn(raised, body, edges, arm, -sign * out * swing, 0) for sign in (1.0, -1.0)]
+        return raised, swings[0], swings[1]
 
-        def swung(sign: float) -> Pose:
-            return turn(raised, body, edges, arm, -sign * out * swing, 0)
+    def clearance(poses: tuple[Pose, ...]) -> float:
+        if head is None:
+            return math.inf
+        moved = [k for k in range(len(rest)) if any(not np.allclose(p[k], rest[k]) for p in poses)]
+        if not moved:
+            return math.inf
+        return min(float(np.linalg.norm(p[moved] - p[head.tip], axis=1).min()) for p in poses)
+
+    # the highest raise whose hand stays clear of the head at both ends of the wave
+    choice = None
+    for fore in (70.0, 60.0, 50.0, 40.0, 30.0):
+        for upper in (20.0, 10.0, 0.0):
+            candidate = pose_for(upper, fore)
+            if clearance(candidate) >= clear:
+                choice = candidate
+                break
+        if choice is not None:
+            break
+    raised, swing_out, swing_in = choice if choice is not None else pose_for(0.0, 30.0)
+
+    def swung(sign: float) -> Pose:
+        return swing_out if sign > 0 else swing_in
 
     beats: Beats = [(rest, 0.0), (raised, 3.0)]
     extremes = 2 + 2 * max(1, round(cycles))
@@ -127,17 +155,18 @@ def nod_beats(rest: Pose, body: Body, edges: np.ndarray, frame: BodyFrame, head:
 
 def swish_beats(rest: Pose, body: Body, edges: np.ndarray, frame: BodyFrame, part: BodyPart,
                 cycles: float, amp: float) -> Beats:
-    """A travelling wave along a tail, fin or tentacle: each joint turns ±(22°/joint count)
-    a quarter beat after the one before, so the tip follows through."""
+    """A travelling wave along a tail, fin or tentacle: joint ``j`` of ``J`` turns
+    ±18°·(j + 1)/J, a quarter beat after the one before, so the root stays calm and
+    the tip follows through."""
     joints = len(part.chain)
-    each = math.radians(30.0) * amp / max(1, joints) ** 0.5
+    top = math.radians(18.0) * amp
     beats: Beats = [(rest, 0.0)]
     steps = 4 * max(1, round(cycles))
     for s in range(1, steps + 1):
         pose = rest
         for j in range(joints):
             phase = 2 * math.pi * s / 4 - j * math.pi / 2
-            pose = turn(pose, body, edges, part, each * math.sin(phase), j)
+            pose = turn(pose, body, edges, part, top * (j + 1) / joints * math.sin(phase), j)
         beats.append((pose, 1.0))
     beats.append((rest, 1.0))
     return beats
