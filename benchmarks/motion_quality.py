@@ -41,14 +41,13 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from flexiclip.metrics.motion_semantics import (
+from flexiclip.metrics.body_roles import (
     ANICLIPART_HUMAN_ROLES,
     BUNDLED_ROLES,
     MAN_DANCE_ROLES,
-    MOTION_CHECKS,
     BodyRoles,
-    check_run,
 )
+from flexiclip.metrics.motion_semantics import MOTION_CHECKS, check_run
 from flexiclip.metrics.shape_integrity import run_shape_integrity
 
 MOTIONS = ("sway", "wave", "jump", "flap", "nod", "walk")

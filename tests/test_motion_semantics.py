@@ -3,21 +3,20 @@
 from __future__ import annotations
 
 import json
+from itertools import pairwise
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from flexiclip.errors import InputError
-from flexiclip.metrics.motion_semantics import (
+from flexiclip.metrics.body_roles import (
     ANICLIPART_HUMAN_ROLES,
     BUNDLED_ROLES,
     MAN_DANCE_ROLES,
     BodyRoles,
-    check_motion,
-    check_run,
-    reversals,
 )
+from flexiclip.metrics.motion_semantics import check_motion, check_run, reversals
 
 R = ANICLIPART_HUMAN_ROLES
 N = 16
@@ -255,7 +254,7 @@ def _edges_contain(edges: set[frozenset[int]], roles: BodyRoles) -> None:
         for chain in (("shoulder", "elbow", "wrist"), ("hip", "knee", "ankle")):
             ids = [getattr(roles, f"{side}_{part}") for part in chain]
             ids = [i for i in ids if i is not None]
-            for a, b in zip(ids[:-1], ids[1:]):
+            for a, b in pairwise(ids):
                 assert frozenset((a, b)) in edges, (side, chain)
 
 

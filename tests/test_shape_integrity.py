@@ -38,7 +38,7 @@ def test_identity_passes() -> None:
     rest, faces = _grid()
     result = shape_integrity(np.stack([rest, rest]), faces, rest)
     assert result.passed
-    assert result.worst_bad_faces == 0
+    assert result.worst["bad_faces"] == 0
     np.testing.assert_allclose(result.stretch, 1.0)
     np.testing.assert_allclose(result.far_area, 0.0)
     assert result.size == pytest.approx(100.0 * np.sqrt(2.0))

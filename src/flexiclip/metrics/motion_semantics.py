@@ -1,7 +1,8 @@
 """Does a clip read as its motion's name? Semantic checks of issue 20 on keypoint trajectories.
 
-The checks need the keypoints' body roles (:class:`BodyRoles`; tables for the
-AniClipart humans and for Pip below). Conventions, in canvas pixels (y down):
+The checks need the keypoints' body roles
+(:class:`flexiclip.metrics.body_roles.BodyRoles`, with tables for the AniClipart
+humans, Pip, the bundled girl and robot). Conventions, in canvas pixels (y down):
 
 * **up** ``u``: the unit vector from the hips' midpoint to the shoulders' at
   rest; *heights* are projections on ``u``; the **torso** of a frame is its
@@ -54,14 +55,23 @@ from __future__ import annotations
 import json
 import os
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from flexiclip.metrics._arrays import ArrayLike, as_points
+from flexiclip.metrics.body_roles import BodyRoles, BodyTrack, signed_angle, span
 from flexiclip.metrics.run_folder import read_keypoints, require_run_dir
+
+__all__ = [
+    "MOTION_CHECKS",
+    "SemanticCheck",
+    "check_motion",
+    "check_run",
+    "reversals",
+]
 
 NOD_MIN_DEG = 8.0
 WAVE_SWING_DEG = 25.0
@@ -79,48 +89,6 @@ FLAP_MIN_DEG = 20.0
 FLAP_MIRROR_CORR = 0.8
 SWAY_MIN_DEG = 4.0
 SWAY_PLANTED = 0.03
-
-
-@dataclass(frozen=True)
-class BodyRoles:
-    """Keypoint index of each body part; left/right are the character's. ``None``: the rig lacks it."""
-
-    head: int
-    left_shoulder: int
-    right_shoulder: int
-    left_elbow: int | None
-    right_elbow: int | None
-    left_wrist: int
-    right_wrist: int
-    left_hip: int
-    right_hip: int
-    left_knee: int | None
-    right_knee: int | None
-    left_ankle: int
-    right_ankle: int
-
-    def indices(self) -> list[int]:
-        """Every index the roles name."""
-        return [i for i in asdict(self).values() if i is not None]
-
-
-#: AniClipart humans (UniPose's COCO order, issue 20's table).
-ANICLIPART_HUMAN_ROLES = BodyRoles(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12)
-#: AniClipart's ``man_dance``: 12 points, its left elbow is commented out of the keypoint file.
-MAN_DANCE_ROLES = BodyRoles(0, 1, 2, None, 3, 4, 5, 6, 7, 8, 9, 10, 11)
-#: Pip (``examples/pip_rig.json``, facing the viewer): 1 is the neck, 8 the pelvis (both hips).
-#: The bundled ``girl`` has the same layout.
-PIP_ROLES = BodyRoles(
-    head=0, left_shoulder=3, right_shoulder=2, left_elbow=5, right_elbow=4, left_wrist=7, right_wrist=6,
-    left_hip=8, right_hip=8, left_knee=10, right_knee=9, left_ankle=12, right_ankle=11,
-)
-#: The bundled ``robot``: 1 is the neck, 2 the pelvis; its left arm (6–8) bends across the body.
-ROBOT_ROLES = BodyRoles(
-    head=0, left_shoulder=6, right_shoulder=3, left_elbow=7, right_elbow=4, left_wrist=8, right_wrist=5,
-    left_hip=2, right_hip=2, left_knee=11, right_knee=9, left_ankle=12, right_ankle=10,
-)
-#: Roles of the humans among the bundled cliparts, by file stem.
-BUNDLED_ROLES: dict[str, BodyRoles] = {"pip": PIP_ROLES, "girl": PIP_ROLES, "robot": ROBOT_ROLES}
 
 
 @dataclass(frozen=True)
@@ -146,67 +114,6 @@ class SemanticCheck:
         """JSON-ready form."""
         return {"motion": self.motion, "passed": self.passed, "measures": self.measures,
                 "failures": list(self.failures)}
-
-
-class _Body:
-    """Per-frame body geometry of ``(N, M, 2)`` keypoints with rest ``(M, 2)``."""
-
-    def __init__(self, keypoints: np.ndarray, rest: np.ndarray, roles: BodyRoles) -> None:
-        self.kp, self.rest, self.roles = keypoints, rest, roles
-        self.neck = self.mid(roles.left_shoulder, roles.right_shoulder)
-        self.pelvis = self.mid(roles.left_hip, roles.right_hip)
-        self.torso = self.neck - self.pelvis
-        rest_torso = 0.5 * (rest[roles.left_shoulder] + rest[roles.right_shoulder] - rest[roles.left_hip]
-                            - rest[roles.right_hip])
-        if np.linalg.norm(rest_torso) < 1e-9:
-            raise ValueError("the rest shoulders and hips coincide: no up direction")
-        self.up = rest_torso / np.linalg.norm(rest_torso)
-        heights = rest @ self.up
-        self.height = float(heights.max() - heights.min())
-
-    def mid(self, a: int, b: int) -> np.ndarray:
-        """``(N, 2)`` midpoint of keypoints ``a`` and ``b``."""
-        return 0.5 * (self.kp[:, a] + self.kp[:, b])
-
-    def rel_angle(self, a: int, b: int) -> np.ndarray:
-        """``(N,)`` angle of bone ``a → b`` relative to the torso, degrees."""
-        return _angle(self.kp[:, b] - self.kp[:, a], self.torso)
-
-    def arm(self, side: str) -> tuple[int, int | None, int]:
-        """``(shoulder, elbow, wrist)`` of ``"left"`` or ``"right"``."""
-        r = self.roles
-        return getattr(r, f"{side}_shoulder"), getattr(r, f"{side}_elbow"), getattr(r, f"{side}_wrist")
-
-    def leg(self, side: str) -> tuple[int, int | None, int]:
-        """``(hip, knee, ankle)`` of ``"left"`` or ``"right"``."""
-        r = self.roles
-        return getattr(r, f"{side}_hip"), getattr(r, f"{side}_knee"), getattr(r, f"{side}_ankle")
-
-    def bone_ranges(self) -> dict[str, float]:
-        """Angle range (relative to the torso) of every arm and leg bone, degrees."""
-        out: dict[str, float] = {}
-        for side in ("left", "right"):
-            for limb, (root, mid, tip) in (("arm", self.arm(side)), ("leg", self.leg(side))):
-                chain = [root, tip] if mid is None else [root, mid, tip]
-                for k, (a, b) in enumerate(zip(chain[:-1], chain[1:])):
-                    out[f"{side}_{limb}_{k}"] = _span(self.rel_angle(a, b))
-        return out
-
-    def limb_angle(self, root: int, mid: int | None, tip: int) -> np.ndarray:
-        """Angle of the first bone ``root → mid`` (``root → tip`` without ``mid``) relative to the torso."""
-        return self.rel_angle(root, tip if mid is None else mid)
-
-
-def _angle(v: np.ndarray, ref: np.ndarray) -> np.ndarray:
-    """``(N,)`` signed angle from ``ref`` to ``v`` (both ``(N, 2)`` or ``ref`` ``(2,)``), degrees, unwrapped."""
-    ref = np.broadcast_to(ref, v.shape)
-    cross = ref[:, 0] * v[:, 1] - ref[:, 1] * v[:, 0]
-    dot = np.einsum("ij,ij->i", ref, v)
-    return np.degrees(np.unwrap(np.arctan2(cross, dot)))
-
-
-def _span(x: np.ndarray) -> float:
-    return float(x.max() - x.min())
 
 
 def _corr(a: np.ndarray, b: np.ndarray) -> float:
@@ -265,27 +172,27 @@ def _verdict(motion: str, measures: dict[str, Any], criteria: dict[str, bool]) -
     return SemanticCheck(motion, not failures, rounded, failures)
 
 
-def check_nod(body: _Body) -> SemanticCheck:
+def check_nod(body: BodyTrack) -> SemanticCheck:
     """Nod: the head turns about the neck, the limbs stay quieter."""
-    head = _span(_angle(body.kp[:, body.roles.head] - body.neck, body.torso))
+    head = span(signed_angle(body.kp[:, body.roles.head] - body.neck, body.torso))
     bones = body.bone_ranges()
     limb = max(bones.values())
-    return _verdict("nod", {"head_turn_deg": head, "max_limb_deg": limb, "loudest_bone": max(bones, key=bones.get)},
+    return _verdict("nod", {"head_turn_deg": head, "max_limb_deg": limb, "loudest_bone": max(bones, key=lambda k: bones[k])},
                     {f"head turns >= {NOD_MIN_DEG} deg": head >= NOD_MIN_DEG,
                      "limbs quieter than the head": limb < head})
 
 
-def _wave_arm(body: _Body, side: str) -> dict[str, Any]:
+def _wave_arm(body: BodyTrack, side: str) -> dict[str, Any]:
     shoulder, elbow, wrist = body.arm(side)
     forearm = body.rel_angle(shoulder if elbow is None else elbow, wrist)
     whole = body.rel_angle(shoulder, wrist)
     n_rev = max(len(reversals(forearm, WAVE_SWING_DEG)), len(reversals(whole, WAVE_SWING_DEG)))
     hand = (body.kp[:, wrist] - body.kp[:, shoulder]) @ body.up
-    return {"arm": side, "reversals": n_rev, "forearm_range_deg": _span(forearm), "arm_range_deg": _span(whole),
+    return {"arm": side, "reversals": n_rev, "forearm_range_deg": span(forearm), "arm_range_deg": span(whole),
             "hand_above_shoulder": float(hand.max() / body.height)}
 
 
-def check_wave(body: _Body) -> SemanticCheck:
+def check_wave(body: BodyTrack) -> SemanticCheck:
     """Wave: an arm swings back and forth, its hand reaches shoulder height, the legs stay still."""
     arms = [_wave_arm(body, side) for side in ("left", "right")]
 
@@ -296,8 +203,7 @@ def check_wave(body: _Body) -> SemanticCheck:
     arm = next((a for a in arms if arm_ok(a)), moving)
     legs = [i for side in ("left", "right") for i in body.leg(side)[1:] if i is not None]
     rel = body.kp[:, legs] - body.pelvis[:, None]
-    rest_pelvis = 0.5 * (body.rest[body.roles.left_hip] + body.rest[body.roles.right_hip])
-    leg_move = float(np.linalg.norm(rel - (body.rest[legs] - rest_pelvis), axis=-1).max() / body.height)
+    leg_move = float(np.linalg.norm(rel - (body.rest[legs] - body.rest_pelvis), axis=-1).max() / body.height)
     return _verdict("wave", {**arm, "leg_motion": leg_move},
                     {f"arm reverses >= {WAVE_MIN_REVERSALS} times by >= {WAVE_SWING_DEG} deg":
                          arm["reversals"] >= WAVE_MIN_REVERSALS,
@@ -305,10 +211,10 @@ def check_wave(body: _Body) -> SemanticCheck:
                      f"legs move < {WAVE_LEG_STILL} H": leg_move < WAVE_LEG_STILL})
 
 
-def check_walk(body: _Body) -> SemanticCheck:
+def check_walk(body: BodyTrack) -> SemanticCheck:
     """Walk: legs in antiphase (side view) or alternate lifts (front view), and a bob."""
     thigh = {s: body.limb_angle(*body.leg(s)) for s in ("left", "right")}
-    swing = min(_span(thigh["left"]), _span(thigh["right"]))
+    swing = min(span(thigh["left"]), span(thigh["right"]))
     phase = _corr(thigh["left"], thigh["right"])
     l_ankle, r_ankle = body.roles.left_ankle, body.roles.right_ankle
     across = np.array([-body.up[1], body.up[0]])
@@ -316,18 +222,17 @@ def check_walk(body: _Body) -> SemanticCheck:
     cross = bool(offset.min() < 0.0 < offset.max())
     side_view = phase <= WALK_ANTIPHASE_CORR and swing >= WALK_SWING_DEG and cross
 
-    rest_pelvis = 0.5 * (body.rest[body.roles.left_hip] + body.rest[body.roles.right_hip])
     lift = {}
     leg_len = {}
     for s, ankle in (("left", l_ankle), ("right", r_ankle)):
-        lift[s] = ((body.kp[:, ankle] - body.pelvis) - (body.rest[ankle] - rest_pelvis)) @ body.up
+        lift[s] = ((body.kp[:, ankle] - body.pelvis) - (body.rest[ankle] - body.rest_pelvis)) @ body.up
         leg_len[s] = float(np.linalg.norm(body.rest[ankle] - body.rest[getattr(body.roles, f"{s}_hip")]))
     lift_frac = min(float(lift[s].max()) / max(leg_len[s], 1e-9) for s in lift)
     lift_corr = _corr(lift["left"], lift["right"])
     front_view = lift_corr < 0.0 and lift_frac >= WALK_LIFT
 
     bob_signal = body.pelvis @ body.up
-    bob = _span(bob_signal) / body.height
+    bob = span(bob_signal) / body.height
     bobs = len(reversals(bob_signal, WALK_BOB * body.height))
     return _verdict("walk", {"thigh_corr": phase, "thigh_swing_deg": swing, "ankles_cross": cross,
                              "lift_corr": lift_corr, "lift_of_leg": lift_frac, "bob": bob, "bob_reversals": bobs,
@@ -336,10 +241,9 @@ def check_walk(body: _Body) -> SemanticCheck:
                      f"hips bob >= {WALK_BOB} H": bobs >= 1})
 
 
-def check_jump(body: _Body) -> SemanticCheck:
+def check_jump(body: BodyTrack) -> SemanticCheck:
     """Jump: the hips rise, with a crouch or a landing squash, and the feet leave the ground."""
-    rest_pelvis = 0.5 * (body.rest[body.roles.left_hip] + body.rest[body.roles.right_hip])
-    h = (body.pelvis - rest_pelvis) @ body.up / body.height
+    h = (body.pelvis - body.rest_pelvis) @ body.up / body.height
     peak = int(np.argmax(h))
     crouch = float(-min(0.0, h[:peak].min())) if peak > 0 else 0.0
     squash = float(-min(0.0, h[peak + 1:].min())) if peak + 1 < len(h) else 0.0
@@ -352,23 +256,23 @@ def check_jump(body: _Body) -> SemanticCheck:
                      f"both feet >= {JUMP_CLEARANCE} H up at the peak": feet >= JUMP_CLEARANCE})
 
 
-def check_flap(body: _Body) -> SemanticCheck:
+def check_flap(body: BodyTrack) -> SemanticCheck:
     """Flap: both arms move in mirror symmetry."""
     theta = {}
     for s in ("left", "right"):
         shoulder, _, wrist = body.arm(s)
         theta[s] = body.rel_angle(shoulder, wrist)
-        theta[s] = theta[s] - _angle((body.rest[wrist] - body.rest[shoulder])[None], body.up)[0]
-    moves = min(_span(theta["left"]), _span(theta["right"]))
+        theta[s] = theta[s] - signed_angle((body.rest[wrist] - body.rest[shoulder])[None], body.up)[0]
+    moves = min(span(theta["left"]), span(theta["right"]))
     mirror = _corr(theta["left"], -theta["right"])
     return _verdict("flap", {"arm_range_deg": moves, "mirror_corr": mirror},
                     {f"both arms move >= {FLAP_MIN_DEG} deg": moves >= FLAP_MIN_DEG,
                      f"mirror correlation >= {FLAP_MIRROR_CORR}": mirror >= FLAP_MIRROR_CORR})
 
 
-def check_sway(body: _Body) -> SemanticCheck:
+def check_sway(body: BodyTrack) -> SemanticCheck:
     """Sway: the body rocks about planted feet."""
-    rock = _span(_angle(body.torso, body.up))
+    rock = span(signed_angle(body.torso, body.up))
     feet = 0.5 * (body.kp[:, body.roles.left_ankle] + body.kp[:, body.roles.right_ankle])
     rest_feet = 0.5 * (body.rest[body.roles.left_ankle] + body.rest[body.roles.right_ankle])
     slide = float(np.linalg.norm(feet - rest_feet, axis=1).max() / body.height)
@@ -378,7 +282,7 @@ def check_sway(body: _Body) -> SemanticCheck:
 
 
 #: Check of each built-in motion.
-MOTION_CHECKS: dict[str, Callable[[_Body], SemanticCheck]] = {
+MOTION_CHECKS: dict[str, Callable[[BodyTrack], SemanticCheck]] = {
     "nod": check_nod, "wave": check_wave, "walk": check_walk,
     "jump": check_jump, "flap": check_flap, "sway": check_sway,
 }
@@ -418,7 +322,7 @@ def check_motion(motion: str, keypoints: ArrayLike, roles: BodyRoles, rest: Arra
         raise ValueError(f"rest has {rest_kp.shape[0]} keypoints but the frames have {kp.shape[1]}")
     if max(roles.indices()) >= kp.shape[1]:
         raise ValueError(f"the body roles name keypoint {max(roles.indices())} but there are only {kp.shape[1]}")
-    return MOTION_CHECKS[motion](_Body(kp, rest_kp, roles))
+    return MOTION_CHECKS[motion](BodyTrack(kp, rest_kp, roles))
 
 
 def check_run(run_dir: str | os.PathLike[str], motion: str, roles: BodyRoles) -> SemanticCheck:

@@ -71,7 +71,10 @@ _MIN_SINGULAR = 1e-9
 
 @dataclass(frozen=True)
 class ShapeIntegrity:
-    """Per-frame shape checks of one clip.
+    """Per-frame shape checks of one clip; the arrays have one value per frame.
+
+    :attr:`violations` lists the frames over the issue's limits, :attr:`passed`
+    says whether there are none.
 
     Attributes
     ----------
@@ -107,24 +110,10 @@ class ShapeIntegrity:
         return self.flipped + self.degenerate
 
     @property
-    def worst_bad_faces(self) -> int:
-        """Most flipped or degenerate faces in one frame."""
-        return int(self.bad_faces.max())
-
-    @property
-    def worst_stretch(self) -> float:
-        """Largest percentile stretch over the frames."""
-        return float(self.stretch.max())
-
-    @property
-    def worst_compression(self) -> float:
-        """Largest percentile compression ``1 / σ_min`` over the frames."""
-        return float(self.compression.max())
-
-    @property
-    def worst_far_area(self) -> float:
-        """Largest far-area fraction over the frames."""
-        return float(self.far_area.max())
+    def worst(self) -> dict[str, float]:
+        """Worst frame value of each measure: ``bad_faces``, ``stretch``, ``compression``, ``far_area``."""
+        return {"bad_faces": int(self.bad_faces.max()), "stretch": float(self.stretch.max()),
+                "compression": float(self.compression.max()), "far_area": float(self.far_area.max())}
 
     @property
     def violations(self) -> dict[str, list[int]]:
@@ -149,12 +138,7 @@ class ShapeIntegrity:
         """
         return {
             "passed": self.passed,
-            "worst": {
-                "bad_faces": self.worst_bad_faces,
-                "stretch": round(self.worst_stretch, 4),
-                "compression": round(self.worst_compression, 4),
-                "far_area": round(self.worst_far_area, 4),
-            },
+            "worst": {k: round(v, 4) for k, v in self.worst.items()},
             "violations": self.violations,
             "size_px": round(self.size, 3),
             "far_distance_px": round(self.far_distance, 3),
