@@ -27,8 +27,14 @@ from dataclasses import dataclass
 import numpy as np
 
 __all__ = [
-    "PART_LABELS", "SIDES", "VIEWS", "ORIENTATIONS", "BodyPart", "Body",
-    "orientation_of", "pivot_of",
+    "ORIENTATIONS",
+    "PART_LABELS",
+    "SIDES",
+    "VIEWS",
+    "Body",
+    "BodyPart",
+    "orientation_of",
+    "pivot_of",
 ]
 
 #: Part labels a rig may carry (``limb`` is a chain whose role is unknown).

@@ -30,7 +30,7 @@ from flexiclip.rig.chain_features import BodyFrame, ChainInfo, body_frame, chain
 from flexiclip.rig.limb_chains import skeleton_adjacency
 from flexiclip.rig.part_rules import Roles, assign_roles
 
-__all__ = ["UPRIGHT_PRIOR", "TURNED_HEAD_WIDTH", "infer_body", "part_names"]
+__all__ = ["TURNED_HEAD_WIDTH", "UPRIGHT_PRIOR", "infer_body", "part_names"]
 
 #: Score head start of the canvas up over the other three directions.
 UPRIGHT_PRIOR = 1.0
@@ -166,14 +166,13 @@ def infer_body(keypoints: np.ndarray, edges: np.ndarray, mask: np.ndarray | None
 
     Parameters
     ----------
-    keypoints : np.ndarray
-        ``(M, 2)`` canvas pixels.
-    edges : np.ndarray
-        ``(E, 2)`` skeleton edges.
+    keypoints, edges : np.ndarray
+        ``(M, 2)`` canvas pixels and ``(E, 2)`` skeleton edges of the rig.
     mask : np.ndarray, optional
-        ``(H, W)`` bool silhouette on the same canvas; gives chain widths.
+        ``(H, W)`` bool silhouette on the same canvas, ``scale`` mask pixels per
+        canvas pixel; gives the chains' widths and areas.
     scale : float
-        Mask pixels per canvas pixel.
+        See ``mask``.
 
     Returns
     -------
@@ -202,9 +201,9 @@ def infer_body(keypoints: np.ndarray, edges: np.ndarray, mask: np.ndarray | None
         parts[parts.index(head)] = head = BodyPart("head", None, head.chain[1:], head.chain[:1])
         parts.append(BodyPart("neck", None, head.base, (infos[roles.head].base,)))  # type: ignore[index]
     in_chain = {k for p in parts for k in p.chain}
-    torso = _torso(parts, [k for k in sorted(main_keypoints) if k not in in_chain], kp, head, up)
-    if torso is not None:
-        parts.append(torso)
+    trunk = _torso(parts, [k for k in sorted(main_keypoints) if k not in in_chain], kp, head, up)
+    if trunk is not None:
+        parts.append(trunk)
     order = ("head", "neck", "torso", "arm", "wing", "leg")
     parts.sort(key=lambda p: (order.index(p.label) if p.label in order else len(order), p.side != "left"))
     kind = body_kind(parts)

@@ -17,7 +17,7 @@ from flexiclip.rig.body_view import body_kind, body_up, body_view
 from flexiclip.rig.human_template import match_human_template
 from flexiclip.rig.rig import Rig
 
-__all__ = ["body_of", "body_from_labels", "label_rig"]
+__all__ = ["body_from_labels", "body_of", "label_rig"]
 
 
 def body_from_labels(

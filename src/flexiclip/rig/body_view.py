@@ -30,7 +30,7 @@ import numpy as np
 
 from flexiclip.rig.body import BodyPart
 
-__all__ = ["MIN_TORSO", "SIDE_SPREAD", "body_up", "body_view", "body_kind"]
+__all__ = ["MIN_TORSO", "SIDE_SPREAD", "body_kind", "body_up", "body_view"]
 
 #: Shoulders and hips closer than this fraction of the body size give no up direction.
 MIN_TORSO = 0.05

@@ -8,6 +8,7 @@ keypoints are scaled by ``W / size``).
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -15,7 +16,7 @@ from scipy import ndimage
 
 from flexiclip.rig.limb_chains import Limb, limb_chains, skeleton_adjacency
 
-__all__ = ["ChainInfo", "BodyFrame", "body_frame", "chain_infos", "merge_forks", "WIDTH_FROM"]
+__all__ = ["WIDTH_FROM", "BodyFrame", "ChainInfo", "body_frame", "chain_infos", "merge_forks"]
 
 #: Widths are sampled on the outer part of a chain, from at least this fraction
 #: of its length (the inner part sits in the torso, whose width says nothing of the limb).
@@ -217,7 +218,7 @@ def _areas(kp: np.ndarray, edges: np.ndarray, limbs: list[Limb], starts: list[fl
     for limb, start in zip(limbs, starts):
         chain = [limb.base, *limb.chain]
         done, total = 0.0, 0.0
-        for i, j in zip(chain[:-1], chain[1:]):
+        for i, j in itertools.pairwise(chain):
             n = index.get((i, j), index.get((j, i)))
             seg = float(np.hypot(*(kp[j] - kp[i])))
             if n is not None:
@@ -235,7 +236,7 @@ def _detached(mask: np.ndarray, tips: np.ndarray, scale: float) -> list[bool]:
         return [False] * tips.shape[0]
     main = int(np.argmax(np.bincount(pieces.ravel())[1:])) + 1
     h, w = mask.shape
-    r = max(1, int(round(3 * scale)))
+    r = max(1, round(3 * scale))
     out = []
     for x, y in tips * scale:
         c, rr = int(np.clip(x, 0, w - 1)), int(np.clip(y, 0, h - 1))

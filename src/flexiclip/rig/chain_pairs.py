@@ -11,7 +11,7 @@ import numpy as np
 
 from flexiclip.rig.chain_features import BodyFrame, ChainInfo
 
-__all__ = ["UpFrame", "MIN_PAIR", "similarity", "twins", "pair_score", "best_pairs"]
+__all__ = ["MIN_PAIR", "UpFrame", "best_pairs", "pair_score", "similarity", "twins"]
 
 #: Lowest pair score (similarity plus symmetry) that makes a pair.
 MIN_PAIR = 0.9

@@ -29,12 +29,14 @@ Without that habit the geometry names the sides of a front view.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 from flexiclip.rig.body import Body, BodyPart, orientation_of
 from flexiclip.rig.limb_chains import skeleton_adjacency
 
-__all__ = ["COCO_NAMES", "COCO_EDGES", "SIDE_VIEW_SPREAD", "match_human_template"]
+__all__ = ["COCO_EDGES", "COCO_NAMES", "SIDE_VIEW_SPREAD", "match_human_template"]
 
 COCO_NAMES: tuple[str, ...] = (
     "head", "left_shoulder", "right_shoulder", "left_elbow", "right_elbow", "left_wrist", "right_wrist",
@@ -51,6 +53,16 @@ _ARM_JOINTS = {1: ("wrist",), 2: ("elbow", "wrist"), 3: ("elbow", "wrist", "hand
 _LEG_JOINTS = {1: ("ankle",), 2: ("knee", "ankle"), 3: ("knee", "ankle", "foot"), 4: ("knee", "shin", "ankle", "foot")}
 
 
+class _Layout(NamedTuple):
+    """Keypoints of a matched layout, shoulder ``a`` side first."""
+
+    head: int
+    shoulders: tuple[int, int]
+    hips: tuple[int, int]
+    arms: tuple[tuple[int, ...], tuple[int, ...]]
+    legs: tuple[tuple[int, ...], tuple[int, ...]]
+
+
 def _chain_out(adj: list[set[int]], start: int, first: int) -> tuple[int, ...] | None:
     """Keypoints from ``first`` (a neighbour of ``start``) out to a leaf through degree-2 links."""
     chain, prev, node = [first], start, first
@@ -62,7 +74,7 @@ def _chain_out(adj: list[set[int]], start: int, first: int) -> tuple[int, ...] |
     return tuple(chain) if len(adj[node]) == 1 else None
 
 
-def _match(adj: list[set[int]], head: int, a: int, b: int) -> dict[str, object] | None:
+def _match(adj: list[set[int]], head: int, a: int, b: int) -> _Layout | None:
     """The layout with ``head`` on shoulders ``a``, ``b`` (in this order), or ``None``."""
     for ha in sorted(adj[a] - {head, b}):
         for hb in sorted(adj[b] - {head, a, ha}):
@@ -72,17 +84,18 @@ def _match(adj: list[set[int]], head: int, a: int, b: int) -> dict[str, object] 
             leg_a, leg_b = adj[ha] - {a, hb}, adj[hb] - {b, ha}
             if not all(len(s) == 1 for s in (arm_a, arm_b, leg_a, leg_b)):
                 continue
-            chains = [_chain_out(adj, j, next(iter(s))) for j, s in ((a, arm_a), (b, arm_b), (ha, leg_a), (hb, leg_b))]
-            if any(c is None for c in chains):
+            found = [_chain_out(adj, j, next(iter(s))) for j, s in ((a, arm_a), (b, arm_b), (ha, leg_a), (hb, leg_b))]
+            chains = [c for c in found if c is not None]
+            if len(chains) < 4:
                 continue
-            used = [head, a, b, ha, hb, *(k for c in chains for k in c)]  # type: ignore[union-attr]
+            used = [head, a, b, ha, hb, *(k for c in chains for k in c)]
             if len(set(used)) != len(adj) or len(used) != len(adj):
                 continue
-            return {"head": head, "shoulders": (a, b), "hips": (ha, hb), "arms": chains[:2], "legs": chains[2:]}
+            return _Layout(head, (a, b), (ha, hb), (chains[0], chains[1]), (chains[2], chains[3]))
     return None
 
 
-def _find_layout(adj: list[set[int]]) -> dict[str, object] | None:
+def _find_layout(adj: list[set[int]]) -> _Layout | None:
     """The first head/shoulder triangle that completes the layout."""
     for head in range(len(adj)):
         if len(adj[head]) != 2:
@@ -123,8 +136,7 @@ def match_human_template(keypoints: np.ndarray, edges: np.ndarray) -> Body | Non
     layout = _find_layout(adj)
     if layout is None:
         return None
-    (sa, sb), (ha, hb) = layout["shoulders"], layout["hips"]  # type: ignore[misc]
-    arms, legs = layout["arms"], layout["legs"]  # type: ignore[assignment]
+    (sa, sb), (ha, hb), arms, legs = layout.shoulders, layout.hips, layout.arms, layout.legs
     neck, hips = kp[[sa, sb]].mean(0), kp[[ha, hb]].mean(0)
     up = _unit(neck - hips)
     if up is None:
@@ -143,8 +155,8 @@ def match_human_template(keypoints: np.ndarray, edges: np.ndarray) -> Body | Non
         view = "side"
 
     names: list[str | None] = [None] * kp.shape[0]
-    names[int(layout["head"])] = "head"  # type: ignore[call-overload]
-    parts = [BodyPart("head", None, (int(layout["head"]),), (sa, sb))]  # type: ignore[call-overload]
+    names[layout.head] = "head"
+    parts = [BodyPart("head", None, (layout.head,), (sa, sb))]
     left_first = a_side == "left"
     parts.append(BodyPart("torso", None, (sa, sb) if left_first else (sb, sa), (ha, hb) if left_first else (hb, ha)))
     for side, shoulder, hip, arm, leg in ((a_side, sa, ha, arms[0], legs[0]), (b_side, sb, hb, arms[1], legs[1])):

@@ -26,7 +26,7 @@ from flexiclip.rig.body import PART_LABELS, BodyPart
 from flexiclip.rig.limb_chains import skeleton_adjacency
 from flexiclip.rig.rig import Rig
 
-__all__ = ["labels_to_dict", "labels_from_dict"]
+__all__ = ["labels_from_dict", "labels_to_dict"]
 
 
 def labels_to_dict(rig: Rig) -> dict[str, Any]:

@@ -40,7 +40,7 @@ import numpy as np
 from flexiclip.rig.chain_features import BodyFrame, ChainInfo
 from flexiclip.rig.chain_pairs import MIN_PAIR, UpFrame, best_pairs, pair_score, twins
 
-__all__ = ["Roles", "assign_roles", "BOTTOM_BAND", "GROUND", "WING_RATIO", "HEAD_WIDTH"]
+__all__ = ["BOTTOM_BAND", "GROUND", "HEAD_WIDTH", "WING_RATIO", "Roles", "assign_roles"]
 
 #: Fraction of the height, from the lowest keypoint up, where leg tips lie.
 BOTTOM_BAND = 0.3
@@ -156,8 +156,9 @@ def _pair_label(pair: tuple[int, int], infos: list[ChainInfo], f: UpFrame, frame
     if legs and leg_like and min(f.h(a.tip_point), f.h(b.tip_point)) > 0:
         if (a.length + b.length) / 2 < 0.8 * float(np.median([c.length for c in leg_like])):
             return "antenna"
-        areas = [c.area for c in (a, b, *leg_like)]
-        if None in areas or (a.area + b.area) / 2 >= 1.5 * float(np.median(areas[2:])):  # type: ignore[operator]
+        if a.area is None or b.area is None or any(c.area is None for c in leg_like):
+            return "claw"
+        if (a.area + b.area) / 2 >= 1.5 * float(np.median([c.area or 0.0 for c in leg_like])):
             return "claw"
         return "leg"
     broad = a.width is not None and b.width is not None and (a.width + b.width) >= WING_RATIO * (a.length + b.length)
