@@ -13,9 +13,10 @@ score wins. Then:
 * the torso is the keypoints of no chain, from the hips (the legs' bases; the
   hind legs' for four legs) outwards;
 * ``confident`` is ``False``, with the reasons on one line, when no head, legs
-  or wings were found, two chains could be the head, two or more chains have no
-  clear role, another up explains the chains almost as well, or the skeleton
-  is a single path.
+  or wings were found, two chains could be the head, more than two chains look
+  like arms, two or more chains have no clear role, another up explains the
+  chains almost as well, a body with arms and legs has its head to one side,
+  chains lie on detached pieces, or the skeleton is a single path.
 """
 
 from __future__ import annotations
@@ -229,6 +230,8 @@ def _doubts(
         out.append("no head found")
     if roles.runner_up > -_HEAD_MARGIN:
         out.append("two chains could be the head")
+    if labels.count("arm") > 2:
+        out.append(f"{labels.count('arm')} chains look like arms")
     unknown = labels.count("limb")
     if unknown >= 2:
         out.append(f"{unknown} chains have no clear role")

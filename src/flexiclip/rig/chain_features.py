@@ -252,8 +252,9 @@ def merge_forks(limbs: list[Limb], edges: np.ndarray, kp: np.ndarray) -> list[Li
     crest, two fingers, a claw's pincers) and one other keypoint is the end of
     a branch: the path from the next junction through it and its twigs become
     one limb, ordered from the base outwards with the farthest twig last. The
-    branch must hold at most half the keypoints, so the body itself is never
-    a branch.
+    twigs may be at most 1.5 times as long as the path (two legs forking from
+    a hip are no twigs) and the branch must hold at most half the keypoints,
+    so the body itself is never a branch.
 
     Parameters
     ----------
@@ -279,7 +280,9 @@ def merge_forks(limbs: list[Limb], edges: np.ndarray, kp: np.ndarray) -> list[Li
             path.append(node)
             (nxt,) = adj[node] - {prev}
             prev, node = node, nxt
-        if len(adj[node]) < 3 or node in path or 2 * (len(path) + 2) > kp.shape[0]:
+        reach = sum(float(np.hypot(*(kp[a] - kp[b]))) for a, b in itertools.pairwise([node, *path[::-1]]))
+        twig = max(float(np.hypot(*(kp[t.chain[0]] - kp[fork]))) for t in its)
+        if len(adj[node]) < 3 or node in path or twig > 1.5 * reach or 2 * (len(path) + 2) > kp.shape[0]:
             continue
         ends = sorted((t.chain[0] for t in its), key=lambda k: float(np.hypot(*(kp[k] - kp[node]))))
         merged |= {id(t) for t in its}

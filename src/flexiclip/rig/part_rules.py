@@ -100,7 +100,7 @@ def _legs(ids: list[int], infos: list[ChainInfo], f: UpFrame, kp: np.ndarray) ->
         ids = [i for i in ids if f.h(infos[i].tip_point) <= ground + GROUND * f.height]
     if len(ids) == 1:  # a raised foot: the chain that pairs best with the standing leg
         scored = [(pair_score(infos[ids[0]], infos[j], f, kp), j) for j in pool
-                  if j != ids[0] and float(infos[j].direction @ -f.up) >= 0.0]
+                  if j != ids[0] and float(infos[j].direction @ -f.up) >= 0.0 and twins(infos[ids[0]], infos[j])]
         best = max(scored, default=(0.0, -1))
         if best[0] >= MIN_PAIR + 0.3:
             ids.append(best[1])
