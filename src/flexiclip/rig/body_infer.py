@@ -13,9 +13,10 @@ score wins. Then:
 * the torso is the keypoints of no chain, from the hips (the legs' bases; the
   hind legs' for four legs) outwards;
 * ``confident`` is ``False``, with the reasons on one line, when no head, legs
-  or wings were found, two chains could be the head, two or more chains have no
-  clear role, another up explains the chains almost as well, or the skeleton
-  is a single path.
+  or wings were found, two chains could be the head, more than two chains look
+  like arms, two or more chains have no clear role, another up explains the
+  chains almost as well, a body with arms and legs has its head to one side,
+  chains lie on detached pieces, or the skeleton is a single path.
 """
 
 from __future__ import annotations
@@ -30,7 +31,7 @@ from flexiclip.rig.chain_features import BodyFrame, ChainInfo, body_frame, chain
 from flexiclip.rig.limb_chains import skeleton_adjacency
 from flexiclip.rig.part_rules import Roles, assign_roles
 
-__all__ = ["UPRIGHT_PRIOR", "TURNED_HEAD_WIDTH", "infer_body", "part_names"]
+__all__ = ["TURNED_HEAD_WIDTH", "UPRIGHT_PRIOR", "infer_body", "part_names"]
 
 #: Score head start of the canvas up over the other three directions.
 UPRIGHT_PRIOR = 1.0
@@ -166,14 +167,13 @@ def infer_body(keypoints: np.ndarray, edges: np.ndarray, mask: np.ndarray | None
 
     Parameters
     ----------
-    keypoints : np.ndarray
-        ``(M, 2)`` canvas pixels.
-    edges : np.ndarray
-        ``(E, 2)`` skeleton edges.
+    keypoints, edges : np.ndarray
+        ``(M, 2)`` canvas pixels and ``(E, 2)`` skeleton edges of the rig.
     mask : np.ndarray, optional
-        ``(H, W)`` bool silhouette on the same canvas; gives chain widths.
+        ``(H, W)`` bool silhouette on the same canvas, ``scale`` mask pixels per
+        canvas pixel; gives the chains' widths and areas.
     scale : float
-        Mask pixels per canvas pixel.
+        See ``mask``.
 
     Returns
     -------
@@ -202,9 +202,9 @@ def infer_body(keypoints: np.ndarray, edges: np.ndarray, mask: np.ndarray | None
         parts[parts.index(head)] = head = BodyPart("head", None, head.chain[1:], head.chain[:1])
         parts.append(BodyPart("neck", None, head.base, (infos[roles.head].base,)))  # type: ignore[index]
     in_chain = {k for p in parts for k in p.chain}
-    torso = _torso(parts, [k for k in sorted(main_keypoints) if k not in in_chain], kp, head, up)
-    if torso is not None:
-        parts.append(torso)
+    trunk = _torso(parts, [k for k in sorted(main_keypoints) if k not in in_chain], kp, head, up)
+    if trunk is not None:
+        parts.append(trunk)
     order = ("head", "neck", "torso", "arm", "wing", "leg")
     parts.sort(key=lambda p: (order.index(p.label) if p.label in order else len(order), p.side != "left"))
     kind = body_kind(parts)
@@ -230,6 +230,8 @@ def _doubts(
         out.append("no head found")
     if roles.runner_up > -_HEAD_MARGIN:
         out.append("two chains could be the head")
+    if labels.count("arm") > 2:
+        out.append(f"{labels.count('arm')} chains look like arms")
     unknown = labels.count("limb")
     if unknown >= 2:
         out.append(f"{unknown} chains have no clear role")

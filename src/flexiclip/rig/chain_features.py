@@ -8,6 +8,7 @@ keypoints are scaled by ``W / size``).
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -15,7 +16,7 @@ from scipy import ndimage
 
 from flexiclip.rig.limb_chains import Limb, limb_chains, skeleton_adjacency
 
-__all__ = ["ChainInfo", "BodyFrame", "body_frame", "chain_infos", "merge_forks", "WIDTH_FROM"]
+__all__ = ["WIDTH_FROM", "BodyFrame", "ChainInfo", "body_frame", "chain_infos", "merge_forks"]
 
 #: Widths are sampled on the outer part of a chain, from at least this fraction
 #: of its length (the inner part sits in the torso, whose width says nothing of the limb).
@@ -217,7 +218,7 @@ def _areas(kp: np.ndarray, edges: np.ndarray, limbs: list[Limb], starts: list[fl
     for limb, start in zip(limbs, starts):
         chain = [limb.base, *limb.chain]
         done, total = 0.0, 0.0
-        for i, j in zip(chain[:-1], chain[1:]):
+        for i, j in itertools.pairwise(chain):
             n = index.get((i, j), index.get((j, i)))
             seg = float(np.hypot(*(kp[j] - kp[i])))
             if n is not None:
@@ -235,7 +236,7 @@ def _detached(mask: np.ndarray, tips: np.ndarray, scale: float) -> list[bool]:
         return [False] * tips.shape[0]
     main = int(np.argmax(np.bincount(pieces.ravel())[1:])) + 1
     h, w = mask.shape
-    r = max(1, int(round(3 * scale)))
+    r = max(1, round(3 * scale))
     out = []
     for x, y in tips * scale:
         c, rr = int(np.clip(x, 0, w - 1)), int(np.clip(y, 0, h - 1))
@@ -251,8 +252,9 @@ def merge_forks(limbs: list[Limb], edges: np.ndarray, kp: np.ndarray) -> list[Li
     crest, two fingers, a claw's pincers) and one other keypoint is the end of
     a branch: the path from the next junction through it and its twigs become
     one limb, ordered from the base outwards with the farthest twig last. The
-    branch must hold at most half the keypoints, so the body itself is never
-    a branch.
+    twigs may be at most 1.5 times as long as the path (two legs forking from
+    a hip are no twigs) and the branch must hold at most half the keypoints,
+    so the body itself is never a branch.
 
     Parameters
     ----------
@@ -278,7 +280,9 @@ def merge_forks(limbs: list[Limb], edges: np.ndarray, kp: np.ndarray) -> list[Li
             path.append(node)
             (nxt,) = adj[node] - {prev}
             prev, node = node, nxt
-        if len(adj[node]) < 3 or node in path or 2 * (len(path) + 2) > kp.shape[0]:
+        reach = sum(float(np.hypot(*(kp[a] - kp[b]))) for a, b in itertools.pairwise([node, *path[::-1]]))
+        twig = max(float(np.hypot(*(kp[t.chain[0]] - kp[fork]))) for t in its)
+        if len(adj[node]) < 3 or node in path or twig > 1.5 * reach or 2 * (len(path) + 2) > kp.shape[0]:
             continue
         ends = sorted((t.chain[0] for t in its), key=lambda k: float(np.hypot(*(kp[k] - kp[node]))))
         merged |= {id(t) for t in its}
