@@ -35,8 +35,7 @@ import torch
 
 from flexiclip.clipart.load import load
 from flexiclip.guidance.keyframes import keyframes_json
-from flexiclip.motion.presets import wave_limb
-from flexiclip.rig.limb_chains import limb_chains, rotate_about
+from flexiclip.rig.limb_chains import limb_chains, rotate_about, wave_limb
 from flexiclip.train.animate import animate
 from flexiclip.train.config import RunConfig
 

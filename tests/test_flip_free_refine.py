@@ -14,8 +14,7 @@ from flexiclip.deform.poisson_solver import PoissonSolver
 from flexiclip.mesh.build_mesh import build_mesh
 from flexiclip.mesh.jacobians import jacobians, rest_edge_inverse
 from flexiclip.mesh.nearest_rotation import nearest_rotation
-from flexiclip.motion.presets import wave_limb
-from flexiclip.rig.limb_chains import limb_chains, rotate_about
+from flexiclip.rig.limb_chains import limb_chains, rotate_about, wave_limb
 
 CLIPARTS = Path(__file__).resolve().parents[1] / "src" / "flexiclip" / "examples" / "cliparts"
 

@@ -12,9 +12,11 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import math
+
 import numpy as np
 
-__all__ = ["Limb", "skeleton_adjacency", "limb_chains", "rotate_about"]
+__all__ = ["Limb", "skeleton_adjacency", "limb_chains", "rotate_about", "limb_length", "wave_limb"]
 
 
 @dataclass(frozen=True)
@@ -123,3 +125,39 @@ def rotate_about(points: np.ndarray, centre: np.ndarray, angles: np.ndarray | fl
     centre = np.asarray(centre, dtype=np.float64)
     out = np.einsum("nij,mj->nmi", rot, np.asarray(points, dtype=np.float64) - centre) + centre
     return out[0] if one else out
+
+
+def limb_length(rest: np.ndarray, limb: Limb) -> float:
+    """Length of a limb along its bones, base to tip (px), on ``(M, 2)`` keypoints."""
+    path = np.asarray(rest, dtype=np.float64)[[limb.base, *limb.chain]]
+    return float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
+
+
+def wave_limb(rest: np.ndarray, limbs: list[Limb]) -> Limb:
+    """A long free limb of the skeleton graph, for tests and studies that raise one.
+
+    Among the limbs at least half as long as the longest (not an ear or a finger),
+    those hanging from above the mean height of all limbs' bases (shoulders rather
+    than hips) that do not point within 35° of straight up (not a head), the one
+    whose tip is farthest from the keypoints' centre (fallbacks: all long limbs).
+
+    Parameters
+    ----------
+    rest : np.ndarray
+        ``(M, 2)`` keypoints (y down).
+    limbs : list[Limb]
+        Non-empty, from :func:`limb_chains`.
+    """
+    rest = np.asarray(rest, dtype=np.float64)
+    longest = max(limb_length(rest, lb) for lb in limbs)
+    long_ones = [lb for lb in limbs if limb_length(rest, lb) >= 0.5 * longest]
+    level = float(np.mean([rest[lb.base, 1] for lb in long_ones]))
+    upper = [lb for lb in long_ones if rest[lb.base, 1] < level - 1e-9] or long_ones
+
+    def upright(lb: Limb) -> bool:
+        d = rest[lb.tip] - rest[lb.base]
+        return abs(math.atan2(d[1], d[0]) + math.pi / 2) < math.radians(35.0)
+
+    candidates = [lb for lb in upper if not upright(lb)] or upper
+    centre = rest.mean(axis=0)
+    return max(candidates, key=lambda lb: (float(np.linalg.norm(rest[lb.tip] - centre)), -lb.tip))
