@@ -116,7 +116,7 @@ def test_a_wave_that_kicks_a_leg_fails() -> None:
     kp = _wave()
     for t in range(N):
         _turn(kp, t, [R.right_knee, R.right_ankle], R.right_hip, 20.0 * np.sin(np.pi * T[t]))
-    assert check_motion("wave", kp, R).failures == ("legs move < 0.03 H",)
+    assert check_motion("wave", kp, R).failures == ("legs move < 0.05 H",)
 
 
 # --- walk --------------------------------------------------------------------------------------
@@ -135,7 +135,7 @@ def _side_walk(in_phase: bool = False) -> np.ndarray:
 def test_side_walk_passes() -> None:
     result = check_motion("walk", _side_walk(), R)
     assert result.passed, result
-    assert result.measures["view"] == "side"
+    assert result.measures["view"] == "side" and result.measures["antiphase"]
 
 
 def test_a_walk_with_legs_in_phase_fails() -> None:
@@ -153,7 +153,32 @@ def test_front_walk_with_alternate_lifts_passes() -> None:
         kp[t, :R.left_knee] += (0.0, 2.0 * abs(phase))  # the body dips on each step
     result = check_motion("walk", kp, R)
     assert result.passed, result
-    assert result.measures["view"] == "front"
+    assert result.measures["view"] == "front" and result.measures["alternate_lifts"]
+
+
+def test_front_scissor_steps_fail() -> None:
+    kp = _frames(FRONT)
+    for t in range(N):
+        swing = 25.0 * np.sin(2 * np.pi * T[t])  # antiphase thighs that cross in front of each other
+        _turn(kp, t, [R.left_knee, R.left_ankle], R.left_hip, swing)
+        _turn(kp, t, [R.right_knee, R.right_ankle], R.right_hip, -swing)
+        kp[t, :R.left_knee] += (0.0, 3.0 * abs(np.sin(2 * np.pi * T[t])))
+    result = check_motion("walk", kp, R)
+    assert result.measures["view"] == "front" and result.measures["antiphase"]
+    assert result.failures == ("legs antiphase (side) or alternate lifts (front)",)
+
+
+def test_alternate_lifts_that_go_sideways_fail() -> None:
+    kp = _frames(FRONT)
+    for t in range(N):
+        phase = np.sin(2 * np.pi * T[t])
+        left, right = max(phase, 0.0), max(-phase, 0.0)
+        kp[t, [R.left_knee, R.left_ankle]] += (8.0 * left, -4.0 * left)  # splayed out more than up
+        kp[t, [R.right_knee, R.right_ankle]] += (-8.0 * right, -4.0 * right)
+        kp[t, :R.left_knee] += (0.0, 2.0 * abs(phase))
+    result = check_motion("walk", kp, R)
+    assert result.measures["lift_sideways"] == pytest.approx(8.0 / 6.0, abs=1e-3)  # the hips dip 2 px too
+    assert not result.measures["alternate_lifts"] and not result.passed
 
 
 def test_a_front_plie_fails() -> None:

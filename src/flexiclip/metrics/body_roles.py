@@ -87,8 +87,8 @@ class BodyTrack:
         ``(N, 2)`` shoulders' midpoint, hips' midpoint and pelvis → neck vector.
     rest_pelvis : np.ndarray
         ``(2,)`` hips' midpoint at rest.
-    up : np.ndarray
-        ``(2,)`` unit rest pelvis → neck direction.
+    up, across : np.ndarray
+        ``(2,)`` unit rest pelvis → neck direction, and ``up`` turned by 90°.
     height : float
         Extent of the rest keypoints along ``up``, pixels.
 
@@ -108,6 +108,7 @@ class BodyTrack:
         if np.linalg.norm(rest_torso) < 1e-9:
             raise ValueError("the rest shoulders and hips coincide: no up direction")
         self.up = rest_torso / np.linalg.norm(rest_torso)
+        self.across = np.array([-self.up[1], self.up[0]])
         heights = rest @ self.up
         self.height = float(heights.max() - heights.min())
 

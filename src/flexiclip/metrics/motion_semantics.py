@@ -29,15 +29,21 @@ wave      one arm — forearm (elbow → wrist; the whole arm where there is no
           makes ≥ ``WAVE_MIN_REVERSALS`` reversals with hysteresis
           ``WAVE_SWING_DEG``; that arm's wrist reaches its shoulder's height
           (within ``WAVE_HAND_TOLERANCE·H``) in some frame; and no knee or
-          ankle moves more than ``WAVE_LEG_STILL·H`` relative to the hips.
-walk      legs in antiphase (side view: thigh angles relative to the torso with
-          correlation ≤ ``WALK_ANTIPHASE_CORR``, each ranging ≥
-          ``WALK_SWING_DEG``, and the ankles pass each other across ``u``) or
-          alternate lifts (front view: ankle heights above rest, relative to
-          the hips, with negative correlation, each lifting ≥
-          ``WALK_LIFT·leg``, ``leg`` the rest hip → ankle distance); and the
-          hips bob: their height makes ≥ 1 reversal with hysteresis
-          ``WALK_BOB·H``.
+          ankle moves more than ``WAVE_LEG_STILL·H`` relative to the hips
+          (the in-betweens of keypoints that no key pose moves drift by up
+          to ~3 % of ``H``: 2.6 px on Pip at 128 px).
+walk      steps for the rest pose's view — side view when the rest shoulders
+          and hips are both narrower (across ``u``) than ``SIDE_VIEW_WIDTH``
+          × the torso, else front: side, legs in antiphase (thigh angles
+          relative to the torso with correlation ≤ ``WALK_ANTIPHASE_CORR``,
+          each ranging ≥ ``WALK_SWING_DEG``); front, alternate lifts (ankle
+          heights above rest, relative to the hips, with negative
+          correlation, each lifting ≥ ``WALK_LIFT·leg``, ``leg`` the rest hip
+          → ankle distance, and at its highest moving sideways, across ``u``
+          and relative to the hips, at most ``WALK_LIFT_SIDEWAYS`` × its lift:
+          antiphase thighs seen from the front are a plié, a splay or a
+          scissor, not steps). And the hips bob: their height makes ≥ 1
+          reversal with hysteresis ``WALK_BOB·H``.
 jump      the hips rise ≥ ``JUMP_RISE·H`` above rest at the peak; before or
           after the peak they dip ≥ ``JUMP_DIP·H`` below rest (crouch or
           landing squash); at the peak both ankles are ≥
@@ -70,6 +76,7 @@ __all__ = [
     "SemanticCheck",
     "check_motion",
     "check_run",
+    "rest_view",
     "reversals",
 ]
 
@@ -77,10 +84,11 @@ NOD_MIN_DEG = 8.0
 WAVE_SWING_DEG = 25.0
 WAVE_MIN_REVERSALS = 3
 WAVE_HAND_TOLERANCE = 0.01
-WAVE_LEG_STILL = 0.03
+WAVE_LEG_STILL = 0.05
 WALK_ANTIPHASE_CORR = -0.5
 WALK_SWING_DEG = 10.0
 WALK_LIFT = 0.08
+WALK_LIFT_SIDEWAYS = 1.0
 WALK_BOB = 0.015
 JUMP_RISE = 0.08
 JUMP_DIP = 0.02
@@ -89,6 +97,7 @@ FLAP_MIN_DEG = 20.0
 FLAP_MIRROR_CORR = 0.8
 SWAY_MIN_DEG = 4.0
 SWAY_PLANTED = 0.03
+SIDE_VIEW_WIDTH = 0.3
 
 
 @dataclass(frozen=True)
@@ -211,33 +220,46 @@ def check_wave(body: BodyTrack) -> SemanticCheck:
                      f"legs move < {WAVE_LEG_STILL} H": leg_move < WAVE_LEG_STILL})
 
 
+def rest_view(body: BodyTrack) -> str:
+    """``"side"`` when the rest shoulders and hips are both narrower than ``SIDE_VIEW_WIDTH`` × torso, else ``"front"``."""
+    across = body.across
+    torso = float(np.linalg.norm(body.rest[body.roles.left_shoulder] + body.rest[body.roles.right_shoulder]
+                                 - 2.0 * body.rest_pelvis)) / 2.0
+    r = body.roles
+    width = max(abs(float((body.rest[r.left_shoulder] - body.rest[r.right_shoulder]) @ across)),
+                abs(float((body.rest[r.left_hip] - body.rest[r.right_hip]) @ across)))
+    return "side" if width < SIDE_VIEW_WIDTH * torso else "front"
+
+
 def check_walk(body: BodyTrack) -> SemanticCheck:
     """Walk: legs in antiphase (side view) or alternate lifts (front view), and a bob."""
     thigh = {s: body.limb_angle(*body.leg(s)) for s in ("left", "right")}
     swing = min(span(thigh["left"]), span(thigh["right"]))
     phase = _corr(thigh["left"], thigh["right"])
-    l_ankle, r_ankle = body.roles.left_ankle, body.roles.right_ankle
-    across = np.array([-body.up[1], body.up[0]])
-    offset = (body.kp[:, l_ankle] - body.kp[:, r_ankle]) @ across
-    cross = bool(offset.min() < 0.0 < offset.max())
-    side_view = phase <= WALK_ANTIPHASE_CORR and swing >= WALK_SWING_DEG and cross
+    antiphase = phase <= WALK_ANTIPHASE_CORR and swing >= WALK_SWING_DEG
 
-    lift = {}
-    leg_len = {}
-    for s, ankle in (("left", l_ankle), ("right", r_ankle)):
-        lift[s] = ((body.kp[:, ankle] - body.pelvis) - (body.rest[ankle] - body.rest_pelvis)) @ body.up
-        leg_len[s] = float(np.linalg.norm(body.rest[ankle] - body.rest[getattr(body.roles, f"{s}_hip")]))
-    lift_frac = min(float(lift[s].max()) / max(leg_len[s], 1e-9) for s in lift)
+    across = body.across
+    lift, lift_frac, sideways = {}, {}, {}
+    for s in ("left", "right"):
+        hip, _, ankle = body.leg(s)
+        moved = (body.kp[:, ankle] - body.pelvis) - (body.rest[ankle] - body.rest_pelvis)
+        lift[s] = moved @ body.up
+        peak = int(np.argmax(lift[s]))
+        lift_frac[s] = float(lift[s][peak]) / max(float(np.linalg.norm(body.rest[ankle] - body.rest[hip])), 1e-9)
+        sideways[s] = abs(float(moved[peak] @ across)) / max(float(lift[s][peak]), 1e-9)
     lift_corr = _corr(lift["left"], lift["right"])
-    front_view = lift_corr < 0.0 and lift_frac >= WALK_LIFT
+    alternate = (lift_corr < 0.0 and min(lift_frac.values()) >= WALK_LIFT
+                 and max(sideways.values()) <= WALK_LIFT_SIDEWAYS)
 
+    view = rest_view(body)
     bob_signal = body.pelvis @ body.up
-    bob = span(bob_signal) / body.height
     bobs = len(reversals(bob_signal, WALK_BOB * body.height))
-    return _verdict("walk", {"thigh_corr": phase, "thigh_swing_deg": swing, "ankles_cross": cross,
-                             "lift_corr": lift_corr, "lift_of_leg": lift_frac, "bob": bob, "bob_reversals": bobs,
-                             "view": "side" if side_view else "front" if front_view else "none"},
-                    {"legs antiphase (side) or alternate lifts (front)": side_view or front_view,
+    steps = antiphase if view == "side" else alternate
+    return _verdict("walk", {"view": view, "thigh_corr": phase, "thigh_swing_deg": swing, "antiphase": antiphase,
+                             "lift_corr": lift_corr, "lift_of_leg": min(lift_frac.values()),
+                             "lift_sideways": max(sideways.values()), "alternate_lifts": alternate,
+                             "bob": span(bob_signal) / body.height, "bob_reversals": bobs},
+                    {"legs antiphase (side) or alternate lifts (front)": steps,
                      f"hips bob >= {WALK_BOB} H": bobs >= 1})
 
 
