@@ -12,6 +12,7 @@ from shapely.geometry import MultiPolygon
 
 from flexiclip.clipart.clipart import Clipart
 from flexiclip.errors import MeshError, RigError
+from flexiclip.mesh.cut_contacts import cut_contacts, face_components
 from flexiclip.mesh.barycentric_binding import barycentric_binding
 from flexiclip.mesh.dilate_to_cover import dilate_to_cover
 from flexiclip.mesh.mesh import Mesh
@@ -63,6 +64,10 @@ class MeshConfig:
     max_steiner : int or None
         Bound on Triangle's added points per component (guards against
         runaway refinement exhausting memory); ``None`` is unbounded.
+    cut_contacts : bool
+        Cut the mesh where parts with no joint between them touch (legs pressed
+        together, a hand on the hip), so that each moves on its own
+        (:func:`~flexiclip.mesh.cut_contacts.cut_contacts`).
     """
 
     min_angle: float = 20.0
@@ -78,6 +83,7 @@ class MeshConfig:
     capsule_radius: float = 1.0
     keypoint_limit: float = 10.0
     max_steiner: int | None = 100_000
+    cut_contacts: bool = True
 
     def validate(self) -> None:
         """Raise :class:`MeshError` (one line) for an option out of its range."""
@@ -199,6 +205,9 @@ def build_mesh(clipart: Clipart, config: MeshConfig | None = None) -> Mesh:
         verts, tris, component, fixed_ids = triangulate_polygons(
             region, keypoints[kp_idx], cfg.min_angle, cfg.area_bound(clipart.size), cfg.max_steiner
         )
+        if cfg.cut_contacts and len(kp_idx) > 2:
+            verts, tris = _cut_layer(verts, tris, fixed_ids, keypoints, clipart.rig.edges, kp_idx)
+            component = face_components(tris, len(verts))
         for kp, vid in zip(kp_idx, fixed_ids):
             handle_vertex.append(offset + int(vid))
             handle_keypoint.append(int(kp))
@@ -302,6 +311,16 @@ def _keypoint_layers(
         if kp not in listed:
             members[int(dist[:, kp].argmin())].add(kp)
     return [np.array(sorted(m), dtype=np.int64) for m in members]
+
+
+def _cut_layer(verts: np.ndarray, tris: np.ndarray, fixed_ids: np.ndarray, keypoints: np.ndarray,
+               edges: np.ndarray, kp_idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """One layer's mesh cut where its parts only touch; the skeleton restricted to the layer."""
+    local = {int(k): i for i, k in enumerate(kp_idx)}
+    layer_edges = np.array([(local[int(a)], local[int(b)]) for a, b in np.asarray(edges).reshape(-1, 2)
+                            if int(a) in local and int(b) in local], dtype=np.int64).reshape(-1, 2)
+    cut_v, cut_f, _ = cut_contacts(verts, tris, keypoints[kp_idx], layer_edges, keep=fixed_ids)
+    return cut_v, cut_f
 
 
 def _free_component_handles(

@@ -64,16 +64,15 @@ class KeyPoses:
         return interpolate_poses(self.times, self.poses, num_frames, self.loop, self.edges)
 
 
-def resolve_key_poses(cfg: RunConfig, clipart: Clipart, mesh: Mesh | None = None) -> KeyPoses | None:
-    """Key poses from ``cfg.keyframes`` or the built-in ``cfg.motion`` (checked on ``mesh``,
-    :func:`~flexiclip.train.motion_keys.motion_key_poses`); None for other guidance."""
+def resolve_key_poses(cfg: RunConfig, clipart: Clipart) -> KeyPoses | None:
+    """Key poses from ``cfg.keyframes`` or the built-in ``cfg.motion``
+    (:func:`~flexiclip.train.motion_keys.motion_key_poses`); None for other guidance."""
     if cfg.guidance != "keyframes":
         return None
     if cfg.motion:
         from flexiclip.train.motion_keys import motion_key_poses
 
-        mesh = mesh if mesh is not None else build_mesh(clipart, cfg.mesh)
-        times, poses, loop = motion_key_poses(cfg.motion, clipart, mesh, frames=cfg.frames, cycles=cfg.motion_cycles,
+        times, poses, loop = motion_key_poses(cfg.motion, clipart, frames=cfg.frames, cycles=cfg.motion_cycles,
                                               amplitude=cfg.motion_amplitude)
     else:
         times, poses, loop = load_keyframes(Path(cfg.keyframes), clipart.rig.keypoints, clipart.size)
@@ -164,7 +163,7 @@ def build_guidance(cfg: RunConfig, clipart: Clipart, mesh: Mesh, renderer: MeshR
         target = load_target_video(Path(cfg.target), renderer.size, cfg.frames)
     else:
         if frame_poses is None:
-            frame_poses = resolve_key_poses(cfg, clipart, mesh).in_betweens(cfg.frames)
+            frame_poses = resolve_key_poses(cfg, clipart).in_betweens(cfg.frames)
         target = keyframes_target_video(frame_poses, mesh, renderer, device)
     return TargetGuidance(target.to(device), cfg.target_prior), False
 
@@ -198,7 +197,7 @@ def build_components(cfg: RunConfig, clipart: Clipart | None = None) -> Componen
     clipart = clipart if clipart is not None else load_clipart_for(cfg)
     mesh = build_mesh(clipart, cfg.mesh)
     renderer = MeshRenderer.from_clipart(clipart, mesh, training_render_config(cfg)).to(device)
-    key = resolve_key_poses(cfg, clipart, mesh)
+    key = resolve_key_poses(cfg, clipart)
     motion = build_motion(cfg, clipart, mesh, device, key)
     frame_poses = None if key is None else key.in_betweens(cfg.frames)
     guidance, diffusion = build_guidance(cfg, clipart, mesh, renderer, device, frame_poses)

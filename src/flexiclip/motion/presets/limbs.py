@@ -44,8 +44,9 @@ def wave_beats(rest: Pose, body: Body, edges: np.ndarray, frame: BodyFrame, arm:
                cycles: float, amp: float) -> Beats:
     """Raise the hand above the shoulder, wave the forearm to and fro, lower it.
 
-    The upper arm goes to 20° above the body's horizontal on its side and the forearm
-    to 70° (the hand well above the shoulder, clear of the head); the forearm then
+    The upper arm goes to 15° below the body's horizontal on its side (a smaller turn
+    at the shoulder, so the shirt there does not tear) and the forearm up to 70° (the
+    hand above the shoulder, and lower if it would touch the head); the forearm then
     swings ±25° about the elbow (the upper arm follows through by a fifth of that)
     ``2 + 2 × cycles`` times. A one-bone arm rises to 65° and swings as a whole about
     the shoulder instead.
@@ -81,14 +82,14 @@ def wave_beats(rest: Pose, body: Body, edges: np.ndarray, frame: BodyFrame, arm:
     # the highest raise whose hand stays clear of the head at both ends of the wave
     choice = None
     for fore in (70.0, 60.0, 50.0, 40.0, 30.0):
-        for upper in (20.0, 10.0, 0.0):
+        for upper in (-15.0, -30.0, 0.0):
             candidate = pose_for(upper, fore)
             if clearance(candidate) >= clear:
                 choice = candidate
                 break
         if choice is not None:
             break
-    raised, swing_out, swing_in = choice if choice is not None else pose_for(0.0, 30.0)
+    raised, swing_out, swing_in = choice if choice is not None else pose_for(-15.0, 30.0)
 
     def swung(sign: float) -> Pose:
         return swing_out if sign > 0 else swing_in
@@ -101,10 +102,21 @@ def wave_beats(rest: Pose, body: Body, edges: np.ndarray, frame: BodyFrame, arm:
     return beats
 
 
+def _straight(rest: Pose, part: BodyPart) -> bool:
+    """Whether a jointed part is held out rather than folded back (its two halves within 60°)."""
+    base = part.pivot(rest)
+    mid = rest[part.chain[len(part.chain) // 2 - 1]] if len(part.chain) >= 2 else None
+    if base is None or mid is None:
+        return False
+    a, b = mid - base, rest[part.tip] - mid
+    na, nb = float(np.linalg.norm(a)), float(np.linalg.norm(b))
+    return na > 0 and nb > 0 and float(a @ b) / (na * nb) > 0.5
+
+
 def flap_beats(rest: Pose, body: Body, edges: np.ndarray, frame: BodyFrame, pair: tuple[BodyPart, BodyPart],
                cycles: float, amp: float) -> Beats:
-    """Both parts beat in mirror: 45° up, 25° down of rest, twice per cycle; a jointed
-    part's outer half lags the beat (it trails 15° behind)."""
+    """Both parts beat in mirror: 45° up, 25° down of rest, twice per cycle; the outer
+    half of a jointed part held out straight lags the beat (it trails 15° behind)."""
     up, down, lag = math.radians(45.0) * amp, math.radians(25.0) * amp, math.radians(15.0) * amp
 
     def beat(angle: float) -> Pose:
@@ -112,7 +124,7 @@ def flap_beats(rest: Pose, body: Body, edges: np.ndarray, frame: BodyFrame, pair
         for part in pair:
             out = outward_of(part, rest, frame, body)
             pose = turn(pose, body, edges, part, -angle * out, 0)
-            if len(part.chain) >= 2:
+            if len(part.chain) >= 2 and _straight(rest, part):
                 pose = turn(pose, body, edges, part, math.copysign(lag, angle) * out, len(part.chain) // 2)
         return pose
 

@@ -1,0 +1,203 @@
+"""Cut a mesh apart where two body parts only touch (legs pressed together, a hand on a hip)."""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+
+__all__ = ["bone_blocks", "cut_contacts"]
+
+
+def bone_blocks(edges: np.ndarray, num_keypoints: int) -> np.ndarray:
+    """The block of each skeleton edge: edges on cycles that meet are one block.
+
+    Edges on a cycle of the skeleton (a head–shoulders triangle, a torso quad)
+    are one rigid body; cycle edges that share a keypoint join the same block.
+    Every other edge (a bridge: removing it splits the skeleton) is a block of its own.
+
+    Parameters
+    ----------
+    edges : np.ndarray
+        ``(E, 2)`` int keypoint pairs.
+    num_keypoints : int
+        ``M``.
+
+    Returns
+    -------
+    np.ndarray
+        ``(E,)`` int64 block label per edge.
+    """
+    edges = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
+    on_cycle = np.zeros(len(edges), dtype=bool)
+    for e in range(len(edges)):  # e lies on a cycle iff its ends stay joined without it
+        rest = np.delete(edges, e, axis=0)
+        adj = coo_matrix((np.ones(len(rest)), (rest[:, 0], rest[:, 1])), shape=(num_keypoints, num_keypoints))
+        _, label = connected_components(adj, directed=False)
+        on_cycle[e] = label[edges[e, 0]] == label[edges[e, 1]]
+    block = np.arange(len(edges), dtype=np.int64)
+    cyc = edges[on_cycle]
+    if len(cyc):  # cycle edges joined through shared keypoints
+        adj = coo_matrix((np.ones(len(cyc)), (cyc[:, 0], cyc[:, 1])), shape=(num_keypoints, num_keypoints))
+        _, label = connected_components(adj, directed=False)
+        block[on_cycle] = len(edges) + label[cyc[:, 0]]
+    return block
+
+
+def _segment_distance(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``(P, S)`` distances from points ``(P, 2)`` to segments ``a → b`` (``(S, 2)`` each)."""
+    ab = b - a
+    length2 = np.maximum((ab**2).sum(-1), 1e-12)
+    t = np.clip(((points[:, None, :] - a[None]) * ab[None]).sum(-1) / length2[None], 0.0, 1.0)
+    nearest = a[None] + t[..., None] * ab[None]
+    return np.linalg.norm(points[:, None, :] - nearest, axis=-1)
+
+
+def cut_contacts(vertices: np.ndarray, faces: np.ndarray, keypoints: np.ndarray, edges: np.ndarray,
+                 keep: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Split the mesh along edges where two parts with no joint between them meet.
+
+    Each face belongs to the skeleton bone nearest its centroid, and each bone to its
+    block (:func:`bone_blocks`). Two blocks that share a keypoint are joined parts
+    (an upper arm and the torso); two that share none only touch. Every mesh edge
+    between faces of two such blocks is cut: its vertices are duplicated so that the
+    faces on either side no longer share them. Vertices in ``keep`` (keypoint
+    vertices) stay with the faces of the bones that end at them.
+
+    Parameters
+    ----------
+    vertices : np.ndarray
+        ``(V, 2)`` rest positions.
+    faces : np.ndarray
+        ``(F, 3)`` int vertex indices.
+    keypoints : np.ndarray
+        ``(M, 2)`` keypoint positions.
+    edges : np.ndarray
+        ``(E, 2)`` skeleton edges (``E = 0``: nothing is cut).
+    keep : np.ndarray, optional
+        ``(K,)`` vertex ids that must keep their index (they stay in the faces of
+        the bones incident to them where possible).
+
+    Returns
+    -------
+    vertices : np.ndarray
+        ``(V', 2)``, the first ``V`` unchanged, duplicates appended.
+    faces : np.ndarray
+        ``(F, 3)`` with cut edges re-indexed.
+    origin : np.ndarray
+        ``(V',)`` int64, the original vertex of each vertex.
+    """
+    vertices = np.asarray(vertices, dtype=np.float64)
+    faces = np.asarray(faces, dtype=np.int64)
+    edges = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
+    origin = np.arange(len(vertices), dtype=np.int64)
+    if len(edges) < 2 or len(faces) == 0:
+        return vertices, faces, origin
+    keypoints = np.asarray(keypoints, dtype=np.float64)
+    blocks = bone_blocks(edges, len(keypoints))
+    block_ids = np.unique(blocks)
+    touch = np.zeros((len(block_ids), len(block_ids)), dtype=bool)  # blocks that share no keypoint
+    members = [set(edges[blocks == b].ravel().tolist()) for b in block_ids]
+    for i in range(len(block_ids)):
+        for j in range(len(block_ids)):
+            touch[i, j] = not (members[i] & members[j])
+    centroid = vertices[faces].mean(axis=1)
+    nearest = _segment_distance(centroid, keypoints[edges[:, 0]], keypoints[edges[:, 1]]).argmin(axis=1)
+    face_block = np.searchsorted(block_ids, blocks[nearest])
+    # group the faces around each vertex: faces stay together unless their blocks only touch
+    corner_v = faces.ravel()
+    corner_f = np.repeat(np.arange(len(faces)), 3)
+    new_vertices = [vertices]
+    new_origin = [origin]
+    out = faces.copy()
+    count = len(vertices)
+    order = np.argsort(corner_v, kind="stable")
+    starts = np.flatnonzero(np.r_[True, np.diff(corner_v[order]) != 0])
+    ends = np.r_[starts[1:], len(order)]
+    keep_set = set() if keep is None else {int(k) for k in np.asarray(keep).ravel()}
+    for s, e in zip(starts, ends):
+        v = int(corner_v[order[s]])
+        ring = corner_f[order[s:e]]
+        ring_blocks = np.unique(face_block[ring])
+        if len(ring_blocks) < 2 or not touch[np.ix_(ring_blocks, ring_blocks)].any():
+            continue
+        groups = _block_groups(ring_blocks, touch)
+        if len(groups) < 2:
+            continue
+        first = _kept_group(groups, v, keypoints, vertices, edges, blocks, block_ids) if v in keep_set else 0
+        for gi, group in enumerate(groups):
+            if gi == first:
+                continue
+            sel = ring[np.isin(face_block[ring], group)]
+            new_vertices.append(vertices[v][None])
+            new_origin.append(np.array([v]))
+            for f in sel:
+                out[f][out[f] == v] = count
+            count += 1
+    vertices, origin = np.concatenate(new_vertices), np.concatenate(new_origin)
+    return _split_fans(vertices, out, origin)
+
+
+def _split_fans(vertices: np.ndarray, faces: np.ndarray, origin: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Give every vertex one fan: where a cut left faces meeting at a single vertex (a
+    bow tie), each further fan gets its own copy, so no part hangs on by a point."""
+    faces = faces.copy()
+    extra_v: list[np.ndarray] = []
+    extra_o: list[int] = []
+    count = len(vertices)
+    corner_v = faces.ravel()
+    corner_f = np.repeat(np.arange(len(faces)), 3)
+    order = np.argsort(corner_v, kind="stable")
+    starts = np.flatnonzero(np.r_[True, np.diff(corner_v[order]) != 0])
+    ends = np.r_[starts[1:], len(order)]
+    for s, e in zip(starts, ends):
+        v = int(corner_v[order[s]])
+        ring = corner_f[order[s:e]]
+        if len(ring) < 2:
+            continue
+        others = [set(faces[f].tolist()) - {v} for f in ring]  # a face's two other corners
+        link = np.array([[bool(others[i] & others[j]) for j in range(len(ring))] for i in range(len(ring))])
+        n, label = connected_components(coo_matrix(link.astype(np.int8)), directed=False)
+        if n < 2:
+            continue
+        biggest = int(np.bincount(label).argmax())
+        for k in range(n):
+            if k == biggest:
+                continue
+            for f in ring[label == k]:
+                faces[f][faces[f] == v] = count
+            extra_v.append(vertices[v])
+            extra_o.append(int(origin[v]))
+            count += 1
+    if not extra_v:
+        return vertices, faces, origin
+    return np.concatenate([vertices, np.stack(extra_v)]), faces, np.concatenate([origin, np.asarray(extra_o)])
+
+
+def _block_groups(ring_blocks: np.ndarray, touch: np.ndarray) -> list[list[int]]:
+    """Blocks around one vertex joined where they share a keypoint (transitively)."""
+    n = len(ring_blocks)
+    joined = ~touch[np.ix_(ring_blocks, ring_blocks)]
+    _, label = connected_components(coo_matrix(joined.astype(np.int8)), directed=False)
+    return [ring_blocks[label == k].tolist() for k in range(int(label.max()) + 1)] if n else []
+
+
+def _kept_group(groups: list[list[int]], v: int, keypoints: np.ndarray, vertices: np.ndarray, edges: np.ndarray,
+                blocks: np.ndarray, block_ids: np.ndarray) -> int:
+    """For a keypoint vertex: the group holding a bone that ends at that keypoint."""
+    at = np.flatnonzero(np.linalg.norm(keypoints - vertices[v], axis=1) < 1e-9)
+    for gi, group in enumerate(groups):
+        for b in group:
+            ends = edges[blocks == block_ids[b]].ravel()
+            if np.isin(at, ends).any():
+                return gi
+    return 0
+
+
+def face_components(faces: np.ndarray, num_vertices: int) -> np.ndarray:
+    """``(F,)`` connected-component label of each face (faces joined through shared vertices)."""
+    f = np.asarray(faces, dtype=np.int64)
+    rows = np.repeat(np.arange(len(f)), 3)
+    graph = coo_matrix((np.ones(len(rows)), (rows, f.ravel())), shape=(len(f), num_vertices)).tocsr()
+    _, label = connected_components(graph @ graph.T, directed=False)
+    return label.astype(np.int64)
