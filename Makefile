@@ -15,6 +15,12 @@ $(VENV)/.installed: pyproject.toml
 	$(PY) -m pip install -q -e ".[dev,ui-test]"
 	touch $@
 
+# `make test` also installs Ray, so that the tests of `flexiclip batch --executor ray` run
+# here as they do in CI instead of skipping.
+$(VENV)/.installed-test: $(VENV)/.installed
+	$(PY) -m pip install -q -e ".[dev,ui-test,ray]"
+	touch $@
+
 install: $(VENV)/.installed
 
 # Test-only JavaScript tools (the Lottie spec's JSON schema, lottie-web), pinned in
@@ -30,12 +36,17 @@ demo: $(VENV)/.installed
 ui: $(VENV)/.installed
 	$(VENV)/bin/flexiclip ui --workdir flexiclip_ui
 
-test: $(VENV)/.installed $(NODE_TOOLS)
+test: $(VENV)/.installed-test $(NODE_TOOLS)
 	$(PY) -m pytest -q
 
+# The quick speed set: the deformer, the posing chain and the renderer (each prints JSON,
+# under a minute on 2 cores, bundled data only). The slower ones (a whole step, the
+# command against an old commit, batch, real size) and the quality benchmarks and studies
+# run by hand: python -m benchmarks.speed.step --help, see benchmarks/README.md.
 bench: $(VENV)/.installed
-	$(PY) benchmarks/deform.py
-	$(PY) benchmarks/render.py
+	$(PY) -m benchmarks.speed.deform
+	$(PY) -m benchmarks.speed.motion
+	$(PY) -m benchmarks.speed.render
 
 clean:
 	rm -rf $(VENV) $(DEMO_OUT) flexiclip_ui .pytest_cache .ci/node/node_modules

@@ -1,0 +1,177 @@
+"""Writing a run folder from the final motion (names in :mod:`flexiclip.runs.layout`).
+
+``write_exports`` (the animation files) is shared with ``flexiclip export``, which
+rebuilds them from a finished run; :func:`write_run_folder` writes everything at
+the end of ``flexiclip animate``. The settings they read are a
+:class:`RunSettings` (a :class:`~flexiclip.train.config.RunConfig` is one).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import logging
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Protocol
+
+import numpy as np
+import torch
+
+from flexiclip.clipart.clipart import Clipart
+from flexiclip.export.svg.animated import write_animated_svg
+from flexiclip.export.lottie.document import write_lottie
+
+from flexiclip.export.previews import composite_over_white, contact_sheet, trajectory_plot
+from flexiclip.export.raster import rasterize_svg_frames, write_gif, write_mp4, write_png_frames
+from flexiclip.export.svg.frames import write_svg_frames
+from flexiclip.io_utils import atomic_write, atomic_write_text, inside, run_concurrently
+from flexiclip.mesh.mesh import Mesh
+from flexiclip.mesh.mesh_io import save_mesh_npz
+from flexiclip.render.mesh_renderer import MeshRenderer, RenderConfig
+from flexiclip.rig.rig_json import save_rig_json
+from flexiclip.runs.layout import (ANIMATION_FILES, CONTACT_SHEET, FRAMES, MESH, MESHES, REST, RIG, TRAJECTORIES,
+                                   TRAJECTORY_PLOT)
+
+log = logging.getLogger(__name__)
+
+
+class RunSettings(Protocol):
+    """What the writers read of a run's config (:class:`~flexiclip.train.config.RunConfig` has it)."""
+
+    size: int
+    fps: int
+    render: RenderConfig
+    export_supersample: int
+
+
+@dataclass
+class RunOutputs:
+    """Paths of the main outputs."""
+
+    gif: Path
+    mp4: Path
+    svg: Path | None
+    contact_sheet: Path
+    trajectories: Path
+    lottie: Path | None = None
+    hq: Path | None = None
+
+
+def to_uint8(rgb: torch.Tensor) -> np.ndarray:
+    """``(N, 3, H, W)`` float in [0, 1] → ``(N, H, W, 3)`` uint8."""
+    return (rgb.detach().clamp(0, 1).permute(0, 2, 3, 1).cpu().numpy() * 255.0 + 0.5).astype(np.uint8)
+
+
+#: What ``flexiclip export`` can rebuild (``write_exports``'s ``kinds``).
+EXPORT_KINDS = ("lottie", "svg", "gif", "mp4")
+
+
+@torch.no_grad()
+def render_export_frames(cfg: RunSettings, clipart: Clipart, mesh: Mesh, vertices: torch.Tensor) -> np.ndarray:
+    """The exported raster frames ``(N, size, size, 3)`` uint8 of ``(N, V, 2)`` vertices."""
+    export_cfg = dataclasses.replace(cfg.render, supersample=cfg.export_supersample)
+    renderer = MeshRenderer.from_clipart(clipart, mesh, export_cfg).to(vertices.device)
+    return to_uint8(renderer(vertices).rgb)
+
+
+def write_exports(cfg: RunSettings, clipart: Clipart, mesh: Mesh, vertices: np.ndarray, frames: np.ndarray | None,
+                  out: Path, kinds: Sequence[str] = EXPORT_KINDS, hq_scale: int = 0) -> dict[str, Path]:
+    """Write the animation files of ``kinds`` into the run folder ``out``.
+
+    ``gif``/``mp4`` need the raster ``frames`` (``(N, H, W, 3)`` uint8) and also write
+    ``frames/frame_*.png``; ``svg`` writes ``frames/frame_*.svg`` and ``animation.svg``
+    (and ``animation_hq.mp4`` when ``hq_scale > 0``); ``lottie`` writes ``animation.json``.
+    Vector kinds are skipped for raster cliparts. Every file is written atomically.
+
+    Returns
+    -------
+    dict
+        Output name (``gif``, ``mp4``, ``svg``, ``lottie``, ``hq``) → path written.
+    """
+    unknown = set(kinds) - set(EXPORT_KINDS)
+    if unknown:
+        raise ValueError(f"unknown export kinds {sorted(unknown)}; choose from {EXPORT_KINDS}")
+    if {"gif", "mp4"} & set(kinds) and frames is None:
+        raise ValueError("gif/mp4 exports need the rendered frames")
+
+    def raster() -> dict[str, Path]:
+        written: dict[str, Path] = {}
+        if {"gif", "mp4"} & set(kinds):
+            write_png_frames(frames, inside(out, FRAMES))
+            if "gif" in kinds:
+                written["gif"] = Path(write_gif(frames, inside(out, ANIMATION_FILES["gif"]), cfg.fps))
+            if "mp4" in kinds:
+                written["mp4"] = Path(write_mp4(frames, inside(out, ANIMATION_FILES["mp4"]), cfg.fps))
+        return written
+
+    def vector() -> dict[str, Path]:
+        written: dict[str, Path] = {}
+        if not clipart.shapes:
+            return written
+        if "svg" in kinds:
+            svg_frames = write_svg_frames(clipart.shapes, mesh, vertices, cfg.size, inside(out, FRAMES),
+                                          source=clipart.source)
+            written["svg"] = write_animated_svg(clipart.shapes, mesh, vertices, cfg.size, cfg.fps,
+                                                inside(out, ANIMATION_FILES["svg"]), source=clipart.source)
+            if hq_scale > 0:
+                hq = rasterize_svg_frames(svg_frames, scale=hq_scale)
+                written["hq"] = Path(write_mp4(hq, inside(out, ANIMATION_FILES["hq"]), cfg.fps))
+        if "lottie" in kinds:
+            written["lottie"] = write_lottie(clipart.shapes, mesh, vertices, cfg.size, cfg.fps,
+                                             inside(out, ANIMATION_FILES["lottie"]), name=clipart.name,
+                                             source=clipart.source)
+        return written
+
+    # the raster encoders (zlib, quantisation, ffmpeg) release the GIL: they overlap the vector writers
+    vectors, rasters = run_concurrently(vector, raster)
+    return {**rasters, **vectors}
+
+
+@torch.no_grad()
+def write_run_folder(cfg: RunSettings, clipart: Clipart, mesh: Mesh, vertices: torch.Tensor, keypoints: np.ndarray,
+                     out: Path, hq_scale: int = 0) -> RunOutputs:
+    """Render the final motion and write frames, videos, vector files, previews and data.
+
+    Parameters
+    ----------
+    cfg : RunSettings
+        The run's settings (fps, size, renderer).
+    clipart, mesh : Clipart, Mesh
+        The run's clipart and rest mesh.
+    vertices : torch.Tensor
+        ``(N, V, 2)`` the final meshes' vertices (canvas px).
+    keypoints : np.ndarray
+        ``(N, M, 2)`` the keypoint trajectories.
+    out : Path
+        Run folder.
+    hq_scale : int
+        If > 0 (and the clipart is vector), also write ``animation_hq.mp4`` rasterised
+        from the vector frames by resvg at ``hq_scale × size`` pixels.
+    """
+    out = Path(out)
+    frames = render_export_frames(cfg, clipart, mesh, vertices)
+    verts = vertices.to("cpu", torch.float64).numpy()
+    traj = inside(out, TRAJECTORIES)
+
+    def previews_and_data() -> Path:
+        from PIL import Image
+
+        rest = (composite_over_white(clipart.texture) * 255 + 0.5).astype(np.uint8)
+        atomic_write(inside(out, REST), lambda p: Image.fromarray(rest).resize(
+            (cfg.size, cfg.size), Image.LANCZOS).save(p, format="PNG"))
+        sheet = contact_sheet(frames, inside(out, CONTACT_SHEET))
+        trajectory_plot(frames[0], keypoints, inside(out, TRAJECTORY_PLOT), edges=clipart.rig.edges)
+        atomic_write_text(traj, json.dumps({"fps": cfg.fps, "size": [cfg.size, cfg.size],
+                                            "keypoints": np.round(keypoints, 4).tolist()}))
+        atomic_write(inside(out, MESHES), lambda p: np.savez_compressed(
+            p, vertices=verts, faces=mesh.faces, rest=mesh.vertices))
+        atomic_write(inside(out, MESH), lambda p: save_mesh_npz(mesh, p))
+        atomic_write(inside(out, RIG), lambda p: save_rig_json(clipart.rig, p, clipart.size))
+        return Path(sheet)
+
+    written, sheet = run_concurrently(
+        lambda: write_exports(cfg, clipart, mesh, verts, frames, out, hq_scale=hq_scale), previews_and_data)
+    return RunOutputs(written["gif"], written["mp4"], written.get("svg"), sheet, traj, written.get("lottie"),
+                      written.get("hq"))
