@@ -73,6 +73,21 @@ class RunResult:
                 f"{', animation.json' if 'lottie' in self.files else ''}, contact_sheet.png")
 
 
+def _check_shape(run_dir: Path, config: RunConfig) -> None:
+    """Say in one line (a warning) when the run's meshes lost their shape, naming the frames:
+    folded or flipped faces, faces stretched past 2x, a third of the figure thrown far."""
+    from flexiclip.metrics.shape_integrity import run_shape_integrity
+
+    try:
+        report = run_shape_integrity(run_dir)
+    except (FlexiClipError, ValueError) as exc:  # a run without meshes has nothing to check
+        log.debug("shape check skipped: %s", exc)
+        return
+    if not report.passed:
+        hint = "a lower --amplitude or another --part" if config.motion else "other key poses or fewer steps"
+        log.warning("the figure loses its shape: %s (try %s)", report.describe(), hint)
+
+
 def resume_config(run_dir: Path, *, steps: int | None = None, hq_scale: int | None = None) -> RunConfig:
     """The config of the run in ``run_dir``, to continue it with ``animate(..., resume=True)``.
 
@@ -142,6 +157,7 @@ def animate(config: RunConfig, *, progress: bool = False, replace: bool = False,
             raise type(exc)(f"{exc} (--overwrite: the new run was discarded; {out} still holds the earlier run)"
                             ) from None
         kept = staged.carried
+    _check_shape(out, config)
     o = result.outputs
     found = {"gif": o.gif, "mp4": o.mp4, "svg": o.svg, "lottie": o.lottie, "hq": o.hq,
              "contact_sheet": o.contact_sheet, "trajectories": o.trajectories}
@@ -181,6 +197,7 @@ def prepare(clipart: Path, out: Path, *, size: int = 256, keypoints: Path | None
     from flexiclip.mesh.build_mesh import build_mesh
     from flexiclip.mesh.mesh_io import save_mesh_npz
     from flexiclip.rig.body_labels import body_of, label_rig
+    from flexiclip.rig.label_positions import part_label_positions
     from flexiclip.rig.rig_json import save_rig_json
 
     loaded = load(clipart, size=size, keypoints=keypoints, skeleton=skeleton, layers=layers, rig=rig,
@@ -193,7 +210,8 @@ def prepare(clipart: Path, out: Path, *, size: int = 256, keypoints: Path | None
     atomic_write(rig_json, lambda p: save_rig_json(label_rig(loaded.rig, body), p, loaded.size))
     mesh_npz = inside(out, layout.MESH)
     atomic_write(mesh_npz, lambda p: save_mesh_npz(mesh, p))
-    mesh_png = write_mesh_preview(loaded, mesh, inside(out, layout.MESH_PREVIEW))
+    labels = part_label_positions(loaded.rig.keypoints, body)
+    mesh_png = write_mesh_preview(loaded, mesh, inside(out, layout.MESH_PREVIEW), labels=labels)
     log.info("prepared %s: %d keypoints, %d faces", loaded.name, loaded.rig.num_keypoints, mesh.num_faces)
     return PrepareResult(loaded, mesh, rig_json, mesh_npz, mesh_png, body)
 

@@ -36,13 +36,23 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+class _Lines(logging.Formatter):
+    """Warnings as the command's own one-line ``flexiclip: warning: ...``; details (``-v``) with their logger."""
+
+    def format(self, record: logging.LogRecord) -> str:
+        if record.levelno >= logging.WARNING:
+            return "flexiclip: warning: " + " ".join(record.getMessage().split())
+        return f"{record.levelname} {record.name}: {record.getMessage()}"
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``flexiclip`` console script; returns the exit status."""
     args = build_parser().parse_args(argv)
     options = vars(args)  # the sub-command's own options are left in ``args``
     command, verbose = COMMANDS[options.pop("command")], options.pop("verbose")
-    logging.basicConfig(level=logging.INFO if verbose else logging.WARNING,
-                        format="%(levelname)s %(name)s: %(message)s")
+    handler = logging.StreamHandler()
+    handler.setFormatter(_Lines())
+    logging.basicConfig(level=logging.INFO if verbose else logging.WARNING, handlers=[handler])
     try:
         return command.run(args)
     except FlexiClipError as exc:

@@ -1,4 +1,4 @@
-"""Built-in motions: key poses from the skeleton graph, for any rig; `--motion` end to end."""
+"""Built-in motions on body parts: what each moves, that it reads as its name, `--motion` end to end."""
 
 from __future__ import annotations
 
@@ -11,8 +11,14 @@ from flexiclip.cli import main
 from flexiclip.clipart.load import load
 from flexiclip.examples import example_path
 from flexiclip.errors import InputError
-from flexiclip.motion.presets import available_motions, build_keyframes, limb_length, wave_limb
-from flexiclip.rig.limb_chains import limb_chains
+from flexiclip.guidance.keyframes import interpolate_poses, parse_keyframes
+from flexiclip.metrics.body_roles import ANICLIPART_HUMAN_ROLES, BUNDLED_ROLES, MAN_DANCE_ROLES
+from flexiclip.metrics.motion_semantics import check_motion
+from flexiclip.motion.presets import available_motions, build_keyframes, fitting_motions
+from flexiclip.motion.presets.posing import body_frame
+from flexiclip.motion.presets.whole_body import leg_sets
+from flexiclip.rig.body_labels import body_of
+from flexiclip.rig.limb_chains import limb_chains, limb_length, wave_limb
 from flexiclip.rig.rig import Rig
 
 from tests._support.cliparts import SHARED_NAMES
@@ -41,40 +47,112 @@ def test_the_agreed_presets_are_listed() -> None:
     assert all(isinstance(d, str) and d and "\n" not in d for d in motions.values())
 
 
-def test_every_preset_on_every_rig_is_finite_in_canvas_and_keeps_limb_lengths() -> None:
+def test_every_preset_on_every_rig_starts_at_rest_and_keeps_its_bones() -> None:
     from tests._support.cliparts import SHARED_CLIPARTS
 
-    rigs = _rigs(SHARED_CLIPARTS)
-    for name, rig in rigs:
+    for name, rig in _rigs(SHARED_CLIPARTS):
         rest = rig.keypoints
-        for motion in available_motions():
-            doc = build_keyframes(motion, rig, frames=24, cycles=1.0, amplitude=1.0, size=SIZE)
+        body = body_of(rig, size=SIZE)
+        for motion in fitting_motions(body):
+            doc = build_keyframes(motion, rig, frames=24, size=SIZE, body=body)
             poses = np.array([k["keypoints"] for k in doc["keyframes"]], dtype=np.float64)
             times = np.array([k["t"] for k in doc["keyframes"]])
             where = f"{motion} on {name}"
             assert poses.shape[1:] == rest.shape and len(poses) >= 3, where
             assert np.isfinite(poses).all(), where
-            assert (poses >= 0).all() and (poses <= SIZE).all(), where
             assert times[0] == 0 and times[-1] == 1 and np.all(np.diff(times) > 0), where
             np.testing.assert_array_equal(poses[0], rest)
             np.testing.assert_array_equal(poses[-1], rest)
-            dl = np.abs(_edge_lengths(poses, rig.edges) - _edge_lengths(rest, rig.edges)).max()
-            assert dl < 1e-6, (where, dl)
+            ratio = _edge_lengths(poses, rig.edges) / np.maximum(_edge_lengths(rest, rig.edges), 1e-9)
+            if motion in ("wave", "flap"):  # rigid turns of a part about its joints
+                assert np.abs(ratio - 1).max() < 1e-6, where
+            else:  # legs foreshorten towards the viewer; a head turning in its triangle with the
+                # shoulders draws nearer one and away from the other
+                assert 0.6 < ratio.min() and ratio.max() < (1.15 if motion == "nod" else 1.0 + 1e-6), (
+                    where, ratio.min(), ratio.max())
             assert np.abs(poses - rest).max() > 2.0, f"{where} does not move"
 
 
-def test_wave_raises_a_limb_and_cycles_and_amplitude_scale() -> None:
+def test_wave_raises_one_hand_above_its_shoulder_and_cycles_and_amplitude_scale() -> None:
     rig = load(example_path("pip.svg"), size=SIZE).rig
     one = build_keyframes("wave", rig, frames=48, size=SIZE)
     two = build_keyframes("wave", rig, frames=48, cycles=2, size=SIZE)
-    assert len(two["keyframes"]) == len(one["keyframes"]) + 4  # two more waves (there and back)
+    assert len(two["keyframes"]) == len(one["keyframes"]) + 2  # two more swings
     raised = np.array(one["keyframes"][1]["keypoints"])
     moved = np.linalg.norm(raised - rig.keypoints, axis=1)
-    assert moved.max() > 30 and (moved > 1e-9).sum() <= 3  # one limb (Pip's arm: 3 keypoints) moved far
+    assert moved.max() > 30 and set(np.flatnonzero(moved > 1e-9)) in ({3, 5, 7}, {2, 4, 6})  # one arm only
     hand = int(np.argmax(moved))
-    assert raised[hand, 1] < rig.keypoints[hand, 1] - 30  # ... upwards
+    shoulder = 3 if hand == 7 else 2
+    assert raised[hand, 1] < raised[shoulder, 1]  # the hand above its shoulder
     small = build_keyframes("wave", rig, frames=48, amplitude=0.5, size=SIZE)
-    assert np.abs(np.array(small["keyframes"][1]["keypoints"]) - rig.keypoints).max() < moved.max()
+    poses = np.array([k["keypoints"] for k in small["keyframes"]])
+    full = np.array([k["keypoints"] for k in one["keyframes"]])
+    assert np.ptp(poses[2:-1, hand], axis=0).max() < np.ptp(full[2:-1, hand], axis=0).max()  # smaller swings
+
+
+def test_part_picks_what_moves_and_unknown_parts_are_one_line() -> None:
+    rig = load(example_path("pip.svg"), size=SIZE).rig
+    for part, arm in (("left arm", {3, 5, 7}), ("right_arm", {2, 4, 6})):
+        doc = build_keyframes("wave", rig, frames=24, size=SIZE, part=part)
+        moved = np.abs(np.array([k["keypoints"] for k in doc["keyframes"]]) - rig.keypoints).max(axis=(0, 2))
+        assert set(np.flatnonzero(moved > 1e-9)) == arm, part
+    with pytest.raises(InputError, match="no such part"):
+        build_keyframes("wave", rig, frames=24, size=SIZE, part="tail")
+    with pytest.raises(InputError, match="unknown part"):
+        build_keyframes("wave", rig, frames=24, size=SIZE, part="elbow")
+
+
+@pytest.mark.parametrize("name", ["pip", "girl", "robot"])
+@pytest.mark.parametrize("motion", ["nod", "wave", "walk", "jump", "flap", "sway"])
+def test_each_motion_reads_as_its_name_on_the_bundled_humans(name: str, motion: str) -> None:
+    """The issue's semantic checks, on the in-betweens the run is fitted to."""
+    path = example_path("pip.svg") if name == "pip" else example_path(f"cliparts/{name}.svg")
+    clip = load(path, size=128)
+    doc = build_keyframes(motion, clip.rig, frames=16, size=128, body=body_of(clip.rig, clip.alpha > 0.5, 128))
+    times, poses, loop = parse_keyframes(doc, clip.rig.keypoints, 128, motion)
+    frames = interpolate_poses(times, poses, 16, loop, clip.rig.edges)
+    verdict = check_motion(motion, frames, BUNDLED_ROLES[name], clip.rig.keypoints)
+    assert verdict.passed, (verdict.failures, verdict.measures)
+
+
+@pytest.mark.parametrize("name", ["man_jump", "man_rap", "woman_wave", "man_dance"])
+def test_each_motion_reads_as_its_name_on_the_aniclipart_humans(name: str) -> None:
+    from tests._support.cliparts import SHARED_CLIPARTS
+
+    svg = SHARED_CLIPARTS / name / f"{name}_scaled.svg"
+    if not svg.is_file():
+        pytest.skip("../shared/cliparts is not here")
+    clip = load(svg, size=128)
+    roles = MAN_DANCE_ROLES if name == "man_dance" else ANICLIPART_HUMAN_ROLES
+    for motion in ("nod", "wave", "walk", "jump", "flap", "sway"):
+        doc = build_keyframes(motion, clip.rig, frames=16, size=128)
+        times, poses, loop = parse_keyframes(doc, clip.rig.keypoints, 128, motion)
+        verdict = check_motion(motion, interpolate_poses(times, poses, 16, loop, clip.rig.edges), roles,
+                               clip.rig.keypoints)
+        assert verdict.passed, (motion, verdict.failures, verdict.measures)
+
+
+def test_non_humans_get_their_own_versions() -> None:
+    cases = {"dog": ("walk", "leg"), "bird": ("flap", "wing"), "octopus": ("wave", "tentacle")}
+    for name, (motion, label) in cases.items():
+        clip = load(example_path(f"cliparts/{name}.svg"), size=128)
+        body = body_of(clip.rig, clip.alpha > 0.5, 128)
+        doc = build_keyframes(motion, clip.rig, frames=16, size=128, body=body)
+        poses = np.array([k["keypoints"] for k in doc["keyframes"]])
+        moved = np.abs(poses - clip.rig.keypoints).max(axis=(0, 2)) > 1.0
+        tips = [p.tip for p in body.find(label)]
+        assert moved[tips].sum() >= (4 if label == "leg" else 1), (name, motion)
+    dog = load(example_path("cliparts/dog.svg"), size=128)
+    body = body_of(dog.rig, dog.alpha > 0.5, 128)
+    first, second = leg_sets(dog.rig.keypoints, body.find("leg"), body_frame(body, dog.rig.keypoints), body)
+    assert len(first) == len(second) == 2  # a four-legged walk moves diagonal pairs
+
+
+def test_a_figure_at_the_border_is_not_refused() -> None:
+    rig = load(example_path("pip.svg"), size=SIZE).rig
+    shifted = Rig(rig.keypoints - [rig.keypoints[:, 0].min() - 1.0, 0.0], rig.edges)
+    for motion in available_motions():
+        assert len(build_keyframes(motion, shifted, frames=16, size=SIZE)["keyframes"]) >= 3, motion
 
 
 def test_key_times_fall_on_frames() -> None:
@@ -85,13 +163,12 @@ def test_key_times_fall_on_frames() -> None:
         np.testing.assert_allclose(t, np.round(t), atol=1e-9)
 
 
-def test_unknown_motion_and_a_rig_without_limbs_are_input_errors() -> None:
+def test_unknown_motion_and_a_rig_without_the_part_are_input_errors_naming_what_fits() -> None:
     ring = Rig(np.array([[50.0, 50.0], [90.0, 50.0], [70.0, 90.0]]), np.array([[0, 1], [1, 2], [2, 0]]))
-    assert limb_chains(ring.edges, 3) == []
     with pytest.raises(InputError, match="unknown motion"):
         build_keyframes("moonwalk", ring, frames=8)
     for motion in ("wave", "flap", "nod", "walk"):
-        with pytest.raises(InputError, match="limb"):
+        with pytest.raises(InputError, match="motions that fit it: sway, jump"):
             build_keyframes(motion, ring, frames=8, size=128)
 
 
@@ -119,7 +196,7 @@ def test_cli_motion_errors_are_one_line_exit_2(tmp_path, capsys) -> None:
     ring = tmp_path / "ring_rig.json"
     ring.write_text(json.dumps(rig))
     cases = [(["animate", pip, "--out", str(tmp_path / "a"), "--motion", "moonwalk"], "unknown motion"),
-             (["animate", pip, "--out", str(tmp_path / "b"), "--motion", "wave", "--rig", str(ring)], "limb"),
+             (["animate", pip, "--out", str(tmp_path / "b"), "--motion", "wave", "--rig", str(ring)], "fit it"),
              (["animate", pip, "--out", str(tmp_path / "c"), "--motion", "wave", "--keyframes",
                str(example_path("pip_cheer_keyframes.json"))], "--motion")]
     for args, needle in cases:

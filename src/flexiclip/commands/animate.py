@@ -31,6 +31,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="built-in motion (see `flexiclip motions`); implies keyframes guidance")
     p.add_argument("--cycles", type=float, default=1.0, help="repetitions of the built-in motion (default 1)")
     p.add_argument("--amplitude", type=float, default=1.0, help="size of the built-in motion (default 1)")
+    p.add_argument("--part", default=None, metavar="PART",
+                   help="the body part a built-in motion moves, e.g. 'left arm', 'tail' (default: the motion's own "
+                        "choice; `flexiclip prepare` lists the parts)")
     p.add_argument("--segments", type=int, default=None,
                    help="cubic segments per keypoint trajectory (default: from the key poses; one per 8 "
                         "frames for --guidance target; 1 for sds)")

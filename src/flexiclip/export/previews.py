@@ -170,8 +170,9 @@ def composite_over_white(texture: np.ndarray) -> np.ndarray:
     return np.clip(texture[..., :3] + (1.0 - texture[..., 3:4]), 0.0, 1.0)
 
 
-def write_mesh_preview(clipart: Clipart, mesh: Mesh, path: Path, scale: int = 3) -> Path:
-    """Draw the mesh (one colour per layer), skeleton and numbered keypoints over the clipart.
+def write_mesh_preview(clipart: Clipart, mesh: Mesh, path: Path, scale: int = 3,
+                       labels: Sequence[tuple[str, tuple[float, float]]] = ()) -> Path:
+    """Draw the mesh (one colour per layer), skeleton, numbered keypoints and part labels over the clipart.
 
     Parameters
     ----------
@@ -183,6 +184,9 @@ def write_mesh_preview(clipart: Clipart, mesh: Mesh, path: Path, scale: int = 3)
         PNG to write (atomically).
     scale : int
         Output is ``size * scale`` pixels square.
+    labels : sequence of (str, (float, float))
+        Body-part names and where to write them, canvas pixels (e.g.
+        :func:`~flexiclip.rig.label_positions.part_label_positions`).
     """
     import matplotlib
 
@@ -208,6 +212,9 @@ def write_mesh_preview(clipart: Clipart, mesh: Mesh, path: Path, scale: int = 3)
         ax.annotate(str(i), (x, y), xytext=(4, -4), textcoords="offset points", fontsize=9,
                     color="black", weight="bold", zorder=4,
                     bbox=dict(boxstyle="round,pad=0.15", fc="white", ec="none", alpha=0.75))
+    for text, (x, y) in labels:
+        ax.annotate(text, (x, y), ha="center", va="center", fontsize=8, color="#1a1a80", style="italic",
+                    zorder=5, bbox=dict(boxstyle="round,pad=0.2", fc="#fffbe6", ec="#1a1a80", lw=0.5, alpha=0.85))
     ax.set_xlim(0, size)
     ax.set_ylim(size, 0)
     ax.axis("off")

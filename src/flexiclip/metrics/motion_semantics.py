@@ -69,7 +69,8 @@ import numpy as np
 
 from flexiclip.metrics._arrays import ArrayLike, as_points
 from flexiclip.metrics.body_roles import BodyRoles, BodyTrack, signed_angle, span
-from flexiclip.metrics.run_folder import read_keypoints, require_run_dir
+from flexiclip.runs.layout import require_run_dir
+from flexiclip.runs.read import read_keypoints
 
 __all__ = [
     "MOTION_CHECKS",

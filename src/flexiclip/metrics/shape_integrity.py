@@ -38,7 +38,8 @@ from typing import Any
 import numpy as np
 
 from flexiclip.metrics._arrays import ArrayLike, as_points, to_numpy
-from flexiclip.metrics.run_folder import read_meshes, require_run_dir
+from flexiclip.runs.layout import require_run_dir
+from flexiclip.runs.read import read_meshes
 
 __all__ = [
     "DEGENERATE_DET",
@@ -129,6 +130,17 @@ class ShapeIntegrity:
         """Whether no frame breaks any limit."""
         return not any(self.violations.values())
 
+    def describe(self) -> str:
+        """What breaks where, in one line: ``"faces fold or flip at frames 3-5; faces stretch
+        past 2x at frame 4"`` (empty when :attr:`passed`)."""
+        what = {"flipped": "faces fold or flip", "stretch": f"faces stretch past {STRETCH_LIMIT:g}x",
+                "far_area": f"over {FAR_AREA_LIMIT:.0%} of the figure is thrown far from its rigid motion"}
+        parts = []
+        for key, frames in self.violations.items():
+            if frames:
+                parts.append(f"{what[key]} at frame{'s' if len(frames) > 1 else ''} {_spans(frames)}")
+        return "; ".join(parts)
+
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready summary: worst values, violating frames and the per-frame arrays.
 
@@ -149,6 +161,20 @@ class ShapeIntegrity:
                 "far_area": np.round(self.far_area, 4).tolist(),
             },
         }
+
+
+def _spans(frames: list[int]) -> str:
+    """``[1, 2, 3, 7]`` → ``"1-3, 7"``."""
+    out: list[str] = []
+    start = prev = frames[0]
+    for f in [*frames[1:], None]:
+        if f is not None and f == prev + 1:
+            prev = f
+            continue
+        out.append(str(start) if start == prev else f"{start}-{prev}")
+        if f is not None:
+            start = prev = f
+    return ", ".join(out)
 
 
 def shape_integrity(vertices: ArrayLike, faces: ArrayLike, rest: ArrayLike) -> ShapeIntegrity:

@@ -75,7 +75,7 @@ def resolve_key_poses(cfg: RunConfig, clipart: Clipart) -> KeyPoses | None:
         from flexiclip.train.motion_keys import motion_key_poses
 
         times, poses, loop = motion_key_poses(cfg.motion, clipart, frames=cfg.frames, cycles=cfg.motion_cycles,
-                                              amplitude=cfg.motion_amplitude)
+                                              amplitude=cfg.motion_amplitude, part=cfg.motion_part)
     else:
         times, poses, loop = load_keyframes(Path(cfg.keyframes), clipart.rig.keypoints, clipart.size)
     return KeyPoses(times, poses, loop, np.asarray(clipart.rig.edges, dtype=np.int64).reshape(-1, 2))

@@ -28,6 +28,7 @@ from flexiclip.guidance.sds.video_sds import SDSConfig
 from flexiclip.guidance.target import TargetConfig
 from flexiclip.mesh.build_mesh import MeshConfig
 from flexiclip.motion.presets import available_motions
+from flexiclip.motion.presets.parts import parse_part
 from flexiclip.motion.temporal_correction import TemporalConfig
 from flexiclip.motion.trajectory_mlp import TrajectoryConfig
 from flexiclip.render.mesh_renderer import RenderConfig
@@ -175,6 +176,9 @@ class RunConfig:
         with key poses built from the rig.
     motion_cycles, motion_amplitude : float
         Repetitions (waves, steps, flaps ...) and size of the built-in motion.
+    motion_part : str or None
+        The body part the built-in motion moves (``"left arm"``, ``"tail"``);
+        ``None`` lets the motion choose.
     train_size : int or None
         Coarse-to-fine: optimise on frames of at most this many pixels (the
         renderer and the target prior at ``min(size, train_size)``), export at
@@ -231,6 +235,7 @@ class RunConfig:
     motion: str | None = None
     motion_cycles: float = 1.0
     motion_amplitude: float = 1.0
+    motion_part: str | None = None
 
     def __setattr__(self, name: str, value: Any) -> None:
         object.__setattr__(self, name, value)
@@ -271,6 +276,10 @@ class RunConfig:
                 raise InputError("--motion builds its own key poses; drop --keyframes / --guidance target")
             if not (self.motion_cycles > 0 and self.motion_amplitude > 0):
                 raise InputError("--cycles and --amplitude must be positive")
+            if self.motion_part is not None:
+                parse_part(self.motion_part)
+        elif self.motion_part is not None:
+            raise InputError("--part chooses what a built-in motion moves: give it with --motion NAME")
         if self.trajectory.segments is not None and self.trajectory.segments < 1:
             raise InputError(f"--segments must be at least 1, got {self.trajectory.segments}")
         if self.guidance not in ("sds", "target", "keyframes"):

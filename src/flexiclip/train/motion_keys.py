@@ -1,11 +1,7 @@
-"""Key poses of a built-in motion for a clipart, and the one line that reports a wrecked figure.
+"""Key poses of a built-in motion for a clipart: its body labels, then the motion.
 
 :func:`motion_key_poses` reads (or infers) the rig's body labels and builds the
-motion's key poses; an uncertain labelling is said in one line. After a run,
-:func:`describe_wreck` turns the shape checks of its meshes
-(:func:`~flexiclip.metrics.shape_integrity.shape_integrity`: folded or flipped
-faces, faces stretched past 2×, a third of the figure thrown far from its rigid
-motion) into that line, naming the frames.
+motion's key poses; an uncertain labelling is said in one line.
 """
 
 from __future__ import annotations
@@ -16,39 +12,13 @@ import numpy as np
 
 from flexiclip.clipart.clipart import Clipart
 from flexiclip.guidance.keyframes import parse_keyframes
-from flexiclip.metrics.shape_integrity import ShapeIntegrity
 from flexiclip.motion.presets import build_keyframes
 from flexiclip.rig.body import Body
 from flexiclip.rig.body_labels import body_of
 
-__all__ = ["motion_key_poses", "describe_wreck"]
+__all__ = ["motion_key_poses"]
 
 log = logging.getLogger(__name__)
-
-
-def describe_wreck(report: ShapeIntegrity) -> str:
-    """``"faces fold at frames 3-5; faces stretch past 2x at frame 4"``: what breaks where."""
-    what = {"flipped": "faces fold or flip", "stretch": "faces stretch past 2x",
-            "far_area": "a third of the figure is thrown far from its rigid motion"}
-    parts = []
-    for key, frames in report.violations.items():
-        if frames:
-            spans = _spans(frames)
-            parts.append(f"{what[key]} at frame{'s' if len(frames) > 1 else ''} {spans}")
-    return "; ".join(parts)
-
-
-def _spans(frames: list[int]) -> str:
-    out: list[str] = []
-    start = prev = frames[0]
-    for f in frames[1:] + [None]:  # type: ignore[list-item]
-        if f is not None and f == prev + 1:
-            prev = f
-            continue
-        out.append(str(start) if start == prev else f"{start}-{prev}")
-        if f is not None:
-            start = prev = f
-    return ", ".join(out)
 
 
 def motion_key_poses(name: str, clipart: Clipart, *, frames: int, cycles: float, amplitude: float,
@@ -77,7 +47,7 @@ def motion_key_poses(name: str, clipart: Clipart, *, frames: int, cycles: float,
     if body is None:
         body = body_of(clipart.rig, mask=clipart.alpha > 0.5, size=clipart.size)
     if not body.confident:
-        log.warning("flexiclip: the body labels are uncertain (%s); --motion %s uses them as they are",
+        log.warning("the body labels are uncertain (%s); --motion %s uses them as they are",
                     body.reason, name)
     data = build_keyframes(name, clipart.rig, frames=frames, cycles=cycles, amplitude=amplitude,
                            size=clipart.size, body=body, part=part)

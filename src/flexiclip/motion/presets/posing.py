@@ -137,16 +137,19 @@ def turn_to(pose: Pose, body: Body, edges: np.ndarray, frame: BodyFrame, part: B
 
 
 def place_leg(pose: Pose, rest: Pose, leg: BodyPart, hip: np.ndarray, foot: np.ndarray, bend: np.ndarray,
-              fold: float = 1.0) -> Pose:
-    """Two-bone inverse kinematics: the leg hangs from ``hip`` with its ankle on ``foot``.
+              foreshorten: bool = False) -> Pose:
+    """Put the leg's ankle on ``foot`` with the leg hanging from ``hip``.
 
     The first two chain keypoints are the knee and the ankle (a one-keypoint leg only
     moves its tip to ``foot``); keypoints beyond the ankle (a foot, toes) keep their
-    rest offset from it. The knee goes to the side of ``bend`` (a ``(2,)`` direction);
-    out of reach, the leg stretches straight towards the foot, keeping its lengths.
-    ``fold < 1`` is a knee that bends towards the viewer (a front or back view): the
-    sideways bend is that fraction of the true one and the leg is foreshortened along
-    the hip–foot line instead (the knee keeps its rest share of the way).
+    rest offset from it.
+
+    * Seen from the side (``foreshorten=False``): two-bone inverse kinematics, the knee
+      on the side of ``bend`` (a ``(2,)`` direction); out of reach, the leg stretches
+      straight towards the foot. Bone lengths are kept.
+    * Seen from the front or back (``foreshorten=True``) a knee bends towards the
+      viewer: the rest leg is turned onto the hip → foot line and shortened along it
+      (the knee keeps its rest offset across the line), as a leg foreshortens.
 
     Parameters
     ----------
@@ -155,6 +158,7 @@ def place_leg(pose: Pose, rest: Pose, leg: BodyPart, hip: np.ndarray, foot: np.n
     leg : BodyPart
     hip, foot, bend : np.ndarray
         ``(2,)`` each.
+    foreshorten : bool
     """
     out = pose.copy()
     chain = leg.chain
@@ -170,19 +174,25 @@ def place_leg(pose: Pose, rest: Pose, leg: BodyPart, hip: np.ndarray, foot: np.n
     if dist < 1e-9:
         return out
     axis = d / dist
-    if dist >= l1 + l2 - 1e-9:
+    normal = np.array([-axis[1], axis[0]])
+    if foreshorten:
+        rest_d = rest[ankle] - base
+        rest_dist = float(np.linalg.norm(rest_d)) or 1.0
+        rest_axis = rest_d / rest_dist
+        rel = rest[knee] - base
+        reach = min(dist, rest_dist)  # out of reach, the foot stays a little short of its mark
+        along = float(rel @ rest_axis) * reach / rest_dist
+        across = float(rel @ np.array([-rest_axis[1], rest_axis[0]]))
+        new_knee, new_ankle = hip + axis * along + normal * across, hip + axis * reach
+    elif dist >= l1 + l2 - 1e-9:
         new_knee, new_ankle = hip + axis * l1, hip + axis * (l1 + l2)
     else:
         dist = max(dist, abs(l1 - l2) + 1e-6)
         along = (l1**2 - l2**2 + dist**2) / (2 * dist)
         h = math.sqrt(max(l1**2 - along**2, 0.0))
-        normal = np.array([-axis[1], axis[0]])
         if float(normal @ bend) < 0:
             normal = -normal
-        if fold < 1.0:
-            share = l1 / (l1 + l2) if l1 + l2 > 0 else 0.5
-            along = share * dist
-        new_knee, new_ankle = hip + axis * along + normal * h * fold, hip + axis * dist
+        new_knee, new_ankle = hip + axis * along + normal * h, hip + axis * dist
     offset = new_ankle - rest[ankle]
     out[knee], out[ankle] = new_knee, new_ankle
     for k in chain[2:]:

@@ -45,10 +45,9 @@ def _bend(rest: Pose, leg: BodyPart, frame: BodyFrame, body: Body) -> np.ndarray
     return frame.right * outward_of(leg, rest, frame, body)
 
 
-def _fold(body: Body) -> float:
-    """How much of a knee bend shows sideways: all of it from the side, a quarter from the
-    front or back, where the knee comes towards the viewer."""
-    return 1.0 if body.view == "side" else 0.25
+def _fold(body: Body) -> bool:
+    """Whether knees bend towards the viewer (a front or back view): legs foreshorten."""
+    return body.view != "side"
 
 
 def _shift_body(rest: Pose, edges: np.ndarray, legs: list[BodyPart], moves: dict[int, Pose], lift: np.ndarray,

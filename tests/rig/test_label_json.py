@@ -15,7 +15,7 @@ from flexiclip.rig.body_labels import body_of, label_rig
 from flexiclip.rig.rig import Rig
 from flexiclip.rig.rig_json import load_rig_json, save_rig_json
 
-from conftest import BUNDLED
+from tests._support.cliparts import BUNDLED
 
 KP = np.array([[50.0, 20.0], [50.0, 50.0], [30.0, 80.0], [70.0, 80.0]])
 EDGES = np.array([[0, 1], [1, 2], [1, 3]])

@@ -21,8 +21,7 @@ from flexiclip.metrics.motion_semantics import check_motion, check_run, reversal
 R = ANICLIPART_HUMAN_ROLES
 N = 16
 T = np.arange(N) / (N - 1)
-EXAMPLES = Path(__file__).resolve().parents[1] / "src" / "flexiclip" / "examples"
-SHARED = Path(__file__).resolve().parents[2] / "shared" / "cliparts"
+from tests._support.cliparts import EXAMPLES, SHARED_CLIPARTS as SHARED
 
 #: A front-view human in AniClipart order (character's left on the image's right), 128-px canvas.
 FRONT = np.array([

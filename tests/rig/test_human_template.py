@@ -10,7 +10,7 @@ from flexiclip.rig.body_labels import body_from_labels, body_of
 from flexiclip.rig.human_template import COCO_EDGES, COCO_NAMES, match_human_template
 from flexiclip.rig.rig import Rig
 
-from conftest import SHARED_CLIPARTS
+from tests._support.cliparts import SHARED_CLIPARTS
 
 #: An upright front-view figure in the COCO order (the character's left on the viewer's right).
 FRONT = np.array([

@@ -10,7 +10,7 @@ import pytest
 from flexiclip.guidance.keyframes import interpolate_poses
 from flexiclip.motion.pose_angles import angles_to_pose, bone_tree, pose_to_angles
 
-from conftest import EXAMPLES
+from tests._support.cliparts import EXAMPLES
 
 
 def _pip() -> tuple[np.ndarray, np.ndarray]:

@@ -22,7 +22,7 @@ from flexiclip.rig.label_positions import part_label_positions
 from flexiclip.rig.limb_chains import limb_chains
 from flexiclip.rig.rig import Rig
 
-from conftest import BUNDLED
+from tests._support.cliparts import BUNDLED
 
 SIZE = 256
 

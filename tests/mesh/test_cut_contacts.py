@@ -1,0 +1,94 @@
+"""cut_contacts: parts that only touch come apart, joined parts stay joined, nothing else changes."""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from flexiclip.deform.arap import ARAPDeformer
+from flexiclip.mesh.build_mesh import MeshConfig, build_mesh
+from flexiclip.mesh.cut_contacts import bone_blocks, cut_contacts
+from flexiclip.rig.rig import Rig
+from tests._support.cliparts import EXAMPLES
+
+
+def _grid(w: int, h: int) -> tuple[np.ndarray, np.ndarray]:
+    """A ``w × h`` grid of unit squares, two triangles each (counter-clockwise on screen)."""
+    xs, ys = np.meshgrid(np.arange(w + 1, dtype=np.float64), np.arange(h + 1, dtype=np.float64))
+    verts = np.stack([xs.ravel(), ys.ravel()], 1)
+    idx = np.arange((w + 1) * (h + 1)).reshape(h + 1, w + 1)
+    faces = []
+    for r in range(h):
+        for c in range(w):
+            a, b, d, e = idx[r, c], idx[r, c + 1], idx[r + 1, c], idx[r + 1, c + 1]
+            faces += [(a, d, b), (b, d, e)]
+    return verts, np.asarray(faces, dtype=np.int64)
+
+
+def _legs() -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Two legs pressed together: a 4 × 8 block, hips on top joined by a bar, two shins."""
+    verts, faces = _grid(4, 8)
+    kp = np.array([[1.0, 0.0], [3.0, 0.0], [1.0, 8.0], [3.0, 8.0]])  # hips 0, 1; ankles 2, 3
+    edges = np.array([[0, 1], [0, 2], [1, 3]])
+    return verts, faces, kp, edges
+
+
+def _shared_edges(faces: np.ndarray, a: np.ndarray, b: np.ndarray) -> int:
+    ea = {tuple(sorted(e)) for f in faces[a] for e in ((f[0], f[1]), (f[1], f[2]), (f[2], f[0]))}
+    eb = {tuple(sorted(e)) for f in faces[b] for e in ((f[0], f[1]), (f[1], f[2]), (f[2], f[0]))}
+    return len(ea & eb)
+
+
+def test_blocks_group_cycles_and_keep_bridges_apart() -> None:
+    coco = np.array([(0, 1), (0, 2), (1, 2), (1, 3), (3, 5), (2, 4), (4, 6), (1, 7), (2, 8), (7, 8),
+                     (7, 9), (9, 11), (8, 10), (10, 12)])
+    block = bone_blocks(coco, 13)
+    torso = [0, 1, 2, 7, 8, 9]  # head triangle and torso quad: one rigid body
+    assert len(set(block[torso])) == 1
+    assert len(set(block)) == 1 + 8  # plus the eight limb bones
+
+
+def test_legs_pressed_together_are_cut_apart_but_stay_joined_at_the_hips() -> None:
+    verts, faces, kp, edges = _legs()
+    new_v, new_f, origin = cut_contacts(verts, faces, kp, edges)
+    np.testing.assert_array_equal(new_v[: len(verts)], verts)
+    np.testing.assert_allclose(new_v, verts[origin])  # duplicates sit where their originals are
+    centre = verts[faces].mean(1)
+    left = np.flatnonzero((centre[:, 0] < 2) & (centre[:, 1] > 1))
+    right = np.flatnonzero((centre[:, 0] > 2) & (centre[:, 1] > 1))
+    assert _shared_edges(faces, left, right) > 0 and _shared_edges(new_f, left, right) == 0
+    low_l, low_r = left[centre[left, 1] > 2], right[centre[right, 1] > 2]  # below the crotch
+    assert len(set(new_f[low_l].ravel()) & set(new_f[low_r].ravel())) == 0  # not even a corner
+    top = np.flatnonzero(centre[:, 1] < 1)  # the hip bar still holds both legs
+    assert _shared_edges(new_f, top, left) > 0 and _shared_edges(new_f, top, right) > 0
+
+
+def test_cut_legs_move_independently() -> None:
+    verts, faces, kp, edges = _legs()
+    rig = Rig(kp, edges)
+    from flexiclip.mesh.mesh import Mesh
+
+    def mesh_of(v: np.ndarray, f: np.ndarray) -> Mesh:
+        ids = np.array([int(np.argmin(np.linalg.norm(v - k, axis=1))) for k in kp])
+        return Mesh(v, f, ids, ids, np.arange(len(kp)), np.zeros((len(kp), 2)), np.zeros(len(f), np.int64))
+
+    moved = kp.copy()
+    moved[2] += [-3.0, -1.0]  # the left foot steps out; the right stays
+    stays = np.flatnonzero((verts[:, 0] >= 3) & (verts[:, 1] >= 6))  # the right shin's lower end
+    uncut = ARAPDeformer(mesh_of(verts, faces))(torch.as_tensor(moved[None]))[0].numpy()
+    new_v, new_f, _ = cut_contacts(verts, faces, kp, rig.edges)
+    cut = ARAPDeformer(mesh_of(new_v, new_f))(torch.as_tensor(moved[None]))[0].numpy()
+    drag_uncut = np.linalg.norm(uncut[stays] - verts[stays], axis=1).max()
+    drag_cut = np.linalg.norm(cut[stays] - verts[stays], axis=1).max()
+    assert drag_cut < 0.5 * drag_uncut and drag_cut < 0.3, (drag_cut, drag_uncut)
+
+
+def test_build_mesh_cuts_only_touching_parts_and_keeps_the_rest_render() -> None:
+    from flexiclip.clipart.load import load
+
+    clip = load(EXAMPLES / "pip.svg", size=128)
+    plain = build_mesh(clip, MeshConfig(cut_contacts=False))
+    cut = build_mesh(clip)
+    assert cut.num_faces == plain.num_faces
+    np.testing.assert_allclose(cut.vertices[cut.faces], plain.vertices[plain.faces])  # same triangles
+    np.testing.assert_allclose(cut.vertices[cut.keypoint_ids], clip.rig.keypoints, atol=1e-9)
