@@ -255,3 +255,16 @@ def test_wave_moves_a_long_limb_not_an_ear() -> None:
     edges = np.array([[0, 1], [1, 2], [1, 3], [0, 4], [4, 5], [0, 6], [6, 7]])
     chosen = wave_limb(rest, limb_chains(edges, len(rest)))
     assert chosen.tip in (5, 7), chosen
+
+
+def test_a_motion_that_would_leave_the_canvas_is_framed_whole(tmp_path) -> None:
+    out = tmp_path / "jump"
+    code = main(["animate", str(example_path("pip.svg")), "--motion", "jump", "--amplitude", "3", "--frames", "8",
+                 "--size", "48", "--steps", "2", "--out", str(out), "--no-progress", "--threads", "1"])
+    assert code == 0
+    with np.load(out / "meshes.npz") as data:
+        verts = data["vertices"]
+    assert verts.min() >= 0.0 and verts.max() <= 48.0  # every vertex of every frame in the picture
+    keys = json.loads((out / "keyframes.json").read_text())
+    highest = min(np.array(k["keypoints"])[:, 1].min() for k in keys["keyframes"])
+    assert highest < 0  # the key poses themselves rise out of the top: the fit brought it back

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import logging
+
 import dataclasses
 import json
 from dataclasses import dataclass
@@ -11,6 +13,7 @@ import numpy as np
 import torch
 
 from flexiclip.deform.flip_free_refine import flip_free_refine
+from flexiclip.render.canvas_fit import canvas_fit
 from flexiclip.io_utils import atomic_write_text
 from flexiclip.runs.layout import ANIMATION_FILES, CONFIG, KEYFRAMES
 from flexiclip.runs.staging import invalidate_derived, remove_run_outputs
@@ -18,6 +21,8 @@ from flexiclip.runs.write import RunOutputs, write_run_folder
 from flexiclip.train.components import Components, build_components
 from flexiclip.train.config import RunConfig, save_config
 from flexiclip.train.trainer import StepCallback, Trainer
+
+log = logging.getLogger(__name__)
 
 
 @dataclass
@@ -36,6 +41,8 @@ def final_motion(cfg: RunConfig, c: Components) -> tuple[torch.Tensor, np.ndarra
 
     With rotation-aware posing and the Poisson deformer (``cfg.unfold_flips``), triangles
     that folded over are refined away (:func:`~flexiclip.deform.flip_free_refine.flip_free_refine`).
+    A clip whose mesh leaves the canvas at any frame is framed whole: one scale and offset
+    for every frame (:func:`~flexiclip.render.canvas_fit.canvas_fit`).
     """
     motion = c.motion()
     mesh = c.mesh
@@ -44,7 +51,13 @@ def final_motion(cfg: RunConfig, c: Components) -> tuple[torch.Tensor, np.ndarra
         final = flip_free_refine(final, torch.as_tensor(mesh.vertices, dtype=final.dtype, device=final.device),
                                  torch.as_tensor(mesh.faces, dtype=torch.int64, device=final.device),
                                  torch.as_tensor(mesh.handle_vertex, dtype=torch.int64, device=final.device))
-    return final, motion.keypoints.detach().to("cpu", torch.float64).numpy()
+    keypoints = motion.keypoints.detach().to("cpu", torch.float64).numpy()
+    scale, offset = canvas_fit(final.detach().to("cpu", torch.float64).numpy(), cfg.size)
+    if scale != 1.0 or offset.any():  # the figure left the picture: frame the whole clip
+        log.info("the clip leaves the canvas: framed by scale %.3f and offset (%.1f, %.1f) px", scale, *offset)
+        final = final * scale + torch.as_tensor(offset, dtype=final.dtype, device=final.device)
+        keypoints = keypoints * scale + offset
+    return final, keypoints
 
 
 def animate(cfg: RunConfig, resume: bool = False, progress: bool = True, hq_scale: int | None = None,
