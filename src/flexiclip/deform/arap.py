@@ -205,8 +205,6 @@ class ARAPDeformer(torch.nn.Module, HandleDeformer):
                 "fit": real(self._fit),
                 "edge": real(self._edge),
                 "hv": long(self._handle_vertex),
-                "hk": long(self._handle_keypoint),
-                "offset": real(self._handle_offset),
                 "reg_vertex": long(self._reg_vertex),
                 "reg_handle": long(self._reg_handle),
                 "reg_offset": real(self._reg_offset),
@@ -233,8 +231,7 @@ class ARAPDeformer(torch.nn.Module, HandleDeformer):
         """
         if targets.dim() != 3 or targets.shape[-2:] != (self.num_keypoints, 2):
             raise ValueError(f"targets must be (N, {self.num_keypoints}, 2), got {tuple(targets.shape)}")
-        t = self._tensors(targets.device, targets.dtype)
-        return self.forward_handles(targets[:, t["hk"], :] + t["offset"])
+        return self.forward_handles(self._targets_of(targets))
 
     def forward_handles(self, handle_targets: torch.Tensor) -> torch.Tensor:
         """Like :meth:`forward` with per-handle targets ``(N, C, 2)`` → ``(N, V, 2)``."""

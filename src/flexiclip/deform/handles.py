@@ -16,7 +16,10 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
+import torch
+
 from flexiclip.errors import MeshError
+from flexiclip.mesh.handle_targets import handle_targets
 from flexiclip.mesh.mesh import Mesh
 
 _Deformer = TypeVar("_Deformer", bound="HandleDeformer")
@@ -94,6 +97,14 @@ class HandleDeformer:
         self._handle_vertex = np.asarray(mesh.handle_vertex, dtype=np.int64)
         self._handle_keypoint = np.asarray(mesh.handle_keypoint, dtype=np.int64)
         self._handle_offset = np.asarray(mesh.handle_offset, dtype=np.float64)
+        self._handle_parent = mesh.parents()
+        self._rest_keypoints = np.asarray(mesh.vertices, dtype=np.float64)[np.asarray(mesh.keypoint_ids)]
+
+    def _targets_of(self, keypoints: torch.Tensor) -> torch.Tensor:
+        """``(..., M, 2)`` keypoints → ``(..., C, 2)`` handle targets (handles beyond a chain's
+        last keypoint turn with their bone: :func:`~flexiclip.mesh.handle_targets.handle_targets`)."""
+        return handle_targets(keypoints, self._rest_keypoints, self._handle_keypoint, self._handle_offset,
+                              self._handle_parent)
 
     @classmethod
     def from_config(cls: type[_Deformer], mesh: Mesh, config: Any) -> _Deformer:

@@ -210,9 +210,7 @@ class PoissonSolver(HandleDeformer):
             raise ValueError(
                 f"targets must be (..., {self.num_keypoints}, 2), got {tuple(targets.shape)}"
             )
-        hk = torch.from_numpy(self._handle_keypoint).to(targets.device)
-        offset = torch.as_tensor(self._handle_offset, dtype=targets.dtype, device=targets.device)
-        return targets[..., hk, :] + offset
+        return self._targets_of(targets)
 
     def solve(self, jacobians: torch.Tensor, targets: torch.Tensor) -> torch.Tensor:
         """Vertices from face Jacobians and keypoint targets.

@@ -13,6 +13,8 @@ from shapely.geometry import MultiPolygon
 from flexiclip.clipart.clipart import Clipart
 from flexiclip.errors import MeshError, RigError
 from flexiclip.mesh.cut_contacts import cut_contacts, face_components
+from flexiclip.mesh.tip_handles import tip_handles
+from flexiclip.rig.body_labels import body_of
 from flexiclip.mesh.barycentric_binding import barycentric_binding
 from flexiclip.mesh.dilate_to_cover import dilate_to_cover
 from flexiclip.mesh.mesh import Mesh
@@ -68,6 +70,10 @@ class MeshConfig:
         Cut the mesh where parts with no joint between them touch (legs pressed
         together, a hand on the hip), so that each moves on its own
         (:func:`~flexiclip.mesh.cut_contacts.cut_contacts`).
+    tip_handles : bool
+        Give each body part's end beyond its last keypoint (a hand, a foot, the top of
+        a head) a handle that turns with the part's last bone
+        (:func:`~flexiclip.mesh.tip_handles.tip_handles`), so it moves rigidly.
     """
 
     min_angle: float = 20.0
@@ -84,6 +90,7 @@ class MeshConfig:
     keypoint_limit: float = 10.0
     max_steiner: int | None = 100_000
     cut_contacts: bool = True
+    tip_handles: bool = True
 
     def validate(self) -> None:
         """Raise :class:`MeshError` (one line) for an option out of its range."""
@@ -187,6 +194,8 @@ def build_mesh(clipart: Clipart, config: MeshConfig | None = None) -> Mesh:
     handle_vertex: list[int] = []
     handle_keypoint: list[int] = []
     handle_offset: list[np.ndarray] = []
+    handle_parent: list[tuple[int, int]] = []
+    tips = _part_tips(clipart) if cfg.tip_handles else []
     keypoint_ids = np.full(num_kp, -1, dtype=np.int64)
     offset = 0
     for li, sil in enumerate(silhouettes):
@@ -210,6 +219,7 @@ def build_mesh(clipart: Clipart, config: MeshConfig | None = None) -> Mesh:
             handle_vertex.append(offset + int(vid))
             handle_keypoint.append(int(kp))
             handle_offset.append(np.zeros(2))
+            handle_parent.append((-1, -1))
             if keypoint_ids[kp] < 0:
                 keypoint_ids[kp] = offset + int(vid)
         anchors = kp_idx if len(kp_idx) else np.arange(num_kp)
@@ -217,6 +227,18 @@ def build_mesh(clipart: Clipart, config: MeshConfig | None = None) -> Mesh:
             handle_vertex.append(offset + vid)
             handle_keypoint.append(kp)
             handle_offset.append(verts[vid] - keypoints[kp])
+            handle_parent.append((-1, -1))
+        in_layer = set(int(k) for k in kp_idx)
+        taken = set(int(v) for v in fixed_ids)
+        layer_tips = [(k, par) for k, par in tips if k in in_layer and set(par) <= in_layer]
+        for vid, kp, pair in tip_handles(verts, keypoints, clipart.rig.edges, layer_tips):
+            if vid in taken:
+                continue
+            taken.add(vid)
+            handle_vertex.append(offset + vid)
+            handle_keypoint.append(kp)
+            handle_offset.append(verts[vid] - keypoints[kp])
+            handle_parent.append(pair)
         parts.append((verts, tris))
         offset += len(verts)
 
@@ -240,6 +262,7 @@ def build_mesh(clipart: Clipart, config: MeshConfig | None = None) -> Mesh:
         layer_names=[layer.name for layer in layers],
         point_face=point_face,
         point_bary=point_bary,
+        handle_parent=np.asarray(handle_parent, dtype=np.int64).reshape(-1, 2),
     )
     logger.debug(
         "meshed %s: %d vertices, %d faces, %d layers in %.3f s",
@@ -305,6 +328,19 @@ def _keypoint_layers(
         if kp not in listed:
             members[int(dist[:, kp].argmin())].add(kp)
     return [np.array(sorted(m), dtype=np.int64) for m in members]
+
+
+def _part_tips(clipart: Clipart) -> list[tuple[int, tuple[int, ...]]]:
+    """``(tip keypoint, parent keypoints)`` of each labelled body part's last bone."""
+    body = body_of(clipart.rig, mask=clipart.alpha > 0.5, size=clipart.size)
+    tips = []
+    for part in body.parts:
+        if part.label == "torso":
+            continue
+        parent = (part.chain[-2],) if len(part.chain) >= 2 else tuple(part.base)
+        if parent:
+            tips.append((int(part.tip), tuple(int(p) for p in parent)))
+    return tips
 
 
 def _cut_layer(verts: np.ndarray, tris: np.ndarray, fixed_ids: np.ndarray, keypoints: np.ndarray,

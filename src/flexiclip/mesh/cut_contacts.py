@@ -6,7 +6,7 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
-__all__ = ["bone_blocks", "cut_contacts"]
+__all__ = ["bone_blocks", "cut_contacts", "face_components", "segment_distance"]
 
 
 def bone_blocks(edges: np.ndarray, num_keypoints: int) -> np.ndarray:
@@ -44,7 +44,7 @@ def bone_blocks(edges: np.ndarray, num_keypoints: int) -> np.ndarray:
     return block
 
 
-def _segment_distance(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+def segment_distance(points: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """``(P, S)`` distances from points ``(P, 2)`` to segments ``a → b`` (``(S, 2)`` each)."""
     ab = b - a
     length2 = np.maximum((ab**2).sum(-1), 1e-12)
@@ -102,7 +102,7 @@ def cut_contacts(vertices: np.ndarray, faces: np.ndarray, keypoints: np.ndarray,
         for j in range(len(block_ids)):
             touch[i, j] = not (members[i] & members[j])
     centroid = vertices[faces].mean(axis=1)
-    nearest = _segment_distance(centroid, keypoints[edges[:, 0]], keypoints[edges[:, 1]]).argmin(axis=1)
+    nearest = segment_distance(centroid, keypoints[edges[:, 0]], keypoints[edges[:, 1]]).argmin(axis=1)
     face_block = np.searchsorted(block_ids, blocks[nearest])
     # group the faces around each vertex: faces stay together unless their blocks only touch
     corner_v = faces.ravel()

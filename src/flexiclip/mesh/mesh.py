@@ -42,6 +42,11 @@ class Mesh:
         concatenated in order; empty for raster clipart).
     point_bary : np.ndarray
         ``(P, 3)`` float64 barycentric coordinates of each SVG point in its face.
+    handle_parent : np.ndarray
+        ``(C, 2)`` int64: for a handle that turns with its bone (the end of a hand
+        or a head beyond its keypoint), the keypoint(s) whose mean is the bone's
+        other end; ``-1`` entries are unused, and a row of ``-1`` (or an empty
+        array: none) is a handle that only translates with its keypoint.
     """
 
     vertices: np.ndarray
@@ -54,6 +59,7 @@ class Mesh:
     layer_names: list[str] = field(default_factory=lambda: ["layer_0"])
     point_face: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     point_bary: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    handle_parent: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), np.int64))
 
     @property
     def num_vertices(self) -> int:
@@ -68,8 +74,18 @@ class Mesh:
         return len(self.layer_names)
 
     def handle_targets(self, keypoints: np.ndarray) -> np.ndarray:
-        """Targets of the handles for keypoint positions ``(..., M, 2)`` → ``(..., C, 2)``."""
-        return keypoints[..., self.handle_keypoint, :] + self.handle_offset
+        """Targets of the handles for keypoint positions ``(..., M, 2)`` → ``(..., C, 2)``
+        (:func:`~flexiclip.mesh.handle_targets.handle_targets`)."""
+        from flexiclip.mesh.handle_targets import handle_targets
+
+        return handle_targets(np.asarray(keypoints, dtype=np.float64), self.vertices[self.keypoint_ids],
+                              self.handle_keypoint, self.handle_offset, self.parents())
+
+    def parents(self) -> np.ndarray:
+        """``(C, 2)`` :attr:`handle_parent`, filled with ``-1`` when the mesh has none."""
+        if len(self.handle_parent) == len(self.handle_vertex):
+            return np.asarray(self.handle_parent, dtype=np.int64).reshape(-1, 2)
+        return np.full((len(self.handle_vertex), 2), -1, dtype=np.int64)
 
     def bound_points(self, vertices: np.ndarray) -> np.ndarray:
         """SVG points carried by deformed ``vertices`` ``(..., V, 2)`` → ``(..., P, 2)``."""

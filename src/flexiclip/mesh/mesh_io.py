@@ -37,6 +37,7 @@ def save_mesh_npz(mesh: Mesh, path: Path) -> None:
     arrays = {key: np.asarray(getattr(mesh, key), dtype=dtype) for key, dtype in MESH_KEYS.items()}
     names = [str(n) for n in mesh.layer_names]
     arrays["layer_names"] = np.array(names, dtype=f"<U{max([1, *map(len, names)])}")
+    arrays["handle_parent"] = mesh.parents()
 
     def write(tmp: Path) -> None:
         with open(tmp, "wb") as fh:
@@ -63,6 +64,7 @@ def load_mesh_npz(path: Path) -> Mesh:
                 raise InputError(f"mesh file {path.name} lacks the keys {', '.join(missing)}; re-run prepare")
             arrays = {key: np.asarray(data[key], dtype=dtype) for key, dtype in MESH_KEYS.items()}
             names = [str(n) for n in data["layer_names"].tolist()]
+            parent = np.asarray(data["handle_parent"], dtype=np.int64) if "handle_parent" in data.files else None
     except (zipfile.BadZipFile, OSError, ValueError) as exc:
         raise InputError(f"mesh file {path.name} is not a readable .npz archive ({type(exc).__name__})") from None
     return Mesh(
@@ -76,4 +78,5 @@ def load_mesh_npz(path: Path) -> Mesh:
         layer_names=names,
         point_face=arrays["point_face"].reshape(-1),
         point_bary=arrays["point_bary"].reshape(-1, 3),
+        **({} if parent is None else {"handle_parent": parent.reshape(-1, 2)}),
     )

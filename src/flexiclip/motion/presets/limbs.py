@@ -115,9 +115,9 @@ def _straight(rest: Pose, part: BodyPart) -> bool:
 
 def flap_beats(rest: Pose, body: Body, edges: np.ndarray, frame: BodyFrame, pair: tuple[BodyPart, BodyPart],
                cycles: float, amp: float) -> Beats:
-    """Both parts beat in mirror: 45° up, 25° down of rest, twice per cycle; the outer
-    half of a jointed part held out straight lags the beat (it trails 15° behind)."""
-    up, down, lag = math.radians(45.0) * amp, math.radians(25.0) * amp, math.radians(15.0) * amp
+    """Both parts beat in mirror: 35° up, 20° down of rest, twice per cycle; the outer
+    half of a jointed part held out straight lags the beat (it trails 10° behind)."""
+    up, down, lag = math.radians(35.0) * amp, math.radians(20.0) * amp, math.radians(10.0) * amp
 
     def beat(angle: float) -> Pose:
         pose = rest

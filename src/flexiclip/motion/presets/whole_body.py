@@ -145,7 +145,8 @@ def walk_beats(rest: Pose, body: Body, edges: np.ndarray, frame: BodyFrame, legs
 def jump_beats(rest: Pose, body: Body, edges: np.ndarray, frame: BodyFrame, legs: list[BodyPart],
                arms: list[BodyPart], cycles: float, amp: float) -> Beats:
     """Anticipation, take-off, flight and landing: crouch 9 % of the height with the feet
-    planted and the arms back, rise 18 % with the legs tucked a little and the arms up,
+    planted and the arms back 15°, rise 18 % with the legs tucked a little and the arms
+    up 40°,
     land on the rest pose, squash 7 % on planted feet, recover."""
     feet = {i: rest[leg.tip].copy() for i, leg in enumerate(legs)}
     crouch = -frame.up * 0.09 * frame.height * amp
@@ -171,9 +172,9 @@ def jump_beats(rest: Pose, body: Body, edges: np.ndarray, frame: BodyFrame, legs
 
     tuck = {i: tucked(leg) for i, leg in enumerate(legs)}
     crouched = with_arms(_shift_body(rest, edges, legs, {}, crouch, feet, frame, body),
-                         -math.radians(25.0) * amp, -math.radians(80.0))
+                         -math.radians(15.0) * amp, -math.radians(80.0))
     flight = with_arms(_shift_body(rest, edges, legs, tuck, lift, {}, frame, body),
-                       math.radians(55.0) * amp, math.radians(70.0))
+                       math.radians(40.0) * amp, math.radians(60.0))
     landed = with_arms(_shift_body(rest, edges, legs, {}, squash, feet, frame, body),
                        math.radians(15.0) * amp, math.radians(40.0))
     beats: Beats = [(rest, 0.0)]
