@@ -265,6 +265,10 @@ def test_a_motion_that_would_leave_the_canvas_is_framed_whole(tmp_path) -> None:
     with np.load(out / "meshes.npz") as data:
         verts = data["vertices"]
     assert verts.min() >= 0.0 and verts.max() <= 48.0  # every vertex of every frame in the picture
-    keys = json.loads((out / "keyframes.json").read_text())
-    highest = min(np.array(k["keypoints"])[:, 1].min() for k in keys["keyframes"])
-    assert highest < 0  # the key poses themselves rise out of the top: the fit brought it back
+    rig = load(example_path("pip.svg"), size=48).rig
+    raw = build_keyframes("jump", rig, frames=8, amplitude=3, size=48)
+    assert min(np.array(k["keypoints"])[:, 1].min() for k in raw["keyframes"]) < 0  # the jump leaves the top
+    keys = json.loads((out / "keyframes.json").read_text())  # ... and is written as framed
+    traj = np.array(json.loads((out / "trajectories.json").read_text())["keypoints"])
+    for key in keys["keyframes"]:
+        np.testing.assert_allclose(traj[round(key["t"] * 7)], key["keypoints"], atol=1e-3)

@@ -36,13 +36,15 @@ class AnimateResult:
 
 
 @torch.no_grad()
-def final_motion(cfg: RunConfig, c: Components) -> tuple[torch.Tensor, np.ndarray]:
-    """The trained motion: ``(N, V, 2)`` mesh vertices (folds repaired) and ``(N, M, 2)`` keypoints.
+def final_motion(cfg: RunConfig, c: Components) -> tuple[torch.Tensor, np.ndarray, tuple[float, np.ndarray]]:
+    """The trained motion: ``(N, V, 2)`` mesh vertices (folds repaired), ``(N, M, 2)`` keypoints
+    and the framing ``(scale, offset)`` applied to both.
 
     With rotation-aware posing and the Poisson deformer (``cfg.unfold_flips``), triangles
     that folded over are refined away (:func:`~flexiclip.deform.flip_free_refine.flip_free_refine`).
-    A clip whose mesh leaves the canvas at any frame is framed whole: one scale and offset
-    for every frame (:func:`~flexiclip.render.canvas_fit.canvas_fit`).
+    A built-in motion whose mesh leaves the canvas at any frame is framed whole: one scale
+    and offset for every frame (:func:`~flexiclip.render.canvas_fit.canvas_fit`). Key poses
+    of the user's own are left where the user put them.
     """
     motion = c.motion()
     mesh = c.mesh
@@ -52,12 +54,13 @@ def final_motion(cfg: RunConfig, c: Components) -> tuple[torch.Tensor, np.ndarra
                                  torch.as_tensor(mesh.faces, dtype=torch.int64, device=final.device),
                                  torch.as_tensor(mesh.handle_vertex, dtype=torch.int64, device=final.device))
     keypoints = motion.keypoints.detach().to("cpu", torch.float64).numpy()
-    scale, offset = canvas_fit(final.detach().to("cpu", torch.float64).numpy(), cfg.size)
+    scale, offset = canvas_fit(final.detach().to("cpu", torch.float64).numpy(), cfg.size) if cfg.motion else (
+        1.0, np.zeros(2))
     if scale != 1.0 or offset.any():  # the figure left the picture: frame the whole clip
         log.info("the clip leaves the canvas: framed by scale %.3f and offset (%.1f, %.1f) px", scale, *offset)
         final = final * scale + torch.as_tensor(offset, dtype=final.dtype, device=final.device)
         keypoints = keypoints * scale + offset
-    return final, keypoints
+    return final, keypoints, (scale, offset)
 
 
 def animate(cfg: RunConfig, resume: bool = False, progress: bool = True, hq_scale: int | None = None,
@@ -102,7 +105,10 @@ def animate(cfg: RunConfig, resume: bool = False, progress: bool = True, hq_scal
     if run.hq_scale <= 0:  # an HQ video of earlier frames would not match the new ones
         for stale in out.glob(Path(ANIMATION_FILES["hq"]).stem + ".*"):
             stale.unlink()
-    vertices, keypoints = final_motion(run, components)
+    vertices, keypoints, (scale, offset) = final_motion(run, components)
+    if components.key_poses is not None and (scale != 1.0 or offset.any()):  # the key poses as framed
+        framed = dataclasses.replace(components.key_poses, poses=components.key_poses.poses * scale + offset)
+        atomic_write_text(out / KEYFRAMES, json.dumps(framed.to_json(run.size), indent=1) + "\n")
     outputs = write_run_folder(run, components.clipart, components.mesh, vertices, keypoints, out,
                                hq_scale=run.hq_scale)
     return AnimateResult(result.steps_done, result.seconds, result.final_losses, outputs)
