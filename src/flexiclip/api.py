@@ -25,6 +25,7 @@ from flexiclip.clipart.clipart import Clipart
 from flexiclip.errors import FlexiClipError, InputError
 from flexiclip.mesh.build_mesh import MeshConfig
 from flexiclip.mesh.mesh import Mesh
+from flexiclip.rig.body import Body
 from flexiclip.runs import layout
 from flexiclip.runs.staging import clean_stale_staging, staged_replacement
 from flexiclip.svg.security import DEFAULT_MAX_SVG_BYTES
@@ -70,6 +71,21 @@ class RunResult:
         return (f"{self.steps_run} steps in {seconds:.1f} s; wrote {self.run_dir}/animation.gif, "
                 f"animation.mp4{', animation.svg' if 'svg' in self.files else ''}"
                 f"{', animation.json' if 'lottie' in self.files else ''}, contact_sheet.png")
+
+
+def _check_shape(run_dir: Path, config: RunConfig) -> None:
+    """Say in one line (a warning) when the run's meshes lost their shape, naming the frames:
+    folded or flipped faces, faces stretched past 2x, a third of the figure thrown far."""
+    from flexiclip.metrics.shape_integrity import run_shape_integrity
+
+    try:
+        report = run_shape_integrity(run_dir)
+    except (FlexiClipError, ValueError) as exc:  # a run without meshes has nothing to check
+        log.debug("shape check skipped: %s", exc)
+        return
+    if not report.passed:
+        hint = "a lower --amplitude or another --part" if config.motion else "other key poses or fewer steps"
+        log.warning("the figure loses its shape: %s (try %s)", report.describe(), hint)
 
 
 def resume_config(run_dir: Path, *, steps: int | None = None, hq_scale: int | None = None) -> RunConfig:
@@ -141,6 +157,7 @@ def animate(config: RunConfig, *, progress: bool = False, replace: bool = False,
             raise type(exc)(f"{exc} (--overwrite: the new run was discarded; {out} still holds the earlier run)"
                             ) from None
         kept = staged.carried
+    _check_shape(out, config)
     o = result.outputs
     found = {"gif": o.gif, "mp4": o.mp4, "svg": o.svg, "lottie": o.lottie, "hq": o.hq,
              "contact_sheet": o.contact_sheet, "trajectories": o.trajectories}
@@ -160,6 +177,7 @@ class PrepareResult:
     rig_json: Path
     mesh_npz: Path
     mesh_png: Path
+    body: Body
 
 
 def prepare(clipart: Path, out: Path, *, size: int = 256, keypoints: Path | None = None,
@@ -178,20 +196,24 @@ def prepare(clipart: Path, out: Path, *, size: int = 256, keypoints: Path | None
     from flexiclip.io_utils import atomic_write, inside
     from flexiclip.mesh.build_mesh import build_mesh
     from flexiclip.mesh.mesh_io import save_mesh_npz
+    from flexiclip.rig.body_labels import body_of, label_rig
+    from flexiclip.rig.label_positions import part_label_positions
     from flexiclip.rig.rig_json import save_rig_json
 
     loaded = load(clipart, size=size, keypoints=keypoints, skeleton=skeleton, layers=layers, rig=rig,
                   auto_rig_only=auto_rig, max_svg_bytes=max_svg_bytes, max_path_commands=max_path_commands)
     mesh = build_mesh(loaded, mesh_config)
+    body = body_of(loaded.rig, loaded.alpha > 0.5, loaded.size)  # written into rig.json, for users to fix
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     rig_json = inside(out, layout.RIG)
-    atomic_write(rig_json, lambda p: save_rig_json(loaded.rig, p, loaded.size))
+    atomic_write(rig_json, lambda p: save_rig_json(label_rig(loaded.rig, body), p, loaded.size))
     mesh_npz = inside(out, layout.MESH)
     atomic_write(mesh_npz, lambda p: save_mesh_npz(mesh, p))
-    mesh_png = write_mesh_preview(loaded, mesh, inside(out, layout.MESH_PREVIEW))
+    labels = part_label_positions(loaded.rig.keypoints, body)
+    mesh_png = write_mesh_preview(loaded, mesh, inside(out, layout.MESH_PREVIEW), labels=labels)
     log.info("prepared %s: %d keypoints, %d faces", loaded.name, loaded.rig.num_keypoints, mesh.num_faces)
-    return PrepareResult(loaded, mesh, rig_json, mesh_npz, mesh_png)
+    return PrepareResult(loaded, mesh, rig_json, mesh_npz, mesh_png, body)
 
 
 def export_run(run_dir: Path, kinds: tuple[str, ...] | list[str] | None = None, *,

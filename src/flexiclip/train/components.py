@@ -16,7 +16,7 @@ from flexiclip.deform.arap import ARAPDeformer
 from flexiclip.deform.poisson_solver import DEFAULT_CONSTRAINT_WEIGHT, PoissonSolver
 from flexiclip.guidance.base import Guidance
 from flexiclip.guidance.keyframes import (clamp_segments, interpolate_poses, key_frames, keyframes_json,
-                                          load_keyframes, parse_keyframes, segments_for_keys)
+                                          load_keyframes, segments_for_keys)
 from flexiclip.guidance.target import TargetGuidance, load_target_video
 from flexiclip.hardware import resolve_device
 from flexiclip.mesh.build_mesh import build_mesh
@@ -54,6 +54,7 @@ class KeyPoses:
     times: np.ndarray  # (K,)
     poses: np.ndarray  # (K, M, 2)
     loop: bool
+    edges: np.ndarray | None = None  # (E, 2): in-betweens in joint-angle space
 
     def to_json(self, size: int) -> dict:
         """The keyframes JSON object (what ``keyframes.json`` in the run folder holds)."""
@@ -61,23 +62,23 @@ class KeyPoses:
 
     def in_betweens(self, num_frames: int) -> np.ndarray:
         """``(N, M, 2)`` the pose of every frame (:func:`~flexiclip.guidance.keyframes.interpolate_poses`)."""
-        return interpolate_poses(self.times, self.poses, num_frames, self.loop)
+        return interpolate_poses(self.times, self.poses, num_frames, self.loop, self.edges)
 
 
 def resolve_key_poses(cfg: RunConfig, clipart: Clipart) -> KeyPoses | None:
-    """Key poses from ``cfg.keyframes`` or the built-in ``cfg.motion``; None for other guidance."""
+    """Key poses from ``cfg.keyframes`` or the built-in ``cfg.motion``
+    (:func:`~flexiclip.train.motion_keys.motion_key_poses`); None for other guidance."""
     if cfg.guidance != "keyframes":
         return None
     if cfg.motion:
-        from flexiclip.motion.presets import build_keyframes
+        from flexiclip.train.motion_keys import motion_key_poses
 
-        data = build_keyframes(cfg.motion, clipart.rig, frames=cfg.frames, cycles=cfg.motion_cycles,
-                               amplitude=cfg.motion_amplitude, size=clipart.size)
-        times, poses, loop = parse_keyframes(data, clipart.rig.keypoints, clipart.size, f"motion {cfg.motion!r}")
+        times, poses, loop = motion_key_poses(cfg.motion, clipart, frames=cfg.frames, cycles=cfg.motion_cycles,
+                                              amplitude=cfg.motion_amplitude, part=cfg.motion_part)
     else:
         assert cfg.keyframes is not None  # RunConfig.validate: keyframes guidance has a file or a motion
         times, poses, loop = load_keyframes(Path(cfg.keyframes), clipart.rig.keypoints, clipart.size)
-    return KeyPoses(times, poses, loop)
+    return KeyPoses(times, poses, loop, np.asarray(clipart.rig.edges, dtype=np.int64).reshape(-1, 2))
 
 
 #: Frames per spline segment of a target video's trajectories (no key poses to count).
