@@ -104,8 +104,9 @@ class HandleDeformer:
     def _targets_of(self, keypoints: torch.Tensor) -> torch.Tensor:
         """``(..., M, 2)`` keypoints → ``(..., C, 2)`` handle targets (handles beyond a chain's
         last keypoint turn with their bone: :func:`~flexiclip.mesh.handle_targets.handle_targets`)."""
-        return handle_targets(keypoints, self._rest_keypoints, self._handle_keypoint, self._handle_offset,
-                              self._handle_parent)
+        targets: torch.Tensor = handle_targets(keypoints, self._rest_keypoints, self._handle_keypoint,
+                                               self._handle_offset, self._handle_parent)
+        return targets
 
     @classmethod
     def from_config(cls: type[_Deformer], mesh: Mesh, config: Any) -> _Deformer:

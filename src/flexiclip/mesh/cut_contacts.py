@@ -67,10 +67,8 @@ def cut_contacts(vertices: np.ndarray, faces: np.ndarray, keypoints: np.ndarray,
 
     Parameters
     ----------
-    vertices : np.ndarray
-        ``(V, 2)`` rest positions.
-    faces : np.ndarray
-        ``(F, 3)`` int vertex indices.
+    vertices, faces : np.ndarray
+        ``(V, 2)`` rest positions and ``(F, 3)`` int vertex indices.
     keypoints : np.ndarray
         ``(M, 2)`` keypoint positions.
     edges : np.ndarray

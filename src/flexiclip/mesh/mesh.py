@@ -6,6 +6,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from flexiclip.mesh.handle_targets import handle_targets
+
 
 @dataclass
 class Mesh:
@@ -76,10 +78,9 @@ class Mesh:
     def handle_targets(self, keypoints: np.ndarray) -> np.ndarray:
         """Targets of the handles for keypoint positions ``(..., M, 2)`` → ``(..., C, 2)``
         (:func:`~flexiclip.mesh.handle_targets.handle_targets`)."""
-        from flexiclip.mesh.handle_targets import handle_targets
-
-        return handle_targets(np.asarray(keypoints, dtype=np.float64), self.vertices[self.keypoint_ids],
-                              self.handle_keypoint, self.handle_offset, self.parents())
+        targets: np.ndarray = handle_targets(np.asarray(keypoints, dtype=np.float64), self.vertices[self.keypoint_ids],
+                                             self.handle_keypoint, self.handle_offset, self.parents())
+        return targets
 
     def parents(self) -> np.ndarray:
         """``(C, 2)`` :attr:`handle_parent`, filled with ``-1`` when the mesh has none."""

@@ -103,7 +103,7 @@ SIDE_VIEW_WIDTH = 0.3
 
 @dataclass(frozen=True)
 class SemanticCheck:
-    """Verdict of one motion's semantic check.
+    """Verdict of one motion's semantic check: pass or fail, the numbers behind it and why.
 
     Attributes
     ----------

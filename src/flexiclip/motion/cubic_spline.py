@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from flexiclip.motion.spline_knots import spline_knots
+
 
 def cubic_spline(x: np.ndarray, y: np.ndarray, u: np.ndarray, ends: str = "clamped") -> np.ndarray:
     """Evaluate the C² cubic spline through ``(x_i, y_i)`` at ``u``.
@@ -37,18 +39,8 @@ def cubic_spline(x: np.ndarray, y: np.ndarray, u: np.ndarray, ends: str = "clamp
     np.ndarray
         ``(P, ...)`` spline values, float64.
     """
-    x = np.asarray(x, dtype=np.float64)
-    y = np.asarray(y, dtype=np.float64)
-    u = np.asarray(u, dtype=np.float64)
+    x, y, u, h, flat = spline_knots(x, y, u, ends)
     n = len(x) - 1
-    if x.ndim != 1 or n < 1 or y.shape[0] != n + 1:
-        raise ValueError(f"need (n+1,) knots and (n+1, ...) values with n >= 1, got {x.shape} and {y.shape}")
-    h = np.diff(x)
-    if not (h > 0).all():
-        raise ValueError("spline knots must be strictly increasing")
-    if ends not in ("clamped", "periodic"):
-        raise ValueError(f"ends must be 'clamped' or 'periodic', got {ends!r}")
-    flat = y.reshape(n + 1, -1)
     slope = np.diff(flat, axis=0) / h[:, None]  # (n, D)
     if ends == "clamped":
         a = np.zeros((n + 1, n + 1))

@@ -20,8 +20,8 @@ __all__ = ["WIDTH_FROM", "BodyFrame", "ChainInfo", "body_frame", "chain_infos", 
 
 #: Widths are sampled on the outer part of a chain, from at least this fraction
 #: of its length (the inner part sits in the torso, whose width says nothing of the limb).
-WIDTH_FROM = 0.35
-_SAMPLES = 12
+WIDTH_FROM: float = 0.35
+_SAMPLES: int = 12
 
 
 @dataclass(frozen=True)

@@ -62,10 +62,8 @@ def downstream(edges: np.ndarray, num_keypoints: int, joint: int | tuple[int, ..
 
     Parameters
     ----------
-    edges : np.ndarray
-        ``(E, 2)`` skeleton edges.
-    num_keypoints : int
-        ``M``.
+    edges, num_keypoints
+        The skeleton, as for :func:`~flexiclip.rig.limb_chains.limb_chains`.
     joint : int or tuple of int
         The pivot keypoint(s), which stay put.
     first : int
