@@ -26,10 +26,10 @@ def _grid(w: int, h: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _legs() -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Two legs pressed together: a 4 × 8 block, hips on top joined by a bar, two shins."""
+    """Two legs pressed together: a 4 × 8 block, hips on top joined by a bar, knees, ankles."""
     verts, faces = _grid(4, 8)
-    kp = np.array([[1.0, 0.0], [3.0, 0.0], [1.0, 8.0], [3.0, 8.0]])  # hips 0, 1; ankles 2, 3
-    edges = np.array([[0, 1], [0, 2], [1, 3]])
+    kp = np.array([[1.0, 0.0], [3.0, 0.0], [1.0, 4.0], [3.0, 4.0], [1.0, 8.0], [3.0, 8.0]])
+    edges = np.array([[0, 1], [0, 2], [2, 4], [1, 3], [3, 5]])  # hips 0, 1; knees 2, 3; ankles 4, 5
     return verts, faces, kp, edges
 
 
@@ -48,19 +48,20 @@ def test_blocks_group_cycles_and_keep_bridges_apart() -> None:
     assert len(set(block)) == 1 + 8  # plus the eight limb bones
 
 
-def test_legs_pressed_together_are_cut_apart_but_stay_joined_at_the_hips() -> None:
+def test_shins_pressed_together_are_cut_apart_but_the_thighs_stay_one_piece() -> None:
     verts, faces, kp, edges = _legs()
     new_v, new_f, origin = cut_contacts(verts, faces, kp, edges)
     np.testing.assert_array_equal(new_v[: len(verts)], verts)
     np.testing.assert_allclose(new_v, verts[origin])  # duplicates sit where their originals are
     centre = verts[faces].mean(1)
-    left = np.flatnonzero((centre[:, 0] < 2) & (centre[:, 1] > 1))
-    right = np.flatnonzero((centre[:, 0] > 2) & (centre[:, 1] > 1))
+    left = np.flatnonzero((centre[:, 0] < 2) & (centre[:, 1] > 5))  # the shins, four joints apart
+    right = np.flatnonzero((centre[:, 0] > 2) & (centre[:, 1] > 5))
     assert _shared_edges(faces, left, right) > 0 and _shared_edges(new_f, left, right) == 0
-    low_l, low_r = left[centre[left, 1] > 2], right[centre[right, 1] > 2]  # below the crotch
+    low_l, low_r = left[centre[left, 1] > 6], right[centre[right, 1] > 6]
     assert len(set(new_f[low_l].ravel()) & set(new_f[low_r].ravel())) == 0  # not even a corner
-    top = np.flatnonzero(centre[:, 1] < 1)  # the hip bar still holds both legs
-    assert _shared_edges(new_f, top, left) > 0 and _shared_edges(new_f, top, right) > 0
+    thigh_l = np.flatnonzero((centre[:, 0] < 2) & (centre[:, 1] > 1) & (centre[:, 1] < 3))
+    thigh_r = np.flatnonzero((centre[:, 0] > 2) & (centre[:, 1] > 1) & (centre[:, 1] < 3))
+    assert _shared_edges(new_f, thigh_l, thigh_r) > 0  # two hops apart, at the hips: one piece
 
 
 def test_cut_legs_move_independently() -> None:
@@ -73,7 +74,7 @@ def test_cut_legs_move_independently() -> None:
         return Mesh(v, f, ids, ids, np.arange(len(kp)), np.zeros((len(kp), 2)), np.zeros(len(f), np.int64))
 
     moved = kp.copy()
-    moved[2] += [-3.0, -1.0]  # the left foot steps out; the right stays
+    moved[4] += [-3.0, -1.0]  # the left foot steps out; the right stays
     stays = np.flatnonzero((verts[:, 0] >= 3) & (verts[:, 1] >= 6))  # the right shin's lower end
     uncut = ARAPDeformer(mesh_of(verts, faces))(torch.as_tensor(moved[None]))[0].numpy()
     new_v, new_f, _ = cut_contacts(verts, faces, kp, rig.edges)

@@ -9,6 +9,8 @@ uncertain.
 
 from __future__ import annotations
 
+import dataclasses
+
 from functools import cache
 
 import numpy as np
@@ -57,8 +59,16 @@ def _loaded(name: str, auto: bool) -> tuple[Rig, np.ndarray]:
 
 
 def _body(name: str, auto: bool = False) -> Body:
+    """The labels inferred for a bundled clipart: those its rig.json stores are set aside."""
     rig, mask = _loaded(name, auto)
-    return body_of(rig, mask, SIZE)
+    return body_of(dataclasses.replace(rig, names=None, parts=None, labels_uncertain=None), mask, SIZE)
+
+
+@pytest.mark.parametrize("name", sorted(EXPECTED))
+def test_the_bundled_rig_files_store_the_inferred_labels(name: str) -> None:
+    rig, mask = _loaded(name, False)
+    stored = body_of(rig, mask, SIZE)
+    assert stored.source == "rig" and _named(stored) == _named(_body(name))
 
 
 def _named(body: Body) -> dict[str, tuple[tuple[int, ...], tuple[int, ...]]]:

@@ -6,7 +6,12 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
-__all__ = ["bone_blocks", "cut_contacts", "face_components", "segment_distance"]
+__all__ = ["MIN_HOPS", "bone_blocks", "cut_contacts", "face_components", "segment_distance"]
+
+#: Parts this many joints apart or more only touch where they meet (a foot on the other
+#: shin, two shins): two hops (an upper arm and the spine, both at the collarbone; two
+#: thighs, both at the pelvis) are one piece of the drawing, which a cut would tear.
+MIN_HOPS = 3
 
 
 def bone_blocks(edges: np.ndarray, num_keypoints: int) -> np.ndarray:
@@ -59,10 +64,13 @@ def cut_contacts(vertices: np.ndarray, faces: np.ndarray, keypoints: np.ndarray,
     """Split the mesh along edges where two parts with no joint between them meet.
 
     Each face belongs to the skeleton bone nearest its centroid, and each bone to its
-    block (:func:`bone_blocks`). Two blocks that share a keypoint are joined parts
-    (an upper arm and the torso); two that share none only touch. Every mesh edge
-    between faces of two such blocks is cut: its vertices are duplicated so that the
-    faces on either side no longer share them. Vertices in ``keep`` (keypoint
+    block (:func:`bone_blocks`). Two limb blocks at least :data:`MIN_HOPS` joints apart
+    (two shins, a foot and the other knee, two hands) only touch where their faces meet.
+    Nearer ones (an upper arm and the torso), and any block at a junction of the skeleton
+    (the torso, a pelvis, a collarbone: the body the limbs hang from), are one piece of
+    the drawing: a cut there would tear it where a limb's faces reach into the body. Every mesh edge between faces of
+    two blocks that only touch is cut: its vertices are duplicated so that the faces on
+    either side no longer share them. Vertices in ``keep`` (keypoint
     vertices) stay with the faces of the bones that end at them.
 
     Parameters
@@ -95,11 +103,11 @@ def cut_contacts(vertices: np.ndarray, faces: np.ndarray, keypoints: np.ndarray,
     keypoints = np.asarray(keypoints, dtype=np.float64)
     blocks = bone_blocks(edges, len(keypoints))
     block_ids = np.unique(blocks)
-    touch = np.zeros((len(block_ids), len(block_ids)), dtype=bool)  # blocks that share no keypoint
     members = [set(edges[blocks == b].ravel().tolist()) for b in block_ids]
-    for i in range(len(block_ids)):
-        for j in range(len(block_ids)):
-            touch[i, j] = not (members[i] & members[j])
+    joined = np.array([[bool(a & b) for b in members] for a in members])  # blocks sharing a keypoint
+    degree = np.bincount(edges.ravel(), minlength=len(keypoints))
+    central = np.array([any(degree[k] >= 3 for k in m) for m in members])  # at a junction: the body
+    touch = (_block_hops(joined) >= MIN_HOPS) & ~central[:, None] & ~central[None, :]
     centroid = vertices[faces].mean(axis=1)
     nearest = segment_distance(centroid, keypoints[edges[:, 0]], keypoints[edges[:, 1]]).argmin(axis=1)
     face_block = np.searchsorted(block_ids, blocks[nearest])
@@ -172,6 +180,22 @@ def _split_fans(vertices: np.ndarray, faces: np.ndarray,
     if not extra_v:
         return vertices, faces, origin
     return np.concatenate([vertices, np.stack(extra_v)]), faces, np.concatenate([origin, np.asarray(extra_o)])
+
+
+def _block_hops(joined: np.ndarray) -> np.ndarray:
+    """``(B, B)`` hops between blocks, two blocks one hop apart when they share a keypoint."""
+    n = len(joined)
+    hops = np.full((n, n), n + 1, dtype=np.int64)
+    for start in range(n):
+        hops[start, start] = 0
+        frontier, d = [start], 0
+        while frontier:
+            d += 1
+            nxt = [int(j) for i in frontier for j in np.flatnonzero(joined[i]) if hops[start, j] > d]
+            for j in nxt:
+                hops[start, j] = d
+            frontier = list(dict.fromkeys(nxt))
+    return hops
 
 
 def _block_groups(ring_blocks: np.ndarray, touch: np.ndarray) -> list[list[int]]:

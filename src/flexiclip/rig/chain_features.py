@@ -12,7 +12,6 @@ import itertools
 from dataclasses import dataclass, replace
 
 import numpy as np
-from scipy import ndimage
 
 from flexiclip.rig.limb_chains import Limb, limb_chains, skeleton_adjacency
 
@@ -99,6 +98,8 @@ def _distance_map(mask: np.ndarray | None) -> np.ndarray | None:
     if mask is None:
         return None
     m = np.asarray(mask, dtype=bool)
+    from scipy import ndimage  # here, not at module level: ~0.25 s that stored labels never need
+
     return ndimage.distance_transform_edt(np.pad(m, 1))[1:-1, 1:-1] if m.any() else None
 
 
@@ -231,6 +232,8 @@ def _areas(kp: np.ndarray, edges: np.ndarray, limbs: list[Limb], starts: list[fl
 
 def _detached(mask: np.ndarray, tips: np.ndarray, scale: float) -> list[bool]:
     """Whether each ``(K, 2)`` tip lies off the largest connected piece of ``mask`` (nearby pixels count)."""
+    from scipy import ndimage
+
     pieces, n = ndimage.label(mask)
     if n <= 1:
         return [False] * tips.shape[0]
