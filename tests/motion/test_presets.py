@@ -193,6 +193,8 @@ def test_cli_motion_errors_are_one_line_exit_2(tmp_path, capsys) -> None:
     rig = json.loads(example_path("pip_rig.json").read_text())
     m = len(rig["keypoints"])
     rig["edges"] = [[i, (i + 1) % m] for i in range(m)]  # one ring: no leaf, no limb
+    for key in ("names", "parts", "labels_uncertain"):  # Pip's labels do not fit a ring
+        rig.pop(key, None)
     ring = tmp_path / "ring_rig.json"
     ring.write_text(json.dumps(rig))
     cases = [(["animate", pip, "--out", str(tmp_path / "a"), "--motion", "moonwalk"], "unknown motion"),
