@@ -84,8 +84,9 @@ def _check_shape(run_dir: Path, config: RunConfig) -> None:
         log.debug("shape check skipped: %s", exc)
         return
     if not report.passed:
-        hint = "a lower --amplitude or another --part" if config.motion else "other key poses or fewer steps"
-        log.warning("the figure loses its shape: %s (try %s)", report.describe(), hint)
+        hint = ("try a lower --amplitude or another --part" if config.motion
+                else "a part turned far from rest stretches the drawing at its joint")
+        log.warning("the figure loses its shape: %s (%s)", report.describe(), hint)
 
 
 def resume_config(run_dir: Path, *, steps: int | None = None, hq_scale: int | None = None) -> RunConfig:
