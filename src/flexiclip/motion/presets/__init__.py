@@ -20,8 +20,8 @@ from typing import Any
 import numpy as np
 
 from flexiclip.errors import InputError
-from flexiclip.motion.presets.limbs import flap_beats, nod_beats, swish_beats, wave_beats
-from flexiclip.motion.presets.parts import fitting_motions, pick_part, pick_parts
+from flexiclip.motion.presets.limbs import flap_beats, greet_beats, nod_beats, swish_beats, wave_beats
+from flexiclip.motion.presets.parts import WAVE_LABELS, fitting_motions, pick_part, pick_parts
 from flexiclip.motion.presets.posing import body_frame
 from flexiclip.motion.presets.whole_body import jump_beats, sway_beats, walk_beats
 from flexiclip.rig.body import Body
@@ -82,6 +82,10 @@ def motion_beats(name: str, rig: Rig, body: Body, *, cycles: float = 1.0, amplit
     legs = body.find("leg")
     arms = body.find("arm")
     if name == "wave":
+        if part is None and not any(body.find(label) for label in WAVE_LABELS) and body.part("head"):
+            log.warning("no arm, wing, tentacle, tail or fin to wave: the head greets instead (or pick "
+                        "one with --part)")
+            return greet_beats(rest, body, edges, frame, body.part("head"), cycles, amplitude)
         chosen = pick_part(name, body, rest, frame, part)
         if chosen.label in ("tail", "tentacle", "fin") and len(chosen.chain) >= 2:
             return swish_beats(rest, body, edges, frame, chosen, cycles, amplitude)

@@ -16,7 +16,7 @@ from numpy.typing import NDArray
 from flexiclip.motion.presets.posing import BodyFrame, bone_elevation, turn, turn_to
 from flexiclip.rig.body import Body, BodyPart
 
-__all__ = ["wave_beats", "flap_beats", "nod_beats", "swish_beats", "outward_of"]
+__all__ = ["wave_beats", "flap_beats", "nod_beats", "greet_beats", "swish_beats", "outward_of"]
 
 Pose = NDArray[np.float64]
 Beats = list[tuple[Pose, float]]
@@ -162,6 +162,18 @@ def nod_beats(rest: Pose, body: Body, edges: np.ndarray, frame: BodyFrame, head:
     beats: Beats = [(rest, 0.0)]
     for _ in range(2 * max(1, round(cycles))):
         beats += [(pitch(dip, shrink), 2.0), (pitch(-back, 1.0), 1.5)]
+    beats.append((rest, 1.5))
+    return beats
+
+
+def greet_beats(rest: Pose, body: Body, edges: np.ndarray, frame: BodyFrame, head: BodyPart,
+                cycles: float, amp: float) -> Beats:
+    """A wave for a body with nothing to wave: the head tilts ±14° to either side, four
+    times, about the neck."""
+    tilt = math.radians(14.0) * amp
+    beats: Beats = [(rest, 0.0)]
+    for k in range(2 + 2 * max(1, round(cycles))):
+        beats.append((turn(rest, body, edges, head, tilt if k % 2 == 0 else -tilt, 0), 2.0 if k else 1.5))
     beats.append((rest, 1.5))
     return beats
 

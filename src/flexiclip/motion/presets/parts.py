@@ -110,7 +110,7 @@ def fitting_motions(body: Body) -> list[str]:
     have = {p.label for p in body.parts}
     sided = {(p.label, p.side) for p in body.parts}
     fits = ["sway", "jump"]
-    if have & set(WAVE_LABELS):
+    if have & set(WAVE_LABELS) or "head" in have:  # with nothing else, the head greets
         fits.append("wave")
     if any((label, "left") in sided and (label, "right") in sided for label in FLAP_LABELS):
         fits.append("flap")
