@@ -274,3 +274,20 @@ def test_a_motion_that_would_leave_the_canvas_is_framed_whole(tmp_path) -> None:
     traj = np.array(json.loads((out / "trajectories.json").read_text())["keypoints"])
     for key in keys["keyframes"]:
         np.testing.assert_allclose(traj[round(key["t"] * 7)], key["keypoints"], atol=1e-3)
+
+
+def test_wave_with_nothing_to_wave_greets_with_the_head() -> None:
+    """A penguin whose flippers are not in its rig: the head tilts, the legs stay, exit 0."""
+    from flexiclip.rig.body import BodyPart
+    from flexiclip.rig.body_labels import body_from_labels
+
+    kp = np.array([[50.0, 20.0], [50.0, 40.0], [50.0, 60.0], [42.0, 80.0], [58.0, 80.0]])
+    rig = Rig(kp, np.array([[0, 1], [1, 2], [2, 3], [2, 4]]))
+    parts = [BodyPart("head", None, (0,), (1,)), BodyPart("torso", None, (2, 1), (2,)),
+             BodyPart("leg", "left", (4,), (2,)), BodyPart("leg", "right", (3,), (2,))]
+    body = body_from_labels(kp, parts)
+    assert "wave" in fitting_motions(body)
+    poses = np.array([k["keypoints"] for k in build_keyframes("wave", rig, frames=16, size=100,
+                                                                    body=body)["keyframes"]])
+    moved = np.abs(poses - kp).max(axis=(0, 2))
+    assert moved[0] > 3.0 and moved[1:].max() < 1e-9

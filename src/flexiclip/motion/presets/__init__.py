@@ -82,10 +82,11 @@ def motion_beats(name: str, rig: Rig, body: Body, *, cycles: float = 1.0, amplit
     legs = body.find("leg")
     arms = body.find("arm")
     if name == "wave":
-        if part is None and not any(body.find(label) for label in WAVE_LABELS) and body.part("head"):
+        head = body.part("head")
+        if part is None and head is not None and not any(body.find(label) for label in WAVE_LABELS):
             log.warning("no arm, wing, tentacle, tail or fin to wave: the head greets instead (or pick "
                         "one with --part)")
-            return greet_beats(rest, body, edges, frame, body.part("head"), cycles, amplitude)
+            return greet_beats(rest, body, edges, frame, head, cycles, amplitude)
         chosen = pick_part(name, body, rest, frame, part)
         if chosen.label in ("tail", "tentacle", "fin") and len(chosen.chain) >= 2:
             return swish_beats(rest, body, edges, frame, chosen, cycles, amplitude)
