@@ -13,7 +13,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from flexiclip.motion.presets.posing import BodyFrame, bone_elevation, turn, turn_to
+from flexiclip.motion.presets.posing import BodyFrame, turn, turn_to
 from flexiclip.rig.body import Body, BodyPart
 
 __all__ = ["wave_beats", "flap_beats", "nod_beats", "greet_beats", "swish_beats", "outward_of"]
@@ -33,12 +33,6 @@ def outward_of(part: BodyPart, rest: Pose, frame: BodyFrame, body: Body) -> floa
     if abs(across) < 1e-6 and body.facing is not None:
         return 1.0 if body.facing == "right" else -1.0
     return 1.0 if across >= 0 else -1.0
-
-
-def _hang(rest: Pose, frame: BodyFrame, part: BodyPart, start: int, outward: float) -> float:
-    """Rest elevation of the bone at chain position ``start``."""
-    a = part.pivot(rest) if start == 0 else rest[part.chain[start - 1]]
-    return bone_elevation(rest, frame, a, rest[part.chain[start]], outward) if a is not None else 0.0
 
 
 def wave_beats(rest: Pose, body: Body, edges: np.ndarray, frame: BodyFrame, arm: BodyPart,
@@ -195,8 +189,3 @@ def swish_beats(rest: Pose, body: Body, edges: np.ndarray, frame: BodyFrame, par
         beats.append((pose, 1.0))
     beats.append((rest, 1.0))
     return beats
-
-
-def rest_elevation(rest: Pose, frame: BodyFrame, part: BodyPart, body: Body) -> float:
-    """Elevation of a part's first bone at rest (radians)."""
-    return _hang(rest, frame, part, 0, outward_of(part, rest, frame, body))
