@@ -26,18 +26,17 @@ def test_demo_writes_the_whole_run_folder_and_loops(tmp_path, capsys):
     assert len(list((out / "frames").glob("*.png"))) == 6 and len(list((out / "frames").glob("*.svg"))) == 6
     cfg = load_config(out / "config.yaml")
     assert cfg.trajectory.looping and cfg.guidance == "keyframes" and cfg.optim.steps == 2
-    # the clip loops: its last frame is its first, in the meshes, the PNGs and the GIF
+    # the clip loops without a hold: the 6 frames are one period (frame 6 would be frame 0 again),
+    # so the last frame differs from the first, in the meshes, the PNGs and the GIF
     vertices = np.load(out / "meshes.npz")["vertices"]
-    np.testing.assert_array_equal(vertices[-1], vertices[0])
+    assert np.abs(vertices[-1] - vertices[0]).max() > 1e-3
     assert np.abs(vertices[2] - vertices[0]).max() > 1e-3  # (and it moves in between)
     first, last = (np.asarray(Image.open(out / "frames" / f"frame_{i:03d}.png")) for i in (0, 5))
-    np.testing.assert_array_equal(last, first)
+    assert not np.array_equal(last, first)
     with Image.open(out / "animation.gif") as gif:
         shown = [(np.asarray(f.convert("RGB")), f.info["duration"]) for f in ImageSequence.Iterator(gif)]
-    # (Pillow stores the two equal middle frames of a palindrome as one frame of twice the duration)
     assert sum(d for _, d in shown) == pytest.approx(1000 * 6 / cfg.fps, abs=10)
-    np.testing.assert_array_equal(shown[-1][0], shown[0][0])
-
+    assert not np.array_equal(shown[-1][0], shown[0][0])
 
     # the demo again into the same folder replaces the earlier demo as a whole
     assert main(demo(out, 3)) == 0

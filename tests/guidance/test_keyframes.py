@@ -45,10 +45,14 @@ def test_interpolation_hits_keys_and_is_smooth():
 def test_looping_interpolation_is_periodic():
     times = np.array([0.0, 0.25, 0.5, 0.75])
     poses = np.stack([REST, REST + [5.0, 0.0], REST, REST - [5.0, 0.0]])
-    out = interpolate_poses(times, poses, 25, loop=True)
-    np.testing.assert_allclose(out[0], out[-1], atol=1e-12)
-    # velocity continuity across the loop seam
-    np.testing.assert_allclose(out[1] - out[0], out[-1] - out[-2], atol=0.05)
+    out = interpolate_poses(times, poses, 24, loop=True)
+    # one period t = k / 24: the keys at 0.25, 0.5, 0.75 land on frames 6, 12, 18 exactly ...
+    for frame, pose in zip((0, 6, 12, 18), poses):
+        np.testing.assert_allclose(out[frame], pose, atol=1e-12)
+    # ... frame 24 would be frame 0, so the last frame written is not a duplicate of the first
+    assert np.abs(out[-1] - out[0]).max() > 0.1
+    # and the motion runs on across the seam: frame −1 → 0 → 1 is as smooth as 0 → 1 → 2
+    np.testing.assert_allclose(out[1] - out[0], out[0] - out[-1], atol=0.05)
 
 
 @pytest.mark.parametrize("data,needle", [

@@ -51,14 +51,16 @@ def test_frame_times_linear_and_looping() -> None:
     assert u[0] == 0 and u[-1] == 1
     for n in (2, 5, 24):
         loop = frame_times(n, looping=True, dtype=torch.float64)
-        assert loop[0] == 0 and loop[-1] == 0
-        torch.testing.assert_close(loop, loop.flip(0))
+        # one period: frame N (not written) would be frame 0, so the last frame is not the rest pose
+        assert loop[0] == 0 and loop[-1] > 0
+        torch.testing.assert_close(loop[1:], loop[1:].flip(0))  # u_t = u_{N-t}: symmetric about the seam
         assert (loop >= 0).all() and (loop <= 1).all()
-    odd = frame_times(5, looping=True, dtype=torch.float64)
-    torch.testing.assert_close(odd, torch.tensor([0.0, 0.5, 1.0, 0.5, 0.0], dtype=torch.float64))
+    even = frame_times(4, looping=True, dtype=torch.float64)
+    torch.testing.assert_close(even, torch.tensor([0.0, 0.5, 1.0, 0.5], dtype=torch.float64))
     # forward half increases, backward half decreases
     loop24 = frame_times(24, looping=True, dtype=torch.float64)
-    assert (loop24[1:12] > loop24[:11]).all() and (loop24[13:] < loop24[12:-1]).all()
+    assert loop24[12] == 1
+    assert (loop24[1:13] > loop24[:12]).all() and (loop24[13:] < loop24[12:-1]).all()
     assert torch.equal(frame_times(1), torch.zeros(1))
     with pytest.raises(FlexiClipError):
         frame_times(0)
@@ -84,9 +86,10 @@ def test_trajectory_looping_returns_to_start() -> None:
     torch.manual_seed(0)
     kp = _keypoints()
     model = BezierTrajectoryMLP(kp, 256, TrajectoryConfig(looping=True, init_scale=1.0))
-    traj = model.keypoint_trajectories(9)
-    assert torch.equal(traj[0], kp) and torch.equal(traj[-1], kp)
-    torch.testing.assert_close(traj, traj.flip(0))
+    traj = model.keypoint_trajectories(8)
+    assert torch.equal(traj[0], kp)
+    assert (traj[-1] - kp).abs().max() > 1e-3  # frame N − 1 is not frame 0 again: no hold at the seam
+    torch.testing.assert_close(traj[1:], traj[1:].flip(0))  # symmetric about the seam (frame N = frame 0)
     assert (traj[4] - kp).abs().max() > 1.0  # it does go somewhere in between
 
 

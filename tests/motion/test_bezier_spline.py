@@ -60,7 +60,8 @@ def test_joints_are_c1_and_rest_pose_exact(segments: int, looping: bool) -> None
     traj = model.keypoint_trajectories(25)
     assert torch.equal(traj[0], kp)
     if looping:
-        assert torch.equal(traj[-1], kp)  # closes on the rest pose ...
+        assert not torch.equal(traj[-1], kp)  # one period: no duplicate of frame 0 at the seam ...
+        assert torch.equal(sample_bezier_spline(control, torch.ones(1, dtype=torch.float64))[0], kp)  # ... u = 1 is it
         u = torch.tensor([0.0, h, 2 * h, 1.0 - 2 * h, 1.0 - h, 1.0], dtype=torch.float64)
         p = sample_bezier_spline(control, u)
         start = (-3 * p[0] + 4 * p[1] - p[2]) / (2 * h)

@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-from flexiclip.guidance.keyframes import interpolate_poses
+from flexiclip.guidance.keyframes import interpolate_poses, key_frames
 from flexiclip.motion.pose_angles import angles_to_pose, bone_tree, pose_to_angles
 
 from tests._support.cliparts import EXAMPLES
@@ -56,8 +56,8 @@ def test_in_betweens_keep_bone_lengths_and_hit_the_keys(loop: bool, turn: float)
     times = np.array([0.0, 1 / 3, 2 / 3, 1.0])
     out = interpolate_poses(times, keys, 19, loop=loop, edges=edges)
     np.testing.assert_allclose(_lengths(out, edges), _lengths(rest[None], edges).repeat(19, 0), atol=1e-6)
-    for t, key in zip(times, keys):
-        np.testing.assert_allclose(out[round(t * 18)], key, atol=1e-9)
+    for frame, key in zip(key_frames(times, 19, loop), keys):  # a loop's t = 1 is its frame 0
+        np.testing.assert_allclose(out[frame], key, atol=1e-9)
 
 
 def test_no_overshoot_beyond_the_keys() -> None:

@@ -159,8 +159,9 @@ def test_key_times_fall_on_frames() -> None:
     rig = load(example_path("pip.svg"), size=SIZE).rig
     for frames in (8, 16, 24):
         doc = build_keyframes("walk", rig, frames=frames, size=SIZE)
-        t = np.array([k["t"] for k in doc["keyframes"]]) * (frames - 1)
+        t = np.array([k["t"] for k in doc["keyframes"]]) * frames  # a loop: one period of N frames
         np.testing.assert_allclose(t, np.round(t), atol=1e-9)
+        assert t[-1] == frames  # the last key is the next period's frame 0
 
 
 def test_unknown_motion_and_a_rig_without_the_part_are_input_errors_naming_what_fits() -> None:
@@ -272,8 +273,8 @@ def test_a_motion_that_would_leave_the_canvas_is_framed_whole(tmp_path) -> None:
     assert min(np.array(k["keypoints"])[:, 1].min() for k in raw["keyframes"]) < 0  # the jump leaves the top
     keys = json.loads((out / "keyframes.json").read_text())  # ... and is written as framed
     traj = np.array(json.loads((out / "trajectories.json").read_text())["keypoints"])
-    for key in keys["keyframes"]:
-        np.testing.assert_allclose(traj[round(key["t"] * 7)], key["keypoints"], atol=1e-3)
+    for key in keys["keyframes"]:  # a loop of 8 frames: t = k / 8, and t = 1 is frame 0
+        np.testing.assert_allclose(traj[round(key["t"] * 8) % 8], key["keypoints"], atol=1e-3)
 
 
 def test_wave_with_nothing_to_wave_greets_with_the_head() -> None:

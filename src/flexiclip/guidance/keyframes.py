@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from flexiclip.errors import InputError
+from flexiclip.motion.clip_time import frame_params, key_frame_indices, key_frame_positions, period_frames
 from flexiclip.motion.cubic_spline import cubic_spline
 from flexiclip.motion.monotone_spline import monotone_spline
 from flexiclip.motion.pose_angles import angles_to_pose, bone_tree, pose_to_angles
@@ -124,13 +125,16 @@ def keyframes_json(times: np.ndarray, poses: np.ndarray, loop: bool, size: int) 
                           for t, p in zip(times, poses)]}
 
 
-def key_frames(times: np.ndarray, num_frames: int) -> np.ndarray:
-    """The frame each key falls on: ``round(t (N − 1))``, ``(K,)`` int (not necessarily distinct)."""
-    return np.rint(np.asarray(times, dtype=np.float64) * max(num_frames - 1, 0)).astype(np.int64)
+def key_frames(times: np.ndarray, num_frames: int, loop: bool = False) -> np.ndarray:
+    """The written frame each key falls on, ``(K,)`` int in ``[0, N)`` (not necessarily distinct):
+    ``round(t (N − 1))``, or ``round(t N) mod N`` in a loop
+    (:func:`~flexiclip.motion.clip_time.key_frame_indices`)."""
+    return key_frame_indices(times, num_frames, loop)
 
 
-def snap_key_times(times: np.ndarray, num_frames: int) -> np.ndarray:
-    """Key times moved to the frame they fall on, ``round(t (N − 1)) / (N − 1)``.
+def snap_key_times(times: np.ndarray, num_frames: int, loop: bool = False) -> np.ndarray:
+    """Key times moved to the frame they fall on, ``round(t P) / P`` with ``P = N − 1``
+    (``P = N`` in a loop, :mod:`flexiclip.motion.clip_time`).
 
     A key pose is a promise about a frame: with ``N`` frames at ``u_t = t / (N − 1)``
     a key at ``t = 1/6`` of 24 frames is shown at frame 4 (``u = 0.174``), and an
@@ -143,20 +147,20 @@ def snap_key_times(times: np.ndarray, num_frames: int) -> np.ndarray:
     times = np.asarray(times, dtype=np.float64)
     if num_frames < 2:
         return times
-    frames = key_frames(times, num_frames)
+    frames = key_frame_positions(times, num_frames, loop)
     same = np.flatnonzero(np.diff(frames) == 0)
     if same.size:
         k = int(same[0])
         log.warning("key poses at t=%g and t=%g both fall on frame %d of %d: key times are not snapped to "
                     "frames (use more --frames to show every key)", times[k], times[k + 1], frames[k], num_frames)
         return times
-    return frames / float(num_frames - 1)
+    return frames / float(period_frames(num_frames, loop))
 
 
 def _knots(times: np.ndarray, poses: np.ndarray, num_frames: int, loop: bool) -> tuple[np.ndarray, np.ndarray]:
     """Snapped key times with the ends filled in: ``(n + 1,)`` knots from 0 to 1 and their
     ``(n + 1, M, 2)`` poses (looping: the last is the first pose; else the end keys are held)."""
-    times = snap_key_times(times, num_frames)
+    times = snap_key_times(times, num_frames, loop)
     if loop:
         keep = times < 1.0
         t_arr = np.concatenate([times[keep], [1.0]])
@@ -175,7 +179,7 @@ def _knots(times: np.ndarray, poses: np.ndarray, num_frames: int, loop: bool) ->
 
 def interpolate_poses(times: np.ndarray, poses: np.ndarray, num_frames: int, loop: bool = False,
                       edges: np.ndarray | None = None) -> np.ndarray:
-    """Smooth in-between poses at the frame times ``u_t = t / (N - 1)``.
+    """Smooth in-between poses at the frame times ``u_t = t / (N − 1)`` (``t / N`` in a loop).
 
     Without ``edges`` the keypoint positions follow a C² cubic spline. With the
     skeleton's ``edges`` the poses are interpolated in joint-angle space
@@ -193,18 +197,19 @@ def interpolate_poses(times: np.ndarray, poses: np.ndarray, num_frames: int, loo
         ``N``.
     loop : bool
         If true the motion is periodic: the pose at t = 1 equals the pose at t = 0
-        (a key at t = 1 is replaced by the first pose) and the spline is periodic.
+        (a key at t = 1 is replaced by the first pose), the spline is periodic, and the
+        ``N`` frames are one period ``t = k / N`` (frame ``N`` would be frame 0).
     edges : np.ndarray | None
         ``(E, 2)`` skeleton edges: interpolate bone angles instead of positions.
 
     Returns
     -------
     np.ndarray
-        ``(N, M, 2)`` poses; frame ``round(t (N − 1))`` of every key is exactly its pose
+        ``(N, M, 2)`` poses; frame :func:`key_frames` of every key is exactly its pose
         (unless keys share a frame, see :func:`snap_key_times`).
 
     """
-    u = np.linspace(0.0, 1.0, num_frames)
+    u = frame_params(num_frames, loop)
     if len(times) == 1 or num_frames < 2:
         return np.repeat(poses[:1], num_frames, axis=0)
     t_arr, p_arr = _knots(times, poses, num_frames, loop)

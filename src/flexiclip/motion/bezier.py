@@ -12,6 +12,7 @@ import torch
 from torch import Tensor
 
 from flexiclip.errors import FlexiClipError
+from flexiclip.motion.clip_time import period_frames
 
 __all__ = ["bezier_basis", "sample_bezier", "frame_times"]
 
@@ -80,12 +81,11 @@ def frame_times(
         ``False`` (default, the paper): ``u_t = t / (N − 1)``, one pass from the
         rest pose ``c_0`` to the end point ``c_3``.
         ``True`` (AniClipart-style loop): the curve is played forward and then
-        backward, a triangle wave ``u_t = 1 − |1 − 2 t / (N − 1)|``. Then
-        ``u_0 = u_{N−1} = 0`` (the last frame is the rest pose again, so the clip
-        loops), ``u_t = u_{N−1−t}`` (time-symmetric), the speed along ``u`` is
-        constant, and the far end ``u = 1`` is reached exactly at the middle
-        frame when ``N`` is odd (for even ``N`` the two middle frames sit at
-        ``u = 1 − 1/(N−1)``).
+        backward over one period of ``N`` frames (:mod:`flexiclip.motion.clip_time`:
+        frame ``N`` would be frame 0 again, so it is not written), a triangle wave
+        ``u_t = 1 − |1 − 2 t / N|``. Then ``u_0 = 0``, ``u_t = u_{N−t}``
+        (time-symmetric about the seam), the speed along ``u`` is constant, and the
+        far end ``u = 1`` is reached exactly at frame ``N / 2`` when ``N`` is even.
     dtype, device
         Of the returned tensor (torch defaults when ``None``).
 
@@ -99,6 +99,6 @@ def frame_times(
     if num_frames == 1:
         return torch.zeros(1, dtype=dtype, device=device)
     t = torch.arange(num_frames, dtype=torch.float64, device=device)
-    s = t / (num_frames - 1)
+    s = t / period_frames(num_frames, looping)
     u = 1.0 - (1.0 - 2.0 * s).abs() if looping else s
     return u.to(dtype=dtype if dtype is not None else torch.get_default_dtype())

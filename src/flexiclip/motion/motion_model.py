@@ -14,8 +14,9 @@ Without a temporal module (or with ``config.enabled = False``, the paper's
 exactly: the second solve is skipped. (With the module enabled, even a zero
 correction gives ``g(∇V^P_t, K, p_t)``, which differs from ``V^P_t`` by the
 small handle residual of the soft constraints.) With a looping trajectory
-(forward, then backward) ``J^R_t = J^R_{min(t, N-1-t)}``, so the whole clip is
-time-symmetric and its last frame is its first.
+(forward, then backward over one period of ``N`` frames) ``J^R_t = J^R_{min(t, N-t)}``,
+so the whole clip is time-symmetric about the seam and its frame ``N`` (not written)
+would be its first.
 """
 
 from __future__ import annotations
@@ -224,10 +225,10 @@ class MotionModel(nn.Module):
         context = self.context.to(dtype=jac_spatial.dtype)
         jac_temporal = self.temporal(jac_spatial, context)
         if getattr(self.trajectory.config, "looping", False):
-            # the loop plays the curve forward then backward (u_t = u_{N-1-t}): so does the
-            # correction, and the last frame is the first one again exactly
+            # the loop plays the curve forward then backward (u_t = u_{N-t}): so does the
+            # correction, and frame N (the next period's frame 0) would be the first one exactly
             t = torch.arange(n, device=device)
-            jac_temporal = jac_temporal.index_select(0, torch.minimum(t, n - 1 - t))
+            jac_temporal = jac_temporal.index_select(0, torch.minimum(t, n - t))
         total = jac_spatial + jac_temporal
         vertices = self.solver.solve(total, keypoints)
         return MotionOutput(

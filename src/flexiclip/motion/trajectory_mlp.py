@@ -18,6 +18,7 @@ from torch import Tensor, nn
 from flexiclip.errors import FlexiClipError
 from flexiclip.motion.bezier import frame_times, sample_bezier
 from flexiclip.motion.bezier_spline import free_point_count, sample_bezier_spline, spline_control_points
+from flexiclip.motion.clip_time import frame_params
 
 __all__ = ["TrajectoryConfig", "BezierTrajectoryMLP"]
 
@@ -226,7 +227,7 @@ class BezierTrajectoryMLP(nn.Module):
         if self.segments == 1:
             u = frame_times(num_frames, self.config.looping, dtype=control.dtype, device=control.device)
             return sample_bezier(control, u)
-        u = frame_times(num_frames, False, dtype=control.dtype, device=control.device)
+        u = torch.as_tensor(frame_params(num_frames, self.config.looping), dtype=control.dtype, device=control.device)
         return sample_bezier_spline(control, u)
 
     def keypoint_trajectories(self, num_frames: int) -> Tensor:
@@ -236,14 +237,16 @@ class BezierTrajectoryMLP(nn.Module):
         ----------
         num_frames : int
             ``N`` frames, curve parameters from :func:`frame_times` with this
-            module's ``config.looping`` (one segment) or ``u_t = t / (N − 1)``
-            (a spline of several segments, which closes by itself when looping).
+            module's ``config.looping`` (one segment) or
+            :func:`~flexiclip.motion.clip_time.frame_params` (a spline of several
+            segments: ``u_t = t / N`` when looping, where it closes by itself, else
+            ``t / (N − 1)``).
 
         Returns
         -------
         Tensor
             ``(N, M, 2)`` canvas pixels; frame 0 equals ``keypoints`` exactly
-            (and so does frame ``N − 1`` when looping).
+            (when looping, frame ``N`` — not written — would too).
         """
         return self._sample(self(), num_frames)
 

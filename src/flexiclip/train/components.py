@@ -64,6 +64,10 @@ class KeyPoses:
         """``(N, M, 2)`` the pose of every frame (:func:`~flexiclip.guidance.keyframes.interpolate_poses`)."""
         return interpolate_poses(self.times, self.poses, num_frames, self.loop, self.edges)
 
+    def frames(self, num_frames: int) -> np.ndarray:
+        """The distinct frames the keys fall on (:func:`~flexiclip.guidance.keyframes.key_frames`)."""
+        return np.unique(key_frames(self.times, num_frames, self.loop))
+
 
 def resolve_key_poses(cfg: RunConfig, clipart: Clipart) -> KeyPoses | None:
     """Key poses from ``cfg.keyframes`` or the built-in ``cfg.motion``
@@ -78,7 +82,9 @@ def resolve_key_poses(cfg: RunConfig, clipart: Clipart) -> KeyPoses | None:
     else:
         assert cfg.keyframes is not None  # RunConfig.validate: keyframes guidance has a file or a motion
         times, poses, loop = load_keyframes(Path(cfg.keyframes), clipart.rig.keypoints, clipart.size)
-    return KeyPoses(times, poses, loop, np.asarray(clipart.rig.edges, dtype=np.int64).reshape(-1, 2))
+    # looping trajectories (--looping) make the key poses periodic too: one time grid for both
+    return KeyPoses(times, poses, loop or cfg.trajectory.looping,
+                    np.asarray(clipart.rig.edges, dtype=np.int64).reshape(-1, 2))
 
 
 #: Frames per spline segment of a target video's trajectories (no key poses to count).
@@ -89,21 +95,22 @@ def trajectory_shape(cfg: RunConfig, key: KeyPoses | None) -> tuple[int, bool]:
     """Spline segments and looping of the run's trajectories.
 
     ``cfg.trajectory.segments`` when set; otherwise, for key poses,
-    :func:`~flexiclip.guidance.keyframes.segments_for_keys` (and a looping
-    keyframes file then loops the trajectories too); for a target video one segment
+    :func:`~flexiclip.guidance.keyframes.segments_for_keys` (and looping key poses
+    then loop the trajectories too, even a single cubic); for a target video one segment
     per :data:`FRAMES_PER_VIDEO_SEGMENT` frames (at most two frames per segment): a
     single cubic cannot follow a video that goes out and back, say, and still ends
     where it should; and 1 (the paper) for the diffusion prior.
     """
+    # one time grid (flexiclip.motion.clip_time): looping key poses loop the trajectories too
+    looping = cfg.trajectory.looping or (key is not None and key.loop)
     if cfg.trajectory.segments is not None:
-        return int(cfg.trajectory.segments), cfg.trajectory.looping
+        return int(cfg.trajectory.segments), looping
     if key is None:
         if cfg.guidance == "target":
             k = round((cfg.frames - 1) / FRAMES_PER_VIDEO_SEGMENT)
-            return clamp_segments(k, cfg.frames), cfg.trajectory.looping
-        return 1, cfg.trajectory.looping
-    k = segments_for_keys(key.times, cfg.frames)
-    return k, cfg.trajectory.looping or (key.loop and k > 1)
+            return clamp_segments(k, cfg.frames), looping
+        return 1, looping
+    return segments_for_keys(key.times, cfg.frames), looping
 
 
 def load_clipart_for(cfg: RunConfig) -> Clipart:
@@ -203,7 +210,7 @@ def build_components(cfg: RunConfig, clipart: Clipart | None = None) -> Componen
     targets = weights = None
     if key is not None:
         targets = torch.as_tensor(frame_poses, dtype=torch.float32, device=device)
-        frames = torch.as_tensor(np.unique(key_frames(key.times, cfg.frames)), device=device)
+        frames = torch.as_tensor(key.frames(cfg.frames), device=device)
         weights = torch.ones(cfg.frames, dtype=torch.float32, device=device)
         weights[frames] += cfg.optim.key_frame_weight
         if cfg.optim.pin_key_poses and cfg.frames > 1:  # the curves pass through the key poses

@@ -78,8 +78,8 @@ class OptimConfig:
         are reached rather than only approached through pixels; 0 turns it off
         (only the ARAP-rendered target video guides).
     key_frame_weight : float
-        Extra weight of the key frames (``round(t (N − 1))`` of every key) in the
-        keypoint term and in the warm start: each key frame counts ``1 +
+        Extra weight of the key frames (``round(t (N − 1))`` of every key,
+        ``round(t N) mod N`` in a loop) in the keypoint term and in the warm start: each key frame counts ``1 +
         key_frame_weight`` times an in-between frame (default 4), so the key poses
         themselves are met most closely.
     fit_key_poses : bool

@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from flexiclip.errors import InputError
+from flexiclip.motion.clip_time import period_frames
 from flexiclip.motion.presets.limbs import flap_beats, greet_beats, nod_beats, swish_beats, wave_beats
 from flexiclip.motion.presets.parts import WAVE_LABELS, fitting_motions, pick_part, pick_parts
 from flexiclip.motion.presets.posing import body_frame
@@ -113,10 +114,11 @@ def _no_part(name: str, body: Body, what: str) -> InputError:
 
 
 def _key_times(durations: list[float], frames: int) -> np.ndarray:
-    """Key frame indices from relative durations: shared out over ``frames − 1`` frames,
-    rounded, each key at least one frame after the one before where there is room."""
+    """Key frame positions from relative durations: shared out over the loop's period of
+    ``frames`` frames (:mod:`flexiclip.motion.clip_time`; the last key, at ``frames``, is
+    the next period's frame 0), rounded."""
     cum = np.cumsum(durations)
-    t = cum / cum[-1] * (frames - 1)
+    t = cum / cum[-1] * period_frames(frames, True)
     at: np.ndarray = np.round(t).astype(np.int64)
     return at
 
@@ -178,7 +180,7 @@ def build_keyframes(name: str, rig: Rig, *, frames: int, cycles: float = 1.0, am
     keep[-1] = True
     if at[-1] == at[-2] and len(at) > 2:  # the last key wins its frame
         keep[-2] = False
-    times = at[keep] / float(frames - 1)
+    times = at[keep] / float(period_frames(frames, True))
     kept = [p for p, k in zip(poses, keep) if k]
     if not all(np.isfinite(p).all() for p in kept):
         raise InputError(f"--motion {name}: the key poses are not finite for this rig")
