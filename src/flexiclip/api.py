@@ -160,7 +160,7 @@ def animate(config: RunConfig, *, progress: bool = False, replace: bool = False,
         kept = staged.carried
     _check_shape(out, config)
     o = result.outputs
-    found = {"gif": o.gif, "mp4": o.mp4, "svg": o.svg, "lottie": o.lottie, "hq": o.hq,
+    found = {"gif": o.gif, "mp4": o.mp4, "svg": o.svg, "lottie": o.lottie, "hq": o.hq, "webp": o.webp,
              "contact_sheet": o.contact_sheet, "trajectories": o.trajectories}
     stopped = result.final_losses.get("stopped")
     return RunResult(run_dir=out, files={k: out / Path(p).name for k, p in found.items() if p is not None},
@@ -218,7 +218,7 @@ def prepare(clipart: Path, out: Path, *, size: int = 256, keypoints: Path | None
 
 
 def export_run(run_dir: Path, kinds: tuple[str, ...] | list[str] | None = None, *,
-               clipart: Path | None = None) -> list[Path]:
+               clipart: Path | None = None, background: str | None = None) -> list[Path]:
     """Rebuild the animation files of a finished run without optimising again.
 
     Parameters
@@ -226,10 +226,12 @@ def export_run(run_dir: Path, kinds: tuple[str, ...] | list[str] | None = None, 
     run_dir : Path
         A folder written by :func:`animate`.
     kinds : sequence of str, optional
-        Subset of ``("lottie", "svg", "gif", "mp4")`` (:data:`~flexiclip.runs.write.EXPORT_KINDS`);
+        Subset of ``("lottie", "svg", "gif", "mp4", "webp")`` (:data:`~flexiclip.runs.write.EXPORT_KINDS`);
         None: all. Vector kinds are skipped for raster cliparts.
     clipart : Path, optional
         The clipart, when not at the path recorded in ``config.yaml``.
+    background : str, optional
+        ``--background`` of the GIF and MP4 (None: the run's, from ``config.yaml``).
 
     Returns
     -------
@@ -255,6 +257,9 @@ def export_run(run_dir: Path, kinds: tuple[str, ...] | list[str] | None = None, 
         if not (run / name).is_file():
             raise InputError(f"{run} has no {name}; it is not a complete run (rerun `flexiclip animate`)")
     cfg = load_config(run / layout.CONFIG)
+    if background is not None:
+        cfg.background = background
+        cfg.validate()
     source = Path(cfg.clipart) if clipart is None else Path(clipart)
     if not source.is_file():
         raise InputError(f"the run's clipart {source} is not found; pass it with --clipart PATH")
@@ -270,7 +275,7 @@ def export_run(run_dir: Path, kinds: tuple[str, ...] | list[str] | None = None, 
         raise InputError(f"{source} does not match the run's mesh.npz (its SVG points differ); "
                          "pass the run's own clipart with --clipart")
     frames = None
-    if {"gif", "mp4"} & set(kinds):
+    if {"gif", "mp4", "webp"} & set(kinds):
         frames = render_export_frames(cfg, loaded, mesh, torch.as_tensor(vertices, dtype=torch.float32))
     return list(write_exports(cfg, loaded, mesh, vertices, frames, run, kinds=kinds).values())
 

@@ -31,7 +31,7 @@ def test_every_run_folder_has_a_valid_lottie_matching_its_frames(run_dir: Path) 
     assert (doc["fr"], doc["ip"], doc["op"], doc["w"]) == (10.0, 0, FRAMES, SIZE)
     frames = read_frames(run_dir).astype(np.float64) / 255.0
     vertices = np.load(run_dir / "meshes.npz")["vertices"]
-    mid = FRAMES // 2
+    mid = int(np.abs(vertices - vertices[0]).max(axis=(1, 2)).argmax())  # the frame farthest from rest
     assert np.abs(vertices[mid] - vertices[0]).max() > 1.0  # the clip moves, so the check means something
     got = rlottie_frames(text, [0, mid], SIZE)
     for j, k in enumerate((0, mid)):
@@ -50,7 +50,7 @@ def test_export_rebuilds_each_kind_from_the_run(run_dir: Path, tmp_path: Path, c
     assert not (run / "animation.svg").exists() and not (run / "animation.gif").exists()
     assert main(["export", str(run)]) == 0  # no flag: everything
     out = capsys.readouterr().out
-    for kind in ("lottie", "svg", "gif", "mp4"):
+    for kind in ("lottie", "svg", "gif", "mp4", "webp"):
         assert f"wrote {kind}:" in out
     assert (run / "animation.svg").read_bytes() == before["animation.svg"]
     assert (run / "animation.gif").stat().st_size > 0 and (run / "animation.mp4").stat().st_size > 0

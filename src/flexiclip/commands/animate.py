@@ -7,7 +7,7 @@ import sys
 import time
 from pathlib import Path
 
-from flexiclip.commands.options import add_rig_options, add_threads_option
+from flexiclip.commands.options import add_background_option, add_rig_options, add_threads_option
 
 HELP = "optimise an animation for a prompt"
 
@@ -58,6 +58,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                         "40 for --guidance sds; 0 = never)")
     p.add_argument("--hq-scale", type=int, default=None,
                    help="also write animation_hq.mp4 from vector frames at N× size (default 0: none)")
+    add_background_option(p)
+    p.add_argument("--fit", action="store_true",
+                   help="crop and scale the canvas to the clip's extent over all frames (a 5%% margin); "
+                        "--size is the output size")
     p.add_argument("--device", default="auto", choices=["auto", "cpu", "cuda"])
     p.add_argument("--resume", action="store_true", help="continue the run in --out from checkpoint.pt")
     p.add_argument("--overwrite", action="store_true",

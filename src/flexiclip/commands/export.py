@@ -12,13 +12,14 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from flexiclip.commands.options import add_threads_option
+from flexiclip.commands.options import add_background_option, add_threads_option
 
 HELP = "rebuild a finished run's Lottie/SVG/GIF/MP4 files (no flag: all) without optimising again"
 
 #: Flag → what it rebuilds (the export kinds of ``flexiclip.runs.write.write_exports``).
 EXPORT_FLAGS = {"lottie": "animation.json", "svg": "frames/*.svg + animation.svg",
-                "gif": "animation.gif + frames/*.png", "mp4": "animation.mp4 + frames/*.png"}
+                "gif": "animation.gif + frames/*.png", "mp4": "animation.mp4 + frames/*.png",
+                "webp": "animation.webp + frames/*.png"}
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -28,6 +29,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
         p.add_argument(f"--{kind}", action="store_true", help=f"rebuild {files}")
     p.add_argument("--clipart", type=Path, default=None,
                    help="the run's clipart, when it has moved since the run (default: the path in config.yaml)")
+    add_background_option(p, default=None)
     add_threads_option(p)
 
 
@@ -40,7 +42,7 @@ def run(args: argparse.Namespace) -> int:
 
     apply_threads(args.threads)
     kinds = tuple(k for k in EXPORT_KINDS if getattr(args, k, False)) or EXPORT_KINDS
-    written = export_run(args.run_dir, kinds, clipart=args.clipart)
+    written = export_run(args.run_dir, kinds, clipart=args.clipart, background=args.background)
     if not written:
         print(f"{args.run_dir}: nothing to export (vector exports need an SVG clipart)")
     kind_of = {name: kind for kind, name in ANIMATION_FILES.items()}

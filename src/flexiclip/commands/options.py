@@ -23,3 +23,12 @@ def add_threads_option(p: argparse.ArgumentParser) -> None:
     """``--threads``: CPU threads for torch (0 = automatic, :func:`flexiclip.hardware.default_threads`)."""
     p.add_argument("--threads", type=int, default=0,
                    help="CPU threads for torch (default: cores − 1, at most 4, at least 1)")
+
+
+def add_background_option(p: argparse.ArgumentParser, default: str | None = "transparent") -> None:
+    """``--background``: the GIF's and MP4's background (:mod:`flexiclip.export.background`)."""
+    shown = default or "the run's"
+    p.add_argument("--background", default=default, metavar="BG",
+                   help="GIF/MP4 background: transparent (GIF transparent, edges matted on white; MP4 white), "
+                        "transparent:#RRGGBB (matte colour), white or #RRGGBB (opaque); PNG frames and "
+                        f"animation.webp keep alpha (default: {shown})")

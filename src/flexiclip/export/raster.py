@@ -1,4 +1,8 @@
-"""Raster outputs: PNG frames, looping GIF, H.264 MP4, high-resolution vector rasterisation."""
+"""Raster outputs: PNG frames, looping GIF, H.264 MP4, high-resolution vector rasterisation.
+
+Frames come in as RGB or straight-alpha RGBA (:mod:`flexiclip.export.background`):
+PNG frames keep their alpha, the GIF and the MP4 take a ``--background``.
+"""
 
 from __future__ import annotations
 
@@ -11,6 +15,7 @@ import imageio_ffmpeg
 import numpy as np
 from PIL import Image
 
+from flexiclip.export.background import Background, composite, parse_background, to_rgba_frames
 from flexiclip.io_utils import atomic_write
 from flexiclip.svg.resvg_render import resvg_png
 
@@ -37,10 +42,14 @@ def to_uint8_frames(frames: np.ndarray) -> np.ndarray:
 
 
 def _video_frames(frames: np.ndarray, fps: float) -> np.ndarray:
-    """Checked ``fps`` and ``(N, H, W, 3)`` uint8 frames for an animation file."""
+    """Checked ``fps`` and ``(N, H, W, 4)`` uint8 RGBA frames for an animation file."""
     if not fps > 0:
         raise ValueError(f"fps must be positive, got {fps}")
-    return to_uint8_frames(frames)
+    return to_rgba_frames(frames)
+
+
+#: Alpha (0–255) below which a GIF pixel is transparent.
+GIF_ALPHA_CUTOFF = 128
 
 
 def _frame_name(i: int, n: int, ext: str) -> str:
@@ -48,12 +57,12 @@ def _frame_name(i: int, n: int, ext: str) -> str:
 
 
 def write_png_frames(rgb: np.ndarray, folder: Path) -> list[Path]:
-    """Write ``frame_000.png``, … into ``folder``.
+    """Write ``frame_000.png``, … into ``folder`` (RGBA when the frames have alpha).
 
     Parameters
     ----------
     rgb : np.ndarray
-        The frames (see :func:`to_uint8_frames`).
+        The frames: ``(N, H, W, 4)`` straight-alpha RGBA, or RGB (see :func:`to_uint8_frames`).
     folder : Path
         Output folder (created if missing).
 
@@ -62,7 +71,7 @@ def write_png_frames(rgb: np.ndarray, folder: Path) -> list[Path]:
     list of Path
         The ``N`` files, in frame order.
     """
-    frames = to_uint8_frames(rgb)
+    frames = to_rgba_frames(rgb) if np.asarray(rgb).shape[-1] == 4 else to_uint8_frames(rgb)
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     paths = []
@@ -85,39 +94,65 @@ def gif_durations_ms(n: int, fps: float) -> list[int]:
     return [int(max(c, 1)) * 10 for c in cs]
 
 
-def write_gif(frames: np.ndarray, path: Path, fps: float) -> Path:
+def write_gif(frames: np.ndarray, path: Path, fps: float, background: Background | str | None = None) -> Path:
     """Write a looping GIF with one global palette (no dithering, no palette flicker).
 
     Parameters
     ----------
     frames : np.ndarray
-        The frames (see :func:`to_uint8_frames`).
+        RGBA or RGB frames (see :func:`~flexiclip.export.background.to_rgba_frames`).
     path : Path
         Output file.
     fps : float
         Frames per second.
+    background : Background or str or None
+        ``--background`` (:func:`~flexiclip.export.background.parse_background`; None:
+        transparent). Transparent: pixels of alpha below :data:`GIF_ALPHA_CUTOFF` take
+        the palette's last entry, the GIF's transparent colour, and the others are
+        matted against the background colour (no dark halo); every frame replaces the
+        one before (disposal 2). Opaque: the frames are composited over the colour.
 
     Returns
     -------
     Path
         ``path``.
     """
-    f = _video_frames(frames, fps)
+    bg = background if isinstance(background, Background) else parse_background(background)
+    rgba = _video_frames(frames, fps)
+    f = composite(rgba, bg.colour)
+    hole = rgba[..., 3] < GIF_ALPHA_CUTOFF if bg.transparent else np.zeros(f.shape[:3], dtype=bool)
+    colours = 255 if hole.any() else 256
     pick = np.unique(np.linspace(0, len(f) - 1, min(len(f), GIF_PALETTE_FRAMES)).round().astype(int))
-    mosaic = Image.fromarray(np.concatenate(f[pick], axis=0))
-    palette = mosaic.quantize(colors=256, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE)
-    images = [Image.fromarray(fr).quantize(palette=palette, dither=Image.Dither.NONE) for fr in f]
+    shown = [fr[~h] for fr, h in zip(f[pick], hole[pick])]
+    pixels = np.concatenate(shown, axis=0) if sum(len(s) for s in shown) else f[pick].reshape(-1, 3)
+    mosaic = Image.fromarray(pixels[None, :, :])
+    found = mosaic.quantize(colors=colours, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE)
+    entries = (found.getpalette() or [0, 0, 0])[: 3 * colours]
+    used = len(entries) // 3
+    palette = Image.new("P", (1, 1))
+    palette.putpalette(entries + entries[:3] * (256 - used))  # unused entries repeat entry 0
+    full = entries + list(bg.colour) * (256 - used)  # ... and the transparent one, 255, is the matte colour
+    images = []
+    for fr, h in zip(f, hole):
+        index = np.asarray(Image.fromarray(fr).quantize(palette=palette, dither=Image.Dither.NONE)).copy()
+        index[index >= used] = 0
+        index[h] = 255
+        image = Image.fromarray(index, mode="P")
+        image.putpalette(full)
+        images.append(image)
+    extra = {"transparency": 255, "disposal": 2} if colours == 255 else {"disposal": 1}
 
     def write(p: Path) -> None:
         images[0].save(
             p, format="GIF", save_all=True, append_images=images[1:], loop=0,
-            duration=gif_durations_ms(len(images), fps), disposal=1, optimize=False,
+            duration=gif_durations_ms(len(images), fps), optimize=False, **extra,
         )
 
     return atomic_write(Path(path), write)
 
 
-def write_mp4(frames: np.ndarray, path: Path, fps: float, crf: int = 18) -> Path:
+def write_mp4(frames: np.ndarray, path: Path, fps: float, crf: int = 18,
+              background: Background | str | None = None) -> Path:
     """Write an H.264 (yuv420p) MP4 playable everywhere.
 
     Odd widths/heights are padded by one edge-replicated pixel (yuv420p needs
@@ -129,13 +164,16 @@ def write_mp4(frames: np.ndarray, path: Path, fps: float, crf: int = 18) -> Path
         As in :func:`write_gif`.
     crf : int
         x264 constant rate factor (0 lossless … 51 worst; 18 ≈ visually lossless).
+    background : Background or str or None
+        The colour RGBA frames are composited over (transparent, the default, means white).
 
     Returns
     -------
     Path
         ``path``.
     """
-    f = _video_frames(frames, fps)
+    bg = background if isinstance(background, Background) else parse_background(background)
+    f = composite(_video_frames(frames, fps), bg.colour)
     _, h, w, _ = f.shape
     if h % 2 or w % 2:
         f = np.pad(f, ((0, 0), (0, h % 2), (0, w % 2), (0, 0)), mode="edge")

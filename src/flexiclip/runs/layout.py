@@ -34,7 +34,7 @@ MESH_PREVIEW = "mesh.png"
 #: Export kind (``write_exports``'s ``kinds`` and ``hq``) → its animation file.
 ANIMATION_FILES: dict[str, str] = {
     "gif": "animation.gif", "mp4": "animation.mp4", "svg": "animation.svg", "hq": "animation_hq.mp4",
-    "lottie": "animation.json",
+    "lottie": "animation.json", "webp": "animation.webp",
 }
 
 #: Files and folders ``flexiclip animate`` writes into a run folder.

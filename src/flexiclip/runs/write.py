@@ -23,9 +23,11 @@ from flexiclip.clipart.clipart import Clipart
 from flexiclip.export.svg.animated import write_animated_svg
 from flexiclip.export.lottie.document import write_lottie
 
+from flexiclip.export.background import composite
 from flexiclip.export.previews import composite_over_white, contact_sheet, trajectory_plot
 from flexiclip.export.raster import rasterize_svg_frames, write_gif, write_mp4, write_png_frames
 from flexiclip.export.svg.frames import write_svg_frames
+from flexiclip.export.webp import write_webp
 from flexiclip.io_utils import atomic_write, atomic_write_text, inside, run_concurrently
 from flexiclip.mesh.mesh import Mesh
 from flexiclip.mesh.mesh_io import save_mesh_npz
@@ -44,6 +46,7 @@ class RunSettings(Protocol):
     fps: int
     render: RenderConfig
     export_supersample: int
+    background: str
 
 
 @dataclass
@@ -57,32 +60,39 @@ class RunOutputs:
     trajectories: Path
     lottie: Path | None = None
     hq: Path | None = None
+    webp: Path | None = None
 
 
 def to_uint8(rgb: torch.Tensor) -> np.ndarray:
-    """``(N, 3, H, W)`` float in [0, 1] → ``(N, H, W, 3)`` uint8."""
+    """``(N, C, H, W)`` float in [0, 1] → ``(N, H, W, C)`` uint8."""
     scaled: np.ndarray = rgb.detach().clamp(0, 1).permute(0, 2, 3, 1).cpu().numpy() * 255.0 + 0.5
     return scaled.astype(np.uint8)
 
 
 #: What ``flexiclip export`` can rebuild (``write_exports``'s ``kinds``).
-EXPORT_KINDS = ("lottie", "svg", "gif", "mp4")
+EXPORT_KINDS = ("lottie", "svg", "gif", "mp4", "webp")
+#: The kinds drawn from the raster frames (they also write ``frames/*.png``).
+RASTER_KINDS = frozenset({"gif", "mp4", "webp"})
 
 
 @torch.no_grad()
 def render_export_frames(cfg: RunSettings, clipart: Clipart, mesh: Mesh, vertices: torch.Tensor) -> np.ndarray:
-    """The exported raster frames ``(N, size, size, 3)`` uint8 of ``(N, V, 2)`` vertices."""
-    export_cfg = dataclasses.replace(cfg.render, supersample=cfg.export_supersample)
+    """The exported raster frames ``(N, size, size, 4)`` uint8 RGBA (straight alpha, transparent
+    where nothing is drawn) of ``(N, V, 2)`` vertices."""
+    export_cfg = dataclasses.replace(cfg.render, supersample=cfg.export_supersample, background=(0.0, 0.0, 0.0))
     renderer = MeshRenderer.from_clipart(clipart, mesh, export_cfg).to(vertices.device)
-    return to_uint8(renderer(vertices).rgb)
+    out = renderer(vertices)  # over black: rgb is the premultiplied colour
+    alpha = out.alpha.clamp(0, 1)
+    straight = torch.where(alpha > 0, out.rgb / alpha.clamp_min(1e-12), torch.zeros_like(out.rgb))
+    return to_uint8(torch.cat((straight.clamp(0, 1), alpha), dim=1))
 
 
 def write_exports(cfg: RunSettings, clipart: Clipart, mesh: Mesh, vertices: np.ndarray, frames: np.ndarray | None,
                   out: Path, kinds: Sequence[str] = EXPORT_KINDS, hq_scale: int = 0) -> dict[str, Path]:
     """Write the animation files of ``kinds`` into the run folder ``out``.
 
-    ``gif``/``mp4`` need the raster ``frames`` (``(N, H, W, 3)`` uint8) and also write
-    ``frames/frame_*.png``; ``svg`` writes ``frames/frame_*.svg`` and ``animation.svg``
+    ``gif``/``mp4``/``webp`` need the raster ``frames`` (``(N, H, W, 4)`` RGBA uint8) and also
+    write ``frames/frame_*.png`` (RGBA); the GIF and MP4 take ``cfg.background``; ``svg`` writes ``frames/frame_*.svg`` and ``animation.svg``
     (and ``animation_hq.mp4`` when ``hq_scale > 0``); ``lottie`` writes ``animation.json``.
     Vector kinds are skipped for raster cliparts. Every file is written atomically.
 
@@ -94,17 +104,21 @@ def write_exports(cfg: RunSettings, clipart: Clipart, mesh: Mesh, vertices: np.n
     unknown = set(kinds) - set(EXPORT_KINDS)
     if unknown:
         raise ValueError(f"unknown export kinds {sorted(unknown)}; choose from {EXPORT_KINDS}")
-    if {"gif", "mp4"} & set(kinds) and frames is None:
-        raise ValueError("gif/mp4 exports need the rendered frames")
+    if RASTER_KINDS & set(kinds) and frames is None:
+        raise ValueError("gif/mp4/webp exports need the rendered frames")
+    background = getattr(cfg, "background", None)
 
     def raster() -> dict[str, Path]:
         written: dict[str, Path] = {}
-        if frames is not None and {"gif", "mp4"} & set(kinds):  # (frames are there for gif/mp4: checked above)
+        if frames is not None and RASTER_KINDS & set(kinds):  # (frames are there for these: checked above)
             write_png_frames(frames, inside(out, FRAMES))
             if "gif" in kinds:
-                written["gif"] = Path(write_gif(frames, inside(out, ANIMATION_FILES["gif"]), cfg.fps))
+                written["gif"] = Path(write_gif(frames, inside(out, ANIMATION_FILES["gif"]), cfg.fps, background))
             if "mp4" in kinds:
-                written["mp4"] = Path(write_mp4(frames, inside(out, ANIMATION_FILES["mp4"]), cfg.fps))
+                written["mp4"] = Path(write_mp4(frames, inside(out, ANIMATION_FILES["mp4"]), cfg.fps,
+                                                background=background))
+            if "webp" in kinds:
+                written["webp"] = Path(write_webp(frames, inside(out, ANIMATION_FILES["webp"]), cfg.fps))
         return written
 
     def vector() -> dict[str, Path]:
@@ -153,6 +167,7 @@ def write_run_folder(cfg: RunSettings, clipart: Clipart, mesh: Mesh, vertices: t
     """
     out = Path(out)
     frames = render_export_frames(cfg, clipart, mesh, vertices)
+    shown = composite(frames, (255, 255, 255))  # the previews, on white
     verts = vertices.to("cpu", torch.float64).numpy()
     traj = inside(out, TRAJECTORIES)
 
@@ -162,8 +177,8 @@ def write_run_folder(cfg: RunSettings, clipart: Clipart, mesh: Mesh, vertices: t
         rest = (composite_over_white(clipart.texture) * 255 + 0.5).astype(np.uint8)
         atomic_write(inside(out, REST), lambda p: Image.fromarray(rest).resize(
             (cfg.size, cfg.size), Image.Resampling.LANCZOS).save(p, format="PNG"))
-        sheet = contact_sheet(frames, inside(out, CONTACT_SHEET))
-        trajectory_plot(frames[0], keypoints, inside(out, TRAJECTORY_PLOT), edges=clipart.rig.edges)
+        sheet = contact_sheet(shown, inside(out, CONTACT_SHEET))
+        trajectory_plot(shown[0], keypoints, inside(out, TRAJECTORY_PLOT), edges=clipart.rig.edges)
         atomic_write_text(traj, json.dumps({"fps": cfg.fps, "size": [cfg.size, cfg.size],
                                             "keypoints": np.round(keypoints, 4).tolist()}))
         atomic_write(inside(out, MESHES), lambda p: np.savez_compressed(
@@ -175,4 +190,4 @@ def write_run_folder(cfg: RunSettings, clipart: Clipart, mesh: Mesh, vertices: t
     written, sheet = run_concurrently(
         lambda: write_exports(cfg, clipart, mesh, verts, frames, out, hq_scale=hq_scale), previews_and_data)
     return RunOutputs(written["gif"], written["mp4"], written.get("svg"), sheet, traj, written.get("lottie"),
-                      written.get("hq"))
+                      written.get("hq"), written.get("webp"))

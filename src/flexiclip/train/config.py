@@ -20,6 +20,7 @@ from typing import Any
 import yaml
 
 from flexiclip.errors import InputError
+from flexiclip.export.background import parse_background
 from flexiclip.hardware import DEVICES, resolve_device
 from flexiclip.io_utils import atomic_write_text
 from flexiclip.guidance.augment import AugmentConfig
@@ -195,6 +196,12 @@ class RunConfig:
         exported meshes are refined where a triangle folded over
         (``flexiclip.deform.flip_free_refine``: keypoints held, a barrier on the
         area ratio); the paper's posing (``posing_iterations = 0``) is left as it is.
+    background : str
+        ``--background`` of the GIF and MP4 (``flexiclip.export.background``): ``transparent``
+        (default), ``transparent:#RRGGBB`` (matte), ``white`` or ``#RRGGBB``.
+    fit : bool
+        ``--fit``: scale the clip's extent over all frames (plus a margin) to fill the
+        canvas (``flexiclip.render.canvas_fit.content_fit``); default off.
     """
 
     clipart: str = ""
@@ -236,6 +243,8 @@ class RunConfig:
     motion_cycles: float = 1.0
     motion_amplitude: float = 1.0
     motion_part: str | None = None
+    background: str = "transparent"
+    fit: bool = False
 
     def __setattr__(self, name: str, value: Any) -> None:
         object.__setattr__(self, name, value)
@@ -311,6 +320,7 @@ class RunConfig:
             raise InputError(f"--device must be auto, cpu or cuda, not {self.device!r}")
         if self.render.size != self.size:
             raise InputError(f"render.size ({self.render.size}) is derived from size ({self.size}); set size only")
+        parse_background(self.background)
         if self.motion and self.motion not in available_motions():
             raise InputError(f"unknown motion {self.motion!r}; choose from {', '.join(available_motions())} "
                              "(see `flexiclip motions`)")

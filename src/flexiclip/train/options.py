@@ -24,6 +24,7 @@ FIELDS: dict[str, str] = {
     "steps": "optim.steps", "lr": "optim.lr", "lr_temporal": "optim.lr_temporal",
     "flow_weight": "optim.flow_weight", "checkpoint_every": "optim.checkpoint_every",
     "plateau_patience": "optim.plateau_patience", "guidance_scale": "sds.guidance_scale",
+    "background": "background", "fit": "fit",
 }
 #: Options holding a path (stored as a string).
 PATHS = frozenset({"clipart", "out", "target", "keyframes", "keypoints", "skeleton", "layers", "rig"})

@@ -1,0 +1,49 @@
+"""``animation.webp``: the clip as an animated WebP with alpha (Pillow, lossless)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from PIL import Image
+
+from flexiclip.export.background import to_rgba_frames
+from flexiclip.export.raster import gif_durations_ms
+from flexiclip.io_utils import atomic_write
+
+__all__ = ["write_webp"]
+
+
+def write_webp(frames: np.ndarray, path: Path, fps: float, lossless: bool = True, quality: int = 90) -> Path:
+    """Write a looping animated WebP that keeps the frames' transparency.
+
+    Parameters
+    ----------
+    frames : np.ndarray
+        ``(N, H, W, 4)`` straight-alpha RGBA (or RGB: opaque) uint8 frames, or floats in [0, 1].
+    path : Path
+        Output file.
+    fps : float
+        Frames per second; the delays are those of the GIF (one loop ``N / fps`` s, to 10 ms).
+    lossless : bool
+        Lossless (default: every decoded frame equals its PNG frame) or lossy at ``quality``.
+    quality : int
+        0–100, lossy only.
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
+    if not fps > 0:
+        raise ValueError(f"fps must be positive, got {fps}")
+    f = to_rgba_frames(frames)
+    images = [Image.fromarray(fr, mode="RGBA") for fr in f]
+
+    def write(p: Path) -> None:
+        # minimize_size off and every frame a key frame: the file keeps one entry per frame
+        images[0].save(p, format="WEBP", save_all=True, append_images=images[1:], loop=0,
+                       duration=gif_durations_ms(len(images), fps), lossless=lossless, quality=int(quality),
+                       method=4, exact=True, allow_mixed=False, minimize_size=False, kmin=0, kmax=1)
+
+    return atomic_write(Path(path), write)
