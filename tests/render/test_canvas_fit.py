@@ -40,3 +40,16 @@ def test_a_clip_larger_than_the_canvas_shrinks_just_enough() -> None:
     assert scale == pytest.approx(0.5)
     out = _apply(pts, (scale, offset))
     assert out[..., 0].min() == pytest.approx(0.0) and out[..., 0].max() == pytest.approx(100.0)
+
+
+def test_content_fit_fills_the_canvas_with_the_clips_extent() -> None:
+    from flexiclip.render.canvas_fit import FIT_MARGIN, content_fit
+
+    rng = np.random.default_rng(1)
+    small = 100.0 + 20.0 * rng.random((6, 30, 2)) * [1.0, 2.0]  # 20 x 40 px over all frames, off centre
+    scale, offset = content_fit(small, 256)
+    fitted = small * scale + offset
+    lo, hi = fitted.reshape(-1, 2).min(0), fitted.reshape(-1, 2).max(0)
+    assert scale > 5
+    np.testing.assert_allclose(hi[1] - lo[1], (1 - 2 * FIT_MARGIN) * 256)  # the longer side fills it
+    np.testing.assert_allclose((lo + hi) / 2, [128.0, 128.0])  # centred

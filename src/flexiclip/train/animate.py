@@ -13,7 +13,7 @@ import numpy as np
 import torch
 
 from flexiclip.deform.flip_free_refine import flip_free_refine
-from flexiclip.render.canvas_fit import canvas_fit
+from flexiclip.render.canvas_fit import canvas_fit, content_fit
 from flexiclip.io_utils import atomic_write_text
 from flexiclip.runs.layout import ANIMATION_FILES, CONFIG, KEYFRAMES
 from flexiclip.runs.staging import invalidate_derived, remove_run_outputs
@@ -44,7 +44,8 @@ def final_motion(cfg: RunConfig, c: Components) -> tuple[torch.Tensor, np.ndarra
     that folded over are refined away (:func:`~flexiclip.deform.flip_free_refine.flip_free_refine`).
     A built-in motion whose mesh leaves the canvas at any frame is framed whole: one scale
     and offset for every frame (:func:`~flexiclip.render.canvas_fit.canvas_fit`). Key poses
-    of the user's own are left where the user put them.
+    of the user's own are left where the user put them. ``cfg.fit`` (``--fit``) frames every
+    clip so that its extent fills the canvas (:func:`~flexiclip.render.canvas_fit.content_fit`).
     """
     motion = c.motion()
     mesh = c.mesh
@@ -54,10 +55,12 @@ def final_motion(cfg: RunConfig, c: Components) -> tuple[torch.Tensor, np.ndarra
                                  torch.as_tensor(mesh.faces, dtype=torch.int64, device=final.device),
                                  torch.as_tensor(mesh.handle_vertex, dtype=torch.int64, device=final.device))
     keypoints = motion.keypoints.detach().to("cpu", torch.float64).numpy()
-    scale, offset = canvas_fit(final.detach().to("cpu", torch.float64).numpy(), cfg.size) if cfg.motion else (
-        1.0, np.zeros(2))
+    points = final.detach().to("cpu", torch.float64).numpy()
+    scale, offset = canvas_fit(points, cfg.size) if cfg.motion else (1.0, np.zeros(2))
+    if cfg.fit:  # --fit: the clip's extent over all frames fills the canvas
+        scale, offset = content_fit(points, cfg.size)
     if scale != 1.0 or offset.any():  # the figure left the picture: frame the whole clip
-        log.info("the clip leaves the canvas: framed by scale %.3f and offset (%.1f, %.1f) px", scale, *offset)
+        log.info("clip framed (--fit, or it left the canvas): scale %.3f, offset (%.1f, %.1f) px", scale, *offset)
         final = final * scale + torch.as_tensor(offset, dtype=final.dtype, device=final.device)
         keypoints = keypoints * scale + offset
     return final, keypoints, (scale, offset)
