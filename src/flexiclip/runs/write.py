@@ -92,7 +92,8 @@ def write_exports(cfg: RunSettings, clipart: Clipart, mesh: Mesh, vertices: np.n
     """Write the animation files of ``kinds`` into the run folder ``out``.
 
     ``gif``/``mp4``/``webp`` need the raster ``frames`` (``(N, H, W, 4)`` RGBA uint8) and also
-    write ``frames/frame_*.png`` (RGBA); the GIF and MP4 take ``cfg.background``; ``svg`` writes ``frames/frame_*.svg`` and ``animation.svg``
+    write ``frames/frame_*.png`` (RGBA); the GIF and MP4 take ``cfg.background``;
+    ``svg`` writes ``frames/frame_*.svg`` and ``animation.svg``
     (and ``animation_hq.mp4`` when ``hq_scale > 0``); ``lottie`` writes ``animation.json``.
     Vector kinds are skipped for raster cliparts. Every file is written atomically.
 
