@@ -260,7 +260,8 @@ def add_jitter(poses: np.ndarray, sigma_px: float, seed: int) -> np.ndarray:
 
 # ----------------------------------------------------------- files and videos
 def poses_to_keyframes(poses: np.ndarray, size: int, description: str = "") -> dict[str, Any]:
-    """A keyframes document with one absolute key per frame (``t = i / (N − 1)``).
+    """A keyframes document with one absolute key per frame (``t = i / (N − 1)``; ``i / N`` when
+    it loops, the looping clip's time grid, ``flexiclip.motion.clip_time``).
 
     With a key at every frame time, :func:`flexiclip.guidance.keyframes.interpolate_poses`
     returns ``poses`` exactly at the same frame count. ``loop`` is set when the last
@@ -269,7 +270,8 @@ def poses_to_keyframes(poses: np.ndarray, size: int, description: str = "") -> d
     poses = np.asarray(poses, dtype=np.float64)
     n = poses.shape[0]
     loop = bool(np.allclose(poses[-1], poses[0], atol=1e-9))
-    keys = [{"t": i / (n - 1), "keypoints": np.round(p, 6).tolist()} for i, p in enumerate(poses)]
+    period = n if loop else n - 1
+    keys = [{"t": i / period, "keypoints": np.round(p, 6).tolist()} for i, p in enumerate(poses)]
     doc: dict[str, Any] = {"format": "flexiclip-keyframes", "version": 1, "size": int(size), "loop": loop,
                            "keyframes": keys}
     if description:

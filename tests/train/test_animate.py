@@ -64,8 +64,10 @@ def rotated_target(cfg: RunConfig, folder, degrees: float = 10.0) -> np.ndarray:
 
 
 def read_frames(run) -> np.ndarray:
+    from flexiclip.runs.read import read_rgb  # the RGBA frames composited on white
+
     files = sorted((run / "frames").glob("frame_*.png"))
-    return np.stack([np.asarray(Image.open(f).convert("RGB"), dtype=np.float64) for f in files])
+    return np.stack([read_rgb(f).astype(np.float64) for f in files])
 
 
 def test_target_guidance_recovers_a_rotation(tmp_path):

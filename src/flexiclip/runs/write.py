@@ -83,7 +83,8 @@ def render_export_frames(cfg: RunSettings, clipart: Clipart, mesh: Mesh, vertice
     renderer = MeshRenderer.from_clipart(clipart, mesh, export_cfg).to(vertices.device)
     out = renderer(vertices)  # over black: rgb is the premultiplied colour
     alpha = out.alpha.clamp(0, 1)
-    straight = torch.where(alpha > 0, out.rgb / alpha.clamp_min(1e-12), torch.zeros_like(out.rgb))
+    # fully transparent pixels carry white: a reader that drops alpha (convert("RGB")) still sees white
+    straight = torch.where(alpha > 0, out.rgb / alpha.clamp_min(1e-12), torch.ones_like(out.rgb))
     return to_uint8(torch.cat((straight.clamp(0, 1), alpha), dim=1))
 
 

@@ -213,6 +213,7 @@ def test_rlottie_matches_the_run_frames_of_a_gradient_clipart(name: str) -> None
 
     from flexiclip.clipart.load import load
     from flexiclip.train.config import RunConfig
+    from flexiclip.export.background import composite
     from flexiclip.runs.write import render_export_frames
 
     size = 128
@@ -226,7 +227,8 @@ def test_rlottie_matches_the_run_frames_of_a_gradient_clipart(name: str) -> None
     cos, sin = np.cos(angles)[..., None], np.sin(angles)[..., None]
     vertices = base + np.concatenate([cos * rel[:, :1] - sin * rel[:, 1:], sin * rel[:, :1] + cos * rel[:, 1:]], -1)
     cfg = RunConfig(clipart=str(name), size=size)
-    frames = render_export_frames(cfg, clip, mesh, torch.as_tensor(vertices, dtype=torch.float32)) / 255.0
+    rgba = render_export_frames(cfg, clip, mesh, torch.as_tensor(vertices, dtype=torch.float32))
+    frames = composite(rgba, (255, 255, 255)) / 255.0  # the RGBA frames on white, as rlottie_frames draws
     doc = lottie_animation(clip.shapes, mesh, vertices, size, 10.0, source=clip.source)
     assert schema_errors(doc) == []
     assert any(it["ty"] in ("gf", "gr") for layer in doc["layers"] for it in layer["shapes"])
