@@ -58,10 +58,10 @@ def test_pose_editor_clicks_make_the_keyframes_the_run_reads(tmp_path: Path) -> 
     times, poses, loop = load_keyframes(path, rest, 100)
     # a looping clip starts at rest, reaches the key pose at t = 0.5 and comes back
     assert loop and times.tolist() == [0.0, 0.5]
-    frames = interpolate_poses(times, poses, 5, loop)
+    frames = interpolate_poses(times, poses, 4, loop)  # one period of 4 frames: frame 4 would be frame 0
     np.testing.assert_allclose(frames[0], rest)
     np.testing.assert_allclose(frames[2][3], [70, 20])
-    np.testing.assert_allclose(frames[4], rest, atol=1e-9)
+    np.testing.assert_allclose(frames[3], frames[1], atol=1e-9)  # on its way back, no hold at the seam
     # the run's size rescales the offsets; reloading gives back the same keys
     again = PoseEditor(rest=rest, size=100)
     assert "2 key poses" in again.load(path)  # the rest key at t = 0 and the edited one
