@@ -93,3 +93,38 @@ def test_build_mesh_cuts_only_touching_parts_and_keeps_the_rest_render() -> None
     assert cut.num_faces == plain.num_faces
     np.testing.assert_allclose(cut.vertices[cut.faces], plain.vertices[plain.faces])  # same triangles
     np.testing.assert_allclose(cut.vertices[cut.keypoint_ids], clip.rig.keypoints, atol=1e-9)
+
+
+def _arm_against_torso() -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """A torso quad (columns 0-4, a cycle: the body) with an arm hanging against its right side
+    (columns 4-6), shoulder at the top right corner, elbow and wrist below it."""
+    verts, faces = _grid(6, 12)
+    kp = np.array([[1.0, 1.0], [3.1, 1.0], [1.0, 11.0], [3.1, 11.0],  # torso corners
+                   [5.0, 6.0], [5.0, 11.0]])  # elbow, wrist of the arm hanging from kp 1
+    edges = np.array([[0, 1], [1, 3], [3, 2], [2, 0], [1, 4], [4, 5]])
+    return verts, faces, kp, edges
+
+
+def test_an_arm_against_the_body_is_cut_below_the_shoulder_and_joined_at_it() -> None:
+    verts, faces, kp, edges = _arm_against_torso()
+    new_v, new_f, origin = cut_contacts(verts, faces, kp, edges)
+    np.testing.assert_allclose(new_v, verts[origin])
+    centre = verts[faces].mean(1)
+    arm = np.flatnonzero((centre[:, 0] > 4.0) & (centre[:, 1] > 6.0))
+    body = np.flatnonzero((centre[:, 0] < 4.0) & (centre[:, 0] > 3.0) & (centre[:, 1] > 6.0))
+    assert _shared_edges(faces, arm, body) > 0
+    assert _shared_edges(new_f, arm, body) == 0  # the forearm only lies against the flank
+    top_arm = np.flatnonzero((centre[:, 0] > 4.0) & (centre[:, 1] < 2.0))
+    top_body = np.flatnonzero((centre[:, 0] < 4.0) & (centre[:, 0] > 3.0) & (centre[:, 1] < 2.0))
+    assert _shared_edges(new_f, top_arm, top_body) > 0  # at the shoulder: one piece
+
+
+def test_a_tree_skeleton_keeps_its_body_whole_beside_the_limbs() -> None:
+    """Without a cycle (an automatic rig's tree) the body rule does not apply: nothing is cut
+    between an arm and the trunk it hangs beside."""
+    verts, faces = _grid(6, 12)
+    kp = np.array([[2.0, 1.0], [2.0, 11.0], [3.1, 1.0], [5.0, 6.0], [5.0, 11.0], [0.5, 3.0]])
+    edges = np.array([[0, 1], [0, 2], [2, 3], [3, 4], [0, 5]])  # spine, collarbone, upper arm, forearm, an arm
+    new_v, new_f, _ = cut_contacts(verts, faces, kp, edges)
+    assert len(new_v) == len(verts)
+    np.testing.assert_array_equal(new_f, faces)

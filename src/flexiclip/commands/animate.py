@@ -34,6 +34,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--part", default=None, metavar="PART",
                    help="the body part a built-in motion moves, e.g. 'left arm', 'tail' (default: the motion's own "
                         "choice; `flexiclip prepare` lists the parts)")
+    p.add_argument("--no-motion-fit", action="store_true",
+                   help="keep the built-in motion's first choice of part and amplitude even where a preview shows "
+                        "it would break the drawing (by default another part or a lower amplitude is used, and said)")
     p.add_argument("--segments", type=int, default=None,
                    help="cubic segments per keypoint trajectory (default: from the key poses; one per 8 "
                         "frames for --guidance target; 1 for sds)")

@@ -74,6 +74,12 @@ class MeshConfig:
         Give each body part's end beyond its last keypoint (a hand, a foot, the top of
         a head) a handle that turns with the part's last bone
         (:func:`~flexiclip.mesh.tip_handles.tip_handles`), so it moves rigidly.
+    min_outline_spacing : float
+        Outline vertices closer together than this fraction of the face size
+        (``sqrt`` of the area bound: about 0.2 px at 128 px) are merged before
+        meshing, so near-duplicate outline points (where offsets and unions meet)
+        leave no cluster of tiny faces, which any sub-pixel wobble would stretch
+        several times over. ``0`` keeps every vertex.
     """
 
     min_angle: float = 20.0
@@ -91,6 +97,7 @@ class MeshConfig:
     max_steiner: int | None = 100_000
     cut_contacts: bool = True
     tip_handles: bool = True
+    min_outline_spacing: float = 0.1
 
     def validate(self) -> None:
         """Raise :class:`MeshError` (one line) for an option out of its range."""
@@ -109,6 +116,8 @@ class MeshConfig:
         for name, value in positive.items():
             if not value > 0.0:
                 raise MeshError(f"mesh {name} must be positive, got {value}")
+        if not 0.0 <= self.min_outline_spacing < 1.0:
+            raise MeshError(f"mesh min_outline_spacing must be in [0, 1), got {self.min_outline_spacing}")
         if self.simplify_tolerance < 0.0 or self.min_region_area < 0.0 or self.dilation_cap < self.min_dilation:
             raise MeshError("mesh simplify_tolerance and min_region_area must be >= 0 and dilation_cap >= min_dilation")
         if self.max_boundary_vertices < 3:
@@ -210,7 +219,8 @@ def build_mesh(clipart: Clipart, config: MeshConfig | None = None) -> Mesh:
             capsule_radius=cfg.capsule_radius,
         )
         verts, tris, component, fixed_ids = triangulate_polygons(
-            region, keypoints[kp_idx], cfg.min_angle, cfg.area_bound(clipart.size), cfg.max_steiner
+            region, keypoints[kp_idx], cfg.min_angle, cfg.area_bound(clipart.size), cfg.max_steiner,
+            min_spacing=cfg.min_outline_spacing * float(np.sqrt(cfg.area_bound(clipart.size))),
         )
         if cfg.cut_contacts and len(kp_idx) > 2:
             verts, tris = _cut_layer(verts, tris, fixed_ids, keypoints, clipart.rig.edges, kp_idx)

@@ -6,12 +6,20 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
-__all__ = ["MIN_HOPS", "bone_blocks", "cut_contacts", "face_components", "segment_distance"]
+__all__ = ["BODY_REACH", "MIN_HOPS", "SURFACE_SLACK", "bone_blocks", "cut_contacts", "face_components",
+           "segment_distance"]
 
 #: Parts this many joints apart or more only touch where they meet (a foot on the other
 #: shin, two shins): two hops (an upper arm and the spine, both at the collarbone; two
 #: thighs, both at the pelvis) are one piece of the drawing, which a cut would tear.
 MIN_HOPS = 3
+#: A limb also only touches the body it hangs from (an arm against the flank, a hand on
+#: the hip) farther than this many lengths of its first bone from where it joins it; nearer,
+#: the two are the one piece of the drawing around the joint (a shoulder, a hip).
+BODY_REACH = 0.5
+#: ... and only where the limb's own surface is: within this many of its half-widths of
+#: its bones (beyond, the faces nearest the limb's bones are the body's own flesh).
+SURFACE_SLACK = 2.0
 
 
 def bone_blocks(edges: np.ndarray, num_keypoints: int) -> np.ndarray:
@@ -107,7 +115,11 @@ def cut_contacts(vertices: np.ndarray, faces: np.ndarray, keypoints: np.ndarray,
     joined = np.array([[bool(a & b) for b in members] for a in members])  # blocks sharing a keypoint
     degree = np.bincount(edges.ravel(), minlength=len(keypoints))
     central = np.array([any(degree[k] >= 3 for k in m) for m in members])  # at a junction: the body
-    touch = (_block_hops(joined) >= MIN_HOPS) & ~central[:, None] & ~central[None, :]
+    body = block_ids >= len(edges)  # the cycle blocks (a torso quad, a head triangle) when there are any
+    hub = body if body.any() else central  # what the limbs hang from
+    touch = (_block_hops(joined) >= MIN_HOPS) & ~hub[:, None] & ~hub[None, :]
+    attach, reach = _attachments(edges, len(keypoints), keypoints, blocks, block_ids, body)
+    half_width = _half_widths(vertices, faces, keypoints, edges, blocks, block_ids, attach, reach)
     centroid = vertices[faces].mean(axis=1)
     nearest = segment_distance(centroid, keypoints[edges[:, 0]], keypoints[edges[:, 1]]).argmin(axis=1)
     face_block = np.searchsorted(block_ids, blocks[nearest])
@@ -126,9 +138,13 @@ def cut_contacts(vertices: np.ndarray, faces: np.ndarray, keypoints: np.ndarray,
         v = int(corner_v[order[s]])
         ring = corner_f[order[s:e]]
         ring_blocks = np.unique(face_block[ring])
-        if len(ring_blocks) < 2 or not touch[np.ix_(ring_blocks, ring_blocks)].any():
+        if len(ring_blocks) < 2:
             continue
-        groups = _block_groups(ring_blocks, touch)
+        here = _touch_at(vertices[v], ring_blocks, touch, hub, joined, attach, reach, keypoints, edges, blocks,
+                         block_ids, half_width)
+        if not here[np.ix_(ring_blocks, ring_blocks)].any():
+            continue
+        groups = _block_groups(ring_blocks, here)
         if len(groups) < 2:
             continue
         first = _kept_group(groups, v, keypoints, vertices, edges, blocks, block_ids) if v in keep_set else 0
@@ -143,6 +159,100 @@ def cut_contacts(vertices: np.ndarray, faces: np.ndarray, keypoints: np.ndarray,
             count += 1
     vertices, origin = np.concatenate(new_vertices), np.concatenate(new_origin)
     return _split_fans(vertices, out, origin)
+
+
+def _attachments(edges: np.ndarray, num_keypoints: int, keypoints: np.ndarray, blocks: np.ndarray,
+                 block_ids: np.ndarray, central: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Where each limb block joins the body, and how far from there it only touches it.
+
+    Returns ``attach`` ``(B,)`` (the body keypoint nearest the block along the skeleton,
+    ``-1`` for body blocks and limbs not joined to one) and ``reach`` ``(B,)``
+    (:data:`BODY_REACH` times the length of the block chain's first bone from there).
+    """
+    n_b = len(block_ids)
+    attach = np.full(n_b, -1, dtype=np.int64)
+    reach = np.zeros(n_b)
+    body = set(edges[np.isin(blocks, block_ids[central])].ravel().tolist())
+    if not body:
+        return attach, reach
+    adj: list[list[int]] = [[] for _ in range(num_keypoints)]
+    for a, b in edges:
+        adj[int(a)].append(int(b))
+        adj[int(b)].append(int(a))
+    for bi in np.flatnonzero(~central):
+        start = set(edges[blocks == block_ids[bi]].ravel().tolist())
+        prev = {k: -1 for k in start}  # BFS from the block towards the body
+        frontier = sorted(start)
+        found = next((k for k in frontier if k in body), -1)
+        while found < 0 and frontier:
+            nxt = []
+            for k in frontier:
+                for j in adj[k]:
+                    if j not in prev:
+                        prev[j] = k
+                        nxt.append(j)
+            frontier = nxt
+            found = next((k for k in frontier if k in body), -1)
+        if found < 0:
+            continue
+        first = prev[found] if prev[found] >= 0 else next((j for j in adj[found] if j in start), -1)
+        if first < 0:
+            continue
+        attach[bi] = found
+        reach[bi] = BODY_REACH * float(np.linalg.norm(keypoints[first] - keypoints[found]))
+    return attach, reach
+
+
+def _half_widths(vertices: np.ndarray, faces: np.ndarray, keypoints: np.ndarray, edges: np.ndarray,
+                 blocks: np.ndarray, block_ids: np.ndarray, attach: np.ndarray, reach: np.ndarray) -> np.ndarray:
+    """``(B,)`` each limb's half-width: the median distance from its bones beyond its reach
+    to the mesh outline (``inf`` where unknown)."""
+    out = np.full(len(block_ids), np.inf)
+    if not (attach >= 0).any():
+        return out
+    pairs = np.sort(np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]]), axis=1)
+    uniq, count = np.unique(pairs, axis=0, return_counts=True)
+    outline = vertices[np.unique(uniq[count == 1])]
+    if not len(outline):
+        return out
+    t = np.linspace(0.0, 1.0, 9)
+    for b in np.flatnonzero(attach >= 0):
+        bone = edges[blocks == block_ids[b]]
+        pts = (keypoints[bone[:, 0]][:, None] * (1 - t)[None, :, None]
+               + keypoints[bone[:, 1]][:, None] * t[None, :, None]).reshape(-1, 2)
+        pts = pts[np.linalg.norm(pts - keypoints[attach[b]], axis=1) > reach[b]]
+        if len(pts):
+            out[b] = float(np.median(np.linalg.norm(pts[:, None] - outline[None], axis=-1).min(axis=1)))
+    return out
+
+
+def _touch_at(point: np.ndarray, ring_blocks: np.ndarray, touch: np.ndarray, hub: np.ndarray,
+              joined: np.ndarray, attach: np.ndarray, reach: np.ndarray, keypoints: np.ndarray,
+              edges: np.ndarray, blocks: np.ndarray, block_ids: np.ndarray, half_width: np.ndarray) -> np.ndarray:
+    """``touch`` at one vertex, where limbs also only touch what they lie against.
+
+    A limb is *loose* here when the vertex is beyond its reach from where it joins the
+    body and on its own surface (within :data:`SURFACE_SLACK` half-widths of its bones).
+    A loose limb only touches the body (an arm against the flank) and any other limb it
+    shares no keypoint with (a forearm against a thigh); its own neighbours on the chain
+    stay joined.
+    """
+    loose = []
+    for b in ring_blocks:
+        if attach[b] < 0 or np.linalg.norm(point - keypoints[attach[b]]) <= reach[b]:
+            continue
+        bone = edges[blocks == block_ids[b]]
+        d = segment_distance(point[None], keypoints[bone[:, 0]], keypoints[bone[:, 1]]).min()
+        if d <= SURFACE_SLACK * half_width[b]:
+            loose.append(int(b))
+    if not loose:
+        return touch
+    here: np.ndarray = touch.copy()
+    for a in loose:
+        for b in ring_blocks:
+            if b != a and (hub[b] or not joined[a, b]):
+                here[a, b] = here[b, a] = True
+    return here
 
 
 def _split_fans(vertices: np.ndarray, faces: np.ndarray,

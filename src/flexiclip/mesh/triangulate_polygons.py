@@ -9,6 +9,7 @@ from scipy.spatial import cKDTree
 from shapely.geometry import MultiPolygon, Polygon
 
 from flexiclip.errors import MeshError
+from flexiclip.mesh.drop_close_ring_vertices import drop_close_ring_vertices
 
 #: Faces whose area is not above this (canvas pixels²) count as degenerate.
 DEGENERATE_AREA = 1e-8
@@ -46,6 +47,7 @@ def triangulate_polygons(
     min_angle: float = 20.0,
     max_area: float | None = None,
     max_steiner: int | None = 100_000,
+    min_spacing: float = 0.0,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Constrained quality Delaunay triangulation of each polygon of ``region``.
 
@@ -75,6 +77,11 @@ def triangulate_polygons(
         Largest number of Steiner points Triangle may add per polygon; it keeps
         pathological input (near-touching outlines) from exhausting memory.
         ``None`` means unbounded.
+    min_spacing : float
+        Outline vertices closer than this (canvas pixels) to the previous kept one,
+        or to a fixed point, are dropped first
+        (:func:`~flexiclip.mesh.drop_close_ring_vertices.drop_close_ring_vertices`):
+        each such pair would become a cluster of tiny faces. ``0`` keeps them all.
 
     Returns
     -------
@@ -117,7 +124,9 @@ def triangulate_polygons(
 
     parts: list[tuple[np.ndarray, np.ndarray]] = []
     for k, poly in enumerate(polygons):
-        verts, faces = _triangulate_one(poly.simplify(FEATURE_SIZE, preserve_topology=True), fixed[owner == k], opts)
+        own = fixed[owner == k]
+        simple = drop_close_ring_vertices(poly.simplify(FEATURE_SIZE, preserve_topology=True), min_spacing, own)
+        verts, faces = _triangulate_one(simple, own, opts)
         if _min_area(verts, faces) <= DEGENERATE_AREA:
             # Near-touching rings or near-duplicate vertices: close gaps narrower
             # than a few FEATURE_SIZE and try once more.

@@ -65,12 +65,20 @@ class KeyPoses:
         return interpolate_poses(self.times, self.poses, num_frames, self.loop, self.edges)
 
 
-def resolve_key_poses(cfg: RunConfig, clipart: Clipart) -> KeyPoses | None:
+def resolve_key_poses(cfg: RunConfig, clipart: Clipart, mesh: Mesh | None = None) -> KeyPoses | None:
     """Key poses from ``cfg.keyframes`` or the built-in ``cfg.motion``
-    (:func:`~flexiclip.train.motion_keys.motion_key_poses`); None for other guidance."""
+    (:func:`~flexiclip.train.motion_keys.motion_key_poses`; with ``mesh`` and
+    ``cfg.motion_fit``, fitted to the figure by :func:`~flexiclip.train.motion_fit.fit_motion`);
+    None for other guidance."""
     if cfg.guidance != "keyframes":
         return None
-    if cfg.motion:
+    if cfg.motion and cfg.motion_fit and mesh is not None:
+        from flexiclip.train.motion_fit import fit_motion
+
+        fitted = fit_motion(cfg.motion, clipart, mesh, frames=cfg.frames, cycles=cfg.motion_cycles,
+                            amplitude=cfg.motion_amplitude, part=cfg.motion_part)
+        times, poses, loop = fitted.times, fitted.poses, fitted.loop
+    elif cfg.motion:
         from flexiclip.train.motion_keys import motion_key_poses
 
         times, poses, loop = motion_key_poses(cfg.motion, clipart, frames=cfg.frames, cycles=cfg.motion_cycles,
@@ -156,7 +164,7 @@ def build_guidance(cfg: RunConfig, clipart: Clipart, mesh: Mesh, renderer: MeshR
         target = load_target_video(Path(cfg.target), renderer.size, cfg.frames)
     else:
         if frame_poses is None:
-            key = resolve_key_poses(cfg, clipart)
+            key = resolve_key_poses(cfg, clipart, mesh)
             assert key is not None  # keyframes guidance
             frame_poses = key.in_betweens(cfg.frames)
         target = keyframes_target_video(frame_poses, mesh, renderer, device)
@@ -196,7 +204,7 @@ def build_components(cfg: RunConfig, clipart: Clipart | None = None) -> Componen
     clipart = clipart if clipart is not None else load_clipart_for(cfg)
     mesh = build_mesh(clipart, cfg.mesh)
     renderer = MeshRenderer.from_clipart(clipart, mesh, training_render_config(cfg)).to(device)
-    key = resolve_key_poses(cfg, clipart)
+    key = resolve_key_poses(cfg, clipart, mesh)
     motion = build_motion(cfg, clipart, mesh, device, key)
     frame_poses = None if key is None else key.in_betweens(cfg.frames)
     guidance, diffusion = build_guidance(cfg, clipart, mesh, renderer, device, frame_poses)

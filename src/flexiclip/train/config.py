@@ -179,6 +179,11 @@ class RunConfig:
     motion_part : str or None
         The body part the built-in motion moves (``"left arm"``, ``"tail"``);
         ``None`` lets the motion choose.
+    motion_fit : bool
+        Preview the built-in motion (ARAP on the run's mesh) and, where it would
+        break the drawing (flipped faces, stretch past 2×), move another part or
+        lower the amplitude, saying so in one line
+        (:func:`~flexiclip.train.motion_fit.fit_motion`); ``--no-motion-fit``.
     train_size : int or None
         Coarse-to-fine: optimise on frames of at most this many pixels (the
         renderer and the target prior at ``min(size, train_size)``), export at
@@ -236,6 +241,7 @@ class RunConfig:
     motion_cycles: float = 1.0
     motion_amplitude: float = 1.0
     motion_part: str | None = None
+    motion_fit: bool = True
 
     def __setattr__(self, name: str, value: Any) -> None:
         object.__setattr__(self, name, value)

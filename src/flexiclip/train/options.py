@@ -29,7 +29,7 @@ FIELDS: dict[str, str] = {
 PATHS = frozenset({"clipart", "out", "target", "keyframes", "keypoints", "skeleton", "layers", "rig"})
 #: Ablation flags: ``True`` turns the field off.
 OFF_FLAGS: dict[str, str] = {"no_temporal": "temporal.enabled", "no_flow": "optim.use_flow",
-                             "no_augment": "augment.enabled"}
+                             "no_augment": "augment.enabled", "no_motion_fit": "motion_fit"}
 #: The built-in motion; ``cycles`` and ``amplitude`` count only with ``motion``.
 MOTION: dict[str, str] = {"motion": "motion", "cycles": "motion_cycles", "amplitude": "motion_amplitude",
                           "part": "motion_part"}
