@@ -180,6 +180,9 @@ class RunConfig:
     motion_part : str or None
         The body part the built-in motion moves (``"left arm"``, ``"tail"``);
         ``None`` lets the motion choose.
+    motion_fit : bool
+        Where a preview shows the built-in motion would stretch the drawing past 2×, move
+        another part or less (``flexiclip.train.motion_fit``); ``--no-motion-fit``: off.
     train_size : int or None
         Coarse-to-fine: optimise on frames of at most this many pixels (the
         renderer and the target prior at ``min(size, train_size)``), export at
@@ -243,6 +246,7 @@ class RunConfig:
     motion_cycles: float = 1.0
     motion_amplitude: float = 1.0
     motion_part: str | None = None
+    motion_fit: bool = True
     background: str = "transparent"
     fit: bool = False
 
