@@ -8,17 +8,25 @@ DEMO_OUT ?= demo_out
 
 .PHONY: install demo lint test bench clean ui
 
+# `make demo` installs the runtime only (torch and the core dependencies of pyproject.toml):
+# no diffusion stack, no test, browser-test or Ray extras.
 $(VENV)/.installed: pyproject.toml
 	python3 -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
 	$(PY) -c "import torch" 2>/dev/null || $(PY) -m pip install -q $(TORCH)
-	$(PY) -m pip install -q -e ".[dev,ui-test]"
+	$(PY) -m pip install -q -e .
 	touch $@
 
-# `make test` also installs Ray, so that the tests of `flexiclip batch --executor ray` run
-# here as they do in CI instead of skipping.
-$(VENV)/.installed-test: $(VENV)/.installed
+# `make test` (and lint) add everything CI installs: the test tools and the diffusion stack
+# (dev), the UI and its browser tests (ui-test), and Ray, so that the tests of
+# `flexiclip batch --executor ray` run here as they do in CI instead of skipping.
+$(VENV)/.installed-test: $(VENV)/.installed pyproject.toml
 	$(PY) -m pip install -q -e ".[dev,ui-test,ray]"
+	touch $@
+
+# `make ui` adds the UI extra (gradio) to the runtime.
+$(VENV)/.installed-ui: $(VENV)/.installed pyproject.toml
+	$(PY) -m pip install -q -e ".[ui]"
 	touch $@
 
 install: $(VENV)/.installed
@@ -33,11 +41,11 @@ $(NODE_TOOLS): .ci/node/package-lock.json
 demo: $(VENV)/.installed
 	$(VENV)/bin/flexiclip demo --out $(DEMO_OUT)
 
-ui: $(VENV)/.installed
+ui: $(VENV)/.installed-ui
 	$(VENV)/bin/flexiclip ui --workdir flexiclip_ui
 
 # Lint (ruff) and types (mypy, settings in pyproject.toml); `make test` runs both first.
-lint: $(VENV)/.installed
+lint: $(VENV)/.installed-test
 	$(VENV)/bin/ruff check src tests benchmarks
 	$(VENV)/bin/mypy
 

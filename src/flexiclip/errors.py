@@ -33,3 +33,29 @@ class ModelNotFoundError(FlexiClipError):
 
 class OptimisationError(FlexiClipError):
     """Optimisation diverged (NaN/inf); the last good checkpoint is kept."""
+
+
+class MissingExtraError(FlexiClipError):
+    """An optional feature's packages (a pip extra of ``flexiclip``) are not installed."""
+
+
+def require_extra(modules: tuple[str, ...], extra: str, feature: str) -> None:
+    """Raise :class:`MissingExtraError` (one line) unless every module in ``modules`` is importable.
+
+    Parameters
+    ----------
+    modules : tuple of str
+        Top-level module names, e.g. ``("diffusers", "transformers")``.
+    extra : str
+        The extra of ``flexiclip`` that installs them (``pip install 'flexiclip[EXTRA]'``).
+    feature : str
+        What needs them, for the message (``"the diffusion prior (--guidance sds)"``).
+    """
+    from importlib.util import find_spec
+
+    missing = [m for m in modules if find_spec(m) is None]
+    if missing:
+        raise MissingExtraError(
+            f"{feature} needs {', '.join(missing)}, which the runtime install leaves out; "
+            f"install it with: pip install -e '.[{extra}]' (or pip install 'flexiclip[{extra}]')"
+        )

@@ -17,7 +17,7 @@ from collections.abc import Callable
 
 import torch
 
-from flexiclip.errors import ModelNotFoundError
+from flexiclip.errors import ModelNotFoundError, require_extra
 from flexiclip.hardware import resolve_device
 
 _TRUE = {"1", "true", "yes", "on"}
@@ -196,6 +196,7 @@ class PretrainedMetric:
         flexiclip.errors.ModelNotFoundError
             When the weights cannot be found; the message says how to get them.
         """
+        require_extra(("transformers",), "diffusion", f"the {cls.model_kind} metric")
         import transformers
 
         model_cls, processor_cls = (getattr(transformers, attr) for attr in cls.model_classes)
@@ -221,6 +222,7 @@ class PretrainedMetric:
         """
         from flexiclip.metrics.tiny_models import TINY_NAMES
 
+        require_extra(("transformers",), "diffusion", f"the {cls.model_kind} metric")
         if spec in TINY_NAMES:
             model, processor = cls.tiny_model()
             return cls(model.to(resolve_device(device)), processor)

@@ -14,6 +14,7 @@ from flexiclip.clipart.clipart import Clipart
 from flexiclip.clipart.load import load
 from flexiclip.deform.arap import ARAPDeformer
 from flexiclip.deform.poisson_solver import DEFAULT_CONSTRAINT_WEIGHT, PoissonSolver
+from flexiclip.errors import require_extra
 from flexiclip.guidance.base import Guidance
 from flexiclip.guidance.keyframes import (clamp_segments, interpolate_poses, key_frames, keyframes_json,
                                           load_keyframes, segments_for_keys)
@@ -142,6 +143,7 @@ def build_guidance(cfg: RunConfig, clipart: Clipart, mesh: Mesh, renderer: MeshR
     (:meth:`KeyPoses.in_betweens`); ``None`` resolves them from ``cfg``.
     """
     if cfg.guidance == "sds":
+        require_extra(("diffusers", "transformers"), "diffusion", "the diffusion prior (--guidance sds)")
         from flexiclip.guidance.sds.components import resolve_dtype
         from flexiclip.guidance.sds.loading import load_text_to_video_components
         from flexiclip.guidance.sds.video_sds import VideoSDSGuidance
