@@ -358,3 +358,33 @@ def test_clipart_rest_render_matches_resvg(case: ClipartCase) -> None:
     ref = over_white(render_svg_string(case.svg.read_text(), 256, 256))
     mae = float(np.abs(img - ref).mean())
     assert mae < MAE_LIMIT, f"{case.name}: rest MAE (x255) {mae * 255:.3f} over {MAE_LIMIT * 255:.1f}"
+
+
+def test_render_pair_is_both_renders_and_shares_one_rasterisation() -> None:
+    """``render_pair``: its first render is ``forward``'s (values and gradient); its reference
+    is the reference's own render away from the face edges that moved, and has no graph."""
+    v, f = rect_mesh(0, 0, 64, 64, 10)
+    r = make_renderer(v, f, blob_texture(64, 2, (30.0, 33.0), 20.0), size=64, supersample=1)
+    torch.manual_seed(2)
+    v0 = torch.from_numpy(v).float()
+    frames = (v0[None] + torch.randn(3, 1, 2) * 3 + 0.4 * torch.randn(3, *v0.shape)).requires_grad_()
+    reference = frames.detach() + 0.05 * torch.randn(frames.shape)  # a small correction apart
+    main, ref = r.render_pair(frames, reference)
+    alone = r(frames)
+    assert torch.allclose(main.rgb, alone.rgb, atol=1e-6) and not ref.rgb.requires_grad
+    weights = torch.rand(main.rgb.shape)
+    (g_pair,) = torch.autograd.grad((main.rgb * weights).sum(), frames)
+    (g_alone,) = torch.autograd.grad((r(frames).rgb * weights).sum(), frames)
+    assert torch.allclose(g_pair, g_alone, atol=1e-5)
+    exact = r(reference).rgb
+    difference = (ref.rgb - exact).abs()
+    assert float(difference.mean()) < 2e-3 and float(difference.max()) < 0.1
+    far = r.render_pair(frames, reference + 20.0)[1].rgb  # a different mesh is not the main render
+    assert float((far - main.rgb.detach()).abs().mean()) > 10 * float(difference.mean())
+    r.config.chunk_frames = 2
+    try:
+        chunked = r.render_pair(frames, reference)
+        assert torch.allclose(chunked[0].rgb, main.rgb, atol=1e-6)
+        assert torch.allclose(chunked[1].rgb, ref.rgb, atol=1e-6)
+    finally:
+        r.config.chunk_frames = 0

@@ -39,6 +39,7 @@ __all__ = [
     "TemporalConfig",
     "WindowAttention",
     "TemporalCorrection",
+    "banded_attention",
     "face_context",
     "face_context_dim",
     "time_features",
@@ -239,6 +240,40 @@ class WindowAttention(nn.Module):
         return self.attend(q.transpose(1, 2), k.transpose(1, 2), v.transpose(1, 2), mask)
 
 
+def banded_attention(attention: WindowAttention, tokens: Tensor, window: int) -> Tensor:
+    """Causal attention of every frame over its window of ``window`` frames.
+
+    Frame ``t`` attends to the tokens of frames ``t − W + 1 … t`` (fewer at the start),
+    querying with its own token: :meth:`WindowAttention.forward` with a banded causal
+    mask, written as two batched matrix products and a masked softmax, which on the
+    CPU is faster than the fused attention kernel for these small windows.
+
+    Parameters
+    ----------
+    attention : WindowAttention
+        Projections and heads.
+    tokens : Tensor
+        ``(N, F, D)`` tokens of ``N`` frames and ``F`` faces (query and token widths equal).
+    window : int
+        ``W ≥ 1`` frames seen by each query.
+
+    Returns
+    -------
+    Tensor
+        ``(N, F, key_dim)``.
+    """
+    num_frames = tokens.shape[0]
+    q = (attention.queries(tokens) * (1.0 / math.sqrt(attention.head_dim))).permute(1, 2, 0, 3)  # (F, H, N, d)
+    k, v = (x.permute(1, 2, 0, 3) for x in attention.keys_values(tokens))
+    frames = torch.arange(num_frames, device=tokens.device)
+    lag = frames[:, None] - frames[None, :]
+    outside = (lag < 0) | (lag >= window)  # (N, N): frame s is not in frame t's window
+    weights = torch.softmax((q @ k.transpose(-1, -2)).masked_fill(outside, float("-inf")), dim=-1)
+    mixed = (weights @ v).permute(2, 0, 1, 3)  # (N, F, H, d)
+    out: Tensor = attention.out(mixed.flatten(-2))
+    return out
+
+
 class TemporalCorrection(nn.Module):
     """Temporal Jacobians ``J^R`` from the spatial Jacobians ``J^P`` (pfODE).
 
@@ -322,13 +357,8 @@ class TemporalCorrection(nn.Module):
         spatial_tokens = torch.cat(((jac_spatial - eye).flatten(2), context), dim=-1)  # (N, F, D)
 
         # Attention #1 does not depend on J^R: all frames at once, frame t seeing
-        # frames t−W+1 … t through a banded causal mask.
-        frames = torch.arange(num_frames, device=device)
-        lag = frames[:, None] - frames[None, :]
-        band = (lag >= 0) & (lag < window)  # (N, N)
-        faces_first = spatial_tokens.transpose(0, 1)  # (F, N, D)
-        c_spatial = self.spatial_attention(faces_first, faces_first, band)  # (F, N, K)
-        c_spatial = c_spatial.transpose(0, 1)  # (N, F, K)
+        # frames t−W+1 … t (a banded causal window, see banded_attention).
+        c_spatial = banded_attention(self.spatial_attention, spatial_tokens, window)  # (N, F, K)
 
         # Everything of attention #2 and f_R that does not depend on J^R, batched over
         # frames: the queries (scaled by 1/sqrt(d)), the context part of the temporal

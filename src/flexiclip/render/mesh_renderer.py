@@ -27,7 +27,7 @@ from torch import Tensor, nn
 from flexiclip.errors import FlexiClipError
 from flexiclip.render.overlap import TURN_BIN, order_overlapping, transmittance
 from flexiclip.render.rasterize import canonical_edge_corners, overlapping_samples, rasterize_triangles
-from flexiclip.render.texture_atlas import build_atlas, rest_to_grid, sample_atlas
+from flexiclip.render.texture_atlas import build_atlas, rest_to_grid, sample_atlas, visible_faces
 
 if TYPE_CHECKING:  # pragma: no cover
     from flexiclip.clipart.clipart import Clipart
@@ -166,7 +166,7 @@ class MeshRenderer(nn.Module):
         self.num_layers, _, self.layer_height, self.layer_width = (int(d) for d in textures.shape)
         self.register_buffer("atlas", build_atlas(textures), persistent=False)
 
-        keep = self._visible_faces(faces, rest, face_layer, textures[:, 3], self.canvas_size)
+        keep = visible_faces(faces, rest, face_layer, textures[:, 3], self.canvas_size)
         keep = torch.nonzero(keep).squeeze(1)
         faces, face_layer = faces.index_select(0, keep), face_layer.index_select(0, keep)
         a, b, c = (rest[faces[:, k]] for k in range(3))
@@ -188,35 +188,6 @@ class MeshRenderer(nn.Module):
         if self.config.prefilter and h == w and h % n == 0 and h // n > 1:
             return nn.functional.avg_pool2d(textures, h // n)
         return textures
-
-    @staticmethod
-    def _visible_faces(faces: Tensor, rest: Tensor, face_layer: Tensor, alpha: Tensor, canvas_size: int) -> Tensor:
-        """``(F,)`` bool: faces whose rest triangle can read a non-zero texture alpha.
-
-        A sample maps inside its rest triangle and a bilinear read reaches the
-        texels around it, so a face whose rest bounding box (grown to those
-        texels) is fully transparent in its layer contributes nothing under any
-        deformation and is dropped. ``alpha`` is ``(L, Ht, Wt)``.
-        """
-        if faces.numel() == 0:
-            return torch.zeros(0, dtype=torch.bool)
-        L, Ht, Wt = alpha.shape
-        sat = nn.functional.pad((alpha > 0).to(torch.int64).cumsum(1).cumsum(2), (1, 0, 1, 0))
-        corners = rest[faces]  # (F, 3, 2)
-        X = corners[..., 0] * (Wt / canvas_size) - 0.5
-        Y = corners[..., 1] * (Ht / canvas_size) - 0.5
-        x0 = torch.floor(X.amin(1)).clamp(0, Wt - 1).to(torch.int64)
-        x1 = (torch.floor(X.amax(1)) + 1).clamp(0, Wt - 1).to(torch.int64) + 1
-        y0 = torch.floor(Y.amin(1)).clamp(0, Ht - 1).to(torch.int64)
-        y1 = (torch.floor(Y.amax(1)) + 1).clamp(0, Ht - 1).to(torch.int64) + 1
-        flat = sat.flatten()
-        stride = Wt + 1
-        off = face_layer * ((Ht + 1) * stride)
-
-        def at(yy: Tensor, xx: Tensor) -> Tensor:
-            return flat[off + yy * stride + xx]
-
-        return (at(y1, x1) - at(y0, x1) - at(y1, x0) + at(y0, x0)) > 0
 
     @classmethod
     def from_clipart(cls, clipart: Clipart, mesh: Mesh, config: RenderConfig | None = None) -> MeshRenderer:
@@ -257,7 +228,34 @@ class MeshRenderer(nn.Module):
         if vertices.ndim != 3 or vertices.shape[1:] != (self.num_vertices, 2):
             raise ValueError(f"vertices must be (N, {self.num_vertices}, 2), got {tuple(vertices.shape)}")
         chunk = self.config.chunk_frames or vertices.shape[0]
-        parts = [self._render(vertices[i : i + chunk]) for i in range(0, vertices.shape[0], chunk)]
+        parts = [self._render(vertices[i : i + chunk])[0] for i in range(0, vertices.shape[0], chunk)]
+        return self._composite(parts)
+
+    def render_pair(self, vertices: Tensor, reference: Tensor) -> tuple[RenderOutput, RenderOutput]:
+        """Render ``(N, V, 2)`` ``vertices`` (differentiably) and ``reference`` (no graph), one rasterisation.
+
+        The pixels of each face are scan-converted once, from ``vertices``; the reference
+        reads the texture through its own faces' affine maps at those pixels. For two
+        close meshes (the flow loss's ``X_J`` and ``X_{J^P}``) this is the reference
+        render up to pixels along edges that changed face, which read the neighbour's
+        map extended by a fraction of a pixel. Returns both :class:`RenderOutput`.
+        """
+        if vertices.ndim == 2:
+            vertices, reference = vertices[None], reference[None]
+        if vertices.ndim != 3 or vertices.shape[1:] != (self.num_vertices, 2) or reference.shape != vertices.shape:
+            raise ValueError(f"vertices and reference must both be (N, {self.num_vertices}, 2), "
+                             f"got {tuple(vertices.shape)} and {tuple(reference.shape)}")
+        chunk = self.config.chunk_frames or vertices.shape[0]
+        parts = [self._render(vertices[i : i + chunk], reference[i : i + chunk].detach())
+                 for i in range(0, vertices.shape[0], chunk)]
+        main = self._composite([p[0] for p in parts])
+        refs = [p[1] for p in parts]
+        with torch.no_grad():
+            ref = self._composite([r for r in refs if r is not None])
+        return main, ref
+
+    def _composite(self, parts: list[Tensor]) -> RenderOutput:
+        """Premultiplied ``(n, 4, H, W)`` chunks → :class:`RenderOutput` over the background."""
         prem = parts[0] if len(parts) == 1 else torch.cat(parts, dim=0)
         alpha = prem[:, 3:].clamp(0.0, 1.0)
         bg = self.background.to(prem.dtype).view(1, 3, 1, 1)
@@ -278,8 +276,12 @@ class MeshRenderer(nn.Module):
         t = self.rest_origin.to(corners.dtype) - (M @ a[..., None])[..., 0]
         return torch.stack([M[..., 0, 0], M[..., 0, 1], t[..., 0], M[..., 1, 0], M[..., 1, 1], t[..., 1]]).flatten(1)
 
-    def _render(self, vertices: Tensor) -> Tensor:
-        """``(n, 4, H, W)`` premultiplied RGBA of ``(n, V, 2)`` vertices."""
+    def _render(self, vertices: Tensor, reference: Tensor | None = None) -> tuple[Tensor, Tensor | None]:
+        """``(n, 4, H, W)`` premultiplied RGBA of ``(n, V, 2)`` vertices (and of ``reference``).
+
+        ``reference`` (``(n, V, 2)``, no gradient) is rendered on the coverage of
+        ``vertices`` (see :meth:`render_pair`); ``None`` renders ``vertices`` only.
+        """
         n, dtype = vertices.shape[0], vertices.dtype
         H = W = self.size  # size and supersample are fixed at construction (the textures depend on them)
         ss = self.supersample
@@ -287,18 +289,13 @@ class MeshRenderer(nn.Module):
         cells = n * H * W
         Fa = self.num_active_faces
         if Fa == 0:
-            return vertices.new_zeros(n, 4, H, W) + 0.0 * vertices.sum()
+            empty = vertices.new_zeros(n, 4, H, W)
+            return empty + 0.0 * vertices.sum(), None if reference is None else empty
         atlas = self.atlas if self.atlas.dtype == dtype else self.atlas.to(dtype)
         k = self.samples_per_unit
 
-        corners = vertices.index_select(1, self.faces.flatten()).view(n, Fa, 3, 2)
-        finite = torch.isfinite(corners).flatten(2).all(dim=2)
-        if not bool(finite.all()):  # a face with a NaN/inf corner covers nothing and passes no gradient
-            corners = torch.where(finite[..., None, None], corners, torch.zeros_like(corners))
-        rest_affine = self._affine(corners)  # (6, n Fa), canvas -> rest canvas
-        grid_affine = rest_to_grid(
-            rest_affine, self.face_layer.repeat(n), self.layer_height, atlas.shape[2], self.canvas_size
-        )
+        corners = self._corners(vertices)
+        rest_affine, grid_affine = self._maps(corners)  # (6, n Fa): canvas -> rest canvas, -> atlas grid
         cov = rasterize_triangles(
             (corners.detach() * k).flatten(0, 1), self.edge_p.repeat(n, 1), self.edge_q.repeat(n, 1), Hs, Ws
         )
@@ -306,10 +303,6 @@ class MeshRenderer(nn.Module):
         st = cov.span_tri
         frame = torch.div(st, Fa, rounding_mode="floor")
         yc = (cov.span_row.to(dtype) + 0.5) / k
-        ga = grid_affine.index_select(1, st)  # (6, R)
-        slope_x, slope_y = ga[0] / k, ga[3] / k
-        icpt_x = ga[0] * (0.5 / k) + ga[1] * yc + ga[2]
-        icpt_y = ga[3] * (0.5 / k) + ga[4] * yc + ga[5]
         line = frame * Hs + cov.span_row
         span_target = (frame * H + torch.div(cov.span_row, ss, rounding_mode="floor")) * W
 
@@ -320,19 +313,49 @@ class MeshRenderer(nn.Module):
         if multi.numel():
             m_span, m_col, m_target = (t.index_select(0, multi) for t in (span, col, target))
             target.index_fill_(0, multi, cells)  # composited separately below; this extra cell is dropped
-        gx = torch.addcmul(icpt_x.index_select(0, span), slope_x.index_select(0, span), colf)
-        gy = torch.addcmul(icpt_y.index_select(0, span), slope_y.index_select(0, span), colf)
-        vals = sample_atlas(atlas, gx, gy)  # (4, S)
-        weight = 1.0 / (ss * ss)
-        out = torch.stack([vals.new_zeros(cells + 1).index_add(0, target, vals[c], alpha=weight) for c in range(4)])
-        out = out[:, :cells]
-        if multi.numel():
-            out = out + self._composite_overlaps(
-                cov.span_tri.index_select(0, m_span), cov.span_row.index_select(0, m_span), m_col, m_target,
-                line.index_select(0, m_span) * Ws + m_col,
-                rest_affine, grid_affine, atlas, cells,
-            )
-        return out.view(4, n, H, W).transpose(0, 1)
+        # one scatter for the four channels: channel c of cell i at c * (cells + 1) + i
+        flat_target = (target[None] + torch.arange(4, device=target.device)[:, None] * (cells + 1)).flatten()
+
+        def shade(rest: Tensor, grid: Tensor) -> Tensor:
+            ga = grid.index_select(1, st)  # (6, R)
+            icpt_x = ga[0] * (0.5 / k) + ga[1] * yc + ga[2]
+            icpt_y = ga[3] * (0.5 / k) + ga[4] * yc + ga[5]
+            gx = torch.addcmul(icpt_x.index_select(0, span), (ga[0] / k).index_select(0, span), colf)
+            gy = torch.addcmul(icpt_y.index_select(0, span), (ga[3] / k).index_select(0, span), colf)
+            vals = sample_atlas(atlas, gx, gy)  # (4, S)
+            out = vals.new_zeros(4 * (cells + 1)).index_add(0, flat_target, vals.flatten(), alpha=1.0 / (ss * ss))
+            out = out.view(4, cells + 1)[:, :cells]
+            if multi.numel():
+                out = out + self._composite_overlaps(
+                    cov.span_tri.index_select(0, m_span), cov.span_row.index_select(0, m_span), m_col, m_target,
+                    line.index_select(0, m_span) * Ws + m_col, rest, grid, atlas, cells,
+                )
+            return out.reshape(4, n, H, W).transpose(0, 1)
+
+        main = shade(rest_affine, grid_affine)
+        if reference is None:
+            return main, None
+        with torch.no_grad():
+            ref = shade(*self._maps(self._corners(reference.to(dtype))))
+        return main, ref
+
+    def _corners(self, vertices: Tensor) -> Tensor:
+        """``(n, Fa, 3, 2)`` corners of the active faces; a non-finite face's corners are zeroed."""
+        n, Fa = vertices.shape[0], self.num_active_faces
+        corners = vertices.index_select(1, self.faces.flatten()).view(n, Fa, 3, 2)
+        finite = torch.isfinite(corners).flatten(2).all(dim=2)
+        if not bool(finite.all()):  # a face with a NaN/inf corner covers nothing and passes no gradient
+            corners = torch.where(finite[..., None, None], corners, torch.zeros_like(corners))
+        return corners
+
+    def _maps(self, corners: Tensor) -> tuple[Tensor, Tensor]:
+        """``(6, n Fa)`` deformed canvas → rest canvas and → atlas grid maps of ``corners``."""
+        n = corners.shape[0]
+        rest_affine = self._affine(corners)
+        grid_affine = rest_to_grid(
+            rest_affine, self.face_layer.repeat(n), self.layer_height, self.atlas.shape[2], self.canvas_size
+        )
+        return rest_affine, grid_affine
 
     def _composite_overlaps(
         self,
@@ -346,27 +369,12 @@ class MeshRenderer(nn.Module):
         atlas: Tensor,
         cells: int,
     ) -> Tensor:
-        """Front-to-back composite of the samples of multiply covered pixels.
+        """Front-to-back composite of the samples of multiply covered pixels: ``(4, cells)`` to add.
 
-        Parameters
-        ----------
-        tri, row, col : Tensor
-            ``(K,)`` int64 triangle (frame-major face index), sample row and column.
-        target : Tensor
-            ``(K,)`` int64 output cell of each sample.
-        pixel : Tensor
-            ``(K,)`` int64 id of each sample's sample pixel (equal = same pixel).
-        rest_affine, grid_affine : Tensor
-            ``(6, T)`` canvas → rest and canvas → atlas-grid maps.
-        atlas : Tensor
-            ``(1, 4, Ha, Wt)`` texture atlas.
-        cells : int
-            Number of output cells ``n * H * W``.
-
-        Returns
-        -------
-        Tensor
-            ``(4, cells)`` premultiplied RGBA to add to the output.
+        ``tri, row, col`` ``(K,)``: each sample's triangle (frame-major face index), sample
+        row and column; ``target`` its output cell; ``pixel`` its sample pixel's id (equal:
+        same pixel); ``rest_affine, grid_affine`` the ``(6, T)`` canvas → rest and → atlas
+        grid maps; ``atlas`` ``(1, 4, Ha, Wt)``; ``cells = n * H * W``. Premultiplied RGBA.
         """
         Fa = self.num_active_faces
         k = self.samples_per_unit

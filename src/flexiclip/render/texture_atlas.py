@@ -70,3 +70,32 @@ def sample_atlas(atlas: Tensor, gx: Tensor, gy: Tensor) -> Tensor:
     grid = torch.stack([gx, gy], dim=-1).view(1, 1, -1, 2)
     out = torch.nn.functional.grid_sample(atlas, grid, mode="bilinear", padding_mode="zeros", align_corners=False)
     return out.view(atlas.shape[1], -1)
+
+
+def visible_faces(faces: Tensor, rest: Tensor, face_layer: Tensor, alpha: Tensor, canvas_size: int) -> Tensor:
+    """``(F,)`` bool: faces whose rest triangle can read a non-zero texture alpha.
+
+    A sample maps inside its rest triangle and a bilinear read reaches the
+    texels around it, so a face whose rest bounding box (grown to those
+    texels) is fully transparent in its layer contributes nothing under any
+    deformation and is dropped. ``alpha`` is ``(L, Ht, Wt)``.
+    """
+    if faces.numel() == 0:
+        return torch.zeros(0, dtype=torch.bool)
+    L, Ht, Wt = alpha.shape
+    sat = torch.nn.functional.pad((alpha > 0).to(torch.int64).cumsum(1).cumsum(2), (1, 0, 1, 0))
+    corners = rest[faces]  # (F, 3, 2)
+    X = corners[..., 0] * (Wt / canvas_size) - 0.5
+    Y = corners[..., 1] * (Ht / canvas_size) - 0.5
+    x0 = torch.floor(X.amin(1)).clamp(0, Wt - 1).to(torch.int64)
+    x1 = (torch.floor(X.amax(1)) + 1).clamp(0, Wt - 1).to(torch.int64) + 1
+    y0 = torch.floor(Y.amin(1)).clamp(0, Ht - 1).to(torch.int64)
+    y1 = (torch.floor(Y.amax(1)) + 1).clamp(0, Ht - 1).to(torch.int64) + 1
+    flat = sat.flatten()
+    stride = Wt + 1
+    off = face_layer * ((Ht + 1) * stride)
+
+    def at(yy: Tensor, xx: Tensor) -> Tensor:
+        return flat[off + yy * stride + xx]
+
+    return (at(y1, x1) - at(y0, x1) - at(y1, x0) + at(y0, x0)) > 0

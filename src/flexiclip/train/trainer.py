@@ -94,13 +94,14 @@ class Trainer:
         """Named losses of the current parameters (``total`` included)."""
         cfg, c = self.cfg, self.c
         out = c.motion()
-        video = c.renderer(out.vertices).rgb
         # the flow loss compares X_J with X_{J^P}: only meaningful with temporal Jacobians on
         use_flow = cfg.optim.use_flow and bool(getattr(c.motion, "temporal_enabled", False))
         reference = None
-        if use_flow:  # X_{J^P} is a constant of the flow loss: rendered without an autograd graph
-            with torch.no_grad():
-                reference = c.renderer(out.vertices_spatial.detach()).rgb
+        if use_flow:  # X_{J^P} is a constant of the flow loss: no autograd graph, X_J's rasterisation
+            rendered, spatial = c.renderer.render_pair(out.vertices, out.vertices_spatial.detach())
+            video, reference = rendered.rgb, spatial.rgb
+        else:
+            video = c.renderer(out.vertices).rgb
         if c.uses_diffusion_prior and cfg.augment.enabled:
             both = video if reference is None else torch.cat([video, reference])
             both = augment_video(both, self.generator, cfg.augment)
