@@ -86,18 +86,22 @@ def time_steps(cfg: RunConfig, steps: int, stages: bool = False) -> dict:
     return row
 
 
-def base_config(frames: int, size: int, device: str, train_size: int = 0) -> RunConfig:
+def base_config(frames: int, size: int, device: str, train_size: int = 0, same_mesh: bool = True) -> RunConfig:
     """The issue's chain: Pip, the cheering key poses; ``train_size`` 0 renders at ``size``.
 
     ``train_size = 0`` is the identical work of an older library without
     ``--train-size`` (which always renders at ``size``); a library that has it is
-    told so, otherwise its default (128) would make the step cheaper.
+    told so, otherwise its default (128) would make the step cheaper. ``same_mesh``
+    turns off the mesh density rule (``MeshConfig.face_budget``), which meshes Pip
+    with half the faces of the old library.
     """
     cfg = RunConfig(clipart=str(example_file("pip.svg")), prompt="a boy waves hello", frames=frames, size=size,
                     device=device, guidance="keyframes", keyframes=str(example_file("pip_cheer_keyframes.json")))
     cfg.render.size = size
     if hasattr(cfg, "train_size"):
         cfg.train_size = train_size or None
+    if same_mesh and hasattr(cfg.mesh, "face_budget"):  # the old library's mesh density
+        cfg.mesh.face_budget = None
     return cfg
 
 
@@ -106,6 +110,7 @@ def worker_row(src: Path, args: argparse.Namespace) -> dict:
     cmd = [sys.executable, "-m", "benchmarks.speed.step", "--worker", "--frames", str(args.frames),
            "--size", str(args.size), "--steps", str(args.steps), "--threads", str(args.threads),
            "--device", args.device, "--train-size", str(args.train_size)]
+    cmd += ["--face-budget"] if args.face_budget else []
     out = subprocess.run(cmd, env=library_env(src), check=True, capture_output=True, text=True,
                          cwd=tempfile.gettempdir())
     return json.loads(out.stdout)
@@ -128,6 +133,8 @@ def main() -> None:
     ap.add_argument("--train-size", type=int, default=0,
                     help="render size of the optimisation (0, the default: --size, the old library's identical work)")
     ap.add_argument("--threads", type=int, default=0, help="torch CPU threads (0: torch's default)")
+    ap.add_argument("--face-budget", action="store_true",
+                    help="mesh with the tree's density rule (default: the old library's density, the same mesh)")
     ap.add_argument("--model", default=None, help="also time this text-to-video model (hub id or folder)")
     ap.add_argument("--compare", default=None, metavar="REF", help="also time git REF's code beside the tree")
     ap.add_argument("--repeats", type=int, default=5, help="alternating repetitions of --compare")
@@ -136,17 +143,18 @@ def main() -> None:
     if args.threads > 0:
         torch.set_num_threads(args.threads)
     if args.worker:  # one target row, for --compare (may run an older library)
-        print(json.dumps(time_steps(base_config(args.frames, args.size, args.device, args.train_size), args.steps)))
+        cfg = base_config(args.frames, args.size, args.device, args.train_size, not args.face_budget)
+        print(json.dumps(time_steps(cfg, args.steps)))
         return
     result: dict = {"machine": machine_info(), "frames": args.frames, "size": args.size,
-                    "train_size": args.train_size}
-    cfg = base_config(args.frames, args.size, args.device, args.train_size)
+                    "train_size": args.train_size, "face_budget": args.face_budget}
+    cfg = base_config(args.frames, args.size, args.device, args.train_size, not args.face_budget)
     result["target"] = time_steps(cfg, args.steps)
-    cfg = base_config(args.frames, args.size, args.device, args.train_size)
+    cfg = base_config(args.frames, args.size, args.device, args.train_size, not args.face_budget)
     cfg.guidance, cfg.model = "sds", "tiny-random"
     result["tiny-sds"] = time_steps(cfg, args.steps, stages=True)
     if args.model:
-        cfg = base_config(args.frames, args.size, args.device, args.train_size)
+        cfg = base_config(args.frames, args.size, args.device, args.train_size, not args.face_budget)
         cfg.guidance, cfg.model = "sds", args.model
         result[f"sds:{args.model}"] = time_steps(cfg, args.steps, stages=True)
     if args.compare:

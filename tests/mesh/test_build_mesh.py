@@ -17,7 +17,7 @@ from flexiclip.clipart.clipart import Clipart
 from flexiclip.svg.shape import SvgShape
 from flexiclip.errors import InputError, MeshError, RigError
 from flexiclip.mesh.barycentric_binding import barycentric_binding
-from flexiclip.mesh.build_mesh import MeshConfig, build_mesh
+from flexiclip.mesh.build_mesh import FACES_PER_BOUND, MeshConfig, build_mesh
 from flexiclip.mesh.dilate_to_cover import dilate_to_cover
 from flexiclip.mesh.mesh import Mesh
 from flexiclip.mesh.mesh_io import load_mesh_npz, save_mesh_npz
@@ -316,3 +316,21 @@ def test_dilate_to_cover_grows_just_enough() -> None:
     # with no room to grow, a point too close to the edge gets a disc around it
     tight = dilate_to_cover(region, np.array([inside_near_edge]), margin=0.5, min_dilation=0.01, cap=0.01)
     assert tight.boundary.distance(Point(*inside_near_edge)) >= 0.9
+
+
+def test_face_budget_caps_large_silhouettes_and_leaves_small_drawings_alone() -> None:
+    big = disk()
+    big.shapes = []  # no far control points: the face count is governed by the area bound
+    dense = build_mesh(big, MeshConfig(face_budget=None))
+    capped = build_mesh(big, MeshConfig(face_budget=400))
+    assert dense.num_faces > 3 * 400
+    assert 0.7 * 400 < capped.num_faces < 1.4 * 400
+    small = _clipart([_coverage(_disk_depth(64, 64, 15))], [], [(64, 64), (60, 70)])
+    as_before = build_mesh(small, MeshConfig(face_budget=None)).num_faces
+    assert build_mesh(small, MeshConfig(face_budget=400)).num_faces == as_before
+    cfg = MeshConfig(face_budget=800)
+    assert cfg.area_bound(512, 1e3) == cfg.area_bound(512)  # under the budget: the default bound
+    assert cfg.area_bound(512, 1e5) == pytest.approx(FACES_PER_BOUND * 1e5 / 1600)  # budget ∝ size above 256
+    assert cfg.area_bound(128, 1e4) == pytest.approx(FACES_PER_BOUND * 1e4 / 800)
+    with pytest.raises(MeshError, match="face_budget"):
+        MeshConfig(face_budget=0).validate()

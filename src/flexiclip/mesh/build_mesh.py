@@ -25,6 +25,10 @@ from flexiclip.rig.rig import Layer
 logger = logging.getLogger(__name__)
 
 
+#: Faces per (silhouette area / area bound) from Triangle at 20° (1.76-1.94 on emoji and drawings).
+FACES_PER_BOUND = 1.8
+
+
 @dataclass
 class MeshConfig:
     """Options of :func:`build_mesh`; lengths in canvas pixels.
@@ -40,6 +44,12 @@ class MeshConfig:
         Default area bound as a fraction of the canvas area: 3e-4 is about
         20 px² at 256 px, which gives 500-850 faces on the AniClipart samples,
         and the same face count at any canvas size.
+    face_budget : int or None
+        Density that follows the work (:meth:`area_bound`): a silhouette that would get
+        more than about ``face_budget · max(1, size / 256)`` faces (default 800) gets a
+        larger bound instead. The texture carries the detail, the faces only the
+        motion; drawings under the budget (AniClipart: 500-800) are meshed as before.
+        ``None`` turns the rule off.
     alpha_threshold : float
         Coverage above which a texel belongs to the silhouette: half an 8-bit
         step, so antialiased edges and the faint tails of blurs and drop
@@ -79,6 +89,7 @@ class MeshConfig:
     min_angle: float = 20.0
     max_area: float | None = None
     max_area_fraction: float = 3e-4
+    face_budget: int | None = 800
     alpha_threshold: float = 2e-3
     simplify_tolerance: float = 0.5
     min_region_area: float = 0.25
@@ -111,12 +122,20 @@ class MeshConfig:
                 raise MeshError(f"mesh {name} must be positive, got {value}")
         if self.simplify_tolerance < 0.0 or self.min_region_area < 0.0 or self.dilation_cap < self.min_dilation:
             raise MeshError("mesh simplify_tolerance and min_region_area must be >= 0 and dilation_cap >= min_dilation")
-        if self.max_boundary_vertices < 3:
-            raise MeshError(f"mesh max_boundary_vertices must be at least 3, got {self.max_boundary_vertices}")
+        if self.max_boundary_vertices < 3 or (self.face_budget is not None and self.face_budget < 1):
+            raise MeshError(f"mesh max_boundary_vertices must be at least 3 and face_budget at least 1 (or None), "
+                            f"got {self.max_boundary_vertices} and {self.face_budget}")
 
-    def area_bound(self, size: int) -> float:
-        """Largest triangle area (pixels²) on a ``size``-pixel canvas."""
-        return float(self.max_area) if self.max_area is not None else self.max_area_fraction * float(size) ** 2
+    def area_bound(self, size: int, silhouette_area: float | None = None) -> float:
+        """Largest triangle area (px²) on a ``size``-px canvas: ``max_area``, or ``max_area_fraction ·
+        size²`` raised to ``FACES_PER_BOUND · silhouette_area / (face_budget · max(1, size / 256))``."""
+        if self.max_area is not None:
+            return float(self.max_area)
+        bound = self.max_area_fraction * float(size) ** 2
+        if self.face_budget is None or silhouette_area is None:
+            return bound
+        budget = self.face_budget * max(1.0, float(size) / 256.0)
+        return max(bound, FACES_PER_BOUND * float(silhouette_area) / budget)
 
 
 def build_mesh(clipart: Clipart, config: MeshConfig | None = None) -> Mesh:
@@ -183,6 +202,7 @@ def build_mesh(clipart: Clipart, config: MeshConfig | None = None) -> Mesh:
             raise MeshError(f"{what} has no visible pixels (alpha > {cfg.alpha_threshold}); nothing to mesh")
         silhouettes.append(sil)
     layer_keypoints = _keypoint_layers(layers, silhouettes, keypoints, cfg.keypoint_limit)
+    area_bound = cfg.area_bound(clipart.size, sum(float(sil.area) for sil in silhouettes))
 
     shape_points = [np.asarray(s.points, dtype=np.float64).reshape(-1, 2) for s in clipart.shapes]
     point_layer = np.concatenate(
@@ -210,7 +230,7 @@ def build_mesh(clipart: Clipart, config: MeshConfig | None = None) -> Mesh:
             capsule_radius=cfg.capsule_radius,
         )
         verts, tris, component, fixed_ids = triangulate_polygons(
-            region, keypoints[kp_idx], cfg.min_angle, cfg.area_bound(clipart.size), cfg.max_steiner
+            region, keypoints[kp_idx], cfg.min_angle, area_bound, cfg.max_steiner
         )
         if cfg.cut_contacts and len(kp_idx) > 2:
             verts, tris = _cut_layer(verts, tris, fixed_ids, keypoints, clipart.rig.edges, kp_idx)
@@ -354,14 +374,8 @@ def _cut_layer(verts: np.ndarray, tris: np.ndarray, fixed_ids: np.ndarray, keypo
     return cut_v, cut_f
 
 
-def _free_component_handles(
-    verts: np.ndarray,
-    faces: np.ndarray,
-    component: np.ndarray,
-    fixed_ids: np.ndarray,
-    keypoints: np.ndarray,
-    anchors: np.ndarray,
-) -> list[tuple[int, int]]:
+def _free_component_handles(verts: np.ndarray, faces: np.ndarray, component: np.ndarray, fixed_ids: np.ndarray,
+                            keypoints: np.ndarray, anchors: np.ndarray) -> list[tuple[int, int]]:
     """``(vertex, keypoint)`` handle for each component holding no keypoint vertex.
 
     The handle is the component's vertex closest to any of the ``anchors``
