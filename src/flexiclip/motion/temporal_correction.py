@@ -241,12 +241,10 @@ class WindowAttention(nn.Module):
 
 
 def banded_attention(attention: WindowAttention, tokens: Tensor, window: int) -> Tensor:
-    """Causal attention of every frame over its window of ``window`` frames.
+    """Causal attention of frame ``t`` over the tokens of frames ``t − W + 1 … t`` (fewer at first).
 
-    Frame ``t`` attends to the tokens of frames ``t − W + 1 … t`` (fewer at the start),
-    querying with its own token: :meth:`WindowAttention.forward` with a banded causal
-    mask, written as two batched matrix products and a masked softmax, which on the
-    CPU is faster than the fused attention kernel for these small windows.
+    :meth:`WindowAttention.forward` with a banded causal mask, as two batched matrix
+    products and a masked softmax (on the CPU faster than the fused kernel here).
 
     Parameters
     ----------
