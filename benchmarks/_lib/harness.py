@@ -183,7 +183,10 @@ def pixel_error(run_dir: Path, target: np.ndarray | None) -> float | None:
     """Mean |frame − target| over frames, pixels and channels (0–255); None without a target."""
     if target is None:
         return None
-    from flexiclip.metrics.run_folder import read_frames
+    try:
+        from flexiclip.runs.read import read_frames
+    except ImportError:  # an older library (--compare REF) kept it in metrics
+        from flexiclip.metrics.run_folder import read_frames  # type: ignore[no-redef]
 
     frames = read_frames(Path(run_dir)).astype(np.float64)
     if frames.shape != target.shape:

@@ -8,7 +8,11 @@ on the bundled character at 24 frames, 256², for
 Usage (from the repository root)::
 
     python -m benchmarks.speed.step [--frames 24] [--size 256] [--steps 5] [--threads N]
-        [--model ID_OR_FOLDER] [--compare REF [--repeats 5]]
+        [--train-size 0] [--face-budget] [--model ID_OR_FOLDER] [--compare REF [--repeats 5]]
+
+``--train-size 0`` (the default) optimises at ``--size``, as an old library without
+``--train-size`` does; the mesh keeps the old density (``MeshConfig.face_budget`` off)
+unless ``--face-budget``: identical work, the same mesh.
 
 ``--model`` adds a row for a real text-to-video model with seconds and peak
 memory per stage (encode, unet, backward, motion, render; peak RSS on the CPU,
