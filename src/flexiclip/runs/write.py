@@ -25,7 +25,8 @@ from flexiclip.export.lottie.document import write_lottie
 
 from flexiclip.export.previews import composite_over_white, contact_sheet, trajectory_plot
 from flexiclip.export.raster import rasterize_svg_frames, write_gif, write_mp4, write_png_frames
-from flexiclip.export.svg.frames import write_svg_frames
+from flexiclip.export.svg.frames import frame_svg_strings, write_svg_frames
+from flexiclip.export.svg.rasterize import over_background, rasterize_frame_texts
 from flexiclip.io_utils import atomic_write, atomic_write_text, inside, run_concurrently
 from flexiclip.mesh.mesh import Mesh
 from flexiclip.mesh.mesh_io import save_mesh_npz
@@ -71,7 +72,16 @@ EXPORT_KINDS = ("lottie", "svg", "gif", "mp4")
 
 @torch.no_grad()
 def render_export_frames(cfg: RunSettings, clipart: Clipart, mesh: Mesh, vertices: torch.Tensor) -> np.ndarray:
-    """The exported raster frames ``(N, size, size, 3)`` uint8 of ``(N, V, 2)`` vertices."""
+    """The exported raster frames ``(N, size, size, 3)`` uint8 of ``(N, V, 2)`` vertices.
+
+    A vector clipart's frames are resvg's pictures of its vector frames
+    (:mod:`flexiclip.export.svg.rasterize`: one picture, one paint order, in every output);
+    a raster clipart's come from the mesh renderer at ``export_supersample``.
+    """
+    if clipart.shapes and clipart.source is not None:
+        texts = frame_svg_strings(clipart.shapes, mesh, vertices.detach().to("cpu", torch.float64).numpy(),
+                                  cfg.size, source=clipart.source)
+        return over_background(rasterize_frame_texts(texts, cfg.size), cfg.render.background)
     export_cfg = dataclasses.replace(cfg.render, supersample=cfg.export_supersample)
     renderer = MeshRenderer.from_clipart(clipart, mesh, export_cfg).to(vertices.device)
     return to_uint8(renderer(vertices).rgb)

@@ -10,6 +10,8 @@ import numpy as np
 
 from flexiclip.svg.canvas import apply_affine, viewbox_to_canvas
 from flexiclip.svg.geometry import curve_bounds, parse_transform
+from flexiclip.svg.media import resolve_media
+from flexiclip.svg.names import local_tag
 from flexiclip.svg.paint import Gradient, ShapePaint, gradient_paint, parse_gradient
 from flexiclip.svg.security import parse_svg_safely
 from flexiclip.svg.shape import SvgShape
@@ -127,6 +129,19 @@ def _root_viewbox(root: ET.Element, raws: list[RawShape]) -> tuple[float, float,
     return (float(lo[0]), float(lo[1]), w_box, h_box)
 
 
+def _resolve_media(root: ET.Element) -> None:
+    """Decide every ``<style>`` sheet's ``@media`` blocks for the document's size, in place (:mod:`.media`)."""
+    vb = parse_numbers(root.get("viewBox"))
+    box = (vb[2], vb[3]) if len(vb) == 4 else (100.0, 100.0)
+    size = []
+    for key, fallback in (("width", box[0]), ("height", box[1])):
+        text = (root.get(key) or "").strip()
+        size.append(fallback if not text or text.endswith("%") else parse_length(text, fallback) or fallback)
+    for el in root.iter():
+        if local_tag(el) == "style" and el.text and "@media" in el.text.lower():
+            el.text = resolve_media(el.text, size[0], size[1])
+
+
 def parse_svg_document(data: bytes, size: int, name: str = "SVG", max_commands: int = 200_000) -> SvgDocument:
     """Parse an SVG document onto a ``size × size`` canvas.
 
@@ -158,6 +173,7 @@ def parse_svg_document(data: bytes, size: int, name: str = "SVG", max_commands: 
     """
     root = parse_svg_safely(data, name)
     precheck_commands(root, name, max_commands)
+    _resolve_media(root)
     probe = Walker(root, name, max_commands)
     probe.expanded_count(root)  # bounds the <use> expansion before it is made
     vb = parse_numbers(root.get("viewBox"))

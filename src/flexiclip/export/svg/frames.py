@@ -75,17 +75,26 @@ def write_svg_frames(
     list of Path
         The ``N`` files written, in frame order.
     """
+    texts = frame_svg_strings(shapes, mesh, vertices, size, precision, source)
+    return write_frame_texts(texts, folder)
+
+
+def frame_svg_strings(shapes: Sequence[SvgShape], mesh: Mesh, vertices: np.ndarray, size: int,
+                      precision: int = FRAME_PRECISION, source: SvgSource | None = None) -> list[str]:
+    """Every frame's standalone SVG document, ``(N, V, 2)`` ``vertices``; as :func:`write_svg_frames`."""
     v, offsets, pts = bound_frame_points(shapes, mesh, vertices)
+    if source is None:
+        return [frame_svg_string(shapes, mesh, frame, size, precision) for frame in v]
+    plan = plan_paint(source, shapes, per_shape(pts, offsets), precision, (mesh.vertices, v))
+    return [to_string(source.canvas_document(size, frame_root(source, plan, i)[0])) for i in range(len(v))]
+
+
+def write_frame_texts(texts: Sequence[str], folder: Path) -> list[Path]:
+    """Write frame documents ``texts`` as ``frame_000.svg``, … into ``folder`` (created if missing)."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
-    digits = max(3, len(str(len(v) - 1)))
+    digits = max(3, len(str(len(texts) - 1)))
     paths = []
-    texts: list[str]
-    if source is None:
-        texts = [frame_svg_string(shapes, mesh, frame, size, precision) for frame in v]
-    else:
-        plan = plan_paint(source, shapes, per_shape(pts, offsets), precision, (mesh.vertices, v))
-        texts = [to_string(source.canvas_document(size, frame_root(source, plan, i)[0])) for i in range(len(v))]
     for i, text in enumerate(texts):
         path = folder / f"frame_{i:0{digits}d}.svg"
         atomic_write_text(path, text)
