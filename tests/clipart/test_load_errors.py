@@ -11,6 +11,7 @@ import pytest
 
 from flexiclip.clipart.load import layer_textures, load
 from flexiclip.svg.document import parse_svg_shapes
+from flexiclip.svg.source import to_string
 from flexiclip.errors import FlexiClipError, InputError, RigError
 from flexiclip.rig.rig import Layer, Rig
 
@@ -60,10 +61,27 @@ def test_billion_laughs_is_refused_quickly(tmp_path: Path) -> None:
 @pytest.mark.parametrize(
     "element",
     ['<image href="file:///etc/passwd" width="10" height="10"/>', '<use href="other.svg#shape"/>',
-     '<use xlink:href="https://example.com/a.svg#b" xmlns:xlink="http://www.w3.org/1999/xlink"/>'],
+     '<use xlink:href="https://example.com/a.svg#b" xmlns:xlink="http://www.w3.org/1999/xlink"/>',
+     '<filter id="f"><feImage href="https://example.com/a.png"/></filter>'],
 )
 def test_external_reference_is_refused(tmp_path: Path, element: str) -> None:
     raises(InputError, "external reference", write(tmp_path, "ext.svg", f"<svg {NS}>{element}</svg>"))
+
+
+RECT = '<rect id="rect1" width="10" height="10" fill="#080"/>'
+
+
+@pytest.mark.parametrize("element", [
+    f'<a href="https://www.w3.org/TR/SVG/">{RECT}</a>',  # a hyperlink on a shape loads nothing
+    f'<radialGradient id="g" xlink:href="rect1" xmlns:xlink="http://www.w3.org/1999/xlink"/>{RECT}',  # invalid
+    f'<a xmlns:d="http://www.w3.org/1999/xlink" d:href="https://example.com/">{RECT}</a>',  # other prefix
+    f'<a xmlns="http://example.org/notsvg" href="https://example.com/"/>{RECT}',  # another namespace
+])
+def test_links_that_load_nothing_are_accepted(tmp_path: Path, element: str) -> None:
+    clip = load(write(tmp_path, "link.svg", f'<svg {NS} viewBox="0 0 10 10">{element}</svg>'), size=16)
+    assert len(clip.shapes) == 1
+    kept = to_string(clip.source.root)
+    assert 'href="https' not in kept and 'href="rect1' not in kept  # what resvg gets has no link left
 
 
 def test_over_size_limit(tmp_path: Path) -> None:

@@ -22,6 +22,10 @@ DEFAULT_MAX_SVG_BYTES = 20_000_000
 
 _EXTERNAL_HREF = re.compile(r"^\s*(?!#)(?!data:)[^\s]", re.IGNORECASE)
 _HREF_KEYS = ("href", "{http://www.w3.org/1999/xlink}href")
+_SVG_NS = "http://www.w3.org/2000/svg"
+#: Elements whose ``href`` makes a renderer load what it points at. Elsewhere a link loads
+#: nothing (an ``<a>`` hyperlink, a gradient's invalid ``href="rect1"``) and the sanitiser drops it.
+LOADING_TAGS = frozenset({"image", "use", "feImage", "tref"})
 
 
 def read_svg_bytes(path: Path, max_bytes: int = DEFAULT_MAX_SVG_BYTES) -> bytes:
@@ -57,8 +61,10 @@ def parse_svg_safely(data: bytes, name: str = "SVG") -> ET.Element:
     ------
     InputError
         If the document is not well-formed XML, is not SVG, declares a DOCTYPE
-        or entities, or references an external resource (``href`` to a file
-        or URL, ``<script>``, ``<foreignObject>``).
+        or entities, or loads an external resource (an ``<image>``, ``<use>``,
+        ``<feImage>`` or ``<tref>`` whose ``href`` points to a file or URL,
+        ``<script>``, ``<foreignObject>``). Links that load nothing (``<a href>``,
+        an invalid ``href`` on a gradient, elements of other namespaces) are accepted.
     """
     head = data[:4096].lower()
     if b"<!doctype" in head or b"<!entity" in data.lower():
@@ -75,6 +81,8 @@ def parse_svg_safely(data: bytes, name: str = "SVG") -> ET.Element:
         tag = _local(el.tag)
         if tag in ("script", "foreignObject"):
             raise InputError(f"{name}: <{tag}> elements are not allowed in SVG input")
+        if tag not in LOADING_TAGS or not str(el.tag).startswith(("{" + _SVG_NS + "}", tag)):
+            continue  # a hyperlink, a link in another namespace: nothing is loaded
         for key in _HREF_KEYS:
             ref = el.get(key)
             if ref is not None and _EXTERNAL_HREF.match(ref):
