@@ -194,3 +194,43 @@ def test_raster_with_several_layers_is_refused(tmp_path: Path, monkeypatch: pyte
     layered = Rig(np.array([[1.0, 1.0]]), np.zeros((0, 2), np.int64), [Layer("a", [], [0]), Layer("b", [], [0])])
     monkeypatch.setattr(resolve, "resolve_rig", lambda *a, **k: layered)
     raises(RigError, "layers need a vector", tmp_path / "r.png")
+
+
+def test_rgb_floats_and_a_path_without_moveto_load(tmp_path: Path) -> None:
+    # two files of resvg's test suite that crashed the parser (ValueError, TypeError)
+    doc = (f'<svg {NS} viewBox="0 0 64 64"><rect width="64" height="64" fill="rgb(0.8, 127.5, 14.2)"/>'
+           '<path fill="red" d="A 5 5 0 0 1 50 50"/></svg>')
+    clip = load(write(tmp_path, "a.svg", doc), size=64, supersample=1, rig=RIG)
+    assert clip.shapes[0].attributes["fill"] == "#01800e"
+    assert clip.shapes[1].points.shape[0] == 0  # no moveto: nothing drawn, as resvg does
+    px = clip.textures[0][32, 32]
+    assert np.allclose(px, [1 / 255, 128 / 255, 14 / 255, 1.0], atol=0.5 / 255)
+
+
+def test_an_unexpected_parser_failure_is_a_one_line_input_error(tmp_path: Path,
+                                                                 monkeypatch: pytest.MonkeyPatch) -> None:
+    import flexiclip.svg.document as document
+
+    def broken(*_: object, **__: object) -> None:
+        raise TypeError("unsupported operand type(s) for -: 'NoneType' and 'float'\nsecond line")
+
+    monkeypatch.setattr(document, "parse_svg_safely", broken)
+    err = raises(InputError, "a.svg: cannot be read .TypeError in the SVG parser",
+                 write(tmp_path, "a.svg", f'<svg {NS}><rect width="9" height="9"/></svg>'))
+    assert "second line" in str(err) and "please report" in str(err)
+
+
+def test_an_unexpected_parser_failure_exits_2_at_the_cli(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                                         capsys: pytest.CaptureFixture[str]) -> None:
+    import flexiclip.svg.document as document
+    from flexiclip.cli import main
+
+    def broken(*_: object, **__: object) -> None:
+        raise ValueError("invalid literal for int() with base 10: '0.8'")
+
+    monkeypatch.setattr(document, "parse_svg_safely", broken)
+    svg = write(tmp_path, "a.svg", f'<svg {NS} viewBox="0 0 9 9"><rect width="9" height="9"/></svg>')
+    code = main(["prepare", str(svg), "--out", str(tmp_path / "out")])
+    lines = [ln for ln in capsys.readouterr().err.splitlines() if ln.strip()]
+    assert code == 2
+    assert len(lines) == 1 and lines[0].startswith("flexiclip: error: a.svg: cannot be read (ValueError"), lines

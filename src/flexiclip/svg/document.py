@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import logging
 import re
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 
 import numpy as np
 
+from flexiclip.errors import FlexiClipError, InputError
 from flexiclip.svg.canvas import apply_affine, viewbox_to_canvas
 from flexiclip.svg.geometry import curve_bounds, parse_transform
 from flexiclip.svg.media import resolve_media
@@ -26,6 +28,7 @@ from flexiclip.svg.style import (
 )
 from flexiclip.svg.walk import RawShape, Walker, check_range, precheck_commands
 
+logger = logging.getLogger(__name__)
 _URL_ID = re.compile(r"^\s*url\(\s*['\"]?#([^'\")\s]+)['\"]?\s*\)", re.IGNORECASE)
 
 
@@ -168,9 +171,23 @@ def parse_svg_document(data: bytes, size: int, name: str = "SVG", max_commands: 
     Raises
     ------
     InputError
-        Unsafe or malformed XML, more than ``max_commands`` commands, or
-        coordinates out of range (:data:`flexiclip.svg.walk.MAX_COORDINATE`).
+        Unsafe or malformed XML, more than ``max_commands`` commands,
+        coordinates out of range (:data:`flexiclip.svg.walk.MAX_COORDINATE`),
+        or any other failure of the parser on this file (one line; the
+        traceback is logged at debug level).
     """
+    try:
+        return _parse(data, size, name, max_commands)
+    except FlexiClipError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - a parser bug on odd input must still be a one-line error
+        logger.debug("%s: parser failure", name, exc_info=True)
+        raise InputError(f"{name}: cannot be read ({type(exc).__name__} in the SVG parser: "
+                         f"{' '.join(str(exc).split())[:100]}); please report this file") from None
+
+
+def _parse(data: bytes, size: int, name: str, max_commands: int) -> SvgDocument:
+    """:func:`parse_svg_document` without its catch-all (same arguments)."""
     root = parse_svg_safely(data, name)
     precheck_commands(root, name, max_commands)
     _resolve_media(root)

@@ -40,9 +40,12 @@ def path_commands(d: str, name: str = "SVG") -> Commands:
         per point consumed by the commands.
     """
     path = se.Path()
+    if d.strip() and d.strip()[0] not in "Mm":
+        logger.warning("%s: path data %r… does not start with a moveto; nothing drawn", name, d[:40])
+        return "", []
     try:
         path.parse(d)
-    except (ValueError, IndexError, ZeroDivisionError, OverflowError):  # the last two: arcs of extreme radii
+    except (ValueError, TypeError, IndexError, ZeroDivisionError, OverflowError):  # the last two: extreme arcs
         logger.warning("%s: malformed path data %r…; drawing the part before the error", name, d[:40])
     cmds: list[str] = []
     pts: list[tuple[float, float]] = []

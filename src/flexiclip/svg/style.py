@@ -14,7 +14,7 @@ import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 
-import svgelements as se
+from flexiclip.svg.color import parse_color
 
 #: Pixels per unit, CSS reference (96 px per inch; 1 em = 16 px; 1 ex = 8 px).
 _UNITS: dict[str, float] = {
@@ -31,8 +31,6 @@ _UNITS: dict[str, float] = {
 _NUMBER = r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?"
 _LENGTH_RE = re.compile(rf"^\s*({_NUMBER})\s*(px|pt|pc|mm|cm|in|em|ex|%)?\s*$", re.IGNORECASE)
 _NUMBER_RE = re.compile(_NUMBER)
-_HEX_RE = re.compile(r"^#(?:[0-9a-f]{3}|[0-9a-f]{4}|[0-9a-f]{6}|[0-9a-f]{8})$")
-_FUNC_COLOR_RE = re.compile(r"^(?:rgba?|hsla?)\([^()]*\)$")
 _URL_RE = re.compile(r"^url\(\s*['\"]?#([^'\")\s]+)['\"]?\s*\)\s*(.*)$", re.IGNORECASE)
 _SIMPLE_SELECTOR = re.compile(r"^(\*|[A-Za-z][\w-]*)?((?:[#.][\w-]+)*)$")
 
@@ -92,30 +90,6 @@ def parse_opacity(text: str | None) -> float | None:
     except ValueError:
         return None
     return min(max(value, 0.0), 1.0)
-
-
-def parse_color(text: str | None) -> tuple[float, float, float, float] | None:
-    """A CSS colour as straight RGBA in [0, 1], or ``None`` when not a colour.
-
-    Accepts ``#rgb``, ``#rgba``, ``#rrggbb``, ``#rrggbbaa``, ``rgb()``,
-    ``rgba()``, ``hsl()``, ``hsla()``, the SVG colour keywords and
-    ``transparent``; ``none``, ``currentColor`` and ``url(...)`` are handled
-    by :func:`resolve_paint`.
-    """
-    if text is None:
-        return None
-    v = text.strip().lower()
-    valid = (
-        bool(_HEX_RE.match(v))
-        or bool(_FUNC_COLOR_RE.match(v.replace(" ", "")))
-        or (v.isalpha() and (v == "black" or se.Color.parse_color_lookup(v) != se.Color.rgb_to_int(0, 0, 0)))
-    )
-    if not valid:
-        return None
-    c = se.Color(v)
-    if c.value is None:
-        return None
-    return (c.red / 255.0, c.green / 255.0, c.blue / 255.0, c.alpha / 255.0)
 
 
 def hex_color(rgb: tuple[float, float, float]) -> str:
