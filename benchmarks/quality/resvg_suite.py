@@ -8,10 +8,19 @@ sanitised document the loader keeps (``SvgSource.root``: ``<use>`` inlined,
 external references removed, ``@media`` decided) is compared with the reference
 PNG at the reference's size: the mean |Δ| of straight RGBA over white (×255).
 
-Figures: files loaded, refused (and why), and the share of loaded files within
-``--tol`` (default 1/255), on all files and on the held-out third (every third
-file in sorted order, starting with the third). Text tests are skipped (no
-system fonts are loaded).
+Scope: a file is *out of scope* when the installed resvg, with the options the
+project renders with (system fonts skipped, 96 dpi, languages ``en``; external
+files resolved beside the test), does not reproduce the reference from the
+original file itself within ``--tol``: the loader cannot do better than its
+renderer. That is text (no fonts are loaded), features this resvg version draws
+differently from the reference's (e.g. the CSS colour-adjust filter functions),
+and documents resvg refuses (zero or negative size). Out-of-scope files are
+counted and listed (``out_of_scope``), and left out of the shares.
+
+Figures, on all in-scope files and on the held-out third (every third file in
+sorted order, starting with the third): files, loaded, refused (and why),
+failed (the kept document does not render), crashed (a loader traceback; must
+stay 0), and the share of loaded files within ``--tol`` (default 1/255).
 
 Usage::
 
@@ -26,16 +35,18 @@ from collections import Counter
 from pathlib import Path
 
 import numpy as np
+import resvg_py
 from PIL import Image
 
 from benchmarks._lib.report import print_json
 from flexiclip.errors import FlexiClipError
+from flexiclip.svg.conditions import LANGUAGES
 from flexiclip.svg.document import parse_svg_document
 from flexiclip.svg.resvg_render import resvg_png
 from flexiclip.svg.source import to_string
 
-#: Test folders that need fonts (text rendering is out of the loader's scope).
-SKIPPED = ("text/", "/text-", "/font", "textPath", "/tspan")
+#: resvg options of :func:`flexiclip.svg.resvg_render.resvg_png`, for the original files.
+ORIGINAL_OPTIONS: dict[str, object] = {"skip_system_fonts": True, "dpi": 96.0, "languages": list(LANGUAGES)}
 
 
 def over_white(im: Image.Image) -> np.ndarray:
@@ -43,11 +54,25 @@ def over_white(im: Image.Image) -> np.ndarray:
     return a[..., :3] * (a[..., 3:] / 255.0) + 255.0 * (1.0 - a[..., 3:] / 255.0)
 
 
-def compare(svg: Path) -> tuple[str, float | None, str]:
+def mean_error(png: bytes, ref: np.ndarray) -> float:
+    """Mean |Δ| (0-255) of a PNG over white against ``ref`` (255 when the sizes differ)."""
+    with Image.open(io.BytesIO(png)) as im:
+        got = over_white(im)
+    return float(np.abs(got - ref).mean()) if got.shape == ref.shape else 255.0
+
+
+def original_error(svg: Path, ref: np.ndarray) -> float:
+    """How far resvg's own render of the original file is from the reference (255 if it fails)."""
+    try:
+        png = bytes(resvg_py.svg_to_bytes(svg_path=str(svg), width=ref.shape[1], height=ref.shape[0],
+                                          resources_dir=str(svg.parent), **ORIGINAL_OPTIONS))
+    except (ValueError, OSError):
+        return 255.0
+    return mean_error(png, ref)
+
+
+def compare(svg: Path, ref: np.ndarray) -> tuple[str, float | None, str]:
     """``(status, error, detail)``: ``loaded`` with the mean |Δ|, ``refused`` or ``failed`` with the message."""
-    ref_path = svg.with_suffix(".png")
-    with Image.open(ref_path) as ref_im:
-        ref = over_white(ref_im)
     try:
         doc = parse_svg_document(svg.read_bytes(), 256, svg.name)
     except FlexiClipError as exc:
@@ -58,11 +83,7 @@ def compare(svg: Path) -> tuple[str, float | None, str]:
         png = resvg_png(to_string(doc.source.root), svg.name, width=ref.shape[1], height=ref.shape[0])
     except FlexiClipError as exc:
         return "failed", None, str(exc)[:90]
-    with Image.open(io.BytesIO(png)) as im:
-        got = over_white(im)
-    if got.shape != ref.shape:
-        return "loaded", 255.0, f"size {got.shape[:2]} vs {ref.shape[:2]}"
-    return "loaded", float(np.abs(got - ref).mean()), ""
+    return "loaded", mean_error(png, ref), ""
 
 
 def main() -> None:
@@ -72,12 +93,18 @@ def main() -> None:
     p.add_argument("--list-misses", action="store_true", help="also list the files over --tol and the refusals")
     args = p.parse_args()
     root = args.resvg / "crates" / "resvg" / "tests" / "tests"
-    files = sorted(f for f in root.rglob("*.svg") if f.with_suffix(".png").is_file()
-                   and not any(s in f.relative_to(root).as_posix() for s in SKIPPED))
-    rows = []
+    files = sorted(f for f in root.rglob("*.svg") if f.with_suffix(".png").is_file())
+    rows, out_of_scope = [], []
     for i, f in enumerate(files):
-        status, err, detail = compare(f)
-        rows.append({"file": f.relative_to(root).as_posix(), "held_out": i % 3 == 2, "status": status,
+        with Image.open(f.with_suffix(".png")) as ref_im:
+            ref = over_white(ref_im)
+        name = f.relative_to(root).as_posix()
+        own = original_error(f, ref)
+        if own > args.tol:
+            out_of_scope.append({"file": name, "held_out": i % 3 == 2, "resvg_error": round(own, 3)})
+            continue
+        status, err, detail = compare(f, ref)
+        rows.append({"file": name, "held_out": i % 3 == 2, "status": status,
                      "error": None if err is None else round(err, 3), "detail": detail})
 
     def summary(sel: list[dict]) -> dict[str, object]:
@@ -90,10 +117,13 @@ def main() -> None:
 
     doc: dict[str, object] = {"tol": args.tol, "all": summary(rows), "held_out": summary([r for r in rows
                                                                                              if r["held_out"]]),
+                              "out_of_scope": {"all": len(out_of_scope),
+                                               "held_out": sum(r["held_out"] for r in out_of_scope)},
                               "refusals": Counter(r["detail"] for r in rows if r["status"] == "refused")
                               .most_common(12)}
     if args.list_misses:
         doc["misses"] = [r for r in rows if r["status"] != "loaded" or r["error"] > args.tol]
+        doc["out_of_scope_files"] = out_of_scope
     print_json(doc, indent=1)
 
 

@@ -77,22 +77,31 @@ def test_gradients_resolve_href_units_and_transforms() -> None:
 def test_sanitised_document_references_nothing_outside_it() -> None:
     ok_png = png_data_uri(4, 4)
     huge_png = png_data_uri(5000, 4000, "1")  # tiny file, 20 megapixels decoded
-    inner_svg = "data:image/svg+xml;base64," + base64.b64encode(f"<svg {NS}/>".encode()).decode()
+    def svg_uri(body: str, mime: str = "image/svg+xml") -> str:
+        return f"data:{mime};base64," + base64.b64encode(f"<svg {NS}>{body}</svg>".encode()).decode()
+
+    inner_svg = svg_uri('<rect width="1" height="1" fill="url(http://e.com/p.svg#g)"/>', mime="")  # sniffed
+    evil_svg = svg_uri('<image width="1" height="1" href="http://e.com/track.png"/>')
     svg = (f'<svg {NS} viewBox="0 0 10 10"><style>@import "x.css"; .a {{ fill: url(http://e.com/p.svg#g) }}'
            f'@font-face {{ font-family: F; src: url(f.woff) }}</style>'
            f'<rect class="a" width="5" height="5" filter="url(other.svg#f)" style="mask: url( \'m.svg#m\' )"/>'
            f'<image id="ok" width="2" height="2" href="{ok_png}"/>'
            f'<image id="huge" width="2" height="2" href="{huge_png}"/>'
            f'<image id="nested" width="2" height="2" xlink:href="{inner_svg}"/>'
+           f'<image id="evil" width="2" height="2" href="{evil_svg}"/>'
            f'<use href="#ok" x="3"/></svg>')
     root = parse_svg_safely(svg.encode())
     sanitise(root)
     text = to_string(root)
-    for bad in ("e.com", "x.css", "f.woff", "other.svg", "m.svg", "image/svg+xml", "@import", "@font-face"):
+    for bad in ("e.com", "x.css", "f.woff", "other.svg", "m.svg", "@import", "@font-face"):
         assert bad not in text, bad
     images = {el.get("id"): el for el in root.iter() if str(el.tag).endswith("image")}
     assert images["ok"].get("href") == ok_png
-    assert images["huge"].get("href") is None and images["nested"].get("{http://www.w3.org/1999/xlink}href") is None
+    assert images["huge"].get("href") is None and images["evil"].get("href") is None
+    kept = images["nested"].get("{http://www.w3.org/1999/xlink}href")  # an embedded SVG, itself sanitised
+    assert kept is not None and kept.startswith("data:image/svg+xml;base64,")
+    inner = base64.b64decode(kept.split(",", 1)[1]).decode()
+    assert "<rect" in inner and "e.com" not in inner
     assert 'href="#ok"' in text  # internal references stay
 
 

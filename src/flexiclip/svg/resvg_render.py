@@ -10,6 +10,7 @@ import resvg_py
 from PIL import Image
 
 from flexiclip.errors import InputError
+from flexiclip.svg.conditions import LANGUAGES
 from flexiclip.svg.shape import SvgShape
 from flexiclip.svg.write import shapes_to_svg_string
 
@@ -24,6 +25,9 @@ def premultiply(rgba: np.ndarray) -> np.ndarray:
 def resvg_png(svg: str, name: str = "SVG", *, width: int | None = None, height: int | None = None,
               zoom: float | None = None, background: str | None = None) -> bytes:
     """PNG bytes of SVG markup drawn by resvg, system fonts skipped.
+
+    Lengths in physical units use 96 dpi (as :func:`flexiclip.svg.style.parse_length`),
+    and ``systemLanguage`` tests use :data:`flexiclip.svg.conditions.LANGUAGES`.
 
     Parameters
     ----------
@@ -45,7 +49,8 @@ def resvg_png(svg: str, name: str = "SVG", *, width: int | None = None, height: 
     """
     try:
         return bytes(resvg_py.svg_to_bytes(svg_string=svg, skip_system_fonts=True, width=width, height=height,
-                                           zoom=zoom, background=background))
+                                           zoom=zoom, background=background, dpi=96.0,
+                                           languages=list(LANGUAGES)))
     except ValueError as exc:
         raise InputError(f"{name}: cannot be rendered ({str(exc).splitlines()[0][:120]})") from None
 

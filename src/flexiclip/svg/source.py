@@ -6,16 +6,11 @@ drawn exactly as the original; the flattened :class:`SvgShape` list is only
 geometry (silhouette, binding, vector export).
 
 What resvg gets is the document already refused for DOCTYPE / entities /
-external ``href`` / ``<script>`` / ``<foreignObject>`` by
+external loads / ``<script>`` / ``<foreignObject>`` by
 :func:`flexiclip.svg.security.parse_svg_safely`, and further:
 
-- every ``url(...)`` that does not point inside the document (in attributes,
-  ``style=`` and ``<style>`` sheets) becomes ``none``; ``@import`` and
-  ``@font-face`` rules are dropped;
-- ``data:`` URIs are kept only on ``<image>`` / ``<feImage>``, only for PNG,
-  JPEG, GIF and WebP, only when they decode and stay within
-  :data:`MAX_IMAGE_BYTES` and :data:`MAX_IMAGE_PIXELS`; others are removed
-  (an embedded SVG could itself reference files);
+- every reference to a resource outside the document removed, embedded images
+  checked (:func:`flexiclip.svg.sanitise.sanitise`);
 - each ``<use>`` in the drawn tree is replaced by a ``<g>`` holding a copy of
   its target, so every shape has one element of its own (layers hide shapes
   one by one, vector frames move them one by one).
@@ -23,12 +18,7 @@ external ``href`` / ``<script>`` / ``<foreignObject>`` by
 
 from __future__ import annotations
 
-import base64
-import binascii
 import copy
-import io
-import logging
-import re
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 
@@ -36,70 +26,15 @@ import numpy as np
 
 from flexiclip.svg.geometry import fit_viewbox, translate
 from flexiclip.svg.names import HREF_KEYS, SVG_NS, XLINK_NS, href_id, local_tag
+from flexiclip.svg.sanitise import MAX_IMAGE_BYTES, MAX_IMAGE_PIXELS, sanitise
 from flexiclip.svg.resvg_render import render_svg_string
 from flexiclip.svg.style import CssRule, fmt, parse_length, parse_numbers
 from flexiclip.svg.walk import CONTAINER_TAGS
 
-logger = logging.getLogger(__name__)
-
-#: Largest embedded image, encoded bytes.
-MAX_IMAGE_BYTES = 10_000_000
-#: Largest embedded image, decoded pixels (width × height).
-MAX_IMAGE_PIXELS = 4096 * 4096
-_IMAGE_MIME = ("image/png", "image/jpeg", "image/jpg", "image/gif", "image/webp")
-_EXTERNAL_URL = re.compile(r"url\(\s*(?!['\"]?\s*#)[^)]*\)", re.IGNORECASE)
-_CSS_AT_RULE = re.compile(r"@import[^;]*;|@font-face\s*\{[^}]*\}", re.IGNORECASE)
-_DATA_URI = re.compile(r"^\s*data:([\w/+.-]+)?((?:;[\w-]+=[^;,]*)*)(;base64)?,(.*)$", re.IGNORECASE | re.DOTALL)
+__all__ = ["MAX_IMAGE_BYTES", "MAX_IMAGE_PIXELS", "SvgSource", "inline_uses", "sanitise", "to_string"]
 
 ET.register_namespace("", SVG_NS)
 ET.register_namespace("xlink", XLINK_NS)
-
-
-def _safe_data_image(uri: str, name: str) -> bool:
-    """Whether a ``data:`` URI is an embedded raster image within the limits."""
-    m = _DATA_URI.match(uri)
-    if m is None or (m.group(1) or "").lower() not in _IMAGE_MIME:
-        logger.warning("%s: embedded data %r is not a PNG/JPEG/GIF/WebP image; dropped", name, uri[:40])
-        return False
-    payload = m.group(4)
-    if len(payload) > MAX_IMAGE_BYTES * 4 // 3 + 4:
-        logger.warning("%s: embedded image over %d MB; dropped", name, MAX_IMAGE_BYTES // 1_000_000)
-        return False
-    try:
-        raw = base64.b64decode(re.sub(r"\s+", "", payload), validate=True) if m.group(3) else payload.encode()
-    except (binascii.Error, ValueError):
-        logger.warning("%s: embedded image is not valid base64; dropped", name)
-        return False
-    from PIL import Image, UnidentifiedImageError
-
-    try:
-        with Image.open(io.BytesIO(raw)) as im:  # reads the header only
-            w, h = im.size
-    except (UnidentifiedImageError, OSError, ValueError):
-        logger.warning("%s: embedded image cannot be decoded; dropped", name)
-        return False
-    if w * h > MAX_IMAGE_PIXELS:
-        logger.warning("%s: embedded image of %dx%d px is over the limit; dropped", name, w, h)
-        return False
-    return True
-
-
-def sanitise(root: ET.Element, name: str = "SVG") -> None:
-    """Remove every reference to a resource outside the document, in place (see the module doc)."""
-    for el in root.iter():
-        if not str(el.tag).startswith("{"):  # a document without xmlns: resvg needs the SVG namespace
-            el.tag = f"{{{SVG_NS}}}{el.tag}"
-        tag = local_tag(el)
-        if tag == "style" and el.text:
-            el.text = _EXTERNAL_URL.sub("none", _CSS_AT_RULE.sub("", el.text))
-        for key, value in list(el.attrib.items()):
-            if key in HREF_KEYS:
-                if value.strip().startswith("#"):
-                    continue
-                if not (tag in ("image", "feImage") and _safe_data_image(value, name)):
-                    del el.attrib[key]
-            elif "url(" in value.lower():
-                el.set(key, _EXTERNAL_URL.sub("none", value))
 
 
 def _matrix_text(m: np.ndarray) -> str:

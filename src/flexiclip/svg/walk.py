@@ -32,6 +32,7 @@ import numpy as np
 
 from flexiclip.errors import InputError
 from flexiclip.svg.canvas import apply_affine
+from flexiclip.svg.conditions import conditions_pass
 from flexiclip.svg.geometry import (
     Commands,
     ellipse_commands,
@@ -238,7 +239,7 @@ class Walker:
         if depth > _MAX_DEPTH:
             raise InputError(f"{self.name}: elements nested more than {_MAX_DEPTH} deep; flatten the groups")
         tag = local_tag(el)
-        if tag is None:
+        if tag is None or (depth > 0 and not conditions_pass(el)):
             return
         attrib = dict(el.attrib)
         if "id" in attrib:  # ancestors' ids: a <use> of one of them would recurse forever
@@ -260,8 +261,8 @@ class Walker:
                 matrix, viewport = self._nested_viewport(attrib, matrix, viewport)
             for child in el:
                 self.walk(child, style, matrix, viewport, depth + 1, ancestors)
-                if tag == "switch" and local_tag(child) is not None:
-                    break  # <switch> renders its first direct child only
+                if tag == "switch" and local_tag(child) is not None and conditions_pass(child):
+                    break  # <switch> renders its first direct child whose conditions hold
         elif tag == "image":
             logger.info("%s: <image> is drawn in the texture and moves as a whole in vector frames", self.name)
         elif tag == "text":
