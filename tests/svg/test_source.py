@@ -17,6 +17,7 @@ from flexiclip.svg.document import parse_svg_document
 from flexiclip.svg.geometry import curve_bounds
 from flexiclip.svg.source import sanitise, to_string
 from flexiclip.svg.security import parse_svg_safely
+from flexiclip.errors import InputError
 from flexiclip.metrics.svg_fidelity import mae_255, reference_render, svg_fidelity
 from flexiclip.rig.rig import Layer, Rig
 from flexiclip.mesh.build_mesh import build_mesh
@@ -88,7 +89,6 @@ def test_sanitised_document_references_nothing_outside_it() -> None:
            f'<image id="ok" width="2" height="2" href="{ok_png}"/>'
            f'<image id="huge" width="2" height="2" href="{huge_png}"/>'
            f'<image id="nested" width="2" height="2" xlink:href="{inner_svg}"/>'
-           f'<image id="evil" width="2" height="2" href="{evil_svg}"/>'
            f'<use href="#ok" x="3"/></svg>')
     root = parse_svg_safely(svg.encode())
     sanitise(root)
@@ -97,11 +97,14 @@ def test_sanitised_document_references_nothing_outside_it() -> None:
         assert bad not in text, bad
     images = {el.get("id"): el for el in root.iter() if str(el.tag).endswith("image")}
     assert images["ok"].get("href") == ok_png
-    assert images["huge"].get("href") is None and images["evil"].get("href") is None
+    assert images["huge"].get("href") is None
     kept = images["nested"].get("{http://www.w3.org/1999/xlink}href")  # an embedded SVG, itself sanitised
     assert kept is not None and kept.startswith("data:image/svg+xml;base64,")
     inner = base64.b64decode(kept.split(",", 1)[1]).decode()
     assert "<rect" in inner and "e.com" not in inner
+    evil = parse_svg_safely(f'<svg {NS}><image width="2" height="2" href="{evil_svg}"/></svg>'.encode())
+    with pytest.raises(InputError, match=r"embedded SVG image\): external reference 'http://e.com/track.png'"):
+        sanitise(evil)  # an embedded SVG that loads a file refuses the clipart, as the clipart itself would be
     assert 'href="#ok"' in text  # internal references stay
 
 

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import logging
 import math
+import re
 
 import numpy as np
 import svgelements as se
@@ -160,12 +161,26 @@ def translate(tx: float, ty: float) -> np.ndarray:
     return np.array([[1.0, 0.0, tx], [0.0, 1.0, ty], [0.0, 0.0, 1.0]])
 
 
-def fit_viewbox(viewbox: tuple[float, float, float, float], width: float, height: float) -> np.ndarray:
-    """``(3, 3)`` map of a view box into a ``width × height`` viewport (xMidYMid meet)."""
+def fit_viewbox(viewbox: tuple[float, float, float, float], width: float, height: float,
+                aspect: str | None = None) -> np.ndarray:
+    """``(3, 3)`` map of a view box into a ``width × height`` viewport.
+
+    ``aspect`` is a ``preserveAspectRatio`` value (default ``xMidYMid meet``):
+    ``none`` stretches, ``meet`` / ``slice`` fit inside / cover, aligned by
+    ``x{Min,Mid,Max}Y{Min,Mid,Max}``.
+    """
     x, y, w, h = viewbox
-    s = min(width / w, height / h)
+    words = (aspect or "").split()
+    align = words[0] if words else "xMidYMid"
+    if align == "none":
+        return np.array([[width / w, 0.0, -width / w * x], [0.0, height / h, -height / h * y], [0.0, 0.0, 1.0]])
+    if not re.fullmatch(r"x(Min|Mid|Max)Y(Min|Mid|Max)", align):
+        align = "xMidYMid"
+    s = max(width / w, height / h) if len(words) > 1 and words[1] == "slice" else min(width / w, height / h)
+    share = {"Min": 0.0, "Mid": 0.5, "Max": 1.0}
+    fx, fy = share[align[1:4]], share[align[5:8]]
     return np.array(
-        [[s, 0.0, (width - s * w) / 2.0 - s * x], [0.0, s, (height - s * h) / 2.0 - s * y], [0.0, 0.0, 1.0]]
+        [[s, 0.0, fx * (width - s * w) - s * x], [0.0, s, fy * (height - s * h) - s * y], [0.0, 0.0, 1.0]]
     )
 
 

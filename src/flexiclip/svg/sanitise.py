@@ -15,7 +15,8 @@ external loads / ``<script>`` / ``<foreignObject>`` by
   content, as resvg does; a declared non-image type is dropped. An embedded SVG goes through
   :func:`~flexiclip.svg.security.parse_svg_safely` and :func:`sanitise` itself
   (up to :data:`MAX_SVG_NESTING` levels) and is re-embedded as base64; one that
-  is refused is dropped. Everything else is removed.
+  would be refused as a clipart (an external load, a DOCTYPE) refuses the whole
+  file. Everything else is removed.
 """
 
 from __future__ import annotations
@@ -30,7 +31,6 @@ import urllib.parse
 import xml.etree.ElementTree as ET
 import zlib
 
-from flexiclip.errors import InputError
 from flexiclip.svg.names import HREF_KEYS, SVG_NS, XLINK_NS, local_tag
 
 logger = logging.getLogger(__name__)
@@ -99,11 +99,7 @@ def _embedded_svg(raw: bytes, name: str, depth: int) -> str | None:
         return None
     from flexiclip.svg.security import parse_svg_safely  # the module imports nothing of this one
 
-    try:
-        inner = parse_svg_safely(raw, f"{name} (embedded SVG image)")
-    except InputError as exc:
-        logger.warning("%s; the image is dropped", exc)
-        return None
+    inner = parse_svg_safely(raw, f"{name} (embedded SVG image)")  # refused as the clipart itself would be
     sanitise(inner, f"{name} (embedded SVG image)", depth + 1)
     text = ET.tostring(inner, encoding="unicode").encode()
     return "data:image/svg+xml;base64," + base64.b64encode(text).decode("ascii")

@@ -24,7 +24,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from flexiclip.svg.geometry import fit_viewbox, translate
+from flexiclip.svg.context_paint import INITIAL, NO_CONTEXT, Paint, paint_of, substitute
+from flexiclip.svg.geometry import translate
 from flexiclip.svg.names import HREF_KEYS, SVG_NS, XLINK_NS, href_id, local_tag
 from flexiclip.svg.sanitise import MAX_IMAGE_BYTES, MAX_IMAGE_PIXELS, sanitise
 from flexiclip.svg.resvg_render import render_svg_string
@@ -50,7 +51,7 @@ def inline_uses(root: ET.Element, ids: dict[str, ET.Element], viewport: tuple[fl
     group's transform. Element counts were bounded before (``expanded_count``).
     """
     out = copy.deepcopy(root)
-    _inline_children(out, ids, viewport, _own_id(root))
+    _inline_children(out, ids, viewport, _own_id(root), NO_CONTEXT, paint_of(out, INITIAL))
     return out
 
 
@@ -61,7 +62,12 @@ def _own_id(el: ET.Element) -> tuple[str, ...]:
 
 
 def _inline_children(el: ET.Element, ids: dict[str, ET.Element], viewport: tuple[float, float],
-                     ancestors: tuple[str, ...]) -> None:
+                     ancestors: tuple[str, ...], context: Paint, inherited: Paint) -> None:
+    """Inline the ``<use>`` elements under ``el``.
+
+    ``context`` is the paint of the nearest enclosing ``<use>`` (for ``context-fill``), ``inherited``
+    the fill and stroke ``el`` passes to its children (:mod:`flexiclip.svg.context_paint`).
+    """
     for i, child in enumerate(list(el)):
         tag = local_tag(child)
         own = ancestors + _own_id(child)
@@ -73,40 +79,49 @@ def _inline_children(el: ET.Element, ids: dict[str, ET.Element], viewport: tuple
                 el.insert(i, ET.Element(f"{{{SVG_NS}}}g"))  # keeps positions (and <switch> choices) stable
                 continue
             group = _use_group(child, target, viewport)
+            substitute(group, context, subtree=False)  # the <use>'s own context-fill: the enclosing <use>'s
+            paint = paint_of(group, inherited)
+            for body in group:
+                substitute(body, paint)
             el.remove(child)
             el.insert(i, group)
-            sub_viewport = viewport
-            if local_tag(target) == "symbol":
-                vb = parse_numbers(target.get("viewBox"))
-                if len(vb) == 4 and vb[2] > 0 and vb[3] > 0:
-                    sub_viewport = (vb[2], vb[3])
-            _inline_children(group, ids, sub_viewport, own + ((key,) if key else ()))
+            _inline_children(group, ids, viewport, own + ((key,) if key else ()), paint, paint)
         elif tag in CONTAINER_TAGS:
             sub = viewport
             if tag == "svg":
                 vb = parse_numbers(child.get("viewBox"))
                 if len(vb) == 4 and vb[2] > 0 and vb[3] > 0:
                     sub = (vb[2], vb[3])
-            _inline_children(child, ids, sub, own)
+            _inline_children(child, ids, sub, own, context, paint_of(child, inherited))
 
 
 def _use_group(use: ET.Element, target: ET.Element, viewport: tuple[float, float]) -> ET.Element:
-    """``<g>`` standing for ``use``: its attributes, the x/y (and symbol) transform, a copy of ``target``."""
+    """``<g>`` standing for ``use``: its attributes, the x/y transform, a copy of ``target``.
+
+    A ``<symbol>`` becomes a nested ``<svg>`` viewport (the ``<use>``'s
+    ``width``/``height``, else 100 %; the symbol's ``viewBox`` and
+    ``preserveAspectRatio``; clipped as resvg clips it); a target ``<svg>`` takes
+    the ``<use>``'s ``width``/``height`` when it has them.
+    """
     attrs = {k: v for k, v in use.attrib.items() if k not in ("x", "y", "width", "height", *HREF_KEYS)}
     x = parse_length(use.get("x"), viewport[0]) or 0.0
     y = parse_length(use.get("y"), viewport[1]) or 0.0
-    m = translate(x, y)
-    body = copy.deepcopy(target)
-    if local_tag(target) == "symbol":
-        vb = parse_numbers(target.get("viewBox"))
-        w = parse_length(use.get("width", "100%"), viewport[0]) or viewport[0]
-        h = parse_length(use.get("height", "100%"), viewport[1]) or viewport[1]
-        if len(vb) == 4 and vb[2] > 0 and vb[3] > 0:
-            m = m @ fit_viewbox((vb[0], vb[1], vb[2], vb[3]), w, h)
-        body.tag = f"{{{SVG_NS}}}g"
-        for key in ("viewBox", "preserveAspectRatio", "x", "y", "width", "height", "refX", "refY"):
-            body.attrib.pop(key, None)
-    attrs["transform"] = (attrs.get("transform", "") + " " + _matrix_text(m)).strip()
+    kind = local_tag(target)
+    if kind == "symbol":
+        keep = {k: v for k, v in target.attrib.items() if k not in ("x", "y", "width", "height", "transform",
+                                                                     "refX", "refY")}
+        body = ET.Element(f"{{{SVG_NS}}}svg", keep)
+        body.set("width", use.get("width", "100%"))
+        body.set("height", use.get("height", "100%"))
+        body.extend(copy.deepcopy(c) for c in target)
+        body.text = target.text
+    else:
+        body = copy.deepcopy(target)
+        if kind == "svg":
+            for key in ("width", "height"):
+                if use.get(key) is not None:
+                    body.set(key, use.get(key, ""))
+    attrs["transform"] = (attrs.get("transform", "") + " " + _matrix_text(translate(x, y))).strip()
     group = ET.Element(f"{{{SVG_NS}}}g", attrs)
     group.append(body)
     return group

@@ -286,7 +286,8 @@ class Walker:
         vb = parse_numbers(attrib.get("viewBox"))
         if len(vb) == 4 and vb[2] > 0 and vb[3] > 0:
             check_range(vb, self.name, "nested <svg> viewBox")
-            matrix = self._compose(matrix, fit_viewbox((vb[0], vb[1], vb[2], vb[3]), w, h), "nested <svg> viewBox")
+            fit = fit_viewbox((vb[0], vb[1], vb[2], vb[3]), w, h, attrib.get("preserveAspectRatio"))
+            matrix = self._compose(matrix, fit, "nested <svg> viewBox")
             return matrix, (vb[2], vb[3])
         return matrix, (w, h)
 
@@ -310,7 +311,8 @@ class Walker:
             h = parse_length(attrib.get("height", "100%"), viewport[1]) or viewport[1]
             if len(vb) == 4 and vb[2] > 0 and vb[3] > 0:
                 check_range((*vb, w, h), self.name, "<symbol> viewBox or <use> size")
-                matrix = self._compose(matrix, fit_viewbox((vb[0], vb[1], vb[2], vb[3]), w, h), "<symbol> viewBox")
+                matrix = self._compose(matrix, fit_viewbox((vb[0], vb[1], vb[2], vb[3]), w, h,
+                                                               target.get("preserveAspectRatio")), "<symbol> viewBox")
                 viewport = (vb[2], vb[3])
         self.walk(target, style, matrix, viewport, depth + 1, ancestors, via_use=True)
 
