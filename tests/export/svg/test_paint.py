@@ -58,6 +58,7 @@ def test_vector_frame0_matches_resvg_of_the_original(path: Path) -> None:
     ("use_symbol_flowers.svg", rotation(9.0, (-4.0, 2.0)), False),  # box-relative radial gradients of circles
     ("orb_3d.svg", rotation(0.0, (7.0, 5.0)), True),
     ("drop_shadow_fish.svg", rotation(0.0, (-6.0, 3.0)), True),
+    ("drop_shadow_fish.svg", rotation(28.0, (-4.0, 2.0)), True),  # the shadow's offset turns with the fish
     ("sticker_with_image.svg", rotation(6.0, (5.0, 3.0)), True),  # the embedded image moves too
     ("figma_blob_filters.svg", rotation(0.0, (9.0, -7.0)), True),  # filter regions in user units
     ("inkscape_noto_style.svg", rotation(-8.0, (3.0, -9.0)), True),  # flipped gradients, a nested <svg>
@@ -79,6 +80,34 @@ def test_paint_moves_with_its_part(name: str, affine: np.ndarray, user_space: bo
         plan.moved = []
         stuck = to_string(clip.source.canvas_document(SIZE, frame_root(clip.source, plan, 0)[0]))
         assert mae_255(render_svg_string(stuck, SIZE * SS, SIZE * SS), ref) > 2 * err + 0.3
+
+
+SHADOW = ('<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 128 128"><defs>'
+          '<filter id="sh" x="-50%" y="-50%" width="200%" height="200%"><feOffset in="SourceAlpha" dx="14" dy="0"/>'
+          '<feGaussianBlur stdDeviation="1.5"/><feComponentTransfer><feFuncA type="linear" slope="0.6"/>'
+          '</feComponentTransfer><feMerge><feMergeNode/><feMergeNode in="SourceGraphic"/></feMerge></filter></defs>'
+          '<g filter="url(#sh)"><rect x="34" y="44" width="40" height="40" fill="#e33"/>'
+          '<circle cx="54" cy="64" r="10" fill="#fd0"/></g>'
+          '<rect x="96" y="10" width="20" height="20" fill="#36c" style="filter: drop-shadow(0 8px 0 #000)"/></svg>')
+
+
+@pytest.mark.parametrize("affine", [rotation(90.0, (0.0, 0.0)), rotation(-35.0, (6.0, -4.0)),
+                                    rotation(0.0, (-10.0, 7.0))], ids=["quarter-turn", "turn-and-move", "move"])
+def test_a_drop_shadow_moves_and_turns_with_its_shape(tmp_path: Path, affine: np.ndarray) -> None:
+    """feOffset (and a drop-shadow() filter function) in user space: the shadow follows the shape's motion."""
+    path = tmp_path / "shadow.svg"
+    path.write_text(SHADOW)
+    clip = load(path, size=SIZE, supersample=SS)
+    mesh = build_mesh(clip)
+    v = mesh.vertices @ affine[:2, :2].T + affine[:2, 2]
+    ref = moved_original(clip, affine)
+    frame = frame_svg_string(clip.shapes, mesh, v, SIZE, source=clip.source)
+    ours = render_svg_string(frame, SIZE * SS, SIZE * SS)
+    assert mae_255(ours, ref) <= 0.5
+    if affine[0, 1] != 0.0:  # turned: where the shadow now lies (under the square, 14 px "east" turned)
+        east = affine[:2, :2] @ np.array([14.0, 0.0])
+        x, y = affine[:2, :2] @ np.array([54.0 - 20.0 + 2.0, 64.0]) + affine[:2, 2] + east
+        assert ours[int(y * SS), int(x * SS), 3] > 0.4  # the turned shadow is there
 
 
 def test_rest_frames_are_the_original_document(tmp_path: Path) -> None:

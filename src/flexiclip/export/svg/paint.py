@@ -15,10 +15,12 @@ deformation (:func:`shape_affine_fit`):
   ``M⁻¹ · A · M``, ``A`` fitted over all the shapes under the element; a
   filter (or mask) region in user units is replaced by the box of the moved
   region (in the animated SVG, of its union over the frames), so a part never
-  leaves its filter region. Filter effects themselves (blur radius, shadow
-  offset) stay in the document's units.
+  leaves its filter region;
+- a filtered element whose part moves gets a per-frame ``transform`` moving its
+  whole user space by the fit, so filter effects (a shadow's offset, a blur)
+  move with it (:mod:`flexiclip.export.svg.filter_motion`).
 
-At the rest pose every fit is the identity (to ``IDENTITY_TOL``) and the
+At the rest pose every fit is the identity (to ``filter_motion.IDENTITY_TOL``) and the
 frame is the original document: resvg renders it as it renders the original.
 """
 
@@ -33,6 +35,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from flexiclip.export.shape_affine_fit import homogeneous, shape_affine_fit
+from flexiclip.export.svg.filter_motion import filter_frames
+from flexiclip.export.svg.filter_motion import is_moved as _moved
 from flexiclip.svg.canvas import apply_affine
 from flexiclip.svg.geometry import parse_transform
 from flexiclip.svg.names import SVG_NS, local_tag
@@ -48,8 +52,6 @@ from flexiclip.svg.style import (
 )
 from flexiclip.svg.write import path_data
 
-#: Largest entry of ``A − I`` (linear part) and translation (px) still treated as "not moved".
-IDENTITY_TOL = 1e-6
 _GEOMETRY_ATTRS = ("x", "y", "width", "height", "rx", "ry", "cx", "cy", "r", "x1", "y1", "x2", "y2", "points",
                    "pathLength")
 _REFERENCES = ("clip-path", "mask", "filter")
@@ -62,10 +64,6 @@ def matrix_text(m: np.ndarray) -> str:
     """SVG ``matrix(a b c d e f)`` of a ``(3, 3)`` (or ``(2, 3)``) affine map."""
     entries = (m[0, 0], m[1, 0], m[0, 1], m[1, 1], m[0, 2], m[1, 2])
     return "matrix(" + " ".join(f"{float(v):.10g}" for v in entries) + ")"
-
-
-def _moved(a: np.ndarray) -> bool:
-    return bool(np.abs(a[:2, :2] - np.eye(2)).max() > IDENTITY_TOL or np.abs(a[:2, 2]).max() > 100 * IDENTITY_TOL)
 
 
 def _set_style(el: ET.Element, key: str, value: str) -> None:
@@ -172,32 +170,37 @@ def plan_paint(source: SvgSource, shapes: Sequence[SvgShape], points: Sequence[n
     taken = {el.get("id", "") for el in source.root.iter()}
     d: list[list[str]] = []
     plan = PaintPlan(d=d)
+    pre, hosts = filter_frames(source, shapes, points)
+    plan.moved.extend(MovedPaint("", key, "transform", t) for key, t in hosts)
     for k, shape in enumerate(shapes):
         pts = np.asarray(points[k], dtype=np.float64)
         m = source.matrices[k]
         if not abs(float(np.linalg.det(m[:2, :2]))) > 1e-12:  # a collapsed element draws nothing: left as is
             d.append([])
             continue
-        inv = np.linalg.inv(m)
+        b = pre.get(id(source.elements[k]))  # a filtered ancestor's moved user space, per frame
+        inv = np.linalg.inv(m if b is None else b @ m)
         digits = precision + max(0, math.ceil(math.log10(max(1.0, math.sqrt(abs(np.linalg.det(m[:2, :2])))))))
-        d.append([path_data(shape.commands, apply_affine(inv, p), digits) for p in pts])
+        d.append([path_data(shape.commands, apply_affine(inv if b is None else inv[f], p), digits)
+                  for f, p in enumerate(pts)])
         n = pts.shape[0]
         fit = (shape_affine_fit(shape.points, pts) if len(shape.points) else np.broadcast_to(np.eye(3)[:2], (n, 2, 3)))
         a = homogeneous(fit)
-        if shape.paint is None or not any(_moved(x) for x in a):
+        if shape.paint is None or (b is None and not any(_moved(x) for x in a)):
             continue
         for prop in ("fill", "stroke"):
             gp = getattr(shape.paint, prop)
             if gp is not None:
                 plan.moved.append(MovedPaint(_fresh_id(gp.gradient.id, taken), id(source.elements[k]), prop,
                                              inv @ a @ gp.to_canvas, gradient=gp.gradient))
-    _plan_references(source, shapes, points, taken, plan)
+    _plan_references(source, shapes, points, taken, plan, pre)
     if mesh_vertices is not None:
-        _plan_images(source, mesh_vertices[0], mesh_vertices[1], plan)
+        _plan_images(source, mesh_vertices[0], mesh_vertices[1], plan, pre)
     return plan
 
 
-def _plan_images(source: SvgSource, rest: np.ndarray, frames: np.ndarray, plan: PaintPlan) -> None:
+def _plan_images(source: SvgSource, rest: np.ndarray, frames: np.ndarray, plan: PaintPlan,
+                 pre: dict[int, np.ndarray]) -> None:
     """Embedded images move by the affine fit of the mesh vertices lying over them."""
     for el in source.root.iter():
         if local_tag(el) != "image" or id(el) not in source.element_matrices:
@@ -217,12 +220,17 @@ def _plan_images(source: SvgSource, rest: np.ndarray, frames: np.ndarray, plan: 
             continue
         own = parse_transform(el.get("transform"))
         parent = m @ np.linalg.inv(own)
-        plan.moved.append(MovedPaint("", id(el), "transform", np.linalg.inv(parent) @ a @ m))
+        b = pre.get(id(el))
+        plan.moved.append(MovedPaint("", id(el), "transform",
+                                     np.linalg.inv(parent if b is None else b @ parent) @ a @ m))
 
 
 def _plan_references(source: SvgSource, shapes: Sequence[SvgShape], points: Sequence[np.ndarray],
-                     taken: set[str], plan: PaintPlan) -> None:
-    """Moved copies of the clip paths and masks of drawn elements whose shapes moved."""
+                     taken: set[str], plan: PaintPlan, pre: dict[int, np.ndarray]) -> None:
+    """Moved copies of the clip paths and masks of drawn elements whose shapes moved.
+
+    ``pre``: the moved user spaces of :func:`~flexiclip.export.svg.filter_motion.filter_frames`.
+    """
     ids = {el.get("id"): el for el in source.root.iter() if el.get("id")}
     under = source.shapes_under()
     for el in source.root.iter():
@@ -251,10 +259,11 @@ def _plan_references(source: SvgSource, shapes: Sequence[SvgShape], points: Sequ
                 continue
             moved = np.concatenate([np.asarray(points[k], dtype=np.float64) for k in ks], axis=-2)
             a = homogeneous(shape_affine_fit(rest, moved))
-            if not any(_moved(x) for x in a):
-                continue
             m = source.element_matrices[id(el)]
-            local = np.linalg.inv(m) @ a @ m
+            b = pre.get(id(el))
+            local = np.linalg.inv(m if b is None else b @ m) @ a @ m  # b @ m: the element's space already moved
+            if not any(_moved(x) for x in local):
+                continue
             if tag == "clipPath":
                 local = local @ parse_transform(target.get("transform"))
             plan.moved.append(MovedPaint(_fresh_id(ref, taken), id(el), prop, local, template=target))
@@ -265,6 +274,8 @@ def _as_path(el: ET.Element, d: str, rules: list) -> None:
     tag = local_tag(el)
     if tag != "path":
         declared = declared_properties(dict(el.attrib), tag or "", rules)
+        for key, value in parse_declarations(el.get("style", "")).items():  # filter, clip-path, mask, ...
+            declared.setdefault(key, value)
         declared.pop("transform", None)
         for rule in rules:  # rules for <path> must not start to apply to the former <rect>/<circle>/...
             if rule.tag == "path":
@@ -336,6 +347,7 @@ def frame_root(source: SvgSource, plan: PaintPlan, frame: int,
         for mp in plan.moved:
             if mp.prop == "transform":  # an element moved as a whole
                 twins[mp.host].set("transform", matrix_text(mp.matrices[frame]))
+                twins[mp.host].attrib.pop("transform-origin", None)  # the matrix is the whole transform
                 continue
             defs.append(_moved_element(mp, frame, all_frames))
             _set_style(twins[mp.host], mp.prop, f"url(#{mp.new_id})")
