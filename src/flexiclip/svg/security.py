@@ -1,9 +1,10 @@
 """Safe, bounded parsing of SVG/XML files.
 
 SVG is XML, and XML can carry entity declarations (billion laughs) and
-references to external files or URLs. FlexiClip refuses any document with a
-DOCTYPE, entity declaration or external reference instead of expanding it, and
-refuses files over a size limit.
+references to external files or URLs. FlexiClip never lets the XML parser read
+a DTD: a DOCTYPE is removed first, its internal entities substituted within
+limits (:mod:`flexiclip.svg.entities`; anything else in it is refused), and a
+document that loads an external resource or is over a size limit is refused.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ import defusedxml.ElementTree as DET
 from defusedxml import DefusedXmlException
 
 from flexiclip.errors import InputError
+from flexiclip.svg.entities import expand_doctype
 
 #: Default limit on an SVG file's size in bytes (20 MB).
 DEFAULT_MAX_SVG_BYTES = 20_000_000
@@ -60,15 +62,14 @@ def parse_svg_safely(data: bytes, name: str = "SVG") -> ET.Element:
     Raises
     ------
     InputError
-        If the document is not well-formed XML, is not SVG, declares a DOCTYPE
-        or entities, or loads an external resource (an ``<image>``, ``<use>``,
+        If the document is not well-formed XML, is not SVG, has a DOCTYPE that
+        :func:`~flexiclip.svg.entities.expand_doctype` refuses, or loads an
+        external resource (an ``<image>``, ``<use>``,
         ``<feImage>`` or ``<tref>`` whose ``href`` points to a file or URL,
         ``<script>``, ``<foreignObject>``). Links that load nothing (``<a href>``,
         an invalid ``href`` on a gradient, elements of other namespaces) are accepted.
     """
-    head = data[:4096].lower()
-    if b"<!doctype" in head or b"<!entity" in data.lower():
-        raise InputError(f"{name}: DOCTYPE/entity declarations are not allowed in SVG input (refused, not expanded)")
+    data = expand_doctype(data, name)
     try:
         root: ET.Element = DET.fromstring(data, forbid_dtd=True, forbid_entities=True, forbid_external=True)
     except DefusedXmlException as exc:
