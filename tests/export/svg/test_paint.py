@@ -137,6 +137,27 @@ def test_animated_svg_moves_gradients_and_shows_frame_0() -> None:
     assert sum(1 for el in root.iter() if str(el.tag).endswith("}animate")) == len(clip.shapes)
 
 
+def test_animated_svg_turns_the_filtered_group(tmp_path: Path) -> None:
+    path = tmp_path / "shadow.svg"
+    path.write_text(SHADOW)
+    clip = load(path, size=SIZE, supersample=SS)
+    mesh = build_mesh(clip)
+    frames = np.stack([mesh.vertices @ rotation(a, (0.0, 0.0))[:2, :2].T + rotation(a, (0.0, 0.0))[:2, 2]
+                       for a in (0.0, 20.0, 40.0)])
+    root = ET.fromstring(animated_svg_string(clip.shapes, mesh, frames, SIZE, 12.0, source=clip.source))
+    group = next(el for el in root.iter() if el.get("filter") == "url(#sh)")
+    rot = next(a for a in group if a.get("type") == "rotate" and a.get("attributeName") == "transform")
+    angles = np.array([float(x) for x in rot.get("values").split(";")])
+    np.testing.assert_allclose(angles - angles[0], [0.0, 20.0, 40.0], atol=1e-3)
+    for k in (1, 2):  # the group's transform at frame k, with the paths' d of frame k, is frame k's picture
+        frame = ET.fromstring(frame_svg_string(clip.shapes, mesh, frames[k], SIZE, source=clip.source))
+        twin = next(el for el in frame.iter() if el.get("filter") == "url(#sh)")
+        m = rotation(20.0 * k, (0.0, 0.0))
+        assert twin.get("transform", "").startswith("matrix(")
+        vals = [float(x) for x in twin.get("transform")[7:-1].split()]
+        np.testing.assert_allclose(vals[:4], [m[0, 0], m[1, 0], m[0, 1], m[1, 1]], atol=1e-6)
+
+
 def test_decompose_affine_composes_back() -> None:
     rng = np.random.default_rng(0)
     m = np.tile(np.eye(3), (50, 1, 1))
