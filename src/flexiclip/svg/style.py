@@ -14,7 +14,7 @@ import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 
-from flexiclip.svg.color import parse_color
+from flexiclip.svg.color import parse_color as parse_color  # re-exported: callers import it from here
 
 #: Pixels per unit, CSS reference (96 px per inch; 1 em = 16 px; 1 ex = 8 px).
 _UNITS: dict[str, float] = {
