@@ -11,6 +11,7 @@ import pytest
 
 from flexiclip.clipart.load import layer_textures, load
 from flexiclip.svg.document import parse_svg_shapes
+from flexiclip.svg.source import to_string
 from flexiclip.errors import FlexiClipError, InputError, RigError
 from flexiclip.rig.rig import Layer, Rig
 
@@ -60,10 +61,27 @@ def test_billion_laughs_is_refused_quickly(tmp_path: Path) -> None:
 @pytest.mark.parametrize(
     "element",
     ['<image href="file:///etc/passwd" width="10" height="10"/>', '<use href="other.svg#shape"/>',
-     '<use xlink:href="https://example.com/a.svg#b" xmlns:xlink="http://www.w3.org/1999/xlink"/>'],
+     '<use xlink:href="https://example.com/a.svg#b" xmlns:xlink="http://www.w3.org/1999/xlink"/>',
+     '<filter id="f"><feImage href="https://example.com/a.png"/></filter>'],
 )
 def test_external_reference_is_refused(tmp_path: Path, element: str) -> None:
     raises(InputError, "external reference", write(tmp_path, "ext.svg", f"<svg {NS}>{element}</svg>"))
+
+
+RECT = '<rect id="rect1" width="10" height="10" fill="#080"/>'
+
+
+@pytest.mark.parametrize("element", [
+    f'<a href="https://www.w3.org/TR/SVG/">{RECT}</a>',  # a hyperlink on a shape loads nothing
+    f'<radialGradient id="g" xlink:href="rect1" xmlns:xlink="http://www.w3.org/1999/xlink"/>{RECT}',  # invalid
+    f'<a xmlns:d="http://www.w3.org/1999/xlink" d:href="https://example.com/">{RECT}</a>',  # other prefix
+    f'<a xmlns="http://example.org/notsvg" href="https://example.com/"/>{RECT}',  # another namespace
+])
+def test_links_that_load_nothing_are_accepted(tmp_path: Path, element: str) -> None:
+    clip = load(write(tmp_path, "link.svg", f'<svg {NS} viewBox="0 0 10 10">{element}</svg>'), size=16)
+    assert len(clip.shapes) == 1
+    kept = to_string(clip.source.root)
+    assert 'href="https' not in kept and 'href="rect1' not in kept  # what resvg gets has no link left
 
 
 def test_over_size_limit(tmp_path: Path) -> None:
@@ -176,3 +194,43 @@ def test_raster_with_several_layers_is_refused(tmp_path: Path, monkeypatch: pyte
     layered = Rig(np.array([[1.0, 1.0]]), np.zeros((0, 2), np.int64), [Layer("a", [], [0]), Layer("b", [], [0])])
     monkeypatch.setattr(resolve, "resolve_rig", lambda *a, **k: layered)
     raises(RigError, "layers need a vector", tmp_path / "r.png")
+
+
+def test_rgb_floats_and_a_path_without_moveto_load(tmp_path: Path) -> None:
+    # two files of resvg's test suite that crashed the parser (ValueError, TypeError)
+    doc = (f'<svg {NS} viewBox="0 0 64 64"><rect width="64" height="64" fill="rgb(0.8, 127.5, 14.2)"/>'
+           '<path fill="red" d="A 5 5 0 0 1 50 50"/></svg>')
+    clip = load(write(tmp_path, "a.svg", doc), size=64, supersample=1, rig=RIG)
+    assert clip.shapes[0].attributes["fill"] == "#01800e"
+    assert clip.shapes[1].points.shape[0] == 0  # no moveto: nothing drawn, as resvg does
+    px = clip.textures[0][32, 32]
+    assert np.allclose(px, [1 / 255, 128 / 255, 14 / 255, 1.0], atol=0.5 / 255)
+
+
+def test_an_unexpected_parser_failure_is_a_one_line_input_error(tmp_path: Path,
+                                                                 monkeypatch: pytest.MonkeyPatch) -> None:
+    import flexiclip.svg.document as document
+
+    def broken(*_: object, **__: object) -> None:
+        raise TypeError("unsupported operand type(s) for -: 'NoneType' and 'float'\nsecond line")
+
+    monkeypatch.setattr(document, "parse_svg_safely", broken)
+    err = raises(InputError, "a.svg: cannot be read .TypeError in the SVG parser",
+                 write(tmp_path, "a.svg", f'<svg {NS}><rect width="9" height="9"/></svg>'))
+    assert "second line" in str(err) and "please report" in str(err)
+
+
+def test_an_unexpected_parser_failure_exits_2_at_the_cli(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
+                                                         capsys: pytest.CaptureFixture[str]) -> None:
+    import flexiclip.svg.document as document
+    from flexiclip.cli import main
+
+    def broken(*_: object, **__: object) -> None:
+        raise ValueError("invalid literal for int() with base 10: '0.8'")
+
+    monkeypatch.setattr(document, "parse_svg_safely", broken)
+    svg = write(tmp_path, "a.svg", f'<svg {NS} viewBox="0 0 9 9"><rect width="9" height="9"/></svg>')
+    code = main(["prepare", str(svg), "--out", str(tmp_path / "out")])
+    lines = [ln for ln in capsys.readouterr().err.splitlines() if ln.strip()]
+    assert code == 2
+    assert len(lines) == 1 and lines[0].startswith("flexiclip: error: a.svg: cannot be read (ValueError"), lines

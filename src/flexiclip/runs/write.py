@@ -26,7 +26,8 @@ from flexiclip.export.lottie.document import write_lottie
 from flexiclip.export.background import composite
 from flexiclip.export.previews import composite_over_white, contact_sheet, trajectory_plot
 from flexiclip.export.raster import rasterize_svg_frames, write_gif, write_mp4, write_png_frames
-from flexiclip.export.svg.frames import write_svg_frames
+from flexiclip.export.svg.frames import frame_svg_strings, write_svg_frames
+from flexiclip.export.svg.rasterize import rasterize_frame_texts, to_straight_rgba
 from flexiclip.export.webp import write_webp
 from flexiclip.io_utils import atomic_write, atomic_write_text, inside, run_concurrently
 from flexiclip.mesh.mesh import Mesh
@@ -78,7 +79,16 @@ RASTER_KINDS = frozenset({"gif", "mp4", "webp"})
 @torch.no_grad()
 def render_export_frames(cfg: RunSettings, clipart: Clipart, mesh: Mesh, vertices: torch.Tensor) -> np.ndarray:
     """The exported raster frames ``(N, size, size, 4)`` uint8 RGBA (straight alpha, transparent
-    where nothing is drawn) of ``(N, V, 2)`` vertices."""
+    where nothing is drawn) of ``(N, V, 2)`` vertices.
+
+    A vector clipart's frames are resvg's pictures of its vector frames
+    (:mod:`flexiclip.export.svg.rasterize`: one picture, one paint order, in every output);
+    a raster clipart's come from the mesh renderer at ``export_supersample``.
+    """
+    if clipart.shapes and clipart.source is not None:
+        texts = frame_svg_strings(clipart.shapes, mesh, vertices.detach().to("cpu", torch.float64).numpy(),
+                                  cfg.size, source=clipart.source)
+        return to_straight_rgba(rasterize_frame_texts(texts, cfg.size))
     export_cfg = dataclasses.replace(cfg.render, supersample=cfg.export_supersample, background=(0.0, 0.0, 0.0))
     renderer = MeshRenderer.from_clipart(clipart, mesh, export_cfg).to(vertices.device)
     out = renderer(vertices)  # over black: rgb is the premultiplied colour

@@ -2,14 +2,18 @@
 
 from __future__ import annotations
 
+import logging
 import re
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 
 import numpy as np
 
+from flexiclip.errors import FlexiClipError, InputError
 from flexiclip.svg.canvas import apply_affine, viewbox_to_canvas
 from flexiclip.svg.geometry import curve_bounds, parse_transform
+from flexiclip.svg.media import resolve_media
+from flexiclip.svg.names import local_tag
 from flexiclip.svg.paint import Gradient, ShapePaint, gradient_paint, parse_gradient
 from flexiclip.svg.security import parse_svg_safely
 from flexiclip.svg.shape import SvgShape
@@ -24,6 +28,7 @@ from flexiclip.svg.style import (
 )
 from flexiclip.svg.walk import RawShape, Walker, check_range, precheck_commands
 
+logger = logging.getLogger(__name__)
 _URL_ID = re.compile(r"^\s*url\(\s*['\"]?#([^'\")\s]+)['\"]?\s*\)", re.IGNORECASE)
 
 
@@ -127,6 +132,19 @@ def _root_viewbox(root: ET.Element, raws: list[RawShape]) -> tuple[float, float,
     return (float(lo[0]), float(lo[1]), w_box, h_box)
 
 
+def _resolve_media(root: ET.Element) -> None:
+    """Decide every ``<style>`` sheet's ``@media`` blocks for the document's size, in place (:mod:`.media`)."""
+    vb = parse_numbers(root.get("viewBox"))
+    box = (vb[2], vb[3]) if len(vb) == 4 else (100.0, 100.0)
+    size = []
+    for key, fallback in (("width", box[0]), ("height", box[1])):
+        text = (root.get(key) or "").strip()
+        size.append(fallback if not text or text.endswith("%") else parse_length(text, fallback) or fallback)
+    for el in root.iter():
+        if local_tag(el) == "style" and el.text and "@media" in el.text.lower():
+            el.text = resolve_media(el.text, size[0], size[1])
+
+
 def parse_svg_document(data: bytes, size: int, name: str = "SVG", max_commands: int = 200_000) -> SvgDocument:
     """Parse an SVG document onto a ``size × size`` canvas.
 
@@ -153,11 +171,26 @@ def parse_svg_document(data: bytes, size: int, name: str = "SVG", max_commands: 
     Raises
     ------
     InputError
-        Unsafe or malformed XML, more than ``max_commands`` commands, or
-        coordinates out of range (:data:`flexiclip.svg.walk.MAX_COORDINATE`).
+        Unsafe or malformed XML, more than ``max_commands`` commands,
+        coordinates out of range (:data:`flexiclip.svg.walk.MAX_COORDINATE`),
+        or any other failure of the parser on this file (one line; the
+        traceback is logged at debug level).
     """
+    try:
+        return _parse(data, size, name, max_commands)
+    except FlexiClipError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - a parser bug on odd input must still be a one-line error
+        logger.debug("%s: parser failure", name, exc_info=True)
+        raise InputError(f"{name}: cannot be read ({type(exc).__name__} in the SVG parser: "
+                         f"{' '.join(str(exc).split())[:100]}); please report this file") from None
+
+
+def _parse(data: bytes, size: int, name: str, max_commands: int) -> SvgDocument:
+    """:func:`parse_svg_document` without its catch-all (same arguments)."""
     root = parse_svg_safely(data, name)
     precheck_commands(root, name, max_commands)
+    _resolve_media(root)
     probe = Walker(root, name, max_commands)
     probe.expanded_count(root)  # bounds the <use> expansion before it is made
     vb = parse_numbers(root.get("viewBox"))

@@ -1,9 +1,10 @@
 """Safe, bounded parsing of SVG/XML files.
 
 SVG is XML, and XML can carry entity declarations (billion laughs) and
-references to external files or URLs. FlexiClip refuses any document with a
-DOCTYPE, entity declaration or external reference instead of expanding it, and
-refuses files over a size limit.
+references to external files or URLs. FlexiClip never lets the XML parser read
+a DTD: a DOCTYPE is removed first, its internal entities substituted within
+limits (:mod:`flexiclip.svg.entities`; anything else in it is refused), and a
+document that loads an external resource or is over a size limit is refused.
 """
 
 from __future__ import annotations
@@ -16,12 +17,17 @@ import defusedxml.ElementTree as DET
 from defusedxml import DefusedXmlException
 
 from flexiclip.errors import InputError
+from flexiclip.svg.entities import expand_doctype
 
 #: Default limit on an SVG file's size in bytes (20 MB).
 DEFAULT_MAX_SVG_BYTES = 20_000_000
 
 _EXTERNAL_HREF = re.compile(r"^\s*(?!#)(?!data:)[^\s]", re.IGNORECASE)
 _HREF_KEYS = ("href", "{http://www.w3.org/1999/xlink}href")
+_SVG_NS = "http://www.w3.org/2000/svg"
+#: Elements whose ``href`` makes a renderer load what it points at. Elsewhere a link loads
+#: nothing (an ``<a>`` hyperlink, a gradient's invalid ``href="rect1"``) and the sanitiser drops it.
+LOADING_TAGS = frozenset({"image", "use", "feImage", "tref"})
 
 
 def read_svg_bytes(path: Path, max_bytes: int = DEFAULT_MAX_SVG_BYTES) -> bytes:
@@ -56,13 +62,14 @@ def parse_svg_safely(data: bytes, name: str = "SVG") -> ET.Element:
     Raises
     ------
     InputError
-        If the document is not well-formed XML, is not SVG, declares a DOCTYPE
-        or entities, or references an external resource (``href`` to a file
-        or URL, ``<script>``, ``<foreignObject>``).
+        If the document is not well-formed XML, is not SVG, has a DOCTYPE that
+        :func:`~flexiclip.svg.entities.expand_doctype` refuses, or loads an
+        external resource (an ``<image>``, ``<use>``,
+        ``<feImage>`` or ``<tref>`` whose ``href`` points to a file or URL,
+        ``<script>``, ``<foreignObject>``). Links that load nothing (``<a href>``,
+        an invalid ``href`` on a gradient, elements of other namespaces) are accepted.
     """
-    head = data[:4096].lower()
-    if b"<!doctype" in head or b"<!entity" in data.lower():
-        raise InputError(f"{name}: DOCTYPE/entity declarations are not allowed in SVG input (refused, not expanded)")
+    data = expand_doctype(data, name)
     try:
         root: ET.Element = DET.fromstring(data, forbid_dtd=True, forbid_entities=True, forbid_external=True)
     except DefusedXmlException as exc:
@@ -75,6 +82,8 @@ def parse_svg_safely(data: bytes, name: str = "SVG") -> ET.Element:
         tag = _local(el.tag)
         if tag in ("script", "foreignObject"):
             raise InputError(f"{name}: <{tag}> elements are not allowed in SVG input")
+        if tag not in LOADING_TAGS or not str(el.tag).startswith(("{" + _SVG_NS + "}", tag)):
+            continue  # a hyperlink, a link in another namespace: nothing is loaded
         for key in _HREF_KEYS:
             ref = el.get(key)
             if ref is not None and _EXTERNAL_HREF.match(ref):

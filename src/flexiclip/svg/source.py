@@ -6,16 +6,11 @@ drawn exactly as the original; the flattened :class:`SvgShape` list is only
 geometry (silhouette, binding, vector export).
 
 What resvg gets is the document already refused for DOCTYPE / entities /
-external ``href`` / ``<script>`` / ``<foreignObject>`` by
+external loads / ``<script>`` / ``<foreignObject>`` by
 :func:`flexiclip.svg.security.parse_svg_safely`, and further:
 
-- every ``url(...)`` that does not point inside the document (in attributes,
-  ``style=`` and ``<style>`` sheets) becomes ``none``; ``@import`` and
-  ``@font-face`` rules are dropped;
-- ``data:`` URIs are kept only on ``<image>`` / ``<feImage>``, only for PNG,
-  JPEG, GIF and WebP, only when they decode and stay within
-  :data:`MAX_IMAGE_BYTES` and :data:`MAX_IMAGE_PIXELS`; others are removed
-  (an embedded SVG could itself reference files);
+- every reference to a resource outside the document removed, embedded images
+  checked (:func:`flexiclip.svg.sanitise.sanitise`);
 - each ``<use>`` in the drawn tree is replaced by a ``<g>`` holding a copy of
   its target, so every shape has one element of its own (layers hide shapes
   one by one, vector frames move them one by one).
@@ -23,83 +18,24 @@ external ``href`` / ``<script>`` / ``<foreignObject>`` by
 
 from __future__ import annotations
 
-import base64
-import binascii
 import copy
-import io
-import logging
-import re
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from flexiclip.svg.geometry import fit_viewbox, translate
+from flexiclip.svg.context_paint import INITIAL, NO_CONTEXT, Paint, paint_of, substitute
+from flexiclip.svg.geometry import translate
 from flexiclip.svg.names import HREF_KEYS, SVG_NS, XLINK_NS, href_id, local_tag
+from flexiclip.svg.sanitise import MAX_IMAGE_BYTES, MAX_IMAGE_PIXELS, sanitise
 from flexiclip.svg.resvg_render import render_svg_string
 from flexiclip.svg.style import CssRule, fmt, parse_length, parse_numbers
 from flexiclip.svg.walk import CONTAINER_TAGS
 
-logger = logging.getLogger(__name__)
-
-#: Largest embedded image, encoded bytes.
-MAX_IMAGE_BYTES = 10_000_000
-#: Largest embedded image, decoded pixels (width × height).
-MAX_IMAGE_PIXELS = 4096 * 4096
-_IMAGE_MIME = ("image/png", "image/jpeg", "image/jpg", "image/gif", "image/webp")
-_EXTERNAL_URL = re.compile(r"url\(\s*(?!['\"]?\s*#)[^)]*\)", re.IGNORECASE)
-_CSS_AT_RULE = re.compile(r"@import[^;]*;|@font-face\s*\{[^}]*\}", re.IGNORECASE)
-_DATA_URI = re.compile(r"^\s*data:([\w/+.-]+)?((?:;[\w-]+=[^;,]*)*)(;base64)?,(.*)$", re.IGNORECASE | re.DOTALL)
+__all__ = ["MAX_IMAGE_BYTES", "MAX_IMAGE_PIXELS", "SvgSource", "inline_uses", "sanitise", "to_string"]
 
 ET.register_namespace("", SVG_NS)
 ET.register_namespace("xlink", XLINK_NS)
-
-
-def _safe_data_image(uri: str, name: str) -> bool:
-    """Whether a ``data:`` URI is an embedded raster image within the limits."""
-    m = _DATA_URI.match(uri)
-    if m is None or (m.group(1) or "").lower() not in _IMAGE_MIME:
-        logger.warning("%s: embedded data %r is not a PNG/JPEG/GIF/WebP image; dropped", name, uri[:40])
-        return False
-    payload = m.group(4)
-    if len(payload) > MAX_IMAGE_BYTES * 4 // 3 + 4:
-        logger.warning("%s: embedded image over %d MB; dropped", name, MAX_IMAGE_BYTES // 1_000_000)
-        return False
-    try:
-        raw = base64.b64decode(re.sub(r"\s+", "", payload), validate=True) if m.group(3) else payload.encode()
-    except (binascii.Error, ValueError):
-        logger.warning("%s: embedded image is not valid base64; dropped", name)
-        return False
-    from PIL import Image, UnidentifiedImageError
-
-    try:
-        with Image.open(io.BytesIO(raw)) as im:  # reads the header only
-            w, h = im.size
-    except (UnidentifiedImageError, OSError, ValueError):
-        logger.warning("%s: embedded image cannot be decoded; dropped", name)
-        return False
-    if w * h > MAX_IMAGE_PIXELS:
-        logger.warning("%s: embedded image of %dx%d px is over the limit; dropped", name, w, h)
-        return False
-    return True
-
-
-def sanitise(root: ET.Element, name: str = "SVG") -> None:
-    """Remove every reference to a resource outside the document, in place (see the module doc)."""
-    for el in root.iter():
-        if not str(el.tag).startswith("{"):  # a document without xmlns: resvg needs the SVG namespace
-            el.tag = f"{{{SVG_NS}}}{el.tag}"
-        tag = local_tag(el)
-        if tag == "style" and el.text:
-            el.text = _EXTERNAL_URL.sub("none", _CSS_AT_RULE.sub("", el.text))
-        for key, value in list(el.attrib.items()):
-            if key in HREF_KEYS:
-                if value.strip().startswith("#"):
-                    continue
-                if not (tag in ("image", "feImage") and _safe_data_image(value, name)):
-                    del el.attrib[key]
-            elif "url(" in value.lower():
-                el.set(key, _EXTERNAL_URL.sub("none", value))
 
 
 def _matrix_text(m: np.ndarray) -> str:
@@ -115,7 +51,7 @@ def inline_uses(root: ET.Element, ids: dict[str, ET.Element], viewport: tuple[fl
     group's transform. Element counts were bounded before (``expanded_count``).
     """
     out = copy.deepcopy(root)
-    _inline_children(out, ids, viewport, _own_id(root))
+    _inline_children(out, ids, viewport, _own_id(root), NO_CONTEXT, paint_of(out, INITIAL))
     return out
 
 
@@ -126,7 +62,12 @@ def _own_id(el: ET.Element) -> tuple[str, ...]:
 
 
 def _inline_children(el: ET.Element, ids: dict[str, ET.Element], viewport: tuple[float, float],
-                     ancestors: tuple[str, ...]) -> None:
+                     ancestors: tuple[str, ...], context: Paint, inherited: Paint) -> None:
+    """Inline the ``<use>`` elements under ``el``.
+
+    ``context`` is the paint of the nearest enclosing ``<use>`` (for ``context-fill``), ``inherited``
+    the fill and stroke ``el`` passes to its children (:mod:`flexiclip.svg.context_paint`).
+    """
     for i, child in enumerate(list(el)):
         tag = local_tag(child)
         own = ancestors + _own_id(child)
@@ -138,40 +79,49 @@ def _inline_children(el: ET.Element, ids: dict[str, ET.Element], viewport: tuple
                 el.insert(i, ET.Element(f"{{{SVG_NS}}}g"))  # keeps positions (and <switch> choices) stable
                 continue
             group = _use_group(child, target, viewport)
+            substitute(group, context, subtree=False)  # the <use>'s own context-fill: the enclosing <use>'s
+            paint = paint_of(group, inherited)
+            for body in group:
+                substitute(body, paint)
             el.remove(child)
             el.insert(i, group)
-            sub_viewport = viewport
-            if local_tag(target) == "symbol":
-                vb = parse_numbers(target.get("viewBox"))
-                if len(vb) == 4 and vb[2] > 0 and vb[3] > 0:
-                    sub_viewport = (vb[2], vb[3])
-            _inline_children(group, ids, sub_viewport, own + ((key,) if key else ()))
+            _inline_children(group, ids, viewport, own + ((key,) if key else ()), paint, paint)
         elif tag in CONTAINER_TAGS:
             sub = viewport
             if tag == "svg":
                 vb = parse_numbers(child.get("viewBox"))
                 if len(vb) == 4 and vb[2] > 0 and vb[3] > 0:
                     sub = (vb[2], vb[3])
-            _inline_children(child, ids, sub, own)
+            _inline_children(child, ids, sub, own, context, paint_of(child, inherited))
 
 
 def _use_group(use: ET.Element, target: ET.Element, viewport: tuple[float, float]) -> ET.Element:
-    """``<g>`` standing for ``use``: its attributes, the x/y (and symbol) transform, a copy of ``target``."""
+    """``<g>`` standing for ``use``: its attributes, the x/y transform, a copy of ``target``.
+
+    A ``<symbol>`` becomes a nested ``<svg>`` viewport (the ``<use>``'s
+    ``width``/``height``, else 100 %; the symbol's ``viewBox`` and
+    ``preserveAspectRatio``; clipped as resvg clips it); a target ``<svg>`` takes
+    the ``<use>``'s ``width``/``height`` when it has them.
+    """
     attrs = {k: v for k, v in use.attrib.items() if k not in ("x", "y", "width", "height", *HREF_KEYS)}
     x = parse_length(use.get("x"), viewport[0]) or 0.0
     y = parse_length(use.get("y"), viewport[1]) or 0.0
-    m = translate(x, y)
-    body = copy.deepcopy(target)
-    if local_tag(target) == "symbol":
-        vb = parse_numbers(target.get("viewBox"))
-        w = parse_length(use.get("width", "100%"), viewport[0]) or viewport[0]
-        h = parse_length(use.get("height", "100%"), viewport[1]) or viewport[1]
-        if len(vb) == 4 and vb[2] > 0 and vb[3] > 0:
-            m = m @ fit_viewbox((vb[0], vb[1], vb[2], vb[3]), w, h)
-        body.tag = f"{{{SVG_NS}}}g"
-        for key in ("viewBox", "preserveAspectRatio", "x", "y", "width", "height", "refX", "refY"):
-            body.attrib.pop(key, None)
-    attrs["transform"] = (attrs.get("transform", "") + " " + _matrix_text(m)).strip()
+    kind = local_tag(target)
+    if kind == "symbol":
+        keep = {k: v for k, v in target.attrib.items() if k not in ("x", "y", "width", "height", "transform",
+                                                                     "refX", "refY")}
+        body = ET.Element(f"{{{SVG_NS}}}svg", keep)
+        body.set("width", use.get("width", "100%"))
+        body.set("height", use.get("height", "100%"))
+        body.extend(copy.deepcopy(c) for c in target)
+        body.text = target.text
+    else:
+        body = copy.deepcopy(target)
+        if kind == "svg":
+            for key in ("width", "height"):
+                if use.get(key) is not None:
+                    body.set(key, use.get(key, ""))
+    attrs["transform"] = (attrs.get("transform", "") + " " + _matrix_text(translate(x, y))).strip()
     group = ET.Element(f"{{{SVG_NS}}}g", attrs)
     group.append(body)
     return group

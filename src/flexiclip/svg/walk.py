@@ -32,6 +32,7 @@ import numpy as np
 
 from flexiclip.errors import InputError
 from flexiclip.svg.canvas import apply_affine
+from flexiclip.svg.conditions import conditions_pass
 from flexiclip.svg.geometry import (
     Commands,
     ellipse_commands,
@@ -238,7 +239,7 @@ class Walker:
         if depth > _MAX_DEPTH:
             raise InputError(f"{self.name}: elements nested more than {_MAX_DEPTH} deep; flatten the groups")
         tag = local_tag(el)
-        if tag is None:
+        if tag is None or (depth > 0 and not conditions_pass(el)):
             return
         attrib = dict(el.attrib)
         if "id" in attrib:  # ancestors' ids: a <use> of one of them would recurse forever
@@ -260,8 +261,8 @@ class Walker:
                 matrix, viewport = self._nested_viewport(attrib, matrix, viewport)
             for child in el:
                 self.walk(child, style, matrix, viewport, depth + 1, ancestors)
-                if tag == "switch" and local_tag(child) is not None:
-                    break  # <switch> renders its first direct child only
+                if tag == "switch" and local_tag(child) is not None and conditions_pass(child):
+                    break  # <switch> renders its first direct child whose conditions hold
         elif tag == "image":
             logger.info("%s: <image> is drawn in the texture and moves as a whole in vector frames", self.name)
         elif tag == "text":
@@ -285,7 +286,8 @@ class Walker:
         vb = parse_numbers(attrib.get("viewBox"))
         if len(vb) == 4 and vb[2] > 0 and vb[3] > 0:
             check_range(vb, self.name, "nested <svg> viewBox")
-            matrix = self._compose(matrix, fit_viewbox((vb[0], vb[1], vb[2], vb[3]), w, h), "nested <svg> viewBox")
+            fit = fit_viewbox((vb[0], vb[1], vb[2], vb[3]), w, h, attrib.get("preserveAspectRatio"))
+            matrix = self._compose(matrix, fit, "nested <svg> viewBox")
             return matrix, (vb[2], vb[3])
         return matrix, (w, h)
 
@@ -309,7 +311,8 @@ class Walker:
             h = parse_length(attrib.get("height", "100%"), viewport[1]) or viewport[1]
             if len(vb) == 4 and vb[2] > 0 and vb[3] > 0:
                 check_range((*vb, w, h), self.name, "<symbol> viewBox or <use> size")
-                matrix = self._compose(matrix, fit_viewbox((vb[0], vb[1], vb[2], vb[3]), w, h), "<symbol> viewBox")
+                matrix = self._compose(matrix, fit_viewbox((vb[0], vb[1], vb[2], vb[3]), w, h,
+                                                               target.get("preserveAspectRatio")), "<symbol> viewBox")
                 viewport = (vb[2], vb[3])
         self.walk(target, style, matrix, viewport, depth + 1, ancestors, via_use=True)
 

@@ -58,6 +58,7 @@ def test_vector_frame0_matches_resvg_of_the_original(path: Path) -> None:
     ("use_symbol_flowers.svg", rotation(9.0, (-4.0, 2.0)), False),  # box-relative radial gradients of circles
     ("orb_3d.svg", rotation(0.0, (7.0, 5.0)), True),
     ("drop_shadow_fish.svg", rotation(0.0, (-6.0, 3.0)), True),
+    ("drop_shadow_fish.svg", rotation(28.0, (-4.0, 2.0)), True),  # the shadow's offset turns with the fish
     ("sticker_with_image.svg", rotation(6.0, (5.0, 3.0)), True),  # the embedded image moves too
     ("figma_blob_filters.svg", rotation(0.0, (9.0, -7.0)), True),  # filter regions in user units
     ("inkscape_noto_style.svg", rotation(-8.0, (3.0, -9.0)), True),  # flipped gradients, a nested <svg>
@@ -79,6 +80,34 @@ def test_paint_moves_with_its_part(name: str, affine: np.ndarray, user_space: bo
         plan.moved = []
         stuck = to_string(clip.source.canvas_document(SIZE, frame_root(clip.source, plan, 0)[0]))
         assert mae_255(render_svg_string(stuck, SIZE * SS, SIZE * SS), ref) > 2 * err + 0.3
+
+
+SHADOW = ('<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 128 128"><defs>'
+          '<filter id="sh" x="-50%" y="-50%" width="200%" height="200%"><feOffset in="SourceAlpha" dx="14" dy="0"/>'
+          '<feGaussianBlur stdDeviation="1.5"/><feComponentTransfer><feFuncA type="linear" slope="0.6"/>'
+          '</feComponentTransfer><feMerge><feMergeNode/><feMergeNode in="SourceGraphic"/></feMerge></filter></defs>'
+          '<g filter="url(#sh)"><rect x="34" y="44" width="40" height="40" fill="#e33"/>'
+          '<circle cx="54" cy="64" r="10" fill="#fd0"/></g>'
+          '<rect x="96" y="10" width="20" height="20" fill="#36c" style="filter: drop-shadow(0 8px 0 #000)"/></svg>')
+
+
+@pytest.mark.parametrize("affine", [rotation(90.0, (0.0, 0.0)), rotation(-35.0, (6.0, -4.0)),
+                                    rotation(0.0, (-10.0, 7.0))], ids=["quarter-turn", "turn-and-move", "move"])
+def test_a_drop_shadow_moves_and_turns_with_its_shape(tmp_path: Path, affine: np.ndarray) -> None:
+    """feOffset (and a drop-shadow() filter function) in user space: the shadow follows the shape's motion."""
+    path = tmp_path / "shadow.svg"
+    path.write_text(SHADOW)
+    clip = load(path, size=SIZE, supersample=SS)
+    mesh = build_mesh(clip)
+    v = mesh.vertices @ affine[:2, :2].T + affine[:2, 2]
+    ref = moved_original(clip, affine)
+    frame = frame_svg_string(clip.shapes, mesh, v, SIZE, source=clip.source)
+    ours = render_svg_string(frame, SIZE * SS, SIZE * SS)
+    assert mae_255(ours, ref) <= 0.5
+    if affine[0, 1] != 0.0:  # turned: where the shadow now lies (under the square, 14 px "east" turned)
+        east = affine[:2, :2] @ np.array([14.0, 0.0])
+        x, y = affine[:2, :2] @ np.array([54.0 - 20.0 + 2.0, 64.0]) + affine[:2, 2] + east
+        assert ours[int(y * SS), int(x * SS), 3] > 0.4  # the turned shadow is there
 
 
 def test_rest_frames_are_the_original_document(tmp_path: Path) -> None:
@@ -106,6 +135,27 @@ def test_animated_svg_moves_gradients_and_shows_frame_0() -> None:
     frame0 = render_svg_string(frame_svg_string(clip.shapes, mesh, frames[0], SIZE, source=clip.source), SIZE, SIZE)
     assert mae_255(still, frame0) < 0.05
     assert sum(1 for el in root.iter() if str(el.tag).endswith("}animate")) == len(clip.shapes)
+
+
+def test_animated_svg_turns_the_filtered_group(tmp_path: Path) -> None:
+    path = tmp_path / "shadow.svg"
+    path.write_text(SHADOW)
+    clip = load(path, size=SIZE, supersample=SS)
+    mesh = build_mesh(clip)
+    frames = np.stack([mesh.vertices @ rotation(a, (0.0, 0.0))[:2, :2].T + rotation(a, (0.0, 0.0))[:2, 2]
+                       for a in (0.0, 20.0, 40.0)])
+    root = ET.fromstring(animated_svg_string(clip.shapes, mesh, frames, SIZE, 12.0, source=clip.source))
+    group = next(el for el in root.iter() if el.get("filter") == "url(#sh)")
+    rot = next(a for a in group if a.get("type") == "rotate" and a.get("attributeName") == "transform")
+    angles = np.array([float(x) for x in rot.get("values").split(";")])
+    np.testing.assert_allclose(angles - angles[0], [0.0, 20.0, 40.0], atol=1e-3)
+    for k in (1, 2):  # the group's transform at frame k, with the paths' d of frame k, is frame k's picture
+        frame = ET.fromstring(frame_svg_string(clip.shapes, mesh, frames[k], SIZE, source=clip.source))
+        twin = next(el for el in frame.iter() if el.get("filter") == "url(#sh)")
+        m = rotation(20.0 * k, (0.0, 0.0))
+        assert twin.get("transform", "").startswith("matrix(")
+        vals = [float(x) for x in twin.get("transform")[7:-1].split()]
+        np.testing.assert_allclose(vals[:4], [m[0, 0], m[1, 0], m[0, 1], m[1, 1]], atol=1e-6)
 
 
 def test_decompose_affine_composes_back() -> None:
