@@ -76,7 +76,9 @@ def test_one_depth_order_in_every_output(tmp_path, arm_last: bool) -> None:
     import torch
 
     cfg = SimpleNamespace(size=SIZE, fps=10, render=RenderConfig(size=SIZE), export_supersample=2)
-    raster = render_export_frames(cfg, clipart, mesh, torch.as_tensor(vertices, dtype=torch.float32)) / 255.0
+    rgba = render_export_frames(cfg, clipart, mesh, torch.as_tensor(vertices, dtype=torch.float32)) / 255.0
+    assert rgba.shape[-1] == 4 and rgba[:, 0, 0, 3].max() == 0.0  # straight RGBA, transparent corners
+    raster = rgba[..., :3] * rgba[..., 3:] + 1.0 - rgba[..., 3:]  # over white
     texts = frame_svg_strings(clipart.shapes, mesh, vertices, SIZE, source=clipart.source)
     animated = animated_svg_string(clipart.shapes, mesh, vertices, SIZE, 10.0, source=clipart.source)
     lottie = rlottie_frames(lottie_json(lottie_animation(clipart.shapes, mesh, vertices, SIZE, 10.0,
