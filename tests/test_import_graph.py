@@ -19,7 +19,8 @@ SRC = Path(__file__).resolve().parents[1] / "src" / "flexiclip"
 #: beside ``examples`` (the bundled files) and ``hardware`` (device and threads).
 #: ``runs`` (the run folder's names, reader, writer, staging) sits above ``export`` and
 #: ``render`` and below ``metrics``, ``train`` and ``api``; ``motion``, ``guidance``,
-#: ``render`` and ``export`` are held only by the no-circle test.
+#: ``render`` and ``export`` are held only by the no-circle test. ``mocap`` (motion files,
+#: retargeting onto the rig's named parts) sits at the motion floor: rig and motion, never train.
 _BOTTOM = {"errors", "io_utils", "svg", "examples", "hardware"}
 _GEOMETRY = _BOTTOM | {"rig", "clipart", "mesh", "deform"}
 ALLOWED: dict[str, set[str]] = {
@@ -34,6 +35,7 @@ ALLOWED: dict[str, set[str]] = {
     "deform": {"errors", "io_utils", "svg", "rig", "clipart", "mesh"},
     "runs": _GEOMETRY | {"render", "export"},
     "metrics": _GEOMETRY | {"render", "export", "runs"},
+    "mocap": {"errors", "io_utils", "svg", "rig", "motion"},
 }
 
 

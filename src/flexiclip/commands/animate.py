@@ -7,7 +7,12 @@ import sys
 import time
 from pathlib import Path
 
+from typing import TYPE_CHECKING
+
 from flexiclip.commands.options import add_rig_options, add_threads_option
+
+if TYPE_CHECKING:
+    from flexiclip.train.config import RunConfig
 
 HELP = "optimise an animation for a prompt"
 
@@ -27,8 +32,14 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--model", default=None, help="text-to-video hub id, local folder, or tiny-random")
     p.add_argument("--target", type=Path, help="target video (GIF/MP4) or folder of frames (--guidance target)")
     p.add_argument("--keyframes", type=Path, help="keyframes JSON (--guidance keyframes)")
-    p.add_argument("--motion", default=None, metavar="NAME",
-                   help="built-in motion (see `flexiclip motions`); implies keyframes guidance")
+    p.add_argument("--motion", default=None, metavar="NAME|FILE",
+                   help="built-in motion or bundled clip (see `flexiclip motions`), or a motion file: BVH, OpenPose "
+                        "JSON folder, COCO or MediaPipe JSON (docs/motion.md); implies keyframes guidance")
+    p.add_argument("--motion-range", default=None, metavar="START:END",
+                   help="seconds of the motion file to use (default: the whole clip, resampled onto --frames)")
+    p.add_argument("--retarget", default=None, metavar="FILE",
+                   help="retarget file (YAML/JSON) overriding the joint mapping and planes of a motion file; "
+                        "each run writes its own as retarget.json")
     p.add_argument("--cycles", type=float, default=1.0, help="repetitions of the built-in motion (default 1)")
     p.add_argument("--amplitude", type=float, default=1.0, help="size of the built-in motion (default 1)")
     p.add_argument("--part", default=None, metavar="PART",
@@ -75,6 +86,23 @@ def note_kept(kept: list[str]) -> None:
               f"{', '.join(kept)}", file=sys.stderr)
 
 
+def offline_prompt(args: argparse.Namespace, cfg: RunConfig) -> None:
+    """With ``--prompt`` but neither ``--model`` nor a GPU, the prompt picks a library motion
+    (:func:`~flexiclip.mocap.prompt_match.match_prompt`) and says so in one line; changes ``cfg``."""
+    import torch
+
+    if (args.model is not None or cfg.guidance != "sds" or cfg.motion or not cfg.prompt.strip()
+            or cfg.device == "cuda" or torch.cuda.is_available()):
+        return
+    from flexiclip.mocap.prompt_match import match_prompt
+
+    cfg.motion, words = match_prompt(cfg.prompt)
+    why = f"matched {', '.join(repr(w) for w in words)}" if words else "no motion word matched"
+    print(f"flexiclip: note: no text-to-video model here (no --model, no GPU): the prompt picks --motion "
+          f"{cfg.motion} ({why}); choose another with --motion NAME|FILE (see `flexiclip motions`)",
+          file=sys.stderr)
+
+
 def run(args: argparse.Namespace) -> int:
     """Run ``flexiclip animate``; returns the exit status."""
     from flexiclip.api import animate, resume_config
@@ -86,6 +114,7 @@ def run(args: argparse.Namespace) -> int:
         cfg = resume_config(args.out, steps=args.steps, hq_scale=args.hq_scale)
     else:
         cfg = RunConfig.from_options(vars(args))
+        offline_prompt(args, cfg)
     if cfg.model == "tiny-random" and cfg.guidance == "sds":
         print("flexiclip: note: --model tiny-random is a tiny random network; the motion it gives is "
               "meaningless (for tests and smoke runs)", file=sys.stderr)

@@ -1,10 +1,10 @@
-"""``flexiclip motions``: list the built-in motions of ``animate --motion``."""
+"""``flexiclip motions``: list the built-in motions and bundled clips of ``animate --motion``."""
 
 from __future__ import annotations
 
 import argparse
 
-HELP = "list the built-in motions of `animate --motion`"
+HELP = "list the built-in motions and bundled mocap clips of `animate --motion`"
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -12,10 +12,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Print one line per built-in motion: its name and what it does."""
-    from flexiclip.motion.presets import available_motions
+    """Print one line per built-in motion and bundled clip: its name and what it does."""
+    from flexiclip.mocap.library import library
 
-    motions = available_motions()
+    motions = library()
     width = max(map(len, motions))
     for name, description in motions.items():
         print(f"{name:<{width}}  {description}")

@@ -27,6 +27,7 @@ TRAJECTORY_PLOT = "trajectories.png"
 REST = "rest.png"
 CONTACT_SHEET = "contact_sheet.png"
 KEYFRAMES = "keyframes.json"
+RETARGET = "retarget.json"
 FRAMES = "frames"
 METRICS = "metrics.json"
 MESH_PREVIEW = "mesh.png"
@@ -40,7 +41,7 @@ ANIMATION_FILES: dict[str, str] = {
 #: Files and folders ``flexiclip animate`` writes into a run folder.
 RUN_OUTPUTS: tuple[str, ...] = (
     CONFIG, LOG, CHECKPOINT, RIG, MESH, MESHES, TRAJECTORIES, TRAJECTORY_PLOT, REST, CONTACT_SHEET, KEYFRAMES,
-    FRAMES,
+    RETARGET, FRAMES,
 )
 #: Name patterns of the exported animations (GIF, MP4, SVG, HQ MP4, Lottie, ...).
 ANIMATION_PATTERNS: tuple[str, ...] = ("animation.*", "animation_*.*")

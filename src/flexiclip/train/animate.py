@@ -15,7 +15,7 @@ import torch
 from flexiclip.deform.flip_free_refine import flip_free_refine
 from flexiclip.render.canvas_fit import canvas_fit
 from flexiclip.io_utils import atomic_write_text
-from flexiclip.runs.layout import ANIMATION_FILES, CONFIG, KEYFRAMES
+from flexiclip.runs.layout import ANIMATION_FILES, CONFIG, KEYFRAMES, RETARGET
 from flexiclip.runs.staging import invalidate_derived, remove_run_outputs
 from flexiclip.runs.write import RunOutputs, write_run_folder
 from flexiclip.train.components import Components, build_components
@@ -100,6 +100,8 @@ def animate(cfg: RunConfig, resume: bool = False, progress: bool = True, hq_scal
         save_config(saved, out / CONFIG)
         if components.key_poses is not None:  # the key poses used, editable and rerunnable with --keyframes
             atomic_write_text(out / KEYFRAMES, json.dumps(components.key_poses.to_json(run.size), indent=1) + "\n")
+        if components.key_poses is not None and components.key_poses.retarget is not None:  # editable: --retarget
+            atomic_write_text(out / RETARGET, json.dumps(components.key_poses.retarget, indent=1) + "\n")
     result = trainer.run(progress=progress, callback=callback)
     invalidate_derived(out)
     if run.hq_scale <= 0:  # an HQ video of earlier frames would not match the new ones

@@ -22,6 +22,7 @@ from flexiclip.hardware import resolve_device
 from flexiclip.mesh.build_mesh import build_mesh
 from flexiclip.mesh.mesh import Mesh
 from flexiclip.motion.arap_motion import ArapMotion
+from flexiclip.motion.presets import available_motions
 from flexiclip.motion.motion_model import MotionModel
 from flexiclip.motion.temporal_correction import TemporalCorrection
 from flexiclip.motion.trajectory_mlp import BezierTrajectoryMLP
@@ -55,6 +56,7 @@ class KeyPoses:
     poses: np.ndarray  # (K, M, 2)
     loop: bool
     edges: np.ndarray | None = None  # (E, 2): in-betweens in joint-angle space
+    retarget: dict | None = None  # a motion file's mapping (retarget.json)
 
     def to_json(self, size: int) -> dict:
         """The keyframes JSON object (what ``keyframes.json`` in the run folder holds)."""
@@ -70,6 +72,12 @@ def resolve_key_poses(cfg: RunConfig, clipart: Clipart) -> KeyPoses | None:
     (:func:`~flexiclip.train.motion_keys.motion_key_poses`); None for other guidance."""
     if cfg.guidance != "keyframes":
         return None
+    if cfg.motion and cfg.motion not in available_motions():  # a motion file or bundled clip
+        from flexiclip.train.motion_keys import clip_motion_key_poses
+
+        times, poses, doc = clip_motion_key_poses(cfg.motion, clipart, frames=cfg.frames,
+                                                  motion_range=cfg.motion_range, retarget_file=cfg.motion_retarget)
+        return KeyPoses(times, poses, False, np.asarray(clipart.rig.edges, dtype=np.int64).reshape(-1, 2), doc)
     if cfg.motion:
         from flexiclip.train.motion_keys import motion_key_poses
 

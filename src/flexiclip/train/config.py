@@ -27,6 +27,7 @@ from flexiclip.guidance.flow_loss import FLOW_JACOBIAN_WEIGHT, FLOW_WEIGHT
 from flexiclip.guidance.sds.video_sds import SDSConfig
 from flexiclip.guidance.target import TargetConfig
 from flexiclip.mesh.build_mesh import MeshConfig
+from flexiclip.mocap.library import check_motion_file
 from flexiclip.motion.presets import available_motions
 from flexiclip.motion.presets.parts import parse_part
 from flexiclip.motion.temporal_correction import TemporalConfig
@@ -172,8 +173,10 @@ class RunConfig:
         If > 0 (vector cliparts), also write ``animation_hq.mp4`` rasterised from the
         vector frames at ``hq_scale × size`` px (``--hq-scale``); 0: none.
     motion : str or None
-        Built-in motion (``flexiclip.motion.presets``); implies keyframes guidance
-        with key poses built from the rig.
+        Built-in motion (``flexiclip.motion.presets``), bundled clip or motion file
+        (``flexiclip.mocap``); implies keyframes guidance with key poses built from the rig.
+    motion_range, motion_retarget : str or None
+        A motion file's ``START:END`` seconds, and its retarget file (overrides).
     motion_cycles, motion_amplitude : float
         Repetitions (waves, steps, flaps ...) and size of the built-in motion.
     motion_part : str or None
@@ -236,6 +239,8 @@ class RunConfig:
     motion_cycles: float = 1.0
     motion_amplitude: float = 1.0
     motion_part: str | None = None
+    motion_range: str | None = None
+    motion_retarget: str | None = None
 
     def __setattr__(self, name: str, value: Any) -> None:
         object.__setattr__(self, name, value)
@@ -312,8 +317,9 @@ class RunConfig:
         if self.render.size != self.size:
             raise InputError(f"render.size ({self.render.size}) is derived from size ({self.size}); set size only")
         if self.motion and self.motion not in available_motions():
-            raise InputError(f"unknown motion {self.motion!r}; choose from {', '.join(available_motions())} "
-                             "(see `flexiclip motions`)")
+            check_motion_file(self.motion, self.motion_part, self.motion_range)
+        elif self.motion_range is not None or self.motion_retarget is not None:
+            raise InputError("--motion-range and --retarget apply to a motion file: give it with --motion FILE")
 
     def resolve(self) -> RunConfig:
         """Validate, and return a copy with the implied values filled in.

@@ -30,9 +30,9 @@ PATHS = frozenset({"clipart", "out", "target", "keyframes", "keypoints", "skelet
 #: Ablation flags: ``True`` turns the field off.
 OFF_FLAGS: dict[str, str] = {"no_temporal": "temporal.enabled", "no_flow": "optim.use_flow",
                              "no_augment": "augment.enabled"}
-#: The built-in motion; ``cycles`` and ``amplitude`` count only with ``motion``.
+#: The built-in motion or motion file; ``cycles``, ``amplitude``, ... count only with ``motion``.
 MOTION: dict[str, str] = {"motion": "motion", "cycles": "motion_cycles", "amplitude": "motion_amplitude",
-                          "part": "motion_part"}
+                          "part": "motion_part", "motion_range": "motion_range", "retarget": "motion_retarget"}
 #: ``train_size``: 0 means the full ``size`` (``None`` in the config).
 TRAIN_SIZE = "train_size"
 #: Options of ``flexiclip animate`` that steer the run, not its config (accepted, not applied).
