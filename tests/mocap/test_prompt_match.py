@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from flexiclip.mocap.library import library
-from flexiclip.mocap.prompt_match import FALLBACK, WORDS, match_prompt, stem
+from flexiclip.mocap.prompt_match import FALLBACK, WORDS, fitting_library, match_prompt, stem
 
 
 @pytest.mark.parametrize("prompt, motion", [
@@ -33,3 +33,13 @@ def test_every_motion_with_words_is_in_the_library():
 
 def test_stem():
     assert stem("waving") == stem("wave") == "wav" and stem("flapping") == "flap" and stem("jumps") == "jump"
+
+
+def test_a_body_without_limbs_gets_no_clips():
+    from flexiclip.rig.body import Body, BodyPart
+
+    blob = Body(parts=(BodyPart("torso", None, (0, 1)),), names=(None, None), view="front", orientation="upright",
+                up=(0.0, -1.0))
+    fits = fitting_library(blob)
+    assert "punch" not in fits and "sway" in fits
+    assert match_prompt("the boxer is punching", fits)[0] != "punch"

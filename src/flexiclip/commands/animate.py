@@ -94,9 +94,13 @@ def offline_prompt(args: argparse.Namespace, cfg: RunConfig) -> None:
     if (args.model is not None or cfg.guidance != "sds" or cfg.motion or not cfg.prompt.strip()
             or cfg.device == "cuda" or torch.cuda.is_available()):
         return
-    from flexiclip.mocap.prompt_match import match_prompt
+    from flexiclip.mocap.prompt_match import fitting_library, match_prompt
+    from flexiclip.rig.body_labels import body_of
+    from flexiclip.train.components import load_clipart_for
 
-    cfg.motion, words = match_prompt(cfg.prompt)
+    clipart = load_clipart_for(cfg)  # bad input fails here, as it would in the run
+    cfg.motion, words = match_prompt(cfg.prompt, fitting_library(body_of(clipart.rig, mask=clipart.alpha > 0.5,
+                                                                         size=clipart.size)))
     why = f"matched {', '.join(repr(w) for w in words)}" if words else "no motion word matched"
     print(f"flexiclip: note: no text-to-video model here (no --model, no GPU): the prompt picks --motion "
           f"{cfg.motion} ({why}); choose another with --motion NAME|FILE (see `flexiclip motions`)",

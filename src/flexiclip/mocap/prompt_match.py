@@ -5,14 +5,19 @@ Each motion has trigger words (:data:`WORDS`, with synonyms: "hello" and
 and stemmed crudely (``waving`` → ``wav``, ``jumps`` → ``jump``) and so are the
 triggers; a motion scores one per matching word, two per matching phrase
 (``jumping jack``). The highest score wins, ties going to the motion listed
-first; with no match at all :data:`FALLBACK` (a gentle sway) is used.
+first; with no match at all :data:`FALLBACK` (a gentle sway) is used. Only motions the
+rig can play compete (:func:`fitting_library`).
 """
 
 from __future__ import annotations
 
 import re
 
-__all__ = ["FALLBACK", "WORDS", "match_prompt", "stem"]
+from flexiclip.mocap.library import CLIPS
+from flexiclip.motion.presets.parts import fitting_motions
+from flexiclip.rig.body import Body
+
+__all__ = ["FALLBACK", "WORDS", "fitting_library", "match_prompt", "stem"]
 
 FALLBACK = "sway"
 #: Motion → trigger words and phrases (in order of precedence on ties).
@@ -86,3 +91,13 @@ def match_prompt(prompt: str, motions: tuple[str, ...] | None = None) -> tuple[s
         if score > best_score:
             best, best_score, best_hits = motion, score, hits
     return best, best_hits
+
+
+def fitting_library(body: Body) -> tuple[str, ...]:
+    """The library motions a body can play: the built-ins that fit it
+    (:func:`~flexiclip.motion.presets.parts.fitting_motions`) and, when it has arms or
+    legs, the bundled clips."""
+    fits = list(fitting_motions(body))
+    if body.find("arm") or body.find("leg"):
+        fits += list(CLIPS)
+    return tuple(fits)
