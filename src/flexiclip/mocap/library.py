@@ -54,9 +54,8 @@ def resolve_motion(spec: str) -> MotionSource:
     path = Path(spec).expanduser()
     if path.exists():
         return MotionSource("clip", path.name, path)
-    raise InputError(f"unknown motion {spec!r}: not a built-in motion, a bundled clip or an existing file "
-                     f"(choose from {', '.join(library())}, or give a .bvh, OpenPose folder, COCO or "
-                     "MediaPipe .json; see `flexiclip motions`)")
+    raise InputError(f"unknown motion {spec!r}; choose from {', '.join(library())} (see `flexiclip motions`), "
+                     "or give an existing motion file (.bvh, an OpenPose folder, COCO or MediaPipe .json)")
 
 
 def check_motion_file(spec: str, part: str | None, motion_range: str | None = None) -> None:
