@@ -104,3 +104,11 @@ def test_a_million_frames_are_refused_before_the_motion_is_read():
     text = bvh("ZXY", ["0 0 0 0 0 0 0 0 0"], frames=1_000_000)
     with pytest.raises(InputError, match=f"at most {MAX_FRAMES}"):
         parse_bvh(text)
+
+
+def test_a_byte_order_mark_and_crlf_line_ends_are_read(tmp_path):
+    from flexiclip.mocap.bvh import read_bvh
+
+    path = tmp_path / "bom.bvh"
+    path.write_bytes(b"\xef\xbb\xbf" + bvh("ZXY", ["10 0 0 0 0 0 0 0 0"]).replace("\n", "\r\n").encode())
+    np.testing.assert_allclose(read_bvh(path).positions()[0, 0], [11, 2, 3])

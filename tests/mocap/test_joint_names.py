@@ -80,3 +80,23 @@ def test_2d_layouts_put_the_limbs_at_their_documented_indices():
     assert len(LAYOUTS["body_25"]) == 25 and len(LAYOUTS["mediapipe_33"]) == 33
     for layout in LAYOUTS.values():
         assert LIMBS <= set(layout)
+
+
+def test_cmu_bvh_conversion_and_other_public_skeletons():
+    # the CMU database's BVH conversions (Mixamo-like names, with LHipJoint, LowerBack, Neck1, ...)
+    cmu_bvh = ["Hips", "LHipJoint", "LeftUpLeg", "LeftLeg", "LeftFoot", "LeftToeBase", "LeftToeBase_end", "LowerBack",
+               "Spine", "Spine1", "Neck", "Neck1", "Head", "Head_end", "LeftShoulder", "LeftArm", "LeftForeArm",
+               "LeftHand", "LeftFingerBase", "LeftHandIndex1", "LThumb", "RightArm", "RightForeArm", "RightHand",
+               "RightUpLeg", "RightLeg", "RightFoot"]
+    got = match_names(cmu_bvh)
+    assert (got["left_shoulder"], got["left_elbow"], got["left_wrist"], got["left_hand"]) == (
+        "LeftArm", "LeftForeArm", "LeftHand", "LeftHandIndex1")
+    assert (got["left_hip"], got["left_knee"], got["left_ankle"]) == ("LeftUpLeg", "LeftLeg", "LeftFoot")
+    assert got["head"] == "Head_end" and got["neck"] == "Neck"
+    # a game-style skeleton with side suffixes (Bandai Namco's motion dataset style)
+    suffixed = ["Hips", "Spine", "Chest", "Neck", "Head", "Shoulder_L", "UpperArm_L", "LowerArm_L", "Hand_L",
+                "UpperLeg_L", "LowerLeg_L", "Foot_L", "Toes_L"]
+    got = match_names(suffixed)
+    assert (got["left_shoulder"], got["left_elbow"], got["left_wrist"]) == ("UpperArm_L", "LowerArm_L", "Hand_L")
+    assert (got["left_hip"], got["left_knee"], got["left_ankle"], got["left_foot"]) == (
+        "UpperLeg_L", "LowerLeg_L", "Foot_L", "Toes_L")
