@@ -84,8 +84,11 @@ def _check_shape(run_dir: Path, config: RunConfig) -> None:
         log.debug("shape check skipped: %s", exc)
         return
     if not report.passed:
-        hint = ("try a lower --amplitude or another --part" if config.motion
-                else "a part turned far from rest stretches the drawing at its joint")
+        from flexiclip.motion.presets import available_motions
+
+        hint = ("try a lower --amplitude or another --part" if config.motion in available_motions()
+                else "the clip turns a limb far from its drawn pose; unmap it in retarget.json (--retarget)"
+                if config.motion else "a part turned far from rest stretches the drawing at its joint")
         log.warning("the figure loses its shape: %s (%s)", report.describe(), hint)
 
 

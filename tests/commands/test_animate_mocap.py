@@ -136,3 +136,25 @@ def test_motions_lists_builtins_and_clips(capsys):
     names = [ln.split()[0] for ln in lines]
     assert {"wave", "walk", "punch", "jumping_jack", "wave_hello"} <= set(names)
     assert any("mocap clip" in ln for ln in lines)
+
+
+def test_an_edited_retarget_json_drives_the_next_run(tmp_path):
+    motion = write_bvh(tmp_path / "swing.bvh", arm_swing_poses(10))
+    first, second = tmp_path / "first", tmp_path / "second"
+    assert main(animate_argv(first, "--motion", str(motion), frames=5, size=32, steps=1)) == 0
+    doc = json.loads((first / "retarget.json").read_text())
+    for bone in doc["bones"]:
+        if bone["part"] == "left arm":
+            bone["clip"] = None  # leave the left arm as drawn
+    (tmp_path / "edited.yaml").write_text(json.dumps(doc))  # JSON is YAML too
+    argv = animate_argv(second, "--motion", str(motion), "--retarget", str(tmp_path / "edited.yaml"), frames=5,
+                        size=32, steps=1)
+    assert main(argv) == 0
+    keys = lambda run: np.array([k["keypoints"] for k in json.loads((run / "keyframes.json").read_text())["keyframes"]])  # noqa: E731
+    def arm_angles(run: Path) -> np.ndarray:  # Pip's neck -> left shoulder -> elbow -> wrist
+        v = np.diff(keys(run)[:, [1, 3, 5, 7]], axis=1)
+        return np.degrees(np.arctan2(v[..., 1], v[..., 0]))
+
+    assert np.ptp(arm_angles(first), axis=0).max() > 10.0
+    np.testing.assert_allclose(np.ptp(arm_angles(second), axis=0), 0.0, atol=1e-6)  # as drawn, all along
+    assert "left arm" not in {b["part"] for b in json.loads((second / "retarget.json").read_text())["bones"]}
