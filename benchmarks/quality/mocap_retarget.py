@@ -5,7 +5,8 @@ defaults otherwise) as subprocesses and scores each finished run with the
 acceptance metric :func:`flexiclip.mocap.accuracy.follow_error`: at the run's
 frames, every mapped limb bone whose frontal projection does not degenerate must
 turn as in the clip, within 10 deg mean and by at most 0.4x the error of a rig that
-stays still. Shapes are checked with :mod:`flexiclip.metrics.shape_integrity`.
+stays still (absolute directions, the default; the same on turns since frame 0 is
+recorded as ``turn_error_deg``). Shapes are checked with :mod:`flexiclip.metrics.shape_integrity`.
 
 Motions: the bundled clips (``punch``, ``jumping_jack``, ``wave_hello``), generated
 BVH clips in three joint-name families (CMU ``XYZ``, Rokoko ``YXZ``, ``mixamorig:``
@@ -99,8 +100,11 @@ def run_one(name: str, motion: str, args: argparse.Namespace) -> dict[str, Any]:
     kp = np.asarray(traj["keypoints"], dtype=np.float64) * args.size / traj["size"][0]
     c = load(svg, size=args.size)
     body = body_of(c.rig, mask=c.alpha > 0.5, size=c.size)
-    err = follow_error(kp, c.rig.keypoints, body, sample_clip(load_clip(path), kp.shape[0]))
+    clip = sample_clip(load_clip(path), kp.shape[0])
+    err = follow_error(kp, c.rig.keypoints, body, clip)
+    turns = follow_error(kp, c.rig.keypoints, body, clip, relative=True)
     record.update(error_deg=round(err.error, 3), still_deg=round(err.still, 3), ratio=round(err.ratio, 4),
+                  turn_error_deg=round(turns.error, 3), turn_still_deg=round(turns.still, 3),
                   bones=err.bones, passed=bool(err.bones == 0 or (err.error < 10.0 and err.ratio <= 0.4)),
                   shape=run_shape_integrity(run_dir).to_dict().get("passed"))
     (args.out / "sheets").mkdir(parents=True, exist_ok=True)

@@ -58,24 +58,29 @@ def swing(tmp_path_factory):
 @pytest.mark.parametrize("rig_of, shoulder, elbow", [(human, 1, 3), (pip, 3, 5)])
 @pytest.mark.parametrize("family, prefix, order", [("mixamo", "mixamorig:", "ZXY"), ("cmu", "", "XYZ"),
                                                    ("rokoko", "", "YXZ")])
+@pytest.mark.parametrize("directions", ["absolute", "relative"])
 def test_an_arm_turning_by_a_known_angle_turns_the_rig_exactly(tmp_path, rig_of, shoulder, elbow, family, prefix,
-                                                                order):
-    # the clip's left upper arm turns +60 deg about the forward axis: seen from the front with
-    # y down, the drawing's left upper arm turns by -60 deg * i / (N - 1)
+                                                                order, directions):
+    # the clip's left upper arm turns from -70 deg by +60 deg about the forward axis: seen from the
+    # front with y down, its direction is -(-70 + 60 i / (N - 1)) deg
     rig, body = rig_of()
     path = write_bvh(tmp_path / "c.bvh", arm_swing_poses(FRAMES), family=family, prefix=prefix, order=order)
     clip = sample_clip(load_clip(path), FRAMES)
-    poses = retarget(clip, rig.keypoints, body).poses
-    turn = wrap(angle(poses, shoulder, elbow) - angle(rig.keypoints, shoulder, elbow))
-    np.testing.assert_allclose(turn, -np.radians(60.0) * np.arange(FRAMES) / (FRAMES - 1), atol=1e-6)
-    np.testing.assert_allclose(poses[0], rig.keypoints, atol=1e-9)  # frame 0 is the drawing
+    poses = retarget(clip, rig.keypoints, body, {"directions": directions}).poses
+    clip_angle = -np.radians(-70.0 + 60.0 * np.arange(FRAMES) / (FRAMES - 1))
+    if directions == "absolute":
+        np.testing.assert_allclose(wrap(angle(poses, shoulder, elbow) - clip_angle), 0.0, atol=1e-6)
+    else:
+        turn = wrap(angle(poses, shoulder, elbow) - angle(rig.keypoints, shoulder, elbow))
+        np.testing.assert_allclose(turn, clip_angle - clip_angle[0], atol=1e-6)
+        np.testing.assert_allclose(poses[0], rig.keypoints, atol=1e-9)  # frame 0 is the drawing
     edges = np.asarray(rig.edges)
     limb = {i for p in body.parts if p.label in ("arm", "leg") for i in p.chain}
     for a, b in edges:
         if a in limb or b in limb:
             lengths = np.linalg.norm(poses[:, a] - poses[:, b], axis=1)
             np.testing.assert_allclose(lengths, np.linalg.norm(rig.keypoints[a] - rig.keypoints[b]), atol=1e-9)
-    assert follow_error(poses, rig.keypoints, body, clip).error < 1e-6
+    assert follow_error(poses, rig.keypoints, body, clip, relative=directions == "relative").error < 1e-6
 
 
 def test_absolute_directions_point_where_the_clip_points(swing):
@@ -91,8 +96,9 @@ def test_absolute_directions_point_where_the_clip_points(swing):
 def test_a_back_view_mirrors_the_turns(swing):
     rig, body = human()
     clip = sample_clip(load_clip(swing), FRAMES)
-    front = retarget(clip, rig.keypoints, body).poses
-    back = retarget(clip, rig.keypoints, dataclasses.replace(body, view="back")).poses
+    rel = {"directions": "relative"}
+    front = retarget(clip, rig.keypoints, body, rel).poses
+    back = retarget(clip, rig.keypoints, dataclasses.replace(body, view="back"), rel).poses
     turn = lambda p: wrap(angle(p, 1, 3) - angle(rig.keypoints, 1, 3))  # noqa: E731
     np.testing.assert_allclose(turn(back), -turn(front), atol=1e-9)
 
@@ -117,9 +123,9 @@ def test_a_forward_punch_lies_on_its_pca_plane():
     assert planes[("left arm", ("left_elbow", "left_wrist"))] == "pca"
     assert planes[("left leg", ("left_hip", "left_knee"))] == "frontal"
     # on the PCA (sagittal) plane, forward shown outwards (the viewer's right for a left arm), the
-    # forearm unfolds from 70 deg above forward to forward: a clockwise turn of about 70 deg (y down)
-    turn = np.degrees(wrap(angle(result.poses, 3, 5) - angle(rig.keypoints, 3, 5)))
-    assert 60 < turn.max() < 75 and turn.min() > -1
+    # forearm unfolds from 70 deg above forward (-70 deg with y down) to forward (0 deg)
+    forearm = np.degrees(angle(result.poses, 3, 5))
+    assert forearm[0] == pytest.approx(-70.0, abs=1e-6) and -5 < forearm.max() < 5  # the lean tips it a little
     frontal = retarget(clip, rig.keypoints, body, {"planes": {"left arm": "frontal"}})
     assert {s.plane for s in frontal.segments if s.part == "left arm"} == {"frontal"}
 
@@ -168,9 +174,9 @@ def test_motion_range_picks_that_part_of_the_clip(tmp_path):
     path = write_bvh(tmp_path / "long.bvh", arm_swing_poses(31), fps=10.0)  # 3 s
     times, part, clip, _ = clip_key_poses(path, rig.keypoints, body, frames=5, motion_range="1:2")
     np.testing.assert_allclose(times, [0, 0.25, 0.5, 0.75, 1.0])
-    # the arm turns 2 deg per clip frame (60 deg over 30 frames): 1 s of it at 10 fps is 20 deg
-    turn = np.degrees(wrap(angle(part, 1, 3) - angle(rig.keypoints, 1, 3)))
-    np.testing.assert_allclose(turn, -np.array([0, 5, 10, 15, 20]), atol=1e-6)
+    # the arm turns 2 deg per clip frame from -70 deg (60 deg over 30 frames): 1 s from 1 s at 10 fps
+    # is clip frames 10 to 20, -50 to -30 deg, i.e. 50 to 30 deg on screen (y down)
+    np.testing.assert_allclose(np.degrees(angle(part, 1, 3)), [50, 45, 40, 35, 30], atol=1e-6)
     whole = sample_clip(load_clip(path), 5)
     np.testing.assert_allclose(whole.joints["left_elbow"][-1], load_clip(path).joints["left_elbow"][-1])
     np.testing.assert_allclose(clip.joints["left_elbow"][0], load_clip(path).joints["left_elbow"][10], atol=1e-9)
@@ -198,10 +204,11 @@ def test_still_rig_error_and_ratio(swing):
     rig, body = human()
     clip = sample_clip(load_clip(swing), FRAMES)
     still = np.repeat(rig.keypoints[None], FRAMES, axis=0)
-    err = follow_error(still, rig.keypoints, body, clip)
-    assert err.error == pytest.approx(err.still) and err.ratio == pytest.approx(1.0) and err.still > 5
-    half = rig.keypoints + (retarget(clip, rig.keypoints, body).poses - rig.keypoints) * 0.0
-    assert follow_error(half, rig.keypoints, body, clip).ratio == pytest.approx(1.0)
+    for relative in (False, True):
+        err = follow_error(still, rig.keypoints, body, clip, relative=relative)
+        assert err.error == pytest.approx(err.still) and err.ratio == pytest.approx(1.0) and err.still > 5
+    followed = retarget(clip, rig.keypoints, body).poses
+    assert follow_error(followed, rig.keypoints, body, clip).ratio < 1e-6
 
 
 def test_bundled_clips_parse(tmp_path):

@@ -4,11 +4,11 @@ For every mapped **limb** segment (arm and leg parts; :mod:`flexiclip.mocap.reta
 whose frontal projection does not degenerate (:func:`~flexiclip.mocap.planes.degenerates`),
 the 2D angle of the rig's bone at each frame is compared with the clip's bone on the
 frontal plane (seen as the drawing is: a back view mirrored, turned onto the body's up).
-By default both are **turns** since frame 0 (the run's first frame is the drawing
-at rest; :mod:`flexiclip.mocap.retarget`, directions ``relative``); ``relative=False``
-compares absolute directions instead. The error is the mean absolute angle
-difference over bones and frames, in degrees; ``still`` is the same for the rig
-held at rest (no turn), and ``ratio = error / still``.
+By default both are absolute directions (the retargeting's default, ``absolute``);
+``relative=True`` compares **turns** since frame 0 instead (directions ``relative``).
+The error is the mean absolute angle difference over bones and frames, in degrees
+(frame 0 included: a run starts at the drawing's rest pose); ``still`` is the same
+for the rig held at rest, and ``ratio = error / still``.
 """
 
 from __future__ import annotations
@@ -46,7 +46,7 @@ def _wrap(a: np.ndarray) -> np.ndarray:
 
 
 def follow_error(keypoints: np.ndarray, rest: np.ndarray, body: Body, clip: PoseClip,
-                 relative: bool = True) -> FollowError:
+                 relative: bool = False) -> FollowError:
     """Bone-angle error of ``(N, M, 2)`` rig keypoints against ``clip`` sampled at the same ``N`` frames.
 
     Parameters
@@ -60,7 +60,7 @@ def follow_error(keypoints: np.ndarray, rest: np.ndarray, body: Body, clip: Pose
     clip : PoseClip
         ``N`` frames (:func:`~flexiclip.mocap.clip.sample_clip` onto the run's frames).
     relative : bool
-        Compare turns since frame 0 (default) rather than absolute directions.
+        Compare turns since frame 0 rather than absolute directions (default).
     """
     screen = _Screen(clip, body)
     errors: list[np.ndarray] = []

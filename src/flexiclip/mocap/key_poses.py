@@ -17,7 +17,7 @@ import numpy as np
 from flexiclip.errors import InputError
 from flexiclip.mocap.clip import PoseClip, sample_clip
 from flexiclip.mocap.load import load_clip
-from flexiclip.mocap.retarget import retarget
+from flexiclip.mocap.retarget import DEFAULT_DIRECTIONS, retarget
 from flexiclip.mocap.retarget_file import read_retarget, retarget_json
 from flexiclip.rig.body import Body
 
@@ -95,4 +95,4 @@ def clip_key_poses(path: Path, rest: np.ndarray, body: Body, *, frames: int, mot
         raise InputError(f"--motion {path}: the retargeted poses are not finite")
     times = np.arange(frames, dtype=np.float64) / (frames - 1)
     return times, poses, clip, retarget_json(source, result, overrides.get("planes", {}),
-                                                    overrides.get("directions", "relative"))
+                                                    overrides.get("directions", DEFAULT_DIRECTIONS))

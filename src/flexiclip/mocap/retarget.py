@@ -9,21 +9,13 @@ its length stays the drawing's.
 
 Directions
 ----------
-``relative`` (default): a segment's 2D angle is the drawing's own at frame 0
-plus the clip bone's turn since the clip's frame 0, so the first frame is the
-drawing as drawn (a run's trajectories start at the rest pose) and every bone
-turns exactly as the clip's. ``absolute`` (retarget file ``"directions"``): the
-segment points where the clip's bone points, as in AnimatedDrawings; the run's
-first frame is still the drawing, and the next ones jump to the clip's pose. Points between the
-two turn rigidly with the segment; a stretch without a segment keeps the turn
-of the one before it (the torso's at the start of a part).
-
-The torso turns about the pelvis (its base) so that pelvis → mean of its chain
-follows the clip's pelvis → neck; every keypoint outside the other parts
-(tails, wings, unlabelled points) turns with it. The root follows the clip's
-pelvis, scaled by leg length (the drawing's mapped leg segments over the
-clip's; the torso's when there are no legs). A back view mirrors the screen x;
-a figure that is not upright has the clip turned onto its up.
+``absolute`` (default, as in AnimatedDrawings): a segment points where the clip's
+bone points on its plane, so the drawing takes the clip's pose. A run's
+trajectories start at the drawing's rest pose, so its first frame is the
+drawing as drawn and the next ones take the clip's pose. ``relative``
+(retarget file ``"directions"``): a segment's 2D angle is the drawing's own at
+frame 0 plus the clip bone's turn since the clip's frame 0, so the drawing
+keeps its own pose and every bone turns by exactly the clip's turn.
 """
 
 from __future__ import annotations
@@ -38,7 +30,10 @@ from flexiclip.mocap.joint_names import CANONICAL
 from flexiclip.mocap.planes import Frame, clip_frame, degenerates, pca_axes
 from flexiclip.rig.body import Body, BodyPart
 
-__all__ = ["Retarget", "Segment", "retarget"]
+__all__ = ["DEFAULT_DIRECTIONS", "Retarget", "Segment", "retarget"]
+
+#: ``absolute`` or ``relative`` (module docstring).
+DEFAULT_DIRECTIONS = "absolute"
 
 _SEQUENCES = {"arm": ("shoulder", "elbow", "wrist", "hand"), "leg": ("hip", "knee", "ankle", "foot")}
 
@@ -213,7 +208,7 @@ def retarget(clip: PoseClip, rest: np.ndarray, body: Body, overrides: dict[str, 
         ``poses`` ``(N, M, 2)``; ``segments`` as used (planes resolved).
     """
     overrides = overrides or {}
-    relative = overrides.get("directions", "relative") == "relative"
+    relative = overrides.get("directions", DEFAULT_DIRECTIONS) == "relative"
     rest = np.asarray(rest, dtype=np.float64)
     n, m = clip.frames, rest.shape[0]
     screen = _Screen(clip, body)

@@ -8,7 +8,7 @@ Written (everything chosen automatically, for editing)::
      "planes": {"left arm": "auto", ...},
      "bones": [{"part": "left arm", "rig": [1, 3], "clip": ["left_shoulder", "left_elbow"],
                 "plane": "frontal"}, ...],
-     "root_scale": 1.84, "directions": "relative"}
+     "root_scale": 1.84, "directions": "absolute"}
 
 Read (``--retarget FILE``), every key optional:
 
@@ -19,8 +19,8 @@ Read (``--retarget FILE``), every key optional:
   index, or a list of indices for a pivot between keypoints); each may set
   ``clip`` (two canonical joints, or ``null`` to leave that bone unmapped) and ``plane``;
 * ``root_scale``: drawing px per clip unit for the root's motion (0: the root stays);
-* ``directions``: ``relative`` (default: bones turn as the clip's from the drawn pose)
-  or ``absolute`` (bones point as the clip's; :mod:`flexiclip.mocap.retarget`).
+* ``directions``: ``absolute`` (default: bones point as the clip's) or ``relative``
+  (bones turn as the clip's from the drawn pose; :mod:`flexiclip.mocap.retarget`).
 """
 
 from __future__ import annotations
@@ -34,13 +34,13 @@ from flexiclip.errors import InputError
 from flexiclip.mocap.clip import PoseClip
 from flexiclip.mocap.joint_names import CANONICAL
 from flexiclip.mocap.planes import PLANES
-from flexiclip.mocap.retarget import Retarget
+from flexiclip.mocap.retarget import DEFAULT_DIRECTIONS, Retarget
 
 __all__ = ["FORMAT", "read_retarget", "retarget_json"]
 
 FORMAT = "flexiclip-retarget"
 _KEYS = {"format", "version", "clip", "joints", "planes", "bones", "root_scale", "directions"}
-DIRECTIONS = ("relative", "absolute")
+DIRECTIONS = ("absolute", "relative")
 
 
 def _bone(entry: object, where: str) -> dict[str, Any]:
@@ -99,9 +99,9 @@ def read_retarget(path: Path) -> dict[str, Any]:
     if not isinstance(bones, list):
         raise InputError(f"{where}: 'bones' is a list")
     out: dict[str, Any] = {"joints": joints, "planes": planes, "bones": [_bone(b, where) for b in bones]}
-    directions = doc.get("directions", "relative")
+    directions = doc.get("directions", DEFAULT_DIRECTIONS)
     if directions not in DIRECTIONS:
-        raise InputError(f"{where}: 'directions' is relative or absolute")
+        raise InputError(f"{where}: 'directions' is absolute or relative")
     out["directions"] = directions
     scale = doc.get("root_scale")
     if scale is not None:
@@ -112,7 +112,7 @@ def read_retarget(path: Path) -> dict[str, Any]:
 
 
 def retarget_json(clip: PoseClip, result: Retarget, planes: dict[str, str],
-                  directions: str = "relative") -> dict[str, Any]:
+                  directions: str = DEFAULT_DIRECTIONS) -> dict[str, Any]:
     """The ``retarget.json`` object of a retargeted clip (module docstring)."""
     return {
         "format": FORMAT, "version": 1,
