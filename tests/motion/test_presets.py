@@ -183,9 +183,11 @@ def test_limb_chains_split_a_path_skeleton_and_stop_at_junctions() -> None:
 
 def test_cli_motions_lists_one_line_each(capsys) -> None:
     assert main(["motions"]) == 0
-    lines = capsys.readouterr().out.strip().splitlines()
-    assert len(lines) == len(available_motions())
-    assert all(ln.split()[0] in available_motions() for ln in lines)
+    from flexiclip.mocap.library import library
+
+    lines = capsys.readouterr().out.strip().splitlines()  # the built-ins first, then the bundled clips
+    assert len(lines) == len(library())
+    assert [ln.split()[0] for ln in lines[: len(available_motions())]] == list(available_motions())
 
 
 def test_cli_motion_errors_are_one_line_exit_2(tmp_path, capsys) -> None:
