@@ -28,6 +28,7 @@ from flexiclip.guidance.flow_loss import FLOW_JACOBIAN_WEIGHT, FLOW_WEIGHT
 from flexiclip.guidance.sds.video_sds import SDSConfig
 from flexiclip.guidance.target import TargetConfig
 from flexiclip.mesh.build_mesh import MeshConfig
+from flexiclip.mocap.library import check_motion_file
 from flexiclip.motion.presets import available_motions
 from flexiclip.motion.presets.parts import parse_part
 from flexiclip.motion.temporal_correction import TemporalConfig
@@ -173,8 +174,10 @@ class RunConfig:
         If > 0 (vector cliparts), also write ``animation_hq.mp4`` rasterised from the
         vector frames at ``hq_scale × size`` px (``--hq-scale``); 0: none.
     motion : str or None
-        Built-in motion (``flexiclip.motion.presets``); implies keyframes guidance
-        with key poses built from the rig.
+        Built-in motion (``flexiclip.motion.presets``), bundled clip or motion file
+        (``flexiclip.mocap``); implies keyframes guidance with key poses built from the rig.
+    motion_range, motion_retarget : str or None
+        A motion file's ``START:END`` seconds, and its retarget file (overrides).
     motion_cycles, motion_amplitude : float
         Repetitions (waves, steps, flaps ...) and size of the built-in motion.
     motion_part : str or None
@@ -184,21 +187,16 @@ class RunConfig:
         Where a preview shows the built-in motion would stretch the drawing past 2×, move
         another part or less (``flexiclip.train.motion_fit``); ``--no-motion-fit``: off.
     train_size : int or None
-        Coarse-to-fine: optimise on frames of at most this many pixels (the
-        renderer and the target prior at ``min(size, train_size)``), export at
-        ``size``. The motion is resolution-free (keypoints and meshes in canvas
-        pixels), and for the offline priors 128² keeps the final error at 256²
-        while rendering 4x fewer pixels. ``None``: optimise at ``size``. The
-        diffusion prior always sees the full render size.
+        Coarse-to-fine: optimise the offline priors at ``min(size, train_size)`` px and
+        export at ``size`` (the motion is in canvas px; 128² keeps the error at 256² for
+        4x fewer pixels). ``None``: at ``size``; the diffusion prior always is.
     warm_posing_iterations : int or None
         Posing iterations per step once warm-started from the previous step's
         rotations (see ``MotionModel``); the first step runs all
         ``posing_iterations``. ``None``: every step starts from ``J0 = I``.
     unfold_flips : bool
-        With rotation-aware posing (``posing_iterations > 0``, Poisson deformer), the
-        exported meshes are refined where a triangle folded over
-        (``flexiclip.deform.flip_free_refine``: keypoints held, a barrier on the
-        area ratio); the paper's posing (``posing_iterations = 0``) is left as it is.
+        With rotation-aware posing (``posing_iterations > 0``, Poisson), refine the exported
+        meshes where a triangle folded (``flexiclip.deform.flip_free_refine``).
     background : str
         ``--background`` of the GIF and MP4 (``flexiclip.export.background``): ``transparent``
         (default), ``transparent:#RRGGBB`` (matte), ``white`` or ``#RRGGBB``.
@@ -247,6 +245,8 @@ class RunConfig:
     motion_amplitude: float = 1.0
     motion_part: str | None = None
     motion_fit: bool = True
+    motion_range: str | None = None
+    motion_retarget: str | None = None
     background: str = "transparent"
     fit: bool = False
 
@@ -326,8 +326,9 @@ class RunConfig:
             raise InputError(f"render.size ({self.render.size}) is derived from size ({self.size}); set size only")
         parse_background(self.background)
         if self.motion and self.motion not in available_motions():
-            raise InputError(f"unknown motion {self.motion!r}; choose from {', '.join(available_motions())} "
-                             "(see `flexiclip motions`)")
+            check_motion_file(self.motion, self.motion_part, self.motion_range)
+        elif self.motion_range is not None or self.motion_retarget is not None:
+            raise InputError("--motion-range and --retarget apply to a motion file: give it with --motion FILE")
 
     def resolve(self) -> RunConfig:
         """Validate, and return a copy with the implied values filled in.
