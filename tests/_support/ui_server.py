@@ -7,6 +7,7 @@ import socket
 import subprocess
 import sys
 import time
+import urllib.error
 import urllib.request
 from pathlib import Path
 
@@ -22,12 +23,12 @@ def free_port() -> int:
 class UIServer:
     """``flexiclip ui --port P --workdir DIR [extra]``; :meth:`stop` ends it (by its own pid)."""
 
-    def __init__(self, workdir: Path, extra: list[str] | None = None) -> None:
+    def __init__(self, workdir: Path, extra: list[str] | None = None, env: dict[str, str] | None = None) -> None:
         self.workdir = Path(workdir)
         self.port = free_port()
         self.url = f"http://127.0.0.1:{self.port}/"
         self.log = self.workdir.parent / f"server-{self.port}.log"
-        env = dict(os.environ, PYTHONUNBUFFERED="1")
+        env = dict(os.environ, PYTHONUNBUFFERED="1", **(env or {}))
         cmd = [sys.executable, "-c", "import sys; from flexiclip.cli import main; sys.exit(main())",
                "ui", "--port", str(self.port), "--workdir", str(self.workdir), "--threads", "1", *(extra or [])]
         self._log = self.log.open("w")
@@ -43,6 +44,8 @@ class UIServer:
                 with urllib.request.urlopen(self.url, timeout=5) as r:
                     if r.status == 200:
                         return
+            except urllib.error.HTTPError:  # answering (a login page, say)
+                return
             except OSError:
                 time.sleep(1.0)
         self.stop()
@@ -50,6 +53,13 @@ class UIServer:
 
     def alive(self) -> bool:
         return self.proc.poll() is None
+
+    def peak_memory_bytes(self) -> int:
+        """The server's peak resident memory so far (``VmHWM``, Linux)."""
+        for line in Path(f"/proc/{self.proc.pid}/status").read_text().splitlines():
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1]) * 1024
+        raise RuntimeError("no VmHWM in /proc (not Linux?)")
 
     def stop(self) -> None:
         if self.proc.poll() is None:

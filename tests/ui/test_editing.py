@@ -84,9 +84,21 @@ def test_workdir_sessions_names_and_upload_limit(tmp_path: Path) -> None:
     assert a.import_upload(small, wd.max_upload_bytes).parent == a.folder / "inputs"
     with pytest.raises(InputError, match="limited to"):
         a.import_upload(big, wd.max_upload_bytes)
-    with pytest.raises(InputError, match="unsupported"):
+    cached = wd.gradio_cache / "abc" / "s.svg"  # where Gradio keeps an upload
+    cached.parent.mkdir(parents=True)
+    cached.write_bytes(b"<svg/>")
+    with pytest.raises(InputError, match="unsupported"):  # a refused upload is deleted ...
+        a.import_upload(cached, wd.max_upload_bytes, kinds=(".json",))
+    assert not cached.exists()
+    with pytest.raises(InputError, match="unsupported"):  # ... but only inside the work folder
         a.import_upload(small, wd.max_upload_bytes, kinds=(".json",))
-    assert a.new_run_folder().name == "run_001" and a.new_run_folder().name == "run_002"
+    assert small.exists()
+    first = a.new_run_folder()
+    assert first.name == "run_001" and a.new_run_folder() == first  # a number is used once its folder exists
+    first.mkdir()
+    assert a.new_run_folder().name == "run_002"
+    a.remove_run(first)  # a run that did not finish gives its number back
+    assert a.new_run_folder().name == "run_001"
 
 
 def test_check_limits() -> None:
@@ -115,8 +127,8 @@ def test_actions_load_refuse_hostile_then_pose_and_run_then_cancel(tmp_path: Pat
     assert shown.keys == [[0.5, "8: (+0, -40)"]]
     lines: list[str] = []
     files = actions.animate(sess, "Key poses", "", 1, 1, "", "", 4, 32, 2, 0, lambda t, f: lines.append(t))
-    assert files.gif.is_file() and files.zip.is_file() and any(x.startswith("step 2/2") for x in lines)
-    assert files.lottie is not None and str(files.lottie) in files.downloads()  # Lottie offered when written
+    assert files.gif.is_file() and files.zip.is_file() and any(x.startswith("running: step 2/2") for x in lines)
+    assert files.lottie is not None and files.lottie in files.downloads()  # Lottie offered when written
     # the run folder keeps the key poses it used (at the run's 32 px canvas)
     times, poses, _ = load_keyframes(files.folder / "keyframes.json", kp * 32 / 256, 32)
     pose = poses[list(times).index(0.5)]
@@ -124,15 +136,19 @@ def test_actions_load_refuse_hostile_then_pose_and_run_then_cancel(tmp_path: Pat
     np.testing.assert_allclose(np.delete(pose, 8, 0), np.delete(kp, 8, 0) * 32 / 256, atol=1e-6)
     assert all(p.resolve().is_relative_to(wd.root) for p in (files.folder, files.zip))
 
+    steps_seen: list[str] = []
+
     def cancel_at_step_1(text: str, fraction: float | None) -> None:
-        if text.startswith("step 1/"):
+        steps_seen.append(text)
+        if text.startswith("running: step 1/"):
             sess.cancel.set()
 
     with pytest.raises(RunCancelled, match="step 1/5"):
         actions.animate(sess, "Key poses", "", 1, 1, "", "", 4, 32, 5, 0, cancel_at_step_1)
-    log = (sess.folder / "runs" / "run_002" / "log.jsonl").read_text().splitlines()
-    assert len(log) == 1  # stopped after the step it was cancelled in
-    assert files.gif.is_file()  # the earlier run is untouched
+    assert not any("step 2/" in t for t in steps_seen)  # stopped after the step it was cancelled in
+    assert not (sess.folder / "runs" / "run_002").exists()  # and its folder is removed
+    assert sess.new_run_folder().name == "run_002"  # its number is free again
+    assert (files.folder / "animation.gif").is_file()  # the earlier run is untouched
 
 
 def test_runner_runs_one_job_at_a_time(tmp_path: Path) -> None:

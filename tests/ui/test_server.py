@@ -103,7 +103,8 @@ def test_api_animates_then_refuses_a_hostile_svg_and_keeps_serving(server: UISer
     assert sessions and all((s / "inputs").is_dir() for s in sessions)
     assert len(list((server.workdir / "sessions").glob("*/runs/run_*/animation.gif"))) >= 2
     cached = {p.name for p in (server.workdir / "gradio").rglob("*") if p.is_file()}
-    assert {"pip.svg", "evil.svg", "animation.gif"} <= cached
+    assert {"pip.svg", "animation.gif"} <= cached
+    assert not list(server.workdir.rglob("evil.svg"))  # a refused upload is deleted, Gradio's copy too
 
 
 def test_api_runs_queue_one_at_a_time(server: UIServer, tmp_path: Path) -> None:

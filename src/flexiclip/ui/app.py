@@ -10,13 +10,14 @@ animated SVG, MP4, contact sheet, downloads). The ``animate`` API endpoint takes
 
 from __future__ import annotations
 
+import re
 from typing import Any
 
 import gradio as gr
 
 from flexiclip.errors import FlexiClipError
-from flexiclip.ui.handlers import RIG_MODES, SOURCES, Actions, ClipartShown, bundled_examples, error_line, session_of
-from flexiclip.ui.motion_sources import builtin_motions, model_note
+from flexiclip.ui.handlers import RIG_MODES, SOURCES, Actions, ClipartShown, bundled_examples, session_of
+from flexiclip.ui.motion_sources import builtin_motions, gpu_note
 from flexiclip.ui.runs import DEFAULTS, LIMITS, RunFiles
 from flexiclip.ui.workdir import Workdir
 
@@ -32,9 +33,16 @@ CSS = """#result-gif img, #result-svg img { width: 100%; height: 100%; object-fi
 #result-gif img { image-rendering: pixelated; }"""
 
 
+def plain(text: str) -> str:
+    """``text`` shown as it is in a Markdown box: HTML and Markdown characters escaped, never dropped
+    (an error about ``<script>`` keeps its ``<script>``)."""
+    text = text.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")
+    return re.sub(r"([\\`*_{}\[\]()#+\-.!|~])", r"\\\1", text)
+
+
 def _shown(s: ClipartShown) -> tuple[Any, Any, Any, Any]:
     keep = gr.update()
-    return (s.status, s.rig_image if s.rig_image else keep, s.pose_image if s.pose_image else keep,
+    return (plain(s.status), s.rig_image if s.rig_image else keep, s.pose_image if s.pose_image else keep,
             s.keys if s.keys is not None else keep)
 
 
@@ -49,7 +57,8 @@ def build_app(workdir: Workdir, actions: Actions) -> gr.Blocks:
     """The page; ``actions`` does the work (see :mod:`flexiclip.ui.handlers`)."""
     motions = builtin_motions()
     examples = list(bundled_examples())
-    with gr.Blocks(title="FlexiClip") as demo:
+    age = max(60, int(workdir.idle_seconds))  # Gradio's cached uploads live as long as an idle session
+    with gr.Blocks(title="FlexiClip", delete_cache=(min(600, age), age)) as demo:
         gr.Markdown(TOUR)
         status = gr.Markdown("Load a clipart to begin.", elem_id="status")
         with gr.Row():
@@ -88,8 +97,9 @@ def build_app(workdir: Workdir, actions: Actions) -> gr.Blocks:
                     keys_file = gr.File(label="keyframes.json", interactive=False, visible=False)
                 with gr.Column(visible=False) as prompt_box:
                     prompt = gr.Textbox(label="Text prompt", placeholder="a man dancing")
-                    model = gr.Textbox(value=actions.model, label="Text-to-video model (hub id or folder)")
-                    model_info = gr.Markdown(model_note(actions.model))
+                    model = gr.Textbox(value="", label="Text-to-video model (a folder of the server's models)",
+                                       placeholder=f"empty: the server's model ({actions.models.default_label})")
+                    model_info = gr.Markdown(plain(actions.models.note("") + gpu_note()))
             with gr.Column(scale=1):
                 gr.Markdown("### 3 Run")
                 with gr.Row():
@@ -108,6 +118,8 @@ def build_app(workdir: Workdir, actions: Actions) -> gr.Blocks:
                 gif = gr.Image(label="Animation (GIF)", interactive=False, height=300, elem_id="result-gif")
                 svg = gr.Image(label="Animated SVG (plays in the page)", interactive=False, height=300,
                                elem_id="result-svg")
+                # FlexiClip's own SVG, shown as an <img>: no "SVG watermark not supported" warning per run
+                svg.watermark = None  # type: ignore[assignment]
                 mp4 = gr.Video(label="MP4", interactive=False, height=300)
                 sheet = gr.Image(label="Contact sheet", interactive=False, height=160)
                 downloads = gr.File(label="Downloads (run zip, GIF, MP4, SVG, Lottie)", file_count="multiple",
@@ -126,12 +138,16 @@ def build_app(workdir: Workdir, actions: Actions) -> gr.Blocks:
         def on_load(up, rig_up, ex, request: gr.Request):
             return _shown(actions.load_clipart(session_of(workdir, request), up, rig_up, ex))
 
-        load_btn.click(on_load, [upload, rig_upload, example], shown, api_visibility="private")
+        # loads parse and mesh: a few at once (limits.max_loads), the others wait in the queue
+        slots = actions.limits.max_loads
+        load_btn.click(on_load, [upload, rig_upload, example], shown, concurrency_limit=slots, concurrency_id="load",
+                       api_visibility="private")
 
         def on_rig_click(mode, t, evt: gr.SelectData, request: gr.Request):
             return _shown(actions.rig_click(session_of(workdir, request), mode, evt.index, t))
 
-        rig_img.select(on_rig_click, [rig_mode, key_t], shown, api_visibility="private")
+        rig_img.select(on_rig_click, [rig_mode, key_t], shown, concurrency_limit=slots, concurrency_id="load",
+                       api_visibility="private")
 
         # -- motion ---------------------------------------------------------------------------
         def on_source(src):
@@ -144,7 +160,7 @@ def build_app(workdir: Workdir, actions: Actions) -> gr.Blocks:
 
         def pose_result(s: ClipartShown):
             keep = gr.update()
-            return s.status, s.pose_image or keep, s.keys if s.keys is not None else keep
+            return plain(s.status), s.pose_image or keep, s.keys if s.keys is not None else keep
 
         def on_pose_click(t, evt: gr.SelectData, request: gr.Request):
             return pose_result(actions.pose_click(session_of(workdir, request), t, evt.index))
@@ -167,7 +183,7 @@ def build_app(workdir: Workdir, actions: Actions) -> gr.Blocks:
 
         def on_save(request: gr.Request):
             text, path = actions.save_keys(session_of(workdir, request))
-            return text, gr.update(value=path, visible=path is not None)
+            return plain(text), gr.update(value=path, visible=path is not None)
 
         save_btn.click(on_save, None, [status, keys_file], api_visibility="private")
 
@@ -175,7 +191,7 @@ def build_app(workdir: Workdir, actions: Actions) -> gr.Blocks:
             return pose_result(actions.load_keys(session_of(workdir, request), up, t))
 
         keys_upload.upload(on_keys_upload, [keys_upload, key_t], pose_out, api_visibility="private")
-        model.submit(model_note, model, model_info, api_visibility="private")
+        model.submit(lambda m: plain(actions.models.note(m)), model, model_info, api_visibility="private")
 
         # -- runs -------------------------------------------------------------------------------
         run_out = [run_status, gif, svg, mp4, sheet, downloads]
@@ -186,11 +202,11 @@ def build_app(workdir: Workdir, actions: Actions) -> gr.Blocks:
             try:
                 files: RunFiles = actions.animate(sess, src, mot, cyc, amp, prm, mdl, n, sz, st, sd,
                                                   _progress_reporter(progress))
-            except (FlexiClipError, OSError) as exc:
-                return (error_line(exc),) + (gr.update(),) * 5
-            return (f"done: {files.folder.name} ({int(n)} frames)", str(files.gif),
+            except (FlexiClipError, OSError) as exc:  # nothing of an earlier run stays on screen
+                return (plain(actions.error(exc)),) + (None,) * 5
+            return (plain(f"done: {files.folder.name} ({int(n)} frames)"), str(files.gif),
                     str(files.svg) if files.svg else None, str(files.mp4) if files.mp4 else None,
-                    str(files.contact_sheet) if files.contact_sheet else None, files.downloads())
+                    str(files.contact_sheet) if files.contact_sheet else None, [str(p) for p in files.downloads()])
 
         run_event = run_btn.click(on_run, [source, motion, cycles, amplitude, prompt, model, frames, size, steps, seed],
                                   run_out, concurrency_limit=1, concurrency_id="animate", api_visibility="private",
@@ -208,9 +224,14 @@ def build_app(workdir: Workdir, actions: Actions) -> gr.Blocks:
                 files = actions.animate_api(session_of(workdir, request), clipart, motion_name or "", text or "",
                                             n, sz, st, sd, _progress_reporter(progress))
             except (FlexiClipError, OSError) as exc:
-                raise gr.Error(error_line(exc), print_exception=False) from None
+                raise gr.Error(actions.error(exc), print_exception=False) from None
             return str(files.gif), str(files.zip)
 
         api_btn.click(animate_api, [api_clipart, api_motion, api_prompt, api_frames, api_size, api_steps, api_seed],
                       [api_gif, api_zip], api_name="animate", concurrency_limit=1, concurrency_id="animate")
+
+        def on_unload(request: gr.Request):  # the tab was closed: its memory now, its files when it expires
+            workdir.release(getattr(request, "session_hash", None))
+
+        demo.unload(on_unload)
     return demo

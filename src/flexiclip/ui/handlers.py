@@ -18,11 +18,13 @@ from flexiclip.errors import FlexiClipError, InputError
 from flexiclip.examples import EXAMPLES
 from flexiclip.io_utils import atomic_write_text, inside
 from flexiclip.rig.rig_json import save_rig_json
+from flexiclip.ui import limits as lim
+from flexiclip.ui.models import ModelPolicy
 from flexiclip.ui.motion_sources import builtin_keyframes
 from flexiclip.ui.pose_editor import PoseEditor, key_time
 from flexiclip.ui.previews import EDIT_SIZE, PREVIEW_SCALE, ClipartView
 from flexiclip.ui.rig_edits import add_keypoint, move_keypoint, nearest_keypoint, remove_keypoint
-from flexiclip.ui.runs import Report, RunFiles, Runner, RunRequest
+from flexiclip.ui.runs import Report, RunFiles, Runner, RunRequest, check_limits
 from flexiclip.ui.workdir import Session, Workdir
 
 log = logging.getLogger(__name__)
@@ -32,12 +34,12 @@ RIG_MODES = ("Move keypoint", "Add keypoint", "Remove keypoint")
 
 
 def error_line(exc: BaseException) -> str:
-    """The command line's one-line message for ``exc``."""
+    """The command line's one-line message for ``exc`` (the bundled examples' folder as ``examples``)."""
     if isinstance(exc, OSError) and not isinstance(exc, FlexiClipError):
-        text = f"{exc.strerror or exc}: {exc.filename or ''}".rstrip(": ")
+        text = f"{exc.strerror or exc}: {Path(str(exc.filename or '')).name}".rstrip(": ")
     else:
         text = str(exc)
-    return "flexiclip: error: " + " ".join(text.split())
+    return "flexiclip: error: " + " ".join(text.replace(str(EXAMPLES), "examples").split())
 
 
 def bundled_examples() -> dict[str, Path]:
@@ -72,25 +74,48 @@ class Actions:
         Session folders and the upload limit.
     runner : Runner
         Shared by every session (one run at a time).
-    model : str
-        Text-to-video model for prompt-only runs ("" = none configured).
+    model : str or ModelPolicy
+        Text-to-video model for prompt-only runs ("" = none configured), or the full policy
+        (with ``--models-dir``).
+    limits : WebLimits
+        What one request may cost.
     """
 
-    def __init__(self, workdir: Workdir, runner: Runner, model: str = "") -> None:
-        self.workdir, self.runner, self.model = workdir, runner, model
+    def __init__(self, workdir: Workdir, runner: Runner, model: str | ModelPolicy = "",
+                 limits: lim.WebLimits | None = None) -> None:
+        self.workdir, self.runner = workdir, runner
+        self.models = model if isinstance(model, ModelPolicy) else ModelPolicy(default=model).check_default()
+        self.limits = limits or lim.WebLimits(max_request_bytes=workdir.max_upload_bytes)
+        self.gate = lim.LoadGate(self.limits)
+
+    @property
+    def model(self) -> str:
+        return self.models.default
+
+    def error(self, exc: BaseException) -> str:
+        """:func:`error_line` without any path of this server."""
+        return self.workdir.scrub(error_line(exc))
+
+    def _view(self, path: Path, rig: object = None) -> ClipartView:
+        """Load ``path`` within the load gate (slots and memory estimate checked first)."""
+        with self.gate.admit(lim.load_estimate(path)):
+            view = ClipartView(path, rig=rig, max_svg_bytes=self.workdir.max_upload_bytes)  # type: ignore[arg-type]
+        lim.check_keypoint_count(view.rig.num_keypoints, self.limits)
+        return view
 
     # -- clipart and rig ------------------------------------------------------------------------
     def _show(self, sess: Session, status: str, t: float = 0.0) -> ClipartShown:
         view: ClipartView = sess.view
         rig_png = view.rig_preview(inside(sess.folder, "preview_rig.png"))
-        pose_png = self._pose_png(sess, t)
-        return ClipartShown(status, str(rig_png), pose_png, sess.editor.rows())
+        shown = self.workdir.publish(sess, "rig", [rig_png])[0]
+        return ClipartShown(status, str(shown), self._pose_png(sess, t), sess.editor.rows())
 
     def _pose_png(self, sess: Session, t: float) -> str:
         editor: PoseEditor = sess.editor
         moved = set(editor.keys.get(key_time(t), {}))
-        return str(sess.view.pose_preview(editor.pose(t), inside(sess.folder, "preview_pose.png"),
-                                          selected=editor.selected, moved=moved))
+        png = sess.view.pose_preview(editor.pose(t), inside(sess.folder, "preview_pose.png"),
+                                     selected=editor.selected, moved=moved)
+        return str(self.workdir.publish(sess, "pose", [png])[0])
 
     def _save_rig(self, sess: Session) -> Path:
         path = inside(sess.folder, "rig.json")
@@ -99,10 +124,14 @@ class Actions:
 
     def load_clipart(self, sess: Session, upload: str | None, rig_upload: str | None,
                      example: str | None) -> ClipartShown:
-        """Load an uploaded clipart (with an optional rig.json) or a bundled example."""
+        """Load an uploaded clipart (with an optional rig.json) or a bundled example; a refused
+        upload is deleted (Gradio's copy and the session's)."""
+        imported: list[Path] = []
         try:
             if upload:
                 path = sess.import_upload(upload, self.workdir.max_upload_bytes)
+                imported.append(path)
+                lim.check_clipart_file(path, self.limits)
             elif example:
                 found = bundled_examples().get(example)
                 if found is None:
@@ -113,9 +142,13 @@ class Actions:
             rig = None
             if rig_upload:
                 rig = sess.import_upload(rig_upload, self.workdir.max_upload_bytes, kinds=(".json",), what="rig")
-            view = ClipartView(path, rig=rig, max_svg_bytes=self.workdir.max_upload_bytes)
+                imported.append(rig)
+                lim.check_rig_file(rig, self.limits)
+            view = self._view(path, rig)
         except (FlexiClipError, OSError) as exc:
-            return ClipartShown(error_line(exc))
+            if not isinstance(exc, lim.ServerBusy):  # a refused file is not kept, here or in Gradio's cache
+                self.workdir.discard(*imported, upload, rig_upload)
+            return ClipartShown(self.error(exc))
         sess.view, sess.rig_pick = view, None
         sess.editor = PoseEditor(rest=np.asarray(view.rig.keypoints, dtype=np.float64), size=EDIT_SIZE)
         self._save_rig(sess)
@@ -130,6 +163,7 @@ class Actions:
             view: ClipartView = sess.view
             rig = view.rig
             if mode == "Add keypoint":
+                lim.check_keypoint_count(rig.num_keypoints + 1, self.limits)
                 new_rig, status = add_keypoint(rig, xy), f"keypoint {rig.num_keypoints} added"
             else:
                 hit = nearest_keypoint(rig.keypoints, xy)
@@ -145,10 +179,10 @@ class Actions:
                 else:
                     new_rig, status = move_keypoint(rig, sess.rig_pick, xy), f"keypoint {sess.rig_pick} moved"
                     sess.rig_pick = None
-            new_view = ClipartView(view.path, rig=new_rig, max_svg_bytes=self.workdir.max_upload_bytes)
+            new_view = self._view(view.path, new_rig)
         except (FlexiClipError, OSError) as exc:
             sess.rig_pick = None
-            return ClipartShown(error_line(exc))
+            return ClipartShown(self.error(exc))
         sess.view = new_view
         if mode == "Remove keypoint":
             sess.editor.drop_keypoint(hit)
@@ -161,9 +195,12 @@ class Actions:
         if sess.view is None:
             return ClipartShown("load a clipart first")
         try:
-            status = sess.editor.click(t, _canvas_xy(index))
+            editor: PoseEditor = sess.editor
+            if key_time(t) not in editor.keys and len(editor.keys) >= self.limits.max_key_poses:
+                raise InputError(f"this server takes up to {self.limits.max_key_poses} key poses")
+            status = editor.click(t, _canvas_xy(index))
         except FlexiClipError as exc:
-            return ClipartShown(error_line(exc))
+            return ClipartShown(self.error(exc))
         return ClipartShown(status, None, self._pose_png(sess, t), sess.editor.rows())
 
     def pose_at(self, sess: Session, t: float) -> ClipartShown:
@@ -188,61 +225,96 @@ class Actions:
         if sess.editor is None or not sess.editor.keys:
             return "no key poses to save yet", None
         path = sess.editor.save(inside(sess.folder, "keyframes.json"))
-        return f"saved {len(sess.editor.keys)} key poses", str(path)
+        return f"saved {len(sess.editor.keys)} key poses", str(self.workdir.publish(sess, "keys", [path])[0])
 
     def load_keys(self, sess: Session, upload: str | None, t: float) -> ClipartShown:
         if sess.view is None:
             return ClipartShown("load a clipart first")
         if not upload:
             return ClipartShown("choose a keyframes.json to load")
+        path = None
         try:
-            status = sess.editor.load(sess.import_upload(upload, self.workdir.max_upload_bytes, kinds=(".json",),
-                                                         what="keyframes"))
+            path = sess.import_upload(upload, self.workdir.max_upload_bytes, kinds=(".json",), what="keyframes")
+            lim.check_keyframes_file(path, self.limits)
+            status = sess.editor.load(path)
         except (FlexiClipError, OSError) as exc:
-            return ClipartShown(error_line(exc))
+            self.workdir.discard(path, upload)
+            return ClipartShown(self.error(exc))
         return ClipartShown(status, None, self._pose_png(sess, t), sess.editor.rows())
 
     # -- runs -------------------------------------------------------------------------------------
-    def _keyframes_file(self, sess: Session, name: str, data: dict) -> Path:
-        data = dict(data)
-        data.setdefault("size", EDIT_SIZE)  # the rig's canvas: load_keyframes rescales to the run's
-        return atomic_write_text(inside(sess.inputs, name), json.dumps(data, indent=1))
+    def animate(self, sess: Session, source: str, motion: str, cycles: object, amplitude: object, prompt: str,
+                model: str, frames: object, size: object, steps: object, seed: object, report: Report) -> RunFiles:
+        """Run an animation of the session's clipart; raises :class:`FlexiClipError` on bad input.
 
-    def animate(self, sess: Session, source: str, motion: str, cycles: float, amplitude: float, prompt: str,
-                model: str, frames: int, size: int, steps: int, seed: int, report: Report) -> RunFiles:
-        """Run an animation of the session's clipart; raises :class:`FlexiClipError` on bad input."""
+        Every input is checked before anything is written: a refused run leaves no file and
+        uses no run number; a run that fails or is cancelled leaves no folder.
+        """
         if sess.view is None:
             raise InputError("load a clipart first")
         view: ClipartView = sess.view
-        out = sess.new_run_folder()
-        sess.inputs.mkdir(parents=True, exist_ok=True)
-        keyframes = None
+        n, sz, st = check_limits(frames, size, steps, seed)
+        sd = lim.whole_number("seed", seed, 0, lim.MAX_SEED)
+        lim.check_work(n, sz, st, self.limits)
+        keyframes: dict | None = None
+        model_name = ""
         if source == "Built-in motion":
             if not motion:
                 raise InputError("pick a built-in motion")
-            data = builtin_keyframes(motion, view.rig, int(frames), cycles=cycles, amplitude=amplitude, size=EDIT_SIZE)
-            keyframes = self._keyframes_file(sess, f"{out.name}_keyframes.json", data)
+            c = lim.number("cycles", cycles, 0.1, 16)
+            a = lim.number("amplitude", amplitude, 0.0, 4)
+            keyframes = builtin_keyframes(motion, view.rig, n, cycles=c, amplitude=a, size=EDIT_SIZE)
         elif source == "Key poses":
             if not sess.editor.keys:
                 raise InputError("no key poses yet: pick a time, click a keypoint, then click where it goes")
-            keyframes = self._keyframes_file(sess, f"{out.name}_keyframes.json", sess.editor.to_keyframes())
-        elif not prompt.strip():
+            keyframes = sess.editor.to_keyframes()
+        elif not (prompt or "").strip():
             raise InputError("type a text prompt")
+        else:
+            model_name = self.models.resolve(model)
+        keys_path = None
+        if keyframes is not None:
+            keyframes = dict(keyframes)
+            keyframes.setdefault("size", EDIT_SIZE)  # the rig's canvas: load_keyframes rescales to the run's
+            keys_path = atomic_write_text(inside(sess.folder, "run_keyframes.json"), json.dumps(keyframes, indent=1))
         rig = self._save_rig(sess)
-        req = RunRequest(clipart=view.path, out=out, frames=frames, size=size, steps=steps, seed=seed, rig=rig,
-                         keyframes=keyframes, prompt=prompt or "", model=(model or self.model).strip())
-        return self.runner.run(req, sess.cancel, report)
+        out = sess.new_run_folder()
+        req = RunRequest(clipart=view.path, out=out, frames=n, size=sz, steps=st, seed=sd, rig=rig,
+                         keyframes=keys_path, prompt=prompt or "", model=model_name)
+        sess.running = True
+        try:
+            return self.publish_run(sess, self.runner.run(req, sess.cancel, report))
+        except BaseException:
+            sess.remove_run(out)
+            raise
+        finally:
+            sess.running = False
+            self.workdir.discard(keys_path)
 
-    def animate_api(self, sess: Session, upload: str | None, motion: str, prompt: str, frames: int, size: int,
-                    steps: int, seed: int, report: Report) -> RunFiles:
+    def publish_run(self, sess: Session, files: RunFiles) -> RunFiles:
+        """The run's files as published copies (what the page and the API may fetch), replacing
+        the session's previous run on screen; ``folder`` stays the run folder."""
+        kinds = [f for f in (files.zip, files.gif, files.mp4, files.svg, files.lottie, files.contact_sheet,
+                             files.checkpoint) if f is not None]
+        shown = dict(zip(kinds, self.workdir.publish(sess, "run", kinds)))
+        pick = lambda p: shown[p] if p is not None else None  # noqa: E731
+        return RunFiles(folder=files.folder, zip=shown[files.zip], gif=shown[files.gif], mp4=pick(files.mp4),
+                        svg=pick(files.svg), lottie=pick(files.lottie), contact_sheet=pick(files.contact_sheet),
+                        checkpoint=pick(files.checkpoint))
+
+    def animate_api(self, sess: Session, upload: str | None, motion: str, prompt: str, frames: object,
+                    size: object, steps: object, seed: object, report: Report) -> RunFiles:
         """The ``animate`` API: a clipart file and a motion name or a prompt."""
         if not upload:
             raise InputError("give a clipart file")
         if not (motion or "").strip() and not (prompt or "").strip():
             raise InputError("give a built-in motion name (see `flexiclip motions`) or a text prompt")
-        path = sess.import_upload(upload, self.workdir.max_upload_bytes)
-        sess.view = ClipartView(path, max_svg_bytes=self.workdir.max_upload_bytes)
-        sess.editor = PoseEditor(rest=np.asarray(sess.view.rig.keypoints, dtype=np.float64), size=EDIT_SIZE)
+        check_limits(frames, size, steps, seed)  # before the clipart is loaded
+        if not (motion or "").strip():
+            self.models.resolve("")  # text prompts: the server's model, or a refusal at once
+        shown = self.load_clipart(sess, upload, None, None)
+        if sess.view is None or shown.status.startswith("flexiclip: error:"):
+            raise InputError(shown.status.removeprefix("flexiclip: error: "))
         source = "Built-in motion" if (motion or "").strip() else "Text prompt"
         return self.animate(sess, source, (motion or "").strip(), 1.0, 1.0, prompt or "", "", frames, size, steps,
                             seed, report)

@@ -1,4 +1,5 @@
-"""Where a run's motion comes from: a built-in motion, key poses, or a text prompt.
+"""Where a run's motion comes from: a built-in motion, key poses, or a text prompt
+(whose model is :mod:`flexiclip.ui.models`' business).
 
 Built-in motions are read lazily from :mod:`flexiclip.motion.presets` (issue 9's
 interface: ``available_motions()`` and ``build_keyframes(name, rig, *, frames, cycles,
@@ -9,7 +10,6 @@ from __future__ import annotations
 
 import importlib
 import inspect
-from pathlib import Path
 
 from flexiclip.errors import InputError
 from flexiclip.rig.rig import Rig
@@ -51,25 +51,8 @@ def builtin_keyframes(name: str, rig: Rig, frames: int, cycles: float = 1.0, amp
                                    **extra)
 
 
-def model_note(model: str) -> str:
-    """One line on whether text-prompt runs can work here with ``model``."""
+def gpu_note() -> str:
+    """`` No CUDA GPU here ...`` where text prompts would run on the CPU, else ""."""
     import torch
 
-    from flexiclip.guidance.sds.loading import TINY_RANDOM
-
-    gpu = "" if torch.cuda.is_available() else " No CUDA GPU here: a real model would take hours on this CPU."
-    if not model:
-        return "No text-to-video model configured: start the server with --model HUB_ID_OR_FOLDER." + gpu
-    if model == TINY_RANDOM:
-        return ("Model 'tiny-random' is a tiny random network for tests: its motion is meaningless, "
-                "it is not a real model." + gpu)
-    if Path(model).is_dir():
-        return f"Model folder {model}." + gpu
-    try:
-        from huggingface_hub import snapshot_download
-
-        snapshot_download(model, local_files_only=True)
-    except Exception:  # noqa: BLE001 - any failure means: not in the local cache
-        return (f"Model {model!r} is not downloaded here (no weights are fetched at run time); "
-                "text prompts will fail until it is." + gpu)
-    return f"Model {model} (from the local hub cache)." + gpu
+    return "" if torch.cuda.is_available() else " No CUDA GPU here: a real model would take hours on this CPU."

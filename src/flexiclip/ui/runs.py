@@ -15,8 +15,10 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from flexiclip.errors import FlexiClipError, InputError
+from flexiclip.errors import FlexiClipError
 from flexiclip.io_utils import inside
+from flexiclip.runs import layout
+from flexiclip.ui.limits import MAX_SEED, whole_number
 
 log = logging.getLogger(__name__)
 
@@ -30,7 +32,7 @@ Report = Callable[[str, "float | None"], None]
 
 
 class RunCancelled(FlexiClipError):
-    """The user pressed Cancel; the partial run folder is kept."""
+    """The user pressed Cancel; the partial run folder is removed."""
 
 
 @dataclass
@@ -76,34 +78,47 @@ class RunFiles:
     svg: Path | None
     lottie: Path | None
     contact_sheet: Path | None
+    checkpoint: Path | None = None
 
-    def downloads(self) -> list[str]:
-        return [str(p) for p in (self.zip, self.gif, self.mp4, self.svg, self.lottie) if p is not None]
-
-
-def check_limits(frames: float, size: float, steps: float) -> tuple[int, int, int]:
-    """Integers within :data:`LIMITS` (the page's numbers may come as floats), else :class:`InputError`."""
-    values = {}
-    for name, value in (("frames", frames), ("size", size), ("steps", steps)):
-        lo, hi = LIMITS[name]
-        try:
-            v = int(value)
-        except (TypeError, ValueError):
-            raise InputError(f"{name} must be a whole number, got {value!r}") from None
-        if v != value and not (isinstance(value, float) and value.is_integer()):
-            raise InputError(f"{name} must be a whole number, got {value!r}")
-        if not lo <= v <= hi:
-            raise InputError(f"{name} must be between {lo} and {hi} here, got {v}")
-        values[name] = v
-    return values["frames"], values["size"], values["steps"]
+    def downloads(self) -> list[Path]:
+        """The run zip, the animations, then the (optional) checkpoint."""
+        return [p for p in (self.zip, self.gif, self.mp4, self.svg, self.lottie, self.checkpoint) if p is not None]
 
 
-def zip_folder(folder: Path, dest: Path) -> Path:
-    """Zip every file of ``folder`` as ``<folder name>/...`` into ``dest``."""
+def check_limits(frames: object, size: object, steps: object, seed: object = 0) -> tuple[int, int, int]:
+    """Integers within :data:`LIMITS` (the page's numbers may come as floats), else :class:`InputError`;
+    ``seed`` must be a whole number in ``[0, 2³² - 1]``."""
+    whole_number("seed", seed, 0, MAX_SEED)
+    lo_hi = [LIMITS[name] for name in ("frames", "size", "steps")]
+    f, sz, st = (whole_number(name, value, *lo_hi[i])
+                 for i, (name, value) in enumerate((("frames", frames), ("size", size), ("steps", steps))))
+    return f, sz, st
+
+
+def portable_config(out: Path) -> None:
+    """Rewrite ``out/config.yaml`` so it names files of the run folder only (no server path):
+    the clipart copied in beside it, ``rig.json`` and ``keyframes.json`` of the run, no model folder."""
+    from flexiclip.train.config import load_config, save_config
+
+    cfg = load_config(out / layout.CONFIG)
+    clipart = Path(cfg.clipart)
+    if clipart.is_file():
+        shutil.copyfile(clipart, inside(out, clipart.name))
+    cfg.clipart, cfg.out = clipart.name, "."
+    cfg.rig = layout.RIG if (out / layout.RIG).is_file() else None
+    cfg.keyframes = layout.KEYFRAMES if (out / layout.KEYFRAMES).is_file() else None
+    cfg.keypoints = cfg.skeleton = cfg.layers = cfg.target = None
+    if cfg.model and Path(cfg.model).is_absolute():
+        cfg.model = Path(cfg.model).name
+    save_config(cfg, out / layout.CONFIG)
+
+
+def zip_folder(folder: Path, dest: Path, skip: tuple[str, ...] = (layout.CHECKPOINT,)) -> Path:
+    """Zip every file of ``folder`` as ``<folder name>/...`` into ``dest`` (not the names in ``skip``)."""
     tmp = dest.with_name(f".{dest.name}.tmp")
     with zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_DEFLATED) as zf:
         for path in sorted(folder.rglob("*")):
-            if path.is_file() and not path.name.startswith("."):
+            if path.is_file() and not path.name.startswith(".") and path.relative_to(folder).as_posix() not in skip:
                 zf.write(path, Path(folder.name) / path.relative_to(folder))
     tmp.replace(dest)
     return dest
@@ -118,6 +133,8 @@ class Runner:
     def run(self, req: RunRequest, cancel: threading.Event, report: Report) -> RunFiles:
         """Build the config, optimise with progress and Cancel, zip the run folder.
 
+        A run that does not finish (cancelled, failed) leaves no folder behind.
+
         Raises
         ------
         FlexiClipError
@@ -127,34 +144,41 @@ class Runner:
         from flexiclip.api import animate
         from flexiclip.train.config import RunConfig
 
-        frames, size, steps = check_limits(req.frames, req.size, req.steps)
+        frames, size, steps = check_limits(req.frames, req.size, req.steps, req.seed)
         cfg = RunConfig.from_options({
             "clipart": req.clipart, "prompt": req.prompt, "out": req.out, "size": size, "frames": frames,
             "seed": int(req.seed), "guidance": "keyframes" if req.keyframes else "sds", "rig": req.rig,
             "keyframes": req.keyframes, "model": req.model or None, "steps": steps})
         cfg.validate()  # before waiting for the previous run
-        report("waiting for the previous run to finish", None)
+        report("queued: waiting for the previous run to finish", None)
+        out = Path(req.out)
         with self._lock:
             cancel.clear()
             report("preparing: loading the clipart, meshing, building the prior", 0.0)
-
             spent: list[float] = []
 
             def on_step(step: int, total: int, record: dict[str, float]) -> None:
                 spent.append(float(record.get("seconds", 0.0)))
                 eta = sum(spent) / len(spent) * (total - step)
-                report(f"step {step}/{total} · loss {record.get('total', float('nan')):.4g} · ETA {eta:.0f} s",
-                       step / max(total, 1))
+                report(f"running: step {step}/{total} · loss {record.get('total', float('nan')):.4g} · "
+                       f"ETA {eta:.0f} s", step / max(total, 1))
                 if cancel.is_set():
-                    raise RunCancelled(f"run cancelled at step {step}/{total}; the partial run folder is kept")
+                    raise RunCancelled(f"run cancelled at step {step}/{total}")
 
-            result = animate(cfg, callback=on_step)
-            report("writing the zip", 1.0)
-        out = Path(req.out)
-        if req.keyframes is not None and not (out / "keyframes.json").exists():
-            shutil.copyfile(req.keyframes, inside(out, "keyframes.json"))
+            try:
+                result = animate(cfg, callback=on_step)
+                report("writing the zip", 1.0)
+                if req.keyframes is not None and not (out / layout.KEYFRAMES).exists():
+                    shutil.copyfile(req.keyframes, inside(out, layout.KEYFRAMES))
+                portable_config(out)
+                zipped = zip_folder(out, out.with_suffix(".zip"))
+            except BaseException:
+                shutil.rmtree(out, ignore_errors=True)
+                out.with_suffix(".zip").unlink(missing_ok=True)
+                raise
         log.info("run %s: %d steps in %.1f s", out.name, result.steps_run, result.seconds)
         present = lambda name: (out / name) if (out / name).is_file() else None  # noqa: E731
-        return RunFiles(folder=out, zip=zip_folder(out, out.with_suffix(".zip")), gif=out / "animation.gif",
+        return RunFiles(folder=out, zip=zipped, gif=out / "animation.gif",
                         mp4=present("animation.mp4"), svg=present("animation.svg"),
-                        lottie=present("animation.json"), contact_sheet=present("contact_sheet.png"))
+                        lottie=present("animation.json"), contact_sheet=present(layout.CONTACT_SHEET),
+                        checkpoint=present(layout.CHECKPOINT))

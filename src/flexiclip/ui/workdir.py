@@ -3,20 +3,28 @@
 Everything the web app writes goes below ``workdir``::
 
     workdir/
-      gradio/                 Gradio's own upload and output cache (GRADIO_TEMP_DIR)
-      sessions/<id>/          one per browser session (id: a hash of Gradio's session hash)
+      gradio/                 Gradio's own upload cache (GRADIO_TEMP_DIR); never served back
+        out/<token>/NAME      what a session was shown or offered (its only files served,
+                              as attachments, under unguessable tokens)
+      sessions/<id>/          one per browser session (id: a hash of Gradio's session hash);
+                              never served
         inputs/               uploaded cliparts, rigs and keyframes files, copied here
         rig.json              the rig as edited in the page
-        keyframes.json        the key poses of the pose editor (written at each run)
         runs/run_001/ ...     run folders of ``flexiclip animate``, plus run_001.zip
+
+A closed tab's session frees its memory (clipart, solvers, key poses) at once; a session
+idle for longer than ``idle_seconds`` is forgotten with its files, published copies
+included. Gradio's cached uploads age out after as long (``delete_cache``).
 """
 
 from __future__ import annotations
 
 import hashlib
 import re
+import secrets
 import shutil
 import threading
+import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -24,16 +32,34 @@ from typing import Any
 from flexiclip.clipart.load import SUPPORTED_EXTENSIONS
 from flexiclip.errors import InputError
 from flexiclip.io_utils import inside
+from flexiclip.ui.limits import MB
 
 #: Largest accepted upload (clipart, rig or keyframes file), in bytes.
-DEFAULT_MAX_UPLOAD_BYTES = 20 * 1024 * 1024
+DEFAULT_MAX_UPLOAD_BYTES = 20 * MB
 
 
-def safe_file_name(name: str, default: str = "upload") -> str:
-    """A file name made of ``[A-Za-z0-9._-]`` only, no leading dot, at most 80 characters."""
-    stem = Path(str(name)).name
-    cleaned = re.sub(r"[^A-Za-z0-9._-]+", "_", stem).lstrip("._")[:80]
+#: A session untouched for this long is forgotten (memory and files).
+DEFAULT_IDLE_SECONDS = 3600.0
+
+
+def safe_file_name(name: str, default: str = "upload", limit: int = 80) -> str:
+    """A file name made of ``[A-Za-z0-9._-]`` only, no leading dot, at most ``limit`` characters;
+    a long name is cut in its stem, so it keeps its extension."""
+    cleaned = re.sub(r"[^A-Za-z0-9._-]+", "_", Path(str(name)).name).lstrip("._")
+    suffix = Path(cleaned).suffix if len(Path(cleaned).suffix) <= 16 else ""
+    stem = cleaned[: len(cleaned) - len(suffix)]
+    cleaned = (stem[: max(1, limit - len(suffix))] + suffix) if stem else ""
     return cleaned or default
+
+
+def discard(path: str | Path | None, within: Path) -> None:
+    """Delete a refused upload (Gradio's cached copy, or the session's) if it lies below
+    ``within`` (the work folder: a file elsewhere, such as a bundled example, is never
+    touched); missing is fine."""
+    if path:
+        target = Path(path).resolve()
+        if Path(within).resolve() in target.parents:
+            target.unlink(missing_ok=True)
 
 
 @dataclass
@@ -53,6 +79,15 @@ class Session:
         Key poses of the pose editor.
     rig_pick : int or None
         Keypoint picked in the rig view by a first "move" click.
+    last_used : float
+        ``time.monotonic()`` of the session's last action.
+    running : bool
+        A run of this session is queued or in progress (the session is not expired then).
+    uploads : set[Path]
+        Gradio's cached copies of this session's uploads (shared by identical uploads of
+        other sessions, so they are left to Gradio's ``delete_cache``).
+    published : dict[str, list[Path]]
+        What each page slot (``rig``, ``pose``, ``run``, ``keys``) shows, as published copies.
     """
 
     folder: Path
@@ -60,7 +95,10 @@ class Session:
     view: Any = None
     editor: Any = None
     rig_pick: int | None = None
-    _runs: int = 0
+    last_used: float = field(default_factory=time.monotonic)
+    running: bool = False
+    uploads: set[Path] = field(default_factory=set)
+    published: dict[str, list[Path]] = field(default_factory=dict)
 
     @property
     def inputs(self) -> Path:
@@ -68,7 +106,8 @@ class Session:
 
     def import_upload(self, upload: str | Path, max_bytes: int, kinds: tuple[str, ...] = SUPPORTED_EXTENSIONS,
                       what: str = "clipart") -> Path:
-        """Copy an uploaded file into ``inputs/`` after checking its type and size.
+        """Copy an uploaded file into ``inputs/`` after checking its type and size; a refused
+        upload is deleted.
 
         Raises
         ------
@@ -78,13 +117,18 @@ class Session:
         src = Path(upload)
         if not src.is_file():
             raise InputError(f"upload not found: {src.name}")
-        ext = src.suffix.lower()
-        if ext not in kinds:
-            raise InputError(f"{src.name}: unsupported {what} file type {ext or '(none)'!r}; "
-                             f"supported: {', '.join(kinds)}")
-        size = src.stat().st_size
-        if size > max_bytes:
-            raise InputError(f"{src.name} is {size / 1e6:.1f} MB; uploads are limited to {max_bytes / 1e6:.0f} MB")
+        self.uploads.add(src)
+        try:
+            ext = src.suffix.lower()
+            if ext not in kinds:
+                raise InputError(f"{src.name}: unsupported {what} file type {ext or '(none)'!r}; "
+                                 f"supported: {', '.join(kinds)}")
+            size = src.stat().st_size
+            if size > max_bytes:
+                raise InputError(f"{src.name} is {size / MB:.1f} MB; uploads are limited to {max_bytes / MB:g} MB")
+        except InputError:
+            discard(src, self.folder.parent.parent)
+            raise
         self.inputs.mkdir(parents=True, exist_ok=True)
         dest = inside(self.inputs, safe_file_name(src.name))
         if src.resolve() != dest:
@@ -92,18 +136,25 @@ class Session:
         return dest
 
     def new_run_folder(self) -> Path:
-        """``runs/run_NNN``, the first number not used yet (not created)."""
+        """``runs/run_NNN``, the lowest number not used yet (not created): a refused or
+        failed run whose folder was removed gives its number back."""
         runs = inside(self.folder, "runs")
         runs.mkdir(parents=True, exist_ok=True)
+        n = 1
         while True:
-            self._runs += 1
-            path = inside(runs, f"run_{self._runs:03d}")
+            path = inside(runs, f"run_{n:03d}")
             if not path.exists() and not path.with_suffix(".zip").exists():
                 return path
+            n += 1
+
+    def remove_run(self, out: Path) -> None:
+        """Delete a run folder and its zip (a run that did not finish)."""
+        shutil.rmtree(out, ignore_errors=True)
+        Path(out).with_suffix(".zip").unlink(missing_ok=True)
 
 
 class Workdir:
-    """Hands out :class:`Session` folders below ``root / "sessions"``.
+    """Hands out :class:`Session` folders below ``root / "sessions"`` and publishes their results.
 
     Parameters
     ----------
@@ -111,28 +162,114 @@ class Workdir:
         The server's work folder (created).
     max_upload_bytes : int
         Upload size limit.
+    idle_seconds : float
+        A session idle this long is forgotten (memory and files).
     """
 
-    def __init__(self, root: Path, max_upload_bytes: int = DEFAULT_MAX_UPLOAD_BYTES) -> None:
+    def __init__(self, root: Path, max_upload_bytes: int = DEFAULT_MAX_UPLOAD_BYTES,
+                 idle_seconds: float = DEFAULT_IDLE_SECONDS) -> None:
         self.root = Path(root).resolve()
         self.root.mkdir(parents=True, exist_ok=True)
         self.max_upload_bytes = int(max_upload_bytes)
+        self.idle_seconds = float(idle_seconds)
         self._sessions: dict[str, Session] = {}
-        self._lock = threading.Lock()
+        self._published: set[Path] = set()
+        self._lock = threading.RLock()
 
     @property
     def gradio_cache(self) -> Path:
-        """Folder for Gradio's upload/output cache (set as ``GRADIO_TEMP_DIR``)."""
+        """Folder for Gradio's upload cache (set as ``GRADIO_TEMP_DIR``)."""
         return inside(self.root, "gradio")
 
+    @property
+    def sessions_root(self) -> Path:
+        return inside(self.root, "sessions")
+
     def session(self, session_hash: str | None) -> Session:
-        """The session for a browser's Gradio session hash (created on first use)."""
+        """The session for a browser's Gradio session hash (created on first use); idle
+        sessions of others are forgotten first."""
         key = str(session_hash or "anonymous")
         with self._lock:
+            self.expire(keep=key)
             found = self._sessions.get(key)
             if found is None:
                 digest = hashlib.sha256(key.encode("utf-8")).hexdigest()[:16]
-                folder = inside(inside(self.root, "sessions"), digest)
+                folder = inside(self.sessions_root, digest)
                 folder.mkdir(parents=True, exist_ok=True)
                 found = self._sessions[key] = Session(folder)
+            found.last_used = time.monotonic()
             return found
+
+    def __len__(self) -> int:
+        return len(self._sessions)
+
+    def expire(self, keep: str | None = None, now: float | None = None) -> list[str]:
+        """Forget the sessions idle for longer than ``idle_seconds`` (not ``keep``, not running)."""
+        now = time.monotonic() if now is None else now
+        with self._lock:
+            old = [k for k, s in self._sessions.items()
+                   if k != keep and not s.running and now - s.last_used > self.idle_seconds]
+            for key in old:
+                self.forget(key)
+            return old
+
+    def forget(self, session_hash: str | None) -> None:
+        """Drop a session: its state, its folder, its uploads and what it published."""
+        with self._lock:
+            sess = self._sessions.pop(str(session_hash or "anonymous"), None)
+            if sess is None:
+                return
+            for slot in list(sess.published):
+                self.unpublish(sess, slot)
+        sess.view = sess.editor = None  # Gradio's cached uploads age out by its delete_cache
+        shutil.rmtree(sess.folder, ignore_errors=True)
+
+    def release(self, session_hash: str | None) -> None:
+        """Free a session's memory (its tab was closed); its files go when it expires."""
+        with self._lock:
+            sess = self._sessions.get(str(session_hash or "anonymous"))
+            if sess is not None and not sess.running:
+                sess.view = sess.editor = None
+                sess.rig_pick = None
+
+    def discard(self, *paths: str | Path | None) -> None:
+        """:func:`discard` each of ``paths`` that lies in the work folder."""
+        for path in paths:
+            discard(path, self.root)
+
+    def publish(self, sess: Session, slot: str, paths: list[Path]) -> list[Path]:
+        """Copies of ``paths`` under ``gradio/out/<random token>/``, the only files the server
+        serves (as attachments); they replace what ``slot`` showed before."""
+        out: list[Path] = []
+        with self._lock:
+            self.unpublish(sess, slot)
+            for path in paths:
+                folder = inside(inside(self.gradio_cache, "out"), secrets.token_urlsafe(24))
+                folder.mkdir(parents=True)
+                dest = inside(folder, safe_file_name(Path(path).name))
+                shutil.copyfile(path, dest)
+                out.append(dest)
+            self._published.update(out)
+            sess.published[slot] = out
+        return out
+
+    def unpublish(self, sess: Session, slot: str) -> None:
+        with self._lock:
+            for path in sess.published.pop(slot, []):
+                self._published.discard(path)
+                shutil.rmtree(path.parent, ignore_errors=True)
+
+    def is_published(self, path: str | Path) -> bool:
+        """Whether ``path`` is a published result (what the file guard lets through)."""
+        try:
+            resolved = Path(path).resolve()
+        except (OSError, ValueError):
+            return False
+        with self._lock:
+            return resolved in self._published
+
+    def scrub(self, text: str) -> str:
+        """``text`` without this server's folders (session paths become relative)."""
+        for folder in sorted((str(s.folder) for s in self._sessions.values()), key=len, reverse=True):
+            text = text.replace(folder + "/", "").replace(folder, ".")
+        return text.replace(str(self.root) + "/", "").replace(str(self.root), "the work folder")
