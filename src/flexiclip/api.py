@@ -256,6 +256,8 @@ def export_run(run_dir: Path, kinds: tuple[str, ...] | list[str] | None = None, 
             raise InputError(f"{run} has no {name}; it is not a complete run (rerun `flexiclip animate`)")
     cfg = load_config(run / layout.CONFIG)
     source = Path(cfg.clipart) if clipart is None else Path(clipart)
+    if clipart is None and not source.is_absolute() and (run / source).is_file():
+        source = run / source  # a portable run (the web app's zip) names its clipart beside config.yaml
     if not source.is_file():
         raise InputError(f"the run's clipart {source} is not found; pass it with --clipart PATH")
     rig = run / layout.RIG

@@ -53,7 +53,7 @@ def test_pose_editor_clicks_make_the_keyframes_the_run_reads(tmp_path: Path) -> 
     assert "no keypoint" in ed.click(0.5, (90, 90))
     assert "picked" in ed.click(0.5, (71, 49))
     assert "moved" in ed.click(0.5, (70, 20))
-    assert ed.rows() == [[0.5, "3: (+0, -30)"]]
+    assert ed.rows() == [[0.0, "rest (the loop starts and ends here)"], [0.5, "3: (+0, -30)"]]
     path = ed.save(tmp_path / "k.json")
     times, poses, loop = load_keyframes(path, rest, 100)
     # a looping clip starts at rest, reaches the key pose at t = 0.5 and comes back
@@ -124,10 +124,11 @@ def test_actions_load_refuse_hostile_then_pose_and_run_then_cancel(tmp_path: Pat
     kp = sess.view.rig.keypoints
     actions.pose_click(sess, 0.5, [kp[8, 0] * PREVIEW_SCALE, kp[8, 1] * PREVIEW_SCALE])
     shown = actions.pose_click(sess, 0.5, [kp[8, 0] * PREVIEW_SCALE, (kp[8, 1] - 40) * PREVIEW_SCALE])
-    assert shown.keys == [[0.5, "8: (+0, -40)"]]
+    assert shown.keys == [[0.0, "rest (the loop starts and ends here)"], [0.5, "8: (+0, -40)"]]
     lines: list[str] = []
     files = actions.animate(sess, "Key poses", "", 1, 1, "", "", 4, 32, 2, 0, lambda t, f: lines.append(t))
-    assert files.gif.is_file() and files.zip.is_file() and any(x.startswith("running: step 2/2") for x in lines)
+    assert files.gif.is_file() and files.zip.is_file()
+    assert any(x.startswith("running run_001: step 2 of at most 2") for x in lines)
     assert files.lottie is not None and files.lottie in files.downloads()  # Lottie offered when written
     # the run folder keeps the key poses it used (at the run's 32 px canvas)
     times, poses, _ = load_keyframes(files.folder / "keyframes.json", kp * 32 / 256, 32)
@@ -140,12 +141,12 @@ def test_actions_load_refuse_hostile_then_pose_and_run_then_cancel(tmp_path: Pat
 
     def cancel_at_step_1(text: str, fraction: float | None) -> None:
         steps_seen.append(text)
-        if text.startswith("running: step 1/"):
+        if text.startswith("running run_002: step 1 "):
             sess.cancel.set()
 
-    with pytest.raises(RunCancelled, match="step 1/5"):
+    with pytest.raises(RunCancelled, match="run_002 cancelled at step 1/5; its folder was removed"):
         actions.animate(sess, "Key poses", "", 1, 1, "", "", 4, 32, 5, 0, cancel_at_step_1)
-    assert not any("step 2/" in t for t in steps_seen)  # stopped after the step it was cancelled in
+    assert not any("step 2 " in t for t in steps_seen)  # stopped after the step it was cancelled in
     assert not (sess.folder / "runs" / "run_002").exists()  # and its folder is removed
     assert sess.new_run_folder().name == "run_002"  # its number is free again
     assert (files.folder / "animation.gif").is_file()  # the earlier run is untouched
@@ -166,9 +167,9 @@ def test_runner_runs_one_job_at_a_time(tmp_path: Path) -> None:
             sess.editor.keys[0.5] = {0: (5.0, 0.0)}
 
             def report(text: str, fraction: float | None) -> None:
-                if text.startswith("preparing"):  # the first and last reports inside the run lock
+                if "preparing" in text:  # the first and last reports inside the run lock
                     spans[name] = [time.monotonic()]
-                elif text.startswith("writing the zip"):
+                elif "writing the zip" in text:
                     spans[name].append(time.monotonic())
 
             actions.animate(sess, "Key poses", "", 1, 1, "", "", 3, 32, 2, 0, report)
@@ -285,3 +286,16 @@ def test_builtin_motion_source_builds_keyframes_through_the_presets_interface(
     times, poses, _ = load_keyframes(files.folder / "keyframes.json", kp * 32 / 256, 32)
     np.testing.assert_allclose(poses[list(times).index(0.5)][0], (kp[0] + [6, 0]) * 32 / 256, atol=1e-6)
     assert files.gif.is_file()
+
+
+def test_saved_key_poses_are_exactly_the_rows_shown(tmp_path: Path) -> None:
+    rest = chain_rig().keypoints
+    for loop in (True, False):
+        ed = PoseEditor(rest=rest, size=100, loop=loop)
+        ed.keys = {0.5: {3: (0.0, -30.0)}, 0.75: {1: (2.0, 0.0)}}
+        path = ed.save(tmp_path / f"k{loop}.json")
+        times, _, _ = load_keyframes(path, rest, 100)
+        assert times.tolist() == [row[0] for row in ed.rows()]  # no pose the table does not show
+        again = PoseEditor(rest=rest, size=100)
+        again.load(path)
+        assert [row[0] for row in again.rows()] == [row[0] for row in ed.rows()]  # and no extra row on loading

@@ -4,8 +4,8 @@ Layout (left to right): **1 Clipart** (upload or bundled example, rig preview wh
 click moves / adds / removes a keypoint), **2 Motion** (built-in motion, pose editor, or
 text prompt), **3 Run** (frames, size, steps, seed, Animate / Cancel, progress, GIF,
 animated SVG, MP4, contact sheet, downloads). The ``animate`` API endpoint takes
-``(clipart file, motion name or "", prompt, frames, size, steps, seed)`` and returns
-``(GIF file, run zip)``.
+``(clipart file, motion name or "", prompt, frames, size, steps, seed[, rig_files[, motion_file]])``
+and returns ``(GIF file, run zip)``.
 """
 
 from __future__ import annotations
@@ -18,7 +18,9 @@ import gradio as gr
 from flexiclip.errors import FlexiClipError
 from flexiclip.ui.handlers import RIG_MODES, SOURCES, Actions, ClipartShown, bundled_examples, session_of
 from flexiclip.ui.motion_sources import builtin_motions, gpu_note
-from flexiclip.ui.runs import DEFAULTS, LIMITS, RunFiles
+from flexiclip.ui.rig_uploads import RIG_EXTENSIONS
+from flexiclip.ui.run_states import Watched
+from flexiclip.ui.runs import DEFAULTS, LIMITS, RunCancelled, RunFiles
 from flexiclip.ui.workdir import Workdir
 
 TOUR = """# FlexiClip
@@ -66,7 +68,9 @@ def build_app(workdir: Workdir, actions: Actions) -> gr.Blocks:
                 gr.Markdown("### 1 Clipart")
                 upload = gr.File(label="Clipart (SVG, PNG, WebP, JPEG)", file_types=[".svg", ".png", ".webp", ".jpg",
                                                                                     ".jpeg"], elem_id="clipart-upload")
-                rig_upload = gr.File(label="Rig (optional rig.json)", file_types=[".json"], elem_id="rig-upload")
+                rig_upload = gr.File(label="Rig (optional): rig.json, or AniClipart keypoint SVG + skeleton TXT "
+                                     "(+ layer JSON)", file_types=list(RIG_EXTENSIONS), file_count="multiple",
+                                     elem_id="rig-upload")
                 first = "pip" if "pip" in examples else (examples[0] if examples else None)
                 example = gr.Dropdown(examples, value=first, label="or a bundled example", elem_id="example")
                 load_btn = gr.Button("Load", variant="primary", elem_id="load")
@@ -129,6 +133,7 @@ def build_app(workdir: Workdir, actions: Actions) -> gr.Blocks:
             api_clipart = gr.File()
             api_motion, api_prompt = gr.Textbox(), gr.Textbox()
             api_frames, api_size, api_steps, api_seed = (gr.Number(precision=0) for _ in range(4))
+            api_rig, api_motion_file = gr.File(file_count="multiple", value=None), gr.File(value=None)
             api_gif, api_zip = gr.File(), gr.File()
             api_btn = gr.Button()
 
@@ -176,10 +181,12 @@ def build_app(workdir: Workdir, actions: Actions) -> gr.Blocks:
             return pose_result(actions.delete_key(session_of(workdir, request), t))
 
         delete_btn.click(on_delete, key_t, pose_out, api_visibility="private")
-        def on_loop(v, request: gr.Request):
-            actions.set_loop(session_of(workdir, request), v)
+        def on_loop(v, request: gr.Request):  # the loop's rest start is a row of the table
+            sess = session_of(workdir, request)
+            actions.set_loop(sess, v)
+            return sess.editor.rows() if sess.editor is not None else gr.update()
 
-        loop.change(on_loop, loop, None, api_visibility="private")
+        loop.change(on_loop, loop, keys, api_visibility="private")
 
         def on_save(request: gr.Request):
             text, path = actions.save_keys(session_of(workdir, request))
@@ -196,38 +203,66 @@ def build_app(workdir: Workdir, actions: Actions) -> gr.Blocks:
         # -- runs -------------------------------------------------------------------------------
         run_out = [run_status, gif, svg, mp4, sheet, downloads]
 
+        def on_queue(request: gr.Request):  # at the click: a new run, nothing of the last one on screen
+            sess = session_of(workdir, request)
+            sess.cancel.clear()
+            sess.shown_run = None
+            return ("queued: waiting for the server (your place shows on the animation box)",) + (None,) * 5
+
         def on_run(src, mot, cyc, amp, prm, mdl, n, sz, st, sd, request: gr.Request,
                    progress=gr.Progress()):  # noqa: B008 - Gradio's way to hand an event its tracker
+            """The status line as the run goes (its results follow in on_results)."""
             sess = session_of(workdir, request)
-            try:
-                files: RunFiles = actions.animate(sess, src, mot, cyc, amp, prm, mdl, n, sz, st, sd,
-                                                  _progress_reporter(progress))
-            except (FlexiClipError, OSError) as exc:  # nothing of an earlier run stays on screen
-                return (plain(actions.error(exc)),) + (None,) * 5
-            return (plain(f"done: {files.folder.name} ({int(n)} frames)"), str(files.gif),
-                    str(files.svg) if files.svg else None, str(files.mp4) if files.mp4 else None,
+            if sess.cancel.is_set():  # Cancel pressed while it waited in the queue
+                yield "cancelled before it started"
+                return
+            watched: Watched[RunFiles] = Watched(
+                lambda report: actions.animate(sess, src, mot, cyc, amp, prm, mdl, n, sz, st, sd, report), sess.cancel)
+            for text, fraction in watched.updates():
+                progress(fraction, desc=text)
+                yield plain(text)
+            files, exc = watched.result, watched.error
+            if isinstance(exc, RunCancelled):
+                yield plain(f"cancelled: {exc}")
+            elif isinstance(exc, (FlexiClipError, OSError)):  # the full reason; nothing of an earlier run shown
+                yield plain(actions.error(exc))
+            elif exc is not None or files is None:
+                raise exc or RuntimeError("the run returned nothing")
+            else:
+                sess.shown_run = files
+                yield plain(f"done: {files.folder.name} ({int(n)} frames) · {sess.rig_origin}")
+
+        def on_results(request: gr.Request):  # the results of the run the status names, or none
+            files: RunFiles | None = session_of(workdir, request).shown_run
+            if files is None:
+                return (None,) * 5
+            return (str(files.gif), str(files.svg) if files.svg else None, str(files.mp4) if files.mp4 else None,
                     str(files.contact_sheet) if files.contact_sheet else None, [str(p) for p in files.downloads()])
 
-        run_event = run_btn.click(on_run, [source, motion, cycles, amplitude, prompt, model, frames, size, steps, seed],
-                                  run_out, concurrency_limit=1, concurrency_id="animate", api_visibility="private",
-                                  show_progress_on=[gif])  # one progress bar (step, loss, ETA), not six
+        run_btn.click(on_queue, None, run_out, queue=False, api_visibility="private").then(
+            on_run, [source, motion, cycles, amplitude, prompt, model, frames, size, steps, seed], run_status,
+            concurrency_limit=1, concurrency_id="animate", api_visibility="private",
+            show_progress_on=[gif]).then(  # one progress bar (step, loss, ETA), not six
+            on_results, None, run_out[1:], api_visibility="private", queue=False)
 
-        def on_cancel(request: gr.Request):
+        def on_cancel(request: gr.Request):  # the run ends itself after its step and says "cancelled"
             session_of(workdir, request).cancel.set()
-            return "cancelling: the run stops after its current step"
+            return ("cancelling: the run stops after its current step",) + (None,) * 5
 
-        cancel_btn.click(on_cancel, None, run_status, cancels=[run_event], queue=False, api_visibility="private")
+        cancel_btn.click(on_cancel, None, run_out, queue=False, api_visibility="private")
 
-        def animate_api(clipart, motion_name, text, n, sz, st, sd, request: gr.Request,
-                        progress=gr.Progress()):  # noqa: B008 - as in on_run
+        def animate_api(clipart, motion_name, text, n, sz, st, sd, request: gr.Request, rig_files=None,
+                        motion_file=None, progress=gr.Progress()):  # noqa: B008 - as in on_run
             try:
                 files = actions.animate_api(session_of(workdir, request), clipart, motion_name or "", text or "",
-                                            n, sz, st, sd, _progress_reporter(progress))
+                                            n, sz, st, sd, _progress_reporter(progress), rig_files=rig_files,
+                                            motion_file=motion_file)
             except (FlexiClipError, OSError) as exc:
                 raise gr.Error(actions.error(exc), print_exception=False) from None
             return str(files.gif), str(files.zip)
 
-        api_btn.click(animate_api, [api_clipart, api_motion, api_prompt, api_frames, api_size, api_steps, api_seed],
+        api_btn.click(animate_api, [api_clipart, api_motion, api_prompt, api_frames, api_size, api_steps, api_seed,
+                                    api_rig, api_motion_file],
                       [api_gif, api_zip], api_name="animate", concurrency_limit=1, concurrency_id="animate")
 
         def on_unload(request: gr.Request):  # the tab was closed: its memory now, its files when it expires

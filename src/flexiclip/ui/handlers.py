@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import logging
+import shutil
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -17,6 +18,7 @@ import numpy as np
 from flexiclip.errors import FlexiClipError, InputError
 from flexiclip.examples import EXAMPLES
 from flexiclip.io_utils import atomic_write_text, inside
+from flexiclip.rig.rig import Rig
 from flexiclip.rig.rig_json import save_rig_json
 from flexiclip.ui import limits as lim
 from flexiclip.ui.models import ModelPolicy
@@ -24,6 +26,7 @@ from flexiclip.ui.motion_sources import builtin_keyframes
 from flexiclip.ui.pose_editor import PoseEditor, key_time
 from flexiclip.ui.previews import EDIT_SIZE, PREVIEW_SCALE, ClipartView
 from flexiclip.ui.rig_edits import add_keypoint, move_keypoint, nearest_keypoint, remove_keypoint
+from flexiclip.ui.rig_uploads import RIG_EXTENSIONS, choose_rig, count_circles
 from flexiclip.ui.runs import Report, RunFiles, Runner, RunRequest, check_limits
 from flexiclip.ui.workdir import Session, Workdir
 
@@ -96,10 +99,10 @@ class Actions:
         """:func:`error_line` without any path of this server."""
         return self.workdir.scrub(error_line(exc))
 
-    def _view(self, path: Path, rig: object = None) -> ClipartView:
+    def _view(self, path: Path, rig: Rig | Path | None = None, rig_files: dict[str, Path] | None = None) -> ClipartView:
         """Load ``path`` within the load gate (slots and memory estimate checked first)."""
         with self.gate.admit(lim.load_estimate(path)):
-            view = ClipartView(path, rig=rig, max_svg_bytes=self.workdir.max_upload_bytes)  # type: ignore[arg-type]
+            view = ClipartView(path, rig=rig, max_svg_bytes=self.workdir.max_upload_bytes, rig_files=rig_files)
         lim.check_keypoint_count(view.rig.num_keypoints, self.limits)
         return view
 
@@ -122,15 +125,17 @@ class Actions:
         save_rig_json(sess.view.rig, path, EDIT_SIZE)
         return path
 
-    def load_clipart(self, sess: Session, upload: str | None, rig_upload: str | None,
+    def load_clipart(self, sess: Session, upload: str | None, rig_upload: str | list[str] | None,
                      example: str | None) -> ClipartShown:
-        """Load an uploaded clipart (with an optional rig.json) or a bundled example; a refused
-        upload is deleted (Gradio's copy and the session's)."""
-        imported: list[Path] = []
+        """Load an uploaded clipart (with optional rig files: a rig.json, or AniClipart's keypoint
+        SVG + skeleton TXT + layer JSON) or a bundled example. Each load's uploads go to a
+        fresh folder (no rig file of an earlier load is found beside the new clipart); a
+        refused upload is deleted (Gradio's copy and the session's)."""
+        rig_uploads = [str(u) for u in ([rig_upload] if isinstance(rig_upload, (str, Path)) else rig_upload or [])]
+        folder = sess.new_load_folder()
         try:
             if upload:
-                path = sess.import_upload(upload, self.workdir.max_upload_bytes)
-                imported.append(path)
+                path = sess.import_upload(upload, self.workdir.max_upload_bytes, into=folder)
                 lim.check_clipart_file(path, self.limits)
             elif example:
                 found = bundled_examples().get(example)
@@ -139,20 +144,25 @@ class Actions:
                 path = found
             else:
                 raise InputError("upload a clipart (SVG, PNG, WebP or JPEG) or pick a bundled example")
-            rig = None
-            if rig_upload:
-                rig = sess.import_upload(rig_upload, self.workdir.max_upload_bytes, kinds=(".json",), what="rig")
-                imported.append(rig)
-                lim.check_rig_file(rig, self.limits)
-            view = self._view(path, rig)
+            rig_paths = [sess.import_upload(u, self.workdir.max_upload_bytes, kinds=RIG_EXTENSIONS, what="rig",
+                                            into=folder) for u in rig_uploads]
+            choice = choose_rig(rig_paths, path, bundled=not upload)
+            if choice.rig_json is not None:
+                lim.check_rig_file(choice.rig_json, self.limits)
+            if "keypoints" in choice.files:
+                lim.check_keypoint_count(count_circles(choice.files["keypoints"]), self.limits)
+            view = self._view(path, choice.rig_json, choice.files)
         except (FlexiClipError, OSError) as exc:
             if not isinstance(exc, lim.ServerBusy):  # a refused file is not kept, here or in Gradio's cache
-                self.workdir.discard(*imported, upload, rig_upload)
+                self.workdir.discard(upload, *rig_uploads)
+            shutil.rmtree(folder, ignore_errors=True)
             return ClipartShown(self.error(exc))
+        sess.keep_load_folder(folder)
         sess.view, sess.rig_pick = view, None
+        sess.rig_origin = choice.describe(view.rig.source)
         sess.editor = PoseEditor(rest=np.asarray(view.rig.keypoints, dtype=np.float64), size=EDIT_SIZE)
         self._save_rig(sess)
-        return self._show(sess, view.summary())
+        return self._show(sess, f"{view.summary()} · {sess.rig_origin}")
 
     def rig_click(self, sess: Session, mode: str, index: object, t: float) -> ClipartShown:
         """Edit the rig by a click on its preview (move: pick, then place; add; remove)."""
@@ -184,6 +194,7 @@ class Actions:
             sess.rig_pick = None
             return ClipartShown(self.error(exc))
         sess.view = new_view
+        sess.rig_origin = "json rig, edited in the page"
         if mode == "Remove keypoint":
             sess.editor.drop_keypoint(hit)
         sess.editor.rest = np.asarray(new_view.rig.keypoints, dtype=np.float64)
@@ -225,7 +236,8 @@ class Actions:
         if sess.editor is None or not sess.editor.keys:
             return "no key poses to save yet", None
         path = sess.editor.save(inside(sess.folder, "keyframes.json"))
-        return f"saved {len(sess.editor.keys)} key poses", str(self.workdir.publish(sess, "keys", [path])[0])
+        written = len(json.loads(path.read_text(encoding="utf-8"))["keyframes"])  # = the table's rows
+        return f"saved {written} key poses", str(self.workdir.publish(sess, "keys", [path])[0])
 
     def load_keys(self, sess: Session, upload: str | None, t: float) -> ClipartShown:
         if sess.view is None:
@@ -234,7 +246,8 @@ class Actions:
             return ClipartShown("choose a keyframes.json to load")
         path = None
         try:
-            path = sess.import_upload(upload, self.workdir.max_upload_bytes, kinds=(".json",), what="keyframes")
+            path = sess.import_upload(upload, self.workdir.max_upload_bytes, kinds=(".json",), what="keyframes",
+                                      into=inside(sess.inputs, "keys"))
             lim.check_keyframes_file(path, self.limits)
             status = sess.editor.load(path)
         except (FlexiClipError, OSError) as exc:
@@ -281,9 +294,13 @@ class Actions:
         out = sess.new_run_folder()
         req = RunRequest(clipart=view.path, out=out, frames=n, size=sz, steps=st, seed=sd, rig=rig,
                          keyframes=keys_path, prompt=prompt or "", model=model_name)
+        def named(text: str, fraction: float | None) -> None:  # "running run_002: step 4 ..."
+            state, _, rest = text.partition(": ")
+            report(f"{state} {out.name}: {rest}" if rest else text, fraction)
+
         sess.running = True
         try:
-            return self.publish_run(sess, self.runner.run(req, sess.cancel, report))
+            return self.publish_run(sess, self.runner.run(req, sess.cancel, named))
         except BaseException:
             sess.remove_run(out)
             raise
@@ -303,21 +320,33 @@ class Actions:
                         checkpoint=pick(files.checkpoint))
 
     def animate_api(self, sess: Session, upload: str | None, motion: str, prompt: str, frames: object,
-                    size: object, steps: object, seed: object, report: Report) -> RunFiles:
-        """The ``animate`` API: a clipart file and a motion name or a prompt."""
+                    size: object, steps: object, seed: object, report: Report,
+                    rig_files: list[str] | None = None, motion_file: str | None = None) -> RunFiles:
+        """The ``animate`` API: a clipart file (with optional rig files) and a motion name, a
+        keyframes file (``motion_file``) or a prompt. The session's memory is freed after it."""
+        sess.cancel.clear()  # a new run
         if not upload:
             raise InputError("give a clipart file")
-        if not (motion or "").strip() and not (prompt or "").strip():
-            raise InputError("give a built-in motion name (see `flexiclip motions`) or a text prompt")
+        motion = (motion or "").strip()
+        if motion and motion_file:
+            raise InputError("give a built-in motion name or a motion file, not both")
+        if not motion and not motion_file and not (prompt or "").strip():
+            raise InputError("give a built-in motion name (see `flexiclip motions`), a motion file or a text prompt")
         check_limits(frames, size, steps, seed)  # before the clipart is loaded
-        if not (motion or "").strip():
+        if not motion and not motion_file:
             self.models.resolve("")  # text prompts: the server's model, or a refusal at once
-        shown = self.load_clipart(sess, upload, None, None)
-        if sess.view is None or shown.status.startswith("flexiclip: error:"):
-            raise InputError(shown.status.removeprefix("flexiclip: error: "))
-        source = "Built-in motion" if (motion or "").strip() else "Text prompt"
-        return self.animate(sess, source, (motion or "").strip(), 1.0, 1.0, prompt or "", "", frames, size, steps,
-                            seed, report)
+        try:
+            shown = self.load_clipart(sess, upload, list(rig_files or []), None)
+            if sess.view is None or shown.status.startswith("flexiclip: error:"):
+                raise InputError(shown.status.removeprefix("flexiclip: error: "))
+            source = "Built-in motion" if motion else "Key poses" if motion_file else "Text prompt"
+            if motion_file:
+                loaded = self.load_keys(sess, motion_file, 0.0)
+                if loaded.status.startswith("flexiclip: error:"):
+                    raise InputError(loaded.status.removeprefix("flexiclip: error: "))
+            return self.animate(sess, source, motion, 1.0, 1.0, prompt or "", "", frames, size, steps, seed, report)
+        finally:
+            sess.view = sess.editor = None  # an API call has no next click: free its memory now
 
 
 def session_of(workdir: Workdir, request: object) -> Session:

@@ -78,15 +78,25 @@ class PoseEditor:
         return f"key pose at t = {t:g} deleted"
 
     def rows(self) -> list[list[object]]:
-        """One row per key, ``[t, "i: (dx, dy), ..."]``, sorted by time (for a table)."""
-        return [[t, ", ".join(f"{i}: ({dx:+.0f}, {dy:+.0f})" for i, (dx, dy) in sorted(off.items())) or "rest"]
-                for t, off in sorted(self.keys.items())]
+        """One row per key pose the run uses, ``[t, "i: (dx, dy), ..."]``, sorted by time (for a
+        table): exactly the poses :meth:`save` writes, the loop's rest start included."""
+        rows: list[list[object]] = [
+            [t, ", ".join(f"{i}: ({dx:+.0f}, {dy:+.0f})" for i, (dx, dy) in sorted(off.items())) or "rest"]
+            for t, off in sorted(self.keys.items())]
+        if self.keys and self._rest_start():
+            rows.insert(0, [0.0, "rest (the loop starts and ends here)"])
+        return rows
+
+    def _rest_start(self) -> bool:
+        """Whether a looping clip starts from the rest pose that no key sets at t = 0."""
+        return self.loop and 0.0 not in self.keys
 
     def to_keyframes(self) -> dict:
-        """The keyframes-file dictionary; a looping clip gets the rest pose at t = 0 when no key is there."""
+        """The keyframes-file dictionary; a looping clip gets the rest pose at t = 0 when no key is
+        there (shown by :meth:`rows` too)."""
         frames: list[dict[str, Any]] = [{"t": t, "offsets": {str(i): [dx, dy] for i, (dx, dy) in sorted(off.items())}}
-                  for t, off in sorted(self.keys.items())]
-        if self.loop and (not frames or frames[0]["t"] > 0.0):
+                                        for t, off in sorted(self.keys.items())]
+        if self._rest_start():
             frames.insert(0, {"t": 0.0, "offsets": {}})
         return {"format": "flexiclip-keyframes", "version": 1, "size": int(self.size), "loop": bool(self.loop),
                 "keyframes": frames}

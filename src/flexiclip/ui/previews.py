@@ -38,6 +38,8 @@ class ClipartView:
         Clipart file (SVG, PNG, WebP, JPEG).
     rig : Rig or Path, optional
         Edited rig (canvas px of ``size``) or a rig.json; else the rig beside the file, else automatic.
+    rig_files : dict, optional
+        AniClipart rig files ``{"keypoints": SVG, "skeleton": TXT, "layers": JSON}`` (any subset).
     auto_rig : bool
         Ignore rig files beside ``path``.
     size : int
@@ -47,11 +49,13 @@ class ClipartView:
     """
 
     def __init__(self, path: Path, rig: Rig | Path | None = None, auto_rig: bool = False, size: int = EDIT_SIZE,
-                 max_svg_bytes: int = 20_000_000) -> None:
+                 max_svg_bytes: int = 20_000_000, rig_files: dict[str, Path] | None = None) -> None:
         self.path = Path(path)
         self.size = int(size)
+        files = rig_files or {}
         self.clipart: Clipart = load(self.path, size=self.size, rig=rig, auto_rig_only=auto_rig and rig is None,
-                                     max_svg_bytes=max_svg_bytes)
+                                     max_svg_bytes=max_svg_bytes, keypoints=files.get("keypoints"),
+                                     skeleton=files.get("skeleton"), layers=files.get("layers"))
         self.mesh: Mesh = build_mesh(self.clipart)
         self._arap: ARAPDeformer | None = None
         self._renderer: MeshRenderer | None = None

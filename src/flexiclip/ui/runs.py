@@ -135,6 +135,9 @@ class Runner:
 
         A run that does not finish (cancelled, failed) leaves no folder behind.
 
+        ``cancel`` is only read: set before the run gets the lock, it cancels the run before it
+        starts; set during it, after the current step (whoever starts a run clears it).
+
         Raises
         ------
         FlexiClipError
@@ -153,21 +156,22 @@ class Runner:
         report("queued: waiting for the previous run to finish", None)
         out = Path(req.out)
         with self._lock:
-            cancel.clear()
-            report("preparing: loading the clipart, meshing, building the prior", 0.0)
+            if cancel.is_set():  # Cancel pressed while it waited
+                raise RunCancelled(f"{out.name} cancelled before it started")
+            report("running: preparing (loading the clipart, meshing, building the prior)", 0.0)
             spent: list[float] = []
 
             def on_step(step: int, total: int, record: dict[str, float]) -> None:
                 spent.append(float(record.get("seconds", 0.0)))
                 eta = sum(spent) / len(spent) * (total - step)
-                report(f"running: step {step}/{total} · loss {record.get('total', float('nan')):.4g} · "
-                       f"ETA {eta:.0f} s", step / max(total, 1))
+                report(f"running: step {step} of at most {total} · loss {record.get('total', float('nan')):.4g} · "
+                       f"ETA {eta:.0f} s or less", step / max(total, 1))
                 if cancel.is_set():
-                    raise RunCancelled(f"run cancelled at step {step}/{total}")
+                    raise RunCancelled(f"{out.name} cancelled at step {step}/{total}; its folder was removed")
 
             try:
                 result = animate(cfg, callback=on_step)
-                report("writing the zip", 1.0)
+                report("running: writing the zip", 1.0)
                 if req.keyframes is not None and not (out / layout.KEYFRAMES).exists():
                     shutil.copyfile(req.keyframes, inside(out, layout.KEYFRAMES))
                 portable_config(out)

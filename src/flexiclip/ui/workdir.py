@@ -8,7 +8,8 @@ Everything the web app writes goes below ``workdir``::
                               as attachments, under unguessable tokens)
       sessions/<id>/          one per browser session (id: a hash of Gradio's session hash);
                               never served
-        inputs/               uploaded cliparts, rigs and keyframes files, copied here
+        inputs/load_NNN/      the current load's uploads (clipart and rig files), copied here
+        inputs/keys/          uploaded keyframes files
         rig.json              the rig as edited in the page
         runs/run_001/ ...     run folders of ``flexiclip animate``, plus run_001.zip
 
@@ -79,6 +80,10 @@ class Session:
         Key poses of the pose editor.
     rig_pick : int or None
         Keypoint picked in the rig view by a first "move" click.
+    rig_origin : str
+        Which rig the clipart has and where it came from, as the page says it.
+    shown_run : RunFiles or None
+        The finished run whose results the page shows (None while a run is queued or running).
     last_used : float
         ``time.monotonic()`` of the session's last action.
     running : bool
@@ -95,6 +100,8 @@ class Session:
     view: Any = None
     editor: Any = None
     rig_pick: int | None = None
+    rig_origin: str = ""
+    shown_run: Any = None
     last_used: float = field(default_factory=time.monotonic)
     running: bool = False
     uploads: set[Path] = field(default_factory=set)
@@ -105,9 +112,9 @@ class Session:
         return inside(self.folder, "inputs")
 
     def import_upload(self, upload: str | Path, max_bytes: int, kinds: tuple[str, ...] = SUPPORTED_EXTENSIONS,
-                      what: str = "clipart") -> Path:
-        """Copy an uploaded file into ``inputs/`` after checking its type and size; a refused
-        upload is deleted.
+                      what: str = "clipart", into: Path | None = None) -> Path:
+        """Copy an uploaded file into ``into`` (default ``inputs/``) after checking its type and
+        size; a refused upload is deleted.
 
         Raises
         ------
@@ -129,11 +136,28 @@ class Session:
         except InputError:
             discard(src, self.folder.parent.parent)
             raise
-        self.inputs.mkdir(parents=True, exist_ok=True)
-        dest = inside(self.inputs, safe_file_name(src.name))
+        folder = inside(self.folder, into or self.inputs)
+        folder.mkdir(parents=True, exist_ok=True)
+        dest = inside(folder, safe_file_name(src.name))
         if src.resolve() != dest:
             shutil.copyfile(src, dest)
         return dest
+
+    def new_load_folder(self) -> Path:
+        """A fresh, empty ``inputs/load_NNN`` for one load's uploads."""
+        self.inputs.mkdir(parents=True, exist_ok=True)
+        n = 1
+        while (self.inputs / f"load_{n:03d}").exists():
+            n += 1
+        folder = inside(self.inputs, f"load_{n:03d}")
+        folder.mkdir()
+        return folder
+
+    def keep_load_folder(self, folder: Path) -> None:
+        """After a load: drop the folders of earlier loads (their clipart is no longer shown)."""
+        for old in self.inputs.glob("load_*"):
+            if old.is_dir() and old != folder:
+                shutil.rmtree(old, ignore_errors=True)
 
     def new_run_folder(self) -> Path:
         """``runs/run_NNN``, the lowest number not used yet (not created): a refused or
