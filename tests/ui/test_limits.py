@@ -223,3 +223,17 @@ def test_status_text_keeps_angle_brackets() -> None:
     shown = plain("flexiclip: error: script.svg: <script> elements are not supported (use_bomb.svg)")
     assert "&lt;script&gt;" in shown and "<" not in shown and r"use\_bomb" in shown
     assert np.all([c in shown for c in "flexiclip"])
+
+
+def test_the_work_folder_stays_under_its_cap(tmp_path: Path) -> None:
+    wd = Workdir(tmp_path / "wd", max_bytes=10_000)
+    old, busy, me = wd.session("old"), wd.session("busy"), wd.session("me")
+    for sess, size in ((old, 4000), (busy, 4000), (me, 1000)):
+        (sess.folder / "f.bin").write_bytes(b"x" * size)
+    old.last_used -= 100
+    wd.make_room(me, need=2000)  # 9000 + 2000 > 10 000: the least recently used idle session goes
+    assert not old.folder.exists() and busy.folder.exists() and me.folder.exists()
+    busy.running = True
+    with pytest.raises(InputError, match="work folder is full"):  # a running session is never removed
+        wd.make_room(me, need=6000)
+    assert busy.folder.exists() and me.folder.exists()

@@ -119,12 +119,14 @@ def test_page_run_states_cancel_and_full_errors(server: UIServer, tmp_path: Path
             page.click("#animate")
             page.wait_for_selector("#run-status >> text=done: run_001", timeout=240_000)
             page.wait_for_selector("#result-gif img[src*='animation.gif']", timeout=30_000)
-            page.locator("#steps input").fill("2000")
+            for sel, value in (("#frames", "12"), ("#size", "128"), ("#steps", "2000")):  # slow steps: no
+                page.locator(f"{sel} input").fill(value)  # early plateau stop before the Cancel lands
             page.click("#animate")  # the next run: run_001's results leave the screen at once
             page.wait_for_selector("#run-status >> text=running run_002: step", timeout=240_000)
             assert page.locator("#result-gif img").count() == 0
             page.click("#cancel")
             page.wait_for_selector("#run-status >> text=cancelled: run_002 cancelled at step", timeout=120_000)
+            assert "done" not in page.inner_text("#run-status")
             assert page.locator("#result-gif img").count() == 0 and "run_001" not in page.inner_text("#downloads")
             assert not list(server.workdir.glob("sessions/*/runs/run_002"))
             page.locator("#clipart-upload input[type=file]").set_input_files(str(bad))
@@ -136,3 +138,35 @@ def test_page_run_states_cancel_and_full_errors(server: UIServer, tmp_path: Path
         finally:
             browser.close()
     assert "Watermarking for SVG" not in server.log.read_text()  # no warning per run
+
+
+HOSTILE = {
+    "script.svg": SCRIPT_SVG,
+    "entities.svg": ('<?xml version="1.0"?><!DOCTYPE svg [<!ENTITY a "aaaaaaaa"><!ENTITY b "&a;&a;&a;&a;">]>'
+                     '<svg xmlns="http://www.w3.org/2000/svg" width="10" height="10"><text>&b;</text></svg>'),
+    "external.svg": ('<svg xmlns="http://www.w3.org/2000/svg" xmlns:xlink="http://www.w3.org/1999/xlink" width="10" '
+                     'height="10"><image xlink:href="http://127.0.0.1:9/x.png" width="10" height="10"/></svg>'),
+    "use_bomb.svg": ('<svg xmlns="http://www.w3.org/2000/svg" xmlns:xlink="http://www.w3.org/1999/xlink" width="10" '
+                     'height="10"><defs><rect id="a" width="1" height="1"/>'
+                     + "".join(f'<g id="{c}"><use xlink:href="#{p}"/><use xlink:href="#{p}"/><use xlink:href="#{p}"/>'
+                               f'<use xlink:href="#{p}"/></g>' for p, c in zip("abcdefghij", "bcdefghijk"))
+                     + '</defs><use xlink:href="#k"/></svg>'),
+    "not_svg.svg": "this is not XML <at all>",
+}
+
+
+def test_the_hostile_corpus_is_refused_with_the_command_lines_full_reason(server: UIServer, tmp_path: Path) -> None:
+    c = gradio_client.Client(server.url, verbose=False, download_files=str(tmp_path / "dl"))
+    for name, text in HOSTILE.items():
+        bad = tmp_path / name
+        bad.write_text(text)
+        cli = subprocess.run([sys.executable, "-c", "import sys; from flexiclip.cli import main; sys.exit(main())",
+                              "prepare", str(bad), "--out", str(tmp_path / f"prep_{name}")],
+                             capture_output=True, text=True, timeout=300)
+        assert cli.returncode == 2, (name, cli.stderr)
+        line = cli.stderr.strip().splitlines()[-1]
+        with pytest.raises(Exception) as err:
+            c.predict(gradio_client.handle_file(str(bad)), "sway", "", 4, 48, 1, 0, api_name="/animate")
+        assert str(err.value).strip() == line, name  # the whole sentence, <...> included
+    gif, _ = c.predict(gradio_client.handle_file(str(PIP)), "sway", "", 3, 32, 1, 0, api_name="/animate")
+    assert gif_frames(gif) == 3 and server.alive()  # and the server keeps serving

@@ -30,6 +30,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="ask for this login (Gradio auth; default: $FLEXICLIP_UI_AUTH, else none)")
     p.add_argument("--idle-minutes", type=float, default=60.0,
                    help="forget a session (its memory, uploads and runs) after this long unused (default 60)")
+    p.add_argument("--max-workdir-mb", type=float, default=2000.0,
+                   help="size cap of --workdir in MB: the least recently used sessions go first (default 2000)")
     add_threads_option(p)
 
 
@@ -40,5 +42,6 @@ def run(args: argparse.Namespace) -> int:
 
     apply_threads(args.threads)
     serve(args.host, args.port, args.workdir, model=args.model, max_upload_mb=args.max_upload_mb,
-          models_dir=args.models_dir, auth=args.auth, idle_minutes=args.idle_minutes)
+          models_dir=args.models_dir, auth=args.auth, idle_minutes=args.idle_minutes,
+          max_workdir_mb=args.max_workdir_mb)
     return 0

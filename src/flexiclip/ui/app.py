@@ -32,7 +32,9 @@ text prompt. **3** *Animate* (one run at a time on this server; the page shows y
 
 #: Small results (64 px) fill their box instead of sitting in a corner.
 CSS = """#result-gif img, #result-svg img { width: 100%; height: 100%; object-fit: contain; }
-#result-gif img { image-rendering: pixelated; }"""
+#result-gif img { image-rendering: pixelated; }
+#rig-image .image-container, #pose-image .image-container, #result-gif .image-container,
+#result-svg .image-container { padding-top: 2.2em; }"""  # the panel label sits above the picture, not on it
 
 
 def plain(text: str) -> str:
@@ -85,6 +87,8 @@ def build_app(workdir: Workdir, actions: Actions) -> gr.Blocks:
                                          info=" · ".join(f"{k}: {v}" for k, v in motions.items()) or None)
                     cycles = gr.Slider(1, 4, value=1, step=1, label="Cycles")
                     amplitude = gr.Slider(0.1, 2, value=1, step=0.1, label="Amplitude")
+                    part = gr.Textbox(label="Body part (optional, as --part: left arm, tail ...)", value="",
+                                      elem_id="part")
                 with gr.Column(visible=not motions) as poses_box:
                     key_t = gr.Slider(0, 1, value=0.5, step=0.05, label="Key time (0 = start, 1 = end)",
                                       elem_id="key-time")
@@ -115,6 +119,8 @@ def build_app(workdir: Workdir, actions: Actions) -> gr.Blocks:
                     steps = gr.Number(DEFAULTS["steps"], label="Steps", precision=0, minimum=LIMITS["steps"][0],
                                       maximum=LIMITS["steps"][1], elem_id="steps")
                     seed = gr.Number(0, label="Seed", precision=0, elem_id="seed")
+                    fps = gr.Number(DEFAULTS["fps"], label="fps", precision=0, minimum=LIMITS["fps"][0],
+                                    maximum=LIMITS["fps"][1], elem_id="fps")
                 with gr.Row():
                     run_btn = gr.Button("Animate", variant="primary", elem_id="animate")
                     cancel_btn = gr.Button("Cancel", variant="stop", elem_id="cancel")
@@ -147,6 +153,9 @@ def build_app(workdir: Workdir, actions: Actions) -> gr.Blocks:
         slots = actions.limits.max_loads
         load_btn.click(on_load, [upload, rig_upload, example], shown, concurrency_limit=slots, concurrency_id="load",
                        api_visibility="private")
+        # one drawing at a time: an upload clears the example, an example clears the upload
+        upload.upload(lambda: None, None, example, queue=False, api_visibility="private")
+        example.input(lambda: None, None, upload, queue=False, api_visibility="private")
 
         def on_rig_click(mode, t, evt: gr.SelectData, request: gr.Request):
             return _shown(actions.rig_click(session_of(workdir, request), mode, evt.index, t))
@@ -209,7 +218,7 @@ def build_app(workdir: Workdir, actions: Actions) -> gr.Blocks:
             sess.shown_run = None
             return ("queued: waiting for the server (your place shows on the animation box)",) + (None,) * 5
 
-        def on_run(src, mot, cyc, amp, prm, mdl, n, sz, st, sd, request: gr.Request,
+        def on_run(src, mot, cyc, amp, prm, mdl, n, sz, st, sd, rate, body_part, request: gr.Request,
                    progress=gr.Progress()):  # noqa: B008 - Gradio's way to hand an event its tracker
             """The status line as the run goes (its results follow in on_results)."""
             sess = session_of(workdir, request)
@@ -217,7 +226,8 @@ def build_app(workdir: Workdir, actions: Actions) -> gr.Blocks:
                 yield "cancelled before it started"
                 return
             watched: Watched[RunFiles] = Watched(
-                lambda report: actions.animate(sess, src, mot, cyc, amp, prm, mdl, n, sz, st, sd, report), sess.cancel)
+                lambda report: actions.animate(sess, src, mot, cyc, amp, prm, mdl, n, sz, st, sd, report, fps=rate,
+                                               part=body_part), sess.cancel)
             for text, fraction in watched.updates():
                 progress(fraction, desc=text)
                 yield plain(text)
@@ -240,7 +250,8 @@ def build_app(workdir: Workdir, actions: Actions) -> gr.Blocks:
                     str(files.contact_sheet) if files.contact_sheet else None, [str(p) for p in files.downloads()])
 
         run_btn.click(on_queue, None, run_out, queue=False, api_visibility="private").then(
-            on_run, [source, motion, cycles, amplitude, prompt, model, frames, size, steps, seed], run_status,
+            on_run, [source, motion, cycles, amplitude, prompt, model, frames, size, steps, seed, fps, part],
+            run_status,
             concurrency_limit=1, concurrency_id="animate", api_visibility="private",
             show_progress_on=[gif]).then(  # one progress bar (step, loss, ETA), not six
             on_results, None, run_out[1:], api_visibility="private", queue=False)

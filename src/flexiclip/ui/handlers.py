@@ -27,12 +27,14 @@ from flexiclip.ui.pose_editor import PoseEditor, key_time
 from flexiclip.ui.previews import EDIT_SIZE, PREVIEW_SCALE, ClipartView
 from flexiclip.ui.rig_edits import add_keypoint, move_keypoint, nearest_keypoint, remove_keypoint
 from flexiclip.ui.rig_uploads import RIG_EXTENSIONS, choose_rig, count_circles
-from flexiclip.ui.runs import Report, RunFiles, Runner, RunRequest, check_limits
+from flexiclip.ui.runs import DEFAULTS, LIMITS, Report, RunFiles, Runner, RunRequest, check_limits
 from flexiclip.ui.workdir import Session, Workdir
 
 log = logging.getLogger(__name__)
 
 SOURCES = ("Built-in motion", "Key poses", "Text prompt")
+#: Room a run needs in the work folder, per frame pixel (frames, GIF, MP4, zip and published copies).
+RUN_BYTES_PER_PIXEL_FRAME = 16
 RIG_MODES = ("Move keypoint", "Add keypoint", "Remove keypoint")
 
 
@@ -132,6 +134,10 @@ class Actions:
         fresh folder (no rig file of an earlier load is found beside the new clipart); a
         refused upload is deleted (Gradio's copy and the session's)."""
         rig_uploads = [str(u) for u in ([rig_upload] if isinstance(rig_upload, (str, Path)) else rig_upload or [])]
+        try:
+            self.workdir.make_room(sess, need=2 * self.workdir.max_upload_bytes)
+        except InputError as exc:
+            return ClipartShown(self.error(exc))
         folder = sess.new_load_folder()
         try:
             if upload:
@@ -257,7 +263,8 @@ class Actions:
 
     # -- runs -------------------------------------------------------------------------------------
     def animate(self, sess: Session, source: str, motion: str, cycles: object, amplitude: object, prompt: str,
-                model: str, frames: object, size: object, steps: object, seed: object, report: Report) -> RunFiles:
+                model: str, frames: object, size: object, steps: object, seed: object, report: Report,
+                fps: object = DEFAULTS["fps"], part: str = "") -> RunFiles:
         """Run an animation of the session's clipart; raises :class:`FlexiClipError` on bad input.
 
         Every input is checked before anything is written: a refused run leaves no file and
@@ -268,6 +275,7 @@ class Actions:
         view: ClipartView = sess.view
         n, sz, st = check_limits(frames, size, steps, seed)
         sd = lim.whole_number("seed", seed, 0, lim.MAX_SEED)
+        rate = lim.whole_number("fps", fps, *LIMITS["fps"])
         lim.check_work(n, sz, st, self.limits)
         keyframes: dict | None = None
         model_name = ""
@@ -276,7 +284,8 @@ class Actions:
                 raise InputError("pick a built-in motion")
             c = lim.number("cycles", cycles, 0.1, 16)
             a = lim.number("amplitude", amplitude, 0.0, 4)
-            keyframes = builtin_keyframes(motion, view.rig, n, cycles=c, amplitude=a, size=EDIT_SIZE)
+            keyframes = builtin_keyframes(motion, view.rig, n, cycles=c, amplitude=a, size=EDIT_SIZE,
+                                          part=(part or "").strip() or None)
         elif source == "Key poses":
             if not sess.editor.keys:
                 raise InputError("no key poses yet: pick a time, click a keypoint, then click where it goes")
@@ -290,9 +299,10 @@ class Actions:
             keyframes = dict(keyframes)
             keyframes.setdefault("size", EDIT_SIZE)  # the rig's canvas: load_keyframes rescales to the run's
             keys_path = atomic_write_text(inside(sess.folder, "run_keyframes.json"), json.dumps(keyframes, indent=1))
+        self.workdir.make_room(sess, need=RUN_BYTES_PER_PIXEL_FRAME * n * sz * sz)
         rig = self._save_rig(sess)
         out = sess.new_run_folder()
-        req = RunRequest(clipart=view.path, out=out, frames=n, size=sz, steps=st, seed=sd, rig=rig,
+        req = RunRequest(clipart=view.path, out=out, frames=n, size=sz, steps=st, seed=sd, fps=rate, rig=rig,
                          keyframes=keys_path, prompt=prompt or "", model=model_name)
         def named(text: str, fraction: float | None) -> None:  # "running run_002: step 4 ..."
             state, _, rest = text.partition(": ")

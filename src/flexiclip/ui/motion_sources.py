@@ -29,9 +29,10 @@ def builtin_motions() -> dict[str, str]:
 
 
 def builtin_keyframes(name: str, rig: Rig, frames: int, cycles: float = 1.0, amplitude: float = 1.0,
-                      size: int | None = None) -> dict:
+                      size: int | None = None, part: str | None = None) -> dict:
     """The keyframes dictionary of built-in motion ``name`` for ``rig`` (keypoints on a ``size`` canvas;
-    passed on where ``build_keyframes`` takes it, to keep the poses inside the canvas).
+    passed on where ``build_keyframes`` takes it, to keep the poses inside the canvas; ``part``: the
+body part the motion moves, as ``--part``).
 
     Raises
     ------
@@ -45,8 +46,12 @@ def builtin_keyframes(name: str, rig: Rig, frames: int, cycles: float = 1.0, amp
     known = presets.available_motions()
     if name not in known:
         raise InputError(f"unknown motion {name!r}; built-in motions: {', '.join(sorted(known)) or 'none'}")
-    takes_size = "size" in inspect.signature(presets.build_keyframes).parameters
-    extra = {"size": int(size)} if size is not None and takes_size else {}
+    takes = inspect.signature(presets.build_keyframes).parameters
+    extra: dict[str, object] = {"size": int(size)} if size is not None and "size" in takes else {}
+    if part:
+        if "part" not in takes:
+            raise InputError("this FlexiClip's built-in motions take no body part")
+        extra["part"] = part
     return presets.build_keyframes(name, rig, frames=int(frames), cycles=float(cycles), amplitude=float(amplitude),
                                    **extra)
 

@@ -23,9 +23,9 @@ from flexiclip.ui.limits import MAX_SEED, whole_number
 log = logging.getLogger(__name__)
 
 #: Limits of the page's run options (a shared server should not take a 4K, 10 000-step job).
-LIMITS = {"frames": (2, 64), "size": (32, 512), "steps": (0, 2000)}
+LIMITS = {"frames": (2, 64), "size": (32, 512), "steps": (0, 2000), "fps": (1, 60)}
 #: What the page's run options start at (:class:`RunRequest`'s defaults too).
-DEFAULTS = {"frames": 24, "size": 256, "steps": 300}
+DEFAULTS = {"frames": 24, "size": 256, "steps": 300, "fps": 10}
 
 #: ``report(text, fraction or None)``: progress for the page.
 Report = Callable[[str, "float | None"], None]
@@ -45,7 +45,7 @@ class RunRequest:
         Clipart file (inside the session folder, or a bundled example).
     out : Path
         Run folder to write (inside the session folder).
-    frames, size, steps, seed : int
+    frames, size, steps, seed, fps : int
         As ``flexiclip animate``.
     rig : Path or None
         rig.json to use (the page's edited rig); None: beside the clipart, else automatic.
@@ -61,6 +61,7 @@ class RunRequest:
     size: int = DEFAULTS["size"]
     steps: int = DEFAULTS["steps"]
     seed: int = 0
+    fps: int = DEFAULTS["fps"]
     rig: Path | None = None
     keyframes: Path | None = None
     prompt: str = ""
@@ -150,6 +151,7 @@ class Runner:
         frames, size, steps = check_limits(req.frames, req.size, req.steps, req.seed)
         cfg = RunConfig.from_options({
             "clipart": req.clipart, "prompt": req.prompt, "out": req.out, "size": size, "frames": frames,
+            "fps": whole_number("fps", req.fps, *LIMITS["fps"]),
             "seed": int(req.seed), "guidance": "keyframes" if req.keyframes else "sds", "rig": req.rig,
             "keyframes": req.keyframes, "model": req.model or None, "steps": steps})
         cfg.validate()  # before waiting for the previous run

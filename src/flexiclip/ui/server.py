@@ -56,7 +56,8 @@ def parse_auth(text: str | None) -> tuple[str, str] | None:
 
 def serve(host: str = "127.0.0.1", port: int = 7860, workdir: Path = Path("flexiclip_ui"), model: str | None = None,
           max_upload_mb: float = 20.0, block: bool = True, models_dir: Path | None = None,
-          auth: str | None = None, idle_minutes: float = 60.0, limits: WebLimits | None = None):
+          auth: str | None = None, idle_minutes: float = 60.0, limits: WebLimits | None = None,
+          max_workdir_mb: float = 2000.0):
     """Start the web app on ``host:port``; everything it writes goes below ``workdir``.
 
     ``model`` is the text-to-video model of text-prompt runs (None: ``animate``'s default,
@@ -76,7 +77,10 @@ def serve(host: str = "127.0.0.1", port: int = 7860, workdir: Path = Path("flexi
         raise InputError(f"--max-upload-mb must be > 0, got {max_upload_mb}")
     if models_dir is not None and not Path(models_dir).is_dir():
         raise InputError(f"--models-dir {models_dir} is not a folder")
-    wd = Workdir(Path(workdir), max_upload_bytes=int(max_upload_mb * MB), idle_seconds=float(idle_minutes) * 60)
+    if not max_workdir_mb > 0:
+        raise InputError(f"--max-workdir-mb must be > 0, got {max_workdir_mb}")
+    wd = Workdir(Path(workdir), max_upload_bytes=int(max_upload_mb * MB), idle_seconds=float(idle_minutes) * 60,
+                 max_bytes=int(max_workdir_mb * MB))
     web = limits or WebLimits(max_request_bytes=wd.max_upload_bytes + REQUEST_OVERHEAD_BYTES)
     # read at import time by Gradio and the hub client: set them first
     os.environ["GRADIO_TEMP_DIR"] = str(wd.gradio_cache)

@@ -41,6 +41,8 @@ DEFAULT_MAX_UPLOAD_BYTES = 20 * MB
 
 #: A session untouched for this long is forgotten (memory and files).
 DEFAULT_IDLE_SECONDS = 3600.0
+#: Size cap of the work folder.
+DEFAULT_MAX_WORKDIR_BYTES = 2000 * MB
 
 
 def safe_file_name(name: str, default: str = "upload", limit: int = 80) -> str:
@@ -188,14 +190,18 @@ class Workdir:
         Upload size limit.
     idle_seconds : float
         A session idle this long is forgotten (memory and files).
+    max_bytes : int
+        Size cap of the work folder (sessions and published copies): before a load or a run,
+        the least recently used other sessions are forgotten until it fits.
     """
 
     def __init__(self, root: Path, max_upload_bytes: int = DEFAULT_MAX_UPLOAD_BYTES,
-                 idle_seconds: float = DEFAULT_IDLE_SECONDS) -> None:
+                 idle_seconds: float = DEFAULT_IDLE_SECONDS, max_bytes: int = DEFAULT_MAX_WORKDIR_BYTES) -> None:
         self.root = Path(root).resolve()
         self.root.mkdir(parents=True, exist_ok=True)
         self.max_upload_bytes = int(max_upload_bytes)
         self.idle_seconds = float(idle_seconds)
+        self.max_bytes = int(max_bytes)
         self._sessions: dict[str, Session] = {}
         self._published: set[Path] = set()
         self._lock = threading.RLock()
@@ -247,6 +253,29 @@ class Workdir:
                 self.unpublish(sess, slot)
         sess.view = sess.editor = None  # Gradio's cached uploads age out by its delete_cache
         shutil.rmtree(sess.folder, ignore_errors=True)
+
+    def used_bytes(self) -> int:
+        """Bytes of files in the work folder (sessions, Gradio's cache, published copies)."""
+        return sum(p.stat().st_size for p in self.root.rglob("*") if p.is_file())
+
+    def make_room(self, sess: Session, need: int = 0) -> None:
+        """Forget the least recently used other sessions (not running) until the work folder
+        has ``need`` bytes free under :attr:`max_bytes`.
+
+        Raises
+        ------
+        InputError
+            Still full (the other sessions are running): the request is refused.
+        """
+        with self._lock:
+            used = self.used_bytes()
+            others = sorted((s.last_used, k) for k, s in self._sessions.items() if s is not sess and not s.running)
+            while used + need > self.max_bytes and others:
+                self.forget(others.pop(0)[1])
+                used = self.used_bytes()
+            if used + need > self.max_bytes:
+                raise InputError(f"the server's work folder is full ({used / MB:.0f} MB of {self.max_bytes / MB:.0f}"
+                                 " MB); try again later")
 
     def release(self, session_hash: str | None) -> None:
         """Free a session's memory (its tab was closed); its files go when it expires."""
