@@ -4,20 +4,23 @@ Layout (left to right): **1 Clipart** (upload or bundled example, rig preview wh
 click moves / adds / removes a keypoint), **2 Motion** (built-in motion, pose editor, or
 text prompt), **3 Run** (frames, size, steps, seed, Animate / Cancel, progress, GIF,
 animated SVG, MP4, contact sheet, downloads). The ``animate`` API endpoint takes
-``(clipart file, motion name or "", prompt, frames, size, steps, seed)`` and returns
-``(GIF file, run zip)``.
+``(clipart file, motion name or "", prompt, frames, size, steps, seed[, rig_files[, motion_file]])``
+and returns ``(GIF file, run zip)``.
 """
 
 from __future__ import annotations
 
+import re
 from typing import Any
 
 import gradio as gr
 
 from flexiclip.errors import FlexiClipError
-from flexiclip.ui.handlers import RIG_MODES, SOURCES, Actions, ClipartShown, bundled_examples, error_line, session_of
-from flexiclip.ui.motion_sources import builtin_motions, model_note
-from flexiclip.ui.runs import DEFAULTS, LIMITS, RunFiles
+from flexiclip.ui.handlers import RIG_MODES, SOURCES, Actions, ClipartShown, bundled_examples, session_of
+from flexiclip.ui.motion_sources import builtin_motions, gpu_note
+from flexiclip.ui.rig_uploads import RIG_EXTENSIONS
+from flexiclip.ui.run_states import Watched
+from flexiclip.ui.runs import DEFAULTS, LIMITS, RunCancelled, RunFiles
 from flexiclip.ui.workdir import Workdir
 
 TOUR = """# FlexiClip
@@ -29,12 +32,21 @@ text prompt. **3** *Animate* (one run at a time on this server; the page shows y
 
 #: Small results (64 px) fill their box instead of sitting in a corner.
 CSS = """#result-gif img, #result-svg img { width: 100%; height: 100%; object-fit: contain; }
-#result-gif img { image-rendering: pixelated; }"""
+#result-gif img { image-rendering: pixelated; }
+#rig-image .image-container, #pose-image .image-container, #result-gif .image-container,
+#result-svg .image-container { padding-top: 2.2em; }"""  # the panel label sits above the picture, not on it
+
+
+def plain(text: str) -> str:
+    """``text`` shown as it is in a Markdown box: HTML and Markdown characters escaped, never dropped
+    (an error about ``<script>`` keeps its ``<script>``)."""
+    text = text.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;")
+    return re.sub(r"([\\`*_{}\[\]()#+\-.!|~])", r"\\\1", text)
 
 
 def _shown(s: ClipartShown) -> tuple[Any, Any, Any, Any]:
     keep = gr.update()
-    return (s.status, s.rig_image if s.rig_image else keep, s.pose_image if s.pose_image else keep,
+    return (plain(s.status), s.rig_image if s.rig_image else keep, s.pose_image if s.pose_image else keep,
             s.keys if s.keys is not None else keep)
 
 
@@ -49,7 +61,8 @@ def build_app(workdir: Workdir, actions: Actions) -> gr.Blocks:
     """The page; ``actions`` does the work (see :mod:`flexiclip.ui.handlers`)."""
     motions = builtin_motions()
     examples = list(bundled_examples())
-    with gr.Blocks(title="FlexiClip") as demo:
+    age = max(60, int(workdir.idle_seconds))  # Gradio's cached uploads live as long as an idle session
+    with gr.Blocks(title="FlexiClip", delete_cache=(min(600, age), age)) as demo:
         gr.Markdown(TOUR)
         status = gr.Markdown("Load a clipart to begin.", elem_id="status")
         with gr.Row():
@@ -57,7 +70,9 @@ def build_app(workdir: Workdir, actions: Actions) -> gr.Blocks:
                 gr.Markdown("### 1 Clipart")
                 upload = gr.File(label="Clipart (SVG, PNG, WebP, JPEG)", file_types=[".svg", ".png", ".webp", ".jpg",
                                                                                     ".jpeg"], elem_id="clipart-upload")
-                rig_upload = gr.File(label="Rig (optional rig.json)", file_types=[".json"], elem_id="rig-upload")
+                rig_upload = gr.File(label="Rig (optional): rig.json, or AniClipart keypoint SVG + skeleton TXT "
+                                     "(+ layer JSON)", file_types=list(RIG_EXTENSIONS), file_count="multiple",
+                                     elem_id="rig-upload")
                 first = "pip" if "pip" in examples else (examples[0] if examples else None)
                 example = gr.Dropdown(examples, value=first, label="or a bundled example", elem_id="example")
                 load_btn = gr.Button("Load", variant="primary", elem_id="load")
@@ -72,6 +87,8 @@ def build_app(workdir: Workdir, actions: Actions) -> gr.Blocks:
                                          info=" · ".join(f"{k}: {v}" for k, v in motions.items()) or None)
                     cycles = gr.Slider(1, 4, value=1, step=1, label="Cycles")
                     amplitude = gr.Slider(0.1, 2, value=1, step=0.1, label="Amplitude")
+                    part = gr.Textbox(label="Body part (optional, as --part: left arm, tail ...)", value="",
+                                      elem_id="part")
                 with gr.Column(visible=not motions) as poses_box:
                     key_t = gr.Slider(0, 1, value=0.5, step=0.05, label="Key time (0 = start, 1 = end)",
                                       elem_id="key-time")
@@ -88,8 +105,9 @@ def build_app(workdir: Workdir, actions: Actions) -> gr.Blocks:
                     keys_file = gr.File(label="keyframes.json", interactive=False, visible=False)
                 with gr.Column(visible=False) as prompt_box:
                     prompt = gr.Textbox(label="Text prompt", placeholder="a man dancing")
-                    model = gr.Textbox(value=actions.model, label="Text-to-video model (hub id or folder)")
-                    model_info = gr.Markdown(model_note(actions.model))
+                    model = gr.Textbox(value="", label="Text-to-video model (a folder of the server's models)",
+                                       placeholder=f"empty: the server's model ({actions.models.default_label})")
+                    model_info = gr.Markdown(plain(actions.models.note("") + gpu_note()))
             with gr.Column(scale=1):
                 gr.Markdown("### 3 Run")
                 with gr.Row():
@@ -101,6 +119,8 @@ def build_app(workdir: Workdir, actions: Actions) -> gr.Blocks:
                     steps = gr.Number(DEFAULTS["steps"], label="Steps", precision=0, minimum=LIMITS["steps"][0],
                                       maximum=LIMITS["steps"][1], elem_id="steps")
                     seed = gr.Number(0, label="Seed", precision=0, elem_id="seed")
+                    fps = gr.Number(DEFAULTS["fps"], label="fps", precision=0, minimum=LIMITS["fps"][0],
+                                    maximum=LIMITS["fps"][1], elem_id="fps")
                 with gr.Row():
                     run_btn = gr.Button("Animate", variant="primary", elem_id="animate")
                     cancel_btn = gr.Button("Cancel", variant="stop", elem_id="cancel")
@@ -108,6 +128,8 @@ def build_app(workdir: Workdir, actions: Actions) -> gr.Blocks:
                 gif = gr.Image(label="Animation (GIF)", interactive=False, height=300, elem_id="result-gif")
                 svg = gr.Image(label="Animated SVG (plays in the page)", interactive=False, height=300,
                                elem_id="result-svg")
+                # FlexiClip's own SVG, shown as an <img>: no "SVG watermark not supported" warning per run
+                svg.watermark = None  # type: ignore[assignment]
                 mp4 = gr.Video(label="MP4", interactive=False, height=300)
                 sheet = gr.Image(label="Contact sheet", interactive=False, height=160)
                 downloads = gr.File(label="Downloads (run zip, GIF, MP4, SVG, Lottie)", file_count="multiple",
@@ -117,6 +139,7 @@ def build_app(workdir: Workdir, actions: Actions) -> gr.Blocks:
             api_clipart = gr.File()
             api_motion, api_prompt = gr.Textbox(), gr.Textbox()
             api_frames, api_size, api_steps, api_seed = (gr.Number(precision=0) for _ in range(4))
+            api_rig, api_motion_file = gr.File(file_count="multiple", value=None), gr.File(value=None)
             api_gif, api_zip = gr.File(), gr.File()
             api_btn = gr.Button()
 
@@ -126,12 +149,19 @@ def build_app(workdir: Workdir, actions: Actions) -> gr.Blocks:
         def on_load(up, rig_up, ex, request: gr.Request):
             return _shown(actions.load_clipart(session_of(workdir, request), up, rig_up, ex))
 
-        load_btn.click(on_load, [upload, rig_upload, example], shown, api_visibility="private")
+        # loads parse and mesh: a few at once (limits.max_loads), the others wait in the queue
+        slots = actions.limits.max_loads
+        load_btn.click(on_load, [upload, rig_upload, example], shown, concurrency_limit=slots, concurrency_id="load",
+                       api_visibility="private")
+        # one drawing at a time: an upload clears the example, an example clears the upload
+        upload.upload(lambda: None, None, example, queue=False, api_visibility="private")
+        example.input(lambda: None, None, upload, queue=False, api_visibility="private")
 
         def on_rig_click(mode, t, evt: gr.SelectData, request: gr.Request):
             return _shown(actions.rig_click(session_of(workdir, request), mode, evt.index, t))
 
-        rig_img.select(on_rig_click, [rig_mode, key_t], shown, api_visibility="private")
+        rig_img.select(on_rig_click, [rig_mode, key_t], shown, concurrency_limit=slots, concurrency_id="load",
+                       api_visibility="private")
 
         # -- motion ---------------------------------------------------------------------------
         def on_source(src):
@@ -144,7 +174,7 @@ def build_app(workdir: Workdir, actions: Actions) -> gr.Blocks:
 
         def pose_result(s: ClipartShown):
             keep = gr.update()
-            return s.status, s.pose_image or keep, s.keys if s.keys is not None else keep
+            return plain(s.status), s.pose_image or keep, s.keys if s.keys is not None else keep
 
         def on_pose_click(t, evt: gr.SelectData, request: gr.Request):
             return pose_result(actions.pose_click(session_of(workdir, request), t, evt.index))
@@ -160,14 +190,16 @@ def build_app(workdir: Workdir, actions: Actions) -> gr.Blocks:
             return pose_result(actions.delete_key(session_of(workdir, request), t))
 
         delete_btn.click(on_delete, key_t, pose_out, api_visibility="private")
-        def on_loop(v, request: gr.Request):
-            actions.set_loop(session_of(workdir, request), v)
+        def on_loop(v, request: gr.Request):  # the loop's rest start is a row of the table
+            sess = session_of(workdir, request)
+            actions.set_loop(sess, v)
+            return sess.editor.rows() if sess.editor is not None else gr.update()
 
-        loop.change(on_loop, loop, None, api_visibility="private")
+        loop.change(on_loop, loop, keys, api_visibility="private")
 
         def on_save(request: gr.Request):
             text, path = actions.save_keys(session_of(workdir, request))
-            return text, gr.update(value=path, visible=path is not None)
+            return plain(text), gr.update(value=path, visible=path is not None)
 
         save_btn.click(on_save, None, [status, keys_file], api_visibility="private")
 
@@ -175,42 +207,77 @@ def build_app(workdir: Workdir, actions: Actions) -> gr.Blocks:
             return pose_result(actions.load_keys(session_of(workdir, request), up, t))
 
         keys_upload.upload(on_keys_upload, [keys_upload, key_t], pose_out, api_visibility="private")
-        model.submit(model_note, model, model_info, api_visibility="private")
+        model.submit(lambda m: plain(actions.models.note(m)), model, model_info, api_visibility="private")
 
         # -- runs -------------------------------------------------------------------------------
         run_out = [run_status, gif, svg, mp4, sheet, downloads]
 
-        def on_run(src, mot, cyc, amp, prm, mdl, n, sz, st, sd, request: gr.Request,
-                   progress=gr.Progress()):  # noqa: B008 - Gradio's way to hand an event its tracker
+        def on_queue(request: gr.Request):  # at the click: a new run, nothing of the last one on screen
             sess = session_of(workdir, request)
-            try:
-                files: RunFiles = actions.animate(sess, src, mot, cyc, amp, prm, mdl, n, sz, st, sd,
-                                                  _progress_reporter(progress))
-            except (FlexiClipError, OSError) as exc:
-                return (error_line(exc),) + (gr.update(),) * 5
-            return (f"done: {files.folder.name} ({int(n)} frames)", str(files.gif),
-                    str(files.svg) if files.svg else None, str(files.mp4) if files.mp4 else None,
-                    str(files.contact_sheet) if files.contact_sheet else None, files.downloads())
+            sess.cancel.clear()
+            sess.shown_run = None
+            return ("queued: waiting for the server (your place shows on the animation box)",) + (None,) * 5
 
-        run_event = run_btn.click(on_run, [source, motion, cycles, amplitude, prompt, model, frames, size, steps, seed],
-                                  run_out, concurrency_limit=1, concurrency_id="animate", api_visibility="private",
-                                  show_progress_on=[gif])  # one progress bar (step, loss, ETA), not six
+        def on_run(src, mot, cyc, amp, prm, mdl, n, sz, st, sd, rate, body_part, request: gr.Request,
+                   progress=gr.Progress()):  # noqa: B008 - Gradio's way to hand an event its tracker
+            """The status line as the run goes (its results follow in on_results)."""
+            sess = session_of(workdir, request)
+            if sess.cancel.is_set():  # Cancel pressed while it waited in the queue
+                yield "cancelled before it started"
+                return
+            watched: Watched[RunFiles] = Watched(
+                lambda report: actions.animate(sess, src, mot, cyc, amp, prm, mdl, n, sz, st, sd, report, fps=rate,
+                                               part=body_part), sess.cancel)
+            for text, fraction in watched.updates():
+                progress(fraction, desc=text)
+                yield plain(text)
+            files, exc = watched.result, watched.error
+            if isinstance(exc, RunCancelled):
+                yield plain(f"cancelled: {exc}")
+            elif isinstance(exc, (FlexiClipError, OSError)):  # the full reason; nothing of an earlier run shown
+                yield plain(actions.error(exc))
+            elif exc is not None or files is None:
+                raise exc or RuntimeError("the run returned nothing")
+            else:
+                sess.shown_run = files
+                yield plain(f"done: {files.folder.name} ({int(n)} frames) · {sess.rig_origin}")
 
-        def on_cancel(request: gr.Request):
+        def on_results(request: gr.Request):  # the results of the run the status names, or none
+            files: RunFiles | None = session_of(workdir, request).shown_run
+            if files is None:
+                return (None,) * 5
+            return (str(files.gif), str(files.svg) if files.svg else None, str(files.mp4) if files.mp4 else None,
+                    str(files.contact_sheet) if files.contact_sheet else None, [str(p) for p in files.downloads()])
+
+        run_btn.click(on_queue, None, run_out, queue=False, api_visibility="private").then(
+            on_run, [source, motion, cycles, amplitude, prompt, model, frames, size, steps, seed, fps, part],
+            run_status,
+            concurrency_limit=1, concurrency_id="animate", api_visibility="private",
+            show_progress_on=[gif]).then(  # one progress bar (step, loss, ETA), not six
+            on_results, None, run_out[1:], api_visibility="private", queue=False)
+
+        def on_cancel(request: gr.Request):  # the run ends itself after its step and says "cancelled"
             session_of(workdir, request).cancel.set()
-            return "cancelling: the run stops after its current step"
+            return ("cancelling: the run stops after its current step",) + (None,) * 5
 
-        cancel_btn.click(on_cancel, None, run_status, cancels=[run_event], queue=False, api_visibility="private")
+        cancel_btn.click(on_cancel, None, run_out, queue=False, api_visibility="private")
 
-        def animate_api(clipart, motion_name, text, n, sz, st, sd, request: gr.Request,
-                        progress=gr.Progress()):  # noqa: B008 - as in on_run
+        def animate_api(clipart, motion_name, text, n, sz, st, sd, request: gr.Request, rig_files=None,
+                        motion_file=None, progress=gr.Progress()):  # noqa: B008 - as in on_run
             try:
                 files = actions.animate_api(session_of(workdir, request), clipart, motion_name or "", text or "",
-                                            n, sz, st, sd, _progress_reporter(progress))
+                                            n, sz, st, sd, _progress_reporter(progress), rig_files=rig_files,
+                                            motion_file=motion_file)
             except (FlexiClipError, OSError) as exc:
-                raise gr.Error(error_line(exc), print_exception=False) from None
+                raise gr.Error(actions.error(exc), print_exception=False) from None
             return str(files.gif), str(files.zip)
 
-        api_btn.click(animate_api, [api_clipart, api_motion, api_prompt, api_frames, api_size, api_steps, api_seed],
+        api_btn.click(animate_api, [api_clipart, api_motion, api_prompt, api_frames, api_size, api_steps, api_seed,
+                                    api_rig, api_motion_file],
                       [api_gif, api_zip], api_name="animate", concurrency_limit=1, concurrency_id="animate")
+
+        def on_unload(request: gr.Request):  # the tab was closed: its memory now, its files when it expires
+            workdir.release(getattr(request, "session_hash", None))
+
+        demo.unload(on_unload)
     return demo
