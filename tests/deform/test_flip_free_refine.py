@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 import math
 
 import numpy as np
@@ -84,8 +85,9 @@ def test_folded_square_is_unfolded() -> None:
     assert torch.equal(out[:, fixed], posed[:, fixed])
 
 
-def test_local_solve_matches_the_whole_mesh_solve() -> None:
+def test_local_solve_matches_the_whole_mesh_solve(caplog) -> None:
     """A fold of a few faces: the local Levenberg–Marquardt gives the whole-mesh L-BFGS mesh."""
+    caplog.set_level(logging.DEBUG, logger="flexiclip.deform.flip_free_refine")
     clip = load(CLIPARTS / "girl.svg", size=128)
     mesh = build_mesh(clip)
     rest = torch.as_tensor(mesh.vertices, dtype=torch.float64)
@@ -104,6 +106,8 @@ def test_local_solve_matches_the_whole_mesh_solve() -> None:
     assert (np.sign(areas(posed)) != rest_sign).any()
     local = flip_free_refine(posed, rest, faces, fixed)  # the local solve (few moving vertices)
     whole = flip_free_refine(posed, rest, faces, fixed, rings=0)  # L-BFGS over every free vertex
+    said = [r.getMessage() for r in caplog.records if r.name == "flexiclip.deform.flip_free_refine"]
+    assert len(said) == 2 and "local solve" in said[0] and "L-BFGS" in said[1], said  # the fast path unfolded it
     for out in (local, whole):
         assert (np.sign(areas(out)) == rest_sign).all()
         assert torch.equal(out[:, fixed], posed[:, fixed]) and torch.equal(out[0], posed[0])

@@ -27,9 +27,12 @@ normal equations of the small region (``torch.optim``, which imports
 ``torch._dynamo``, about 1.5 s, is not needed then). Where the region is large (many
 frames folded over a wide area, as after a 110° limb raise) or a fold survives the
 local rounds, the first release's L-BFGS over every free vertex runs instead.
+Which of the two ran is logged at DEBUG level (logger ``flexiclip.deform.flip_free_refine``).
 """
 
 from __future__ import annotations
+
+import logging
 
 import torch
 from torch import Tensor
@@ -38,6 +41,8 @@ from flexiclip.mesh.jacobians import jacobians, rest_edge_inverse
 from flexiclip.mesh.nearest_rotation import nearest_rotation
 
 __all__ = ["flip_free_refine"]
+
+log = logging.getLogger(__name__)
 
 #: Levenberg–Marquardt stops on a frame once an accepted step lowers its energy by less than this (relative).
 _TOLERANCE = 1e-7
@@ -109,10 +114,15 @@ def flip_free_refine(
     movable = free_mask & _rings(seeds, faces, rings) if rings > 0 else free_mask
     moving = int(movable.sum())
     start = base.clone()
-    if not (0 < base.shape[0] * (2 * moving) ** 3 <= _DENSE_BUDGET and _refine(
-            base, movable, faces, inverse, target, area, min_det, barrier_weight, max_iter, rounds)):
+    small = 0 < base.shape[0] * (2 * moving) ** 3 <= _DENSE_BUDGET
+    if small and _refine(base, movable, faces, inverse, target, area, min_det, barrier_weight, max_iter, rounds):
+        log.debug("flip_free_refine: %d frames unfolded by the local solve (%d moving vertices)",
+                  frames.numel(), moving)
+    else:
         base = start  # a large or stubborn fold: L-BFGS over every free vertex, as the first release
         _refine_lbfgs(base, free_mask, faces, inverse, target, area, min_det, barrier_weight, max_iter, rounds)
+        log.debug("flip_free_refine: %d frames refined by the whole-mesh L-BFGS (%s)", frames.numel(),
+                  "the local solve left a fold" if small else f"{moving} moving vertices: too many for the local solve")
     out = v64.clone()
     out[frames] = base
     return out.to(device=vertices.device, dtype=vertices.dtype)
