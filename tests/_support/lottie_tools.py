@@ -59,3 +59,33 @@ def rlottie_frames(text: str, frames: list[int], size: int) -> np.ndarray:
         a = np.asarray(im.convert("RGBA"), dtype=np.float64) / 255.0  # rlottie's pixels are premultiplied
         out.append(a[..., :3] + 1.0 - a[..., 3:])
     return np.stack(out)
+
+
+#: A pixel is off when one of its channels differs by more than this (in [0, 1]).
+OFF_BY = 10.0 / 255.0
+#: Side (px) of the square regions in which :func:`off_pixels` counts.
+REGION = 32
+
+
+def off_pixels(got: np.ndarray, want: np.ndarray, region: int = REGION) -> np.ndarray:
+    """Pixels off by more than :data:`OFF_BY` in each ``region``-px square of two ``(H, W, 3)`` pictures.
+
+    A mean over the whole picture hides a local error (a radial highlight in the wrong
+    place moves ~900 pixels by more than 10/255 yet shifts a 128 px mean by under 1/255);
+    a count per region does not. Returns ``(ceil(H / region), ceil(W / region))`` ints.
+    """
+    assert got.shape == want.shape, (got.shape, want.shape)
+    off = (np.abs(np.asarray(got, np.float64) - np.asarray(want, np.float64)) > OFF_BY).any(axis=-1)
+    h, w = off.shape
+    rows, cols = -(-h // region), -(-w // region)
+    padded = np.zeros((rows * region, cols * region), dtype=np.int64)
+    padded[:h, :w] = off
+    return padded.reshape(rows, region, cols, region).sum(axis=(1, 3))
+
+
+def assert_pictures_match(got: np.ndarray, want: np.ndarray, mean: float, most_off: int, what: object = "") -> None:
+    """The mean error (in /255) is under ``mean`` and no region has more than ``most_off`` pixels off."""
+    err = float(np.abs(np.asarray(got, np.float64) - np.asarray(want, np.float64)).mean() * 255.0)
+    counts = off_pixels(got, want)
+    assert err < mean, (what, "mean error /255", err)
+    assert counts.max() <= most_off, (what, f"pixels off by > 10/255 per {REGION} px region", counts.tolist())

@@ -258,8 +258,9 @@ def test_fold_within_a_layer_later_faces_on_top() -> None:
         assert pixel(out, 14, 14) == (0.0, 0.0, 1.0)
 
 
-def test_within_a_layer_the_turned_part_is_in_front() -> None:
-    """A part turned 90° across another is drawn whole in front, whatever the face order."""
+@pytest.mark.parametrize("direction", [1.0, -1.0], ids=["counter-clockwise", "clockwise"])
+def test_within_a_layer_the_turned_part_is_in_front(direction: float) -> None:
+    """A part turned 90° across another, either way round, is drawn whole in front, whatever the face order."""
     tex = two_squares(32, 2, (4, 4, 12, 12), (20, 20, 28, 28), same_layer=True)
     va, fa = rect_mesh(0, 0, 16, 16, 4)
     vb, fb = rect_mesh(16, 16, 32, 32, 4)
@@ -273,8 +274,8 @@ def test_within_a_layer_the_turned_part_is_in_front() -> None:
         r = make_renderer(V, F, tex, size=32, supersample=2)
         D = V.copy()
         c = np.array([24.0, 24.0])
-        rot = np.array([[0.0, -1.0], [1.0, 0.0]])
-        D[moved] = (D[moved] - c) @ rot.T + c - 12.0  # blue turned 90°, now at [8, 16]²
+        rot = np.array([[0.0, -direction], [direction, 0.0]])
+        D[moved] = (D[moved] - c) @ rot.T + c - 12.0  # blue turned ±90°, now at [8, 16]²
         out = r(torch.from_numpy(D).float()).rgb
         assert pixel(out, 10, 10) == (0.0, 0.0, 1.0), blue_first
         assert pixel(out, 6, 6) == (1.0, 0.0, 0.0)  # red through the turned part's margin

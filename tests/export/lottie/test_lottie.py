@@ -15,7 +15,7 @@ from flexiclip.export.shape_points import deformed_shape_points
 from flexiclip.export.svg.frames import frame_svg_string
 from flexiclip.mesh.mesh import Mesh
 
-from tests._support.lottie_tools import rlottie_frames, schema_errors
+from tests._support.lottie_tools import assert_pictures_match, rlottie_frames, schema_errors
 from tests._support.meshes import canvas_mesh
 
 SIZE = 96
@@ -102,7 +102,7 @@ def test_rlottie_renders_the_vector_frames(scene, precision: int) -> None:
     for j, k in enumerate(ks):
         rgba = render_svg_string(frame_svg_string(shapes, mesh, vertices[k], SIZE), SIZE, SIZE)
         want = rgba[..., :3] + 1.0 - rgba[..., 3:]
-        assert np.abs(got[j] - want).mean() < 1.5 / 255, (k, np.abs(got[j] - want).mean() * 255)
+        assert_pictures_match(got[j], want, mean=1.5, most_off=100, what=k)
     assert np.abs(got[0] - got[1]).mean() > 2.0 / 255  # and the frames do move
 
 

@@ -20,11 +20,15 @@ from flexiclip.mesh.mesh import Mesh
 from flexiclip.mesh.build_mesh import build_mesh
 
 from tests._support.cliparts import PAINT
-from tests._support.lottie_tools import rlottie_frames, schema_errors
+from tests._support.lottie_tools import assert_pictures_match, off_pixels, rlottie_frames, schema_errors
 from tests._support.meshes import canvas_mesh
 
 SIZE = 128
 N = 5
+#: Most pixels off by more than 10/255 in one 32 px region (:func:`~tests._support.lottie_tools.off_pixels`),
+#: a little above what the exact exports give: rlottie's and resvg's anti-aliasing differ along edges.
+MOST_OFF = {"gradients": 100, "circle": 40, "clipped": 100, "matte": 100, "octopus_gradient.svg": 250,
+            "use_symbol_flowers.svg": 100}
 
 
 def make_stop(offset: float, color: tuple, opacity: float) -> GradientStop:
@@ -124,9 +128,39 @@ def test_gradients_validate_and_move_like_the_svg(scene) -> None:
     got = rlottie_frames(json.dumps(doc), list(range(N)), SIZE)
     for k in (0, N // 2, N - 1):
         want = reference_frame(shapes, mesh, vertices[k])
-        err = np.abs(got[k] - want).mean() * 255
-        assert err < 1.5, (k, err)  # 0.8-0.9 here; not moving the gradients gives 19
+        # mean 0.8-0.9 and at most 60 pixels off per region here; not moving the gradients gives a
+        # mean of 19, the radial highlight at half its length ~390 pixels off in its region
+        assert_pictures_match(got[k], want, mean=1.5, most_off=MOST_OFF["gradients"], what=k)
     assert np.abs(got[0] - got[N // 2]).mean() > 3.0 / 255
+
+
+CIRCLE = f"""<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 {SIZE} {SIZE}">
+<circle cx="64" cy="60" r="40" fill="#888"/></svg>"""
+
+
+def test_a_scaled_circular_radial_gradient_with_an_offset_focus_grows_with_its_shape() -> None:
+    """A circle filled by a radial gradient scaled 36x (gradientTransform) with its focus off the centre,
+    the circle growing by 30 % and moving: drawn as a plain Lottie radial (no group), like resvg's."""
+    shapes = parse_svg_shapes(CIRCLE.encode(), SIZE)
+    radial = make_gradient("radial", STOPS, {"cx": 0.0, "cy": 0.0, "r": 1.0, "fx": 0.45, "fy": 0.2, "fr": 0.0})
+    shapes[0].paint = make_shape_paint(fill=make_gradient_paint(radial, affine(36, 0, 0, 36, 60, 58)))
+    mesh = canvas_mesh(shapes, SIZE, "qa40")
+    v = mesh.vertices
+    grow = np.linspace(0.0, 1.0, N)[:, None, None] * ((v - np.array([64.0, 60.0])) * 0.3 + np.array([6.0, -4.0]))
+    vertices = v[None] + grow
+    doc = lottie_animation(shapes, mesh, vertices, SIZE, 10.0)
+    assert schema_errors(doc) == []
+    items = doc["layers"][0]["shapes"]
+    assert [it["ty"] for it in items] == ["sh", "gf"] and items[1]["t"] == 2  # the circular path
+    highlight = items[1]["h"]["k"]
+    assert highlight == pytest.approx(100 * np.hypot(0.45, 0.2), abs=1e-3)  # |f - c| / r in %, whatever the scale
+    got = rlottie_frames(json.dumps(doc), list(range(N)), SIZE)
+    for k in (0, N // 2, N - 1):
+        # 0.7-1.2 mean and at most 12 pixels off per region here; a radius that ignores the scale
+        # gives a mean of 13-22, the highlight at half its length 600-800 pixels off in a region
+        assert_pictures_match(got[k], reference_frame(shapes, mesh, vertices[k]), mean=1.5,
+                              most_off=MOST_OFF["circle"], what=k)
+    assert off_pixels(got[0], got[-1]).sum() > 1000  # it did grow
 
 
 def test_linear_gradient_parameter_is_exact_under_any_affine() -> None:
@@ -183,8 +217,7 @@ def test_clip_paths_and_parsed_gradients_follow_the_vector_frames(tmp_path) -> N
         rgba = render_svg_string(frame_svg_string(clip.shapes, mesh, vertices[k], SIZE, source=clip.source),
                                  SIZE, SIZE)
         want = rgba[..., :3] + 1.0 - rgba[..., 3:]
-        err = np.abs(got[k] - want).mean() * 255
-        assert err < 1.5, (k, err)
+        assert_pictures_match(got[k], want, mean=1.5, most_off=MOST_OFF["clipped"], what=k)
     assert np.abs(unclipped[0] - want).mean() * 255 > 10.0  # without the masks it would be far off
 
 
@@ -234,8 +267,7 @@ def test_rlottie_matches_the_run_frames_of_a_gradient_clipart(name: str) -> None
     got = rlottie_frames(json.dumps(doc), [0, mid], size)
     assert np.abs(vertices[mid] - vertices[0]).max() > 3.0
     for j, k in enumerate((0, mid)):  # frame 0 and mid-clip
-        err = np.abs(got[j] - frames[k]).mean() * 255
-        assert err <= 4.0, (name, k, err)
+        assert_pictures_match(got[j], frames[k], mean=4.0, most_off=MOST_OFF[name], what=(name, k))
 
 
 def test_luminance_masks_become_luma_track_mattes() -> None:
@@ -256,5 +288,6 @@ def test_luminance_masks_become_luma_track_mattes() -> None:
     for k in (0, 1):
         rgba = render_svg_string(frame_svg_string(clip.shapes, mesh, vertices[k], SIZE, source=clip.source),
                                  SIZE, SIZE)
-        err = np.abs(got[k] - (rgba[..., :3] + 1.0 - rgba[..., 3:])).mean() * 255
-        assert err < 1.5, (k, err)  # 5/255 without the matte
+        # a mean of 5/255 without the matte
+        assert_pictures_match(got[k], rgba[..., :3] + 1.0 - rgba[..., 3:], mean=1.5, most_off=MOST_OFF["matte"],
+                              what=k)

@@ -19,10 +19,13 @@ from flexiclip.export.svg.paint import frame_root, plan_paint
 from flexiclip.metrics.svg_fidelity import mae_255, svg_fidelity
 from flexiclip.mesh.build_mesh import build_mesh
 
+from tests._support.lottie_tools import off_pixels
 from tests._support.cliparts import PAINT, repo_svgs, shared_clipart_cases
 
 LIMIT = 1.0
 SIZE, SS = 128, 2
+#: Most pixels off by more than 10/255 in one 32 px region of a moved frame (resvg against resvg).
+MOST_OFF = 8  # 0-1 here
 
 
 def moved_original(clip, affine: np.ndarray) -> np.ndarray:
@@ -71,6 +74,8 @@ def test_paint_moves_with_its_part(name: str, affine: np.ndarray, user_space: bo
     ours = render_svg_string(frame_svg_string(clip.shapes, mesh, v, SIZE, source=clip.source), SIZE * SS, SIZE * SS)
     err = mae_255(ours, ref)
     assert err <= 0.5, f"{name}: moved frame {err:.3f}/255"
+    # and no local error the mean would hide (pixels off by more than 10/255 in any 32 px region)
+    assert off_pixels(ours, ref).max() <= MOST_OFF, (name, off_pixels(ours, ref).tolist())
     # with the paint left where it was (paths moved alone) the frame is visibly off
     offsets = np.concatenate([[0], np.cumsum([len(s.points) for s in clip.shapes])])
     pts = mesh.bound_points(v[None])

@@ -140,7 +140,7 @@ def gradient_frames(grad: Any, maps: np.ndarray, allow_group: bool = True) -> Gr
     u[flip, :, 1] *= -1
     sig[flip, 1] *= -1
     ratio = sig[:, 1] / sig[:, 0]
-    if allow_group and np.any(np.abs(ratio - 1.0) > ISOTROPY_TOLERANCE):
+    if allow_group and np.any(np.abs(np.abs(ratio) - 1.0) > ISOTROPY_TOLERANCE):  # (σ2 < 0: u made a rotation)
         centre = sig[:, :1] * np.einsum("nij,j->ni", vt, c)
         focal = sig[:, :1] * np.einsum("nij,j->ni", vt, f)
         radius = sig[:, 0] * r
