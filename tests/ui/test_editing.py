@@ -239,24 +239,15 @@ def test_unreadable_raster_upload_is_one_line(tmp_path: Path) -> None:
     assert shown.status.startswith("flexiclip: error:") and "\n" not in shown.status
 
 
-def test_builtin_motion_source_builds_keyframes_through_the_presets_interface(
-        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    """The agreed interface of ``flexiclip.motion.presets`` (a stand-in here): the page writes
-    the keyframes it returns, at the editing canvas's size, and runs them."""
-    import sys
-    import types
-
-    calls: list[tuple] = []
-
-    def build_keyframes(name, rig, *, frames, cycles=1.0, amplitude=1.0):
-        calls.append((name, rig.num_keypoints, frames, cycles, amplitude))
-        return {"loop": True, "keyframes": [{"t": 0.0, "offsets": {}}, {"t": 0.5, "offsets": {"0": [6, 0]}}]}
-
-    fake = types.SimpleNamespace(available_motions=lambda: {"sway": "side to side"}, build_keyframes=build_keyframes)
-    monkeypatch.setitem(sys.modules, "flexiclip.motion.presets", fake)
+def test_builtin_motion_source_builds_keyframes_through_the_presets_interface(tmp_path: Path) -> None:
+    """The real :mod:`flexiclip.motion.presets`: the page offers its motions, writes the keyframes it
+    builds (on the editing canvas), and the run reaches them at the run's size."""
+    from flexiclip.guidance.keyframes import parse_keyframes
+    from flexiclip.motion.presets import available_motions, build_keyframes
     from flexiclip.ui.motion_sources import builtin_motions
+    from flexiclip.ui.previews import EDIT_SIZE
 
-    assert builtin_motions() == {"sway": "side to side"}
+    assert builtin_motions() == available_motions() and "sway" in builtin_motions()
     wd = Workdir(tmp_path / "wd")
     actions = Actions(wd, Runner())
     sess = wd.session("s")
@@ -264,8 +255,11 @@ def test_builtin_motion_source_builds_keyframes_through_the_presets_interface(
     with pytest.raises(InputError, match="unknown motion 'spin'"):
         actions.animate(sess, "Built-in motion", "spin", 1, 1, "", "", 4, 32, 1, 0, lambda t, f: None)
     files = actions.animate(sess, "Built-in motion", "sway", 2.0, 0.5, "", "", 4, 32, 1, 0, lambda t, f: None)
-    assert calls == [("sway", sess.view.rig.num_keypoints, 4, 2.0, 0.5)]
     kp = sess.view.rig.keypoints
-    times, poses, _ = load_keyframes(files.folder / "keyframes.json", kp * 32 / 256, 32)
-    np.testing.assert_allclose(poses[list(times).index(0.5)][0], (kp[0] + [6, 0]) * 32 / 256, atol=1e-6)
+    doc = build_keyframes("sway", sess.view.rig, frames=4, cycles=2.0, amplitude=0.5, size=EDIT_SIZE)
+    want_times, want_poses, _ = parse_keyframes(doc, kp, EDIT_SIZE)
+    assert len(want_times) >= 3 and np.abs(want_poses - kp).max() > 1.0  # two sways of the real preset
+    times, poses, _ = load_keyframes(files.folder / "keyframes.json", kp * 32 / EDIT_SIZE, 32)
+    np.testing.assert_allclose(times, want_times, atol=1e-9)
+    np.testing.assert_allclose(poses, want_poses * 32 / EDIT_SIZE, atol=1e-6)
     assert files.gif.is_file()
