@@ -6,7 +6,7 @@ PY := $(VENV)/bin/python
 TORCH ?= torch==2.13.0
 DEMO_OUT ?= demo_out
 
-.PHONY: install demo lint test bench clean ui
+.PHONY: install demo lint test bench clean ui mutation
 
 $(VENV)/.installed: pyproject.toml
 	python3 -m venv $(VENV)
@@ -24,10 +24,12 @@ $(VENV)/.installed-test: $(VENV)/.installed
 install: $(VENV)/.installed
 
 # Test-only JavaScript tools (the Lottie spec's JSON schema, lottie-web), pinned in
-# .ci/node/package-lock.json and installed inside the project; without npm those tests skip.
+# .ci/node/package-lock.json and installed inside the project; without npm those tests skip
+# (with CI=true, as in CI, a missing npm fails here and any skip but CUDA's fails the tests).
 NODE_TOOLS := .ci/node/node_modules/.installed
 $(NODE_TOOLS): .ci/node/package-lock.json
 	@if command -v npm >/dev/null 2>&1; then npm ci --prefix .ci/node --no-audit --no-fund --loglevel=error && touch $@; \
+	elif [ "$${CI:-}" = true ]; then echo "make: error: npm not found (CI=true): install nodejs and npm" >&2; exit 1; \
 	else echo "make: npm not found; the Lottie schema and lottie-web tests will skip"; fi
 
 demo: $(VENV)/.installed
@@ -41,8 +43,16 @@ lint: $(VENV)/.installed
 	$(VENV)/bin/ruff check src tests benchmarks
 	$(VENV)/bin/mypy
 
+# What CI runs (.ci/run calls it with CI=true: then only CUDA tests may skip; -rs lists the skips).
 test: $(VENV)/.installed-test $(NODE_TOOLS) lint
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -rs
+
+# Mutation testing of the core modules (mutmut, the `mutation` extra): slow on 2 cores, so it runs
+# by hand like a benchmark, not in CI. MUTATE=path/to/module.py narrows it; results in benchmarks/README.md.
+MUTATE ?=
+mutation: $(VENV)/.installed-test
+	$(PY) -m pip install -q -e ".[mutation]"
+	$(PY) -m benchmarks.mutation $(MUTATE)
 
 # The quick speed set: the deformer, the posing chain and the renderer (each prints JSON,
 # under a minute on 2 cores, bundled data only). The slower ones (a whole step, the
@@ -54,4 +64,4 @@ bench: $(VENV)/.installed
 	$(PY) -m benchmarks.speed.render
 
 clean:
-	rm -rf $(VENV) $(DEMO_OUT) flexiclip_ui .pytest_cache .mypy_cache .ruff_cache .ci/node/node_modules
+	rm -rf $(VENV) $(DEMO_OUT) flexiclip_ui .pytest_cache .mypy_cache .ruff_cache .ci/node/node_modules mutants

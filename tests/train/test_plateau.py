@@ -69,3 +69,33 @@ def test_a_resumed_state_decides_as_the_uninterrupted_one(guidance: str) -> None
     assert first_stop(rule, losses[:12], state) is None
     resumed = PlateauState.from_dict(state.as_dict())
     assert whole is not None and first_stop(rule, losses[12:], resumed, start=13) == whole
+
+
+def test_the_saved_state_keeps_its_names_and_an_old_checkpoint_without_it_starts_afresh() -> None:
+    saved = {"ema": 0.5, "best": 0.4, "best_step": 7.0}  # what checkpoint.pt files hold under "plateau"
+    state = PlateauState.from_dict(saved)
+    assert (state.ema, state.best, state.best_step) == (0.5, 0.4, 7.0)
+    assert state.as_dict() == saved
+    for old in (None, {}):  # a checkpoint written before the plateau rule
+        fresh = PlateauState.from_dict(old)
+        assert math.isnan(fresh.ema) and fresh.best == math.inf and fresh.best_step == 0.0
+
+
+def test_sds_compares_the_smoothed_loss_not_the_raw_one() -> None:
+    """One lucky low draw must not freeze the best: smoothed, a slow steady fall keeps counting."""
+    rule = plateau_rule("sds", None, 0.01, warmup_steps=50, warm_started=True)
+    losses = [0.997**i for i in range(150)]
+    losses[4] = 0.5  # a single outlier far below the trend
+    assert first_stop(rule, losses) is None
+    raw = PlateauRule(rule.patience, rule.tolerance, 0.0, rule.min_steps)
+    assert first_stop(raw, losses) == 50  # raw, nothing beats the outlier: stops at the warm-up's end
+
+
+def test_patience_one_stops_on_the_first_step_without_progress() -> None:
+    rule = plateau_rule("keyframes", 1, 0.01, warmup_steps=0, warm_started=True)
+    assert first_stop(rule, [1.0, 0.9, 0.8, 0.8]) == 4
+
+
+def test_with_zero_tolerance_an_equal_loss_is_no_progress() -> None:
+    rule = plateau_rule("keyframes", 3, 0.0, warmup_steps=0, warm_started=True)
+    assert first_stop(rule, [1.0] * 20) == 4  # best at step 1; steps 2-4 only equal it
