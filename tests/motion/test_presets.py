@@ -291,3 +291,31 @@ def test_wave_with_nothing_to_wave_greets_with_the_head() -> None:
                                                                     body=body)["keyframes"]])
     moved = np.abs(poses - kp).max(axis=(0, 2))
     assert moved[0] > 3.0 and moved[1:].max() < 1e-9
+
+
+def test_a_side_view_walk_swings_its_leg_sets_in_antiphase() -> None:
+    """The dog (side view, four legs): while one diagonal pair swings forward the other swings back,
+    so the two sets' leg angles are anticorrelated (in phase, the walk would read as a hop)."""
+    dog = load(example_path("cliparts/dog.svg"), size=128)
+    body = body_of(dog.rig, dog.alpha > 0.5, 128)
+    assert body.view == "side"
+    rest = dog.rig.keypoints
+    legs = body.find("leg")
+    first, second = leg_sets(rest, legs, body_frame(body, rest), body)
+    doc = build_keyframes("walk", dog.rig, frames=16, size=128, body=body)
+    times, poses, loop = parse_keyframes(doc, rest, 128, "walk")
+    frames = interpolate_poses(times, poses, 16, loop, dog.rig.edges)
+
+    def swing(i: int) -> np.ndarray:  # (N,) angle of the thigh (hip to knee), radians from rest
+        base, knee = list(legs[i].base), legs[i].chain[0]
+        d = frames[:, knee] - frames[:, base].mean(axis=1)
+        r = rest[knee] - rest[base].mean(axis=0)
+        return np.arctan2(d[:, 1], d[:, 0]) - np.arctan2(r[1], r[0])
+
+    for a in first:
+        for b in second:
+            sa, sb = swing(a), swing(b)
+            assert np.ptp(sa) > np.radians(10) and np.ptp(sb) > np.radians(10)
+            assert np.corrcoef(sa, sb)[0, 1] < -0.3, (a, b, np.corrcoef(sa, sb)[0, 1])  # -0.46 to -0.81; in phase +0.9
+    for same in (first, second):  # and the legs of one set together
+        assert np.corrcoef(swing(same[0]), swing(same[1]))[0, 1] > 0.5  # 0.72-0.73
