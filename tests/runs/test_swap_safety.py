@@ -9,6 +9,7 @@ tidies up. Either the old run or the new one must then be in ``--out``, whole.
 from __future__ import annotations
 
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -19,7 +20,7 @@ from pathlib import Path
 import pytest
 
 from flexiclip.runs import staging as staging_module
-from flexiclip.runs.staging import clean_stale_staging, staged_replacement
+from flexiclip.runs.staging import clean_stale_staging, invalidate_derived, remove_run_outputs, staged_replacement
 
 from tests._support.cliparts import REPO
 from tests._support.runs import KEYFRAMES, animate_argv, snapshot
@@ -242,3 +243,69 @@ def test_a_concurrent_overwrite_run_spares_the_live_runs_staging(out) -> None:
             proc.stderr.close()
     assert snapshot(out) == won and beside(out) == []
     assert (out / "notes.txt").read_text() == USER["notes.txt"]
+
+
+# --- the building blocks (each of these killed a surviving mutant of benchmarks/mutation.py) ---
+
+
+def test_removing_run_outputs_keeps_user_files_prepared_files_and_what_a_symlink_points_to(tmp_path) -> None:
+    run = tmp_path / "run"
+    write_files(run, {**OLD, **USER, "rig.json": "{}", "metrics.json": "{}"})
+    users_frames = tmp_path / "elsewhere"
+    write_files(users_frames, {"keep.png": "mine"})
+    shutil.rmtree(run / "frames")
+    os.symlink(users_frames, run / "frames")  # a run-output name that is a link to the user's folder
+    gone = remove_run_outputs(run)
+    assert gone == ["animation.gif", "config.yaml", "frames", "metrics.json"]
+    assert sorted(p.name for p in run.iterdir()) == ["notes.txt", "rig.json"]
+    assert (users_frames / "keep.png").read_text() == "mine"  # the link went, not what it points to
+    assert remove_run_outputs(tmp_path / "nothing") == []
+    write_files(run, {"metrics.json": "{}", "config.yaml": "x"})
+    assert invalidate_derived(run) == ["metrics.json"] and sorted(p.name for p in run.iterdir()) == [
+        "config.yaml", "notes.txt", "rig.json"]
+
+
+def test_an_overwrite_into_a_missing_folder_just_moves_the_new_run_in(tmp_path) -> None:
+    out = tmp_path / "fresh"
+    with staged_replacement(out) as run:
+        write_files(run.path, NEW)
+    assert as_text(snapshot(out)) == NEW and beside(out) == [] and run.carried == []
+
+
+def test_user_links_and_folders_are_carried_as_they_were_and_copied_across_devices(out, monkeypatch) -> None:
+    write_files(out, {"refs/a.png": "ref a"})
+    os.symlink("refs/a.png", out / "latest.png")  # a user's relative link
+    os.symlink("a.png", out / "refs" / "same.png")  # and one inside a user's folder
+
+    def no_hard_links(src, dst, **kw):
+        raise OSError("cross-device link")
+
+    monkeypatch.setattr(os, "link", no_hard_links)  # another file system: copies instead
+    with staged_replacement(out) as run:
+        write_files(run.path, NEW)
+    assert sorted(run.carried) == ["latest.png", "notes.txt", "refs"]
+    assert os.readlink(out / "latest.png") == "refs/a.png" and os.readlink(out / "refs" / "same.png") == "a.png"
+    assert (out / "latest.png").read_text() == "ref a" and (out / "notes.txt").read_text() == USER["notes.txt"]
+
+
+def test_cleanup_reads_the_pid_after_the_last_kind_marker_and_signals_nothing(tmp_path, monkeypatch) -> None:
+    out = tmp_path / "a.tmp-1"  # a run folder whose own name looks like a staging name
+    write_files(out, OLD)
+    sleeper = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    try:
+        live = out.parent / f".{out.name}.tmp-{sleeper.pid}-live"
+        write_files(live, NEW)
+        assert clean_stale_staging(out) == [] and live.is_dir()  # pid 1 is not the owner: the sleeper is
+        assert sleeper.poll() is None  # asking whether it lives does not signal it
+        dead = out.parent / f".{out.name}.tmp-{dead_pid()}-dead"
+        write_files(dead, NEW)
+
+        def not_permitted(pid, sig):
+            raise PermissionError("another user's process")
+
+        monkeypatch.setattr(os, "kill", not_permitted)  # another user's live process: left alone
+        assert clean_stale_staging(out) == [] and dead.is_dir()
+        monkeypatch.undo()
+    finally:
+        sleeper.kill()
+        sleeper.wait()
