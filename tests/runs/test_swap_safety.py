@@ -296,7 +296,8 @@ def test_cleanup_reads_the_pid_after_the_last_kind_marker_and_signals_nothing(tm
         live = out.parent / f".{out.name}.tmp-{sleeper.pid}-live"
         write_files(live, NEW)
         assert clean_stale_staging(out) == [] and live.is_dir()  # pid 1 is not the owner: the sleeper is
-        assert sleeper.poll() is None  # asking whether it lives does not signal it
+        with pytest.raises(subprocess.TimeoutExpired):  # asking whether it lives does not signal it
+            sleeper.wait(timeout=1.0)
         dead = out.parent / f".{out.name}.tmp-{dead_pid()}-dead"
         write_files(dead, NEW)
 
