@@ -47,3 +47,21 @@ def test_bad_knots_raise() -> None:
         cubic_spline(np.array([0.0, 0.5, 0.5, 1.0]), np.zeros(4), np.zeros(1))
     with pytest.raises(ValueError, match="y\\[-1\\] == y\\[0\\]"):
         cubic_spline(np.array([0.0, 0.5, 1.0]), np.array([0.0, 1.0, 2.0]), np.zeros(1), "periodic")
+
+
+def test_clamped_is_the_default_and_a_shifted_period_wraps_like_scipy() -> None:
+    rng = np.random.default_rng(5)
+    x = np.array([0.5, 0.9, 1.4, 2.0, 2.5])  # a period that does not start at 0
+    y = rng.normal(size=(5, 3)) * 10
+    u = np.linspace(-1.0, 4.0, 41)
+    np.testing.assert_array_equal(cubic_spline(x, y, u), cubic_spline(x, y, u, "clamped"))
+    y[-1] = y[0]
+    expected = CubicSpline(x, y, axis=0, bc_type="periodic")(x[0] + np.mod(u - x[0], x[-1] - x[0]))
+    np.testing.assert_allclose(cubic_spline(x, y, u, "periodic"), expected, rtol=0, atol=1e-9)
+
+
+def test_the_periodic_errors_say_what_is_wrong() -> None:
+    with pytest.raises(ValueError, match="^a periodic spline needs at least 3 knots$"):
+        cubic_spline(np.array([0.0, 1.0]), np.array([1.0, 1.0]), np.zeros(1), "periodic")
+    with pytest.raises(ValueError, match="^a periodic spline needs y\\[-1\\] == y\\[0\\]$"):
+        cubic_spline(np.array([0.0, 0.5, 1.0]), np.array([0.0, 1.0, 2.0]), np.zeros(1), "periodic")

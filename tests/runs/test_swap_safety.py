@@ -300,6 +300,8 @@ def test_cleanup_reads_the_pid_after_the_last_kind_marker_and_signals_nothing(tm
             sleeper.wait(timeout=1.0)
         dead = out.parent / f".{out.name}.tmp-{dead_pid()}-dead"
         write_files(dead, NEW)
+        assert clean_stale_staging(out) == [dead.resolve()] and live.is_dir()  # its pid, not the "1" of the name
+        write_files(dead, NEW)
 
         def not_permitted(pid, sig):
             raise PermissionError("another user's process")
