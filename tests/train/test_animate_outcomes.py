@@ -32,14 +32,15 @@ def key_pose_misses(run: Path, frames: int) -> np.ndarray:
     """``(K, M)`` px between the run's keypoints at each key frame and the key pose it promised.
 
     The key poses are the run folder's ``keyframes.json`` (as framed, for a built-in motion that
-    was scaled to the canvas); key ``t`` is shown at frame ``round(t (N - 1))``.
+    was scaled to the canvas); key ``t`` is shown at frame ``round(t (N - 1))``, or
+    ``round(t N) mod N`` in a loop (the clip's time grid).
     """
     keypoints = np.asarray(json.loads((run / "trajectories.json").read_text())["keypoints"])
     assert keypoints.shape[0] == frames
     doc = json.loads((run / "keyframes.json").read_text())
     times = np.array([k["t"] for k in doc["keyframes"]])
     poses = np.array([k["keypoints"] for k in doc["keyframes"]])
-    return np.linalg.norm(keypoints[key_frames(times, frames)] - poses, axis=-1)
+    return np.linalg.norm(keypoints[key_frames(times, frames, bool(doc.get("loop")))] - poses, axis=-1)
 
 
 def flipped_faces(run: Path) -> np.ndarray:
@@ -64,7 +65,7 @@ def test_a_large_motion_leaves_no_folded_face_and_the_local_unfold_did_it(tmp_pa
     """girl waving at 1.5x folds 3 faces at the shoulder in one frame unless the fold is refined."""
     caplog.set_level(logging.DEBUG, logger="flexiclip.deform.flip_free_refine")
     out = tmp_path / "run"
-    argv = animate_argv(out, "--motion", "wave", "--amplitude", "1.5", frames=12, size=64, steps=2)
+    argv = animate_argv(out, "--motion", "wave", "--amplitude", "1.5", "--no-motion-fit", frames=12, size=64, steps=2)
     argv[1] = GIRL
     assert main(argv) == 0
     assert flipped_faces(out).tolist() == [0] * 12
