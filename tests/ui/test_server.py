@@ -58,8 +58,14 @@ def client(server: UIServer, downloads: Path | None = None):
 
 
 def gif_frames(path: str) -> int:
+    """Frames the GIF shows: Pillow writes a frame equal to the one before as one longer frame."""
     with Image.open(path) as im:
-        return int(im.n_frames)
+        durations = []
+        for k in range(im.n_frames):
+            im.seek(k)
+            durations.append(int(im.info.get("duration", 0)))
+    shortest = min(d for d in durations if d > 0) if any(durations) else 1
+    return int(round(sum(durations) / shortest)) if any(durations) else len(durations)
 
 
 def test_server_answers_http_on_localhost_only(server: UIServer) -> None:
