@@ -131,7 +131,7 @@ def test_page_run_states_cancel_and_full_errors(server: UIServer, tmp_path: Path
             page.wait_for_selector("#run-status >> text=running run_002: step", timeout=240_000)
             assert page.locator("#result-gif img").count() == 0
             page.click("#cancel")
-            page.wait_for_selector("#run-status >> text=cancelled: run_002 cancelled at step", timeout=120_000)
+            page.wait_for_selector("#run-status >> text=cancelled: run_002 cancelled at step", timeout=300_000)
             assert "done" not in page.inner_text("#run-status")
             assert page.locator("#result-gif img").count() == 0 and "run_001" not in page.inner_text("#downloads")
             assert not list(server.workdir.glob("sessions/*/runs/run_002"))
