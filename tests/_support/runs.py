@@ -49,3 +49,25 @@ def pip_run_config(out: Path) -> RunConfig:
                       motion="sway")
     cfg.optim.steps = 10
     return cfg
+
+
+def animate_killed_at_step(cfg: RunConfig, monkeypatch: Any, step: int) -> None:
+    """Run ``animate(cfg)`` and kill it (a ``RuntimeError("killed")``) as training step ``step``
+    (1-based) begins, as a crash would; the trainer is restored afterwards."""
+    import pytest
+
+    from flexiclip.train.animate import animate
+    from flexiclip.train.trainer import Trainer
+
+    original, calls = Trainer.train_step, {"n": 0}
+
+    def crashing(self: Trainer) -> Any:
+        calls["n"] += 1
+        if calls["n"] == step:
+            raise RuntimeError("killed")
+        return original(self)
+
+    monkeypatch.setattr(Trainer, "train_step", crashing)
+    with pytest.raises(RuntimeError, match="killed"):
+        animate(cfg, progress=False)
+    monkeypatch.setattr(Trainer, "train_step", original)

@@ -11,6 +11,8 @@ import urllib.error
 import urllib.request
 from pathlib import Path
 
+from PIL import Image
+
 STARTUP_SECONDS = 180.0
 
 
@@ -70,3 +72,14 @@ class UIServer:
                 self.proc.kill()
                 self.proc.wait()
         self._log.close()
+
+
+def gif_frames(path: str) -> int:
+    """Frames the GIF shows: Pillow writes a frame equal to the one before as one longer frame."""
+    with Image.open(path) as im:
+        durations = []
+        for k in range(im.n_frames):
+            im.seek(k)
+            durations.append(int(im.info.get("duration", 0)))
+    shortest = min(d for d in durations if d > 0) if any(durations) else 1
+    return int(round(sum(durations) / shortest)) if any(durations) else len(durations)

@@ -19,7 +19,7 @@ from flexiclip.train.config import RunConfig
 from flexiclip.train.trainer import Trainer
 
 from tests._support.cliparts import BUNDLED
-from tests._support.runs import tiny_config
+from tests._support.runs import animate_killed_at_step, tiny_config
 
 
 def small_config(tmp_path, clipart, size=64, frames=8, **kw) -> RunConfig:
@@ -133,19 +133,7 @@ def test_resume_after_a_crash_gives_the_uninterrupted_result(tmp_path, monkeypat
 
     part = keyframes_config(tmp_path, "part")
     part.optim.steps = 7
-    calls = {"n": 0}
-    original = Trainer.train_step
-
-    def crashing(self):
-        calls["n"] += 1
-        if calls["n"] == 5:  # dies after the checkpoint at step 3, before the one at 6
-            raise RuntimeError("killed")
-        return original(self)
-
-    monkeypatch.setattr(Trainer, "train_step", crashing)
-    with pytest.raises(RuntimeError, match="killed"):
-        animate(part, progress=False)
-    monkeypatch.setattr(Trainer, "train_step", original)
+    animate_killed_at_step(part, monkeypatch, 5)  # dies after the checkpoint at step 3, before the one at 6
     result = animate(part, resume=True, progress=False)
     assert result.steps_done == 7
     got = json.loads((tmp_path / "part" / "trajectories.json").read_text())["keypoints"]

@@ -17,11 +17,10 @@ import pytest
 from flexiclip.cli import main
 from flexiclip.guidance.keyframes import key_frames
 from flexiclip.train.animate import animate
-from flexiclip.train.trainer import Trainer
 
 from tests._support.cliparts import EXAMPLES
 from tests._support.meshes import signed_areas
-from tests._support.runs import KEYFRAMES, animate_argv, tiny_config
+from tests._support.runs import KEYFRAMES, animate_argv, animate_killed_at_step, tiny_config
 
 GIRL = str(EXAMPLES / "cliparts" / "girl.svg")
 #: How close the run's keypoints come to the key poses at the key frames (trajectories.json keeps 1e-4 px).
@@ -93,18 +92,7 @@ def test_a_resumed_run_stops_on_the_plateau_at_the_uninterrupted_step(tmp_path, 
     assert stopped_at(tmp_path / "whole") == (whole.steps_done, "plateau") and whole.steps_done < 40
 
     part = plateau_config(tmp_path, "part")
-    original, calls = Trainer.train_step, {"n": 0}
-
-    def crashing(self):
-        calls["n"] += 1
-        if calls["n"] == 3:  # after the checkpoint at step 2, which holds the plateau's best so far
-            raise RuntimeError("killed")
-        return original(self)
-
-    monkeypatch.setattr(Trainer, "train_step", crashing)
-    with pytest.raises(RuntimeError, match="killed"):
-        animate(part, progress=False)
-    monkeypatch.setattr(Trainer, "train_step", original)
+    animate_killed_at_step(part, monkeypatch, 3)  # after the checkpoint at step 2, which holds the plateau's best
     assert 2 < whole.steps_done  # the checkpoint came before the stop, so the resumed run decides it
     resumed = animate(part, resume=True, progress=False)
     assert resumed.steps_done == whole.steps_done

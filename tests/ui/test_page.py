@@ -14,14 +14,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from PIL import Image
 
 pytest.importorskip("gradio")
 gradio_client = pytest.importorskip("gradio_client")
 
 from tests._support.browser import chromium
 from tests._support.cliparts import EXAMPLES, SHARED_CLIPARTS
-from tests._support.ui_server import UIServer
+from tests._support.ui_server import UIServer, gif_frames
 
 from flexiclip.rig.aniclipart import read_keypoint_svg
 
@@ -45,17 +44,6 @@ def aniclipart(name: str) -> Path:
         if (root / name / f"{name}.svg").is_file():
             return root / name
     pytest.skip(f"AniClipart clipart {name} not here")
-
-
-def gif_frames(path: str) -> int:
-    """Frames the GIF shows: Pillow writes a frame equal to the one before as one longer frame."""
-    with Image.open(path) as im:
-        durations = []
-        for k in range(im.n_frames):
-            im.seek(k)
-            durations.append(int(im.info.get("duration", 0)))
-    shortest = min(d for d in durations if d > 0) if any(durations) else 1
-    return int(round(sum(durations) / shortest)) if any(durations) else len(durations)
 
 
 def test_an_aniclipart_upload_brings_its_own_rig_and_the_zip_travels(server: UIServer, tmp_path: Path) -> None:

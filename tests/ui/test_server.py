@@ -13,14 +13,13 @@ from pathlib import Path
 
 import httpx
 import pytest
-from PIL import Image
 
 pytest.importorskip("gradio")
 gradio_client = pytest.importorskip("gradio_client")
 
 from tests._support.browser import chromium
 from tests._support.cliparts import EXAMPLES
-from tests._support.ui_server import UIServer
+from tests._support.ui_server import UIServer, gif_frames
 
 import flexiclip
 from flexiclip.ui.motion_sources import builtin_motions
@@ -55,17 +54,6 @@ def server(tmp_path_factory: pytest.TempPathFactory):
 def client(server: UIServer, downloads: Path | None = None):
     kw = {} if downloads is None else {"download_files": str(downloads)}
     return gradio_client.Client(server.url, verbose=False, **kw)
-
-
-def gif_frames(path: str) -> int:
-    """Frames the GIF shows: Pillow writes a frame equal to the one before as one longer frame."""
-    with Image.open(path) as im:
-        durations = []
-        for k in range(im.n_frames):
-            im.seek(k)
-            durations.append(int(im.info.get("duration", 0)))
-    shortest = min(d for d in durations if d > 0) if any(durations) else 1
-    return int(round(sum(durations) / shortest)) if any(durations) else len(durations)
 
 
 def test_server_answers_http_on_localhost_only(server: UIServer) -> None:

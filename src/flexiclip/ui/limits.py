@@ -128,13 +128,17 @@ def _json(path: Path) -> object:
         raise InputError(f"{Path(path).name}: not JSON ({exc})") from None
 
 
+def _check_list_length(path: Path, key: str, limit: int, what: str, takes: str) -> None:
+    """Refuse a JSON file whose ``key`` list is longer than ``limit`` (before it is read further)."""
+    data = _json(path)
+    items = data.get(key) if isinstance(data, dict) else None
+    if isinstance(items, list) and len(items) > limit:
+        raise InputError(f"{Path(path).name} has {len(items)} {what}; this server takes {takes} {limit}")
+
+
 def check_rig_file(path: Path, limits: WebLimits) -> None:
     """Refuse a rig.json with more than ``limits.max_keypoints`` keypoints (before it is meshed)."""
-    data = _json(path)
-    points = data.get("keypoints") if isinstance(data, dict) else None
-    if isinstance(points, list) and len(points) > limits.max_keypoints:
-        raise InputError(f"{Path(path).name} has {len(points)} keypoints; this server takes rigs of up to "
-                         f"{limits.max_keypoints}")
+    _check_list_length(path, "keypoints", limits.max_keypoints, "keypoints", "rigs of up to")
 
 
 def check_keypoint_count(count: int, limits: WebLimits) -> None:
@@ -145,11 +149,7 @@ def check_keypoint_count(count: int, limits: WebLimits) -> None:
 
 def check_keyframes_file(path: Path, limits: WebLimits) -> None:
     """Refuse a keyframes file with more than ``limits.max_key_poses`` key poses (before it is read)."""
-    data = _json(path)
-    keys = data.get("keyframes") if isinstance(data, dict) else None
-    if isinstance(keys, list) and len(keys) > limits.max_key_poses:
-        raise InputError(f"{Path(path).name} has {len(keys)} key poses; this server takes up to "
-                         f"{limits.max_key_poses}")
+    _check_list_length(path, "keyframes", limits.max_key_poses, "key poses", "up to")
 
 
 def load_estimate(path: Path) -> int:
