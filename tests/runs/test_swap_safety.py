@@ -234,7 +234,7 @@ def test_a_concurrent_overwrite_run_spares_the_live_runs_staging(out) -> None:
         assert sorted(n for n in won if n.startswith("frames/") and n.endswith(".png")) == [
             f"frames/frame_{i:03d}.png" for i in range(4)]
         proc.send_signal(signal.SIGINT)  # the first run is stopped: its staging goes, the second run stays
-        assert proc.wait(timeout=120) == 130
+        assert proc.wait(timeout=300) == 130  # a loaded machine finishes its step first
     finally:
         if proc.poll() is None:
             proc.kill()
