@@ -45,6 +45,23 @@ class _Lines(logging.Formatter):
         return f"{record.levelname} {record.name}: {record.getMessage()}"
 
 
+class _Once(logging.Filter):
+    """Each warning line once per command (a label warning repeated by every motion preview)."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.seen: set[str] = set()
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        if record.levelno < logging.WARNING or record.levelno >= logging.ERROR:
+            return True
+        text = record.getMessage()
+        if text in self.seen:
+            return False
+        self.seen.add(text)
+        return True
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``flexiclip`` console script; returns the exit status."""
     args = build_parser().parse_args(argv)
@@ -52,6 +69,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     command, verbose = COMMANDS[options.pop("command")], options.pop("verbose")
     handler = logging.StreamHandler()
     handler.setFormatter(_Lines())
+    handler.addFilter(_Once())
     logging.basicConfig(level=logging.INFO if verbose else logging.WARNING, handlers=[handler])
     try:
         return command.run(args)

@@ -128,3 +128,43 @@ def test_a_tree_skeleton_keeps_its_body_whole_beside_the_limbs() -> None:
     new_v, new_f, _ = cut_contacts(verts, faces, kp, edges)
     assert len(new_v) == len(verts)
     np.testing.assert_array_equal(new_f, faces)
+
+
+def test_a_straight_arm_keeps_its_elbow_whole() -> None:
+    verts, faces, kp, edges = _arm_against_torso()
+    _, new_f, _ = cut_contacts(verts, faces, kp, edges)
+    centre = verts[faces].mean(1)
+    upper = np.flatnonzero((centre[:, 0] > 4.0) & (centre[:, 1] > 4.0) & (centre[:, 1] < 6.0))
+    fore = np.flatnonzero((centre[:, 0] > 4.0) & (centre[:, 1] > 6.0) & (centre[:, 1] < 8.0))
+    assert _shared_edges(new_f, upper, fore) > 0  # the bones point away from each other: no fold
+
+
+def _folded_arm() -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """A torso quad (columns 0-4) and an arm folded on itself beside it: the upper arm hangs
+    from the shoulder (kp 1) down to the elbow at the bottom, the forearm goes back up to
+    the wrist near the top, lying against the upper arm."""
+    verts, faces = _grid(8, 12)
+    kp = np.array([[1.0, 1.0], [3.1, 1.0], [1.0, 11.0], [3.1, 11.0],  # torso corners
+                   [5.0, 11.5], [6.8, 2.0]])  # elbow, wrist
+    edges = np.array([[0, 1], [1, 3], [3, 2], [2, 0], [1, 4], [4, 5]])
+    return verts, faces, kp, edges
+
+
+def test_a_folded_arm_is_cut_along_its_fold_and_joined_at_the_elbow() -> None:
+    verts, faces, kp, edges = _folded_arm()
+    new_v, new_f, origin = cut_contacts(verts, faces, kp, edges)
+    np.testing.assert_allclose(new_v, verts[origin])
+    centre = verts[faces].mean(1)
+    def off_line(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        u, w = b - a, centre - a
+        return np.abs(u[0] * w[:, 1] - u[1] * w[:, 0]) / np.linalg.norm(u)
+
+    d_upper, d_fore = off_line(kp[1], kp[4]), off_line(kp[4], kp[5])
+    arm = (centre[:, 0] > 4.0)
+    upper = np.flatnonzero(arm & (d_upper < d_fore) & (centre[:, 1] > 3.0) & (centre[:, 1] < 8.0))
+    fore = np.flatnonzero(arm & (d_fore < d_upper) & (centre[:, 1] > 3.0) & (centre[:, 1] < 8.0))
+    assert _shared_edges(faces, upper, fore) > 0
+    assert _shared_edges(new_f, upper, fore) == 0  # along the fold they only touch
+    near_u = np.flatnonzero(arm & (d_upper < d_fore) & (centre[:, 1] > 10.5))
+    near_f = np.flatnonzero(arm & (d_fore < d_upper) & (centre[:, 1] > 10.5))
+    assert _shared_edges(new_f, near_u, near_f) > 0  # at the elbow: one piece

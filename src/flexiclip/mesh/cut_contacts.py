@@ -6,7 +6,7 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
-__all__ = ["BODY_REACH", "MIN_HOPS", "SURFACE_SLACK", "bone_blocks", "cut_contacts", "face_components",
+__all__ = ["BODY_REACH", "FOLD_REACH", "MIN_HOPS", "SURFACE_SLACK", "bone_blocks", "cut_contacts", "face_components",
            "segment_distance"]
 
 #: Parts this many joints apart or more only touch where they meet (a foot on the other
@@ -20,6 +20,11 @@ BODY_REACH = 0.5
 #: ... and only where the limb's own surface is: within this many of its half-widths of
 #: its bones (beyond, the faces nearest the limb's bones are the body's own flesh).
 SURFACE_SLACK = 2.0
+#: Two neighbouring limb bones (an upper arm and its forearm) only touch where the limb
+#: folds back on itself: where a vertex lies along both bones, farther from the joint they
+#: share than this fraction of each bone's length (a straight or right-angled joint never
+#: has such a vertex: its bones point away from each other, or its crease is a half-width long).
+FOLD_REACH = 0.3
 
 
 def bone_blocks(edges: np.ndarray, num_keypoints: int) -> np.ndarray:
@@ -235,7 +240,7 @@ def _touch_at(point: np.ndarray, ring_blocks: np.ndarray, touch: np.ndarray, hub
     body and on its own surface (within :data:`SURFACE_SLACK` half-widths of its bones).
     A loose limb only touches the body (an arm against the flank) and any other limb it
     shares no keypoint with (a forearm against a thigh); its own neighbours on the chain
-    stay joined.
+    stay joined, except where the limb folds back on itself (:func:`_folds`).
     """
     loose = []
     for b in ring_blocks:
@@ -245,14 +250,51 @@ def _touch_at(point: np.ndarray, ring_blocks: np.ndarray, touch: np.ndarray, hub
         d = segment_distance(point[None], keypoints[bone[:, 0]], keypoints[bone[:, 1]]).min()
         if d <= SURFACE_SLACK * half_width[b]:
             loose.append(int(b))
-    if not loose:
-        return touch
     here: np.ndarray = touch.copy()
+    for a, b in _folds(point, ring_blocks, hub, joined, attach, keypoints, edges, blocks, block_ids, half_width):
+        here[a, b] = here[b, a] = True
     for a in loose:
         for b in ring_blocks:
             if b != a and (hub[b] or not joined[a, b]):
                 here[a, b] = here[b, a] = True
     return here
+
+
+def _folds(point: np.ndarray, ring_blocks: np.ndarray, hub: np.ndarray, joined: np.ndarray, attach: np.ndarray,
+           keypoints: np.ndarray, edges: np.ndarray, blocks: np.ndarray, block_ids: np.ndarray,
+           half_width: np.ndarray) -> list[tuple[int, int]]:
+    """Neighbouring limb blocks that only touch at ``point``: a folded limb's two bones.
+
+    The vertex lies on both bones' surfaces (within :data:`SURFACE_SLACK` half-widths)
+    and along both, beyond :data:`FOLD_REACH` of their lengths from their shared joint
+    (a forearm folded against its upper arm, a shin against its thigh in a crouch).
+    """
+    out = []
+    limbs = [int(b) for b in ring_blocks if not hub[b] and attach[b] >= 0]
+    for i, a in enumerate(limbs):
+        for b in limbs[i + 1:]:
+            if not joined[a, b]:
+                continue
+            bone_a, bone_b = edges[blocks == block_ids[a]], edges[blocks == block_ids[b]]
+            if len(bone_a) != 1 or len(bone_b) != 1:
+                continue
+            shared = set(bone_a[0].tolist()) & set(bone_b[0].tolist())
+            if len(shared) != 1:
+                continue
+            k = shared.pop()
+            folded = True
+            for bone, blk in ((bone_a[0], a), (bone_b[0], b)):
+                far = keypoints[bone[1] if bone[0] == k else bone[0]]
+                axis = far - keypoints[k]
+                length = float(np.linalg.norm(axis))
+                along = float((point - keypoints[k]) @ axis) / max(length, 1e-12)
+                near = segment_distance(point[None], keypoints[k][None], far[None])[0, 0]
+                if along <= FOLD_REACH * length or near > SURFACE_SLACK * half_width[blk]:
+                    folded = False
+                    break
+            if folded:
+                out.append((a, b))
+    return out
 
 
 def _split_fans(vertices: np.ndarray, faces: np.ndarray,

@@ -20,7 +20,8 @@ from flexiclip.runs.staging import invalidate_derived, remove_run_outputs
 from flexiclip.runs.write import RunOutputs, write_run_folder
 from flexiclip.train.components import Components, build_components
 from flexiclip.train.config import RunConfig, save_config
-from flexiclip.train.trainer import StepCallback, Trainer
+from flexiclip.train.motion_fit import rerun_config
+from flexiclip.train.trainer import StepCallback, Trainer, TrainResult
 
 log = logging.getLogger(__name__)
 
@@ -66,6 +67,26 @@ def final_motion(cfg: RunConfig, c: Components) -> tuple[torch.Tensor, np.ndarra
     return final, keypoints, (scale, offset)
 
 
+def _optimise(run: RunConfig, device: str, out: Path, resume: bool, progress: bool,
+              callback: StepCallback | None) -> tuple[Components, TrainResult]:
+    """Build the components of ``run`` and optimise them into ``out`` (steps 1–3 of :func:`animate`)."""
+    components = build_components(run)
+    out.mkdir(parents=True, exist_ok=True)
+    trainer = Trainer(run, components, out)
+    saved = dataclasses.replace(run, device=device)
+    if resume:
+        trainer.resume()
+        save_config(saved, out / CONFIG)  # --steps may have extended the run
+    else:
+        remove_run_outputs(out)
+        save_config(saved, out / CONFIG)
+        if components.key_poses is not None:  # the key poses used, editable and rerunnable with --keyframes
+            atomic_write_text(out / KEYFRAMES, json.dumps(components.key_poses.to_json(run.size), indent=1) + "\n")
+        if components.key_poses is not None and components.key_poses.retarget is not None:  # editable: --retarget
+            atomic_write_text(out / RETARGET, json.dumps(components.key_poses.retarget, indent=1) + "\n")
+    return components, trainer.run(progress=progress, callback=callback)
+
+
 def animate(cfg: RunConfig, resume: bool = False, progress: bool = True, hq_scale: int | None = None,
             out_dir: Path | None = None, callback: StepCallback | None = None) -> AnimateResult:
     """Build the components, optimise, and write the run folder ``cfg.out``.
@@ -78,7 +99,10 @@ def animate(cfg: RunConfig, resume: bool = False, progress: bool = True, hq_scal
        motion guidance). On ``resume`` restore ``checkpoint.pt`` instead (a corrupt or
        foreign one is an :class:`~flexiclip.errors.InputError`, and the folder is left as it was).
     3. Optimise with checkpoints every ``cfg.optim.checkpoint_every`` steps.
-    4. Drop files derived from the old frames (``metrics.json``), then write frames,
+    4. A built-in motion whose trained clip lost its shape (folded faces, faces stretched
+       past 2x, a third of the figure thrown far) is run again at a lower amplitude, at most
+       :data:`~flexiclip.train.motion_fit.RERUNS` times (:func:`~flexiclip.train.motion_fit.rerun_config`).
+    5. Drop files derived from the old frames (``metrics.json``), then write frames,
        GIF, MP4, SVGs, previews, trajectories and meshes.
 
     ``hq_scale`` overrides ``cfg.hq_scale``; ``out_dir`` writes the run into another
@@ -90,27 +114,21 @@ def animate(cfg: RunConfig, resume: bool = False, progress: bool = True, hq_scal
     if hq_scale is not None:
         cfg.hq_scale = hq_scale
     run = cfg.resolve()
-    components = build_components(run)
     out = Path(run.out if out_dir is None else out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    trainer = Trainer(run, components, out)
-    saved = dataclasses.replace(run, device=cfg.device)
-    if resume:
-        trainer.resume()
-        save_config(saved, out / CONFIG)  # --steps may have extended the run
-    else:
-        remove_run_outputs(out)
-        save_config(saved, out / CONFIG)
-        if components.key_poses is not None:  # the key poses used, editable and rerunnable with --keyframes
-            atomic_write_text(out / KEYFRAMES, json.dumps(components.key_poses.to_json(run.size), indent=1) + "\n")
-        if components.key_poses is not None and components.key_poses.retarget is not None:  # editable: --retarget
-            atomic_write_text(out / RETARGET, json.dumps(components.key_poses.retarget, indent=1) + "\n")
-    result = trainer.run(progress=progress, callback=callback)
+    asked = run.motion_amplitude
+    while True:
+        components, result = _optimise(run, cfg.device, out, resume, progress, callback)
+        vertices, keypoints, (scale, offset) = final_motion(run, components)
+        fitted = components.key_poses.fitted if components.key_poses is not None else None
+        rerun = None if resume else rerun_config(run, asked, fitted, ((vertices - torch.as_tensor(
+            offset, dtype=vertices.dtype, device=vertices.device)) / scale).cpu().double().numpy(), components.mesh)
+        if rerun is None:
+            break
+        run = rerun  # a built-in motion that lost its shape: again, lower (the warning says so)
     invalidate_derived(out)
     if run.hq_scale <= 0:  # an HQ video of earlier frames would not match the new ones
         for stale in out.glob(Path(ANIMATION_FILES["hq"]).stem + ".*"):
             stale.unlink()
-    vertices, keypoints, (scale, offset) = final_motion(run, components)
     if components.key_poses is not None and (scale != 1.0 or offset.any()):  # the key poses as framed
         framed = dataclasses.replace(components.key_poses, poses=components.key_poses.poses * scale + offset)
         atomic_write_text(out / KEYFRAMES, json.dumps(framed.to_json(run.size), indent=1) + "\n")

@@ -58,6 +58,7 @@ class KeyPoses:
     loop: bool
     edges: np.ndarray | None = None  # (E, 2): in-betweens in joint-angle space
     retarget: dict | None = None  # a motion file's mapping (retarget.json)
+    fitted: tuple[str | None, float] | None = None  # a built-in motion's (part, amplitude) as used
 
     def to_json(self, size: int) -> dict:
         """The keyframes JSON object (what ``keyframes.json`` in the run folder holds)."""
@@ -91,17 +92,20 @@ def resolve_key_poses(cfg: RunConfig, clipart: Clipart, mesh: Mesh | None = None
         fitted = fit_motion(cfg.motion, clipart, mesh, frames=cfg.frames, cycles=cfg.motion_cycles,
                             amplitude=cfg.motion_amplitude, part=cfg.motion_part)
         times, poses, loop = fitted.times, fitted.poses, fitted.loop
+        used = (fitted.part, fitted.amplitude)
     elif cfg.motion:
         from flexiclip.train.motion_keys import motion_key_poses
 
         times, poses, loop = motion_key_poses(cfg.motion, clipart, frames=cfg.frames, cycles=cfg.motion_cycles,
                                               amplitude=cfg.motion_amplitude, part=cfg.motion_part)
+        used = (cfg.motion_part, cfg.motion_amplitude)
     else:
         assert cfg.keyframes is not None  # RunConfig.validate: keyframes guidance has a file or a motion
         times, poses, loop = load_keyframes(Path(cfg.keyframes), clipart.rig.keypoints, clipart.size)
+        used = None
     # looping trajectories (--looping) make the key poses periodic too: one time grid for both
     return KeyPoses(times, poses, loop or cfg.trajectory.looping,
-                    np.asarray(clipart.rig.edges, dtype=np.int64).reshape(-1, 2))
+                    np.asarray(clipart.rig.edges, dtype=np.int64).reshape(-1, 2), fitted=used)
 
 
 #: Frames per spline segment of a target video's trajectories (no key poses to count).
