@@ -41,13 +41,15 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from flexiclip.metrics.body_roles import (
     ANICLIPART_HUMAN_ROLES,
     BUNDLED_ROLES,
     MAN_DANCE_ROLES,
     BodyRoles,
 )
-from flexiclip.metrics.motion_semantics import MOTION_CHECKS, check_run
+from flexiclip.metrics.motion_semantics import MOTION_CHECKS, check_motion, check_run
 from flexiclip.metrics.shape_integrity import run_shape_integrity
 
 MOTIONS = ("sway", "wave", "jump", "flap", "nod", "walk")
@@ -107,6 +109,42 @@ def run_one(case: Case, motion: str, args: argparse.Namespace) -> dict[str, Any]
             "wall_s": round(wall, 2), "error": lines[-1] if code != 0 and lines else None}
 
 
+def tracked_rig_points(svg: Path, run_dir: Path) -> np.ndarray | None:
+    """``(N, M, 2)``: the rig files' keypoints (beside ``svg``) carried through an
+    automatically rigged run's meshes (``meshes.npz``) by their barycentric coordinates in
+    the rest mesh; None when ``svg`` has no rig. So a run whose rig was built from the
+    silhouette (``--auto-rig``) is judged by how the drawing's own joints moved."""
+    from flexiclip.clipart.load import load
+
+    with np.load(run_dir / "meshes.npz") as data:
+        frames, faces, rest = data["vertices"], data["faces"], data["rest"]
+    size = int(json.loads((run_dir / "rig.json").read_text(encoding="utf-8")).get("size", 0)) or None
+    clip = load(svg, size=size) if size else load(svg)
+    if clip.rig is None:
+        return None
+    return carry_points(np.asarray(clip.rig.keypoints, dtype=np.float64), rest, faces, frames)
+
+
+def carry_points(points: np.ndarray, rest: np.ndarray, faces: np.ndarray, frames: np.ndarray) -> np.ndarray:
+    """``(N, P, 2)``: points ``(P, 2)`` of the rest mesh (``(V, 2)``, faces ``(F, 3)``) carried
+    through deformed meshes ``(N, V, 2)`` by their barycentric coordinates in the face that
+    holds them (the nearest to holding one, for a point just outside the mesh)."""
+    tri = rest[faces]  # (F, 3, 2)
+    a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
+    m = np.stack([b - a, c - a], -1)  # (F, 2, 2)
+    ok = np.abs(np.linalg.det(m)) > 1e-12
+    out = []
+    for p in points:
+        uv = np.zeros((len(faces), 2))
+        uv[ok] = np.linalg.solve(m[ok], (p - a[ok])[..., None])[..., 0]
+        bary = np.stack([1 - uv.sum(1), uv[:, 0], uv[:, 1]], 1)
+        outside = np.where(ok, np.clip(-bary, 0, None).sum(1), np.inf)
+        f = int(np.argmin(outside))
+        w = np.clip(bary[f], 0, None)
+        out.append(np.einsum("k,nkd->nd", w / w.sum(), frames[:, faces[f]]))
+    return np.stack(out, 1)
+
+
 def score(record: dict[str, Any], case: Case, out: Path) -> dict[str, Any]:
     """Add the semantic and shape checks of a finished run to its record and copy its contact sheet."""
     run_dir = out / "runs" / f"{case.name}_{record['motion']}"
@@ -114,12 +152,17 @@ def score(record: dict[str, Any], case: Case, out: Path) -> dict[str, Any]:
     if record["exit_code"] != 0 or not (run_dir / "trajectories.json").is_file():
         return record
     roles = case.roles
+    tracked = None
     if case.human_file and roles is None:
         rig = json.loads((run_dir / "rig.json").read_text(encoding="utf-8"))
         roles = ANICLIPART_HUMAN_ROLES if len(rig.get("keypoints", [])) == 13 else None
+        if roles is None and (run_dir / "meshes.npz").is_file():  # --auto-rig: follow the drawn joints
+            tracked = tracked_rig_points(case.svg, run_dir)
+            roles = ANICLIPART_HUMAN_ROLES if tracked is not None and tracked.shape[1] == 13 else None
     if roles is not None and record["motion"] in MOTION_CHECKS:
         try:
-            record["semantic"] = check_run(run_dir, record["motion"], roles).to_dict()
+            record["semantic"] = (check_run(run_dir, record["motion"], roles) if tracked is None else
+                                  check_motion(record["motion"], tracked, roles)).to_dict()
         except ValueError as exc:
             record["semantic"] = {"passed": False, "failures": [f"not checkable: {exc}"], "measures": {}}
     try:
