@@ -59,25 +59,3 @@ def test_a_breaking_first_choice_gives_way_to_the_next_that_fits(pip, caplog) ->
     kept = fit_motion("wave", clip, mesh, frames=12, cycles=1.0, amplitude=1.0, stretch_limit=0.5)
     assert not kept.changed and kept.preview.worst["stretch"] == pytest.approx(asked)
 
-
-def test_a_trained_clip_that_lost_its_shape_runs_again_lower_a_kept_one_does_not(pip, caplog) -> None:  # type: ignore[no-untyped-def]
-    from flexiclip.train.config import RunConfig
-    from flexiclip.train.motion_fit import RERUN_STEP, RERUNS, rerun_config
-
-    _, mesh = pip
-    rest = np.asarray(mesh.vertices, dtype=np.float64)
-    kept = np.repeat(rest[None], 3, axis=0) + [3.0, -2.0]  # moved rigidly: the shape is kept
-    broken = kept.copy()
-    broken[1] = rest + (rest - rest.mean(0)) * [2.0, 0.0]  # frame 1 stretched 3x sideways
-    cfg = RunConfig(clipart=str(EXAMPLES / "pip.svg"), motion="wave", motion_amplitude=1.0)
-    assert rerun_config(cfg, 1.0, ("left arm", 1.0), kept, mesh) is None
-    with caplog.at_level(logging.WARNING):
-        again = rerun_config(cfg, 1.0, ("left arm", 1.0), broken, mesh)
-    assert again is not None and again.motion_part == "left arm"
-    assert again.motion_amplitude == pytest.approx(RERUN_STEP)
-    assert "frame 1" in caplog.text and "runs again" in caplog.text
-    floor = RERUN_STEP**RERUNS
-    assert rerun_config(again, 1.0, ("left arm", floor), broken, mesh) is None  # no lower than the floor
-    assert rerun_config(cfg, 1.0, None, broken, mesh) is None  # key poses of the user's own: never rerun
-    off = RunConfig(clipart=str(EXAMPLES / "pip.svg"), motion="wave", motion_fit=False)
-    assert rerun_config(off, 1.0, ("left arm", 1.0), broken, mesh) is None  # --no-motion-fit

@@ -20,7 +20,7 @@ from flexiclip.runs.staging import invalidate_derived, remove_run_outputs
 from flexiclip.runs.write import RunOutputs, write_run_folder
 from flexiclip.train.components import Components, build_components
 from flexiclip.train.config import RunConfig, save_config
-from flexiclip.train.motion_fit import rerun_config
+from flexiclip.train.motion_rerun import Reruns, rerun_config
 from flexiclip.train.trainer import StepCallback, Trainer, TrainResult
 
 log = logging.getLogger(__name__)
@@ -100,8 +100,9 @@ def animate(cfg: RunConfig, resume: bool = False, progress: bool = True, hq_scal
        foreign one is an :class:`~flexiclip.errors.InputError`, and the folder is left as it was).
     3. Optimise with checkpoints every ``cfg.optim.checkpoint_every`` steps.
     4. A built-in motion whose trained clip lost its shape (folded faces, faces stretched
-       past 2x, a third of the figure thrown far) is run again at a lower amplitude, at most
-       :data:`~flexiclip.train.motion_fit.RERUNS` times (:func:`~flexiclip.train.motion_fit.rerun_config`).
+       past 2x, a third of the figure thrown far) is run again at a lower amplitude or with
+       another part, at most :data:`~flexiclip.train.motion_rerun.RERUNS` times
+       (:func:`~flexiclip.train.motion_rerun.rerun_config`).
     5. Drop files derived from the old frames (``metrics.json``), then write frames,
        GIF, MP4, SVGs, previews, trajectories and meshes.
 
@@ -115,16 +116,19 @@ def animate(cfg: RunConfig, resume: bool = False, progress: bool = True, hq_scal
         cfg.hq_scale = hq_scale
     run = cfg.resolve()
     out = Path(run.out if out_dir is None else out_dir)
-    asked = run.motion_amplitude
+    reruns = Reruns(run.motion_amplitude, run.motion_part)
     while True:
         components, result = _optimise(run, cfg.device, out, resume, progress, callback)
         vertices, keypoints, (scale, offset) = final_motion(run, components)
-        fitted = components.key_poses.fitted if components.key_poses is not None else None
-        rerun = None if resume else rerun_config(run, asked, fitted, ((vertices - torch.as_tensor(
-            offset, dtype=vertices.dtype, device=vertices.device)) / scale).cpu().double().numpy(), components.mesh)
+        key = components.key_poses
+        rerun = None
+        if not resume and key is not None:
+            unframed = (vertices - torch.as_tensor(offset, dtype=vertices.dtype, device=vertices.device)) / scale
+            rerun = rerun_config(run, reruns, key.fitted, key.poses, unframed.cpu().double().numpy(),
+                                 components.mesh, components.clipart)
         if rerun is None:
             break
-        run = rerun  # a built-in motion that lost its shape: again, lower (the warning says so)
+        run = rerun  # a built-in motion that lost its shape: again, lower or another part (the warning says so)
     invalidate_derived(out)
     if run.hq_scale <= 0:  # an HQ video of earlier frames would not match the new ones
         for stale in out.glob(Path(ANIMATION_FILES["hq"]).stem + ".*"):

@@ -13,7 +13,6 @@ anyway. The preview costs about 0.1 s per candidate on a 600-face mesh.
 
 from __future__ import annotations
 
-import dataclasses
 import logging
 from dataclasses import dataclass
 
@@ -26,25 +25,17 @@ from flexiclip.errors import InputError
 from flexiclip.guidance.keyframes import interpolate_poses
 from flexiclip.mesh.mesh import Mesh
 from flexiclip.metrics.shape_integrity import FAR_AREA_LIMIT, STRETCH_LIMIT, ShapeIntegrity, shape_integrity
-from flexiclip.motion.presets import available_motions
 from flexiclip.motion.presets.parts import WAVE_LABELS
 from flexiclip.rig.body import Body
 from flexiclip.rig.body_labels import body_of
-from flexiclip.train.config import RunConfig
 from flexiclip.train.motion_keys import motion_key_poses
 
-__all__ = ["AMPLITUDE_STEPS", "RERUN_STEP", "RERUNS", "FittedMotion", "fit_motion", "motion_candidates",
-           "rerun_config"]
+__all__ = ["AMPLITUDE_STEPS", "FittedMotion", "fit_motion", "motion_candidates"]
 
 log = logging.getLogger(__name__)
 
 #: Amplitudes tried after the asked one fails, as fractions of it.
 AMPLITUDE_STEPS = (1.0, 0.8, 0.65)
-#: A run of a fitted built-in motion that still lost its shape (the trained deformation
-#: can stretch a joint ~20 % more than the ARAP preview) is run again this many times at
-#: most, each time with the amplitude it used times :data:`RERUN_STEP`.
-RERUNS = 2
-RERUN_STEP = 0.8
 
 
 @dataclass(frozen=True)
@@ -155,41 +146,3 @@ def _say(name: str, part: str | None, amplitude: float, fitted: FittedMotion, as
     log.warning("--motion %s: the first choice would break the drawing (%s, in an ARAP preview), so it %s "
                 "instead (--no-motion-fit keeps the first choice)", name, asked.describe(), " and ".join(what))
 
-
-def rerun_config(cfg: RunConfig, asked: float, fitted: tuple[str | None, float] | None, vertices: np.ndarray,
-                 mesh: Mesh) -> RunConfig | None:
-    """The config to run a built-in motion again with, when its trained clip lost its shape.
-
-    Parameters
-    ----------
-    cfg : RunConfig
-        The resolved config of the run just trained.
-    asked : float
-        The amplitude the user asked for (``--amplitude``).
-    fitted : tuple or None
-        ``(part, amplitude)`` the run's key poses used (``KeyPoses.fitted``).
-    vertices : np.ndarray
-        ``(N, V, 2)`` the run's final meshes, before any framing.
-    mesh : Mesh
-        The run's rest mesh.
-
-    Returns
-    -------
-    RunConfig or None
-        ``cfg`` with the part the run moved and :data:`RERUN_STEP` times its amplitude, or
-        None: the clip kept its shape, it is not a fitted built-in motion
-        (``--no-motion-fit``, key poses or a motion file), or the amplitude is already
-        below ``RERUN_STEP ** RERUNS`` of the asked one.
-    """
-    if not (cfg.motion and cfg.motion_fit and cfg.motion in available_motions() and fitted is not None):
-        return None
-    report = shape_integrity(vertices, mesh.faces, np.asarray(mesh.vertices, dtype=np.float64))
-    if report.passed:
-        return None
-    part, used = fitted
-    lower = used * RERUN_STEP
-    if lower < asked * RERUN_STEP**RERUNS - 1e-9:
-        return None
-    log.warning("--motion %s: the trained clip lost its shape (%s), so it runs again at amplitude %.2g "
-                "(--no-motion-fit keeps the first run)", cfg.motion, report.describe(), lower)
-    return dataclasses.replace(cfg, motion_part=part, motion_amplitude=lower)

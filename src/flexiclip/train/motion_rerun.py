@@ -1,0 +1,141 @@
+"""A built-in motion run again when its trained clip still lost its shape.
+
+:func:`~flexiclip.train.motion_fit.fit_motion` judges an ARAP preview, and the trained
+deformation can stretch a joint about 20 % more than it. So after training,
+:func:`rerun_config` checks the clip itself
+(:func:`~flexiclip.metrics.shape_integrity.shape_integrity`) and, where it broke, gives
+the config of one more try, at most :data:`RERUNS` times:
+
+1. the part it moved at :data:`RERUN_STEP` times the amplitude it used, while lowering
+   helps (the worst stretch fell by at least :data:`MIN_GAIN`) and the amplitude stays at
+   or above ``RERUN_STEP²`` of the asked one;
+2. otherwise, for ``wave`` without ``--part``, another part that may wave (the other arm,
+   a wing, ...) at the asked amplitude;
+3. otherwise the clip is kept as it is, and the run's shape check says so.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from flexiclip.clipart.clipart import Clipart
+from flexiclip.errors import InputError
+from flexiclip.mesh.mesh import Mesh
+from flexiclip.metrics.shape_integrity import shape_integrity
+from flexiclip.motion.presets import available_motions
+from flexiclip.motion.presets.parts import WAVE_LABELS
+from flexiclip.rig.body_labels import body_of
+from flexiclip.train.config import RunConfig
+from flexiclip.train.motion_keys import motion_key_poses
+
+__all__ = ["MIN_GAIN", "RERUNS", "RERUN_STEP", "Attempt", "Reruns", "rerun_config"]
+
+log = logging.getLogger(__name__)
+
+#: Most tries after the first.
+RERUNS = 3
+#: Each lower try's amplitude, as a fraction of the one before.
+RERUN_STEP = 0.8
+#: A lower amplitude helped when the worst stretch fell by this fraction.
+MIN_GAIN = 0.05
+
+
+@dataclass(frozen=True)
+class Attempt:
+    """One trained try: the part and amplitude of its key poses ``(K, M, 2)`` and its worst stretch."""
+
+    part: str | None
+    amplitude: float
+    stretch: float
+    poses: np.ndarray
+
+
+@dataclass
+class Reruns:
+    """The tries of one run, from the user's ``--amplitude`` and ``--part``."""
+
+    asked_amplitude: float
+    asked_part: str | None
+    attempts: list[Attempt] = field(default_factory=list)
+
+
+def rerun_config(cfg: RunConfig, reruns: Reruns, fitted: tuple[str | None, float] | None, poses: np.ndarray,
+                 vertices: np.ndarray, mesh: Mesh, clipart: Clipart) -> RunConfig | None:
+    """The config of the next try of a built-in motion whose trained clip lost its shape.
+
+    Parameters
+    ----------
+    cfg : RunConfig
+        The resolved config of the try just trained.
+    reruns : Reruns
+        The tries so far; this one is appended when it broke.
+    fitted : tuple or None
+        ``(part, amplitude)`` its key poses used (``KeyPoses.fitted``; None for key poses
+        of the user's own and motion files, which are never rerun).
+    poses : np.ndarray
+        ``(K, M, 2)`` its key poses.
+    vertices : np.ndarray
+        ``(N, V, 2)`` its final meshes, before any framing.
+    mesh : Mesh
+        The rest mesh.
+    clipart : Clipart
+        The figure (its rig and silhouette, for the parts that may wave).
+
+    Returns
+    -------
+    RunConfig or None
+        The next try (module docstring), or None: the clip kept its shape, the motion is not
+        a fitted built-in one (``--no-motion-fit``), or no try is left.
+    """
+    if not (cfg.motion and cfg.motion_fit and cfg.motion in available_motions() and fitted is not None):
+        return None
+    report = shape_integrity(vertices, mesh.faces, np.asarray(mesh.vertices, dtype=np.float64))
+    if report.passed:
+        return None
+    part, used = fitted
+    reruns.attempts.append(Attempt(part, used, report.worst["stretch"], np.asarray(poses)))
+    if len(reruns.attempts) > RERUNS:
+        return None
+    prev = reruns.attempts[-2] if len(reruns.attempts) > 1 else None
+    helped = prev is None or prev.part != part or report.worst["stretch"] <= (1 - MIN_GAIN) * prev.stretch
+    lower = round(used * RERUN_STEP, 4)
+    if helped and lower >= reruns.asked_amplitude * RERUN_STEP**2 - 1e-9:
+        nxt, what = dataclasses.replace(cfg, motion_part=part, motion_amplitude=lower), f"at amplitude {lower:g}"
+    else:
+        other = _untried_part(cfg, reruns, clipart)
+        if other is None:
+            return None
+        nxt = dataclasses.replace(cfg, motion_part=other, motion_amplitude=reruns.asked_amplitude)
+        what = f"moving the {other}"
+    log.warning("--motion %s: the trained clip lost its shape (%s), so it runs again %s "
+                "(--no-motion-fit keeps the first run)", cfg.motion, report.describe(), what)
+    return nxt
+
+
+def _untried_part(cfg: RunConfig, reruns: Reruns, clipart: Clipart) -> str | None:
+    """For ``wave`` without ``--part``: the first part that may wave whose key poses no try used."""
+    if cfg.motion != "wave" or reruns.asked_part is not None:
+        return None
+    body = body_of(clipart.rig, mask=clipart.alpha > 0.5, size=clipart.size)
+    names = list(dict.fromkeys(p.name for label in WAVE_LABELS for p in body.find(label)))
+    for name in names:
+        if any(a.part == name for a in reruns.attempts):
+            continue
+        used = False
+        for a in reruns.attempts:  # the motion's own choice (part None) is one of the named parts
+            try:
+                _, poses, _ = motion_key_poses(cfg.motion, clipart, frames=cfg.frames, cycles=cfg.motion_cycles,
+                                               amplitude=a.amplitude, part=name, body=body)
+            except InputError:
+                used = True
+                break
+            if poses.shape == a.poses.shape and np.allclose(poses, a.poses):
+                used = True
+                break
+        if not used:
+            return name
+    return None
