@@ -39,7 +39,7 @@ import torch
 # --compare runs this module against an older library too: import from flexiclip only
 # names that 35ec7d2 has as well (the example files are found beside the package).
 import flexiclip
-from benchmarks._lib.compare import alternate, library_env, medians
+from benchmarks._lib.compare import TREE_SRC, alternate, library_env, medians
 from benchmarks._lib.machine import machine_info
 from benchmarks._lib.report import print_json
 from benchmarks._lib.timing import StageTimer, peak_rss_gb, staged_step
@@ -64,14 +64,17 @@ def time_steps(cfg: RunConfig, steps: int, stages: bool = False) -> dict:
         if comps.device.type == "cuda":
             torch.cuda.synchronize()
             torch.cuda.reset_peak_memory_stats()
-        times = []
+        times, cpu = [], []
         for _ in range(steps):
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             trainer.train_step()
             if comps.device.type == "cuda":
                 torch.cuda.synchronize()
             times.append(time.perf_counter() - t0)
+            cpu.append(time.process_time() - c0)
+        # CPU seconds of the process: with one torch thread, the figure a loaded machine skews least
         row = {"seconds_per_step": statistics.median(times), "min": min(times), "max": max(times),
+               "cpu_seconds_per_step": statistics.median(cpu),
                "faces": comps.mesh.num_faces, "device": str(comps.device),
                "train_size": int(comps.renderer.size)}
         if comps.device.type == "cuda":
@@ -122,10 +125,20 @@ def worker_row(src: Path, args: argparse.Namespace) -> dict:
 
 def compare(args: argparse.Namespace) -> dict:
     """Interleaved target-row timings of ``args.compare`` and of the working tree."""
-    runs = alternate(args.compare, args.repeats, lambda src, _out: worker_row(src, args)["seconds_per_step"])
+    cpu: dict[str, list[float]] = {"ref": [], "tree": []}
+
+    def measure(src: Path, _out: Path) -> float:
+        row = worker_row(src, args)
+        cpu["tree" if src == TREE_SRC else "ref"].append(row["cpu_seconds_per_step"])
+        return float(row["seconds_per_step"])
+
+    runs = alternate(args.compare, args.repeats, measure)
     ref, tree = medians(runs)
+    ref_cpu, tree_cpu = medians(cpu)
     return {"ref": args.compare, "ref_seconds_per_step": ref, "tree_seconds_per_step": tree,
-            "speedup": ref / tree, "ref_runs": runs["ref"], "tree_runs": runs["tree"]}
+            "speedup": ref / tree, "ref_runs": runs["ref"], "tree_runs": runs["tree"],
+            "ref_cpu_seconds_per_step": ref_cpu, "tree_cpu_seconds_per_step": tree_cpu,
+            "cpu_speedup": ref_cpu / tree_cpu, "ref_cpu_runs": cpu["ref"], "tree_cpu_runs": cpu["tree"]}
 
 
 def main() -> None:

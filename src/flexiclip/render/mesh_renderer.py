@@ -312,9 +312,13 @@ class MeshRenderer(nn.Module):
         multi = overlapping_samples(cov, line)
         if multi.numel():
             m_span, m_col, m_target = (t.index_select(0, multi) for t in (span, col, target))
-            target.index_fill_(0, multi, cells)  # composited separately below; this extra cell is dropped
-        # one scatter for the four channels: channel c of cell i at c * (cells + 1) + i
-        flat_target = (target[None] + torch.arange(4, device=target.device)[:, None] * (cells + 1)).flatten()
+        # one in-place scatter of all four channels into the (n, 4, H, W) buffer: channel c
+        # of cell i = frame * H W + pixel lands at i + (3 frame + c) H W; samples of
+        # multiply covered pixels go to the extra last element (composited separately)
+        flat_target = channel_targets(target, H * W)
+        if multi.numel():
+            flat_target.index_fill_(1, multi, 4 * cells)
+        flat_target = flat_target.flatten()
 
         def shade(rest: Tensor, grid: Tensor) -> Tensor:
             ga = grid.index_select(1, st)  # (6, R)
@@ -323,14 +327,14 @@ class MeshRenderer(nn.Module):
             gx = torch.addcmul(icpt_x.index_select(0, span), (ga[0] / k).index_select(0, span), colf)
             gy = torch.addcmul(icpt_y.index_select(0, span), (ga[3] / k).index_select(0, span), colf)
             vals = sample_atlas(atlas, gx, gy)  # (4, S)
-            out = vals.new_zeros(4 * (cells + 1)).index_add(0, flat_target, vals.flatten(), alpha=1.0 / (ss * ss))
-            out = out.view(4, cells + 1)[:, :cells]
+            out = vals.new_zeros(4 * cells + 1).index_add_(0, flat_target, vals.flatten(), alpha=1.0 / (ss * ss))
             if multi.numel():
-                out = out + self._composite_overlaps(
+                idx, contrib = self._composite_overlaps(
                     cov.span_tri.index_select(0, m_span), cov.span_row.index_select(0, m_span), m_col, m_target,
-                    line.index_select(0, m_span) * Ws + m_col, rest, grid, atlas, cells,
+                    line.index_select(0, m_span) * Ws + m_col, rest, grid, atlas,
                 )
-            return out.reshape(4, n, H, W).transpose(0, 1)
+                out = out.index_add_(0, idx, contrib)
+            return out[:-1].view(n, 4, H, W)
 
         main = shade(rest_affine, grid_affine)
         if reference is None:
@@ -367,14 +371,15 @@ class MeshRenderer(nn.Module):
         rest_affine: Tensor,
         grid_affine: Tensor,
         atlas: Tensor,
-        cells: int,
-    ) -> Tensor:
-        """Front-to-back composite of the samples of multiply covered pixels: ``(4, cells)`` to add.
+    ) -> tuple[Tensor, Tensor]:
+        """Front-to-back composite of the samples of multiply covered pixels, to scatter.
 
         ``tri, row, col`` ``(K,)``: each sample's triangle (frame-major face index), sample
-        row and column; ``target`` its output cell; ``pixel`` its sample pixel's id (equal:
-        same pixel); ``rest_affine, grid_affine`` the ``(6, T)`` canvas → rest and → atlas
-        grid maps; ``atlas`` ``(1, 4, Ha, Wt)``; ``cells = n * H * W``. Premultiplied RGBA.
+        row and column; ``target`` its output cell (``frame · H W + pixel``); ``pixel`` its
+        sample pixel's id (equal: same pixel); ``rest_affine, grid_affine`` the ``(6, T)``
+        canvas → rest and → atlas grid maps; ``atlas`` ``(1, 4, Ha, Wt)``. Returns the
+        ``(4 K',)`` indices into the flat ``(n, 4, H, W)`` buffer (:func:`channel_targets`)
+        and the ``(4 K',)`` premultiplied RGBA contributions of the ``K'`` kept samples.
         """
         Fa = self.num_active_faces
         k = self.samples_per_unit
@@ -395,4 +400,13 @@ class MeshRenderer(nn.Module):
         vals = sample_atlas(atlas, g[0] * x + g[1] * y + g[2], g[3] * x + g[4] * y + g[5])
         ss = self.supersample
         contrib = vals * (transmittance(vals[3], depth) / (ss * ss))
-        return torch.stack([contrib.new_zeros(cells).index_add(0, target, contrib[c]) for c in range(4)])
+        return channel_targets(target, self.size * self.size).flatten(), contrib.flatten()
+
+
+def channel_targets(target: Tensor, pixels: int) -> Tensor:
+    """``(4, S)`` flat indices into an ``(n, 4, H, W)`` buffer of ``(S,)`` cells ``frame · H W + pixel``.
+
+    Channel ``c`` of cell ``i`` lies at ``i + (3 · frame + c) · H W`` (``pixels = H W``).
+    """
+    base = target + 3 * pixels * torch.div(target, pixels, rounding_mode="floor")
+    return base[None] + pixels * torch.arange(4, device=target.device)[:, None]

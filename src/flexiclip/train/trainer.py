@@ -34,6 +34,7 @@ from flexiclip.train.adam import WarmupAdam
 from flexiclip.train.checkpoint import load_checkpoint, save_checkpoint
 from flexiclip.train.components import Components
 from flexiclip.train.config import RunConfig
+from flexiclip.train.memory import retain_freed_memory
 from flexiclip.train.plateau import PlateauState, plateau_rule
 
 log = logging.getLogger(__name__)
@@ -69,6 +70,7 @@ class Trainer:
         self.c = components
         self.out = Path(out)
         self.step = 0
+        retain_freed_memory()  # each step's video-sized buffers are reused, not faulted in again
         self.generator = torch.Generator(device="cpu").manual_seed(cfg.seed + 1)
         motion = components.motion
         temporal = [p for n, p in motion.named_parameters() if n.startswith("temporal.")]
