@@ -21,8 +21,10 @@ Python loop is the Euler loop over frames (and, inside it, over the ``W − 1``
 cached tokens). Everything that does not depend on ``J^R`` — both attentions'
 queries, the face-context part of the temporal keys and values, ``f_R``'s first
 layer without its ``C^R`` input (the attention's out-projection folded in) — is
-computed for all frames before the loop, so each Euler step only does ``J^R`` work. Gradients flow through the whole
-integration and the correction is never rescaled to a fixed norm.
+computed for all frames before the loop, so each Euler step only does ``J^R`` work. The loop
+itself is one autograd node with a hand-written backward
+(:func:`~flexiclip.motion.euler_integration.euler_integrate`). Gradients flow through the
+whole integration and the correction is never rescaled to a fixed norm.
 """
 
 from __future__ import annotations
@@ -34,6 +36,7 @@ import torch
 from torch import Tensor, nn
 
 from flexiclip.errors import FlexiClipError
+from flexiclip.motion.euler_integration import euler_integrate
 
 __all__ = [
     "TemporalConfig",
@@ -364,37 +367,22 @@ class TemporalCorrection(nn.Module):
         # attention's out-projection is folded. The Euler loop only does J^R work.
         temporal, first = self.temporal_attention, self.rate[0]
         assert isinstance(first, nn.Linear)  # f_R's first layer (for the type checker)
-        key_dim, heads, head_dim = self.config.key_dim, temporal.num_heads, temporal.head_dim
-        q_frames = (temporal.queries(spatial_tokens) * (1.0 / math.sqrt(head_dim))).unbind(0)  # (F, H, d) each
+        key_dim, head_dim = self.config.key_dim, temporal.head_dim
+        q_frames = temporal.queries(spatial_tokens) * (1.0 / math.sqrt(head_dim))  # (N, F, H, d)
         kv_weight = torch.cat((temporal.key.weight, temporal.value.weight), dim=0)  # (2K, 4 + E + C)
         kv_bias = torch.cat((temporal.value.bias.new_zeros(key_dim), temporal.value.bias))
         kv_state, kv_ctx_weight = kv_weight.split((4, kv_weight.shape[1] - 4), dim=1)
-        kv_state = kv_state.t()  # (4, 2K)
-        kv_frames = nn.functional.linear(context[:-1], kv_ctx_weight, kv_bias).unbind(0)  # (F, 2K) each
+        kv_frames = nn.functional.linear(context[:-1], kv_ctx_weight, kv_bias)  # (N-1, F, 2K)
         w_j0, w_spatial, w_temporal, w_context = first.weight.split((4, key_dim, key_dim, context.shape[-1]), dim=1)
         j0 = (jac_spatial[0] - eye).flatten(1)  # (F, 4)
         pre = nn.functional.linear(torch.cat((c_spatial[1:], context[1:]), dim=-1),
                                    torch.cat((w_spatial, w_context), dim=1),
                                    first.bias + w_temporal @ temporal.out.bias)  # (N-1, F, hidden)
-        pre_frames = (pre + nn.functional.linear(j0, w_j0)).unbind(0)
+        pre_frames = pre + nn.functional.linear(j0, w_j0)
         fold = (w_temporal @ temporal.out.weight).t()  # (K, hidden)
-        rest = self.rate[1:]
-
-        current = jac_spatial.new_zeros(num_faces, 4)
-        outputs = [current]
-        keys: list[Tensor] = []
-        values: list[Tensor] = []
-        for t in range(1, num_frames):
-            # key and value of the newest temporal token (frame t − 1); keep the last W − 1
-            kv = torch.addmm(kv_frames[t - 1], current, kv_state).view(num_faces, 2, heads, head_dim)
-            keys, values = (keys + [kv[:, 0]])[-(window - 1):], (values + [kv[:, 1]])[-(window - 1):]
-            q = q_frames[t]
-            scores = torch.stack([(q * k).sum(-1) for k in keys], dim=-1)  # (F, H, w)
-            weights = torch.softmax(scores, dim=-1)
-            mixed = weights[..., 0, None] * values[0]
-            for j in range(1, len(values)):
-                mixed = torch.addcmul(mixed, weights[..., j, None], values[j])
-            rate = rest(torch.addmm(pre_frames[t - 1], mixed.flatten(1), fold))
-            current = torch.add(current, rate, alpha=dtau)
-            outputs.append(current)
-        return torch.stack(outputs, dim=0).view(num_frames, num_faces, 2, 2)
+        second, last = self.rate[2], self.rate[4]
+        assert isinstance(second, nn.Linear) and isinstance(last, nn.Linear)
+        # the Euler loop itself: one autograd node with a hand-written backward
+        states = euler_integrate(q_frames, kv_frames, pre_frames, kv_state.t(), fold, second.weight, second.bias,
+                                 last.weight, last.bias, window, dtau)
+        return states.view(num_frames, num_faces, 2, 2)

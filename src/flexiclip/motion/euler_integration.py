@@ -1,0 +1,161 @@
+"""The Euler loop of the temporal module as one autograd node with a hand-written backward.
+
+:class:`~flexiclip.motion.temporal_correction.TemporalCorrection` batches everything that
+does not depend on ``J^R`` before the loop; what is left is inherently sequential, frame
+after frame, on ``(F, 64)`` tensors, where autograd's bookkeeping (a graph node and saved
+tensors per op, per frame) costs as much as the arithmetic. :func:`euler_integrate` runs
+the loop without a graph and keeps only what the backward needs; the backward runs the
+loop in reverse for the data gradients and computes every weight gradient afterwards,
+batched over all frames (one matrix product each instead of one per frame).
+
+At step ``t = 1 … N−1``, from the state ``x_{t−1}`` ``(F, 4)`` (``x_0 = 0``)::
+
+    kv_{t−1} = kv_frames[t−1] + x_{t−1} · kv_state           (F, 2, H, d): key, value
+    w        = softmax_s(⟨q_t, k_s⟩),  s = t−W+1 … t−1 (≥ 0)  (the newest W − 1 tokens)
+    m        = Σ_s w_s v_s                                    (F, H·d)
+    h1       = pre_frames[t−1] + m · fold
+    h2       = SiLU(h1) · W2ᵀ + b2
+    x_t      = x_{t−1} + Δτ · (SiLU(h2) · W3ᵀ + b3)
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+import torch
+from torch import Tensor
+from torch.autograd.function import FunctionCtx
+
+__all__ = ["euler_integrate"]
+
+
+def _silu(h: Tensor, out: Tensor) -> Tensor:
+    """``SiLU(h)`` written into ``out``."""
+    return torch.sigmoid(h, out=out).mul_(h)
+
+
+def _silu_backward(grad: Tensor, h: Tensor, out: Tensor) -> Tensor:
+    """``grad · SiLU'(h)`` (one fused kernel) written into ``out``."""
+    result: Tensor = torch.ops.aten.silu_backward.grad_input(grad, h, grad_input=out)
+    return result
+
+
+class _EulerLoop(torch.autograd.Function):
+    """Forward: the loop without a graph; backward: the loop reversed (see the module doc)."""
+
+    @staticmethod
+    def forward(ctx: FunctionCtx, q_frames: Tensor, kv_frames: Tensor, pre_frames: Tensor, kv_state: Tensor,
+                fold: Tensor, w2: Tensor, b2: Tensor, w3: Tensor, b3: Tensor, window: int, dtau: float) -> Tensor:
+        num_frames, num_faces, heads, head_dim = q_frames.shape
+        states = q_frames.new_zeros(num_frames, num_faces, 4)
+        kv_all = q_frames.new_empty(num_frames - 1, num_faces, 2, heads, head_dim)
+        h1_all = pre_frames.new_empty(pre_frames.shape)
+        h2_all, a1_all, a2_all = torch.empty_like(h1_all), torch.empty_like(h1_all), torch.empty_like(h1_all)
+        mixed_all = q_frames.new_empty(num_frames - 1, num_faces, heads, head_dim)
+        weights: list[Tensor] = []
+        current = states[0]
+        for t in range(1, num_frames):
+            i, s0 = t - 1, max(0, t - window + 1)
+            kv_all[i] = torch.addmm(kv_frames[i], current, kv_state).view(num_faces, 2, heads, head_dim)
+            keys, values = kv_all[s0:t, :, 0], kv_all[s0:t, :, 1]  # (w, F, H, d)
+            w = torch.softmax((keys * q_frames[t]).sum(-1), dim=0)  # (w, F, H)
+            weights.append(w)
+            mixed = torch.sum(w[..., None] * values, dim=0, out=mixed_all[i])  # (F, H, d)
+            h1 = torch.addmm(pre_frames[i], mixed.flatten(1), fold, out=h1_all[i])
+            h2 = torch.addmm(b2, _silu(h1, a1_all[i]), w2.t(), out=h2_all[i])
+            rate = torch.addmm(b3, _silu(h2, a2_all[i]), w3.t())
+            current = torch.add(current, rate, alpha=dtau, out=states[t])
+        ctx.save_for_backward(q_frames, kv_all, mixed_all, h1_all, h2_all, a1_all, a2_all, states, kv_state, fold, w2,
+                              w3, *weights)
+        ctx.window, ctx.dtau = window, dtau  # type: ignore[attr-defined]
+        return states
+
+    @staticmethod
+    def backward(ctx: Any, grad_states: Tensor) -> tuple[Tensor | None, ...]:
+        q_frames, kv_all, mixed_all, h1_all, h2_all, a1, a2, states, kv_state, fold, w2, w3, *weights = (
+            ctx.saved_tensors)
+        window, dtau = ctx.window, ctx.dtau
+        num_frames, num_faces, heads, head_dim = q_frames.shape
+        d_kv = torch.zeros_like(kv_all)
+        d_h1 = torch.empty_like(h1_all)
+        d_h2 = torch.empty_like(h2_all)
+        d_rate = states.new_empty(num_frames - 1, num_faces, 4)
+        # d score / d q is not needed inside the loop: kept per step by lag l = t − s
+        # (token s of step t), d q summed after it
+        d_scores = q_frames.new_zeros(window - 1, num_frames - 1, num_faces, heads)
+        kv_state_t, fold_t = kv_state.t(), fold.t()
+        gx = grad_states[num_frames - 1]
+        for t in range(num_frames - 1, 0, -1):  # gx: the whole gradient of x_t
+            i, s0 = t - 1, max(0, t - window + 1)
+            dr = torch.mul(gx, dtau, out=d_rate[i])
+            dh2 = _silu_backward(dr @ w3, h2_all[i], d_h2[i])
+            dh1 = _silu_backward(dh2 @ w2, h1_all[i], d_h1[i])
+            d_mixed = (dh1 @ fold_t).view(num_faces, heads, head_dim)
+            w = weights[i]
+            values = kv_all[s0:t, :, 1]
+            d_w = (values * d_mixed).sum(-1)  # (w, F, H)
+            d_kv[s0:t, :, 1] += w[..., None] * d_mixed
+            d_score = w * (d_w - (w * d_w).sum(0, keepdim=True))
+            d_scores[: t - s0, i] = d_score.flip(0)  # lag 1 (token t − 1) first
+            d_kv[s0:t, :, 0] += d_score[..., None] * q_frames[t]
+            # token t − 1 (made from x_{t−1}) has all its gradient now: steps t … t+W−2 used it
+            gx = torch.addmm(gx + grad_states[i], d_kv[i].view(num_faces, -1), kv_state_t)
+        need = ctx.needs_input_grad
+        d_q = None
+        if need[0]:
+            d_q = torch.zeros_like(q_frames)
+            keys_all = kv_all[:, :, 0]
+            for lag in range(1, min(window, num_frames)):  # d q_t += d score(t, s = t − lag) · k_s
+                d_q[lag:] += d_scores[lag - 1, lag - 1:, ..., None] * keys_all[: num_frames - lag]
+
+        def flat(x: Tensor) -> Tensor:
+            return x.reshape(-1, x.shape[-1])  # (N−1)·F rows
+
+        d_kv_flat = d_kv.view(num_frames - 1, num_faces, -1)
+        return (
+            d_q,
+            d_kv_flat if need[1] else None,
+            d_h1 if need[2] else None,
+            flat(states[:-1]).t() @ flat(d_kv_flat) if need[3] else None,
+            flat(mixed_all.flatten(2)).t() @ flat(d_h1) if need[4] else None,
+            flat(d_h2).t() @ flat(a1) if need[5] else None,
+            d_h2.sum((0, 1)) if need[6] else None,
+            flat(d_rate).t() @ flat(a2) if need[7] else None,
+            d_rate.sum((0, 1)) if need[8] else None,
+            None,
+            None,
+        )
+
+
+def euler_integrate(q_frames: Tensor, kv_frames: Tensor, pre_frames: Tensor, kv_state: Tensor, fold: Tensor,
+                    w2: Tensor, b2: Tensor, w3: Tensor, b3: Tensor, window: int, dtau: float) -> Tensor:
+    """Integrate the temporal Jacobians' ODE (the module doc's loop); differentiable in every tensor.
+
+    Parameters
+    ----------
+    q_frames : Tensor
+        ``(N, F, H, d)`` queries of the temporal attention, already scaled by ``1/sqrt(d)``.
+    kv_frames : Tensor
+        ``(N−1, F, 2·H·d)`` the ``J^R``-free part of the keys and values of the tokens of
+        frames ``0 … N−2`` (keys first, then values, each ``(H, d)``-major).
+    pre_frames : Tensor
+        ``(N−1, F, hidden)`` ``f_R``'s first layer at frames ``1 … N−1`` without ``C^R``.
+    kv_state : Tensor
+        ``(4, 2·H·d)`` the keys' and values' weights of ``vec(J^R)``.
+    fold : Tensor
+        ``(H·d, hidden)`` the attention's out-projection folded into ``f_R``'s first layer.
+    w2, b2, w3, b3 : Tensor
+        ``f_R``'s last two layers: ``(hidden, hidden)``, ``(hidden,)``, ``(4, hidden)``, ``(4,)``.
+    window : int
+        ``W``: the attention sees the newest ``W − 1`` tokens.
+    dtau : float
+        ``Δτ``, the Euler step.
+
+    Returns
+    -------
+    Tensor
+        ``(N, F, 4)`` states ``vec(J^R_t)``; row 0 is zero.
+    """
+    apply: Callable[..., Tensor] = _EulerLoop.apply
+    return apply(q_frames, kv_frames, pre_frames, kv_state, fold, w2, b2, w3, b3, window, dtau)
