@@ -25,6 +25,7 @@ import torch
 from torch import Tensor, nn
 
 from flexiclip.errors import FlexiClipError
+from flexiclip.render.composite import channel_targets, composite_over
 from flexiclip.render.overlap import TURN_BIN, order_overlapping, transmittance
 from flexiclip.render.rasterize import canonical_edge_corners, overlapping_samples, rasterize_triangles
 from flexiclip.render.texture_atlas import build_atlas, rest_to_grid, sample_atlas, visible_faces
@@ -257,9 +258,7 @@ class MeshRenderer(nn.Module):
     def _composite(self, parts: list[Tensor]) -> RenderOutput:
         """Premultiplied ``(n, 4, H, W)`` chunks → :class:`RenderOutput` over the background."""
         prem = parts[0] if len(parts) == 1 else torch.cat(parts, dim=0)
-        alpha = prem[:, 3:].clamp(0.0, 1.0)
-        bg = self.background.to(prem.dtype).view(1, 3, 1, 1)
-        rgb = (prem[:, :3] + (1.0 - alpha) * bg).clamp(0.0, 1.0)
+        rgb, alpha = composite_over(prem, self.background)
         return RenderOutput(rgb=rgb, alpha=alpha)
 
     def _affine(self, corners: Tensor) -> Tensor:
@@ -402,11 +401,3 @@ class MeshRenderer(nn.Module):
         contrib = vals * (transmittance(vals[3], depth) / (ss * ss))
         return channel_targets(target, self.size * self.size).flatten(), contrib.flatten()
 
-
-def channel_targets(target: Tensor, pixels: int) -> Tensor:
-    """``(4, S)`` flat indices into an ``(n, 4, H, W)`` buffer of ``(S,)`` cells ``frame · H W + pixel``.
-
-    Channel ``c`` of cell ``i`` lies at ``i + (3 · frame + c) · H W`` (``pixels = H W``).
-    """
-    base = target + 3 * pixels * torch.div(target, pixels, rounding_mode="floor")
-    return base[None] + pixels * torch.arange(4, device=target.device)[:, None]
