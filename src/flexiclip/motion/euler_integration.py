@@ -105,7 +105,7 @@ class _EulerLoop(torch.autograd.Function):
         d_q = None
         if need[0]:
             d_q = torch.zeros_like(q_frames)
-            keys_all = kv_all[:, :, 0]
+            keys_all = kv_all[:, :, 0].contiguous()
             for lag in range(1, min(window, num_frames)):  # d q_t += d score(t, s = t − lag) · k_s
                 d_q[lag:] += d_scores[lag - 1, lag - 1:, ..., None] * keys_all[: num_frames - lag]
 
