@@ -309,13 +309,11 @@ class MeshRenderer(nn.Module):
         colf = col.to(dtype)
         target = span_target.index_select(0, span) + torch.div(col, ss, rounding_mode="floor")
         multi = overlapping_samples(cov, line)
-        if multi.numel():
-            m_span, m_col, m_target = (t.index_select(0, multi) for t in (span, col, target))
-        # one in-place scatter of all four channels into the (n, 4, H, W) buffer: channel c
-        # of cell i = frame * H W + pixel lands at i + (3 frame + c) H W; samples of
-        # multiply covered pixels go to the extra last element (composited separately)
+        # one in-place scatter into the flat (n, 4, H, W) buffer (channel_targets); samples of
+        # multiply covered pixels go to its extra last element (composited separately)
         flat_target = channel_targets(target, H * W)
         if multi.numel():
+            m_span, m_col, m_target = (t.index_select(0, multi) for t in (span, col, target))
             flat_target.index_fill_(1, multi, 4 * cells)
         flat_target = flat_target.flatten()
 
@@ -328,11 +326,9 @@ class MeshRenderer(nn.Module):
             vals = sample_atlas(atlas, gx, gy)  # (4, S)
             out = vals.new_zeros(4 * cells + 1).index_add_(0, flat_target, vals.flatten(), alpha=1.0 / (ss * ss))
             if multi.numel():
-                idx, contrib = self._composite_overlaps(
+                out.index_add_(0, *self._composite_overlaps(
                     cov.span_tri.index_select(0, m_span), cov.span_row.index_select(0, m_span), m_col, m_target,
-                    line.index_select(0, m_span) * Ws + m_col, rest, grid, atlas,
-                )
-                out = out.index_add_(0, idx, contrib)
+                    line.index_select(0, m_span) * Ws + m_col, rest, grid, atlas))
             return out[:-1].view(n, 4, H, W)
 
         main = shade(rest_affine, grid_affine)
