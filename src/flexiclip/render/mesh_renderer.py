@@ -25,6 +25,7 @@ import torch
 from torch import Tensor, nn
 
 from flexiclip.errors import FlexiClipError
+from flexiclip.render.composite import channel_targets, composite_over
 from flexiclip.render.overlap import TURN_BIN, order_overlapping, transmittance
 from flexiclip.render.rasterize import canonical_edge_corners, overlapping_samples, rasterize_triangles
 from flexiclip.render.texture_atlas import build_atlas, rest_to_grid, sample_atlas, visible_faces
@@ -257,9 +258,7 @@ class MeshRenderer(nn.Module):
     def _composite(self, parts: list[Tensor]) -> RenderOutput:
         """Premultiplied ``(n, 4, H, W)`` chunks → :class:`RenderOutput` over the background."""
         prem = parts[0] if len(parts) == 1 else torch.cat(parts, dim=0)
-        alpha = prem[:, 3:].clamp(0.0, 1.0)
-        bg = self.background.to(prem.dtype).view(1, 3, 1, 1)
-        rgb = (prem[:, :3] + (1.0 - alpha) * bg).clamp(0.0, 1.0)
+        rgb, alpha = composite_over(prem, self.background)
         return RenderOutput(rgb=rgb, alpha=alpha)
 
     def _affine(self, corners: Tensor) -> Tensor:
@@ -310,11 +309,13 @@ class MeshRenderer(nn.Module):
         colf = col.to(dtype)
         target = span_target.index_select(0, span) + torch.div(col, ss, rounding_mode="floor")
         multi = overlapping_samples(cov, line)
+        # one in-place scatter into the flat (n, 4, H, W) buffer (channel_targets); samples of
+        # multiply covered pixels go to its extra last element (composited separately)
+        flat_target = channel_targets(target, H * W)
         if multi.numel():
             m_span, m_col, m_target = (t.index_select(0, multi) for t in (span, col, target))
-            target.index_fill_(0, multi, cells)  # composited separately below; this extra cell is dropped
-        # one scatter for the four channels: channel c of cell i at c * (cells + 1) + i
-        flat_target = (target[None] + torch.arange(4, device=target.device)[:, None] * (cells + 1)).flatten()
+            flat_target.index_fill_(1, multi, 4 * cells)
+        flat_target = flat_target.flatten()
 
         def shade(rest: Tensor, grid: Tensor) -> Tensor:
             ga = grid.index_select(1, st)  # (6, R)
@@ -323,14 +324,12 @@ class MeshRenderer(nn.Module):
             gx = torch.addcmul(icpt_x.index_select(0, span), (ga[0] / k).index_select(0, span), colf)
             gy = torch.addcmul(icpt_y.index_select(0, span), (ga[3] / k).index_select(0, span), colf)
             vals = sample_atlas(atlas, gx, gy)  # (4, S)
-            out = vals.new_zeros(4 * (cells + 1)).index_add(0, flat_target, vals.flatten(), alpha=1.0 / (ss * ss))
-            out = out.view(4, cells + 1)[:, :cells]
+            out = vals.new_zeros(4 * cells + 1).index_add_(0, flat_target, vals.flatten(), alpha=1.0 / (ss * ss))
             if multi.numel():
-                out = out + self._composite_overlaps(
+                out.index_add_(0, *self._composite_overlaps(
                     cov.span_tri.index_select(0, m_span), cov.span_row.index_select(0, m_span), m_col, m_target,
-                    line.index_select(0, m_span) * Ws + m_col, rest, grid, atlas, cells,
-                )
-            return out.reshape(4, n, H, W).transpose(0, 1)
+                    line.index_select(0, m_span) * Ws + m_col, rest, grid, atlas))
+            return out[:-1].view(n, 4, H, W)
 
         main = shade(rest_affine, grid_affine)
         if reference is None:
@@ -367,14 +366,15 @@ class MeshRenderer(nn.Module):
         rest_affine: Tensor,
         grid_affine: Tensor,
         atlas: Tensor,
-        cells: int,
-    ) -> Tensor:
-        """Front-to-back composite of the samples of multiply covered pixels: ``(4, cells)`` to add.
+    ) -> tuple[Tensor, Tensor]:
+        """Front-to-back composite of the samples of multiply covered pixels, to scatter.
 
         ``tri, row, col`` ``(K,)``: each sample's triangle (frame-major face index), sample
-        row and column; ``target`` its output cell; ``pixel`` its sample pixel's id (equal:
-        same pixel); ``rest_affine, grid_affine`` the ``(6, T)`` canvas → rest and → atlas
-        grid maps; ``atlas`` ``(1, 4, Ha, Wt)``; ``cells = n * H * W``. Premultiplied RGBA.
+        row and column; ``target`` its output cell (``frame · H W + pixel``); ``pixel`` its
+        sample pixel's id (equal: same pixel); ``rest_affine, grid_affine`` the ``(6, T)``
+        canvas → rest and → atlas grid maps; ``atlas`` ``(1, 4, Ha, Wt)``. Returns the
+        ``(4 K',)`` indices into the flat ``(n, 4, H, W)`` buffer (:func:`channel_targets`)
+        and the ``(4 K',)`` premultiplied RGBA contributions of the ``K'`` kept samples.
         """
         Fa = self.num_active_faces
         k = self.samples_per_unit
@@ -395,4 +395,5 @@ class MeshRenderer(nn.Module):
         vals = sample_atlas(atlas, g[0] * x + g[1] * y + g[2], g[3] * x + g[4] * y + g[5])
         ss = self.supersample
         contrib = vals * (transmittance(vals[3], depth) / (ss * ss))
-        return torch.stack([contrib.new_zeros(cells).index_add(0, target, contrib[c]) for c in range(4)])
+        return channel_targets(target, self.size * self.size).flatten(), contrib.flatten()
+
