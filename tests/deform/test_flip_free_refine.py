@@ -6,6 +6,8 @@ import logging
 import math
 
 import numpy as np
+import pytest
+import scipy.optimize
 import torch
 
 from flexiclip.clipart.load import load
@@ -110,7 +112,8 @@ def test_local_solve_matches_the_whole_mesh_solve(caplog) -> None:
     local = flip_free_refine(posed, rest, faces, fixed)  # the local solve (few moving vertices)
     whole = flip_free_refine(posed, rest, faces, fixed, rings=0)  # L-BFGS over every free vertex
     said = [r.getMessage() for r in caplog.records if r.name == "flexiclip.deform.flip_free_refine"]
-    assert len(said) == 2 and "local solve" in said[0] and "L-BFGS" in said[1], said  # the fast path unfolded it
+    # the fast path unfolded it (the fallback's message names the local solve too: "... left a fold")
+    assert len(said) == 2 and "unfolded by the local solve" in said[0] and "L-BFGS" in said[1], said
     for out in (local, whole):
         assert (np.sign(areas(out)) == rest_sign).all()
         assert torch.equal(out[:, fixed], posed[:, fixed]) and torch.equal(out[0], posed[0])
@@ -130,3 +133,106 @@ def test_local_solve_matches_the_whole_mesh_solve(caplog) -> None:
     assert energy(local) <= energy(whole) * (1 + 1e-2)
     assert float((local - whole).norm(dim=-1).max()) < 0.5  # and the same mesh but for sub-pixel moves
     assert float((local - posed).norm(dim=-1).max()) > 0.1  # it did move the fold
+
+
+def _square_fold(pushes: tuple[float, ...]) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+    """The unit square's centre vertex 4 pushed out past corner 3 (one frame per push); corners held."""
+    rest = torch.tensor([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0], [1.0, 1.0], [0.5, 0.5]], dtype=torch.float64)
+    faces = torch.tensor([[0, 1, 4], [1, 3, 4], [3, 2, 4], [2, 0, 4]])
+    posed = rest[None].repeat(len(pushes), 1, 1).clone()
+    for k, push in enumerate(pushes):
+        posed[k, 4] = torch.tensor([push, push], dtype=torch.float64)
+    return rest, faces, posed, torch.tensor([0, 1, 2, 3])
+
+
+def _documented_minimiser(rest: torch.Tensor, faces: torch.Tensor, posed: torch.Tensor, weight: float,
+                          min_det: float = 0.2) -> tuple[np.ndarray, bool]:
+    """Nelder–Mead on the module docstring's energy over vertex 4 of the one frame ``posed`` (5, 2):
+    its minimiser and whether a face is still folded there. One free vertex makes every face's
+    Jacobian affine in it, so the energy is convex: one minimiser, whatever the solver."""
+    inverse = rest_edge_inverse(rest, faces)
+    jac = jacobians(posed, inverse, faces)
+    target = torch.where((torch.linalg.det(jac) <= 0)[..., None, None], nearest_rotation(jac), jac).numpy()
+    ax, ay = rest[faces[:, 1]] - rest[faces[:, 0]], rest[faces[:, 2]] - rest[faces[:, 0]]
+    area = (0.5 * (ax[:, 0] * ay[:, 1] - ax[:, 1] * ay[:, 0]).abs()).numpy()
+    area = area / area.sum()
+    inv, corners = inverse.numpy(), faces.numpy()
+
+    def at(p: np.ndarray) -> np.ndarray:  # (F, 2, 2) Jacobians [q1 − q0, q2 − q0] E⁻¹
+        v = posed.numpy().copy()
+        v[4] = p
+        q = v[corners]
+        return np.stack([q[:, 1] - q[:, 0], q[:, 2] - q[:, 0]], axis=-1) @ inv
+
+    def energy(p: np.ndarray) -> float:
+        j = at(p)
+        det = j[:, 0, 0] * j[:, 1, 1] - j[:, 0, 1] * j[:, 1, 0]
+        return float((area * (((j - target) ** 2).sum((-1, -2)) + weight * np.maximum(min_det - det, 0) ** 2)).sum())
+
+    best = scipy.optimize.minimize(energy, posed[4].numpy(), method="Nelder-Mead",
+                                   options={"xatol": 1e-10, "fatol": 1e-15, "maxiter": 5000}).x
+    return best, bool((np.linalg.det(at(best)) <= 0).any())
+
+
+@pytest.mark.parametrize("rings", [4, 0], ids=["local", "whole-mesh"])
+@pytest.mark.parametrize("barrier_weight", [1e3, 1e-3])
+def test_each_frame_ends_at_the_energy_minimum_of_the_first_weight_that_unfolds(rings: int,
+                                                                                barrier_weight: float) -> None:
+    """Both solvers minimise the documented energy of each frame; the barrier weight (shared by the
+    frames) grows tenfold a round until no frame's minimiser is folded. At 1e3 the first round
+    unfolds both squares; from 1e-3 the minimisers at 1e-3 … 10 of the deeper fold are still folded,
+    the one at 100 (round 6 of 8) is not."""
+    pushes = (1.6, 1.3)
+    rest, faces, posed, fixed = _square_fold(pushes)
+    out = flip_free_refine(posed, rest, faces, fixed, barrier_weight=barrier_weight, rings=rings)
+    weight = barrier_weight
+    while True:
+        found = [_documented_minimiser(rest, faces, posed[k], weight) for k in range(len(pushes))]
+        if not any(folded for _, folded in found):
+            break
+        weight *= 10.0
+    assert weight == pytest.approx(barrier_weight if barrier_weight > 1 else 100.0)
+    for k, (expected, _) in enumerate(found):
+        np.testing.assert_allclose(out[k, 4].numpy(), expected, atol=1e-6)
+    assert torch.equal(out[:, fixed], posed[:, fixed])
+
+
+def _grid(n: int) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """An ``n × n`` vertex grid of unit cells, two counter-clockwise triangles a cell; the border held."""
+    ij = np.array([(i, j) for j in range(n) for i in range(n)], dtype=np.float64)
+    faces = []
+    for j in range(n - 1):
+        for i in range(n - 1):
+            a, b, c, d = j * n + i, j * n + i + 1, (j + 1) * n + i, (j + 1) * n + i + 1
+            faces += [[a, b, d], [a, d, c]]
+    border = np.flatnonzero((ij == 0).any(axis=1) | (ij == n - 1).any(axis=1))
+    return torch.as_tensor(ij), torch.tensor(faces), torch.as_tensor(border)
+
+
+@pytest.mark.parametrize("rings", [1, 2, 3])
+def test_the_local_solve_moves_exactly_the_free_vertices_within_its_rings(rings: int, caplog) -> None:
+    """Only a neighbourhood of the fold moves: every free vertex within ``rings`` edge steps of a
+    folded face's corners, and nothing beyond (those stay bit for bit)."""
+    caplog.set_level(logging.DEBUG, logger="flexiclip.deform.flip_free_refine")
+    n = 15
+    rest, faces, fixed = _grid(n)
+    centre = 7 * n + 7
+    posed = rest[None].repeat(2, 1, 1).clone()
+    posed[1, centre] = rest[centre] + 1.6 * (rest[centre + 1] - rest[centre])  # past its right neighbour
+    folded = np.sign(signed_areas(posed[1].numpy(), faces.numpy())) != np.sign(signed_areas(rest.numpy(),
+                                                                                            faces.numpy()))
+    assert folded.any()
+    # edge steps from the folded faces' corners (breadth-first over the faces' edges)
+    edges = {(int(a), int(b)) for f in faces.tolist() for a in f for b in f if a != b}
+    steps = np.full(n * n, np.inf)
+    frontier = set(faces[torch.as_tensor(folded)].flatten().tolist())
+    for d in range(rings + 1):
+        steps[list(frontier)] = np.minimum(steps[list(frontier)], d)
+        frontier = {b for a, b in edges if a in frontier and steps[b] == np.inf}
+    expected = (steps <= rings)
+    expected[fixed.numpy()] = False
+    out = flip_free_refine(posed, rest, faces, fixed, rings=rings)
+    moved = (out[1] - posed[1]).norm(dim=-1).numpy() > 0
+    assert "unfolded by the local solve" in caplog.records[-1].getMessage()
+    np.testing.assert_array_equal(moved, expected)
+    assert torch.equal(out[0], posed[0])
