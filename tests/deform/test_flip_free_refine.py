@@ -176,15 +176,18 @@ def _documented_minimiser(rest: torch.Tensor, faces: torch.Tensor, posed: torch.
 
 @pytest.mark.parametrize("rings", [4, 0], ids=["local", "whole-mesh"])
 @pytest.mark.parametrize("barrier_weight", [1e3, 1e-3])
-def test_each_frame_ends_at_the_energy_minimum_of_the_first_weight_that_unfolds(rings: int,
-                                                                                barrier_weight: float) -> None:
+def test_each_frame_ends_at_the_energy_minimum_of_the_first_weight_that_unfolds(rings: int, barrier_weight: float,
+                                                                                caplog) -> None:
     """Both solvers minimise the documented energy of each frame; the barrier weight (shared by the
     frames) grows tenfold a round until no frame's minimiser is folded. At 1e3 the first round
     unfolds both squares; from 1e-3 the minimisers at 1e-3 … 10 of the deeper fold are still folded,
     the one at 100 (round 6 of 8) is not."""
+    caplog.set_level(logging.DEBUG, logger="flexiclip.deform.flip_free_refine")
     pushes = (1.6, 1.3)
     rest, faces, posed, fixed = _square_fold(pushes)
     out = flip_free_refine(posed, rest, faces, fixed, barrier_weight=barrier_weight, rings=rings)
+    # one free vertex: the local solve's smallest region unfolds it, without the L-BFGS fallback
+    assert ("unfolded by the local solve" if rings else "whole-mesh L-BFGS") in caplog.records[-1].getMessage()
     weight = barrier_weight
     while True:
         found = [_documented_minimiser(rest, faces, posed[k], weight) for k in range(len(pushes))]
@@ -236,3 +239,16 @@ def test_the_local_solve_moves_exactly_the_free_vertices_within_its_rings(rings:
     assert "unfolded by the local solve" in caplog.records[-1].getMessage()
     np.testing.assert_array_equal(moved, expected)
     assert torch.equal(out[0], posed[0])
+
+
+def test_one_folded_triangle_with_one_free_corner_is_unfolded_by_the_local_solve(caplog) -> None:
+    """The smallest region: one free vertex in one face (its corner pushed across the held edge)."""
+    caplog.set_level(logging.DEBUG, logger="flexiclip.deform.flip_free_refine")
+    rest = torch.tensor([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]], dtype=torch.float64)
+    faces = torch.tensor([[0, 1, 2]])
+    posed = rest.clone()[None]
+    posed[0, 2] = torch.tensor([0.3, -0.5], dtype=torch.float64)
+    out = flip_free_refine(posed, rest, faces, torch.tensor([0, 1]))
+    assert "unfolded by the local solve" in caplog.records[-1].getMessage()
+    assert signed_areas(out[0].numpy(), faces.numpy())[0] > 0
+    assert torch.equal(out[0, :2], posed[0, :2])

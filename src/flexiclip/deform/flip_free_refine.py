@@ -114,7 +114,7 @@ def flip_free_refine(
     movable = free_mask & _rings(seeds, faces, rings) if rings > 0 else free_mask
     moving = int(movable.sum())
     start = base.clone()
-    small = 0 < base.shape[0] * (2 * moving) ** 3 <= _DENSE_BUDGET
+    small = rings > 0 and 0 < base.shape[0] * (2 * moving) ** 3 <= _DENSE_BUDGET  # rings 0: always L-BFGS
     if small and _refine(base, movable, faces, inverse, target, area, min_det, barrier_weight, max_iter, rounds):
         log.debug("flip_free_refine: %d frames unfolded by the local solve (%d moving vertices)",
                   frames.numel(), moving)
@@ -122,7 +122,8 @@ def flip_free_refine(
         base = start  # a large or stubborn fold: L-BFGS over every free vertex, as the first release
         _refine_lbfgs(base, free_mask, faces, inverse, target, area, min_det, barrier_weight, max_iter, rounds)
         log.debug("flip_free_refine: %d frames refined by the whole-mesh L-BFGS (%s)", frames.numel(),
-                  "the local solve left a fold" if small else f"{moving} moving vertices: too many for the local solve")
+                  "the local solve left a fold" if small else
+                  f"{moving} moving vertices: too many for the local solve" if rings > 0 else "rings=0")
     out = v64.clone()
     out[frames] = base
     return out.to(device=vertices.device, dtype=vertices.dtype)
