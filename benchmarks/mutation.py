@@ -33,14 +33,17 @@ from benchmarks._lib.report import print_json
 
 REPO = Path(__file__).resolve().parent.parent
 
+_PRESET_TESTS = ["tests/motion/test_presets.py", "-k", "not cli and not framed_whole and not long_limb and not demo"]
+
 #: Core module → the tests that guard it (the mutmut test selection).
 TARGETS: dict[str, list[str]] = {
     "src/flexiclip/train/plateau.py": ["tests/train/test_plateau.py"],
     # (the truly concurrent CLI runs take a minute: the interleaved test covers the same rule)
     "src/flexiclip/runs/staging.py": ["tests/runs/test_swap_safety.py", "tests/runs/test_staging.py",
                                       "-k", "not concurrent"],
-    "src/flexiclip/motion/presets/limbs.py": ["tests/motion/test_presets.py"],
-    "src/flexiclip/motion/presets/whole_body.py": ["tests/motion/test_presets.py"],
+    # (the CLI runs, the framing run and the limb-choice test exercise other modules: ~10 s of CPU left)
+    "src/flexiclip/motion/presets/limbs.py": _PRESET_TESTS,
+    "src/flexiclip/motion/presets/whole_body.py": _PRESET_TESTS,
     "src/flexiclip/motion/cubic_spline.py": ["tests/motion/test_cubic_spline.py"],
     "src/flexiclip/deform/flip_free_refine.py": ["tests/deform/test_flip_free_refine.py"],
     "src/flexiclip/deform/handles.py": ["tests/deform"],

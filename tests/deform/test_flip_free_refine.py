@@ -252,3 +252,29 @@ def test_one_folded_triangle_with_one_free_corner_is_unfolded_by_the_local_solve
     assert "unfolded by the local solve" in caplog.records[-1].getMessage()
     assert signed_areas(out[0].numpy(), faces.numpy())[0] > 0
     assert torch.equal(out[0, :2], posed[0, :2])
+
+
+def test_the_defaults_are_the_documented_energy_at_weight_1e3() -> None:
+    """Called with its defaults (δ = 0.2, w = 1e3) the square ends at that energy's minimiser
+    (w = 1001 would put it 1.6e-6 away)."""
+    rest, faces, posed, fixed = _square_fold((1.6,))
+    out = flip_free_refine(posed, rest, faces, fixed)
+    np.testing.assert_allclose(out[0, 4].numpy(), _documented_minimiser(rest, faces, posed[0], 1e3)[0], atol=4e-7)
+
+
+def test_a_collapsed_face_counts_as_folded() -> None:
+    """The centre dragged exactly onto corner 3: two faces of zero area (det 0) are refined open."""
+    rest, faces, posed, fixed = _square_fold((1.0,))
+    inverse = rest_edge_inverse(rest, faces)
+    assert (torch.linalg.det(jacobians(posed, inverse, faces)) == 0).sum() == 2
+    out = flip_free_refine(posed, rest, faces, fixed)
+    assert (torch.linalg.det(jacobians(out, inverse, faces)) > 0).all()
+
+
+def test_float32_meshes_are_refined_in_float64_and_given_back_in_float32() -> None:
+    rest, faces, posed, fixed = _square_fold((1.6, 1.3))
+    rest32, posed32 = rest.float(), posed.float()
+    out = flip_free_refine(posed32, rest32, faces, fixed)
+    assert out.dtype == torch.float32
+    # the same float64 solve as for the float32 values given in float64
+    assert torch.equal(out, flip_free_refine(posed32.double(), rest32.double(), faces, fixed).float())
