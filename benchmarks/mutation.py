@@ -33,7 +33,8 @@ from benchmarks._lib.report import print_json
 
 REPO = Path(__file__).resolve().parent.parent
 
-_PRESET_TESTS = ["tests/motion/test_presets.py", "-k", "not cli and not framed_whole and not long_limb and not demo"]
+_PRESET_TESTS = ["tests/motion/presets", "tests/motion/test_presets.py",
+                 "-k", "not cli and not framed_whole and not long_limb and not demo"]
 
 #: Core module → the tests that guard it (the mutmut test selection).
 TARGETS: dict[str, list[str]] = {

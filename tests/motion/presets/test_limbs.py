@@ -1,0 +1,108 @@
+"""limbs: the beats of ``greet``, ``swish`` and ``nod`` hold the angles, counts and durations their docstrings give."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from flexiclip.motion.presets.limbs import greet_beats, nod_beats, swish_beats
+from flexiclip.motion.presets.posing import body_frame
+from flexiclip.rig.body import Body, BodyPart
+from flexiclip.rig.body_labels import body_from_labels
+from flexiclip.rig.limb_chains import rotate_about
+
+# a head on a neck, a torso, two legs and a three-joint tail from the hips
+KEYPOINTS = np.array([[50.0, 20.0], [50.0, 40.0], [50.0, 60.0], [42.0, 80.0], [58.0, 80.0],
+                      [60.0, 62.0], [70.0, 64.0], [80.0, 66.0]])
+EDGES = np.array([[0, 1], [1, 2], [2, 3], [2, 4], [2, 5], [5, 6], [6, 7]])
+HEAD = BodyPart("head", None, (0,), (1,))
+TAIL = BodyPart("tail", None, (5, 6, 7), (2,))
+PARTS = [HEAD, BodyPart("torso", None, (2, 1), (2,)), BodyPart("leg", "left", (4,), (2,)),
+         BodyPart("leg", "right", (3,), (2,)), TAIL]
+
+
+def _body() -> Body:
+    return body_from_labels(KEYPOINTS, PARTS)
+
+
+def _clockwise(angle: float) -> float:
+    """The signed angle (atan2 of the cross and dot products) that ``rotate_about`` turns by ``angle``."""
+    v = rotate_about(np.array([[1.0, 0.0]]), np.zeros(2), angle)[0]
+    return math.atan2(v[1], v[0])
+
+
+def _turned(pose: np.ndarray, a: int | np.ndarray, b: int) -> float:
+    """How far the bone ``a → b`` (``a`` a keypoint or a point) has turned from rest (signed, radians)."""
+    pa = pose[a] if isinstance(a, int) else a
+    ra = KEYPOINTS[a] if isinstance(a, int) else a
+    d, r = pose[b] - pa, KEYPOINTS[b] - ra
+    return math.atan2(r[0] * d[1] - r[1] * d[0], float(r @ d))
+
+
+@pytest.mark.parametrize(("cycles", "amp", "tilts"), [(1.0, 1.0, 4), (2.0, 1.0, 6), (0.2, 0.5, 4)])
+def test_greet_tilts_the_head_14_degrees_either_way_2_plus_2_cycles_times(cycles: float, amp: float,
+                                                                          tilts: int) -> None:
+    body = _body()
+    beats = greet_beats(KEYPOINTS, body, EDGES, body_frame(body, KEYPOINTS), HEAD, cycles, amp)
+    assert len(beats) == tilts + 2
+    assert beats[0][1] == 0.0 and beats[-1][1] == 1.5
+    np.testing.assert_array_equal(beats[0][0], KEYPOINTS)
+    np.testing.assert_array_equal(beats[-1][0], KEYPOINTS)
+    assert [d for _, d in beats[1:-1]] == [1.5] + [2.0] * (tilts - 1)
+    neck = KEYPOINTS[1]
+    for k, (pose, _) in enumerate(beats[1:-1]):
+        sign = 1.0 if k % 2 == 0 else -1.0
+        assert _turned(pose, neck, 0) == pytest.approx(_clockwise(sign * math.radians(14.0) * amp), abs=1e-9)
+        np.testing.assert_array_equal(pose[1:], KEYPOINTS[1:])  # only the head moves
+
+
+@pytest.mark.parametrize(("cycles", "amp", "steps"), [(1.0, 1.0, 4), (2.0, 1.0, 8), (0.3, 2.0, 4)])
+def test_swish_turns_joint_j_by_18_degrees_times_j_plus_1_over_j_a_quarter_beat_behind(cycles: float, amp: float,
+                                                                                       steps: int) -> None:
+    body = _body()
+    beats = swish_beats(KEYPOINTS, body, EDGES, body_frame(body, KEYPOINTS), TAIL, cycles, amp)
+    assert len(beats) == steps + 2
+    assert [d for _, d in beats] == [0.0] + [1.0] * (steps + 1)
+    np.testing.assert_array_equal(beats[0][0], KEYPOINTS)
+    np.testing.assert_array_equal(beats[-1][0], KEYPOINTS)
+    hip = KEYPOINTS[2]
+    joints = len(TAIL.chain)
+    for s, (pose, _) in enumerate(beats[1:-1], start=1):
+        # bone j's turn from rest is the sum of the turns at joints 0..j
+        bones = [_turned(pose, hip, 5), _turned(pose, 5, 6), _turned(pose, 6, 7)]
+        at_joint = np.diff(np.concatenate([[0.0], bones]))
+        for j in range(joints):
+            expected = math.radians(18.0) * amp * (j + 1) / joints * math.sin(2 * math.pi * s / 4 - j * math.pi / 2)
+            assert at_joint[j] == pytest.approx(_clockwise(expected), abs=1e-9), (s, j)
+        np.testing.assert_array_equal(pose[:5], KEYPOINTS[:5])  # the body stays
+
+
+@pytest.mark.parametrize("view", ["front", "side-right", "side-left"])
+@pytest.mark.parametrize(("cycles", "amp", "nods"), [(1.0, 1.0, 2), (2.0, 1.0, 4), (0.4, 0.5, 2)])
+def test_nod_pitches_the_head_forward_and_back_twice_a_cycle(view: str, cycles: float, amp: float,
+                                                             nods: int) -> None:
+    """Side view: 16° towards the facing and 6° back; front view: 12° with the head 10 % nearer the neck."""
+    body = _body()
+    if view != "front":
+        body = dataclasses.replace(body, view="side", facing=view.split("-")[1])
+    beats = nod_beats(KEYPOINTS, body, EDGES, body_frame(body, KEYPOINTS), HEAD, cycles, amp)
+    assert len(beats) == 2 * nods + 2
+    assert [d for _, d in beats] == [0.0] + [2.0, 1.5] * nods + [1.5]
+    np.testing.assert_array_equal(beats[0][0], KEYPOINTS)
+    np.testing.assert_array_equal(beats[-1][0], KEYPOINTS)
+    forward = 1.0 if view in ("front", "side-right") else -1.0
+    dip = math.radians(12.0 if view == "front" else 16.0) * amp
+    shrink = 1.0 - 0.10 * amp if view == "front" else 1.0
+    neck = KEYPOINTS[1]
+    rest_length = float(np.linalg.norm(KEYPOINTS[0] - neck))
+    for k in range(nods):
+        down, up = beats[1 + 2 * k][0], beats[2 + 2 * k][0]
+        assert _turned(down, neck, 0) == pytest.approx(_clockwise(forward * dip), abs=1e-9)
+        assert _turned(up, neck, 0) == pytest.approx(_clockwise(-forward * math.radians(6.0) * amp), abs=1e-9)
+        assert float(np.linalg.norm(down[0] - neck)) == pytest.approx(shrink * rest_length, rel=1e-12)
+        assert float(np.linalg.norm(up[0] - neck)) == pytest.approx(rest_length, rel=1e-12)
+        for pose in (down, up):
+            np.testing.assert_array_equal(pose[1:], KEYPOINTS[1:])
