@@ -1,4 +1,4 @@
-"""limbs: the beats of ``greet``, ``swish`` and ``nod`` hold the angles, counts and durations their docstrings give."""
+"""limbs: the beats of ``greet``, ``swish``, ``nod`` and ``flap`` keep their documented angles, counts, durations."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from flexiclip.motion.presets.limbs import greet_beats, nod_beats, swish_beats
+from flexiclip.motion.presets.limbs import flap_beats, greet_beats, nod_beats, swish_beats
 from flexiclip.motion.presets.posing import body_frame
 from flexiclip.rig.body import Body, BodyPart
 from flexiclip.rig.body_labels import body_from_labels
@@ -106,3 +106,37 @@ def test_nod_pitches_the_head_forward_and_back_twice_a_cycle(view: str, cycles: 
         assert float(np.linalg.norm(up[0] - neck)) == pytest.approx(rest_length, rel=1e-12)
         for pose in (down, up):
             np.testing.assert_array_equal(pose[1:], KEYPOINTS[1:])
+
+
+def _winged(fold_right: bool) -> tuple[np.ndarray, np.ndarray, tuple[BodyPart, BodyPart], Body]:
+    """The figure with two two-bone arms from the neck; the right one folded back at the elbow when asked."""
+    wrist = [40.0, 54.0] if fold_right else [26.0, 44.0]  # folded: the forearm at 90° to the upper arm
+    kp = np.vstack([KEYPOINTS, [[38.0, 42.0], wrist, [62.0, 42.0], [74.0, 44.0]]])
+    edges = np.vstack([EDGES, [[1, 8], [8, 9], [1, 10], [10, 11]]])
+    pair = (BodyPart("arm", "right", (8, 9), (1,)), BodyPart("arm", "left", (10, 11), (1,)))
+    return kp, edges, pair, body_from_labels(kp, PARTS + list(pair))
+
+
+@pytest.mark.parametrize("fold_right", [False, True])
+@pytest.mark.parametrize(("cycles", "amp", "beats_up"), [(1.0, 1.0, 2), (2.0, 1.0, 4), (0.3, 0.5, 2)])
+def test_flap_beats_both_parts_in_mirror_35_up_20_down_the_straight_outer_half_lagging_10(
+        fold_right: bool, cycles: float, amp: float, beats_up: int) -> None:
+    kp, edges, pair, body = _winged(fold_right)
+    beats = flap_beats(kp, body, edges, body_frame(body, kp), pair, cycles, amp)
+    assert [d for _, d in beats] == [0.0] + [1.0] * (2 * beats_up + 1)
+    np.testing.assert_array_equal(beats[0][0], kp)
+    np.testing.assert_array_equal(beats[-1][0], kp)
+
+    def turned(pose: np.ndarray, a: int, b: int) -> float:
+        d, r = pose[b] - pose[a], kp[b] - kp[a]
+        return math.atan2(r[0] * d[1] - r[1] * d[0], float(r @ d))
+
+    for k, (pose, _) in enumerate(beats[1:-1]):
+        angle = math.radians(35.0 if k % 2 == 0 else -20.0) * amp
+        for part in pair:
+            out = 1.0 if kp[part.tip, 0] > kp[:, 0].mean() else -1.0  # reaching out on the viewer's right
+            upper, fore = turned(pose, 1, part.chain[0]), turned(pose, part.chain[0], part.tip)
+            assert upper == pytest.approx(_clockwise(-angle * out), abs=1e-9), (k, part.name)
+            lag = 0.0 if (fold_right and part.side == "right") else math.copysign(math.radians(10.0) * amp, angle)
+            assert fore - upper == pytest.approx(_clockwise(lag * out), abs=1e-9), (k, part.name)
+        np.testing.assert_array_equal(pose[:8], kp[:8])  # only the arms move
