@@ -135,15 +135,18 @@ def test_local_solve_matches_the_whole_mesh_solve(caplog) -> None:
     assert float((local - posed).norm(dim=-1).max()) > 0.1  # it did move the fold
 
 
-def _square_fold(pushes: tuple[float, ...], centre: tuple[float, float] = (0.5, 0.5),
+def _square_fold(pushes: tuple[float, ...], centre: tuple[float, float] = (0.5, 0.5), turn: float = 0.0,
                  ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
-    """The unit square's inner vertex 4 (at ``centre``) pushed out past corner 3 (one frame per push); corners held."""
+    """The unit square's inner vertex 4 (at ``centre``) pushed out past corner 3 (one frame per push); corners
+    held; the whole scene turned by ``turn`` degrees (its edges then off the axes)."""
     rest = torch.tensor([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0], [1.0, 1.0], centre], dtype=torch.float64)
     faces = torch.tensor([[0, 1, 4], [1, 3, 4], [3, 2, 4], [2, 0, 4]])
     posed = rest[None].repeat(len(pushes), 1, 1).clone()
     for k, push in enumerate(pushes):
         posed[k, 4] = torch.tensor([push, push], dtype=torch.float64)
-    return rest, faces, posed, torch.tensor([0, 1, 2, 3])
+    c, s = math.cos(math.radians(turn)), math.sin(math.radians(turn))
+    rot = torch.tensor([[c, -s], [s, c]], dtype=torch.float64)
+    return rest @ rot.T, faces, posed @ rot.T, torch.tensor([0, 1, 2, 3])
 
 
 def _documented_minimiser(rest: torch.Tensor, faces: torch.Tensor, posed: torch.Tensor, weight: float,
@@ -176,17 +179,19 @@ def _documented_minimiser(rest: torch.Tensor, faces: torch.Tensor, posed: torch.
 
 
 @pytest.mark.parametrize("rings", [4, 0], ids=["local", "whole-mesh"])
-@pytest.mark.parametrize(("barrier_weight", "centre"), [(1e3, (0.5, 0.5)), (1e-3, (0.5, 0.5)), (1e3, (0.3, 0.6))])
-def test_each_frame_ends_at_the_energy_minimum_of_the_first_weight_that_unfolds(rings: int, barrier_weight: float,
-                                                                                centre: tuple[float, float],
-                                                                                caplog) -> None:
+@pytest.mark.parametrize(("barrier_weight", "centre", "turn"),
+                         [(1e3, (0.5, 0.5), 0.0), (1e-3, (0.5, 0.5), 0.0), (1e3, (0.3, 0.6), 0.0),
+                          (1e3, (0.3, 0.6), 30.0)])
+def test_each_frame_ends_at_the_energy_minimum_of_the_first_weight_that_unfolds(
+        rings: int, barrier_weight: float, centre: tuple[float, float], turn: float, caplog) -> None:
     """Both solvers minimise the documented energy of each frame; the barrier weight (shared by the
     frames) grows tenfold a round until no frame's minimiser is folded. At 1e3 the first round
     unfolds both squares; from 1e-3 the minimisers at 1e-3 … 10 of the deeper fold are still folded,
-    the one at 100 (round 6 of 8) is not. Off centre, the four faces' areas (the energy's weights) differ."""
+    the one at 100 (round 6 of 8) is not. Off centre, the four faces' areas (the energy's weights) differ;
+    turned, no edge lies along an axis."""
     caplog.set_level(logging.DEBUG, logger="flexiclip.deform.flip_free_refine")
     pushes = (1.6, 1.3)
-    rest, faces, posed, fixed = _square_fold(pushes, centre)
+    rest, faces, posed, fixed = _square_fold(pushes, centre, turn)
     out = flip_free_refine(posed, rest, faces, fixed, barrier_weight=barrier_weight, rings=rings)
     # one free vertex: the local solve's smallest region unfolds it, without the L-BFGS fallback
     assert ("unfolded by the local solve" if rings else "whole-mesh L-BFGS") in caplog.records[-1].getMessage()
