@@ -108,20 +108,24 @@ def test_nod_pitches_the_head_forward_and_back_twice_a_cycle(view: str, cycles: 
             np.testing.assert_array_equal(pose[1:], KEYPOINTS[1:])
 
 
-def _winged(fold_right: bool) -> tuple[np.ndarray, np.ndarray, tuple[BodyPart, BodyPart], Body]:
-    """The figure with two two-bone arms from the neck; the right one folded back at the elbow when asked."""
-    wrist = [40.0, 54.0] if fold_right else [26.0, 44.0]  # folded: the forearm at 90° to the upper arm
+_WRISTS = {"straight": [26.0, 44.0], "folded": [40.0, 54.0], "bent": [33.0, 31.1]}  # forearm at 9°, 90°, 75°
+
+
+def _winged(right: str) -> tuple[np.ndarray, np.ndarray, tuple[BodyPart, BodyPart], Body]:
+    """The figure with two two-bone arms from the neck, the right one's wrist as :data:`_WRISTS` names."""
+    wrist = _WRISTS[right]
     kp = np.vstack([KEYPOINTS, [[38.0, 42.0], wrist, [62.0, 42.0], [74.0, 44.0]]])
     edges = np.vstack([EDGES, [[1, 8], [8, 9], [1, 10], [10, 11]]])
     pair = (BodyPart("arm", "right", (8, 9), (1,)), BodyPart("arm", "left", (10, 11), (1,)))
     return kp, edges, pair, body_from_labels(kp, PARTS + list(pair))
 
 
-@pytest.mark.parametrize("fold_right", [False, True])
+@pytest.mark.parametrize("right", ["straight", "folded", "bent"])
 @pytest.mark.parametrize(("cycles", "amp", "beats_up"), [(1.0, 1.0, 2), (2.0, 1.0, 4), (0.3, 0.5, 2)])
 def test_flap_beats_both_parts_in_mirror_35_up_20_down_the_straight_outer_half_lagging_10(
-        fold_right: bool, cycles: float, amp: float, beats_up: int) -> None:
-    kp, edges, pair, body = _winged(fold_right)
+        right: str, cycles: float, amp: float, beats_up: int) -> None:
+    """Held out straight means the halves within 60°: a forearm bent 75° or 90° does not lag."""
+    kp, edges, pair, body = _winged(right)
     beats = flap_beats(kp, body, edges, body_frame(body, kp), pair, cycles, amp)
     assert [d for _, d in beats] == [0.0] + [1.0] * (2 * beats_up + 1)
     np.testing.assert_array_equal(beats[0][0], kp)
@@ -137,6 +141,7 @@ def test_flap_beats_both_parts_in_mirror_35_up_20_down_the_straight_outer_half_l
             out = 1.0 if kp[part.tip, 0] > kp[:, 0].mean() else -1.0  # reaching out on the viewer's right
             upper, fore = turned(pose, 1, part.chain[0]), turned(pose, part.chain[0], part.tip)
             assert upper == pytest.approx(_clockwise(-angle * out), abs=1e-9), (k, part.name)
-            lag = 0.0 if (fold_right and part.side == "right") else math.copysign(math.radians(10.0) * amp, angle)
+            held_out = right == "straight" or part.side == "left"
+            lag = math.copysign(math.radians(10.0) * amp, angle) if held_out else 0.0
             assert fore - upper == pytest.approx(_clockwise(lag * out), abs=1e-9), (k, part.name)
         np.testing.assert_array_equal(pose[:8], kp[:8])  # only the arms move
