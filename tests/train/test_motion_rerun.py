@@ -41,7 +41,7 @@ def test_a_kept_clip_is_not_rerun_and_a_broken_one_runs_again_lower(pip, caplog)
     reruns = Reruns(1.0, None)
     with caplog.at_level(logging.WARNING):
         again = rerun_config(cfg, reruns, (None, 1.0), _poses(clip, None, 1.0), broken, mesh, clip)
-    assert again is not None and again.motion_part is None
+    assert again is not None and again.motion_part is None and not again.motion_fit  # exactly this try
     assert again.motion_amplitude == pytest.approx(RERUN_STEP)
     assert "frame 1" in caplog.text and "runs again at amplitude 0.8" in caplog.text
     assert len(reruns.attempts) == 1 and reruns.attempts[0].stretch > 2.0

@@ -88,10 +88,12 @@ def rerun_config(cfg: RunConfig, reruns: Reruns, fitted: tuple[str | None, float
     Returns
     -------
     RunConfig or None
-        The next try (module docstring), or None: the clip kept its shape, the motion is not
-        a fitted built-in one (``--no-motion-fit``), or no try is left.
+        The next try (module docstring), with ``motion_fit`` off so that it runs exactly that
+        part and amplitude (and ``config.yaml`` reruns it as it ran), or None: the clip kept its
+        shape, the motion is not a fitted built-in one (``--no-motion-fit``), or no try is left.
     """
-    if not (cfg.motion and cfg.motion_fit and cfg.motion in available_motions() and fitted is not None):
+    if not (cfg.motion and cfg.motion in available_motions() and fitted is not None
+            and (cfg.motion_fit or reruns.attempts)):
         return None
     report = shape_integrity(vertices, mesh.faces, np.asarray(mesh.vertices, dtype=np.float64))
     if report.passed:
@@ -111,6 +113,9 @@ def rerun_config(cfg: RunConfig, reruns: Reruns, fitted: tuple[str | None, float
             return None
         nxt = dataclasses.replace(cfg, motion_part=other, motion_amplitude=reruns.asked_amplitude)
         what = f"moving the {other}"
+    # exactly this part and amplitude: the preview must not lower it again (its stretch is not
+    # monotonic in the amplitude), and config.yaml then reruns this very try
+    nxt = dataclasses.replace(nxt, motion_fit=False)
     log.warning("--motion %s: the trained clip lost its shape (%s), so it runs again %s "
                 "(--no-motion-fit keeps the first run)", cfg.motion, report.describe(), what)
     return nxt
