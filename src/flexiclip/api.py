@@ -56,6 +56,9 @@ class RunResult:
         Optimisation time of this call.
     kept_files : list of str
         With ``replace``: the earlier run's files FlexiClip does not write, kept in the new run.
+    rig : str
+        Which rig the run used and where it came from, one line
+        (:func:`~flexiclip.rig.rig.rig_line`: ``"rig: 13 keypoints from ..."``).
     """
 
     run_dir: Path
@@ -65,6 +68,7 @@ class RunResult:
     final_loss: float
     seconds: float = 0.0
     kept_files: list[str] = field(default_factory=list)
+    rig: str = ""
 
     def summary(self, seconds: float) -> str:
         """The line ``flexiclip animate`` prints: steps, ``seconds`` taken and the animation files."""
@@ -169,7 +173,7 @@ def animate(config: RunConfig, *, progress: bool = False, replace: bool = False,
     return RunResult(run_dir=out, files={k: out / Path(p).name for k, p in found.items() if p is not None},
                      steps_run=result.steps_done, stopped=None if stopped is None else str(stopped),
                      final_loss=float(result.final_losses.get("total", math.nan)), seconds=result.seconds,
-                     kept_files=kept)
+                     kept_files=kept, rig=result.rig_line)
 
 
 @dataclass

@@ -107,7 +107,7 @@ def test_page_run_states_cancel_and_full_errors(server: UIServer, tmp_path: Path
             page.wait_for_selector("#load", timeout=60_000)
             page.click("#load")  # the bundled example
             page.wait_for_selector("#status >> text=keypoints", timeout=60_000)
-            assert "json rig, from the bundled example" in page.inner_text("#status")
+            assert "rig: 13 keypoints from pip_rig.json (found beside the clipart)" in page.inner_text("#status")
             for sel, value in (("#frames", "4"), ("#size", "48"), ("#steps", "1")):
                 page.locator(f"{sel} input").fill(value)
             page.click("#animate")

@@ -181,6 +181,7 @@ def load(
         from flexiclip.rig.auto_rig import auto_rig
 
         found = auto_rig(alpha.astype(np.float32), size)
+        found.origin = f"automatic ({found.num_keypoints} keypoints from the silhouette)"
         logger.info("rig: none given or found beside %s; built an automatic rig with %d keypoints",
                     path.name, found.num_keypoints)
 

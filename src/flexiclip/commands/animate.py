@@ -132,5 +132,7 @@ def run(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     result = animate(cfg, replace=args.overwrite, resume=args.resume, progress=not args.no_progress)
     note_kept(result.kept_files)
+    if result.rig:
+        print(result.rig)
     print(result.summary(time.perf_counter() - t0))
     return 0

@@ -27,6 +27,7 @@ def run(args: argparse.Namespace) -> int:
     """Run ``flexiclip prepare``; prints what was built and written."""
     from flexiclip.api import prepare
     from flexiclip.mesh.build_mesh import MeshConfig
+    from flexiclip.rig.rig import rig_line
 
     cfg = MeshConfig(min_angle=args.min_angle) if args.max_area is None else MeshConfig(
         min_angle=args.min_angle, max_area=args.max_area)
@@ -36,6 +37,7 @@ def run(args: argparse.Namespace) -> int:
                   max_svg_bytes=int(args.max_svg_mb * 1e6), max_path_commands=args.max_path_commands)
     print(f"{res.clipart.name}: {res.clipart.rig.num_keypoints} keypoints ({res.clipart.rig.source} rig), "
           f"{res.mesh.num_faces} faces, {res.mesh.num_vertices} vertices")
+    print(rig_line(res.clipart.rig))
     print("\n".join(res.body.summary_lines()))
     print(f"wrote {res.rig_json}, {res.mesh_npz}, {res.mesh_png}")
     return 0

@@ -94,18 +94,26 @@ def resolve_rig(
         )
 
     rig: Rig | None
+    used: list[Path] = []  # the files that gave the rig, for its origin line
+    how = ""
     if rig_json is not None:
         rig = _copy(rig_json) if isinstance(rig_json, Rig) else load_rig_json(Path(rig_json), size)
+        how = "a given rig" if isinstance(rig_json, Rig) else "--rig FILE"
+        used += [] if isinstance(rig_json, Rig) else [Path(rig_json)]
     elif keypoints is not None:
         rig = _rig_from_keypoint_file(Path(keypoints), size)
+        used.append(Path(keypoints))
+        how = "AniClipart files" if rig.source == "aniclipart" else "--keypoints FILE"
     else:
         found = discover_rig_files(Path(clipart_path))
         if "rig_json" in found:
             rig = load_rig_json(found["rig_json"], size)
+            used, how = [found["rig_json"]], "found beside the clipart"
             log.info("rig: using %s found beside the clipart", found["rig_json"].name)
         elif "keypoints" in found:
             rig = Rig(read_keypoint_svg(found["keypoints"], size), np.zeros((0, 2), np.int64), [], "aniclipart")
             log.info("rig: using %s found beside the clipart", found["keypoints"].name)
+            used, how = [found["keypoints"]], "AniClipart files found beside the clipart"
             if skeleton is None and "skeleton" in found:
                 skeleton = found["skeleton"]
             if layers is None and "layers" in found:
@@ -130,9 +138,16 @@ def resolve_rig(
     validate_rig(rig, size, num_shapes)
     rig.keypoints = np.asarray(rig.keypoints, dtype=np.float64)
     rig.edges = np.asarray(rig.edges, dtype=np.int64).reshape(-1, 2)
-    if rig.edges.shape[0] == 0 and m > 1:
+    used += [Path(p) for p in (skeleton, layers) if p is not None]
+    mst = rig.edges.shape[0] == 0 and m > 1
+    if mst:
         rig.edges = minimum_spanning_tree_edges(rig.keypoints)
         log.info("rig: no skeleton edges given; using the minimum spanning tree over the %d keypoints", m)
+    if used:  # a ready Rig keeps its own origin (the web app's edited rig says so itself)
+        bones = "; bones: minimum spanning tree" if mst else ""
+        rig.origin = f"{m} keypoints from {' + '.join(p.name for p in used)} ({how}){bones}"
+    elif not rig.origin:
+        rig.origin = f"{m} keypoints ({how})"
     return rig
 
 

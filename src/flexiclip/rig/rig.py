@@ -52,6 +52,10 @@ class Rig:
         :func:`flexiclip.rig.body_labels.body_of` infer them.
     labels_uncertain : str or None
         Why the stored labels are guesses (one line); ``None`` when they are sure.
+    origin : str
+        Which files gave the rig and how they were found, in the words of :func:`rig_line`
+        (``"13 keypoints from a_keypoint.svg + a_skeleton.txt (AniClipart files)"``); set by
+        :func:`~flexiclip.rig.resolve.resolve_rig` and the loader, ``""`` when unknown.
     """
 
     keypoints: np.ndarray
@@ -61,7 +65,15 @@ class Rig:
     names: list[str | None] | None = None
     parts: list[BodyPart] | None = None
     labels_uncertain: str | None = None
+    origin: str = ""
 
     @property
     def num_keypoints(self) -> int:
         return int(self.keypoints.shape[0])
+
+
+def rig_line(rig: Rig) -> str:
+    """The one line ``flexiclip prepare`` / ``animate`` and the web app print about the rig used:
+    ``"rig: 13 keypoints from man_dance_keypoint.svg + man_dance_skeleton.txt (AniClipart files)"``,
+    ``"rig: automatic (12 keypoints from the silhouette)"``, ``"rig: 9 keypoints from rig.json (--rig FILE)"``."""
+    return f"rig: {rig.origin or f'{rig.num_keypoints} keypoints ({rig.source} rig)'}"

@@ -14,6 +14,7 @@ import torch
 
 from flexiclip.deform.flip_free_refine import flip_free_refine
 from flexiclip.render.canvas_fit import canvas_fit, content_fit
+from flexiclip.rig.rig import rig_line
 from flexiclip.io_utils import atomic_write_text
 from flexiclip.runs.layout import ANIMATION_FILES, CONFIG, KEYFRAMES, RETARGET
 from flexiclip.runs.staging import invalidate_derived, remove_run_outputs
@@ -33,6 +34,7 @@ class AnimateResult:
     seconds: float
     final_losses: dict[str, float]
     outputs: RunOutputs
+    rig_line: str = ""  # which rig the run used and where it came from (:func:`~flexiclip.rig.rig.rig_line`)
 
 
 @torch.no_grad()
@@ -116,4 +118,5 @@ def animate(cfg: RunConfig, resume: bool = False, progress: bool = True, hq_scal
         atomic_write_text(out / KEYFRAMES, json.dumps(framed.to_json(run.size), indent=1) + "\n")
     outputs = write_run_folder(run, components.clipart, components.mesh, vertices, keypoints, out,
                                hq_scale=run.hq_scale)
-    return AnimateResult(result.steps_done, result.seconds, result.final_losses, outputs)
+    return AnimateResult(result.steps_done, result.seconds, result.final_losses, outputs,
+                         rig_line(components.clipart.rig))

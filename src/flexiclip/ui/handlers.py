@@ -18,7 +18,7 @@ import numpy as np
 from flexiclip.errors import FlexiClipError, InputError
 from flexiclip.examples import EXAMPLES
 from flexiclip.io_utils import atomic_write_text, inside
-from flexiclip.rig.rig import Rig
+from flexiclip.rig.rig import Rig, rig_line
 from flexiclip.rig.rig_json import save_rig_json
 from flexiclip.ui import limits as lim
 from flexiclip.ui.models import ModelPolicy
@@ -165,7 +165,7 @@ class Actions:
             return ClipartShown(self.error(exc))
         sess.keep_load_folder(folder)
         sess.view, sess.rig_pick = view, None
-        sess.rig_origin = choice.describe(view.rig.source)
+        sess.rig_origin = choice.describe(view.rig)
         sess.editor = PoseEditor(rest=np.asarray(view.rig.keypoints, dtype=np.float64), size=EDIT_SIZE)
         self._save_rig(sess)
         return self._show(sess, f"{view.summary()} · {sess.rig_origin}")
@@ -200,7 +200,7 @@ class Actions:
             sess.rig_pick = None
             return ClipartShown(self.error(exc))
         sess.view = new_view
-        sess.rig_origin = "json rig, edited in the page"
+        sess.rig_origin = rig_line(new_view.rig)
         if mode == "Remove keypoint":
             sess.editor.drop_keypoint(hit)
         sess.editor.rest = np.asarray(new_view.rig.keypoints, dtype=np.float64)

@@ -26,8 +26,20 @@ def nearest_keypoint(points: np.ndarray, xy: tuple[float, float], radius: float 
 
 
 def _copy(rig: Rig, keypoints: np.ndarray, edges: np.ndarray, layers: list[Layer]) -> Rig:
-    return Rig(keypoints=np.asarray(keypoints, dtype=np.float64).reshape(-1, 2),
-               edges=np.asarray(edges, dtype=np.int64).reshape(-1, 2), layers=layers, source="json")
+    kp = np.asarray(keypoints, dtype=np.float64).reshape(-1, 2)
+    return Rig(keypoints=kp, edges=np.asarray(edges, dtype=np.int64).reshape(-1, 2), layers=layers, source="json",
+               origin=edited_origin(rig.origin, len(kp)))
+
+
+def edited_origin(origin: str, count: int) -> str:
+    """The origin line of a rig edited in the page, naming what it was edited from:
+    ``"13 keypoints (edited in the page) from a_keypoint.svg + a_skeleton.txt (AniClipart files)"``."""
+    first = origin.split(" (edited in the page) from ", 1)[-1]  # an edit of an edit names the first source
+    if first.startswith("automatic"):
+        first = "the automatic rig"
+    elif " keypoints from " in first:
+        first = first.split(" keypoints from ", 1)[1]
+    return f"{count} keypoints (edited in the page) from {first}" if first else f"{count} keypoints (edited in the page)"
 
 
 def move_keypoint(rig: Rig, index: int, xy: tuple[float, float]) -> Rig:

@@ -14,6 +14,7 @@ from pathlib import Path
 
 from flexiclip.errors import InputError
 from flexiclip.rig.discover import discover_rig_files
+from flexiclip.rig.rig import Rig, rig_line
 
 #: File types a rig upload may have.
 RIG_EXTENSIONS = (".json", ".svg", ".txt")
@@ -37,11 +38,13 @@ class RigChoice:
     files: dict[str, Path] = field(default_factory=dict)
     origin: str = ""
 
-    def describe(self, source: str) -> str:
-        """``"<source> rig, from <origin>"`` (``source`` is the loaded rig's ``json`` / ``aniclipart`` / ``auto``)."""
-        if source == "auto":
-            return "automatic rig (no rig files given or found)"
-        return f"{source} rig, from {self.origin}"
+    def describe(self, rig: Rig) -> str:
+        """The rig line the command line prints (:func:`~flexiclip.rig.rig.rig_line`), in the page's
+        words: an uploaded ``rig.json`` is "your upload", not ``--rig FILE``."""
+        line = rig_line(rig)
+        if self.rig_json is not None:
+            line = line.replace("(--rig FILE)", "(your upload)")
+        return line
 
 
 def _kind(path: Path) -> str:
