@@ -39,7 +39,8 @@ def edited_origin(origin: str, count: int) -> str:
         first = "the automatic rig"
     elif " keypoints from " in first:
         first = first.split(" keypoints from ", 1)[1]
-    return f"{count} keypoints (edited in the page) from {first}" if first else f"{count} keypoints (edited in the page)"
+    edited = f"{count} keypoints (edited in the page)"
+    return f"{edited} from {first}" if first else edited
 
 
 def move_keypoint(rig: Rig, index: int, xy: tuple[float, float]) -> Rig:
