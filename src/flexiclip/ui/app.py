@@ -20,6 +20,7 @@ from flexiclip.ui.handlers import RIG_MODES, SOURCES, Actions, ClipartShown, bun
 from flexiclip.ui.motion_sources import builtin_motions, gpu_note
 from flexiclip.ui.rig_uploads import RIG_EXTENSIONS
 from flexiclip.ui.run_states import Watched
+from flexiclip.ui.timeline_panel import timeline_panel
 from flexiclip.ui.runs import DEFAULTS, LIMITS, RunCancelled, RunFiles
 from flexiclip.ui.workdir import Workdir
 
@@ -34,7 +35,7 @@ text prompt. **3** *Animate* (one run at a time on this server; the page shows y
 CSS = """#result-gif img, #result-svg img { width: 100%; height: 100%; object-fit: contain; }
 #result-gif img { image-rendering: pixelated; }
 #rig-image .image-container, #pose-image .image-container, #result-gif .image-container,
-#result-svg .image-container { padding-top: 2.2em; }"""  # the panel label sits above the picture, not on it
+#result-svg .image-container, #scrub-image .image-container { padding-top: 2.2em; }"""  # the panel label sits above the picture, not on it
 
 
 def plain(text: str) -> str:
@@ -101,8 +102,9 @@ def build_app(workdir: Workdir, actions: Actions) -> gr.Blocks:
                         loop = gr.Checkbox(value=True, label="Loop (return to the first pose)")
                     with gr.Row():
                         save_btn = gr.Button("Save keyframes.json")
-                        keys_upload = gr.File(label="Load keyframes.json", file_types=[".json"])
+                        keys_upload = gr.File(label="Load keyframes.json", file_types=[".json"], elem_id="keys-upload")
                     keys_file = gr.File(label="keyframes.json", interactive=False, visible=False)
+                    timeline = timeline_panel()
                 with gr.Column(visible=False) as prompt_box:
                     prompt = gr.Textbox(label="Text prompt", placeholder="a man dancing")
                     model = gr.Textbox(value="", label="Text-to-video model (a folder of the server's models)",
@@ -151,8 +153,8 @@ def build_app(workdir: Workdir, actions: Actions) -> gr.Blocks:
 
         # loads parse and mesh: a few at once (limits.max_loads), the others wait in the queue
         slots = actions.limits.max_loads
-        load_btn.click(on_load, [upload, rig_upload, example], shown, concurrency_limit=slots, concurrency_id="load",
-                       api_visibility="private")
+        loaded = load_btn.click(on_load, [upload, rig_upload, example], shown, concurrency_limit=slots,
+                                concurrency_id="load", api_visibility="private")
         # one drawing at a time: an upload clears the example, an example clears the upload
         upload.upload(lambda: None, None, example, queue=False, api_visibility="private")
         example.input(lambda: None, None, upload, queue=False, api_visibility="private")
@@ -160,8 +162,8 @@ def build_app(workdir: Workdir, actions: Actions) -> gr.Blocks:
         def on_rig_click(mode, t, evt: gr.SelectData, request: gr.Request):
             return _shown(actions.rig_click(session_of(workdir, request), mode, evt.index, t))
 
-        rig_img.select(on_rig_click, [rig_mode, key_t], shown, concurrency_limit=slots, concurrency_id="load",
-                       api_visibility="private")
+        rig_clicked = rig_img.select(on_rig_click, [rig_mode, key_t], shown, concurrency_limit=slots,
+                                     concurrency_id="load", api_visibility="private")
 
         # -- motion ---------------------------------------------------------------------------
         def on_source(src):
@@ -179,7 +181,7 @@ def build_app(workdir: Workdir, actions: Actions) -> gr.Blocks:
         def on_pose_click(t, evt: gr.SelectData, request: gr.Request):
             return pose_result(actions.pose_click(session_of(workdir, request), t, evt.index))
 
-        pose_img.select(on_pose_click, key_t, pose_out, api_visibility="private")
+        pose_clicked = pose_img.select(on_pose_click, key_t, pose_out, api_visibility="private")
 
         def on_time(t, request: gr.Request):
             return pose_result(actions.pose_at(session_of(workdir, request), t))
@@ -189,13 +191,13 @@ def build_app(workdir: Workdir, actions: Actions) -> gr.Blocks:
         def on_delete(t, request: gr.Request):
             return pose_result(actions.delete_key(session_of(workdir, request), t))
 
-        delete_btn.click(on_delete, key_t, pose_out, api_visibility="private")
+        deleted = delete_btn.click(on_delete, key_t, pose_out, api_visibility="private")
         def on_loop(v, request: gr.Request):  # the loop's rest start is a row of the table
             sess = session_of(workdir, request)
             actions.set_loop(sess, v)
             return sess.editor.rows() if sess.editor is not None else gr.update()
 
-        loop.change(on_loop, loop, keys, api_visibility="private")
+        looped = loop.change(on_loop, loop, keys, api_visibility="private")
 
         def on_save(request: gr.Request):
             text, path = actions.save_keys(session_of(workdir, request))
@@ -206,8 +208,10 @@ def build_app(workdir: Workdir, actions: Actions) -> gr.Blocks:
         def on_keys_upload(up, t, request: gr.Request):
             return pose_result(actions.load_keys(session_of(workdir, request), up, t))
 
-        keys_upload.upload(on_keys_upload, [keys_upload, key_t], pose_out, api_visibility="private")
+        keys_loaded = keys_upload.upload(on_keys_upload, [keys_upload, key_t], pose_out, api_visibility="private")
         model.submit(lambda m: plain(actions.models.note(m)), model, model_info, api_visibility="private")
+
+        timeline.wire(workdir, actions, frames, [pose_clicked, deleted, looped, keys_loaded, loaded, rig_clicked])
 
         # -- runs -------------------------------------------------------------------------------
         run_out = [run_status, gif, svg, mp4, sheet, downloads]

@@ -27,6 +27,8 @@ from flexiclip.ui.pose_editor import PoseEditor, key_time
 from flexiclip.ui.previews import EDIT_SIZE, PREVIEW_SCALE, ClipartView
 from flexiclip.ui.rig_edits import add_keypoint, move_keypoint, nearest_keypoint, remove_keypoint
 from flexiclip.ui.rig_uploads import RIG_EXTENSIONS, choose_rig, count_circles
+from flexiclip.ui.timeline import describe as describe_scrub
+from flexiclip.ui.timeline import scrub
 from flexiclip.ui.runs import DEFAULTS, LIMITS, Report, RunFiles, Runner, RunRequest, check_limits
 from flexiclip.ui.workdir import Session, Workdir
 
@@ -227,6 +229,20 @@ class Actions:
         has = key_time(t) in sess.editor.keys
         status = f"t = {key_time(t):g}: " + ("key pose" if has else "no key pose yet (rest pose shown)")
         return ClipartShown(status, None, self._pose_png(sess, t), sess.editor.rows())
+
+    def scrub(self, sess: Session, t: float, frames: object) -> tuple[str, str | None, str]:
+        """The timeline scrub at clip time ``t`` of a ``frames``-frame run: status, the in-between
+        pose's picture (onion skins of the neighbouring keys) and its keypoints as JSON."""
+        if sess.view is None:
+            return "load a clipart first", None, ""
+        try:
+            n = lim.whole_number("frames", frames, *LIMITS["frames"])
+            s = scrub(sess.editor, sess.view.rig.edges, n, t)
+        except FlexiClipError as exc:
+            return self.error(exc), None, ""
+        onions = tuple(p for p in (s.previous, s.following) if p is not None)
+        png = sess.view.pose_preview(s.pose, inside(sess.folder, "preview_scrub.png"), onions=onions)
+        return describe_scrub(s, n), str(self.workdir.publish(sess, "scrub", [png])[0]), s.to_json()
 
     def delete_key(self, sess: Session, t: float) -> ClipartShown:
         if sess.view is None:

@@ -85,19 +85,28 @@ class ClipartView:
         return (rgb.clamp(0, 1).permute(1, 2, 0).numpy() * 255 + 0.5).astype(np.uint8)
 
     def pose_preview(self, pose: np.ndarray, path: Path, selected: int | None = None,
-                     moved: set[int] | frozenset[int] = frozenset()) -> Path:
+                     moved: set[int] | frozenset[int] = frozenset(), onions: tuple[np.ndarray, ...] = ()) -> Path:
         """Posed render with the skeleton, numbered keypoints (moved ones in blue, the picked one
-        ringed) and faint rest positions, ``PREVIEW_SCALE`` times the canvas."""
+        ringed) and faint rest positions, ``PREVIEW_SCALE`` times the canvas; ``onions`` are
+        ``(M, 2)`` poses drawn as faint skeletons under it (the timeline's previous and next keys:
+        the first in green, the second in purple)."""
         s = PREVIEW_SCALE
         img = Image.fromarray(self.posed_image(pose)).resize((self.size * s, self.size * s), Image.Resampling.BILINEAR)
         draw = ImageDraw.Draw(img)
         font = ImageFont.load_default(size=8 * s)
         kp = np.asarray(pose, dtype=np.float64) * s
         rest = np.asarray(self.rig.keypoints, dtype=np.float64) * s
+        edges = np.asarray(self.rig.edges, dtype=np.int64).reshape(-1, 2)
+        for onion, colour in zip(onions, ((120, 200, 120), (190, 140, 220))):
+            ok = np.asarray(onion, dtype=np.float64) * s
+            for i, j in edges:
+                draw.line([tuple(ok[i]), tuple(ok[j])], fill=colour, width=2)
+            for x, y in ok:
+                draw.ellipse([x - 3, y - 3, x + 3, y + 3], outline=colour, width=1)
         for i in moved:
             draw.line([tuple(rest[i]), tuple(kp[i])], fill=(150, 150, 150), width=1)
             draw.ellipse([rest[i][0] - 3, rest[i][1] - 3, rest[i][0] + 3, rest[i][1] + 3], outline=(150, 150, 150))
-        for i, j in np.asarray(self.rig.edges, dtype=np.int64).reshape(-1, 2):
+        for i, j in edges:
             draw.line([tuple(kp[i]), tuple(kp[j])], fill=(255, 153, 0), width=4)
         for i, (x, y) in enumerate(kp):
             colour = (30, 100, 230) if i in moved else (230, 25, 75)
