@@ -35,7 +35,8 @@ text prompt. **3** *Animate* (one run at a time on this server; the page shows y
 CSS = """#result-gif img, #result-svg img { width: 100%; height: 100%; object-fit: contain; }
 #result-gif img { image-rendering: pixelated; }
 #rig-image .image-container, #pose-image .image-container, #result-gif .image-container,
-#result-svg .image-container, #scrub-image .image-container { padding-top: 2.2em; }"""  # the panel label sits above the picture, not on it
+#result-svg .image-container,
+#scrub-image .image-container { padding-top: 2.2em; }"""  # the panel label sits above the picture, not on it
 
 
 def plain(text: str) -> str:
