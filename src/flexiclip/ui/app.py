@@ -19,6 +19,7 @@ from flexiclip.errors import FlexiClipError
 from flexiclip.ui.handlers import RIG_MODES, SOURCES, Actions, ClipartShown, bundled_examples, session_of
 from flexiclip.ui.motion_sources import builtin_motions, gpu_note
 from flexiclip.ui.rig_uploads import RIG_EXTENSIONS
+from flexiclip.ui.labels_panel import labels_panel, wire_labels
 from flexiclip.ui.run_states import Watched
 from flexiclip.ui.timeline_panel import timeline_panel
 from flexiclip.ui.runs import DEFAULTS, LIMITS, RunCancelled, RunFiles
@@ -80,6 +81,7 @@ def build_app(workdir: Workdir, actions: Actions) -> gr.Blocks:
                 load_btn = gr.Button("Load", variant="primary", elem_id="load")
                 rig_mode = gr.Radio(list(RIG_MODES), value=RIG_MODES[0], label="Click on the rig to")
                 rig_img = gr.Image(label="Mesh, keypoints and skeleton", interactive=False, elem_id="rig-image")
+                labels_box, labels_btn = labels_panel()
             with gr.Column(scale=1):
                 gr.Markdown("### 2 Motion")
                 source = gr.Radio(list(SOURCES), value=SOURCES[0] if motions else SOURCES[1], label="Motion from",
@@ -212,6 +214,7 @@ def build_app(workdir: Workdir, actions: Actions) -> gr.Blocks:
         keys_loaded = keys_upload.upload(on_keys_upload, [keys_upload, key_t], pose_out, api_visibility="private")
         model.submit(lambda m: plain(actions.models.note(m)), model, model_info, api_visibility="private")
 
+        wire_labels(workdir, actions, labels_box, labels_btn, part, shown, [loaded, rig_clicked], _shown)
         timeline.wire(workdir, actions, frames, [pose_clicked, deleted, looped, keys_loaded, loaded, rig_clicked])
 
         # -- runs -------------------------------------------------------------------------------

@@ -21,6 +21,7 @@ from flexiclip.io_utils import atomic_write_text, inside
 from flexiclip.rig.rig import Rig, rig_line
 from flexiclip.rig.rig_json import save_rig_json
 from flexiclip.ui import limits as lim
+from flexiclip.ui.labels_editor import parse_label_rows, part_names
 from flexiclip.ui.models import ModelPolicy
 from flexiclip.ui.motion_sources import builtin_keyframes
 from flexiclip.ui.pose_editor import PoseEditor, key_time
@@ -208,6 +209,19 @@ class Actions:
         sess.editor.rest = np.asarray(new_view.rig.keypoints, dtype=np.float64)
         self._save_rig(sess)
         return self._show(sess, f"{status}; {new_view.summary()}", t)
+
+    def relabel(self, sess: Session, text: str) -> ClipartShown:
+        """Store edited ``chain -> label`` rows (:mod:`flexiclip.ui.labels_editor`) in the session's rig."""
+        if sess.view is None:
+            return ClipartShown("load a clipart first")
+        view: ClipartView = sess.view
+        try:
+            body = parse_label_rows(text or "", view.rig.keypoints, view.rig.edges, view.body)
+        except FlexiClipError as exc:
+            return ClipartShown(self.error(exc))
+        view.relabel(body)
+        self._save_rig(sess)
+        return self._show(sess, f"part labels set ({len(body.parts)} parts): {', '.join(part_names(body))}")
 
     # -- pose editor ------------------------------------------------------------------------------
     def pose_click(self, sess: Session, t: float, index: object) -> ClipartShown:

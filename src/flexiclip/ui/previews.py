@@ -21,6 +21,9 @@ from flexiclip.io_utils import atomic_write
 from flexiclip.mesh.build_mesh import build_mesh
 from flexiclip.mesh.mesh import Mesh
 from flexiclip.render.mesh_renderer import MeshRenderer, RenderConfig
+from flexiclip.rig.body import Body
+from flexiclip.rig.body_labels import body_of, label_rig
+from flexiclip.rig.label_positions import part_label_positions
 from flexiclip.rig.rig import Rig
 
 #: Canvas side (px) of the editing view; key poses and the edited rig refer to it.
@@ -70,9 +73,19 @@ class ClipartView:
         return (f"{c.name}: {c.rig.num_keypoints} keypoints ({c.rig.source} rig), {m.num_faces} faces, "
                 f"{m.num_vertices} vertices")
 
+    @property
+    def body(self) -> Body:
+        """The rig's body-part labels (:func:`~flexiclip.rig.body_labels.body_of`: stored, template or inferred)."""
+        return body_of(self.rig, mask=self.clipart.alpha > 0.5, size=self.size)
+
+    def relabel(self, body: Body) -> None:
+        """Store ``body``'s labels in the rig (the run's ``rig.json`` then carries them)."""
+        self.clipart.rig = label_rig(self.rig, body)
+
     def rig_preview(self, path: Path) -> Path:
-        """``prepare``'s mesh preview: mesh, skeleton and numbered keypoints."""
-        return write_mesh_preview(self.clipart, self.mesh, Path(path), scale=PREVIEW_SCALE)
+        """``prepare``'s mesh preview: mesh, skeleton, numbered keypoints and the part labels."""
+        labels = part_label_positions(self.rig.keypoints, self.body)
+        return write_mesh_preview(self.clipart, self.mesh, Path(path), scale=PREVIEW_SCALE, labels=labels)
 
     @torch.no_grad()
     def posed_image(self, pose: np.ndarray) -> np.ndarray:
