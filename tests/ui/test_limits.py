@@ -117,7 +117,8 @@ def test_refused_runs_leave_nothing_and_errors_name_no_server_path(tmp_path: Pat
     sess.editor.keys[0.5] = {0: (5.0, 0.0)}
     for args in (("Key poses", "", 1, 1, "", "", None, 32, 2, 0), ("Key poses", "", 1, 1, "", "", 4, 32, 2, 2**70),
                  ("Built-in motion", "sway", None, 1, "", "", 4, 32, 2, 0),
-                 ("Text prompt", "", 1, 1, "a cat", "", 4, 32, 2, 0),
+                 ("Text prompt", "", 1, 1, "a cat", "zeroscope", 4, 32, 2, 0),  # a model this server lacks
+                 ("Motion file", "", 1, 1, "", "", 4, 32, 2, 0),  # none uploaded
                  ("Key poses", "", 1, 1, "", "", 64, 512, 2000, 0)):
         with pytest.raises(FlexiClipError):
             actions.animate(sess, *args, lambda t, f: None)  # type: ignore[arg-type]

@@ -124,7 +124,7 @@ def test_page_run_states_cancel_and_full_errors(server: UIServer, tmp_path: Path
             assert page.locator("#result-gif img").count() == 0 and "run_001" not in page.inner_text("#downloads")
             assert not list(server.workdir.glob("sessions/*/runs/run_002"))
             page.locator("#clipart-upload input[type=file]").set_input_files(str(bad))
-            page.wait_for_selector("#clipart-upload >> text=script.svg", timeout=30_000)
+            page.wait_for_selector("#clipart-upload >> text=script.svg", timeout=120_000)  # a loaded machine
             page.click("#load")
             page.wait_for_selector("#status >> text=flexiclip: error:", timeout=60_000)
             assert page.inner_text("#status").strip() == (

@@ -1,9 +1,10 @@
 """The Gradio Blocks page of ``flexiclip ui``: clipart → motion → run → result.
 
 Layout (left to right): **1 Clipart** (upload or bundled example, rig preview where a
-click moves / adds / removes a keypoint), **2 Motion** (built-in motion, pose editor, or
-text prompt), **3 Run** (frames, size, steps, seed, Animate / Cancel, progress, GIF,
-animated SVG, MP4, contact sheet, downloads). The ``animate`` API endpoint takes
+click moves / adds / removes a keypoint), **2 Motion** (built-in motion or bundled clip,
+pose editor, text prompt, or motion file), **3 Run** (frames, size, steps, seed, fps, output
+options, Animate / Cancel, progress, GIF, animated SVG, MP4, contact sheet, downloads).
+The ``animate`` API endpoint takes
 ``(clipart file, motion name or "", prompt, frames, size, steps, seed[, rig_files[, motion_file]])``
 and returns ``(GIF file, run zip)``.
 """
@@ -16,8 +17,11 @@ from typing import Any
 import gradio as gr
 
 from flexiclip.errors import FlexiClipError
-from flexiclip.ui.handlers import RIG_MODES, SOURCES, Actions, ClipartShown, bundled_examples, session_of
-from flexiclip.ui.motion_sources import builtin_motions, gpu_note
+from flexiclip.ui.handlers import RIG_MODES, Actions, ClipartShown, bundled_examples, session_of
+from flexiclip.ui.motion_panel import motion_file_panel, wire_motion_file, wire_prompt_note
+from flexiclip.ui.motion_sources import gpu_note
+from flexiclip.ui.outputs_panel import OutputsPanel, outputs_panel
+from flexiclip.ui.run_motion import SOURCES, library_choices
 from flexiclip.ui.rig_uploads import RIG_EXTENSIONS
 from flexiclip.ui.labels_panel import labels_panel, wire_labels
 from flexiclip.ui.run_states import Watched
@@ -28,8 +32,9 @@ from flexiclip.ui.workdir import Workdir
 TOUR = """# FlexiClip
 **1** Upload a clipart (SVG, PNG, WebP, JPEG) or pick an example, then *Load*: the mesh, numbered
 keypoints and skeleton appear. Click a keypoint, then its new place, to fix the rig.
-**2** Choose the motion: a built-in one, key poses (pick a time, click a keypoint, click where it goes), or a
-text prompt. **3** *Animate* (one run at a time on this server; the page shows your place in the queue)."""
+**2** Choose the motion: a built-in one or a mocap clip, key poses (pick a time, click a keypoint, click where it
+goes), a text prompt, or a motion file (BVH, OpenPose, COCO, MediaPipe).
+**3** *Animate* (one run at a time on this server; the page shows your place in the queue)."""
 
 
 #: Small results (64 px) fill their box instead of sitting in a corner.
@@ -62,7 +67,7 @@ def _progress_reporter(progress: gr.Progress):
 
 def build_app(workdir: Workdir, actions: Actions) -> gr.Blocks:
     """The page; ``actions`` does the work (see :mod:`flexiclip.ui.handlers`)."""
-    motions = builtin_motions()
+    motions = library_choices()  # built-in motions, then the bundled mocap clips
     examples = list(bundled_examples())
     age = max(60, int(workdir.idle_seconds))  # Gradio's cached uploads live as long as an idle session
     with gr.Blocks(title="FlexiClip", delete_cache=(min(600, age), age)) as demo:
@@ -113,6 +118,7 @@ def build_app(workdir: Workdir, actions: Actions) -> gr.Blocks:
                     model = gr.Textbox(value="", label="Text-to-video model (a folder of the server's models)",
                                        placeholder=f"empty: the server's model ({actions.models.default_label})")
                     model_info = gr.Markdown(plain(actions.models.note("") + gpu_note()))
+                motion_files = motion_file_panel()
             with gr.Column(scale=1):
                 gr.Markdown("### 3 Run")
                 with gr.Row():
@@ -126,6 +132,7 @@ def build_app(workdir: Workdir, actions: Actions) -> gr.Blocks:
                     seed = gr.Number(0, label="Seed", precision=0, elem_id="seed")
                     fps = gr.Number(DEFAULTS["fps"], label="fps", precision=0, minimum=LIMITS["fps"][0],
                                     maximum=LIMITS["fps"][1], elem_id="fps")
+                outputs = outputs_panel()
                 with gr.Row():
                     run_btn = gr.Button("Animate", variant="primary", elem_id="animate")
                     cancel_btn = gr.Button("Cancel", variant="stop", elem_id="cancel")
@@ -137,7 +144,8 @@ def build_app(workdir: Workdir, actions: Actions) -> gr.Blocks:
                 svg.watermark = None  # type: ignore[assignment]
                 mp4 = gr.Video(label="MP4", interactive=False, height=300)
                 sheet = gr.Image(label="Contact sheet", interactive=False, height=160)
-                downloads = gr.File(label="Downloads (run zip, GIF, MP4, SVG, Lottie)", file_count="multiple",
+                downloads = gr.File(label="Downloads (run zip, GIF, MP4, SVG, Lottie, WebP; sprite sheet and sticker "
+                                    "as chosen)", file_count="multiple",
                                     interactive=False, elem_id="downloads")
         # the API endpoint's own (hidden) inputs and outputs
         with gr.Row(visible=False):
@@ -170,11 +178,12 @@ def build_app(workdir: Workdir, actions: Actions) -> gr.Blocks:
 
         # -- motion ---------------------------------------------------------------------------
         def on_source(src):
-            return (gr.update(visible=src == SOURCES[0]), gr.update(visible=src == SOURCES[1]),
-                    gr.update(visible=src == SOURCES[2]))
+            return tuple(gr.update(visible=src == name) for name in SOURCES)
 
-        source.change(on_source, source, [builtin_box, poses_box, prompt_box], api_visibility="private",
-                      queue=False)
+        source.change(on_source, source, [builtin_box, poses_box, prompt_box, motion_files.box],
+                      api_visibility="private", queue=False)
+        wire_motion_file(motion_files, workdir, actions, plain)
+        wire_prompt_note(prompt, model, model_info, workdir, actions, plain, gpu_note())
         pose_out = [status, pose_img, keys]
 
         def pose_result(s: ClipartShown):
@@ -212,6 +221,12 @@ def build_app(workdir: Workdir, actions: Actions) -> gr.Blocks:
             return pose_result(actions.load_keys(session_of(workdir, request), up, t))
 
         keys_loaded = keys_upload.upload(on_keys_upload, [keys_upload, key_t], pose_out, api_visibility="private")
+
+        def loop_shown(request: gr.Request):  # a loaded file's "loop" is the checkbox's too
+            editor = session_of(workdir, request).editor
+            return gr.update(value=editor.loop) if editor is not None else gr.update()
+
+        keys_loaded.then(loop_shown, None, loop, api_visibility="private", queue=False)
         model.submit(lambda m: plain(actions.models.note(m)), model, model_info, api_visibility="private")
 
         wire_labels(workdir, actions, labels_box, labels_btn, part, shown, [loaded, rig_clicked], _shown)
@@ -226,8 +241,8 @@ def build_app(workdir: Workdir, actions: Actions) -> gr.Blocks:
             sess.shown_run = None
             return ("queued: waiting for the server (your place shows on the animation box)",) + (None,) * 5
 
-        def on_run(src, mot, cyc, amp, prm, mdl, n, sz, st, sd, rate, body_part, request: gr.Request,
-                   progress=gr.Progress()):  # noqa: B008 - Gradio's way to hand an event its tracker
+        def on_run(src, mot, cyc, amp, prm, mdl, n, sz, st, sd, rate, body_part, span, bg, fit, sheet_on, sticker,
+                   request: gr.Request, progress=gr.Progress()):  # noqa: B008 - Gradio's way to hand an event its tracker
             """The status line as the run goes (its results follow in on_results)."""
             sess = session_of(workdir, request)
             if sess.cancel.is_set():  # Cancel pressed while it waited in the queue
@@ -235,7 +250,8 @@ def build_app(workdir: Workdir, actions: Actions) -> gr.Blocks:
                 return
             watched: Watched[RunFiles] = Watched(
                 lambda report: actions.animate(sess, src, mot, cyc, amp, prm, mdl, n, sz, st, sd, report, fps=rate,
-                                               part=body_part), sess.cancel)
+                                               part=body_part,
+                                               out=OutputsPanel.values(bg, fit, sheet_on, sticker, span)), sess.cancel)
             for text, fraction in watched.updates():
                 progress(fraction, desc=text)
                 yield plain(text)
@@ -248,7 +264,8 @@ def build_app(workdir: Workdir, actions: Actions) -> gr.Blocks:
                 raise exc or RuntimeError("the run returned nothing")
             else:
                 sess.shown_run = files
-                yield plain(f"done: {files.folder.name} ({int(n)} frames) · {sess.rig_origin}")
+                note = f" · {files.note}" if files.note else ""
+                yield plain(f"done: {files.folder.name} ({int(n)} frames){note} · {sess.rig_origin}")
 
         def on_results(request: gr.Request):  # the results of the run the status names, or none
             files: RunFiles | None = session_of(workdir, request).shown_run
@@ -258,7 +275,8 @@ def build_app(workdir: Workdir, actions: Actions) -> gr.Blocks:
                     str(files.contact_sheet) if files.contact_sheet else None, [str(p) for p in files.downloads()])
 
         run_btn.click(on_queue, None, run_out, queue=False, api_visibility="private").then(
-            on_run, [source, motion, cycles, amplitude, prompt, model, frames, size, steps, seed, fps, part],
+            on_run, [source, motion, cycles, amplitude, prompt, model, frames, size, steps, seed, fps, part,
+                     motion_files.motion_range, *outputs.inputs],
             run_status,
             concurrency_limit=1, concurrency_id="animate", api_visibility="private",
             show_progress_on=[gif]).then(  # one progress bar (step, loss, ETA), not six

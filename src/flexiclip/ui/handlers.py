@@ -23,19 +23,20 @@ from flexiclip.rig.rig_json import save_rig_json
 from flexiclip.ui import limits as lim
 from flexiclip.ui.labels_editor import parse_label_rows, part_names
 from flexiclip.ui.models import ModelPolicy
-from flexiclip.ui.motion_sources import builtin_keyframes
 from flexiclip.ui.pose_editor import PoseEditor, key_time
 from flexiclip.ui.previews import EDIT_SIZE, PREVIEW_SCALE, ClipartView
 from flexiclip.ui.rig_edits import add_keypoint, move_keypoint, nearest_keypoint, remove_keypoint
 from flexiclip.ui.rig_uploads import RIG_EXTENSIONS, choose_rig, count_circles
 from flexiclip.ui.timeline import describe as describe_scrub
 from flexiclip.ui.timeline import scrub
+from flexiclip.ui.motion_files import import_motion, is_keyframes_file
+from flexiclip.ui.outputs import RunOutputs, published_copy
+from flexiclip.ui.run_motion import SOURCES, choose_motion
 from flexiclip.ui.runs import DEFAULTS, LIMITS, Report, RunFiles, Runner, RunRequest, check_limits
 from flexiclip.ui.workdir import Session, Workdir
 
 log = logging.getLogger(__name__)
 
-SOURCES = ("Built-in motion", "Key poses", "Text prompt")
 #: Room a run needs in the work folder, per frame pixel (frames, GIF, MP4, zip and published copies).
 RUN_BYTES_PER_PIXEL_FRAME = 16
 RIG_MODES = ("Move keypoint", "Add keypoint", "Remove keypoint")
@@ -294,12 +295,14 @@ class Actions:
     # -- runs -------------------------------------------------------------------------------------
     def animate(self, sess: Session, source: str, motion: str, cycles: object, amplitude: object, prompt: str,
                 model: str, frames: object, size: object, steps: object, seed: object, report: Report,
-                fps: object = DEFAULTS["fps"], part: str = "") -> RunFiles:
+                fps: object = DEFAULTS["fps"], part: str = "", out: RunOutputs | None = None) -> RunFiles:
         """Run an animation of the session's clipart; raises :class:`FlexiClipError` on bad input.
 
         Every input is checked before anything is written: a refused run leaves no file and
-        uses no run number; a run that fails or is cancelled leaves no folder.
+        uses no run number; a run that fails or is cancelled leaves no folder. ``out``: the
+        output options (background, fit, sprite sheet, stickers, a motion file's range).
         """
+        out = out or RunOutputs()
         if sess.view is None:
             raise InputError("load a clipart first")
         view: ClipartView = sess.view
@@ -307,23 +310,11 @@ class Actions:
         sd = lim.whole_number("seed", seed, 0, lim.MAX_SEED)
         rate = lim.whole_number("fps", fps, *LIMITS["fps"])
         lim.check_work(n, sz, st, self.limits)
-        keyframes: dict | None = None
-        model_name = ""
-        if source == "Built-in motion":
-            if not motion:
-                raise InputError("pick a built-in motion")
-            c = lim.number("cycles", cycles, 0.1, 16)
-            a = lim.number("amplitude", amplitude, 0.0, 4)
-            keyframes = builtin_keyframes(motion, view.rig, n, cycles=c, amplitude=a, size=EDIT_SIZE,
-                                          part=(part or "").strip() or None)
-        elif source == "Key poses":
-            if not sess.editor.keys:
-                raise InputError("no key poses yet: pick a time, click a keypoint, then click where it goes")
-            keyframes = sess.editor.to_keyframes()
-        elif not (prompt or "").strip():
-            raise InputError("type a text prompt")
-        else:
-            model_name = self.models.resolve(model)
+        chosen = choose_motion(sess, self.models, source, motion, cycles, amplitude, part, prompt, model, n,
+                               out.motion_range)
+        keyframes = chosen.keyframes
+        if chosen.note:
+            report(f"running: {chosen.note}", None)
         keys_path = None
         if keyframes is not None:
             keyframes = dict(keyframes)
@@ -331,18 +322,22 @@ class Actions:
             keys_path = atomic_write_text(inside(sess.folder, "run_keyframes.json"), json.dumps(keyframes, indent=1))
         self.workdir.make_room(sess, need=RUN_BYTES_PER_PIXEL_FRAME * n * sz * sz)
         rig = self._save_rig(sess)
-        out = sess.new_run_folder()
-        req = RunRequest(clipart=view.path, out=out, frames=n, size=sz, steps=st, seed=sd, fps=rate, rig=rig,
-                         keyframes=keys_path, prompt=prompt or "", model=model_name)
+        folder = sess.new_run_folder()
+        req = RunRequest(clipart=view.path, out=folder, frames=n, size=sz, steps=st, seed=sd, fps=rate, rig=rig,
+                         keyframes=keys_path, prompt=(prompt or "") if chosen.model else "", model=chosen.model,
+                         motion=chosen.motion, motion_range=chosen.motion_range, **out.request_options())
+
         def named(text: str, fraction: float | None) -> None:  # "running run_002: step 4 ..."
             state, _, rest = text.partition(": ")
-            report(f"{state} {out.name}: {rest}" if rest else text, fraction)
+            report(f"{state} {folder.name}: {rest}" if rest else text, fraction)
 
         sess.running = True
         try:
-            return self.publish_run(sess, self.runner.run(req, sess.cancel, named))
+            files = self.publish_run(sess, self.runner.run(req, sess.cancel, named))
+            files.note = chosen.note
+            return files
         except BaseException:
-            sess.remove_run(out)
+            sess.remove_run(folder)
             raise
         finally:
             sess.running = False
@@ -351,19 +346,16 @@ class Actions:
     def publish_run(self, sess: Session, files: RunFiles) -> RunFiles:
         """The run's files as published copies (what the page and the API may fetch), replacing
         the session's previous run on screen; ``folder`` stays the run folder."""
-        kinds = [f for f in (files.zip, files.gif, files.mp4, files.svg, files.lottie, files.contact_sheet,
-                             files.checkpoint) if f is not None]
+        kinds = files.files()
         shown = dict(zip(kinds, self.workdir.publish(sess, "run", kinds)))
-        pick = lambda p: shown[p] if p is not None else None  # noqa: E731
-        return RunFiles(folder=files.folder, zip=shown[files.zip], gif=shown[files.gif], mp4=pick(files.mp4),
-                        svg=pick(files.svg), lottie=pick(files.lottie), contact_sheet=pick(files.contact_sheet),
-                        checkpoint=pick(files.checkpoint))
+        return published_copy(files, shown)
 
     def animate_api(self, sess: Session, upload: str | None, motion: str, prompt: str, frames: object,
                     size: object, steps: object, seed: object, report: Report,
                     rig_files: list[str] | None = None, motion_file: str | None = None) -> RunFiles:
         """The ``animate`` API: a clipart file (with optional rig files) and a motion name, a
-        keyframes file (``motion_file``) or a prompt. The session's memory is freed after it."""
+        ``motion_file`` (a keyframes JSON, or as ``--motion FILE``: BVH, a zip of OpenPose
+        frames, COCO or MediaPipe JSON) or a prompt. The session's memory is freed after it."""
         sess.cancel.clear()  # a new run
         if not upload:
             raise InputError("give a clipart file")
@@ -379,14 +371,16 @@ class Actions:
             shown = self.load_clipart(sess, upload, list(rig_files or []), None)
             if sess.view is None or shown.status.startswith("flexiclip: error:"):
                 raise InputError(shown.status.removeprefix("flexiclip: error: "))
-            source = "Built-in motion" if motion else "Key poses" if motion_file else "Text prompt"
-            if motion_file:
+            source = SOURCES[0] if motion else SOURCES[1] if motion_file else SOURCES[2]
+            if motion_file and not is_keyframes_file(Path(motion_file)):  # BVH, OpenPose zip, COCO, MediaPipe
+                sess.motion, source = import_motion(sess, [motion_file], self.workdir.max_upload_bytes), SOURCES[3]
+            elif motion_file:
                 loaded = self.load_keys(sess, motion_file, 0.0)
                 if loaded.status.startswith("flexiclip: error:"):
                     raise InputError(loaded.status.removeprefix("flexiclip: error: "))
             return self.animate(sess, source, motion, 1.0, 1.0, prompt or "", "", frames, size, steps, seed, report)
         finally:
-            sess.view = sess.editor = None  # an API call has no next click: free its memory now
+            sess.view = sess.editor = sess.motion = None  # an API call has no next click: free its memory now
 
 
 def session_of(workdir: Workdir, request: object) -> Session:

@@ -50,11 +50,16 @@ class ModelPolicy:
         ``--models-dir``: the only place the page's model box may name.
     default_ok : bool
         Whether ``default`` can be loaded offline here (checked once, by :meth:`check_default`).
+    offline_prompts : bool
+        The operator gave no ``--model`` (``default`` is ``animate``'s): when it is not here, a
+        prompt picks a library motion offline (:meth:`picks_offline`), as ``flexiclip animate``
+        does without ``--model`` or a GPU.
     """
 
     default: str = ""
     models_dir: Path | None = None
     default_ok: bool = field(default=False)
+    offline_prompts: bool = False
 
     def __post_init__(self) -> None:
         if self.models_dir is not None:
@@ -103,8 +108,16 @@ class ModelPolicy:
             raise self.refused(typed)
         return str(folder)
 
+    def picks_offline(self, typed: str) -> bool:
+        """Whether a prompt with model box ``typed`` picks a library motion instead of a model
+        (no model typed, none configured or the default one missing)."""
+        return not (typed or "").strip() and not self.default_ok and (self.offline_prompts or not self.default)
+
     def note(self, typed: str) -> str:
         """One line for the page on ``typed`` (the same wording for every refused name)."""
+        if self.picks_offline(typed):
+            return ("No text-to-video model on this server: a prompt picks a built-in motion or mocap clip from its "
+                    "words (offline, as the command line does), and the page says which.")
         try:
             model = self.resolve(typed)
         except ModelNotFoundError as exc:

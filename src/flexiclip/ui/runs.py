@@ -52,7 +52,17 @@ class RunRequest:
     keyframes : Path or None
         Keyframes file (built-in motion or key poses): keyframes guidance.
     prompt, model : str
-        Text prompt and text-to-video model (SDS guidance when ``keyframes`` is None).
+        Text prompt and text-to-video model (SDS guidance when ``keyframes`` and ``motion`` are None).
+    motion, motion_range : str or None
+        ``--motion`` (a bundled clip's name or a motion file / OpenPose folder of the session)
+        and ``--motion-range``.
+    background : str
+        ``--background`` of the GIF and MP4 (:mod:`flexiclip.export.background`).
+    fit : bool
+        ``--fit``: the canvas cropped and scaled to the clip's extent.
+    spritesheet, telegram : bool
+        Also write the sprite sheet (``flexiclip export --spritesheet``) and the stickers
+        (``--telegram``: ``animation.tgs`` for vector runs, ``animation_sticker.webm``).
     """
 
     clipart: Path
@@ -66,6 +76,12 @@ class RunRequest:
     keyframes: Path | None = None
     prompt: str = ""
     model: str = ""
+    motion: str | None = None
+    motion_range: str | None = None
+    background: str = "transparent"
+    fit: bool = False
+    spritesheet: bool = False
+    telegram: bool = False
 
 
 @dataclass
@@ -80,10 +96,20 @@ class RunFiles:
     lottie: Path | None
     contact_sheet: Path | None
     checkpoint: Path | None = None
+    webp: Path | None = None
+    sheet: tuple[Path, ...] = ()
+    stickers: tuple[Path, ...] = ()
+    note: str = ""
+
+    def files(self) -> list[Path]:
+        """Every file the run offers (the zip first; the contact sheet last)."""
+        return [p for p in (self.zip, self.gif, self.mp4, self.svg, self.lottie, self.webp, *self.sheet,
+                            *self.stickers, self.checkpoint, self.contact_sheet) if p is not None]
 
     def downloads(self) -> list[Path]:
-        """The run zip, the animations, then the (optional) checkpoint."""
-        return [p for p in (self.zip, self.gif, self.mp4, self.svg, self.lottie, self.checkpoint) if p is not None]
+        """The run zip, the animations (GIF, MP4, SVG, Lottie, WebP, sprite sheet, stickers), then the
+        (optional) checkpoint."""
+        return [p for p in self.files() if p != self.contact_sheet]
 
 
 def check_limits(frames: object, size: object, steps: object, seed: object = 0) -> tuple[int, int, int]:
@@ -109,6 +135,9 @@ def portable_config(out: Path) -> None:
     cfg.rig = layout.RIG if (out / layout.RIG).is_file() else None
     cfg.keyframes = layout.KEYFRAMES if (out / layout.KEYFRAMES).is_file() else None
     cfg.keypoints = cfg.skeleton = cfg.layers = cfg.target = None
+    if cfg.motion and cfg.keyframes:  # a motion file or clip: the key poses it gave are the run's keyframes.json
+        cfg.motion = cfg.motion_range = cfg.motion_retarget = None
+        cfg.guidance = "keyframes"
     if cfg.model and Path(cfg.model).is_absolute():
         cfg.model = Path(cfg.model).name
     save_config(cfg, out / layout.CONFIG)
@@ -153,7 +182,8 @@ class Runner:
             "clipart": req.clipart, "prompt": req.prompt, "out": req.out, "size": size, "frames": frames,
             "fps": whole_number("fps", req.fps, *LIMITS["fps"]),
             "seed": int(req.seed), "guidance": "keyframes" if req.keyframes else "sds", "rig": req.rig,
-            "keyframes": req.keyframes, "model": req.model or None, "steps": steps})
+            "keyframes": req.keyframes, "model": req.model or None, "steps": steps, "motion": req.motion,
+            "motion_range": req.motion_range, "background": req.background, "fit": bool(req.fit)})
         cfg.validate()  # before waiting for the previous run
         report("queued: waiting for the previous run to finish", None)
         out = Path(req.out)
@@ -176,6 +206,7 @@ class Runner:
                 report("running: writing the zip", 1.0)
                 if req.keyframes is not None and not (out / layout.KEYFRAMES).exists():
                     shutil.copyfile(req.keyframes, inside(out, layout.KEYFRAMES))
+                extras = _extras(out, req)
                 portable_config(out)
                 zipped = zip_folder(out, out.with_suffix(".zip"))
             except BaseException:
@@ -187,4 +218,17 @@ class Runner:
         return RunFiles(folder=out, zip=zipped, gif=out / "animation.gif",
                         mp4=present("animation.mp4"), svg=present("animation.svg"),
                         lottie=present("animation.json"), contact_sheet=present(layout.CONTACT_SHEET),
-                        checkpoint=present(layout.CHECKPOINT))
+                        checkpoint=present(layout.CHECKPOINT), webp=present(layout.ANIMATION_FILES["webp"]),
+                        sheet=extras[0], stickers=extras[1])
+
+
+def _extras(out: Path, req: RunRequest) -> tuple[tuple[Path, ...], tuple[Path, ...]]:
+    """The sprite sheet's and the stickers' files of a finished run, as ``flexiclip export`` writes them."""
+    from flexiclip.runs.extras import run_spritesheet, run_telegram
+
+    sheet: tuple[Path, ...] = ()
+    if req.spritesheet:
+        written = run_spritesheet(out)
+        sheet = (written.atlas, written.json, written.godot)
+    stickers = tuple(run_telegram(out)[0]) if req.telegram else ()
+    return sheet, stickers

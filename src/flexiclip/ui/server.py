@@ -103,11 +103,12 @@ def serve(host: str = "127.0.0.1", port: int = 7860, workdir: Path = Path("flexi
     from flexiclip.ui.models import ModelPolicy
     from flexiclip.ui.runs import Runner
 
+    offline = model is None  # no --model: a prompt picks a library motion when the default is not here
     if model is None:
         from flexiclip.train.config import DEFAULT_MODEL
 
         model = DEFAULT_MODEL
-    policy = ModelPolicy(default=model, models_dir=models_dir).check_default()
+    policy = ModelPolicy(default=model, models_dir=models_dir, offline_prompts=offline).check_default()
     warning = exposure_warning(host, login)
     if warning:
         log.warning(warning)

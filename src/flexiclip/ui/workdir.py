@@ -84,6 +84,8 @@ class Session:
         Keypoint picked in the rig view by a first "move" click.
     rig_origin : str
         Which rig the clipart has and where it came from, as the page says it.
+    motion : MotionUpload or None
+        The uploaded motion file (:mod:`flexiclip.ui.motion_files`), if any.
     shown_run : RunFiles or None
         The finished run whose results the page shows (None while a run is queued or running).
     last_used : float
@@ -103,6 +105,7 @@ class Session:
     editor: Any = None
     rig_pick: int | None = None
     rig_origin: str = ""
+    motion: Any = None
     shown_run: Any = None
     last_used: float = field(default_factory=time.monotonic)
     running: bool = False
