@@ -78,6 +78,8 @@ def test_page_motion_file_offline_prompt_and_new_downloads(server: UIServer, tmp
     if not Path(CHROMIUM).exists():
         pytest.skip(f"no Chromium at {CHROMIUM} (.ci/run installs Debian's chromium)")
     bvh = write_bvh(tmp_path / "swing.bvh", arm_swing_poses(12))
+    once = tmp_path / "once.json"  # Pip's wave, not looping
+    once.write_text(json.dumps({**json.loads((EXAMPLES / "pip_wave_keyframes.json").read_text()), "loop": False}))
     junk = tmp_path / "junk.bvh"
     junk.write_text(HOSTILE_MOTION["junk.bvh"][0])
     with sync_api.sync_playwright() as p:
@@ -91,6 +93,16 @@ def test_page_motion_file_offline_prompt_and_new_downloads(server: UIServer, tmp
             page.locator("#source").get_by_label("Text prompt", exact=True).check()  # the offline prompt: its pick
             page.get_by_placeholder("a man dancing").fill("a boxer throws a punch")
             page.wait_for_selector("text=the prompt picks the motion 'punch'", timeout=60_000)
+            page.locator("#source").get_by_label("Key poses", exact=True).check()  # a file's loop is the box's
+            loop = page.get_by_label("Loop (return to the first pose)")
+            assert loop.is_checked()
+            page.locator("#keys-upload input[type=file]").set_input_files(str(once))
+            page.wait_for_selector("#status >> text=from once.json", timeout=60_000)
+            for _ in range(60):
+                if not loop.is_checked():
+                    break
+                page.wait_for_timeout(1000)
+            assert not loop.is_checked()
             page.locator("#source").get_by_label("Motion file", exact=True).check()
             page.locator("#motion-upload input[type=file]").set_input_files(str(junk))
             page.wait_for_selector("#motion-status >> text=flexiclip: error:", timeout=60_000)
