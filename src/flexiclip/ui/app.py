@@ -282,11 +282,10 @@ def build_app(workdir: Workdir, actions: Actions) -> gr.Blocks:
             show_progress_on=[gif]).then(  # one progress bar (step, loss, ETA), not six
             on_results, None, run_out[1:], api_visibility="private", queue=False)
 
-        def on_cancel(request: gr.Request):  # the run ends itself after its step and says "cancelled"
-            session_of(workdir, request).cancel.set()
-            return ("cancelling: the run stops after its current step",) + (None,) * 5
+        def on_cancel(request: gr.Request):  # the run's own stream says "cancelling", then "cancelled"
+            session_of(workdir, request).cancel.set()  # (an answer here could land after "cancelled": none)
 
-        cancel_btn.click(on_cancel, None, run_out, queue=False, api_visibility="private")
+        cancel_btn.click(on_cancel, None, None, queue=False, api_visibility="private")
 
         def animate_api(clipart, motion_name, text, n, sz, st, sd, request: gr.Request, rig_files=None,
                         motion_file=None, progress=gr.Progress()):  # noqa: B008 - as in on_run

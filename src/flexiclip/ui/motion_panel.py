@@ -45,6 +45,7 @@ def wire_motion_file(panel: MotionFilePanel, workdir: Workdir, actions: Actions,
         sess.motion = None
         uploads = [str(f) for f in ([files] if isinstance(files, str) else files or [])]
         try:
+            workdir.make_room(sess, need=2 * workdir.max_upload_bytes)  # the upload and what a zip unpacks to
             sess.motion = import_motion(sess, uploads, workdir.max_upload_bytes)
         except (FlexiClipError, OSError) as exc:
             return plain(actions.error(exc))
@@ -54,8 +55,8 @@ def wire_motion_file(panel: MotionFilePanel, workdir: Workdir, actions: Actions,
         session_of(workdir, request).motion = None
         return ""
 
-    panel.upload.upload(on_upload, panel.upload, panel.status, api_visibility="private", concurrency_limit=2,
-                        concurrency_id="load")
+    panel.upload.upload(on_upload, panel.upload, panel.status, api_visibility="private",
+                        concurrency_limit=actions.limits.max_loads, concurrency_id="load")  # as clipart loads
     panel.upload.clear(on_clear, None, panel.status, api_visibility="private", queue=False)
 
 

@@ -17,10 +17,14 @@ T = TypeVar("T")
 
 #: The states, in the words the status line starts with.
 STATES = ("queued", "running", "cancelled", "failed", "done")
+#: What the status says between Cancel and the end of the run's step.
+CANCELLING = "cancelling: the run stops after its current step"
 
 
 class Watched(Generic[T]):
-    """``job(report)`` in a daemon thread; :meth:`updates` yields ``(text, fraction)`` as it reports.
+    """``job(report)`` in a daemon thread; :meth:`updates` yields ``(text, fraction)`` as it reports,
+    and :data:`CANCELLING` once ``cancel`` is set while the job still runs (in the same stream as
+    the final state, so a late answer to the Cancel click can never overwrite "cancelled").
 
     Parameters
     ----------
@@ -60,6 +64,8 @@ class Watched(Generic[T]):
                 self._thread.join(self.poll)
                 with self._lock:
                     latest = self._latest
+                if self.cancel.is_set():  # in this stream, so never after the run's final state
+                    latest = (CANCELLING, latest[1])
                 if latest != shown:
                     shown = latest
                     yield latest
