@@ -3,6 +3,7 @@ the offline prompt's choice, and the new outputs (WebP, sprite sheet, sticker) a
 
 from __future__ import annotations
 
+import gzip
 import json
 import zipfile
 from pathlib import Path
@@ -136,4 +137,4 @@ def test_page_motion_file_offline_prompt_and_new_downloads(server: UIServer, tmp
     from flexiclip.export.telegram import validate_tgs
 
     assert validate_tgs(tgs.read_bytes()) == []
-    assert json.loads(__import__("gzip").decompress(tgs.read_bytes()))["w"] == 512
+    assert json.loads(gzip.decompress(tgs.read_bytes()))["w"] == 512
