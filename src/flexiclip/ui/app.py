@@ -116,7 +116,9 @@ def build_app(workdir: Workdir, actions: Actions) -> gr.Blocks:
                 with gr.Column(visible=False) as prompt_box:
                     prompt = gr.Textbox(label="Text prompt", placeholder="a man dancing")
                     model = gr.Textbox(value="", label="Text-to-video model (a folder of the server's models)",
-                                       placeholder=f"empty: the server's model ({actions.models.default_label})")
+                                       placeholder="empty: a built-in motion picked from the prompt (no model here)"
+                                       if actions.models.picks_offline("")
+                                       else f"empty: the server's model ({actions.models.default_label})")
                     model_info = gr.Markdown(plain(actions.models.note("") + gpu_note()))
                 motion_files = motion_file_panel()
             with gr.Column(scale=1):
