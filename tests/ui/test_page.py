@@ -107,7 +107,7 @@ def test_page_run_states_cancel_and_full_errors(server: UIServer, tmp_path: Path
             page.wait_for_selector("#load", timeout=60_000)
             page.click("#load")  # the bundled example
             page.wait_for_selector("#status >> text=keypoints", timeout=60_000)
-            assert "json rig, from the bundled example" in page.inner_text("#status")
+            assert "rig: 13 keypoints from pip_rig.json (found beside the clipart)" in page.inner_text("#status")
             for sel, value in (("#frames", "4"), ("#size", "48"), ("#steps", "1")):
                 page.locator(f"{sel} input").fill(value)
             page.click("#animate")
@@ -124,7 +124,7 @@ def test_page_run_states_cancel_and_full_errors(server: UIServer, tmp_path: Path
             assert page.locator("#result-gif img").count() == 0 and "run_001" not in page.inner_text("#downloads")
             assert not list(server.workdir.glob("sessions/*/runs/run_002"))
             page.locator("#clipart-upload input[type=file]").set_input_files(str(bad))
-            page.wait_for_selector("#clipart-upload >> text=script.svg", timeout=30_000)
+            page.wait_for_selector("#clipart-upload >> text=script.svg", timeout=120_000)  # a loaded machine
             page.click("#load")
             page.wait_for_selector("#status >> text=flexiclip: error:", timeout=60_000)
             assert page.inner_text("#status").strip() == (

@@ -18,21 +18,25 @@ import numpy as np
 from flexiclip.errors import FlexiClipError, InputError
 from flexiclip.examples import EXAMPLES
 from flexiclip.io_utils import atomic_write_text, inside
-from flexiclip.rig.rig import Rig
+from flexiclip.rig.rig import Rig, rig_line
 from flexiclip.rig.rig_json import save_rig_json
 from flexiclip.ui import limits as lim
+from flexiclip.ui.labels_editor import parse_label_rows, part_names
 from flexiclip.ui.models import ModelPolicy
-from flexiclip.ui.motion_sources import builtin_keyframes
 from flexiclip.ui.pose_editor import PoseEditor, key_time
 from flexiclip.ui.previews import EDIT_SIZE, PREVIEW_SCALE, ClipartView
 from flexiclip.ui.rig_edits import add_keypoint, move_keypoint, nearest_keypoint, remove_keypoint
 from flexiclip.ui.rig_uploads import RIG_EXTENSIONS, choose_rig, count_circles
+from flexiclip.ui.timeline import describe as describe_scrub
+from flexiclip.ui.timeline import scrub
+from flexiclip.ui.motion_files import import_motion, is_keyframes_file
+from flexiclip.ui.outputs import RunOutputs, published_copy
+from flexiclip.ui.run_motion import SOURCES, choose_motion
 from flexiclip.ui.runs import DEFAULTS, LIMITS, Report, RunFiles, Runner, RunRequest, check_limits
 from flexiclip.ui.workdir import Session, Workdir
 
 log = logging.getLogger(__name__)
 
-SOURCES = ("Built-in motion", "Key poses", "Text prompt")
 #: Room a run needs in the work folder, per frame pixel (frames, GIF, MP4, zip and published copies).
 RUN_BYTES_PER_PIXEL_FRAME = 16
 RIG_MODES = ("Move keypoint", "Add keypoint", "Remove keypoint")
@@ -165,7 +169,7 @@ class Actions:
             return ClipartShown(self.error(exc))
         sess.keep_load_folder(folder)
         sess.view, sess.rig_pick = view, None
-        sess.rig_origin = choice.describe(view.rig.source)
+        sess.rig_origin = choice.describe(view.rig)
         sess.editor = PoseEditor(rest=np.asarray(view.rig.keypoints, dtype=np.float64), size=EDIT_SIZE)
         self._save_rig(sess)
         return self._show(sess, f"{view.summary()} · {sess.rig_origin}")
@@ -200,12 +204,25 @@ class Actions:
             sess.rig_pick = None
             return ClipartShown(self.error(exc))
         sess.view = new_view
-        sess.rig_origin = "json rig, edited in the page"
+        sess.rig_origin = rig_line(new_view.rig)
         if mode == "Remove keypoint":
             sess.editor.drop_keypoint(hit)
         sess.editor.rest = np.asarray(new_view.rig.keypoints, dtype=np.float64)
         self._save_rig(sess)
         return self._show(sess, f"{status}; {new_view.summary()}", t)
+
+    def relabel(self, sess: Session, text: str) -> ClipartShown:
+        """Store edited ``chain -> label`` rows (:mod:`flexiclip.ui.labels_editor`) in the session's rig."""
+        if sess.view is None:
+            return ClipartShown("load a clipart first")
+        view: ClipartView = sess.view
+        try:
+            body = parse_label_rows(text or "", view.rig.keypoints, view.rig.edges, view.body)
+        except FlexiClipError as exc:
+            return ClipartShown(self.error(exc))
+        view.relabel(body)
+        self._save_rig(sess)
+        return self._show(sess, f"part labels set ({len(body.parts)} parts): {', '.join(part_names(body))}")
 
     # -- pose editor ------------------------------------------------------------------------------
     def pose_click(self, sess: Session, t: float, index: object) -> ClipartShown:
@@ -227,6 +244,20 @@ class Actions:
         has = key_time(t) in sess.editor.keys
         status = f"t = {key_time(t):g}: " + ("key pose" if has else "no key pose yet (rest pose shown)")
         return ClipartShown(status, None, self._pose_png(sess, t), sess.editor.rows())
+
+    def scrub(self, sess: Session, t: float, frames: object) -> tuple[str, str | None, str]:
+        """The timeline scrub at clip time ``t`` of a ``frames``-frame run: status, the in-between
+        pose's picture (onion skins of the neighbouring keys) and its keypoints as JSON."""
+        if sess.view is None:
+            return "load a clipart first", None, ""
+        try:
+            n = lim.whole_number("frames", frames, *LIMITS["frames"])
+            s = scrub(sess.editor, sess.view.rig.edges, n, t)
+        except FlexiClipError as exc:
+            return self.error(exc), None, ""
+        onions = tuple(p for p in (s.previous, s.following) if p is not None)
+        png = sess.view.pose_preview(s.pose, inside(sess.folder, "preview_scrub.png"), onions=onions)
+        return describe_scrub(s, n), str(self.workdir.publish(sess, "scrub", [png])[0]), s.to_json()
 
     def delete_key(self, sess: Session, t: float) -> ClipartShown:
         if sess.view is None:
@@ -264,12 +295,14 @@ class Actions:
     # -- runs -------------------------------------------------------------------------------------
     def animate(self, sess: Session, source: str, motion: str, cycles: object, amplitude: object, prompt: str,
                 model: str, frames: object, size: object, steps: object, seed: object, report: Report,
-                fps: object = DEFAULTS["fps"], part: str = "") -> RunFiles:
+                fps: object = DEFAULTS["fps"], part: str = "", out: RunOutputs | None = None) -> RunFiles:
         """Run an animation of the session's clipart; raises :class:`FlexiClipError` on bad input.
 
         Every input is checked before anything is written: a refused run leaves no file and
-        uses no run number; a run that fails or is cancelled leaves no folder.
+        uses no run number; a run that fails or is cancelled leaves no folder. ``out``: the
+        output options (background, fit, sprite sheet, stickers, a motion file's range).
         """
+        out = out or RunOutputs()
         if sess.view is None:
             raise InputError("load a clipart first")
         view: ClipartView = sess.view
@@ -277,23 +310,11 @@ class Actions:
         sd = lim.whole_number("seed", seed, 0, lim.MAX_SEED)
         rate = lim.whole_number("fps", fps, *LIMITS["fps"])
         lim.check_work(n, sz, st, self.limits)
-        keyframes: dict | None = None
-        model_name = ""
-        if source == "Built-in motion":
-            if not motion:
-                raise InputError("pick a built-in motion")
-            c = lim.number("cycles", cycles, 0.1, 16)
-            a = lim.number("amplitude", amplitude, 0.0, 4)
-            keyframes = builtin_keyframes(motion, view.rig, n, cycles=c, amplitude=a, size=EDIT_SIZE,
-                                          part=(part or "").strip() or None)
-        elif source == "Key poses":
-            if not sess.editor.keys:
-                raise InputError("no key poses yet: pick a time, click a keypoint, then click where it goes")
-            keyframes = sess.editor.to_keyframes()
-        elif not (prompt or "").strip():
-            raise InputError("type a text prompt")
-        else:
-            model_name = self.models.resolve(model)
+        chosen = choose_motion(sess, self.models, source, motion, cycles, amplitude, part, prompt, model, n,
+                               out.motion_range)
+        keyframes = chosen.keyframes
+        if chosen.note:
+            report(f"running: {chosen.note}", None)
         keys_path = None
         if keyframes is not None:
             keyframes = dict(keyframes)
@@ -301,18 +322,22 @@ class Actions:
             keys_path = atomic_write_text(inside(sess.folder, "run_keyframes.json"), json.dumps(keyframes, indent=1))
         self.workdir.make_room(sess, need=RUN_BYTES_PER_PIXEL_FRAME * n * sz * sz)
         rig = self._save_rig(sess)
-        out = sess.new_run_folder()
-        req = RunRequest(clipart=view.path, out=out, frames=n, size=sz, steps=st, seed=sd, fps=rate, rig=rig,
-                         keyframes=keys_path, prompt=prompt or "", model=model_name)
+        folder = sess.new_run_folder()
+        req = RunRequest(clipart=view.path, out=folder, frames=n, size=sz, steps=st, seed=sd, fps=rate, rig=rig,
+                         keyframes=keys_path, prompt=(prompt or "") if chosen.model else "", model=chosen.model,
+                         motion=chosen.motion, motion_range=chosen.motion_range, **out.request_options())
+
         def named(text: str, fraction: float | None) -> None:  # "running run_002: step 4 ..."
             state, _, rest = text.partition(": ")
-            report(f"{state} {out.name}: {rest}" if rest else text, fraction)
+            report(f"{state} {folder.name}: {rest}" if rest else text, fraction)
 
         sess.running = True
         try:
-            return self.publish_run(sess, self.runner.run(req, sess.cancel, named))
+            files = self.publish_run(sess, self.runner.run(req, sess.cancel, named))
+            files.note = chosen.note
+            return files
         except BaseException:
-            sess.remove_run(out)
+            sess.remove_run(folder)
             raise
         finally:
             sess.running = False
@@ -321,19 +346,16 @@ class Actions:
     def publish_run(self, sess: Session, files: RunFiles) -> RunFiles:
         """The run's files as published copies (what the page and the API may fetch), replacing
         the session's previous run on screen; ``folder`` stays the run folder."""
-        kinds = [f for f in (files.zip, files.gif, files.mp4, files.svg, files.lottie, files.contact_sheet,
-                             files.checkpoint) if f is not None]
+        kinds = files.files()
         shown = dict(zip(kinds, self.workdir.publish(sess, "run", kinds)))
-        pick = lambda p: shown[p] if p is not None else None  # noqa: E731
-        return RunFiles(folder=files.folder, zip=shown[files.zip], gif=shown[files.gif], mp4=pick(files.mp4),
-                        svg=pick(files.svg), lottie=pick(files.lottie), contact_sheet=pick(files.contact_sheet),
-                        checkpoint=pick(files.checkpoint))
+        return published_copy(files, shown)
 
     def animate_api(self, sess: Session, upload: str | None, motion: str, prompt: str, frames: object,
                     size: object, steps: object, seed: object, report: Report,
                     rig_files: list[str] | None = None, motion_file: str | None = None) -> RunFiles:
         """The ``animate`` API: a clipart file (with optional rig files) and a motion name, a
-        keyframes file (``motion_file``) or a prompt. The session's memory is freed after it."""
+        ``motion_file`` (a keyframes JSON, or as ``--motion FILE``: BVH, a zip of OpenPose
+        frames, COCO or MediaPipe JSON) or a prompt. The session's memory is freed after it."""
         sess.cancel.clear()  # a new run
         if not upload:
             raise InputError("give a clipart file")
@@ -349,14 +371,16 @@ class Actions:
             shown = self.load_clipart(sess, upload, list(rig_files or []), None)
             if sess.view is None or shown.status.startswith("flexiclip: error:"):
                 raise InputError(shown.status.removeprefix("flexiclip: error: "))
-            source = "Built-in motion" if motion else "Key poses" if motion_file else "Text prompt"
-            if motion_file:
+            source = SOURCES[0] if motion else SOURCES[1] if motion_file else SOURCES[2]
+            if motion_file and not is_keyframes_file(Path(motion_file)):  # BVH, OpenPose zip, COCO, MediaPipe
+                sess.motion, source = import_motion(sess, [motion_file], self.workdir.max_upload_bytes), SOURCES[3]
+            elif motion_file:
                 loaded = self.load_keys(sess, motion_file, 0.0)
                 if loaded.status.startswith("flexiclip: error:"):
                     raise InputError(loaded.status.removeprefix("flexiclip: error: "))
             return self.animate(sess, source, motion, 1.0, 1.0, prompt or "", "", frames, size, steps, seed, report)
         finally:
-            sess.view = sess.editor = None  # an API call has no next click: free its memory now
+            sess.view = sess.editor = sess.motion = None  # an API call has no next click: free its memory now
 
 
 def session_of(workdir: Workdir, request: object) -> Session:

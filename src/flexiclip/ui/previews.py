@@ -21,6 +21,9 @@ from flexiclip.io_utils import atomic_write
 from flexiclip.mesh.build_mesh import build_mesh
 from flexiclip.mesh.mesh import Mesh
 from flexiclip.render.mesh_renderer import MeshRenderer, RenderConfig
+from flexiclip.rig.body import Body
+from flexiclip.rig.body_labels import body_of, label_rig
+from flexiclip.rig.label_positions import part_label_positions
 from flexiclip.rig.rig import Rig
 
 #: Canvas side (px) of the editing view; key poses and the edited rig refer to it.
@@ -70,9 +73,19 @@ class ClipartView:
         return (f"{c.name}: {c.rig.num_keypoints} keypoints ({c.rig.source} rig), {m.num_faces} faces, "
                 f"{m.num_vertices} vertices")
 
+    @property
+    def body(self) -> Body:
+        """The rig's body-part labels (:func:`~flexiclip.rig.body_labels.body_of`: stored, template or inferred)."""
+        return body_of(self.rig, mask=self.clipart.alpha > 0.5, size=self.size)
+
+    def relabel(self, body: Body) -> None:
+        """Store ``body``'s labels in the rig (the run's ``rig.json`` then carries them)."""
+        self.clipart.rig = label_rig(self.rig, body)
+
     def rig_preview(self, path: Path) -> Path:
-        """``prepare``'s mesh preview: mesh, skeleton and numbered keypoints."""
-        return write_mesh_preview(self.clipart, self.mesh, Path(path), scale=PREVIEW_SCALE)
+        """``prepare``'s mesh preview: mesh, skeleton, numbered keypoints and the part labels."""
+        labels = part_label_positions(self.rig.keypoints, self.body)
+        return write_mesh_preview(self.clipart, self.mesh, Path(path), scale=PREVIEW_SCALE, labels=labels)
 
     @torch.no_grad()
     def posed_image(self, pose: np.ndarray) -> np.ndarray:
@@ -85,19 +98,28 @@ class ClipartView:
         return (rgb.clamp(0, 1).permute(1, 2, 0).numpy() * 255 + 0.5).astype(np.uint8)
 
     def pose_preview(self, pose: np.ndarray, path: Path, selected: int | None = None,
-                     moved: set[int] | frozenset[int] = frozenset()) -> Path:
+                     moved: set[int] | frozenset[int] = frozenset(), onions: tuple[np.ndarray, ...] = ()) -> Path:
         """Posed render with the skeleton, numbered keypoints (moved ones in blue, the picked one
-        ringed) and faint rest positions, ``PREVIEW_SCALE`` times the canvas."""
+        ringed) and faint rest positions, ``PREVIEW_SCALE`` times the canvas; ``onions`` are
+        ``(M, 2)`` poses drawn as faint skeletons under it (the timeline's previous and next keys:
+        the first in green, the second in purple)."""
         s = PREVIEW_SCALE
         img = Image.fromarray(self.posed_image(pose)).resize((self.size * s, self.size * s), Image.Resampling.BILINEAR)
         draw = ImageDraw.Draw(img)
         font = ImageFont.load_default(size=8 * s)
         kp = np.asarray(pose, dtype=np.float64) * s
         rest = np.asarray(self.rig.keypoints, dtype=np.float64) * s
+        edges = np.asarray(self.rig.edges, dtype=np.int64).reshape(-1, 2)
+        for onion, colour in zip(onions, ((120, 200, 120), (190, 140, 220))):
+            ok = np.asarray(onion, dtype=np.float64) * s
+            for i, j in edges:
+                draw.line([tuple(ok[i]), tuple(ok[j])], fill=colour, width=2)
+            for x, y in ok:
+                draw.ellipse([x - 3, y - 3, x + 3, y + 3], outline=colour, width=1)
         for i in moved:
             draw.line([tuple(rest[i]), tuple(kp[i])], fill=(150, 150, 150), width=1)
             draw.ellipse([rest[i][0] - 3, rest[i][1] - 3, rest[i][0] + 3, rest[i][1] + 3], outline=(150, 150, 150))
-        for i, j in np.asarray(self.rig.edges, dtype=np.int64).reshape(-1, 2):
+        for i, j in edges:
             draw.line([tuple(kp[i]), tuple(kp[j])], fill=(255, 153, 0), width=4)
         for i, (x, y) in enumerate(kp):
             colour = (30, 100, 230) if i in moved else (230, 25, 75)
