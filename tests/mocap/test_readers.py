@@ -130,3 +130,22 @@ def test_unreadable_and_unknown_files(tmp_path):
         load_clip(tmp_path / "missing.bvh")
     with pytest.raises(InputError, match="no OpenPose"):
         load_clip(tmp_path / "empty_dir" if (tmp_path / "empty_dir").mkdir() is None else tmp_path)
+
+
+@pytest.mark.parametrize("name", ["deep.json", "openpose/deep_keypoints.json"])
+def test_json_nested_too_deep_is_refused_in_one_line(tmp_path, name):
+    path = tmp_path / name
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text("[" * 100_000)  # deeper than the JSON parser's recursion limit
+    with pytest.raises(InputError, match="not readable JSON"):
+        load_clip(path if name == "deep.json" else path.parent)
+
+
+def test_a_retarget_file_nested_too_deep_is_refused(tmp_path):
+    from flexiclip.mocap.retarget_file import read_retarget
+
+    for suffix in (".json", ".yaml"):
+        path = tmp_path / f"retarget{suffix}"
+        path.write_text("[" * 100_000)
+        with pytest.raises(InputError, match="not readable"):
+            read_retarget(path)

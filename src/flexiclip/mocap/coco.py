@@ -61,6 +61,6 @@ def read_coco(path: Path, fps: float = DEFAULT_FPS) -> PoseClip:
     """Read a COCO keypoint results JSON file (see :func:`parse_coco`)."""
     try:
         doc = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError) as exc:
+    except (OSError, ValueError, RecursionError) as exc:  # nested too deep for the parser: refused too
         raise InputError(f"{path}: not readable JSON ({exc})") from None
     return parse_coco(doc, str(path), fps)

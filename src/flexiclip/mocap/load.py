@@ -56,7 +56,7 @@ def load_clip(path: Path, joints: dict[str, str] | None = None) -> PoseClip:
         raise InputError(f"{path}: larger than {MAX_JSON_BYTES // 1_000_000} MB")
     try:
         doc = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError) as exc:
+    except (OSError, ValueError, RecursionError) as exc:  # nested too deep for the parser: refused too
         raise InputError(f"{path}: not readable JSON ({exc})") from None
     if isinstance(doc, dict) or (isinstance(doc, list) and doc and isinstance(doc[0], list)):
         return parse_mediapipe(doc, str(path))

@@ -83,6 +83,6 @@ def read_mediapipe(path: Path) -> PoseClip:
     """Read a MediaPipe landmarks JSON file (see :func:`parse_mediapipe`)."""
     try:
         doc = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError) as exc:
+    except (OSError, ValueError, RecursionError) as exc:  # nested too deep for the parser: refused too
         raise InputError(f"{path}: not readable JSON ({exc})") from None
     return parse_mediapipe(doc, str(path))

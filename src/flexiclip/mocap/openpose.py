@@ -60,7 +60,7 @@ def read_openpose(folder: Path, fps: float = DEFAULT_FPS) -> PoseClip:
     for path in files:
         try:
             doc = json.loads(path.read_text(encoding="utf-8"))
-        except (OSError, ValueError) as exc:
+        except (OSError, ValueError, RecursionError) as exc:  # nested too deep for the parser: refused too
             raise InputError(f"{path}: not readable JSON ({exc})") from None
         people.append(_person(doc, str(path)))
     counts = {len(p) for p in people if p is not None}

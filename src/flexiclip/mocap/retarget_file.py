@@ -65,11 +65,11 @@ def _parse(text: str, path: Path) -> object:
 
         try:
             return yaml.safe_load(text)
-        except yaml.YAMLError as exc:
+        except (yaml.YAMLError, RecursionError) as exc:
             raise InputError(f"retarget file {path}: not readable YAML ({exc})") from None
     try:
         return json.loads(text)
-    except ValueError as exc:
+    except (ValueError, RecursionError) as exc:
         raise InputError(f"retarget file {path}: not readable JSON ({exc})") from None
 
 
