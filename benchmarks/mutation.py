@@ -12,6 +12,8 @@ section that mutates that module only and runs the tests of :data:`TARGETS` agai
 runs, for each mutant, the tests that reach the mutated function). Nothing in the checkout is
 changed. It is slow on 2 cores (minutes to tens of minutes a module), so it is a benchmark,
 not a CI step; ``mutmut show <mutant>`` in the scratch copy prints a survivor's diff.
+``--recheck --workdir DIR`` re-runs an earlier run's survivors in ``DIR`` against the current
+tests (new tests kill some), without mutating again.
 Survivors and why each is equivalent (or which test now kills it) are in benchmarks/README.md.
 """
 
@@ -44,12 +46,18 @@ TARGETS: dict[str, list[str]] = {
                                       "-k", "not concurrent"],
     # (the CLI runs, the framing run and the limb-choice test exercise other modules: ~10 s of CPU left)
     "src/flexiclip/motion/presets/limbs.py": _PRESET_TESTS,
-    "src/flexiclip/motion/presets/whole_body.py": _PRESET_TESTS,
+    # (and without the every-rig bone check, 4.4 s a mutant: the semantic checks walk, jump and sway on
+    # the bundled humans and the dog, and tests/motion/presets/test_whole_body.py's figure, guard it)
+    "src/flexiclip/motion/presets/whole_body.py": [*_PRESET_TESTS[:-1], _PRESET_TESTS[-1] + " and not every_preset"],
     "src/flexiclip/motion/cubic_spline.py": ["tests/motion/test_cubic_spline.py"],
     "src/flexiclip/deform/flip_free_refine.py": ["tests/deform/test_flip_free_refine.py"],
     "src/flexiclip/deform/handles.py": ["tests/deform"],
     "src/flexiclip/export/lottie/paint.py": ["tests/export/lottie/test_paint.py"],
 }
+
+#: Modules whose tests leave threads behind (resvg's, rlottie's): a mutant forked from mutmut's
+#: own process, after the clean run, can wait for a lock forever; a fork server avoids that.
+FORK_SERVER = {"src/flexiclip/export/lottie/paint.py"}
 
 _STATUS = re.compile(r"^\s*(?P<name>\S+):\s*(?P<status>[a-z ]+?)\s*$")
 
@@ -71,18 +79,13 @@ def _scratch_copy(module: str, tests: list[str], root: Path) -> Path:
              f"pytest_add_cli_args_test_selection = {json.dumps(tests)}\n"
              'pytest_add_cli_args = ["-p", "no:cacheprovider", "-x", "-q"]\n'
              'also_copy = ["benchmarks", ".ci"]\n')
+    if module in FORK_SERVER:
+        toml += 'process_isolation = "forkserver"\n'
     (work / "pyproject.toml").write_text(toml, encoding="utf-8")
     return work
 
 
-def mutate(module: str, tests: list[str], root: Path, jobs: int) -> dict:
-    """mutmut's verdict on ``module`` against ``tests``: counts, score and the surviving mutants."""
-    work = _scratch_copy(module, tests, root)
-    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}  # the mutated copy, not the checkout
-    env.update(OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
-    start = time.monotonic()
-    run = subprocess.run([sys.executable, "-m", "mutmut", "run", "--max-children", str(jobs)], cwd=work, env=env,
-                         capture_output=True, text=True)
+def _verdicts(work: Path, env: dict[str, str]) -> dict[str, str]:
     results = subprocess.run([sys.executable, "-m", "mutmut", "results", "--all", "true"], cwd=work, env=env,
                              capture_output=True, text=True)
     status: dict[str, str] = {}
@@ -90,15 +93,54 @@ def mutate(module: str, tests: list[str], root: Path, jobs: int) -> dict:
         m = _STATUS.match(line)
         if m:
             status[m["name"]] = m["status"]
+    return status
+
+
+def _env() -> dict[str, str]:
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}  # the mutated copy, not the checkout
+    env.update(OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
+    return env
+
+
+def _run_mutmut(work: Path, jobs: int, before: dict[str, str] | None = None) -> dict:
+    env = _env()
+    start = time.monotonic()
+    run = subprocess.run([sys.executable, "-m", "mutmut", "run", "--max-children", str(jobs)], cwd=work, env=env,
+                         capture_output=True, text=True)
+    status = _verdicts(work, env)
     killed = sum(s == "killed" for s in status.values())
     survivors = sorted(n for n, s in status.items() if s == "survived")
     scored = killed + len(survivors)
-    return {"mutants": len(status), "killed": killed, "survived": len(survivors),
-            "other": {s: sum(v == s for v in status.values()) for s in set(status.values()) - {"killed", "survived"}},
-            "score": round(killed / scored, 3) if scored else None, "survivors": survivors,
-            "seconds": round(time.monotonic() - start, 1), "workdir": str(work),
-            "mutmut_exit": run.returncode,
-            "mutmut_tail": run.stderr.strip().splitlines()[-3:] if run.returncode else []}
+    result = {"mutants": len(status), "killed": killed, "survived": len(survivors),
+              "other": {s: sum(v == s for v in status.values())
+                        for s in set(status.values()) - {"killed", "survived"}},
+              "score": round(killed / scored, 3) if scored else None, "survivors": survivors,
+              "seconds": round(time.monotonic() - start, 1), "workdir": str(work),
+              "mutmut_exit": run.returncode,
+              "mutmut_tail": run.stderr.strip().splitlines()[-3:] if run.returncode else []}
+    if before is not None:
+        was = sorted(n for n, s in before.items() if s == "survived")
+        result["recheck"] = {"survived_before": len(was), "killed_now": [n for n in was if status.get(n) == "killed"]}
+    return result
+
+
+def mutate(module: str, tests: list[str], root: Path, jobs: int) -> dict:
+    """mutmut's verdict on ``module`` against ``tests``: counts, score and the surviving mutants."""
+    return _run_mutmut(_scratch_copy(module, tests, root), jobs)
+
+
+def recheck(module: str, root: Path, jobs: int) -> dict:
+    """An earlier run's scratch copy of ``module`` under ``root`` re-run against the checkout's
+    current tests: mutmut re-tests the survivors of functions that new tests reach (and every
+    mutant of functions that edited tests reached); the other verdicts stand. The mutated source
+    and the test selection are those of the earlier run."""
+    work = root / Path(module).stem
+    if not (work / "mutants").is_dir():
+        raise SystemExit(f"flexiclip: error: no earlier mutation run of {module} in {work}")
+    before = _verdicts(work, _env())
+    ignore = shutil.ignore_patterns("__pycache__", "*.pyc")
+    shutil.copytree(REPO / "tests", work / "tests", ignore=ignore, dirs_exist_ok=True)  # mutmut copies it on
+    return _run_mutmut(work, jobs, before)
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -106,13 +148,19 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("modules", nargs="*", help=f"modules to mutate (default all of: {', '.join(TARGETS)})")
     p.add_argument("--workdir", type=Path, default=None, help="where the scratch copies go (default: a temp folder)")
     p.add_argument("--jobs", type=int, default=1, help="mutants tested at once (default 1: a 2-core machine)")
+    p.add_argument("--recheck", action="store_true",
+                   help="re-run the survivors of an earlier run in --workdir against the current tests")
     args = p.parse_args(argv)
     modules = args.modules or list(TARGETS)
     unknown = [m for m in modules if m not in TARGETS]
     if unknown:
         p.error(f"no test selection for {unknown}; add them to TARGETS in benchmarks/mutation.py")
+    if args.recheck and args.workdir is None:
+        p.error("--recheck needs the --workdir of the earlier run")
     root = args.workdir or Path(tempfile.mkdtemp(prefix="flexiclip-mutation-"))
-    print_json({"machine": machine_info(), "results": {m: mutate(m, TARGETS[m], root, args.jobs) for m in modules}})
+    results = {m: recheck(m, root, args.jobs) if args.recheck else mutate(m, TARGETS[m], root, args.jobs)
+               for m in modules}
+    print_json({"machine": machine_info(), "results": results})
 
 
 if __name__ == "__main__":

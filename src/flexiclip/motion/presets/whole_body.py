@@ -97,7 +97,7 @@ def leg_sets(rest: Pose, legs: list[BodyPart], frame: BodyFrame, body: Body) -> 
 def walk_beats(rest: Pose, body: Body, edges: np.ndarray, frame: BodyFrame, legs: list[BodyPart],
                arms: list[BodyPart], cycles: float, amp: float) -> Beats:
     """Steps: a side view swings the two leg sets past each other (thighs ±20°, the
-    swinging knee bent), a front view lifts them in turn (the foot rises 22 % of the
+    swinging knee bent), a front view lifts them in turn (the foot rises 20 % of the
     leg); the body dips 3 % of its height at each contact and the arms swing against
     the legs by 8°."""
     set_a, set_b = leg_sets(rest, legs, frame, body)
