@@ -1,4 +1,4 @@
-"""limbs: the beats of ``greet``, ``swish``, ``nod`` and ``flap`` keep their documented angles, counts, durations."""
+"""limbs: greet, swish, nod, flap and wave keep their documented angles, counts and durations."""
 
 from __future__ import annotations
 
@@ -8,8 +8,8 @@ import math
 import numpy as np
 import pytest
 
-from flexiclip.motion.presets.limbs import flap_beats, greet_beats, nod_beats, swish_beats
-from flexiclip.motion.presets.posing import body_frame
+from flexiclip.motion.presets.limbs import flap_beats, greet_beats, nod_beats, swish_beats, wave_beats
+from flexiclip.motion.presets.posing import body_frame, bone_elevation
 from flexiclip.rig.body import Body, BodyPart
 from flexiclip.rig.body_labels import body_from_labels
 from flexiclip.rig.limb_chains import rotate_about
@@ -145,3 +145,64 @@ def test_flap_beats_both_parts_in_mirror_35_up_20_down_the_straight_outer_half_l
             lag = math.copysign(math.radians(10.0) * amp, angle) if held_out else 0.0
             assert fore - upper == pytest.approx(_clockwise(lag * out), abs=1e-9), (k, part.name)
         np.testing.assert_array_equal(pose[:8], kp[:8])  # only the arms move
+
+
+def _armed(head_tip: list[float], chain: tuple[int, ...] = (8, 9)) -> tuple[np.ndarray, np.ndarray, BodyPart, Body]:
+    """The figure with its head tip at ``head_tip`` and one arm from the neck reaching out on the viewer's right."""
+    kp = np.vstack([KEYPOINTS, [[62.0, 42.0], [74.0, 44.0]]])
+    kp[0] = head_tip
+    edges = np.vstack([EDGES, [[1, 8], [8, 9]]] if len(chain) == 2 else [EDGES, [[1, 9], [8, 9]]])
+    arm = BodyPart("arm", "left", chain, (1,))
+    return kp, edges, arm, body_from_labels(kp, PARTS + [arm])
+
+
+@pytest.mark.parametrize(("cycles", "amp", "extremes"), [(1.0, 1.0, 4), (2.0, 0.5, 6), (0.2, 1.0, 4)])
+def test_wave_raises_the_upper_arm_to_minus_15_the_forearm_to_70_and_swings_25_degrees(
+        cycles: float, amp: float, extremes: int) -> None:
+    """A small head out of the way: the highest raise; the forearm swings ±25° × amplitude about
+    the elbow, the upper arm following through by a fifth, ``2 + 2 × cycles`` times."""
+    kp, edges, arm, body = _armed([50.0, 38.0])
+    frame = body_frame(body, kp)
+    beats = wave_beats(kp, body, edges, frame, arm, cycles, amp)
+    assert [d for _, d in beats] == [0.0, 3.0, 1.0] + [2.0] * (extremes - 1) + [3.0]
+    np.testing.assert_array_equal(beats[0][0], kp)
+    np.testing.assert_array_equal(beats[-1][0], kp)
+    raised = beats[1][0]
+    assert math.degrees(bone_elevation(raised, frame, raised[1], raised[8], 1.0)) == pytest.approx(-15.0)
+    assert math.degrees(bone_elevation(raised, frame, raised[8], raised[9], 1.0)) == pytest.approx(70.0)
+    swing = math.radians(25.0) * amp
+
+    def turned(pose: np.ndarray, a: int, b: int) -> float:  # from the raised pose
+        d, r = pose[b] - pose[a], raised[b] - raised[a]
+        return math.atan2(r[0] * d[1] - r[1] * d[0], float(r @ d))
+
+    for k, (pose, _) in enumerate(beats[2:-1]):
+        sign = 1.0 if k % 2 == 0 else -1.0  # up first (anticlockwise on the viewer's right), then down
+        assert turned(pose, 1, 8) == pytest.approx(_clockwise(-sign * 0.2 * swing), abs=1e-9), k
+        assert turned(pose, 8, 9) == pytest.approx(_clockwise(-sign * 1.2 * swing), abs=1e-9), k
+        np.testing.assert_array_equal(pose[:8], kp[:8])
+
+
+def test_a_one_bone_arm_rises_to_70_degrees_and_swings_whole() -> None:
+    kp, edges, arm, body = _armed([50.0, 38.0], chain=(9,))
+    frame = body_frame(body, kp)
+    beats = wave_beats(kp, body, edges, frame, arm, 1.0, 1.0)
+    raised = beats[1][0]
+    assert math.degrees(bone_elevation(raised, frame, raised[1], raised[9], 1.0)) == pytest.approx(70.0)
+    for k, (pose, _) in enumerate(beats[2:-1]):
+        want = 70.0 + (25.0 if k % 2 == 0 else -25.0)  # up first, then down
+        assert math.degrees(bone_elevation(pose, frame, pose[1], pose[9], 1.0)) == pytest.approx(want), k
+
+
+def test_wave_lowers_the_raise_until_the_hand_clears_the_head_by_a_tenth_of_its_length() -> None:
+    """A head at the shoulder's height reach: the forearm stays below 70°, and every moving keypoint
+    keeps 1.1 head lengths (neck to tip) from the head's tip at rest, raised and at both swings."""
+    kp, edges, arm, body = _armed([50.0, 26.0])
+    frame = body_frame(body, kp)
+    beats = wave_beats(kp, body, edges, frame, arm, 1.0, 1.0)
+    raised = beats[1][0]
+    fore = math.degrees(bone_elevation(raised, frame, raised[8], raised[9], 1.0))
+    assert fore < 69.0 and round(fore) % 10 == 0
+    clear = 1.1 * float(np.linalg.norm(kp[0] - kp[1]))
+    for pose in (raised, beats[2][0], beats[3][0]):
+        assert float(np.linalg.norm(pose[[8, 9]] - pose[0], axis=1).min()) >= clear

@@ -43,8 +43,8 @@ def wave_beats(rest: Pose, body: Body, edges: np.ndarray, frame: BodyFrame, arm:
     at the shoulder, so the shirt there does not tear) and the forearm up to 70° (the
     hand above the shoulder, and lower if it would touch the head); the forearm then
     swings ±25° about the elbow (the upper arm follows through by a fifth of that)
-    ``2 + 2 × cycles`` times. A one-bone arm rises to 65° and swings as a whole about
-    the shoulder instead.
+    ``2 + 2 × cycles`` times. A one-bone arm rises as the forearm would (70°, lower
+    near the head) and swings as a whole about the shoulder instead.
     """
     out = outward_of(arm, rest, frame, body)
     swing = math.radians(25.0) * amp
