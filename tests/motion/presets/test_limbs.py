@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 
-from flexiclip.motion.presets.limbs import flap_beats, greet_beats, nod_beats, swish_beats, wave_beats
+from flexiclip.motion.presets.limbs import flap_beats, greet_beats, nod_beats, outward_of, swish_beats, wave_beats
 from flexiclip.motion.presets.posing import body_frame, bone_elevation
 from flexiclip.rig.body import Body, BodyPart
 from flexiclip.rig.body_labels import body_from_labels
@@ -206,3 +206,26 @@ def test_wave_lowers_the_raise_until_the_hand_clears_the_head_by_a_tenth_of_its_
     clear = 1.1 * float(np.linalg.norm(kp[0] - kp[1]))
     for pose in (raised, beats[2][0], beats[3][0]):
         assert float(np.linalg.norm(pose[[8, 9]] - pose[0], axis=1).min()) >= clear
+
+
+@pytest.mark.parametrize("up", [(0.0, -1.0), (1.0, 0.0)])
+def test_outward_of_is_the_side_of_the_tip_else_the_base_else_the_facing(up: tuple[float, float]) -> None:
+    """Across the body axis through the keypoints' mean, on the viewer's right (+1) or left (−1) of
+    an upright body; a body lying on its side (``up`` to the canvas right) turns it."""
+    upright = up == (0.0, -1.0)
+
+    def place(across: float, along: float) -> list[float]:  # canvas point at (across, along) from (50, 50)
+        return [50.0 + across, 50.0 - along] if upright else [50.0 + along, 50.0 + across]
+
+    cases = [(place(10.0, 0.0), place(-3.0, 0.0), None, 1.0), (place(-10.0, 0.0), place(3.0, 0.0), None, -1.0),
+             (place(0.0, 20.0), place(4.0, 10.0), None, 1.0), (place(0.0, 20.0), place(-4.0, 10.0), None, -1.0),
+             (place(0.0, 20.0), place(0.0, 10.0), "right", 1.0), (place(0.0, 20.0), place(0.0, 10.0), "left", -1.0),
+             (place(0.0, 20.0), place(0.0, 10.0), None, 1.0)]
+    for tip, base, facing, want in cases:
+        # the mean at (50, 50): the tip's and the base's images through it, two points on the axis
+        kp = np.array([tip, base, [100.0 - tip[0], 100.0 - tip[1]], [100.0 - base[0], 100.0 - base[1]],
+                       place(0.0, -30.0), place(0.0, 30.0)])
+        part = BodyPart("arm", None, (0,), (1,))
+        body = Body(parts=(part,), names=(None,) * 6, view="side", orientation="upright", up=up, facing=facing)
+        frame = body_frame(body, kp)
+        assert outward_of(part, kp, frame, body) == want, (tip, base, facing, up)
