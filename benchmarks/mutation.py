@@ -102,11 +102,11 @@ def _env() -> dict[str, str]:
     return env
 
 
-def _run_mutmut(work: Path, jobs: int, before: dict[str, str] | None = None) -> dict:
+def _run_mutmut(work: Path, jobs: int, before: dict[str, str] | None = None, only: list[str] | None = None) -> dict:
     env = _env()
     start = time.monotonic()
-    run = subprocess.run([sys.executable, "-m", "mutmut", "run", "--max-children", str(jobs)], cwd=work, env=env,
-                         capture_output=True, text=True)
+    run = subprocess.run([sys.executable, "-m", "mutmut", "run", "--max-children", str(jobs), *(only or [])],
+                         cwd=work, env=env, capture_output=True, text=True)
     status = _verdicts(work, env)
     killed = sum(s == "killed" for s in status.values())
     survivors = sorted(n for n, s in status.items() if s == "survived")
@@ -124,9 +124,10 @@ def _run_mutmut(work: Path, jobs: int, before: dict[str, str] | None = None) -> 
     return result
 
 
-def mutate(module: str, tests: list[str], root: Path, jobs: int) -> dict:
-    """mutmut's verdict on ``module`` against ``tests``: counts, score and the surviving mutants."""
-    return _run_mutmut(_scratch_copy(module, tests, root), jobs)
+def mutate(module: str, tests: list[str], root: Path, jobs: int, only: list[str] | None = None) -> dict:
+    """mutmut's verdict on ``module`` against ``tests``: counts, score and the surviving mutants
+    (of the mutants whose names match one of the ``only`` globs, when given)."""
+    return _run_mutmut(_scratch_copy(module, tests, root), jobs, only=only)
 
 
 def recheck(module: str, root: Path, jobs: int) -> dict:
@@ -148,6 +149,8 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("modules", nargs="*", help=f"modules to mutate (default all of: {', '.join(TARGETS)})")
     p.add_argument("--workdir", type=Path, default=None, help="where the scratch copies go (default: a temp folder)")
     p.add_argument("--jobs", type=int, default=1, help="mutants tested at once (default 1: a 2-core machine)")
+    p.add_argument("--only", action="append", metavar="GLOB",
+                   help="only the mutants whose names match (e.g. 'flexiclip.motion.presets.limbs.x_wave_beats*')")
     p.add_argument("--recheck", action="store_true",
                    help="re-run the survivors of an earlier run in --workdir against the current tests")
     args = p.parse_args(argv)
@@ -158,7 +161,7 @@ def main(argv: list[str] | None = None) -> None:
     if args.recheck and args.workdir is None:
         p.error("--recheck needs the --workdir of the earlier run")
     root = args.workdir or Path(tempfile.mkdtemp(prefix="flexiclip-mutation-"))
-    results = {m: recheck(m, root, args.jobs) if args.recheck else mutate(m, TARGETS[m], root, args.jobs)
+    results = {m: recheck(m, root, args.jobs) if args.recheck else mutate(m, TARGETS[m], root, args.jobs, args.only)
                for m in modules}
     print_json({"machine": machine_info(), "results": results})
 
