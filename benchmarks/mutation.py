@@ -52,7 +52,8 @@ TARGETS: dict[str, list[str]] = {
     "src/flexiclip/motion/cubic_spline.py": ["tests/motion/test_cubic_spline.py"],
     "src/flexiclip/deform/flip_free_refine.py": ["tests/deform/test_flip_free_refine.py"],
     "src/flexiclip/deform/handles.py": ["tests/deform"],
-    "src/flexiclip/export/lottie/paint.py": ["tests/export/lottie/test_paint.py"],
+    "src/flexiclip/export/lottie/paint.py": ["tests/export/lottie/test_paint.py",
+                                             "tests/export/lottie/test_paint_items.py"],
 }
 
 #: Modules whose tests leave threads behind (resvg's, rlottie's): a mutant forked from mutmut's
@@ -144,6 +145,43 @@ def recheck(module: str, root: Path, jobs: int) -> dict:
     return _run_mutmut(work, jobs, before)
 
 
+_BY_HAND = """
+import json, sys
+import pytest
+from mutmut.mutation.trampoline import set_mutant_under_test
+killed = []
+for name in sys.argv[1].split(","):
+    set_mutant_under_test(name)
+    if pytest.main([*sys.argv[2:], "-x", "-qq", "-p", "no:cacheprovider"]) == pytest.ExitCode.TESTS_FAILED:
+        killed.append(name)
+print("RECHECK " + json.dumps(killed))
+"""
+
+
+def recheck_with(module: str, root: Path, tests: list[str]) -> dict:
+    """An earlier run's survivors of ``module`` under ``root`` run against the checkout's ``tests``
+    (test files) directly, in one process, each mutant switched on in turn: no mutmut run, so
+    no verdict is reset (mutmut would re-test every mutant of a function an edited test file or
+    a new test selection reaches). The survivors it kills are listed; the others stand."""
+    work = root / Path(module).stem
+    env = _env()
+    before = _verdicts(work, env)
+    survivors = sorted(n for n, s in before.items() if s == "survived")
+    for test in tests:
+        shutil.copy2(REPO / test, work / "mutants" / test)
+    env["PYTHONPATH"] = os.pathsep.join([str(work / "mutants" / "src"), str(work / "mutants")])
+    start = time.monotonic()
+    run = subprocess.run([sys.executable, "-c", _BY_HAND, ",".join(survivors), *tests], cwd=work / "mutants",
+                         env=env, capture_output=True, text=True)
+    line = next((ln for ln in run.stdout.splitlines() if ln.startswith("RECHECK ")), "RECHECK null")
+    killed = json.loads(line.removeprefix("RECHECK ")) or []
+    left = [n for n in survivors if n not in killed]
+    scored = sum(s == "killed" for s in before.values()) + len(killed) + len(left)
+    return {"mutants": len(before), "survived_before": len(survivors), "killed_now": killed, "survivors": left,
+            "score": round((scored - len(left)) / scored, 3) if scored else None,
+            "seconds": round(time.monotonic() - start, 1), "workdir": str(work), "exit": run.returncode}
+
+
 def main(argv: list[str] | None = None) -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("modules", nargs="*", help=f"modules to mutate (default all of: {', '.join(TARGETS)})")
@@ -153,16 +191,21 @@ def main(argv: list[str] | None = None) -> None:
                    help="only the mutants whose names match (e.g. 'flexiclip.motion.presets.limbs.x_wave_beats*')")
     p.add_argument("--recheck", action="store_true",
                    help="re-run the survivors of an earlier run in --workdir against the current tests")
+    p.add_argument("--recheck-with", nargs="+", metavar="TEST_FILE",
+                   help="run the survivors of an earlier run in --workdir against these test files, by hand")
     args = p.parse_args(argv)
     modules = args.modules or list(TARGETS)
     unknown = [m for m in modules if m not in TARGETS]
     if unknown:
         p.error(f"no test selection for {unknown}; add them to TARGETS in benchmarks/mutation.py")
-    if args.recheck and args.workdir is None:
-        p.error("--recheck needs the --workdir of the earlier run")
+    if (args.recheck or args.recheck_with) and args.workdir is None:
+        p.error("--recheck and --recheck-with need the --workdir of the earlier run")
     root = args.workdir or Path(tempfile.mkdtemp(prefix="flexiclip-mutation-"))
-    results = {m: recheck(m, root, args.jobs) if args.recheck else mutate(m, TARGETS[m], root, args.jobs, args.only)
-               for m in modules}
+    if args.recheck_with:
+        results = {m: recheck_with(m, root, args.recheck_with) for m in modules}
+    else:
+        results = {m: recheck(m, root, args.jobs) if args.recheck else mutate(m, TARGETS[m], root, args.jobs, args.only)
+                   for m in modules}
     print_json({"machine": machine_info(), "results": results})
 
 
