@@ -220,7 +220,9 @@ def test_outward_of_is_the_side_of_the_tip_else_the_base_else_the_facing(up: tup
     cases = [(place(10.0, 0.0), place(-3.0, 0.0), None, 1.0), (place(-10.0, 0.0), place(3.0, 0.0), None, -1.0),
              (place(0.0, 20.0), place(4.0, 10.0), None, 1.0), (place(0.0, 20.0), place(-4.0, 10.0), None, -1.0),
              (place(0.0, 20.0), place(0.0, 10.0), "right", 1.0), (place(0.0, 20.0), place(0.0, 10.0), "left", -1.0),
-             (place(0.0, 20.0), place(0.0, 10.0), None, 1.0)]
+             (place(0.0, 20.0), place(0.0, 10.0), None, 1.0),
+             # half a pixel off the axis is off it: the tip decides, not the base or the facing
+             (place(0.5, 20.0), place(-4.0, 10.0), "left", 1.0), (place(0.0, 20.0), place(0.5, 10.0), "left", 1.0)]
     for tip, base, facing, want in cases:
         # the mean at (50, 50): the tip's and the base's images through it, two points on the axis
         kp = np.array([tip, base, [100.0 - tip[0], 100.0 - tip[1]], [100.0 - base[0], 100.0 - base[1]],
