@@ -128,21 +128,14 @@ def tracked_rig_points(svg: Path, run_dir: Path) -> np.ndarray | None:
 def carry_points(points: np.ndarray, rest: np.ndarray, faces: np.ndarray, frames: np.ndarray) -> np.ndarray:
     """``(N, P, 2)``: points ``(P, 2)`` of the rest mesh (``(V, 2)``, faces ``(F, 3)``) carried
     through deformed meshes ``(N, V, 2)`` by their barycentric coordinates in the face that
-    holds them (the nearest to holding one, for a point just outside the mesh)."""
-    tri = rest[faces]  # (F, 3, 2)
-    a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
-    m = np.stack([b - a, c - a], -1)  # (F, 2, 2)
-    ok = np.abs(np.linalg.det(m)) > 1e-12
-    out = []
-    for p in points:
-        uv = np.zeros((len(faces), 2))
-        uv[ok] = np.linalg.solve(m[ok], (p - a[ok])[..., None])[..., 0]
-        bary = np.stack([1 - uv.sum(1), uv[:, 0], uv[:, 1]], 1)
-        outside = np.where(ok, np.clip(-bary, 0, None).sum(1), np.inf)
-        f = int(np.argmin(outside))
-        w = np.clip(bary[f], 0, None)
-        out.append(np.einsum("k,nkd->nd", w / w.sum(), frames[:, faces[f]]))
-    return np.stack(out, 1)
+    holds them (:func:`~flexiclip.mesh.barycentric_binding.barycentric_binding`; for a point
+    just outside the mesh, the nearest candidate face, its coordinates clipped to it)."""
+    from flexiclip.mesh.barycentric_binding import barycentric_binding
+
+    face, bary = barycentric_binding(points, rest, faces, tolerance=np.inf)
+    w = np.clip(bary, 0.0, None)
+    w /= w.sum(axis=1, keepdims=True)
+    return np.einsum("pk,npkd->npd", w, frames[:, faces[face]])
 
 
 def score(record: dict[str, Any], case: Case, out: Path) -> dict[str, Any]:
