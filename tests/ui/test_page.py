@@ -40,10 +40,9 @@ def server(tmp_path_factory: pytest.TempPathFactory):
 
 
 def aniclipart(name: str) -> Path:
-    for root in (SHARED_CLIPARTS, Path("/work/shared/cliparts")):
-        if (root / name / f"{name}.svg").is_file():
-            return root / name
-    pytest.skip(f"AniClipart clipart {name} not here")
+    if (SHARED_CLIPARTS / name / f"{name}.svg").is_file():
+        return SHARED_CLIPARTS / name
+    pytest.skip(f"AniClipart clipart {name} not here (../shared/cliparts)")
 
 
 def test_an_aniclipart_upload_brings_its_own_rig_and_the_zip_travels(server: UIServer, tmp_path: Path) -> None:

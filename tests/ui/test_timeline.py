@@ -63,10 +63,9 @@ def test_page_scrub_and_rig_line(tmp_path_factory: pytest.TempPathFactory) -> No
     sync_api = pytest.importorskip("playwright.sync_api")
     if not Path(CHROMIUM).exists():
         pytest.skip(f"no Chromium at {CHROMIUM} (.ci/run installs Debian's chromium)")
-    folder = next((r / "man_jump" for r in (SHARED_CLIPARTS, Path("/work/shared/cliparts"))
-                   if (r / "man_jump" / "man_jump.svg").is_file()), None)
-    if folder is None:
-        pytest.skip("AniClipart clipart man_jump not here")
+    folder = SHARED_CLIPARTS / "man_jump"
+    if not (folder / "man_jump.svg").is_file():
+        pytest.skip("AniClipart clipart man_jump not here (../shared/cliparts)")
     from tests._support.ui_server import UIServer
 
     tmp = tmp_path_factory.mktemp("ui_timeline")
