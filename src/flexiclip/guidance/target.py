@@ -29,6 +29,7 @@ from torch import Tensor
 
 from flexiclip.errors import InputError
 from flexiclip.guidance.base import GuidanceOutput, NoiseDraw, Reduction, check_reference, reduction_norm, rng_device
+from flexiclip.guidance.pyramid_sums import pyramid_sums
 
 _VIDEO_SUFFIXES = {".gif", ".mp4", ".webm", ".mov", ".avi", ".mkv", ".apng", ".webp", ".png"}
 _PILLOW_SUFFIXES = {".gif", ".apng", ".webp", ".png"}
@@ -61,23 +62,6 @@ class TargetConfig:
     noise_max: float = 0.5
     reduction: Reduction = "mean"
     pyramid: tuple[int, ...] = (1, 4, 16)
-
-
-def pyramid_level(video: Tensor, factor: int) -> Tensor:
-    """One level of the target prior's pyramid: ``(N, C, H, W)`` → ``(N, C, ⌈H/f⌉, ⌈W/f⌉)``.
-
-    Box-average by ``factor``, then smooth with the 3×3 binomial kernel (edges
-    replicated), times ``factor`` so that squared norms stay on the scale of the
-    full-resolution frames. ``factor = 1`` returns ``video`` itself. Linear in
-    ``video``: a squared norm of it is a Gaussian prior.
-    """
-    if factor <= 1:
-        return video
-    coarse = F.avg_pool2d(video, factor, ceil_mode=True)
-    taps = torch.tensor([1.0, 2.0, 1.0], dtype=video.dtype, device=video.device)
-    kernel = (taps[:, None] * taps[None, :] / 16.0).expand(video.shape[1], 1, 3, 3)
-    smooth = F.conv2d(F.pad(coarse, (1, 1, 1, 1), mode="replicate"), kernel, groups=video.shape[1])
-    return smooth * factor
 
 
 class TargetGuidance:
@@ -144,22 +128,26 @@ class TargetGuidance:
         target = self._target_like(video)
         norm = reduction_norm(video, self.config.reduction)
         sigma2 = self.config.sigma**2
-        residual = video - target
         scale = video.shape[-1] / 256.0
         levels = tuple(self.config.pyramid) or (1,)
-        terms = [pyramid_level(residual, max(1, round(f * scale))).square().sum() for f in levels]
-        sds = 0.5 * sum(terms[1:], terms[0]) / len(levels) / sigma2 / norm
-        losses = {"sds": sds}
-        logs = {"sds": float(sds.detach()), "target_mse": float(residual.detach().square().mean())}
         if reference is not None:
             check_reference(video, reference)
+        # every squared norm in one autograd node (pyramid_sums): the levels of X − X_ref, ‖X − X_{J^P}‖²
+        factors = [max(1, round(f * scale)) for f in levels]
+        sums, flow_sum = pyramid_sums(video, target, factors, reference)
+        sds = 0.5 * sums.sum() / len(levels) / sigma2 / norm
+        losses = {"sds": sds}
+        with torch.no_grad():  # the frames' mean squared error (level 1's sum, when there is one)
+            mse = float(sums[factors.index(1)] / video.numel()) if 1 in factors else float(
+                (video - target).square().mean())
+        logs = {"sds": float(sds.detach()), "target_mse": mse}
+        if reference is not None:
             if draw is None:  # ε cancels in the difference below: only the level s is drawn
                 std = self._noise_level(generator).to(video)
             else:
                 std = draw.timestep.to(video)
             # s·(score(X_J) − score(X_{J^P})) at one draw = −s (X_J − X_{J^P}) / (σ² + s²)
-            difference = -std * (video - reference.detach()) / (sigma2 + std**2)
-            flow = difference.square().sum() / norm
+            flow = std.square() * flow_sum / (sigma2 + std**2) ** 2 / norm
             losses["flow_score"] = flow
             logs.update({"t": float(std), "w": 1.0, "flow_score": float(flow.detach())})
         return GuidanceOutput(losses=losses, logs=logs)

@@ -1,0 +1,127 @@
+"""The target prior's squared norms, with a hand-written backward (one autograd node).
+
+:class:`~flexiclip.guidance.target.TargetGuidance` needs, for a rendered video ``X``
+``(N, C, H, W)``, a target ``X_ref`` and optionally a reference ``X_{J^P}``:
+
+* ``‖P_f (X − X_ref)‖²`` for every pyramid factor ``f`` (:func:`pyramid_level`: ``P_1 = I``;
+  otherwise a box average by ``f``, a 3×3 binomial smoothing and a factor ``f``);
+* ``‖X − X_{J^P}‖²`` (the flow score).
+
+All are quadratic in ``X``, so their gradients are ``2 P_fᵀ P_f (X − X_ref)`` and
+``2 (X − X_{J^P})``. Written as autograd's elementwise graph (differences, squares, sums,
+their backward, and a full-size ``avg_pool2d`` backward per level) they cost about 25
+passes over video-sized tensors a step (``24 × 3 × 256²`` floats, ~4 ms each here); this
+node makes about 8: it keeps the two differences, computes each coarse level's gradient on
+the small coarse grid in the forward, and its backward adds everything into one buffer.
+The values and gradients are those of the elementwise formulation (to rounding).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import torch
+import torch.nn.functional as F
+from torch import Tensor
+
+__all__ = ["pyramid_level", "pyramid_sums"]
+
+
+def pyramid_level(video: Tensor, factor: int) -> Tensor:
+    """One level of the target prior's pyramid: ``(N, C, H, W)`` → ``(N, C, ⌈H/f⌉, ⌈W/f⌉)``.
+
+    Box-average by ``factor``, then smooth with the 3×3 binomial kernel (edges
+    replicated), times ``factor`` so that squared norms stay on the scale of the
+    full-resolution frames. ``factor = 1`` returns ``video`` itself. Linear in
+    ``video``: a squared norm of it is a Gaussian prior.
+    """
+    if factor <= 1:
+        return video
+    return _smooth(F.avg_pool2d(video, factor, ceil_mode=True)) * factor
+
+
+def _smooth(coarse: Tensor) -> Tensor:
+    """The 3×3 binomial smoothing of ``(N, C, h, w)`` with replicated edges."""
+    taps = torch.tensor([1.0, 2.0, 1.0], dtype=coarse.dtype, device=coarse.device)
+    kernel = (taps[:, None] * taps[None, :] / 16.0).expand(coarse.shape[1], 1, 3, 3)
+    return F.conv2d(F.pad(coarse, (1, 1, 1, 1), mode="replicate"), kernel, groups=coarse.shape[1])
+
+
+def _dot(a: Tensor) -> Tensor:
+    """``‖a‖²`` in one pass over ``a`` (no squared temporary)."""
+    flat = a.reshape(-1)
+    return torch.dot(flat, flat)
+
+
+class _PyramidSums(torch.autograd.Function):
+    """``(‖P_f r‖²)_f`` and ``‖d‖²`` of ``r = X − X_ref``, ``d = X − X_{J^P}``, with a fused backward."""
+
+    @staticmethod
+    def forward(ctx: Any, video: Tensor, target: Tensor, reference: Tensor | None,
+                factors: tuple[int, ...]) -> tuple[Tensor, Tensor]:
+        residual = video - target
+        sums: list[Tensor] = []
+        coarse_grads: list[Tensor | None] = []
+        for factor in factors:
+            if factor <= 1:
+                sums.append(_dot(residual))
+                coarse_grads.append(None)
+                continue
+            # the level's gradient on its coarse grid, ∂‖P_f r‖²/∂(avg_pool r), while the grid is small
+            with torch.enable_grad():
+                coarse = F.avg_pool2d(residual, factor, ceil_mode=True).requires_grad_(True)
+                level = (_smooth(coarse) * factor).square().sum()
+                (grad,) = torch.autograd.grad(level, coarse)
+            sums.append(level.detach())
+            coarse_grads.append(grad)
+        difference = None if reference is None else video - reference
+        flow = video.new_zeros(()) if difference is None else _dot(difference)
+        if difference is None:
+            ctx.mark_non_differentiable(flow)
+        ctx.factors = factors
+        ctx.coarse_grads = coarse_grads
+        ctx.save_for_backward(residual, difference)
+        return torch.stack(sums), flow
+
+    @staticmethod
+    def backward(ctx: Any, grad_sums: Tensor, grad_flow: Tensor) -> tuple[Tensor, None, None, None]:
+        residual, difference = ctx.saved_tensors
+        fine = [i for i, f in enumerate(ctx.factors) if f <= 1]
+        # 2 P_1ᵀ P_1 r = 2 r, for every level of factor 1 at once
+        grad = residual * (2.0 * grad_sums[fine].sum()) if fine else torch.zeros_like(residual)
+        if difference is not None:
+            grad.add_(difference * (2.0 * grad_flow))
+        for i, (factor, coarse_grad) in enumerate(zip(ctx.factors, ctx.coarse_grads)):
+            if coarse_grad is None:
+                continue
+            # avg_poolᵀ of the coarse gradient: every pixel of a cell gets its share
+            grad.add_(torch.ops.aten.avg_pool2d_backward(coarse_grad * grad_sums[i], residual, [factor, factor],
+                                                         [factor, factor], [0, 0], True, True, None))
+        return grad, None, None, None
+
+
+def pyramid_sums(video: Tensor, target: Tensor, factors: Sequence[int],
+                 reference: Tensor | None = None) -> tuple[Tensor, Tensor]:
+    """The target prior's squared norms of ``video`` (differentiable in ``video`` only).
+
+    Parameters
+    ----------
+    video : Tensor
+        ``(N, C, H, W)`` rendered frames ``X``.
+    target : Tensor
+        ``(N, C, H, W)`` target ``X_ref`` (a constant).
+    factors : sequence of int
+        Pyramid factors ``f`` (1: the frames themselves; see :func:`pyramid_level`).
+    reference : Tensor | None
+        ``(N, C, H, W)`` reference ``X_{J^P}`` of the flow score (a constant), or ``None``.
+
+    Returns
+    -------
+    tuple of Tensor
+        ``(L,)`` the sums ``‖P_f (X − X_ref)‖²`` in the order of ``factors``, and ``()``
+        ``‖X − X_{J^P}‖²`` (zero without a reference).
+    """
+    ref = None if reference is None else reference.detach()
+    out: tuple[Tensor, Tensor] = _PyramidSums.apply(video, target.detach(), ref, tuple(int(f) for f in factors))
+    return out
