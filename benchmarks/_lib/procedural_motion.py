@@ -326,7 +326,8 @@ def render_vertices(clipart: Any, mesh: Any, vertices: np.ndarray, size: int, su
     """
     import torch
 
-    from flexiclip.render.mesh_renderer import MeshRenderer, RenderConfig
+    from flexiclip.render.mesh_renderer import MeshRenderer
+    from flexiclip.render.render_config import RenderConfig
 
     with torch.no_grad():
         renderer = MeshRenderer.from_clipart(clipart, mesh, RenderConfig(size=size, supersample=supersample))

@@ -39,7 +39,8 @@ from flexiclip.svg.resvg_render import render_svg_string
 from flexiclip.deform.arap import ARAPDeformer
 from flexiclip.export.lottie.document import write_lottie
 from flexiclip.export.svg.frames import frame_svg_string
-from flexiclip.render.mesh_renderer import MeshRenderer, RenderConfig
+from flexiclip.render.mesh_renderer import MeshRenderer
+from flexiclip.render.render_config import RenderConfig
 
 
 def default_cliparts() -> list[Path]:

@@ -38,7 +38,8 @@ from flexiclip.export.raster import rasterize_svg_frames, write_gif, write_mp4, 
 from flexiclip.export.svg.frames import write_svg_frames
 from flexiclip.mesh.build_mesh import MeshConfig, build_mesh
 from flexiclip.mesh.mesh import Mesh
-from flexiclip.render.mesh_renderer import MeshRenderer, RenderConfig
+from flexiclip.render.mesh_renderer import MeshRenderer
+from flexiclip.render.render_config import RenderConfig
 
 Row = dict[str, Any]
 

@@ -7,7 +7,8 @@ import pytest
 import torch
 
 from flexiclip.svg.resvg_render import render_svg_string
-from flexiclip.render.mesh_renderer import MeshRenderer, RenderConfig
+from flexiclip.render.mesh_renderer import MeshRenderer
+from flexiclip.render.render_config import RenderConfig
 from flexiclip.render.rasterize import canonical_edge_corners, overlapping_samples, rasterize_triangles
 
 from tests._support.cliparts import BUNDLED, CLIPARTS, ClipartCase

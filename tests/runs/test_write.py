@@ -20,7 +20,7 @@ from flexiclip.clipart.load import load
 from flexiclip.export.lottie.document import lottie_animation, lottie_json
 from flexiclip.export.svg.animated import animated_svg_string
 from flexiclip.export.svg.frames import frame_svg_strings
-from flexiclip.render.mesh_renderer import RenderConfig
+from flexiclip.render.render_config import RenderConfig
 from flexiclip.runs.write import render_export_frames
 from flexiclip.svg.names import SVG_NS, local_tag
 from flexiclip.svg.resvg_render import render_svg_string

@@ -32,7 +32,8 @@ from flexiclip.export.webp import write_webp
 from flexiclip.io_utils import atomic_write, atomic_write_text, inside, run_concurrently
 from flexiclip.mesh.mesh import Mesh
 from flexiclip.mesh.mesh_io import save_mesh_npz
-from flexiclip.render.mesh_renderer import MeshRenderer, RenderConfig
+from flexiclip.render.mesh_renderer import MeshRenderer
+from flexiclip.render.render_config import RenderConfig
 from flexiclip.rig.rig_json import save_rig_json
 from flexiclip.runs.layout import (ANIMATION_FILES, CONTACT_SHEET, FRAMES, MESH, MESHES, REST, RIG, TRAJECTORIES,
                                    TRAJECTORY_PLOT)

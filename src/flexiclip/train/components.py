@@ -27,7 +27,8 @@ from flexiclip.motion.presets import available_motions
 from flexiclip.motion.motion_model import MotionModel
 from flexiclip.motion.temporal_correction import TemporalCorrection
 from flexiclip.motion.trajectory_mlp import BezierTrajectoryMLP
-from flexiclip.render.mesh_renderer import MeshRenderer, RenderConfig
+from flexiclip.render.mesh_renderer import MeshRenderer
+from flexiclip.render.render_config import RenderConfig
 from flexiclip.train.config import RunConfig
 
 log = logging.getLogger(__name__)

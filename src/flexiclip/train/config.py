@@ -33,7 +33,7 @@ from flexiclip.motion.presets import available_motions
 from flexiclip.motion.presets.parts import parse_part
 from flexiclip.motion.temporal_correction import TemporalConfig
 from flexiclip.motion.trajectory_mlp import TrajectoryConfig
-from flexiclip.render.mesh_renderer import RenderConfig
+from flexiclip.render.render_config import RenderConfig
 from flexiclip.train.options import apply_options
 
 DEFAULT_MODEL = "ali-vilab/text-to-video-ms-1.7b"

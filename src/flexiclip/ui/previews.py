@@ -20,7 +20,8 @@ from flexiclip.export.previews import write_mesh_preview
 from flexiclip.io_utils import atomic_write
 from flexiclip.mesh.build_mesh import build_mesh
 from flexiclip.mesh.mesh import Mesh
-from flexiclip.render.mesh_renderer import MeshRenderer, RenderConfig
+from flexiclip.render.mesh_renderer import MeshRenderer
+from flexiclip.render.render_config import RenderConfig
 from flexiclip.rig.body import Body
 from flexiclip.rig.body_labels import body_of, label_rig
 from flexiclip.rig.label_positions import part_label_positions
