@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 
 import numpy as np
+import pytest
 import torch
 
 from flexiclip.mesh.jacobians import jacobians
@@ -112,3 +113,50 @@ def test_a_warm_started_offline_run_stops_before_the_warm_up_ends(tmp_path):
     # the same run from the rest pose (no fit) may not stop before the warm-up's end
     cfg.optim.fit_key_poses, cfg.out = False, str(tmp_path / "cold")
     assert animate(cfg, progress=False).steps_done == 45
+
+
+def test_the_key_pose_prior_runs_on_the_cells_with_the_dense_losses_and_gradients(tmp_path):
+    cfg = _config(tmp_path)
+    comps = build_components(cfg)
+    trainer = Trainer(cfg, comps, tmp_path / "run")
+    keep = trainer._cells_to_keep()
+    assert keep is not None and keep.numel() > 0  # Pip's key poses: most of the canvas is background
+    calls = {"cells": 0, "dense": 0}
+    render_pair_cells, render_pair = comps.renderer.render_pair_cells, comps.renderer.render_pair
+
+    def count(name, fn):
+        def wrapped(*args, **kwargs):
+            calls[name] += 1
+            return fn(*args, **kwargs)
+        return wrapped
+
+    comps.renderer.render_pair_cells = count("cells", render_pair_cells)
+    comps.renderer.render_pair = count("dense", render_pair)
+    params = [p for p in comps.motion.parameters() if p.requires_grad]
+
+    def losses_and_grads():
+        comps.motion.reset_warm_start()
+        trainer.generator.manual_seed(5)  # the flow score's noise level: the same draw for both
+        losses = trainer.losses()
+        grads = torch.autograd.grad(losses["total"], params, allow_unused=True)
+        return {k: float(v.detach()) for k, v in losses.items()}, grads
+
+    cell_losses, cell_grads = losses_and_grads()
+    assert calls == {"cells": 1, "dense": 0}
+    trainer._cells_to_keep = lambda: None  # the dense frames, as before the cells path
+    dense_losses, dense_grads = losses_and_grads()
+    assert calls == {"cells": 1, "dense": 1}
+    assert cell_losses.keys() == dense_losses.keys() and "flow_score" in cell_losses
+    for name, value in dense_losses.items():
+        assert cell_losses[name] == pytest.approx(value, rel=1e-5, abs=1e-10), name
+    for cell, dense in zip(cell_grads, dense_grads):
+        if dense is not None:
+            torch.testing.assert_close(cell, dense, rtol=1e-4, atol=1e-7)
+
+
+def test_the_diffusion_prior_and_chunked_renders_keep_the_dense_frames(tmp_path):
+    cfg = _config(tmp_path, guidance="sds", model="tiny-random")
+    assert Trainer(cfg, build_components(cfg), tmp_path / "a")._cells_to_keep() is None
+    cfg = _config(tmp_path)
+    cfg.render.chunk_frames = 2
+    assert Trainer(cfg, build_components(cfg), tmp_path / "b")._cells_to_keep() is None

@@ -25,7 +25,7 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor
 
-__all__ = ["pyramid_level", "pyramid_sums"]
+__all__ = ["pyramid_level", "pyramid_sums", "smooth_binomial"]
 
 
 def pyramid_level(video: Tensor, factor: int) -> Tensor:
@@ -38,10 +38,10 @@ def pyramid_level(video: Tensor, factor: int) -> Tensor:
     """
     if factor <= 1:
         return video
-    return _smooth(F.avg_pool2d(video, factor, ceil_mode=True)) * factor
+    return smooth_binomial(F.avg_pool2d(video, factor, ceil_mode=True)) * factor
 
 
-def _smooth(coarse: Tensor) -> Tensor:
+def smooth_binomial(coarse: Tensor) -> Tensor:
     """The 3×3 binomial smoothing of ``(N, C, h, w)`` with replicated edges."""
     taps = torch.tensor([1.0, 2.0, 1.0], dtype=coarse.dtype, device=coarse.device)
     kernel = (taps[:, None] * taps[None, :] / 16.0).expand(coarse.shape[1], 1, 3, 3)
@@ -71,7 +71,7 @@ class _PyramidSums(torch.autograd.Function):
             # the level's gradient on its coarse grid, ∂‖P_f r‖²/∂(avg_pool r), while the grid is small
             with torch.enable_grad():
                 coarse = F.avg_pool2d(residual, factor, ceil_mode=True).requires_grad_(True)
-                level = (_smooth(coarse) * factor).square().sum()
+                level = (smooth_binomial(coarse) * factor).square().sum()
                 (grad,) = torch.autograd.grad(level, coarse)
             sums.append(level.detach())
             coarse_grads.append(grad)

@@ -28,8 +28,10 @@ import torch.nn.functional as F
 from torch import Tensor
 
 from flexiclip.errors import InputError
-from flexiclip.guidance.base import GuidanceOutput, NoiseDraw, Reduction, check_reference, reduction_norm, rng_device
+from flexiclip.guidance.base import GuidanceOutput, NoiseDraw, Reduction, check_reference, rng_device
+from flexiclip.guidance.cell_pyramid import cell_pyramid_sums
 from flexiclip.guidance.pyramid_sums import pyramid_sums
+from flexiclip.render.cell_frames import CellFrames
 
 _VIDEO_SUFFIXES = {".gif", ".mp4", ".webm", ".mov", ".avi", ".mkv", ".apng", ".webp", ".png"}
 _PILLOW_SUFFIXES = {".gif", ".apng", ".webp", ".png"}
@@ -85,6 +87,8 @@ class TargetGuidance:
         if not 0.0 <= self.config.noise_min <= self.config.noise_max:
             raise ValueError(f"need 0 <= noise_min <= noise_max, got {self.config.noise_min}, {self.config.noise_max}")
         self.target = target.detach()
+        self._off_background: tuple[tuple[float, ...], Tensor] | None = None
+        self._channel_major: Tensor | None = None  # (3, N H W): the target at every cell, for on_cells
 
     def _target_like(self, video: Tensor) -> Tensor:
         """The target on ``video``'s device/dtype; a shape mismatch is a user error."""
@@ -126,30 +130,71 @@ class TargetGuidance:
         reference is given and ``draw`` is ``None``).
         """
         target = self._target_like(video)
-        norm = reduction_norm(video, self.config.reduction)
-        sigma2 = self.config.sigma**2
-        scale = video.shape[-1] / 256.0
-        levels = tuple(self.config.pyramid) or (1,)
         if reference is not None:
             check_reference(video, reference)
+        factors = self._factors(video.shape[-1])
         # every squared norm in one autograd node (pyramid_sums): the levels of X − X_ref, ‖X − X_{J^P}‖²
-        factors = [max(1, round(f * scale)) for f in levels]
         sums, flow_sum = pyramid_sums(video, target, factors, reference)
-        sds = 0.5 * sums.sum() / len(levels) / sigma2 / norm
+        mse = None if 1 in factors else float((video - target).detach().square().mean())
+        return self._output(sums, flow_sum, factors, video.numel(), reference is not None, draw, generator, mse)
+
+    def off_background(self, background: Tensor) -> Tensor:
+        """``(K,)`` int64 cells (:mod:`~flexiclip.render.cell_frames`) where the target is not ``background``.
+
+        ``background`` is ``(3,)`` RGB; the result is cached for it.
+        """
+        key = tuple(float(c) for c in background)
+        if self._off_background is None or self._off_background[0] != key:
+            bg = background.to(self.target).view(1, 3, 1, 1)
+            differs = (self.target != bg).any(dim=1)  # (N, H, W)
+            self._off_background = (key, torch.nonzero(differs.flatten()).squeeze(1))
+        return self._off_background[1]
+
+    def on_cells(self, frames: CellFrames, reference: CellFrames | None = None, draw: NoiseDraw | None = None,
+                 generator: torch.Generator | None = None) -> GuidanceOutput:
+        """:meth:`__call__` of the dense video of ``frames`` (and ``reference``), computed on the cells.
+
+        ``frames.cells`` must include :meth:`off_background` of the render's background
+        (:meth:`~flexiclip.render.mesh_renderer.MeshRenderer.render_pair_cells` with it as
+        ``keep``): then the losses and their gradients are those of the dense frames.
+        """
+        if frames.shape != tuple(self.target.shape):
+            raise InputError(f"target video is {tuple(self.target.shape)} (frames, 3, H, W) but the animation "
+                             f"renders {frames.shape}; load the target with the same --frames and --size")
+        dtype, device = frames.rgb.dtype, frames.rgb.device
+        if self._channel_major is None or self._channel_major.dtype != dtype or self._channel_major.device != device:
+            self._channel_major = self.target.to(device=device, dtype=dtype).transpose(0, 1).reshape(3, -1)
+        target = self._channel_major.index_select(1, frames.cells)
+        factors = self._factors(frames.shape[-1])
+        sums, flow_sum = cell_pyramid_sums(frames, target, factors, reference)
+        numel = frames.shape[0] * 3 * frames.shape[2] * frames.shape[3]
+        mse = None if 1 in factors else float((frames.rgb - target).detach().square().sum()) / numel
+        return self._output(sums, flow_sum, factors, numel, reference is not None, draw, generator, mse)
+
+    def _factors(self, width: int) -> list[int]:
+        """The pyramid's factors at a video ``width`` px wide (given at 256 px, scaled)."""
+        scale = width / 256.0
+        return [max(1, round(f * scale)) for f in (tuple(self.config.pyramid) or (1,))]
+
+    def _output(self, sums: Tensor, flow_sum: Tensor, factors: list[int], numel: int, flow: bool,
+                draw: NoiseDraw | None, generator: torch.Generator | None, mse: float | None) -> GuidanceOutput:
+        """The losses and logs from the squared norms of :func:`pyramid_sums` of a ``numel``-value video."""
+        norm = float(numel) if self.config.reduction == "mean" else 1.0
+        sigma2 = self.config.sigma**2
+        sds = 0.5 * sums.sum() / len(factors) / sigma2 / norm
         losses = {"sds": sds}
-        with torch.no_grad():  # the frames' mean squared error (level 1's sum, when there is one)
-            mse = float(sums[factors.index(1)] / video.numel()) if 1 in factors else float(
-                (video - target).square().mean())
+        if mse is None:  # the frames' mean squared error: level 1's sum
+            mse = float(sums[factors.index(1)].detach()) / numel
         logs = {"sds": float(sds.detach()), "target_mse": mse}
-        if reference is not None:
+        if flow:
             if draw is None:  # ε cancels in the difference below: only the level s is drawn
-                std = self._noise_level(generator).to(video)
+                std = self._noise_level(generator).to(sums)
             else:
-                std = draw.timestep.to(video)
+                std = draw.timestep.to(sums)
             # s·(score(X_J) − score(X_{J^P})) at one draw = −s (X_J − X_{J^P}) / (σ² + s²)
-            flow = std.square() * flow_sum / (sigma2 + std**2) ** 2 / norm
-            losses["flow_score"] = flow
-            logs.update({"t": float(std), "w": 1.0, "flow_score": float(flow.detach())})
+            score = std.square() * flow_sum / (sigma2 + std**2) ** 2 / norm
+            losses["flow_score"] = score
+            logs.update({"t": float(std), "w": 1.0, "flow_score": float(score.detach())})
         return GuidanceOutput(losses=losses, logs=logs)
 
 

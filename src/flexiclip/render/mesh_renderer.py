@@ -23,6 +23,7 @@ import numpy as np
 import torch
 from torch import Tensor, nn
 
+from flexiclip.render.cell_frames import CellFrames, cell_channel_targets, cell_slots
 from flexiclip.render.composite import channel_targets, composite_over
 from flexiclip.render.render_config import RenderConfig
 from flexiclip.render.overlap import TURN_BIN, order_overlapping, transmittance
@@ -206,6 +207,31 @@ class MeshRenderer(nn.Module):
             ref = self._composite([r for r in refs if r is not None])
         return main, ref
 
+    def render_pair_cells(self, vertices: Tensor, reference: Tensor | None,
+                          keep: Tensor) -> tuple[CellFrames, CellFrames | None]:
+        """:meth:`render_pair` (or :meth:`forward` without ``reference``) at the cells only.
+
+        The same values as the dense frames at the cells the samples touch and at
+        ``keep`` (``(K,)`` int64 cells); every other pixel of the dense frames is the
+        background. ``chunk_frames`` is ignored (one pass). Returns :class:`CellFrames`
+        of ``vertices`` (differentiable) and of ``reference`` (no graph) or ``None``.
+        """
+        if vertices.ndim != 3 or vertices.shape[1:] != (self.num_vertices, 2):
+            raise ValueError(f"vertices must be (N, {self.num_vertices}, 2), got {tuple(vertices.shape)}")
+        n = vertices.shape[0]
+        if self.num_active_faces == 0:
+            raise ValueError("render_pair_cells needs a mesh with visible faces; use render_pair")
+        main, ref, cells = self._render(vertices, None if reference is None else reference.detach(), keep)
+        assert cells is not None  # (keep was given)
+        shape = (n, 3, self.size, self.size)
+        rgb, alpha = composite_over(main.view(1, 4, 1, -1), self.background)
+        out = CellFrames(cells, rgb.view(3, -1), alpha.view(1, -1), shape)
+        if ref is None:
+            return out, None
+        with torch.no_grad():
+            rgb_ref, alpha_ref = composite_over(ref.view(1, 4, 1, -1), self.background)
+        return out, CellFrames(cells, rgb_ref.view(3, -1), alpha_ref.view(1, -1), shape)
+
     def _composite(self, parts: list[Tensor]) -> RenderOutput:
         """Premultiplied ``(n, 4, H, W)`` chunks → :class:`RenderOutput` over the background."""
         prem = parts[0] if len(parts) == 1 else torch.cat(parts, dim=0)
@@ -226,11 +252,15 @@ class MeshRenderer(nn.Module):
         t = self.rest_origin.to(corners.dtype) - (M @ a[..., None])[..., 0]
         return torch.stack([M[..., 0, 0], M[..., 0, 1], t[..., 0], M[..., 1, 0], M[..., 1, 1], t[..., 1]]).flatten(1)
 
-    def _render(self, vertices: Tensor, reference: Tensor | None = None) -> tuple[Tensor, Tensor | None]:
+    def _render(self, vertices: Tensor, reference: Tensor | None = None,
+                keep: Tensor | None = None) -> tuple[Tensor, Tensor | None, Tensor | None]:
         """``(n, 4, H, W)`` premultiplied RGBA of ``(n, V, 2)`` vertices (and of ``reference``).
 
         ``reference`` (``(n, V, 2)``, no gradient) is rendered on the coverage of
-        ``vertices`` (see :meth:`render_pair`); ``None`` renders ``vertices`` only.
+        ``vertices`` (see :meth:`render_pair`); ``None`` renders ``vertices`` only. With
+        ``keep`` (``(K,)`` cells, :mod:`~flexiclip.render.cell_frames`), both are ``(4, P)``
+        at the cells the samples touch and ``keep``, and the third result holds those ``(P,)``
+        cells (``None`` without ``keep``).
         """
         n, dtype = vertices.shape[0], vertices.dtype
         H = W = self.size  # size and supersample are fixed at construction (the textures depend on them)
@@ -240,7 +270,7 @@ class MeshRenderer(nn.Module):
         Fa = self.num_active_faces
         if Fa == 0:
             empty = vertices.new_zeros(n, 4, H, W)
-            return empty + 0.0 * vertices.sum(), None if reference is None else empty
+            return empty + 0.0 * vertices.sum(), None if reference is None else empty, None
         atlas = self.atlas if self.atlas.dtype == dtype else self.atlas.to(dtype)
         k = self.samples_per_unit
 
@@ -260,12 +290,25 @@ class MeshRenderer(nn.Module):
         colf = col.to(dtype)
         target = span_target.index_select(0, span) + torch.div(col, ss, rounding_mode="floor")
         multi = overlapping_samples(cov, line)
-        # one in-place scatter into the flat (n, 4, H, W) buffer (channel_targets); samples of
-        # multiply covered pixels go to its extra last element (composited separately)
-        flat_target = channel_targets(target, H * W)
+        # one in-place scatter into the flat (n, 4, H, W) buffer (channel_targets), or the (4, P)
+        # buffer of the touched cells (keep given); samples of multiply covered pixels go to its
+        # extra last element (composited separately)
+        shape: tuple[int, ...]
+        if keep is None:
+            length, shape = 4 * cells, (n, 4, H, W)
+
+            def to_flat(cell: Tensor) -> Tensor:
+                return channel_targets(cell, H * W)
+        else:
+            kept_cells, position = cell_slots(target, keep, cells)
+            length, shape = 4 * kept_cells.numel(), (4, kept_cells.numel())
+
+            def to_flat(cell: Tensor) -> Tensor:
+                return cell_channel_targets(position.index_select(0, cell).to(torch.int64) - 1, shape[1])
+        flat_target = to_flat(target)
         if multi.numel():
             m_span, m_col, m_target = (t.index_select(0, multi) for t in (span, col, target))
-            flat_target.index_fill_(1, multi, 4 * cells)
+            flat_target.index_fill_(1, multi, length)
         flat_target = flat_target.flatten()
 
         def shade(rest: Tensor, grid: Tensor) -> Tensor:
@@ -275,19 +318,21 @@ class MeshRenderer(nn.Module):
             gx = torch.addcmul(icpt_x.index_select(0, span), (ga[0] / k).index_select(0, span), colf)
             gy = torch.addcmul(icpt_y.index_select(0, span), (ga[3] / k).index_select(0, span), colf)
             vals = sample_atlas(atlas, gx, gy)  # (4, S)
-            out = vals.new_zeros(4 * cells + 1).index_add_(0, flat_target, vals.flatten(), alpha=1.0 / (ss * ss))
+            out = vals.new_zeros(length + 1).index_add_(0, flat_target, vals.flatten(), alpha=1.0 / (ss * ss))
             if multi.numel():
-                out.index_add_(0, *self._composite_overlaps(
+                kept, contrib = self._composite_overlaps(
                     cov.span_tri.index_select(0, m_span), cov.span_row.index_select(0, m_span), m_col, m_target,
-                    line.index_select(0, m_span) * Ws + m_col, rest, grid, atlas))
-            return out[:-1].view(n, 4, H, W)
+                    line.index_select(0, m_span) * Ws + m_col, rest, grid, atlas)
+                out.index_add_(0, to_flat(kept).flatten(), contrib.flatten())
+            return out[:-1].view(shape)
 
         main = shade(rest_affine, grid_affine)
+        kept = None if keep is None else kept_cells
         if reference is None:
-            return main, None
+            return main, None, kept
         with torch.no_grad():
             ref = shade(*self._maps(self._corners(reference.to(dtype))))
-        return main, ref
+        return main, ref, kept
 
     def _corners(self, vertices: Tensor) -> Tensor:
         """``(n, Fa, 3, 2)`` corners of the active faces; a non-finite face's corners are zeroed."""
@@ -324,8 +369,8 @@ class MeshRenderer(nn.Module):
         row and column; ``target`` its output cell (``frame · H W + pixel``); ``pixel`` its
         sample pixel's id (equal: same pixel); ``rest_affine, grid_affine`` the ``(6, T)``
         canvas → rest and → atlas grid maps; ``atlas`` ``(1, 4, Ha, Wt)``. Returns the
-        ``(4 K',)`` indices into the flat ``(n, 4, H, W)`` buffer (:func:`channel_targets`)
-        and the ``(4 K',)`` premultiplied RGBA contributions of the ``K'`` kept samples.
+        ``(K',)`` output cells and the ``(4, K')`` premultiplied RGBA contributions of the
+        ``K'`` kept samples.
         """
         Fa = self.num_active_faces
         k = self.samples_per_unit
@@ -346,5 +391,5 @@ class MeshRenderer(nn.Module):
         vals = sample_atlas(atlas, g[0] * x + g[1] * y + g[2], g[3] * x + g[4] * y + g[5])
         ss = self.supersample
         contrib = vals * (transmittance(vals[3], depth) / (ss * ss))
-        return channel_targets(target, self.size * self.size).flatten(), contrib.flatten()
+        return target, contrib
 

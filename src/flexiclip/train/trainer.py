@@ -25,11 +25,13 @@ from tqdm.auto import tqdm
 
 from flexiclip.errors import InputError, OptimisationError
 from flexiclip.guidance.augment import augment_video
+from flexiclip.guidance.base import GuidanceOutput
 from flexiclip.guidance.flow_loss import flow_matching_loss, total_loss
 from flexiclip.guidance.keypoint_loss import keypoint_loss
+from flexiclip.guidance.target import TargetGuidance
 from flexiclip.io_utils import atomic_write_text, inside
 from flexiclip.motion.arap_motion import bone_length_loss
-from flexiclip.motion.motion_model import MotionModel
+from flexiclip.motion.motion_model import MotionModel, MotionOutput
 from flexiclip.train.adam import WarmupAdam
 from flexiclip.train.checkpoint import load_checkpoint, save_checkpoint
 from flexiclip.train.components import Components
@@ -38,6 +40,10 @@ from flexiclip.train.memory import retain_freed_memory
 from flexiclip.train.plateau import PlateauState, plateau_rule
 
 log = logging.getLogger(__name__)
+
+#: The target prior is computed on the cells (:mod:`flexiclip.render.cell_frames`) while its target
+#: differs from the background at no more than this fraction of the pixels.
+CELLS_MAX_FRACTION = 0.5
 
 #: ``callback(step, total_steps, record)`` of :meth:`Trainer.run`, called after every step.
 StepCallback = Callable[[int, int, dict[str, float]], None]
@@ -98,18 +104,7 @@ class Trainer:
         out = c.motion()
         # the flow loss compares X_J with X_{J^P}: only meaningful with temporal Jacobians on
         use_flow = cfg.optim.use_flow and bool(getattr(c.motion, "temporal_enabled", False))
-        reference = None
-        if use_flow:  # X_{J^P} is a constant of the flow loss: no autograd graph, X_J's rasterisation
-            rendered, spatial = c.renderer.render_pair(out.vertices, out.vertices_spatial.detach())
-            video, reference = rendered.rgb, spatial.rgb
-        else:
-            video = c.renderer(out.vertices).rgb
-        if c.uses_diffusion_prior and cfg.augment.enabled:
-            both = video if reference is None else torch.cat([video, reference])
-            both = augment_video(both, self.generator, cfg.augment)
-            video, reference = (both, None) if reference is None else both.split(video.shape[0])
-            reference = None if reference is None else reference.detach()  # one shared draw, no graph kept
-        g = c.guidance(video, reference=reference, generator=self.generator)
+        g = self._guide(out, use_flow)
         losses: dict[str, torch.Tensor] = {"sds": g.losses["sds"]}
         if use_flow:
             losses.update(flow_matching_loss(g, out.jacobians, out.jac_spatial, cfg.optim.flow_jacobian_weight))
@@ -122,6 +117,43 @@ class Trainer:
             extra["bone"] = cfg.optim.bone_weight
         losses["total"] = total_loss(losses, flow_weight=cfg.optim.flow_weight, use_flow=use_flow, extra=extra)
         return losses
+
+    def _guide(self, out: MotionOutput, use_flow: bool) -> GuidanceOutput:
+        """The guidance's losses of the rendered motion (``X_J``, and ``X_{J^P}`` for the flow loss)."""
+        cfg, c = self.cfg, self.c
+        keep = self._cells_to_keep()
+        spatial_vertices = out.vertices_spatial.detach() if use_flow else None
+        if keep is not None:  # the target prior: rendered and compared at the cells that can differ (exact)
+            assert isinstance(c.guidance, TargetGuidance)
+            frames, spatial = c.renderer.render_pair_cells(out.vertices, spatial_vertices, keep)
+            return c.guidance.on_cells(frames, reference=spatial, generator=self.generator)
+        reference = None
+        if spatial_vertices is not None:  # X_{J^P} is a constant of the flow loss: no graph, X_J's rasterisation
+            rendered, spatial_out = c.renderer.render_pair(out.vertices, spatial_vertices)
+            video, reference = rendered.rgb, spatial_out.rgb
+        else:
+            video = c.renderer(out.vertices).rgb
+        if c.uses_diffusion_prior and cfg.augment.enabled:
+            both = video if reference is None else torch.cat([video, reference])
+            both = augment_video(both, self.generator, cfg.augment)
+            video, reference = (both, None) if reference is None else both.split(video.shape[0])
+            reference = None if reference is None else reference.detach()  # one shared draw, no graph kept
+        return c.guidance(video, reference=reference, generator=self.generator)
+
+    def _cells_to_keep(self) -> torch.Tensor | None:
+        """The cells where the target prior's target is not background, or ``None`` for the dense frames.
+
+        The cells path (:meth:`~flexiclip.render.mesh_renderer.MeshRenderer.render_pair_cells`) serves
+        the target and key-pose priors, unless the renderer renders in chunks (to bound memory) or the
+        target differs from the background at most pixels (a real video: nothing to save).
+        """
+        c = self.c
+        if not isinstance(c.guidance, TargetGuidance) or c.uses_diffusion_prior or c.renderer.config.chunk_frames:
+            return None
+        if c.renderer.num_active_faces == 0:
+            return None
+        keep = c.guidance.off_background(c.renderer.background)
+        return keep if keep.numel() <= CELLS_MAX_FRACTION * c.guidance.target[:, 0].numel() else None
 
     def train_step(self) -> dict[str, float]:
         """One optimisation step; raises :class:`OptimisationError` on NaN/inf."""

@@ -1,0 +1,82 @@
+"""The target prior on cells equals the target prior on the dense frames: losses, logs and gradients."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+
+from flexiclip.guidance.cell_pyramid import cell_pyramid_sums, window_counts
+from flexiclip.guidance.pyramid_sums import pyramid_sums
+from flexiclip.guidance.target import TargetConfig, TargetGuidance
+from flexiclip.render.cell_frames import CellFrames
+
+
+def _sparse_video(n: int, height: int, width: int, gen: torch.Generator) -> tuple[torch.Tensor, torch.Tensor]:
+    """A ``(n, 3, H, W)`` float64 video that is white except at random pixels, and those cells."""
+    video = torch.ones(n, 3, height, width, dtype=torch.float64)
+    touched = torch.rand(n, height, width, generator=gen) < 0.2
+    colours = torch.rand(n, 3, height, width, generator=gen, dtype=torch.float64)
+    video = torch.where(touched[:, None], colours, video)
+    return video, torch.nonzero(touched.flatten()).squeeze(1)
+
+
+def _on_cells(video: torch.Tensor, cells: torch.Tensor) -> CellFrames:
+    rgb = video.transpose(0, 1).reshape(3, -1)[:, cells]
+    return CellFrames(cells, rgb, torch.ones(1, cells.numel(), dtype=video.dtype), tuple(video.shape))
+
+
+def test_window_counts_are_the_ceil_mode_boxes() -> None:
+    assert window_counts(10, 4, torch.device("cpu")).tolist() == [4, 4, 2]
+    assert window_counts(8, 4, torch.device("cpu")).tolist() == [4, 4]
+
+
+@pytest.mark.parametrize("shape", [(2, 32, 32), (3, 37, 29)])
+def test_sums_on_cells_equal_the_dense_sums_and_gradients(shape: tuple[int, int, int]) -> None:
+    gen = torch.Generator().manual_seed(2)
+    video, cells = _sparse_video(*shape, gen)
+    target, target_cells = _sparse_video(*shape, gen)
+    reference, _ = _sparse_video(*shape, gen)
+    union = torch.unique(torch.cat([cells, target_cells]))
+    # the reference is only compared where the render is: background elsewhere, like the render
+    outside = torch.ones(video[:, 0].numel(), dtype=torch.bool)
+    outside[union] = False
+    reference = torch.where(outside.view(video.shape[0], 1, *video.shape[2:]), 1.0, reference)
+    factors = (1, 4, 16)
+    dense = video.clone().requires_grad_(True)
+    sums, flow = pyramid_sums(dense, target, factors, reference)
+    (grad,) = torch.autograd.grad(sums.sum() * 0.3 + flow, dense)
+    frames = _on_cells(video, union)
+    frames.rgb.requires_grad_(True)
+    ref_frames = _on_cells(reference, union)
+    target_at = target.transpose(0, 1).reshape(3, -1)[:, union]
+    cell_sums, cell_flow = cell_pyramid_sums(frames, target_at, factors, ref_frames)
+    (cell_grad,) = torch.autograd.grad(cell_sums.sum() * 0.3 + cell_flow, frames.rgb)
+    torch.testing.assert_close(cell_sums.detach(), sums.detach(), rtol=1e-12, atol=1e-10)
+    torch.testing.assert_close(cell_flow.detach(), flow.detach(), rtol=1e-12, atol=1e-10)
+    torch.testing.assert_close(cell_grad, grad.transpose(0, 1).reshape(3, -1)[:, union], rtol=1e-12, atol=1e-12)
+
+
+def test_guidance_on_cells_gives_the_dense_losses_and_logs() -> None:
+    gen = torch.Generator().manual_seed(4)
+    video, cells = _sparse_video(4, 64, 64, gen)
+    target, _ = _sparse_video(4, 64, 64, gen)
+    guidance = TargetGuidance(target.float(), TargetConfig())
+    keep = guidance.off_background(torch.ones(3))
+    assert torch.equal(keep, torch.nonzero((target != 1).any(1).flatten()).squeeze(1))
+    union = torch.unique(torch.cat([cells, keep]))
+    dense = guidance(video.float(), reference=video.float(), generator=torch.Generator().manual_seed(9))
+    cell = guidance.on_cells(_on_cells(video.float(), union), reference=_on_cells(video.float(), union),
+                             generator=torch.Generator().manual_seed(9))
+    assert dense.losses.keys() == cell.losses.keys() == {"sds", "flow_score"}
+    for name in dense.losses:
+        torch.testing.assert_close(cell.losses[name], dense.losses[name], rtol=1e-5, atol=1e-9)
+    assert cell.logs.keys() == dense.logs.keys()
+    for name in dense.logs:
+        assert cell.logs[name] == pytest.approx(dense.logs[name], rel=1e-5, abs=1e-9)
+
+
+def test_frames_of_another_size_than_the_target_are_an_input_error() -> None:
+    guidance = TargetGuidance(torch.ones(2, 3, 16, 16))
+    frames = CellFrames(torch.zeros(1, dtype=torch.int64), torch.ones(3, 1), torch.ones(1, 1), (3, 3, 16, 16))
+    with pytest.raises(Exception, match="same --frames and --size"):
+        guidance.on_cells(frames)
