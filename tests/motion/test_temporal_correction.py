@@ -239,3 +239,22 @@ def test_float32_forward_matches_the_formulation_to_rounding() -> None:
         fast = module.float()(jac.float(), ctx.float())
     torch.testing.assert_close(fast.double(), ref, rtol=0, atol=1e-6 * ref.abs().max().item())
 
+
+
+def test_project_of_two_parts_is_the_layer_of_their_concatenation():
+    from flexiclip.motion.temporal_correction import project
+
+    gen = torch.Generator().manual_seed(0)
+    layer = torch.nn.Linear(24, 32).double()
+    state = torch.randn(5, 7, 4, generator=gen, dtype=torch.float64, requires_grad=True)
+    context = torch.randn(5, 7, 20, generator=gen, dtype=torch.float64)
+    whole = state.detach().clone().requires_grad_(True)
+    split = project(layer, (state, context))
+    joined = layer(torch.cat((whole, context), dim=-1))
+    torch.testing.assert_close(split, joined, rtol=1e-13, atol=1e-13)
+    weights = torch.randn(5, 7, 32, generator=gen, dtype=torch.float64)
+    grads = torch.autograd.grad((split * weights).sum(), [state, layer.weight, layer.bias])
+    grads_joined = torch.autograd.grad((joined * weights).sum(), [whole, layer.weight, layer.bias])
+    for a, b in zip(grads, grads_joined):
+        torch.testing.assert_close(a, b, rtol=1e-12, atol=1e-12)
+    assert project(layer, context.new_ones(2, 24)).shape == (2, 32)  # a plain tensor: the layer itself

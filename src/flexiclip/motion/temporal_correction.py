@@ -37,6 +37,7 @@ from torch import Tensor, nn
 
 from flexiclip.errors import FlexiClipError
 from flexiclip.motion.euler_integration import euler_integrate
+from flexiclip.motion.temporal_features import face_context, face_context_dim, time_features
 
 __all__ = [
     "TemporalConfig",
@@ -89,58 +90,26 @@ class TemporalConfig:
     enabled: bool = True
 
 
-def face_context_dim(frequencies: int = 3) -> int:
-    """Width ``C`` of :func:`face_context` with ``frequencies`` Fourier terms."""
-    return 3 + 4 * frequencies
+#: Tokens ``(..., D)``, or two parts ``(state (..., S), context (..., D − S))`` whose concatenation
+#: they are, the context a constant (see :func:`project`).
+Tokens = Tensor | tuple[Tensor, Tensor]
 
 
-def face_context(
-    rest_vertices: Tensor, faces: Tensor, size: float, frequencies: int = 3
-) -> Tensor:
-    """Per-face context features from the rest mesh.
+def project(layer: nn.Linear, tokens: Tokens) -> Tensor:
+    """``layer(tokens)``; of two parts ``(state, context)``, as two products.
 
-    Parameters
-    ----------
-    rest_vertices : Tensor
-        ``(V, 2)`` rest positions in canvas pixels.
-    faces : Tensor
-        ``(F, 3)`` vertex indices (int64).
-    size : float
-        Canvas size in pixels.
-    frequencies : int
-        Number ``K`` of Fourier frequencies of the centroid.
-
-    Returns
-    -------
-    Tensor
-        ``(F, 3 + 4K)``: the centroid normalised to ``[-1, 1]`` (2), its Fourier
-        features ``sin(πk c), cos(πk c)`` for ``k = 1..K`` (4K), and the log of
-        the face area relative to the mean face area (1). Dtype and device of
-        ``rest_vertices``.
+    ``layer(cat(state, context))`` equals ``state · W_sᵀ + context · W_cᵀ + b``. With the
+    context a constant, autograd then computes no gradient for its columns: the
+    temporal module's tokens are 4 columns of ``J`` and 20 of time and face context, so
+    their projections' input gradient is a sixth of the full one.
     """
-    if rest_vertices.ndim != 2 or rest_vertices.shape[1] != 2:
-        raise ValueError(f"rest_vertices must be (V, 2), got {tuple(rest_vertices.shape)}")
-    if faces.ndim != 2 or faces.shape[1] != 3:
-        raise ValueError(f"faces must be (F, 3), got {tuple(faces.shape)}")
-    corners = rest_vertices[faces]  # (F, 3, 2)
-    centroid = 2.0 * corners.mean(dim=1) / size - 1.0  # (F, 2)
-    k = torch.arange(1, frequencies + 1, dtype=rest_vertices.dtype, device=rest_vertices.device)
-    angles = math.pi * centroid[:, :, None] * k  # (F, 2, K)
-    e1 = corners[:, 1] - corners[:, 0]
-    e2 = corners[:, 2] - corners[:, 0]
-    area = 0.5 * (e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]).abs()
-    tiny = torch.finfo(rest_vertices.dtype).tiny
-    log_area = torch.log(area.clamp_min(tiny) / area.mean().clamp_min(tiny))
-    return torch.cat(
-        (centroid, angles.sin().flatten(1), angles.cos().flatten(1), log_area[:, None]), dim=1
-    )
-
-
-def time_features(tau: Tensor, frequencies: int) -> Tensor:
-    """Time encoding ``(τ, sin 2πkτ, cos 2πkτ)_{k=1..K}``: ``(N,)`` → ``(N, 1 + 2K)``."""
-    k = torch.arange(1, frequencies + 1, dtype=tau.dtype, device=tau.device)
-    angles = 2.0 * math.pi * tau[:, None] * k
-    return torch.cat((tau[:, None], angles.sin(), angles.cos()), dim=1)
+    if isinstance(tokens, Tensor):
+        out: Tensor = layer(tokens)
+        return out
+    state, context = tokens
+    width = state.shape[-1]
+    parts = nn.functional.linear(context, layer.weight[:, width:], layer.bias)
+    return parts.add_(nn.functional.linear(state, layer.weight[:, :width]))
 
 
 class WindowAttention(nn.Module):
@@ -172,18 +141,15 @@ class WindowAttention(nn.Module):
         self.value = nn.Linear(token_dim, key_dim)
         self.out = nn.Linear(key_dim, key_dim)
 
-    def queries(self, query: Tensor) -> Tensor:
-        """``(..., query_dim)`` → ``(..., H, d)``."""
-        projected: Tensor = self.query(query)
-        heads: Tensor = projected.unflatten(-1, (self.num_heads, self.head_dim))
+    def queries(self, query: Tokens) -> Tensor:
+        """``(..., query_dim)`` (or its two parts, see :func:`project`) → ``(..., H, d)``."""
+        heads: Tensor = project(self.query, query).unflatten(-1, (self.num_heads, self.head_dim))
         return heads
 
-    def keys_values(self, tokens: Tensor) -> tuple[Tensor, Tensor]:
-        """``(..., token_dim)`` → keys and values, each ``(..., H, d)``."""
+    def keys_values(self, tokens: Tokens) -> tuple[Tensor, Tensor]:
+        """``(..., token_dim)`` (or its two parts) → keys and values, each ``(..., H, d)``."""
         shape = (self.num_heads, self.head_dim)
-        keys: Tensor = self.key(tokens)
-        values: Tensor = self.value(tokens)
-        return keys.unflatten(-1, shape), values.unflatten(-1, shape)
+        return project(self.key, tokens).unflatten(-1, shape), project(self.value, tokens).unflatten(-1, shape)
 
     def attend(self, q: Tensor, k: Tensor, v: Tensor, mask: Tensor | None = None) -> Tensor:
         """Attention from projected inputs.
@@ -243,7 +209,7 @@ class WindowAttention(nn.Module):
         return self.attend(q.transpose(1, 2), k.transpose(1, 2), v.transpose(1, 2), mask)
 
 
-def banded_attention(attention: WindowAttention, tokens: Tensor, window: int) -> Tensor:
+def banded_attention(attention: WindowAttention, tokens: Tokens, window: int) -> Tensor:
     """Causal attention of frame ``t`` over the tokens of frames ``t − W + 1 … t`` (fewer at first).
 
     :meth:`WindowAttention.forward` with a banded causal mask, as two batched matrix
@@ -253,8 +219,9 @@ def banded_attention(attention: WindowAttention, tokens: Tensor, window: int) ->
     ----------
     attention : WindowAttention
         Projections and heads.
-    tokens : Tensor
-        ``(N, F, D)`` tokens of ``N`` frames and ``F`` faces (query and token widths equal).
+    tokens : Tensor or tuple of Tensor
+        ``(N, F, D)`` tokens of ``N`` frames and ``F`` faces (query and token widths equal),
+        or their two parts (:func:`project`).
     window : int
         ``W ≥ 1`` frames seen by each query.
 
@@ -263,10 +230,10 @@ def banded_attention(attention: WindowAttention, tokens: Tensor, window: int) ->
     Tensor
         ``(N, F, key_dim)``.
     """
-    num_frames = tokens.shape[0]
+    num_frames = (tokens if isinstance(tokens, Tensor) else tokens[0]).shape[0]
     q = (attention.queries(tokens) * (1.0 / math.sqrt(attention.head_dim))).permute(1, 2, 0, 3)  # (F, H, N, d)
     k, v = (x.permute(1, 2, 0, 3) for x in attention.keys_values(tokens))
-    frames = torch.arange(num_frames, device=tokens.device)
+    frames = torch.arange(num_frames, device=q.device)
     lag = frames[:, None] - frames[None, :]
     outside = (lag < 0) | (lag >= window)  # (N, N): frame s is not in frame t's window
     weights = torch.softmax((q @ k.transpose(-1, -2)).masked_fill(outside, float("-inf")), dim=-1)
@@ -355,7 +322,8 @@ class TemporalCorrection(nn.Module):
         ctx = face_context.expand(num_frames, num_faces, self.context_dim)
         time_f = time[:, None, :].expand(num_frames, num_faces, time.shape[1])
         context = torch.cat((time_f, ctx), dim=-1)  # (N, F, E + C)
-        spatial_tokens = torch.cat(((jac_spatial - eye).flatten(2), context), dim=-1)  # (N, F, D)
+        # the spatial tokens [vec(J^P − I), context] (N, F, D), in two parts: no gradient for the context's columns
+        spatial_tokens = ((jac_spatial - eye).flatten(2), context)
 
         # Attention #1 does not depend on J^R: all frames at once, frame t seeing
         # frames t−W+1 … t (a banded causal window, see banded_attention).
@@ -375,9 +343,8 @@ class TemporalCorrection(nn.Module):
         kv_frames = nn.functional.linear(context[:-1], kv_ctx_weight, kv_bias)  # (N-1, F, 2K)
         w_j0, w_spatial, w_temporal, w_context = first.weight.split((4, key_dim, key_dim, context.shape[-1]), dim=1)
         j0 = (jac_spatial[0] - eye).flatten(1)  # (F, 4)
-        pre = nn.functional.linear(torch.cat((c_spatial[1:], context[1:]), dim=-1),
-                                   torch.cat((w_spatial, w_context), dim=1),
-                                   first.bias + w_temporal @ temporal.out.bias)  # (N-1, F, hidden)
+        pre = nn.functional.linear(context[1:], w_context, first.bias + w_temporal @ temporal.out.bias)
+        pre = pre.add_(nn.functional.linear(c_spatial[1:], w_spatial))  # (N-1, F, hidden); no gradient for the context
         pre_frames = pre + nn.functional.linear(j0, w_j0)
         fold = (w_temporal @ temporal.out.weight).t()  # (K, hidden)
         second, last = self.rate[2], self.rate[4]
