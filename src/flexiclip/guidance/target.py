@@ -92,12 +92,14 @@ class TargetGuidance:
 
     def _target_like(self, video: Tensor) -> Tensor:
         """The target on ``video``'s device/dtype; a shape mismatch is a user error."""
-        if video.shape != self.target.shape:
-            raise InputError(
-                f"target video is {tuple(self.target.shape)} (frames, 3, H, W) but the animation renders "
-                f"{tuple(video.shape)}; load the target with the same --frames and --size"
-            )
+        self._check_shape(tuple(video.shape))
         return self.target.to(device=video.device, dtype=video.dtype)
+
+    def _check_shape(self, shape: tuple[int, ...]) -> None:
+        """Raise :class:`InputError` unless the animation's video ``shape`` is the target's."""
+        if shape != tuple(self.target.shape):
+            raise InputError(f"target video is {tuple(self.target.shape)} (frames, 3, H, W) but the animation "
+                             f"renders {shape}; load the target with the same --frames and --size")
 
     def draw_noise(self, video: Tensor, generator: torch.Generator | None = None) -> NoiseDraw:
         """Draw ``s ~ U(noise_min, noise_max)`` (stored as ``timestep``) and ``ε`` ``(N,3,H,W)``.
@@ -158,9 +160,7 @@ class TargetGuidance:
         (:meth:`~flexiclip.render.mesh_renderer.MeshRenderer.render_pair_cells` with it as
         ``keep``): then the losses and their gradients are those of the dense frames.
         """
-        if frames.shape != tuple(self.target.shape):
-            raise InputError(f"target video is {tuple(self.target.shape)} (frames, 3, H, W) but the animation "
-                             f"renders {frames.shape}; load the target with the same --frames and --size")
+        self._check_shape(frames.shape)
         dtype, device = frames.rgb.dtype, frames.rgb.device
         if self._channel_major is None or self._channel_major.dtype != dtype or self._channel_major.device != device:
             self._channel_major = self.target.to(device=device, dtype=dtype).transpose(0, 1).reshape(3, -1)
