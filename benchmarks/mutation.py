@@ -54,6 +54,7 @@ TARGETS: dict[str, list[str]] = {
     "src/flexiclip/deform/handles.py": ["tests/deform"],
     "src/flexiclip/export/lottie/paint.py": ["tests/export/lottie/test_paint.py",
                                              "tests/export/lottie/test_paint_items.py"],
+    "src/flexiclip/motion/bezier.py": ["tests/motion/test_bezier.py"],
 }
 
 #: Modules whose tests leave threads behind (resvg's, rlottie's): a mutant forked from mutmut's

@@ -66,6 +66,53 @@ def test_frame_times_linear_and_looping() -> None:
         frame_times(0)
 
 
+def test_frame_times_are_computed_in_float64_then_cast() -> None:
+    for n, looping in ((24, False), (7, True), (1, False), (1, True)):
+        t = torch.arange(n, dtype=torch.float64)
+        want = t / (n - 1) if n > 1 and not looping else 1.0 - (1.0 - 2.0 * t / n).abs() if n > 1 else t
+        u = frame_times(n, looping=looping, dtype=torch.float64)
+        assert u.dtype == torch.float64 and torch.equal(u, want)  # bit for bit: float64 all the way
+        assert frame_times(n, looping=looping).dtype == torch.get_default_dtype()
+        assert torch.equal(frame_times(n, looping=looping, dtype=torch.float32), want.float())
+    previous = torch.get_default_dtype()
+    torch.set_default_dtype(torch.float64)
+    try:
+        assert frame_times(5).dtype == torch.float64 and frame_times(1).dtype == torch.float64
+    finally:
+        torch.set_default_dtype(previous)
+
+
+def test_frame_times_and_samples_follow_the_device() -> None:
+    # the meta device computes no values, but places every tensor: a CPU tensor mixed in fails
+    for n in (1, 5):
+        assert frame_times(n, device="meta").device.type == "meta"
+        assert frame_times(n, looping=True, dtype=torch.float64, device="meta").device.type == "meta"
+    control = torch.zeros(3, 4, 2, dtype=torch.float64, device="meta")
+    out = sample_bezier(control, torch.linspace(0.0, 1.0, 5))  # u on the CPU: moved to control's device
+    assert out.shape == (5, 3, 2) and out.device.type == "meta" and out.dtype == torch.float64
+
+
+def test_sample_bezier_casts_u_to_the_control_dtype() -> None:
+    g = torch.Generator().manual_seed(2)
+    control = torch.randn(4, 4, 2, generator=g, dtype=torch.float64) * 50
+    u = torch.rand(11, generator=g)  # float32
+    out = sample_bezier(control, u)
+    assert out.dtype == torch.float64
+    assert torch.equal(out, sample_bezier(control, u.double()))  # the basis evaluated in float64
+    assert not torch.equal(bezier_basis(u).double(), bezier_basis(u.double()))  # (which differs from float32's)
+    low = sample_bezier(control.float(), u.double())
+    assert low.dtype == torch.float32 and torch.equal(low, sample_bezier(control.float(), u))
+
+
+def test_error_messages_name_the_shape_or_count() -> None:
+    with pytest.raises(ValueError, match=r"bezier_basis expects u of shape \(N,\), got \(2, 3\)"):
+        bezier_basis(torch.zeros(2, 3))
+    with pytest.raises(ValueError, match=r"shape \(M, 4, 2\), got \(3, 3, 2\)"):
+        sample_bezier(torch.zeros(3, 3, 2), torch.zeros(4))
+    with pytest.raises(FlexiClipError, match="num_frames must be at least 1, got -2"):
+        frame_times(-2)
+
+
 def test_trajectory_starts_at_keypoints_exactly_and_moves_a_little() -> None:
     torch.manual_seed(0)
     kp = _keypoints()

@@ -31,6 +31,11 @@ def bezier_basis(u: Tensor) -> Tensor:
         ``(N, 4)`` with columns ``(1−u)³, 3(1−u)²u, 3(1−u)u², u³``. The rows sum
         to one (up to rounding); at ``u = 0`` the row is exactly ``(1, 0, 0, 0)``
         and at ``u = 1`` exactly ``(0, 0, 0, 1)``.
+
+    Raises
+    ------
+    ValueError
+        If ``u`` is not one-dimensional; the message gives the shape it got.
     """
     if u.ndim != 1:
         raise ValueError(f"bezier_basis expects u of shape (N,), got {tuple(u.shape)}")
@@ -46,13 +51,20 @@ def sample_bezier(control: Tensor, u: Tensor) -> Tensor:
     control : Tensor
         ``(M, 4, 2)`` control points ``c_0 … c_3`` of ``M`` curves.
     u : Tensor
-        ``(N,)`` curve parameters (see :func:`frame_times`).
+        ``(N,)`` curve parameters (see :func:`frame_times`); cast to ``control``'s
+        dtype and moved to its device before the basis is evaluated.
 
     Returns
     -------
     Tensor
-        ``(N, M, 2)`` with ``out[t, i] = Σ_j B_j(u_t) control[i, j]``; wherever
-        ``u_t = 0`` this is exactly ``control[:, 0]``.
+        ``(N, M, 2)``, of ``control``'s dtype and device, with
+        ``out[t, i] = Σ_j B_j(u_t) control[i, j]``; wherever ``u_t = 0`` this is
+        exactly ``control[:, 0]``.
+
+    Raises
+    ------
+    ValueError
+        If ``control`` is not ``(M, 4, 2)``; the message gives the shape it got.
     """
     if control.ndim != 3 or control.shape[1:] != (4, 2):
         raise ValueError(
@@ -87,12 +99,19 @@ def frame_times(
         (time-symmetric about the seam), the speed along ``u`` is constant, and the
         far end ``u = 1`` is reached exactly at frame ``N / 2`` when ``N`` is even.
     dtype, device
-        Of the returned tensor (torch defaults when ``None``).
+        Of the returned tensor (torch defaults when ``None``). The parameters are
+        computed in float64 on ``device`` and then cast, so a float64 result is
+        ``t / (N − 1)`` (or the triangle wave) correctly rounded.
 
     Returns
     -------
     Tensor
         ``(N,)`` parameters in ``[0, 1]``; ``N = 1`` gives ``[0]``.
+
+    Raises
+    ------
+    FlexiClipError
+        If ``num_frames < 1``; the message gives the number it got.
     """
     if num_frames < 1:
         raise FlexiClipError(f"num_frames must be at least 1, got {num_frames}")
