@@ -55,6 +55,7 @@ TARGETS: dict[str, list[str]] = {
     "src/flexiclip/export/lottie/paint.py": ["tests/export/lottie/test_paint.py",
                                              "tests/export/lottie/test_paint_items.py"],
     "src/flexiclip/motion/bezier.py": ["tests/motion/test_bezier.py"],
+    "src/flexiclip/motion/bezier_spline.py": ["tests/motion/test_bezier_spline.py"],
 }
 
 #: Modules whose tests leave threads behind (resvg's, rlottie's): a mutant forked from mutmut's

@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import re
+
 import pytest
 import torch
 
+from flexiclip.errors import FlexiClipError
 from flexiclip.motion.bezier import frame_times, sample_bezier
 from flexiclip.motion.bezier_spline import free_point_count, sample_bezier_spline, spline_control_points
 from flexiclip.motion.trajectory_mlp import BezierTrajectoryMLP, TrajectoryConfig
@@ -78,6 +81,47 @@ def test_free_points_and_layout() -> None:
     assert torch.equal(c[:, 0], torch.zeros(2, 2, dtype=torch.float64))
     with pytest.raises(ValueError):
         spline_control_points(free, 3, False)
+
+
+def test_one_looping_segment_is_the_open_cubic() -> None:
+    free = torch.randn(3, 3, 2, dtype=torch.float64)
+    for looping in (False, True):  # no closure for K = 1: the cubic is played forward and back instead
+        c = spline_control_points(free, 1, looping)
+        assert c.shape == (3, 4, 2) and torch.equal(c[:, 1:], free) and torch.equal(c[:, 0], torch.zeros(3, 2).double())
+
+
+def test_control_shapes_are_checked() -> None:
+    u = torch.zeros(4, dtype=torch.float64)
+    for shape in ((3, 1, 2), (3, 4, 3), (3, 4, 2, 5), (3, 5, 2), (3, 6, 2)):
+        with pytest.raises(ValueError, match=r"shape \(M, 3K\+1, 2\), got " + re.escape(str(shape))):
+            sample_bezier_spline(torch.zeros(shape, dtype=torch.float64), u)
+    with pytest.raises(ValueError, match=r"expected free points of shape \(M, 7, 2\), got \(2, 5, 2\)"):
+        spline_control_points(torch.zeros(2, 5, 2), 3, False)
+    with pytest.raises(FlexiClipError, match="trajectory segments must be at least 1, got 0"):
+        free_point_count(0, False)
+
+
+def test_parameters_outside_the_unit_interval_extrapolate_the_end_segments() -> None:
+    g = torch.Generator().manual_seed(5)
+    control = torch.randn(2, 10, 2, generator=g, dtype=torch.float64)  # K = 3
+    u = torch.tensor([-0.2, -0.05, 1.05, 1.3], dtype=torch.float64)
+    out = sample_bezier_spline(control, u)
+    torch.testing.assert_close(out[:2], sample_bezier(control[:, :4], 3 * u[:2]), rtol=0, atol=1e-12)
+    torch.testing.assert_close(out[2:], sample_bezier(control[:, 6:], 3 * u[2:] - 2), rtol=0, atol=1e-12)
+
+
+def test_samples_follow_the_control_dtype_and_device() -> None:
+    g = torch.Generator().manual_seed(6)
+    control = torch.randn(2, 7, 2, generator=g, dtype=torch.float64)
+    u = torch.rand(13, generator=g)  # float32
+    out = sample_bezier_spline(control, u)
+    assert out.dtype == torch.float64 and torch.equal(out, sample_bezier_spline(control, u.double()))
+    assert not torch.equal(out, sample_bezier_spline(control.float(), u).double())  # float32 would differ
+    low = sample_bezier_spline(control.float(), u.double())
+    assert low.dtype == torch.float32 and torch.equal(low, sample_bezier_spline(control.float(), u))
+    # the meta device places without computing: a CPU tensor mixed in (u, the index offsets) fails
+    meta = sample_bezier_spline(torch.zeros(2, 7, 2, device="meta"), torch.linspace(0.0, 1.0, 5))
+    assert meta.shape == (5, 2, 2) and meta.device.type == "meta"
 
 
 def test_gradient_reaches_every_layer_with_segments() -> None:

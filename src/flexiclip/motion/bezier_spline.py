@@ -30,6 +30,7 @@ def free_point_count(segments: int, looping: bool) -> int:
     ``3`` for one segment (looping or not: a single looping curve is played
     forward then backward, see :func:`flexiclip.motion.bezier.frame_times`),
     ``2K + 1`` for ``K ≥ 2`` open segments and ``2K − 1`` for ``K ≥ 2`` looping ones.
+    Raises :class:`~flexiclip.errors.FlexiClipError` for ``K < 1``, naming the ``K`` it got.
     """
     if segments < 1:
         raise FlexiClipError(f"trajectory segments must be at least 1, got {segments}")
@@ -49,12 +50,18 @@ def spline_control_points(free: Tensor, segments: int, looping: bool) -> Tensor:
     segments : int
         ``K ≥ 1``.
     looping : bool
-        Close the spline C¹ on the rest pose (only for ``K ≥ 2``).
+        Close the spline C¹ on the rest pose (only for ``K ≥ 2``: one looping segment
+        is the single cubic, ``[0, free]``, played forward then backward).
 
     Returns
     -------
     Tensor
         ``(M, 3K + 1, 2)`` offsets; ``[:, 0]`` is exactly zero.
+
+    Raises
+    ------
+    ValueError
+        If ``free`` is not ``(M, F, 2)``; the message gives the expected and the given shape.
     """
     count = free_point_count(segments, looping)
     if free.ndim != 3 or free.shape[1:] != (count, 2):
@@ -82,13 +89,21 @@ def sample_bezier_spline(control: Tensor, u: Tensor) -> Tensor:
         ``(M, 3K + 1, 2)`` control points of ``M`` splines of ``K`` segments.
     u : Tensor
         ``(N,)`` parameters in ``[0, 1]``; ``u`` lies on segment
-        ``k = min(⌊K u⌋, K − 1)`` at local parameter ``K u − k``.
+        ``k = min(max(⌊K u⌋, 0), K − 1)`` at local parameter ``K u − k`` (so a ``u``
+        outside ``[0, 1]`` extrapolates the first or the last segment's cubic).
+        Cast to ``control``'s dtype and moved to its device first.
 
     Returns
     -------
     Tensor
-        ``(N, M, 2)``; at ``u = 0`` exactly ``control[:, 0]`` and at ``u = 1``
-        exactly ``control[:, -1]``.
+        ``(N, M, 2)``, of ``control``'s dtype and device; at ``u = 0`` exactly
+        ``control[:, 0]`` and at ``u = 1`` exactly ``control[:, -1]``.
+
+    Raises
+    ------
+    ValueError
+        If ``control`` is not ``(M, 3K + 1, 2)`` with ``K ≥ 1``; the message gives the
+        shape it got.
     """
     if control.ndim != 3 or control.shape[2] != 2 or (control.shape[1] - 1) % 3 or control.shape[1] < 4:
         raise ValueError(f"expected control points of shape (M, 3K+1, 2), got {tuple(control.shape)}")
