@@ -56,6 +56,10 @@ TARGETS: dict[str, list[str]] = {
                                              "tests/export/lottie/test_paint_items.py"],
     "src/flexiclip/motion/bezier.py": ["tests/motion/test_bezier.py"],
     "src/flexiclip/motion/bezier_spline.py": ["tests/motion/test_bezier_spline.py"],
+    "src/flexiclip/motion/monotone_spline.py": ["tests/motion/test_monotone_spline.py"],
+    "src/flexiclip/motion/spline_knots.py": ["tests/motion/test_spline_knots.py",
+                                             "tests/motion/test_monotone_spline.py",
+                                             "tests/motion/test_cubic_spline.py"],
 }
 
 #: Modules whose tests leave threads behind (resvg's, rlottie's): a mutant forked from mutmut's

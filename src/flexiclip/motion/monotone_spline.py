@@ -16,17 +16,15 @@ def _knot_slopes(secant: np.ndarray, h: np.ndarray, periodic: bool) -> np.ndarra
     mean (Fritsch & Butland 1984, as in PCHIP), which keeps every piece within its
     knots' values; a knot between secants of opposite sign (or next to a flat
     interval) is an extremum and gets slope 0. Clamped ends get slope 0; periodic
-    ends treat knot ``n`` as knot 0 and its neighbours across the wrap.
+    ends treat knot ``n`` as knot 0 and its neighbours across the wrap. A flat
+    interval (a held key) raises no floating-point warning. Returns ``(n + 1, D)``.
     """
-    n = secant.shape[0]
     if periodic:
         s_before, s_after = np.roll(secant, 1, axis=0), secant  # knot i sits between s[i-1] and s[i]
         h_before, h_after = np.roll(h, 1), h
-        count = n
     else:
         s_before, s_after = secant[:-1], secant[1:]
         h_before, h_after = h[:-1], h[1:]
-        count = n - 1
     w1 = (2 * h_after + h_before)[:, None]
     w2 = (h_after + 2 * h_before)[:, None]
     same = (s_before * s_after) > 0
@@ -36,7 +34,7 @@ def _knot_slopes(secant: np.ndarray, h: np.ndarray, periodic: bool) -> np.ndarra
     if periodic:
         return np.concatenate([inner, inner[:1]], axis=0)
     zero = np.zeros((1, secant.shape[1]))
-    return np.concatenate([zero, inner, zero], axis=0) if count > 0 else np.zeros((2, secant.shape[1]))
+    return np.concatenate([zero, inner, zero], axis=0)  # two knots: no inner knot, an empty (0, D) inner
 
 
 def monotone_spline(x: np.ndarray, y: np.ndarray, u: np.ndarray, ends: str = "clamped") -> np.ndarray:
