@@ -60,6 +60,7 @@ TARGETS: dict[str, list[str]] = {
     "src/flexiclip/motion/spline_knots.py": ["tests/motion/test_spline_knots.py",
                                              "tests/motion/test_monotone_spline.py",
                                              "tests/motion/test_cubic_spline.py"],
+    "src/flexiclip/motion/clip_time.py": ["tests/motion/test_clip_time.py", "tests/motion/test_bezier.py"],
 }
 
 #: Modules whose tests leave threads behind (resvg's, rlottie's): a mutant forked from mutmut's

@@ -44,3 +44,27 @@ def test_a_looping_clip_has_no_hold_at_its_seam_and_hits_its_keys() -> None:
     steps = [np.abs(out[(k + 1) % n] - out[k]).max() for k in range(n)]
     assert min(steps) > 1e-6  # no two consecutive frames equal, the seam (k = N − 1 -> 0) included
     np.testing.assert_allclose(out[-1], out[1], atol=1e-9)  # symmetric about the seam: frame −1 mirrors frame 1
+
+
+def test_defaults_are_the_open_clip() -> None:
+    times = np.array([0.0, 0.3, 0.5, 1.0])
+    assert np.array_equal(frame_params(5), frame_params(5, loop=False))
+    assert key_frame_positions(times, 5).tolist() == [0, 1, 2, 4]  # round(t · 4), half to even
+    assert key_frame_indices(times, 5).tolist() == [0, 1, 2, 4]
+
+
+def test_one_frame_clips_show_every_key_on_frame_0() -> None:
+    for loop in (False, True):
+        assert frame_params(1, loop).tolist() == [0.0]
+        assert key_frame_indices(np.array([0.0, 0.5, 0.7, 1.0]), 1, loop).tolist() == [0, 0, 0, 0]
+    with pytest.raises(ValueError, match="^num_frames must be at least 1, got 0$"):
+        frame_params(0)
+
+
+def test_key_positions_are_int64_rounded_in_float64() -> None:
+    pos = key_frame_positions(np.array([0.0, 0.5, 1.0]), 9, loop=True)
+    assert pos.dtype == np.int64 and pos.tolist() == [0, 4, 9]  # 4.5 rounds to even; t = 1 is position N
+    # float32 0.1 is 0.10000000149...: five steps of it are just over half a frame, so frame 1;
+    # multiplied in float32 the product would round to 0.5 exactly, and to frame 0
+    assert key_frame_positions(np.array([0.1], dtype=np.float32), 6).tolist() == [1]
+    assert key_frame_indices(np.array([0.1], dtype=np.float32), 6).tolist() == [1]

@@ -42,6 +42,11 @@ def frame_params(num_frames: int, loop: bool = False) -> np.ndarray:
     -------
     np.ndarray
         ``(N,)`` float64 in ``[0, 1]`` (``[0, 1)`` when looping); ``N = 1`` gives ``[0]``.
+
+    Raises
+    ------
+    ValueError
+        If ``N < 1``; the message gives the number it got.
     """
     n = int(num_frames)
     if n < 1:
@@ -52,7 +57,8 @@ def frame_params(num_frames: int, loop: bool = False) -> np.ndarray:
 def key_frame_positions(times: np.ndarray, num_frames: int, loop: bool = False) -> np.ndarray:
     """Frame positions ``round(t · P)`` of key times (``P`` = :func:`period_frames`), not wrapped.
 
-    A loop's key at ``t = 1`` is at position ``N``, the next period's frame 0.
+    ``(K,)`` int64, rounded from the product in float64 (half to even) whatever the
+    times' dtype. A loop's key at ``t = 1`` is at position ``N``, the next period's frame 0.
     """
     return np.rint(np.asarray(times, dtype=np.float64) * period_frames(num_frames, loop)).astype(np.int64)
 
@@ -61,7 +67,9 @@ def key_frame_indices(times: np.ndarray, num_frames: int, loop: bool = False) ->
     """The written frame each key time falls on, ``(K,)`` int in ``[0, N)`` (not necessarily distinct).
 
     ``round(t (N − 1))`` for an open clip; ``round(t N) mod N`` for a loop (a key at
-    ``t = 1`` falls on frame 0).
+    ``t = 1`` falls on frame 0). Key times are in ``[0, 1]``; a one-frame clip shows
+    every key on its frame 0.
     """
+    n = max(int(num_frames), 1)
     pos = key_frame_positions(times, num_frames, loop)
-    return pos % max(int(num_frames), 1) if loop else pos
+    return pos % n if loop else np.minimum(pos, n - 1)  # (a one-frame open clip's P is 1, not N − 1 = 0)
