@@ -61,6 +61,7 @@ TARGETS: dict[str, list[str]] = {
                                              "tests/motion/test_monotone_spline.py",
                                              "tests/motion/test_cubic_spline.py"],
     "src/flexiclip/motion/clip_time.py": ["tests/motion/test_clip_time.py", "tests/motion/test_bezier.py"],
+    "src/flexiclip/motion/pose_angles.py": ["tests/motion/test_pose_angles.py"],
 }
 
 #: Modules whose tests leave threads behind (resvg's, rlottie's): a mutant forked from mutmut's

@@ -36,6 +36,36 @@ def test_tree_spans_every_component_and_roots_at_the_centre() -> None:
     assert all(position[int(tree.parent[j])] < position[int(j)] for j in tree.children)
 
 
+def test_root_ties_go_to_the_busier_keypoint_then_the_lower_index() -> None:
+    # a path 0-1-2-3 with a leaf 4 on 2: keypoints 1 and 2 are both 2 bones from everything,
+    # 2 has three bones and 1 two: the root is 2 (degree first), whatever the numbering
+    tree = bone_tree(np.array([[0, 1], [1, 2], [2, 3], [2, 4]]), 5)
+    assert tree.roots.tolist() == [2] and tree.parent[2] == -1
+    swapped = bone_tree(np.array([[0, 2], [2, 1], [1, 3], [1, 4]]), 5)  # the same shape, 1 and 2 renamed
+    assert swapped.roots.tolist() == [1]
+    assert bone_tree(np.array([[0, 1], [1, 2], [2, 3]]), 4).roots.tolist() == [1]  # equal degrees: lower index
+
+
+def test_tree_dtypes_and_the_root_marker() -> None:
+    tree = bone_tree(np.array([[0, 1], [1, 2], [3, 4]]), 6)
+    assert tree.order.dtype == np.int64 and tree.parent.dtype == np.int64
+    assert tree.parent[tree.roots].tolist() == [-1, -1, -1]  # a root's parent is -1, as documented
+    assert sorted(tree.parent.tolist()) == [-1, -1, -1, 1, 1, 3]
+    empty = bone_tree(np.zeros((0, 2), dtype=np.int64), 0)
+    assert empty.order.dtype == np.int64 and empty.order.shape == (0,) and empty.parent.shape == (0,)
+
+
+def test_angles_are_float64_whatever_the_poses_dtype() -> None:
+    rest, edges = _pip()
+    tree = bone_tree(edges, len(rest))
+    poses = (rest[None] + np.random.default_rng(1).normal(size=(2, *rest.shape)) * 9).astype(np.float32)
+    roots, angles, lengths = pose_to_angles(poses, tree)
+    assert roots.dtype == angles.dtype == lengths.dtype == np.float64
+    want = pose_to_angles(poses.astype(np.float64), tree)
+    assert all(np.array_equal(a, b) for a, b in zip((roots, angles, lengths), want))
+    assert pose_to_angles(np.rint(poses).astype(np.int64), tree)[0].dtype == np.float64
+
+
 def test_round_trip_is_exact() -> None:
     rest, edges = _pip()
     rng = np.random.default_rng(0)

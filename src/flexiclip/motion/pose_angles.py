@@ -83,6 +83,7 @@ def bone_tree(edges: np.ndarray, num_keypoints: int) -> BoneTree:
     Returns
     -------
     BoneTree
+        ``order`` and ``parent`` int64 (also for ``M = 0``); a root's parent is ``-1``.
     """
     adj = _neighbours(edges, num_keypoints)
     parent = np.full(num_keypoints, -1, dtype=np.int64)
@@ -121,6 +122,7 @@ def pose_to_angles(poses: np.ndarray, tree: BoneTree) -> tuple[np.ndarray, np.nd
     -------
     roots : np.ndarray
         ``(K, R, 2)`` the root keypoints' positions (``R`` = :attr:`BoneTree.roots`).
+        All three are float64, whatever the poses' dtype (the angles computed in float64).
     angles : np.ndarray
         ``(K, C)`` ``atan2`` of each child's bone ``x_j − x_{p(j)}`` in ``(−π, π]``,
         ``C`` = :attr:`BoneTree.children` in that order.
