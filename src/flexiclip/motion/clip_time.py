@@ -72,4 +72,5 @@ def key_frame_indices(times: np.ndarray, num_frames: int, loop: bool = False) ->
     """
     n = max(int(num_frames), 1)
     pos = key_frame_positions(times, num_frames, loop)
-    return pos % n if loop else np.minimum(pos, n - 1)  # (a one-frame open clip's P is 1, not N − 1 = 0)
+    index: np.ndarray = pos % n if loop else np.minimum(pos, n - 1)  # (one open frame: P is 1, not N − 1 = 0)
+    return index
