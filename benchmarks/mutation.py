@@ -54,6 +54,14 @@ TARGETS: dict[str, list[str]] = {
     "src/flexiclip/deform/handles.py": ["tests/deform"],
     "src/flexiclip/export/lottie/paint.py": ["tests/export/lottie/test_paint.py",
                                              "tests/export/lottie/test_paint_items.py"],
+    "src/flexiclip/motion/bezier.py": ["tests/motion/test_bezier.py"],
+    "src/flexiclip/motion/bezier_spline.py": ["tests/motion/test_bezier_spline.py"],
+    "src/flexiclip/motion/monotone_spline.py": ["tests/motion/test_monotone_spline.py"],
+    "src/flexiclip/motion/spline_knots.py": ["tests/motion/test_spline_knots.py",
+                                             "tests/motion/test_monotone_spline.py",
+                                             "tests/motion/test_cubic_spline.py"],
+    "src/flexiclip/motion/clip_time.py": ["tests/motion/test_clip_time.py", "tests/motion/test_bezier.py"],
+    "src/flexiclip/motion/pose_angles.py": ["tests/motion/test_pose_angles.py"],
 }
 
 #: Modules whose tests leave threads behind (resvg's, rlottie's): a mutant forked from mutmut's
