@@ -200,3 +200,42 @@ def test_radial_highlight_and_angle_keys() -> None:
     assert item is not None and item["t"] == 2
     assert item["h"] == {"a": 0, "k": 40.0}
     assert [k["s"] for k in item["a"]["k"]] == [[0.0], [170.123], [189.877], [0.0]]  # 3 decimals
+
+
+def test_a_map_exactly_at_the_collapse_bound_is_not_drawable() -> None:
+    """``|det L|`` equal to ``1e-9`` times the largest entry squared counts as collapsed (found with numpy's own
+    determinant, whose rounding differs from the exact product)."""
+    at_bound = None
+    for s in np.linspace(1.0, 2.0, 4001):
+        for step in range(-4, 5):
+            b = 1e-9 * s + step * np.spacing(1e-9 * s)
+            m = np.diag([s, b, 1.0])
+            if abs(np.linalg.det(m[:2, :2])) == 1e-9 * s * s:
+                at_bound = m
+                break
+        if at_bound is not None:
+            break
+    assert at_bound is not None
+    for kind in ("linear", "radial"):
+        assert not drawable_gradient(_paint(kind), at_bound[None])
+        above = at_bound.copy()
+        above[1, 1] = np.nextafter(above[1, 1], 1.0) * (1 + 1e-12)
+        assert drawable_gradient(_paint(kind), above[None])
+
+
+@pytest.mark.parametrize(("focus", "radius", "highlight"),
+                         [(0.0, 5.0, 0.0), (5.0, 5.0, 99.0), (12.5, 5.0, 99.0), (0.25, 0.5, 50.0), (1e-3, 0.01, 10.0)])
+def test_the_highlight_is_the_focus_distance_in_percent_of_the_radius_clipped_to_99(
+        focus: float, radius: float, highlight: float) -> None:
+    """A centred focus is 0 %, one on or outside the circle 99 %; a circle under 1 px keeps its own radius."""
+    grad = _paint("radial", geometry=dict(RADIAL, r=radius, fx=focus))
+    for allow_group, maps in ((True, np.eye(3)[None]), (True, np.diag([1.0, 3.0, 1.0])[None]), (False, np.eye(3)[None])):
+        frames = gradient_frames(grad, maps, allow_group=allow_group)
+        assert frames.highlight is not None
+        assert frames.highlight[0] == pytest.approx(highlight, abs=1e-9), (allow_group, maps)
+
+
+def test_zero_length_dashes_are_kept() -> None:
+    """A dash of length 0 with round caps draws dots: ``0 2`` stays ``0 2`` (only negative lengths go)."""
+    dots = stroke_item(_shape(stroke="red", stroke_dasharray="0 2", stroke_linecap="round"), None, 3)
+    assert dots is not None and [(d["n"], d["v"]["k"]) for d in dots["d"]] == [("d", 0.0), ("g", 2.0), ("o", 0.0)]

@@ -82,7 +82,9 @@ def drawable_gradient(grad: Any, maps: np.ndarray) -> bool:
     """Whether a gradient paint has a Lottie form under the ``(N, 3, 3)`` maps.
 
     Not drawable (the shape keeps its flat mean colour): fewer than two stops, a
-    zero-length linear axis or zero radius, or a map that collapses the plane.
+    zero-length linear axis or zero radius, or a map that collapses the plane: a frame
+    whose ``|det L|`` is at most ``1e-9`` times its largest entry squared (``L`` the map's
+    linear part; the bound itself counts as collapsed).
     """
     g = grad.gradient
     if len(g.stops) < 2 or not np.isfinite(maps).all():
@@ -122,7 +124,12 @@ class GradientFrames:
 
 
 def gradient_frames(grad: Any, maps: np.ndarray, allow_group: bool = True) -> GradientFrames:
-    """Per-frame Lottie geometry of a gradient paint under the ``(N, 3, 3)`` maps ``M_k``."""
+    """Per-frame Lottie geometry of a gradient paint under the ``(N, 3, 3)`` maps ``M_k``.
+
+    A radial gradient's highlight is the focus's distance from the centre in % of the radius
+    (a radius under ``1e-12`` counts as ``1e-12``), clipped to ``[0, 99]``: a centred focus is 0,
+    a focus on or outside the circle is drawn just inside it, at 99.
+    """
     g = grad.gradient.geometry
     lin, b = maps[:, :2, :2], maps[:, :2, 2]
     if grad.gradient.kind == "linear":
@@ -183,7 +190,11 @@ def fill_item(shape: Any, frames: GradientFrames | None, precision: int) -> dict
 
 
 def stroke_item(shape: Any, maps: np.ndarray | None, precision: int) -> dict[str, Any] | None:
-    """The ``st`` / ``gs`` item of a shape (``maps``: ``(N, 3, 3)`` moves of its stroke gradient)."""
+    """The ``st`` / ``gs`` item of a shape (``maps``: ``(N, 3, 3)`` moves of its stroke gradient).
+
+    ``stroke-dasharray`` drops negative lengths and keeps zero ones (a zero dash with round caps
+    draws dots); an odd list is repeated, and a pattern of total length 0 draws a solid stroke.
+    """
     a = shape.attributes
     width = num(a, "stroke-width", 1.0)
     grad = gradient_of(shape, "stroke")
