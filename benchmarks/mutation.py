@@ -38,6 +38,9 @@ REPO = Path(__file__).resolve().parent.parent
 _PRESET_TESTS = ["tests/motion/presets", "tests/motion/test_presets.py",
                  "-k", "not cli and not framed_whole and not long_limb and not demo"]
 
+_DEFORMER_TESTS = ["tests/deform/test_handles.py", "tests/deform/test_poisson_solver.py", "tests/deform/test_arap.py",
+                   "tests/mesh/test_handle_targets.py"]
+
 #: Core module → the tests that guard it (the mutmut test selection).
 TARGETS: dict[str, list[str]] = {
     "src/flexiclip/train/plateau.py": ["tests/train/test_plateau.py"],
@@ -51,7 +54,12 @@ TARGETS: dict[str, list[str]] = {
     "src/flexiclip/motion/presets/whole_body.py": [*_PRESET_TESTS[:-1], _PRESET_TESTS[-1] + " and not every_preset"],
     "src/flexiclip/motion/cubic_spline.py": ["tests/motion/test_cubic_spline.py"],
     "src/flexiclip/deform/flip_free_refine.py": ["tests/deform/test_flip_free_refine.py"],
-    "src/flexiclip/deform/handles.py": ["tests/deform"],
+    # (the deformers' own tests, ~2 s: tests/deform/test_flip_free_refine.py's girl runs take ~25 s and reach
+    # the deformers only through their rest solves)
+    "src/flexiclip/deform/handles.py": _DEFORMER_TESTS,
+    "src/flexiclip/deform/poisson_solver.py": _DEFORMER_TESTS,
+    "src/flexiclip/deform/sparse_cholesky.py": _DEFORMER_TESTS,
+    "src/flexiclip/deform/arap.py": _DEFORMER_TESTS,
     "src/flexiclip/export/lottie/paint.py": ["tests/export/lottie/test_paint.py",
                                              "tests/export/lottie/test_paint_items.py"],
 }

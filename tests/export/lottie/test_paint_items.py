@@ -229,7 +229,8 @@ def test_the_highlight_is_the_focus_distance_in_percent_of_the_radius_clipped_to
         focus: float, radius: float, highlight: float) -> None:
     """A centred focus is 0 %, one on or outside the circle 99 %; a circle under 1 px keeps its own radius."""
     grad = _paint("radial", geometry=dict(RADIAL, r=radius, fx=focus))
-    for allow_group, maps in ((True, np.eye(3)[None]), (True, np.diag([1.0, 3.0, 1.0])[None]), (False, np.eye(3)[None])):
+    cases = ((True, np.eye(3)[None]), (True, np.diag([1.0, 3.0, 1.0])[None]), (False, np.eye(3)[None]))
+    for allow_group, maps in cases:
         frames = gradient_frames(grad, maps, allow_group=allow_group)
         assert frames.highlight is not None
         assert frames.highlight[0] == pytest.approx(highlight, abs=1e-9), (allow_group, maps)

@@ -23,7 +23,12 @@ Beats = list[tuple[Pose, float]]
 
 
 def outward_of(part: BodyPart, rest: Pose, frame: BodyFrame, body: Body) -> float:
-    """+1 when ``part`` reaches out on the viewer's right of the body axis, −1 on its left."""
+    """+1 when ``part`` reaches out on the viewer's right of the body axis, −1 on its left.
+
+    The axis runs along the body's up through the keypoints' mean. The tip's side decides;
+    a tip less than 1e-6 px from the axis leaves it to the base; a base as near too (or
+    none) leaves it to the body's facing, and a body without one gives +1.
+    """
     centre = rest.mean(axis=0)
     tip = rest[part.tip] - centre
     base = part.pivot(rest)
@@ -45,6 +50,13 @@ def wave_beats(rest: Pose, body: Body, edges: np.ndarray, frame: BodyFrame, arm:
     swings ±25° about the elbow (the upper arm follows through by a fifth of that)
     ``2 + 2 × cycles`` times. A one-bone arm rises as the forearm would (70°, lower
     near the head) and swings as a whole about the shoulder instead.
+
+    The raise taken is the first of the forearm at 70°, 60°, 50°, 40°, 30°, each with the
+    upper arm at −15°, −30°, 0°, that keeps every keypoint it moves at least 1.1 head
+    lengths (the head's base to its tip) from the head's tip, raised and at both ends of
+    the swing; when none does, −15° and 30°. A figure without a head, or with a head
+    without a base, has nothing to keep clear of. The forearm is the arm's outer half:
+    it turns at chain position ``len(chain) // 2``, the elbow of a two-bone arm.
     """
     out = outward_of(arm, rest, frame, body)
     swing = math.radians(25.0) * amp
@@ -98,7 +110,8 @@ def wave_beats(rest: Pose, body: Body, edges: np.ndarray, frame: BodyFrame, arm:
 
 
 def _straight(rest: Pose, part: BodyPart) -> bool:
-    """Whether a jointed part is held out rather than folded back (its two halves within 60°)."""
+    """Whether a jointed part is held out rather than folded back: the angle between its two
+    halves (base → middle keypoint → tip) under 60°, at any size."""
     base = part.pivot(rest)
     mid = rest[part.chain[len(part.chain) // 2 - 1]] if len(part.chain) >= 2 else None
     if base is None or mid is None:
@@ -136,8 +149,8 @@ def nod_beats(rest: Pose, body: Body, edges: np.ndarray, frame: BodyFrame, head:
 
     Seen from the side it turns 16° towards where it faces and 6° back. Seen from the
     front or back a forward pitch shows as the head dipping towards the chest (its
-    distance from the neck shrinks by 10 %) with a 12° tilt, then a small lift the
-    other way.
+    distance from the neck shrinks by 10 %, and so does that of every keypoint that
+    hangs from it, hair or a hat) with a 12° tilt, then a small lift the other way.
     """
     pivot = head.pivot(rest)
     dip, back = math.radians(16.0 if body.view == "side" else 12.0) * amp, math.radians(6.0) * amp
