@@ -2,7 +2,9 @@
 
 The feet are planted by two-bone inverse kinematics (:func:`~.posing.place_leg`)
 wherever the motion says they touch the ground; the body above them moves
-rigidly. Beats as in :mod:`~flexiclip.motion.presets.limbs`.
+rigidly. Beats as in :mod:`~flexiclip.motion.presets.limbs`. A leg without a base
+(the rig's root labelled a leg) is neither stepped, turned nor planted, and an arm
+without one is not turned: they move with the body.
 """
 
 from __future__ import annotations
@@ -32,8 +34,9 @@ def _leg_keys(edges: np.ndarray, num: int, legs: list[BodyPart]) -> set[int]:
 
 
 def _bend(rest: Pose, leg: BodyPart, frame: BodyFrame, body: Body) -> np.ndarray:
-    """Which way a knee bends: the side it already bends to at rest, else outwards in a
-    front or back view and forwards in a side view."""
+    """Which way a knee bends: the side it already bends to at rest (off the hip → ankle
+    line by more than 5 % of that line's length), else outwards in a front or back view
+    and forwards in a side view."""
     if len(leg.chain) >= 2 and leg.base:
         hip, knee, ankle = rest[list(leg.base)].mean(axis=0), rest[leg.chain[0]], rest[leg.chain[1]]
         axis = ankle - hip
@@ -56,7 +59,9 @@ def _shift_body(rest: Pose, edges: np.ndarray, legs: list[BodyPart], moves: dict
                 pivot: np.ndarray | None = None) -> Pose:
     """Everything but the legs moved by ``lift`` (and turned by ``tilt`` about ``pivot``);
     each leg in ``planted`` keeps its ankle there, the others swing with the body
-    (their own pose taken from ``moves``)."""
+    (their own pose taken from ``moves``). A leg's keypoints move with its hip: those
+    :func:`~.posing.place_leg` does not place (a spur hanging from the knee) keep their
+    offset from it."""
     num = len(rest)
     leg_keys = _leg_keys(edges, num, legs)
     pose = rest.copy()
