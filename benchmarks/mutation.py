@@ -39,7 +39,7 @@ _PRESET_TESTS = ["tests/motion/presets", "tests/motion/test_presets.py",
                  "-k", "not cli and not framed_whole and not long_limb and not demo"]
 
 _DEFORMER_TESTS = ["tests/deform/test_handles.py", "tests/deform/test_poisson_solver.py", "tests/deform/test_arap.py",
-                   "tests/mesh/test_handle_targets.py"]
+                   "tests/deform/test_sparse_cholesky.py", "tests/mesh/test_handle_targets.py"]
 
 #: Core module → the tests that guard it (the mutmut test selection).
 TARGETS: dict[str, list[str]] = {
@@ -53,7 +53,8 @@ TARGETS: dict[str, list[str]] = {
     # the bundled humans and the dog, and tests/motion/presets/test_whole_body.py's figure, guard it)
     "src/flexiclip/motion/presets/whole_body.py": [*_PRESET_TESTS[:-1], _PRESET_TESTS[-1] + " and not every_preset"],
     "src/flexiclip/motion/cubic_spline.py": ["tests/motion/test_cubic_spline.py"],
-    "src/flexiclip/deform/flip_free_refine.py": ["tests/deform/test_flip_free_refine.py"],
+    "src/flexiclip/deform/flip_free_refine.py": ["tests/deform/test_flip_free_refine.py",
+                                                "tests/deform/test_flip_free_refine_steps.py"],
     # (the deformers' own tests, ~2 s: tests/deform/test_flip_free_refine.py's girl runs take ~25 s and reach
     # the deformers only through their rest solves)
     "src/flexiclip/deform/handles.py": _DEFORMER_TESTS,

@@ -220,10 +220,11 @@ def _grid(n: int) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     return torch.as_tensor(ij), torch.tensor(faces), torch.as_tensor(border)
 
 
-@pytest.mark.parametrize("rings", [1, 2, 3])
-def test_the_local_solve_moves_exactly_the_free_vertices_within_its_rings(rings: int, caplog) -> None:
+@pytest.mark.parametrize("given", [1, 2, 3, None])
+def test_the_local_solve_moves_exactly_the_free_vertices_within_its_rings(given: int | None, caplog) -> None:
     """Only a neighbourhood of the fold moves: every free vertex within ``rings`` edge steps of a
-    folded face's corners, and nothing beyond (those stay bit for bit)."""
+    folded face's corners (4 by default), and nothing beyond (those stay bit for bit)."""
+    rings = 4 if given is None else given
     caplog.set_level(logging.DEBUG, logger="flexiclip.deform.flip_free_refine")
     n = 15
     rest, faces, fixed = _grid(n)
@@ -242,7 +243,8 @@ def test_the_local_solve_moves_exactly_the_free_vertices_within_its_rings(rings:
         frontier = {b for a, b in edges if a in frontier and steps[b] == np.inf}
     expected = (steps <= rings)
     expected[fixed.numpy()] = False
-    out = flip_free_refine(posed, rest, faces, fixed, rings=rings)
+    out = flip_free_refine(posed, rest, faces, fixed) if given is None else flip_free_refine(posed, rest, faces,
+                                                                                            fixed, rings=rings)
     moved = (out[1] - posed[1]).norm(dim=-1).numpy() > 0
     assert "unfolded by the local solve" in caplog.records[-1].getMessage()
     np.testing.assert_array_equal(moved, expected)

@@ -24,10 +24,17 @@ solve here gives its mesh to 0.01 px at a tenth of the time. The minimiser is
 Levenberg–Marquardt on the two residuals ``√a_f (∇V_f − T_f)`` and
 ``√(w a_f) max(0, δ − det ∇V_f)``, on float64 CPU copies, with dense per-frame
 normal equations of the small region (``torch.optim``, which imports
-``torch._dynamo``, about 1.5 s, is not needed then). Where the region is large (many
-frames folded over a wide area, as after a 110° limb raise) or a fold survives the
-local rounds, the first release's L-BFGS over every free vertex runs instead.
-Which of the two ran is logged at DEBUG level (logger ``flexiclip.deform.flip_free_refine``).
+``torch._dynamo``, about 1.5 s, is not needed then). Each round starts every frame
+at damping ``λ = 1e-3``; a step solves ``(H + λ diag H + 1e-12) s = −g`` (``H``, ``g``
+the Gauss–Newton system of the two residuals); a frame takes it if it lowers the
+frame's energy (then ``λ /= 3``), else stays put (``λ ×= 10``); a frame stops once a
+step it takes gains less than ``1e-7`` of its energy, or once ``λ > 1e10``, and the
+round once every frame has stopped or after ``max_iter`` steps. Where the region is
+large (many frames folded over a wide area, as after a 110° limb raise) or a fold
+survives the local rounds, the first release's L-BFGS over every free vertex runs
+instead (``max_iter`` iterations a round, strong Wolfe line search, gradient tolerance
+1e-12). Which of the two ran, on how many frames, and why the fall-back, is logged at
+DEBUG level (logger ``flexiclip.deform.flip_free_refine``).
 """
 
 from __future__ import annotations
@@ -79,11 +86,11 @@ def flip_free_refine(
     barrier_weight : float
         ``w``, the weight of the barrier against the Jacobian term.
     max_iter, rounds : int
-        Levenberg–Marquardt iterations per round, and the most rounds: after a round
-        that leaves a face folded, ``w`` grows tenfold; no fold left ends the refinement.
+        Levenberg–Marquardt iterations per round (300), and the most rounds (8): after a
+        round that leaves a face folded, ``w`` grows tenfold; no fold left ends the refinement.
     rings : int
-        Vertex rings around the flipped faces that may move in the local solve
-        (``0``: none, always the whole-mesh L-BFGS).
+        Vertex rings around the flipped faces that may move in the local solve (4;
+        ``0``: none, always the whole-mesh L-BFGS).
 
     Returns
     -------
