@@ -39,7 +39,9 @@ _PRESET_TESTS = ["tests/motion/presets", "tests/motion/test_presets.py",
                  "-k", "not cli and not framed_whole and not long_limb and not demo"]
 
 _DEFORMER_TESTS = ["tests/deform/test_handles.py", "tests/deform/test_poisson_solver.py", "tests/deform/test_arap.py",
-                   "tests/deform/test_sparse_cholesky.py", "tests/mesh/test_handle_targets.py"]
+                   "tests/deform/test_arap_parts.py", "tests/deform/test_poisson_solver_inputs.py",
+                   "tests/deform/test_sparse_cholesky.py",
+                   "tests/mesh/test_handle_targets.py"]
 
 #: Core module → the tests that guard it (the mutmut test selection).
 TARGETS: dict[str, list[str]] = {
