@@ -63,6 +63,7 @@ TARGETS: dict[str, list[str]] = {
     "src/flexiclip/deform/poisson_solver.py": _DEFORMER_TESTS,
     "src/flexiclip/deform/sparse_cholesky.py": _DEFORMER_TESTS,
     "src/flexiclip/deform/arap.py": _DEFORMER_TESTS,
+    "src/flexiclip/export/lottie/paths.py": ["tests/export/lottie/test_paths.py"],
     "src/flexiclip/export/lottie/paint.py": ["tests/export/lottie/test_paint.py",
                                              "tests/export/lottie/test_paint_items.py"],
 }

@@ -28,7 +28,7 @@ import numpy as np
 from flexiclip.export.lottie.paint import keyframed, rounded
 from flexiclip.svg.shape import COMMAND_POINTS
 
-#: Rest points closer than this (px) are the same vertex when closing a subpath.
+#: Rest points at most this far apart (px, in each coordinate) are the same vertex when closing a subpath.
 MERGE_TOLERANCE = 1e-7
 
 
