@@ -63,14 +63,17 @@ TARGETS: dict[str, list[str]] = {
     "src/flexiclip/deform/poisson_solver.py": _DEFORMER_TESTS,
     "src/flexiclip/deform/sparse_cholesky.py": _DEFORMER_TESTS,
     "src/flexiclip/deform/arap.py": _DEFORMER_TESTS,
-    "src/flexiclip/export/lottie/paths.py": ["tests/export/lottie/test_paths.py"],
+    "src/flexiclip/export/lottie/paths.py": ["tests/export/lottie/test_paths.py",
+                                             "tests/export/lottie/test_paths_items.py"],
+    # (clip paths and luma mattes are checked by rendering: rlottie against resvg)
+    "src/flexiclip/export/lottie/clip.py": ["tests/export/lottie/test_paint.py"],
     "src/flexiclip/export/lottie/paint.py": ["tests/export/lottie/test_paint.py",
                                              "tests/export/lottie/test_paint_items.py"],
 }
 
 #: Modules whose tests leave threads behind (resvg's, rlottie's): a mutant forked from mutmut's
 #: own process, after the clean run, can wait for a lock forever; a fork server avoids that.
-FORK_SERVER = {"src/flexiclip/export/lottie/paint.py"}
+FORK_SERVER = {"src/flexiclip/export/lottie/paint.py", "src/flexiclip/export/lottie/clip.py"}
 
 _STATUS = re.compile(r"^\s*(?P<name>\S+):\s*(?P<status>[a-z ]+?)\s*$")
 
