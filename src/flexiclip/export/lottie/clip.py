@@ -70,7 +70,13 @@ def _moved(fit: np.ndarray, canvas: np.ndarray) -> np.ndarray:
 
 
 def _geometry(el: ET.Element) -> tuple[str, np.ndarray] | None:
-    """Commands and ``(P, 2)`` points of a clip child in its own user units (``None``: not drawable)."""
+    """Commands and ``(P, 2)`` points of a clip child in its own user units (``None``: not drawable).
+
+    ``path``, ``rect``, ``circle``, ``ellipse``, ``polygon`` (closed) and ``polyline`` (open),
+    with or without the SVG namespace; lengths as :func:`~flexiclip.svg.style.parse_length`
+    reads them (``%`` of 100 user units), missing ones 0; a rectangle given one corner
+    radius uses it for both. Other elements, and shapes with no points, are not drawable.
+    """
     tag = _local(el)
 
     def num(key: str) -> float:

@@ -1,0 +1,92 @@
+"""clip: a clip or mask child's geometry by element type, attribute defaults and percentages."""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+
+import numpy as np
+import pytest
+
+from flexiclip.export.lottie.clip import _geometry
+from flexiclip.svg.geometry import ellipse_commands, path_commands, poly_commands, rect_commands
+
+SVG = "{http://www.w3.org/2000/svg}"
+
+
+def _same(el: ET.Element, commands: tuple[str, list]) -> None:
+    got = _geometry(el)
+    assert got is not None, el.tag
+    cmds, pts = got
+    assert cmds == commands[0] and pts.dtype == np.float64
+    np.testing.assert_array_equal(pts, np.asarray(commands[1], dtype=np.float64).reshape(-1, 2))
+
+
+@pytest.mark.parametrize("ns", ["", SVG])
+def test_each_clip_child_type_gives_its_svg_geometry(ns: str) -> None:
+    def el(tag: str, **attrs: str) -> ET.Element:
+        return ET.Element(ns + tag, {k.rstrip("_"): v for k, v in attrs.items()})
+
+    _same(el("path", d="M 1 2 L 30 4 Q 40 40 5 30 Z"), path_commands("M 1 2 L 30 4 Q 40 40 5 30 Z"))
+    _same(el("rect", x="5", y="6", width="50%", height="20"), rect_commands(5, 6, 50, 20, 0, 0))
+    _same(el("rect", width="40", height="20"), rect_commands(0, 0, 40, 20, 0, 0))  # x, y default 0
+    _same(el("rect", width="40", height="20", rx="10%"), rect_commands(0, 0, 40, 20, 10, 10))  # one radius: both
+    _same(el("rect", width="40", height="20", ry="3"), rect_commands(0, 0, 40, 20, 3, 3))
+    _same(el("rect", width="40", height="20", rx="2", ry="5"), rect_commands(0, 0, 40, 20, 2, 5))
+    _same(el("circle", cx="50", cy="40", r="25%"), ellipse_commands(50, 40, 25, 25))
+    _same(el("circle", r="7"), ellipse_commands(0, 0, 7, 7))
+    _same(el("ellipse", cx="10", cy="20", rx="30", ry="15"), ellipse_commands(10, 20, 30, 15))
+    _same(el("polygon", points="0,0 10,0 10,10"), poly_commands([0, 0, 10, 0, 10, 10], closed=True))
+    _same(el("polyline", points="0,0 10,0 10,10"), poly_commands([0, 0, 10, 0, 10, 10], closed=False))
+    for nothing in (el("text"), el("path", d=""), el("rect", width="0", height="5"), el("circle"),
+                    el("polygon")):
+        assert _geometry(nothing) is None, nothing.tag
+
+
+CLIP_AND_MASK = """<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 100 100">
+  <defs><clipPath id="win" transform="translate(2 1)"><circle cx="50" cy="50" r="30"/>
+    <rect x="70" y="70" width="20" height="10" transform="translate(-1 0)"/>
+    <rect x="0" y="0" width="5" height="5" display="none"/><text>not a shape</text></clipPath>
+  <mask id="fade" maskUnits="userSpaceOnUse"><rect x="10" y="60" width="80" height="30" fill="#808080"/>
+    <text>not a shape</text></mask></defs>
+  <g clip-path="url(#win)"><rect x="0" y="0" width="100" height="100" fill="#2a7de1"/></g>
+  <rect x="20" y="70" width="60" height="14" fill="#e0452b" mask="url(#fade)"/>
+</svg>"""
+
+
+def test_clip_masks_and_luma_mattes_hold_the_clip_geometry_moved_with_their_shapes(tmp_path) -> None:
+    """Masks: one per subpath of each drawn clip child (a hidden one and a text skipped), in ``add`` mode, not
+    inverted, opaque, closed, at the clip's and the child's transforms, moved by the shapes' fit (here a shift
+    of (5, −3) px). Matte: a hidden layer above the masked shape holding the mask's children with their fill."""
+    from flexiclip.clipart.load import load
+    from flexiclip.export.lottie.document import lottie_animation
+    from flexiclip.mesh.build_mesh import build_mesh
+
+    (tmp_path / "c.svg").write_text(CLIP_AND_MASK, encoding="utf-8")
+    clip = load(tmp_path / "c.svg", size=100)  # viewBox 100 at 100 px: user units are pixels
+    mesh = build_mesh(clip)
+    shift = np.array([5.0, -3.0])
+    doc = lottie_animation(clip.shapes, mesh, np.stack([mesh.vertices, mesh.vertices + shift]), 100, 10.0,
+                           source=clip.source)
+    layers = doc["layers"]
+    (masked,) = [layer for layer in layers if layer.get("masksProperties")]
+    circle = ellipse_commands(50, 50, 30, 30)[1][::3]  # the four cubics' end points (the Bezier vertices)
+    square = rect_commands(70, 70, 20, 10)[1]
+    for mask, corners, move in zip(masked["masksProperties"], (circle, square), ([2, 1], [1, 1]), strict=True):
+        assert (mask["nm"], mask["mode"], mask["inv"], mask["o"], mask["x"]) == (
+            "clip win", "a", False, {"a": 0, "k": 100}, {"a": 0, "k": 0})
+        keys = mask["pt"]["k"]
+        rest = np.asarray(corners, dtype=np.float64).reshape(-1, 2)[: len(keys[0]["s"][0]["v"])] + move
+        assert keys[0]["s"][0]["c"] is True
+        np.testing.assert_allclose(np.sort(keys[0]["s"][0]["v"], axis=0), np.sort(rest, axis=0), atol=0.01)
+        np.testing.assert_allclose(keys[1]["s"][0]["v"], np.asarray(keys[0]["s"][0]["v"]) + shift, atol=0.01)
+    (matte_at,) = [i for i, layer in enumerate(layers) if layer.get("td") == 1]
+    assert layers[matte_at + 1].get("tt") == 3  # the masked shape just below its matte
+    (group,) = layers[matte_at]["shapes"]
+    assert group["ty"] == "gr" and group["nm"] == "mask child"
+    path, fill, transform = group["it"]
+    assert path["ty"] == "sh" and path["nm"] == "mask path 0"
+    np.testing.assert_allclose(path["ks"]["k"][0]["s"][0]["v"], [[10, 60], [90, 60], [90, 90], [10, 90]])
+    np.testing.assert_allclose(path["ks"]["k"][1]["s"][0]["v"], np.array([[10, 60], [90, 60], [90, 90], [10, 90]])
+                               + shift)
+    assert fill["ty"] == "fl" and fill["c"] == {"a": 0, "k": [0.502, 0.502, 0.502]} and fill["o"]["k"] == 100.0
+    assert transform["ty"] == "tr" and transform["p"] == {"a": 0, "k": [0, 0]}
