@@ -66,7 +66,7 @@ TARGETS: dict[str, list[str]] = {
     "src/flexiclip/export/lottie/paths.py": ["tests/export/lottie/test_paths.py",
                                              "tests/export/lottie/test_paths_items.py"],
     # (clip paths and luma mattes are checked by rendering: rlottie against resvg)
-    "src/flexiclip/export/lottie/clip.py": ["tests/export/lottie/test_paint.py"],
+    "src/flexiclip/export/lottie/clip.py": ["tests/export/lottie/test_paint.py", "tests/export/lottie/test_clip.py"],
     "src/flexiclip/export/lottie/paint.py": ["tests/export/lottie/test_paint.py",
                                              "tests/export/lottie/test_paint_items.py"],
 }

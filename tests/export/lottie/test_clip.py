@@ -31,13 +31,14 @@ def test_each_clip_child_type_gives_its_svg_geometry(ns: str) -> None:
     _same(el("rect", width="40", height="20"), rect_commands(0, 0, 40, 20, 0, 0))  # x, y default 0
     _same(el("rect", width="40", height="20", rx="10%"), rect_commands(0, 0, 40, 20, 10, 10))  # one radius: both
     _same(el("rect", width="40", height="20", ry="3"), rect_commands(0, 0, 40, 20, 3, 3))
+    _same(el("rect", width="40", height="20", ry="5%"), rect_commands(0, 0, 40, 20, 5, 5))
     _same(el("rect", width="40", height="20", rx="2", ry="5"), rect_commands(0, 0, 40, 20, 2, 5))
     _same(el("circle", cx="50", cy="40", r="25%"), ellipse_commands(50, 40, 25, 25))
     _same(el("circle", r="7"), ellipse_commands(0, 0, 7, 7))
     _same(el("ellipse", cx="10", cy="20", rx="30", ry="15"), ellipse_commands(10, 20, 30, 15))
     _same(el("polygon", points="0,0 10,0 10,10"), poly_commands([0, 0, 10, 0, 10, 10], closed=True))
     _same(el("polyline", points="0,0 10,0 10,10"), poly_commands([0, 0, 10, 0, 10, 10], closed=False))
-    for nothing in (el("text"), el("path", d=""), el("rect", width="0", height="5"), el("circle"),
+    for nothing in (el("text"), el("path", d=""), el("path"), el("rect", width="0", height="5"), el("circle"),
                     el("polygon")):
         assert _geometry(nothing) is None, nothing.tag
 
@@ -90,3 +91,76 @@ def test_clip_masks_and_luma_mattes_hold_the_clip_geometry_moved_with_their_shap
                                + shift)
     assert fill["ty"] == "fl" and fill["c"] == {"a": 0, "k": [0.502, 0.502, 0.502]} and fill["o"]["k"] == 100.0
     assert transform["ty"] == "tr" and transform["p"] == {"a": 0, "k": [0, 0]}
+
+
+def _document(svg: str, tmp_path, shift: tuple[float, float] = (5.0, -3.0)) -> list[dict]:
+    from flexiclip.clipart.load import load
+    from flexiclip.export.lottie.document import lottie_animation
+    from flexiclip.mesh.build_mesh import build_mesh
+
+    (tmp_path / "c.svg").write_text(svg, encoding="utf-8")
+    clip = load(tmp_path / "c.svg", size=100)
+    mesh = build_mesh(clip)
+    doc = lottie_animation(clip.shapes, mesh, np.stack([mesh.vertices, mesh.vertices + shift]), 100, 10.0,
+                           source=clip.source)
+    return doc["layers"]
+
+
+HEAD = '<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 100 100">'
+
+
+@pytest.mark.parametrize(("reference", "units", "masked"), [
+    ('clip-path="url(#c)"', "", 2), ("style=\"clip-path: url('#c')\"", "", 2),
+    ('clip-path="url(#c)"', 'clipPathUnits="userSpaceOnUse"', 2),
+    ('clip-path="url(#c)"', 'clipPathUnits="objectBoundingBox"', 0), ('clip-path="url(#r)"', "", 0),
+    ('clip-path="#c"', "", 0)])
+def test_which_references_give_masks(reference: str, units: str, masked: int, tmp_path) -> None:
+    """By attribute or style declaration, with or without quotes, in user units: masks; in bounding-box units, to
+    an element that is not a clip path, or not a ``url(…)``: none. A hidden child first, and an open polyline
+    (a dot beside keeps the drawing from being empty where the clip hides everything)."""
+    layers = _document(HEAD + f"""<defs><clipPath id="c" {units}>
+      <rect x="0" y="0" width="5" height="5" display="none"/>
+      <polyline points="10,10 90,10 50,90"/><circle cx="50" cy="50" r="20"/></clipPath></defs>
+      <rect id="r" x="0" y="0" width="100" height="100" fill="#2a7de1" {reference}/>
+      <circle cx="95" cy="95" r="4" fill="#000"/></svg>""", tmp_path)
+    masks = [m for layer in layers for m in layer.get("masksProperties", [])]
+    assert len(masks) == masked
+    if masked:
+        assert [k["s"][0]["c"] for k in masks[0]["pt"]["k"]] == [True] * 3  # the polyline's region is closed
+        np.testing.assert_allclose(masks[0]["pt"]["k"][0]["s"][0]["v"], [[10, 10], [90, 10], [50, 90]])
+
+
+@pytest.mark.parametrize("units", ["", 'maskContentUnits="userSpaceOnUse"', 'maskContentUnits="objectBoundingBox"'])
+def test_matte_children_in_order_with_their_transform_fill_and_opacity(units: str, tmp_path) -> None:
+    """A text first (skipped), a child without fill (black), one with fill ``none`` (skipped), one with a
+    transform and fill-opacity: the matte lists the top child first; bounding-box content units give no matte."""
+    layers = _document(HEAD + f"""<defs><mask id="m" {units}><text>x</text>
+      <rect x="10" y="10" width="20" height="20"/><rect x="0" y="0" width="90" height="90" fill="none"/>
+      <rect x="0" y="0" width="10" height="10" fill="#ffffff" fill-opacity="0.5" transform="translate(40 50)"/>
+      </mask></defs>
+      <rect x="0" y="0" width="100" height="100" fill="#e0452b" mask="url(#m)"/>
+      <circle cx="95" cy="95" r="4" fill="#000"/></svg>""", tmp_path)
+    mattes = [layer for layer in layers if layer.get("td") == 1]
+    if "objectBoundingBox" in units:
+        assert mattes == []
+        return
+    (matte,) = mattes
+    top, bottom = matte["shapes"]
+    np.testing.assert_allclose(top["it"][0]["ks"]["k"][0]["s"][0]["v"], [[40, 50], [50, 50], [50, 60], [40, 60]])
+    assert top["it"][1]["c"]["k"] == [1.0, 1.0, 1.0] and top["it"][1]["o"]["k"] == 50.0
+    np.testing.assert_allclose(bottom["it"][0]["ks"]["k"][0]["s"][0]["v"], [[10, 10], [30, 10], [30, 30], [10, 30]])
+    assert bottom["it"][1]["c"]["k"] == [0.0, 0.0, 0.0] and bottom["it"][1]["o"]["k"] == 100.0
+
+
+def test_a_gradient_in_a_matte_is_a_gradient_fill(tmp_path) -> None:
+    """``fill="url('#g')"`` on a mask child: a ``gf`` item whose axis is the gradient's, in user units."""
+    layers = _document(HEAD + """<defs><linearGradient id="g" x1="0%" y1="0" x2="50%" y2="0"><stop offset="0"
+      stop-color="#fff"/><stop offset="1" stop-color="#000"/></linearGradient>
+      <mask id="m"><rect x="0" y="0" width="100" height="100" fill="url('#g')"/></mask></defs>
+      <rect x="0" y="0" width="100" height="100" fill="#e0452b" mask="url(#m)"/></svg>""", tmp_path, (0.0, 0.0))
+    (matte,) = [layer for layer in layers if layer.get("td") == 1]
+    (child,) = matte["shapes"]
+    fill = child["it"][1]
+    assert fill["ty"] == "gf" and fill["t"] == 1
+    np.testing.assert_allclose(fill["s"]["k"], [0.0, 0.0], atol=0.01)
+    np.testing.assert_allclose(fill["e"]["k"], [50.0, 0.0], atol=0.01)
