@@ -38,6 +38,11 @@ REPO = Path(__file__).resolve().parent.parent
 _PRESET_TESTS = ["tests/motion/presets", "tests/motion/test_presets.py",
                  "-k", "not cli and not framed_whole and not long_limb and not demo"]
 
+_DEFORMER_TESTS = ["tests/deform/test_handles.py", "tests/deform/test_poisson_solver.py", "tests/deform/test_arap.py",
+                   "tests/deform/test_arap_parts.py", "tests/deform/test_poisson_solver_inputs.py",
+                   "tests/deform/test_sparse_cholesky.py",
+                   "tests/mesh/test_handle_targets.py"]
+
 #: Core module → the tests that guard it (the mutmut test selection).
 TARGETS: dict[str, list[str]] = {
     "src/flexiclip/train/plateau.py": ["tests/train/test_plateau.py"],
@@ -50,8 +55,18 @@ TARGETS: dict[str, list[str]] = {
     # the bundled humans and the dog, and tests/motion/presets/test_whole_body.py's figure, guard it)
     "src/flexiclip/motion/presets/whole_body.py": [*_PRESET_TESTS[:-1], _PRESET_TESTS[-1] + " and not every_preset"],
     "src/flexiclip/motion/cubic_spline.py": ["tests/motion/test_cubic_spline.py"],
-    "src/flexiclip/deform/flip_free_refine.py": ["tests/deform/test_flip_free_refine.py"],
-    "src/flexiclip/deform/handles.py": ["tests/deform"],
+    "src/flexiclip/deform/flip_free_refine.py": ["tests/deform/test_flip_free_refine.py",
+                                                "tests/deform/test_flip_free_refine_steps.py"],
+    # (the deformers' own tests, ~2 s: tests/deform/test_flip_free_refine.py's girl runs take ~25 s and reach
+    # the deformers only through their rest solves)
+    "src/flexiclip/deform/handles.py": _DEFORMER_TESTS,
+    "src/flexiclip/deform/poisson_solver.py": _DEFORMER_TESTS,
+    "src/flexiclip/deform/sparse_cholesky.py": _DEFORMER_TESTS,
+    "src/flexiclip/deform/arap.py": _DEFORMER_TESTS,
+    "src/flexiclip/export/lottie/paths.py": ["tests/export/lottie/test_paths.py",
+                                             "tests/export/lottie/test_paths_items.py"],
+    # (clip paths and luma mattes are checked by rendering: rlottie against resvg)
+    "src/flexiclip/export/lottie/clip.py": ["tests/export/lottie/test_paint.py", "tests/export/lottie/test_clip.py"],
     "src/flexiclip/export/lottie/paint.py": ["tests/export/lottie/test_paint.py",
                                              "tests/export/lottie/test_paint_items.py"],
     "src/flexiclip/motion/bezier.py": ["tests/motion/test_bezier.py"],
@@ -66,7 +81,7 @@ TARGETS: dict[str, list[str]] = {
 
 #: Modules whose tests leave threads behind (resvg's, rlottie's): a mutant forked from mutmut's
 #: own process, after the clean run, can wait for a lock forever; a fork server avoids that.
-FORK_SERVER = {"src/flexiclip/export/lottie/paint.py"}
+FORK_SERVER = {"src/flexiclip/export/lottie/paint.py", "src/flexiclip/export/lottie/clip.py"}
 
 _STATUS = re.compile(r"^\s*(?P<name>\S+):\s*(?P<status>[a-z ]+?)\s*$")
 
