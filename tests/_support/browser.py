@@ -1,10 +1,13 @@
-"""Headless Chromium for the browser tests: find it, and take a picture of an SVG at an animation time."""
+"""Headless Chromium for the browser tests: find it, open the web app, take a picture of an SVG at an animation time."""
 
 from __future__ import annotations
 
 import shutil
 import subprocess
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -46,3 +49,19 @@ def screenshot(exe: str, svg: str, t: float, work: Path, tag: str, size: int) ->
         pytest.skip("chromium ran but wrote no screenshot (headless mode unavailable here)")
     with Image.open(shot) as im:
         return np.asarray(im.convert("RGB"), dtype=np.float64)[:size, :size] / 255.0
+
+
+@contextmanager
+def app_page(playwright: Any, exe: str, url: str, height: int = 1400) -> Iterator[Any]:
+    """A headless Chromium page of the web app at ``url``, once its Load button is there; closed after.
+
+    ``playwright`` is the ``sync_playwright()`` context; the page is 1500 × ``height`` px.
+    """
+    browser = playwright.chromium.launch(executable_path=exe, args=["--headless", "--no-sandbox", "--disable-gpu"])
+    try:
+        page = browser.new_page(viewport={"width": 1500, "height": height})
+        page.goto(url)
+        page.wait_for_selector("#load", timeout=60_000)
+        yield page
+    finally:
+        browser.close()

@@ -13,7 +13,7 @@ from flexiclip.examples import example_path
 from flexiclip.ui.labels_editor import label_rows, parse_label_rows, part_names
 from flexiclip.ui.previews import ClipartView
 
-from tests._support.browser import chromium
+from tests._support.browser import app_page, chromium
 
 CHROMIUM = chromium() or "/usr/bin/chromium"
 
@@ -56,12 +56,7 @@ def test_page_labels_edit_reaches_the_run(tmp_path_factory: pytest.TempPathFacto
     server = UIServer(tmp / "workdir")
     try:
         with sync_api.sync_playwright() as p:
-            browser = p.chromium.launch(executable_path=CHROMIUM, args=["--headless", "--no-sandbox",
-                                                                        "--disable-gpu"])
-            try:
-                page = browser.new_page(viewport={"width": 1500, "height": 1400})
-                page.goto(server.url)
-                page.wait_for_selector("#load", timeout=60_000)
+            with app_page(p, CHROMIUM, server.url, height=1400) as page:
                 page.click("#load")  # the bundled example, Pip
                 page.wait_for_selector("#status >> text=keypoints", timeout=120_000)
                 box = page.locator("#part-labels textarea")
@@ -81,8 +76,6 @@ def test_page_labels_edit_reaches_the_run(tmp_path_factory: pytest.TempPathFacto
                     page.locator(f"{sel} input").fill(value)
                 page.click("#animate")
                 page.wait_for_selector("#run-status >> text=done: run_001", timeout=300_000)
-            finally:
-                browser.close()
     finally:
         server.stop()
     (run,) = (tmp / "workdir" / "sessions").glob("*/runs/run_001")

@@ -15,7 +15,7 @@ import pytest
 pytest.importorskip("gradio")
 gradio_client = pytest.importorskip("gradio_client")
 
-from tests._support.browser import chromium  # noqa: E402
+from tests._support.browser import app_page, chromium  # noqa: E402
 from tests._support.cliparts import EXAMPLES  # noqa: E402
 from tests._support.mocap import arm_swing_poses, write_bvh  # noqa: E402
 from tests._support.ui_server import UIServer, gif_frames  # noqa: E402
@@ -84,11 +84,7 @@ def test_page_motion_file_offline_prompt_and_new_downloads(server: UIServer, tmp
     junk = tmp_path / "junk.bvh"
     junk.write_text(HOSTILE_MOTION["junk.bvh"][0])
     with sync_api.sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=CHROMIUM, args=["--headless", "--no-sandbox", "--disable-gpu"])
-        try:
-            page = browser.new_page(viewport={"width": 1500, "height": 1600})
-            page.goto(server.url)
-            page.wait_for_selector("#load", timeout=60_000)
+        with app_page(p, CHROMIUM, server.url, height=1600) as page:
             page.click("#load")  # the bundled example
             page.wait_for_selector("#status >> text=keypoints", timeout=60_000)
             page.locator("#source").get_by_label("Text prompt", exact=True).check()  # the offline prompt: its pick
@@ -125,8 +121,6 @@ def test_page_motion_file_offline_prompt_and_new_downloads(server: UIServer, tmp
             webp = _fetch(page, server, "animation.webp", tmp_path / "a.webp")
             sheet = _fetch(page, server, "animation_sheet.png", tmp_path / "sheet.png")
             tgs = _fetch(page, server, "animation.tgs", tmp_path / "a.tgs")
-        finally:
-            browser.close()
     with Image.open(webp) as im:
         assert im.format == "WEBP" and im.n_frames == 4
         alpha = np.asarray(im.convert("RGBA"))[..., 3]

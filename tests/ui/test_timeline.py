@@ -15,7 +15,7 @@ from flexiclip.train.components import KeyPoses
 from flexiclip.ui.pose_editor import PoseEditor
 from flexiclip.ui.timeline import scrub
 
-from tests._support.browser import chromium
+from tests._support.browser import app_page, chromium
 from tests._support.cliparts import SHARED_CLIPARTS
 
 CHROMIUM = chromium() or "/usr/bin/chromium"
@@ -76,12 +76,7 @@ def test_page_scrub_and_rig_line(tmp_path_factory: pytest.TempPathFactory) -> No
     frames, size = 9, 64
     try:
         with sync_api.sync_playwright() as p:
-            browser = p.chromium.launch(executable_path=CHROMIUM, args=["--headless", "--no-sandbox",
-                                                                        "--disable-gpu"])
-            try:
-                page = browser.new_page(viewport={"width": 1500, "height": 1400})
-                page.goto(server.url)
-                page.wait_for_selector("#load", timeout=60_000)
+            with app_page(p, CHROMIUM, server.url, height=1400) as page:
                 page.locator("#clipart-upload input[type=file]").set_input_files(str(folder / "man_jump.svg"))
                 page.locator("#rig-upload input[type=file]").set_input_files(
                     [str(folder / "man_jump_keypoint.svg"), str(folder / "man_jump_skeleton.txt")])
@@ -108,8 +103,6 @@ def test_page_scrub_and_rig_line(tmp_path_factory: pytest.TempPathFactory) -> No
                 page.click("#animate")
                 page.wait_for_selector("#run-status >> text=done: run_001", timeout=300_000)
                 assert line in page.inner_text("#run-status")
-            finally:
-                browser.close()
     finally:
         server.stop()
     (run,) = (tmp / "workdir" / "sessions").glob("*/runs/run_001")
