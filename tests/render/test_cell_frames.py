@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import torch
 
-from flexiclip.render.cell_frames import cell_slots, scatter_to_frames
+from flexiclip.render.cell_frames import cell_slots
 from flexiclip.train.components import build_components
 
+from tests._support.cell_frames import scatter_to_frames
 from tests._support.runs import KEYFRAMES, tiny_config
 
 

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import torch
 from torch import Tensor
 
-__all__ = ["CellFrames", "cell_slots", "cell_channel_targets", "scatter_to_frames"]
+__all__ = ["CellFrames", "cell_slots", "cell_channel_targets"]
 
 
 @dataclass
@@ -72,17 +72,3 @@ def cell_slots(targets: Tensor, keep: Tensor | None, num_cells: int) -> tuple[Te
 def cell_channel_targets(slots: Tensor, num_slots: int) -> Tensor:
     """``(4, S)`` flat indices into a channel-major ``(4, P)`` buffer: ``slot + c · P``."""
     return slots[None] + num_slots * torch.arange(4, device=slots.device)[:, None]
-
-
-def scatter_to_frames(frames: CellFrames, background: Tensor) -> tuple[Tensor, Tensor]:
-    """The dense ``(N, 3, H, W)`` RGB over ``background`` ``(3,)`` and ``(N, 1, H, W)`` alpha of ``frames``.
-
-    For checks and previews; not differentiable.
-    """
-    n, _, height, width = frames.shape
-    rgb = background.to(frames.rgb.dtype).view(3, 1).expand(3, n * height * width).clone()
-    rgb[:, frames.cells] = frames.rgb.detach()
-    alpha = frames.rgb.new_zeros(1, n * height * width)
-    alpha[:, frames.cells] = frames.alpha.detach()
-    return (rgb.view(3, n, height, width).transpose(0, 1).contiguous(),
-            alpha.view(1, n, height, width).transpose(0, 1).contiguous())

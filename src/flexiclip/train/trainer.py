@@ -93,6 +93,7 @@ class Trainer:
         self.plateau_rule = plateau_rule(cfg.guidance, o.plateau_patience, o.plateau_tolerance, o.warmup_steps,
                                          warm_started=components.key_poses is not None and o.fit_key_poses)
         self.plateau = PlateauState()
+        self._keep_cells: tuple[torch.Tensor | None] | None = None  # (_cells_to_keep's answer,) once decided
         self.stopped_early = False
         self.log_path = inside(self.out, "log.jsonl")
         self.ckpt_path = inside(self.out, "checkpoint.pt")
@@ -147,13 +148,14 @@ class Trainer:
         the target and key-pose priors, unless the renderer renders in chunks (to bound memory) or the
         target differs from the background at most pixels (a real video: nothing to save).
         """
-        c = self.c
-        if not isinstance(c.guidance, TargetGuidance) or c.uses_diffusion_prior or c.renderer.config.chunk_frames:
-            return None
-        if c.renderer.num_active_faces == 0:
-            return None
-        keep = c.guidance.off_background(c.renderer.background)
-        return keep if keep.numel() <= CELLS_MAX_FRACTION * c.guidance.target[:, 0].numel() else None
+        if self._keep_cells is None:  # the components are fixed for the trainer's life: decided once
+            c, keep = self.c, None
+            if (isinstance(c.guidance, TargetGuidance) and not c.uses_diffusion_prior
+                    and not c.renderer.config.chunk_frames and c.renderer.num_active_faces > 0):
+                keep = c.guidance.off_background(c.renderer.background)
+                keep = keep if keep.numel() <= CELLS_MAX_FRACTION * c.guidance.target[:, 0].numel() else None
+            self._keep_cells = (keep,)
+        return self._keep_cells[0]
 
     def train_step(self) -> dict[str, float]:
         """One optimisation step; raises :class:`OptimisationError` on NaN/inf."""
