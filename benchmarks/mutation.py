@@ -77,6 +77,7 @@ TARGETS: dict[str, list[str]] = {
                                              "tests/motion/test_cubic_spline.py"],
     "src/flexiclip/motion/clip_time.py": ["tests/motion/test_clip_time.py", "tests/motion/test_bezier.py"],
     "src/flexiclip/motion/pose_angles.py": ["tests/motion/test_pose_angles.py"],
+    "src/flexiclip/motion/euler_integration.py": ["tests/motion/test_euler_integration.py"],
 }
 
 #: Modules whose tests leave threads behind (resvg's, rlottie's): a mutant forked from mutmut's
