@@ -78,6 +78,8 @@ TARGETS: dict[str, list[str]] = {
     "src/flexiclip/motion/clip_time.py": ["tests/motion/test_clip_time.py", "tests/motion/test_bezier.py"],
     "src/flexiclip/motion/pose_angles.py": ["tests/motion/test_pose_angles.py"],
     "src/flexiclip/motion/euler_integration.py": ["tests/motion/test_euler_integration.py"],
+    "src/flexiclip/motion/temporal_features.py": ["tests/motion/test_temporal_features.py",
+                                                  "tests/motion/test_temporal_correction.py"],
 }
 
 #: Modules whose tests leave threads behind (resvg's, rlottie's): a mutant forked from mutmut's

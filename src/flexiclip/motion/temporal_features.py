@@ -36,8 +36,9 @@ def face_context(
     Tensor
         ``(F, 3 + 4K)``: the centroid normalised to ``[-1, 1]`` (2), its Fourier
         features ``sin(πk c), cos(πk c)`` for ``k = 1..K`` (4K), and the log of
-        the face area relative to the mean face area (1). Dtype and device of
-        ``rest_vertices``.
+        the face area relative to the mean face area (1; a zero-area face, and a
+        zero mean, count as the dtype's ``tiny``, so the log is finite). Dtype and
+        device of ``rest_vertices``.
     """
     if rest_vertices.ndim != 2 or rest_vertices.shape[1] != 2:
         raise ValueError(f"rest_vertices must be (V, 2), got {tuple(rest_vertices.shape)}")
