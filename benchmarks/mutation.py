@@ -80,6 +80,8 @@ TARGETS: dict[str, list[str]] = {
     "src/flexiclip/motion/euler_integration.py": ["tests/motion/test_euler_integration.py"],
     "src/flexiclip/motion/temporal_features.py": ["tests/motion/test_temporal_features.py",
                                                   "tests/motion/test_temporal_correction.py"],
+    "src/flexiclip/motion/temporal_correction.py": ["tests/motion/test_temporal_correction.py",
+                                                    "tests/motion/test_temporal_correction_inputs.py"],
 }
 
 #: Modules whose tests leave threads behind (resvg's, rlottie's): a mutant forked from mutmut's

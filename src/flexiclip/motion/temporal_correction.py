@@ -300,8 +300,10 @@ class TemporalCorrection(nn.Module):
         Returns
         -------
         Tensor
-            ``(N, F, 2, 2)`` temporal Jacobians ``J^R``; ``J^R_0`` is exactly
-            zero, and everything is zero when ``config.enabled`` is ``False``.
+            ``(N, F, 2, 2)`` temporal Jacobians ``J^R``, in the dtype and on the
+            device of ``jac_spatial`` (the module's parameters must share them);
+            ``J^R_0`` is exactly zero, and everything is zero when ``config.enabled``
+            is ``False`` or ``N = 1``.
         """
         if jac_spatial.ndim != 4 or jac_spatial.shape[2:] != (2, 2):
             raise ValueError(f"jac_spatial must be (N, F, 2, 2), got {tuple(jac_spatial.shape)}")
