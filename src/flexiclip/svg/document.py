@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import logging
-import re
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 
@@ -25,11 +24,11 @@ from flexiclip.svg.style import (
     parse_length,
     parse_numbers,
     resolve_paint,
+    url_id,
 )
 from flexiclip.svg.walk import RawShape, Walker, check_range, precheck_commands
 
 logger = logging.getLogger(__name__)
-_URL_ID = re.compile(r"^\s*url\(\s*['\"]?#([^'\")\s]+)['\"]?\s*\)", re.IGNORECASE)
 
 
 @dataclass
@@ -50,8 +49,8 @@ class SvgDocument:
 
 
 def _gradient_of(value: str, gradients: dict[str, Gradient]) -> Gradient | None:
-    m = _URL_ID.match(value)
-    return gradients.get(m.group(1)) if m is not None else None
+    key = url_id(value)
+    return gradients.get(key) if key is not None else None
 
 
 def _shape_paint(raw: RawShape, canvas: np.ndarray, gradients: dict[str, Gradient]) -> ShapePaint | None:

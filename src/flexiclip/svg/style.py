@@ -32,6 +32,7 @@ _NUMBER = r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?"
 _LENGTH_RE = re.compile(rf"^\s*({_NUMBER})\s*(px|pt|pc|mm|cm|in|em|ex|%)?\s*$", re.IGNORECASE)
 _NUMBER_RE = re.compile(_NUMBER)
 _URL_RE = re.compile(r"^url\(\s*['\"]?#([^'\")\s]+)['\"]?\s*\)\s*(.*)$", re.IGNORECASE)
+_URL_ID_RE = re.compile(r"^\s*url\(\s*['\"]?#([^'\")\s]+)['\"]?\s*\)", re.IGNORECASE)
 _SIMPLE_SELECTOR = re.compile(r"^(\*|[A-Za-z][\w-]*)?((?:[#.][\w-]+)*)$")
 
 #: Properties that children inherit from their parent.
@@ -282,6 +283,18 @@ def is_paint(text: str) -> bool:
     """Whether ``text`` is a valid ``fill``/``stroke`` value."""
     low = text.strip().lower()
     return low in ("none", "currentcolor") or bool(_URL_RE.match(text.strip())) or parse_color(text) is not None
+
+
+def url_id(value: str | None) -> str | None:
+    """The id a ``url(#id)`` reference names (``None`` for anything else).
+
+    Spaces inside the parentheses and single or double quotes around ``#id`` are allowed, and so
+    is text after the closing parenthesis (a paint's fallback colour); ``url`` in any case. A
+    reference without ``#`` (``url(c)``, a file, not an element of this document) names no id,
+    as resvg and browsers read it.
+    """
+    m = _URL_ID_RE.match(value or "")
+    return m.group(1) if m is not None else None
 
 
 def _float(text: str) -> float | None:

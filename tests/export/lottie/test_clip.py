@@ -113,11 +113,13 @@ HEAD = '<svg xmlns="http://www.w3.org/2000/svg" viewBox="0 0 100 100">'
     ('clip-path="url(#c)"', "", 2), ("style=\"clip-path: url('#c')\"", "", 2),
     ('clip-path="url(#c)"', 'clipPathUnits="userSpaceOnUse"', 2),
     ('clip-path="url(#c)"', 'clipPathUnits="objectBoundingBox"', 0), ('clip-path="url(#r)"', "", 0),
-    ('clip-path="#c"', "", 0)])
+    ('clip-path="#c"', "", 0), ('clip-path="url(c)"', "", 0), ('clip-path="url( #c )"', "", 2),
+    ('clip-path="inset(10%)"', "", 0)])
 def test_which_references_give_masks(reference: str, units: str, masked: int, tmp_path) -> None:
     """By attribute or style declaration, with or without quotes, in user units: masks; in bounding-box units, to
-    an element that is not a clip path, or not a ``url(…)``: none. A hidden child first, and an open polyline
-    (a dot beside keeps the drawing from being empty where the clip hides everything)."""
+    an element that is not a clip path, not a ``url(…)`` or one without ``#`` (a file, as resvg reads it): none.
+    A hidden child first, and an open polyline (a dot beside keeps the drawing from being empty where the clip
+    hides everything)."""
     layers = _document(HEAD + f"""<defs><clipPath id="c" {units}>
       <rect x="0" y="0" width="5" height="5" display="none"/>
       <polyline points="10,10 90,10 50,90"/><circle cx="50" cy="50" r="20"/></clipPath></defs>
@@ -164,3 +166,57 @@ def test_a_gradient_in_a_matte_is_a_gradient_fill(tmp_path) -> None:
     assert fill["ty"] == "gf" and fill["t"] == 1
     np.testing.assert_allclose(fill["s"]["k"], [0.0, 0.0], atol=0.01)
     np.testing.assert_allclose(fill["e"]["k"], [50.0, 0.0], atol=0.01)
+
+
+def _matte_fill(mask_children: str, tmp_path, defs: str = "") -> list[dict]:
+    """The fill items of the matte of a square masked by a mask of ``mask_children``, top child first."""
+    layers = _document(HEAD + f"""<defs>{defs}<mask id="m">{mask_children}</mask></defs>
+      <rect x="0" y="0" width="100" height="100" fill="#e0452b" mask="url(#m)"/></svg>""", tmp_path, (0.0, 0.0))
+    (matte,) = [layer for layer in layers if layer.get("td") == 1]
+    return [child["it"][-2] for child in matte["shapes"]]
+
+
+def test_a_css_rule_on_the_tag_of_a_mask_child_sets_its_fill(tmp_path) -> None:
+    """``rect { fill: #fff }`` in a ``<style>``: the matte's rectangle is white (it would be black by default)."""
+    (fill,) = _matte_fill('<rect x="0" y="0" width="50" height="50"/>', tmp_path,
+                          defs="<style>rect { fill: #ffffff }</style>")
+    assert fill["ty"] == "fl" and fill["c"]["k"] == [1.0, 1.0, 1.0]
+
+
+def test_a_matte_gradient_in_user_space_reads_percentages_of_the_viewport(tmp_path) -> None:
+    """``gradientUnits="userSpaceOnUse"`` with ``x2="50%" y2="20%"`` in a 100 × 100 viewBox: the axis ends at
+    (50, 20) user units (the identity moves, so the gradient's end is its axis end)."""
+    (fill,) = _matte_fill('<rect x="0" y="0" width="100" height="100" fill="url(#g)"/>', tmp_path, defs="""
+      <linearGradient id="g" gradientUnits="userSpaceOnUse" x1="0" y1="0" x2="50%" y2="20%">
+      <stop offset="0" stop-color="#fff"/><stop offset="1" stop-color="#000"/></linearGradient>""")
+    assert fill["ty"] == "gf"
+    np.testing.assert_allclose(fill["s"]["k"], [0.0, 0.0], atol=1e-3)
+    np.testing.assert_allclose(fill["e"]["k"], [50.0, 20.0], atol=1e-3)
+
+
+def test_a_mask_child_whose_gradient_is_missing_is_left_out(tmp_path) -> None:
+    """``fill="url(#nothing)"`` (no such gradient, no fallback) paints nothing, as in SVG; the other child stays."""
+    (fill,) = _matte_fill('<rect x="0" y="0" width="50" height="50" fill="url(#nothing)"/>'
+                          '<rect x="50" y="50" width="50" height="50" fill="#ffffff"/>', tmp_path)
+    assert fill["ty"] == "fl" and fill["c"]["k"] == [1.0, 1.0, 1.0]
+
+
+def test_an_anisotropic_radial_matte_gradient_is_drawn_in_canvas_coordinates(tmp_path) -> None:
+    """A matte fill has no group frame of its own: a radial gradient squashed by ``scale(1 0.5)`` is drawn as
+    the circle of the same area about its canvas centre (50, 25), radius 20 · √0.5."""
+    (fill,) = _matte_fill('<rect x="0" y="0" width="100" height="100" fill="url(#g)"/>', tmp_path, defs="""
+      <radialGradient id="g" gradientUnits="userSpaceOnUse" cx="50" cy="50" r="20" gradientTransform="scale(1 0.5)">
+      <stop offset="0" stop-color="#fff"/><stop offset="1" stop-color="#000"/></radialGradient>""")
+    assert fill["ty"] == "gf" and fill["t"] == 2
+    np.testing.assert_allclose(fill["s"]["k"], [50.0, 25.0], atol=1e-3)
+    np.testing.assert_allclose(fill["e"]["k"], [50.0 + 20.0 * np.sqrt(0.5), 25.0], atol=0.01)
+
+
+def test_a_clipped_dot_keeps_its_clip(tmp_path) -> None:
+    """A round-capped zero-length stroke (a dot: two equal points) under a clip: its layer still gets the clip."""
+    layers = _document(HEAD + """<defs><clipPath id="c"><rect x="0" y="0" width="12" height="100"/></clipPath></defs>
+      <g clip-path="url(#c)"><path d="M 10 10 L 10 10" stroke="#000" stroke-width="6" stroke-linecap="round"/></g>
+      <rect x="20" y="20" width="60" height="60" fill="#2a7de1"/></svg>""", tmp_path)
+    (masked,) = [layer for layer in layers if layer.get("masksProperties")]
+    (mask,) = masked["masksProperties"]
+    np.testing.assert_allclose(mask["pt"]["k"][0]["s"][0]["v"], [[0, 0], [12, 0], [12, 100], [0, 100]], atol=1e-3)

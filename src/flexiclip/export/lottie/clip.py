@@ -49,6 +49,7 @@ from flexiclip.svg.style import (
     parse_declarations,
     parse_length,
     parse_numbers,
+    url_id,
 )
 
 
@@ -116,9 +117,9 @@ class ClipIndex:
         node: ET.Element | None = self.source.elements[k]
         while node is not None:
             style = parse_declarations(node.get("style", ""))
-            ref = (style.get(prop) or node.get(prop) or "").strip()
-            if ref.startswith("url(") and ref.endswith(")"):
-                target = self.ids.get(ref[4:-1].strip().strip("'\"").lstrip("#"))
+            key = url_id(style.get(prop) or node.get(prop))
+            if key is not None:
+                target = self.ids.get(key)
                 if (target is not None and _local(target) == tag
                         and (target.get(units) or "").strip() != "objectBoundingBox"
                         and id(node) in self.source.element_matrices):
@@ -160,10 +161,9 @@ class ClipIndex:
             fill = (declared.get("fill") or "black").strip()
             child_paint = _MaskChild({"fill": fill if parse_color(fill) else "none",
                                       "fill-opacity": declared.get("fill-opacity", "1")})
-            geometry = None
-            if fill.startswith("url("):
-                grad = parse_gradient(fill[4:].split(")")[0].strip().strip("'\"").lstrip("#"), self.ids,
-                                      self.source.rules, (100.0, 100.0))
+            geometry, key = None, url_id(fill)
+            if key is not None:
+                grad = parse_gradient(key, self.ids, self.source.rules, (100.0, 100.0))
                 paint = gradient_paint(grad, to_canvas, cmds, pts) if grad is not None else None
                 if paint is not None:
                     maps = a @ paint.to_canvas

@@ -49,6 +49,7 @@ from flexiclip.svg.style import (
     hex_color,
     parse_declarations,
     parse_length,
+    url_id,
 )
 from flexiclip.svg.write import path_data
 
@@ -68,13 +69,6 @@ def matrix_text(m: np.ndarray) -> str:
 
 def _set_style(el: ET.Element, key: str, value: str) -> None:
     el.set("style", (el.get("style", "").rstrip().rstrip(";") + f";{key}:{value}").lstrip(";"))
-
-
-def _url_id(text: str | None) -> str | None:
-    t = (text or "").strip()
-    if t.lower().startswith("url(") and "#" in t:
-        return t[t.index("#") + 1:].split(")")[0].strip(" '\"")
-    return None
 
 
 def gradient_element(gradient: Gradient, matrix: np.ndarray, new_id: str) -> ET.Element:
@@ -244,7 +238,7 @@ def _plan_references(source: SvgSource, shapes: Sequence[SvgShape], points: Sequ
                 plan.unclipped.append(id(el))
         style = parse_declarations(el.get("style", ""))
         for prop in _REFERENCES:
-            ref = _url_id(style.get(prop, el.get(prop)))
+            ref = url_id(style.get(prop, el.get(prop)))
             target = ids.get(ref) if ref else None
             if ref is None or target is None:
                 continue
