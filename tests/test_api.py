@@ -13,7 +13,8 @@ import pytest
 import flexiclip
 from flexiclip.errors import InputError
 from flexiclip.examples import example_path
-from flexiclip.train.config import RunConfig, config_from_dict, config_to_dict, load_config
+from flexiclip.train.config import RunConfig
+from flexiclip.train.config_io import config_from_dict, config_to_dict, load_config
 
 PIP = str(example_path("pip.svg"))
 TINY = {"frames": 4, "size": 32, "steps": 2}

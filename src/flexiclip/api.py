@@ -29,7 +29,8 @@ from flexiclip.rig.body import Body
 from flexiclip.runs import layout
 from flexiclip.runs.staging import clean_stale_staging, staged_replacement
 from flexiclip.svg.security import DEFAULT_MAX_SVG_BYTES
-from flexiclip.train.config import RunConfig, load_config
+from flexiclip.train.config import RunConfig
+from flexiclip.train.config_io import load_config
 from flexiclip.train.trainer import StepCallback
 
 log = logging.getLogger(__name__)

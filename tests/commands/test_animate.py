@@ -23,7 +23,8 @@ from flexiclip.rig.rig_json import load_rig_json
 from flexiclip.train.animate import animate
 from flexiclip.train.checkpoint import load_checkpoint, save_checkpoint
 from flexiclip.runs.layout import is_run_output
-from flexiclip.train.config import RunConfig, load_config, save_config
+from flexiclip.train.config import RunConfig
+from flexiclip.train.config_io import load_config, save_config
 from flexiclip.train.options import OPTIONS, RUN_CONTROL
 
 from tests._support.runs import KEYFRAMES, PIP, animate_argv, snapshot, tiny_config

@@ -7,7 +7,7 @@ import pytest
 from PIL import Image, ImageSequence
 
 from flexiclip.cli import main
-from flexiclip.train.config import load_config
+from flexiclip.train.config_io import load_config
 
 DEMO_FILES = ["animation.gif", "animation.mp4", "animation.svg", "checkpoint.pt", "config.yaml",
               "contact_sheet.png", "frames", "log.jsonl", "mesh.npz", "meshes.npz", "rest.png", "rig.json",

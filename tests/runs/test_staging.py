@@ -15,7 +15,7 @@ import pytest
 
 from flexiclip.cli import main
 from flexiclip.metrics.run_metrics import compute_run_metrics
-from flexiclip.train.config import load_config
+from flexiclip.train.config_io import load_config
 from flexiclip.runs.staging import clean_stale_staging
 from flexiclip.train.trainer import Trainer
 

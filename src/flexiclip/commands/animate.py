@@ -30,8 +30,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--guidance", default="sds", choices=["sds", "target", "keyframes"])
     p.add_argument("--model", default=None, help="text-to-video hub id, local folder, or tiny-random")
-    p.add_argument("--target", type=Path, help="target video (GIF/MP4) or folder of frames (--guidance target)")
-    p.add_argument("--keyframes", type=Path, help="keyframes JSON (--guidance keyframes)")
+    p.add_argument("--target", type=Path, help="target video (GIF/MP4) or folder of frames; implies --guidance target")
+    p.add_argument("--keyframes", type=Path, help="keyframes JSON; implies --guidance keyframes")
     p.add_argument("--motion", default=None, metavar="NAME|FILE",
                    help="built-in motion or bundled clip (see `flexiclip motions`), or a motion file: BVH, OpenPose "
                         "JSON folder, COCO or MediaPipe JSON (docs/motion.md); implies keyframes guidance")

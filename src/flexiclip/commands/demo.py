@@ -54,7 +54,7 @@ def run(args: argparse.Namespace) -> int:
     from flexiclip.errors import InputError
     from flexiclip.hardware import apply_threads
     from flexiclip.runs.layout import CONFIG
-    from flexiclip.train.config import load_config
+    from flexiclip.train.config_io import load_config
 
     apply_threads(args.threads)
     out = Path(args.out)

@@ -20,7 +20,8 @@ from flexiclip.runs.layout import ANIMATION_FILES, CONFIG, KEYFRAMES, RETARGET
 from flexiclip.runs.staging import invalidate_derived, remove_run_outputs
 from flexiclip.runs.write import RunOutputs, write_run_folder
 from flexiclip.train.components import Components, build_components
-from flexiclip.train.config import RunConfig, save_config
+from flexiclip.train.config import RunConfig
+from flexiclip.train.config_io import save_config
 from flexiclip.train.motion_rerun import Reruns, rerun_config
 from flexiclip.train.trainer import StepCallback, Trainer, TrainResult
 

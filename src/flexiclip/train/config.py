@@ -11,18 +11,13 @@ from __future__ import annotations
 
 import copy
 import dataclasses
-import typing
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
-
-import yaml
 
 from flexiclip.errors import InputError
 from flexiclip.export.background import parse_background
 from flexiclip.hardware import DEVICES, resolve_device
-from flexiclip.io_utils import atomic_write_text
 from flexiclip.guidance.augment import AugmentConfig
 from flexiclip.guidance.flow_loss import FLOW_JACOBIAN_WEIGHT, FLOW_WEIGHT
 from flexiclip.guidance.sds.video_sds import SDSConfig
@@ -276,23 +271,38 @@ class RunConfig:
         apply_options(cfg, options)
         return cfg
 
+    @property
+    def implied_guidance(self) -> str:
+        """``guidance``, or where it is left at ``sds``, the prior that ``motion`` or ``keyframes``
+        (keyframes) or ``target`` (target) asks for."""
+        if self.guidance != "sds" or not (self.motion or self.keyframes or self.target):
+            return self.guidance
+        return "target" if self.target and not (self.motion or self.keyframes) else "keyframes"
+
     def validate(self) -> None:
         """Raise :class:`InputError` for inconsistent options; changes nothing.
 
-        ``motion`` implies keyframes guidance where ``guidance`` is left at ``sds``
-        (:meth:`resolve` sets it).
+        ``motion`` or ``keyframes`` implies keyframes guidance, and ``target`` target guidance,
+        where ``guidance`` is left at ``sds`` (:meth:`resolve` sets it, :attr:`implied_guidance`).
         """
-        if self.guidance == "sds" and not self.motion and not self.prompt.strip():
+        guidance = self.implied_guidance
+        if guidance == "sds" and not self.prompt.strip():
             raise InputError("--prompt is required with --guidance sds")
         if self.motion:
-            if self.guidance not in ("sds", "keyframes") or self.keyframes:
-                raise InputError("--motion builds its own key poses; drop --keyframes / --guidance target")
+            if guidance != "keyframes" or self.keyframes or self.target:
+                raise InputError("--motion builds its own key poses; drop --keyframes / --target / --guidance target")
             if not (self.motion_cycles > 0 and self.motion_amplitude > 0):
                 raise InputError("--cycles and --amplitude must be positive")
             if self.motion_part is not None:
                 parse_part(self.motion_part)
         elif self.motion_part is not None:
             raise InputError("--part chooses what a built-in motion moves: give it with --motion NAME")
+        if self.target and self.keyframes:
+            raise InputError("--target and --keyframes are two different priors; give one of them")
+        if (self.target and guidance != "target") or (self.keyframes and guidance != "keyframes"):
+            given = "--target" if self.target else "--keyframes"
+            raise InputError(f"{given} has no use with --guidance {guidance}; drop it or use --guidance "
+                             f"{'target' if self.target else 'keyframes'}")
         if self.trajectory.segments is not None and self.trajectory.segments < 1:
             raise InputError(f"--segments must be at least 1, got {self.trajectory.segments}")
         if self.guidance not in ("sds", "target", "keyframes"):
@@ -333,7 +343,7 @@ class RunConfig:
     def resolve(self) -> RunConfig:
         """Validate, and return a copy with the implied values filled in.
 
-        ``motion`` with ``guidance`` ``sds`` becomes keyframes guidance, and ``device``
+        ``guidance`` becomes :attr:`implied_guidance`, and ``device``
         ``auto`` the device this machine has (:func:`flexiclip.hardware.resolve_device`).
 
         Raises
@@ -343,58 +353,6 @@ class RunConfig:
         """
         self.validate()
         cfg = copy.deepcopy(self)
-        if cfg.motion and cfg.guidance == "sds":
-            cfg.guidance = "keyframes"
+        cfg.guidance = cfg.implied_guidance
         cfg.device = str(resolve_device(cfg.device))
         return cfg
-
-
-
-def config_to_dict(cfg: Any) -> dict[str, Any]:
-    """Plain dict (lists for tuples, str for paths) of a config dataclass tree."""
-
-    def plain(v: Any) -> Any:
-        if dataclasses.is_dataclass(v):
-            return {f.name: plain(getattr(v, f.name)) for f in dataclasses.fields(v)}
-        if isinstance(v, (tuple, list)):
-            return [plain(x) for x in v]
-        if isinstance(v, Path):
-            return str(v)
-        return v
-
-    return plain(cfg)
-
-
-def config_from_dict(cls: type, data: dict[str, Any]) -> Any:
-    """Rebuild a config dataclass tree from :func:`config_to_dict` output (unknown keys refused)."""
-    if not isinstance(data, dict):
-        raise InputError(f"config section for {cls.__name__} must be a mapping")
-    hints = typing.get_type_hints(cls)
-    names = {f.name: f for f in dataclasses.fields(cls)}
-    unknown = set(data) - set(names)
-    if unknown:
-        raise InputError(f"unknown config keys for {cls.__name__}: {', '.join(sorted(unknown))}")
-    kwargs: dict[str, Any] = {}
-    for key, value in data.items():
-        hint = hints.get(key)
-        if isinstance(hint, type) and dataclasses.is_dataclass(hint):
-            kwargs[key] = config_from_dict(hint, value)
-        elif isinstance(value, list) and typing.get_origin(hint) is tuple:
-            kwargs[key] = tuple(value)
-        else:
-            kwargs[key] = value
-    return cls(**kwargs)
-
-
-def save_config(cfg: RunConfig, path: Path) -> None:
-    """Write ``cfg`` as YAML to ``path`` atomically (an interrupted write keeps the old file)."""
-    atomic_write_text(Path(path), yaml.safe_dump(config_to_dict(cfg), sort_keys=False))
-
-
-def load_config(path: Path) -> RunConfig:
-    """Read a ``config.yaml`` written by :func:`save_config`."""
-    try:
-        data = yaml.safe_load(Path(path).read_text(encoding="utf-8"))
-    except (OSError, yaml.YAMLError) as exc:
-        raise InputError(f"cannot read config {path}: {exc}") from None
-    return config_from_dict(RunConfig, data)

@@ -125,7 +125,7 @@ def check_limits(frames: object, size: object, steps: object, seed: object = 0) 
 def portable_config(out: Path) -> None:
     """Rewrite ``out/config.yaml`` so it names files of the run folder only (no server path):
     the clipart copied in beside it, ``rig.json`` and ``keyframes.json`` of the run, no model folder."""
-    from flexiclip.train.config import load_config, save_config
+    from flexiclip.train.config_io import load_config, save_config
 
     cfg = load_config(out / layout.CONFIG)
     clipart = Path(cfg.clipart)
