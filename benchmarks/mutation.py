@@ -77,6 +77,8 @@ TARGETS: dict[str, list[str]] = {
                                              "tests/motion/test_cubic_spline.py"],
     "src/flexiclip/motion/clip_time.py": ["tests/motion/test_clip_time.py", "tests/motion/test_bezier.py"],
     "src/flexiclip/motion/pose_angles.py": ["tests/motion/test_pose_angles.py"],
+    # (before tests/motion/test_arap_motion.py only the CLI runs of tests/commands/test_animate.py reached it)
+    "src/flexiclip/motion/arap_motion.py": ["tests/motion/test_arap_motion.py"],
 }
 
 #: Modules whose tests leave threads behind (resvg's, rlottie's): a mutant forked from mutmut's

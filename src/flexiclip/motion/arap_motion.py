@@ -51,7 +51,10 @@ def bone_length_loss(keypoints: torch.Tensor, edges: torch.Tensor) -> torch.Tens
     Returns
     -------
     torch.Tensor
-        Scalar ``mean_t,e ((ℓ_t,e − ℓ_0,e) / ℓ_0,e)²``; 0 for ``E = 0``.
+        Scalar ``mean_t,e ((ℓ_t,e − ℓ_0,e) / ℓ_0,e)²``; 0 for ``E = 0`` (still attached to
+        ``keypoints``' graph, with zero gradients). The rest lengths ``ℓ_0`` are a constant
+        reference (detached: no gradient flows through frame 0's lengths) and at least
+        ``1e-6`` px, so a zero-length bone at rest gives a large but finite loss.
     """
     if edges.numel() == 0:
         return keypoints.sum() * 0.0
