@@ -79,6 +79,9 @@ TARGETS: dict[str, list[str]] = {
     "src/flexiclip/motion/pose_angles.py": ["tests/motion/test_pose_angles.py"],
     # (before tests/motion/test_arap_motion.py only the CLI runs of tests/commands/test_animate.py reached it)
     "src/flexiclip/motion/arap_motion.py": ["tests/motion/test_arap_motion.py"],
+    "src/flexiclip/motion/trajectory_mlp.py": ["tests/motion/test_trajectory_mlp.py", "tests/motion/test_bezier.py",
+                                              "tests/motion/test_bezier_spline.py",
+                                              "tests/guidance/test_keypoint_loss.py"],
 }
 
 #: Modules whose tests leave threads behind (resvg's, rlottie's): a mutant forked from mutmut's

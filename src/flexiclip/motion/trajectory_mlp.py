@@ -280,7 +280,7 @@ class BezierTrajectoryMLP(nn.Module):
         targets : Tensor
             ``(N, M, 2)`` keypoints of every frame, canvas px.
         weights : Tensor | None
-            ``(N,)`` non-negative frame weights (``None``: all 1).
+            ``(N,)`` non-negative frame weights (``None``: all 1; a negative weight counts as 0).
 
         Returns
         -------
