@@ -82,6 +82,8 @@ TARGETS: dict[str, list[str]] = {
     "src/flexiclip/motion/trajectory_mlp.py": ["tests/motion/test_trajectory_mlp.py", "tests/motion/test_bezier.py",
                                               "tests/motion/test_bezier_spline.py",
                                               "tests/guidance/test_keypoint_loss.py"],
+    "src/flexiclip/motion/motion_model.py": ["tests/motion/test_motion_model.py",
+                                            "tests/motion/test_motion_model_chain.py"],
 }
 
 #: Modules whose tests leave threads behind (resvg's, rlottie's): a mutant forked from mutmut's

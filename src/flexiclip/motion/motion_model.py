@@ -224,7 +224,7 @@ class MotionModel(nn.Module):
             )
         context = self.context.to(dtype=jac_spatial.dtype)
         jac_temporal = self.temporal(jac_spatial, context)
-        if getattr(self.trajectory.config, "looping", False):
+        if self.trajectory.config.looping:
             # the loop plays the curve forward then backward (u_t = u_{N-t}): so does the
             # correction, and frame N (the next period's frame 0) would be the first one exactly
             t = torch.arange(n, device=device)
