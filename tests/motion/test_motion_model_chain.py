@@ -236,3 +236,20 @@ def test_a_float64_mesh_under_a_float32_trajectory_gives_float32(mesh: Mesh, sol
     assert model.context.dtype == torch.float64
     out = model()
     assert out.jac_temporal is not None and out.jac_temporal.dtype == out.vertices.dtype == torch.float32
+
+
+@pytest.mark.skipif(not torch.cuda.is_available(), reason="needs CUDA")
+def test_cuda_matches_cpu(mesh: Mesh, solver: PoissonSolver) -> None:
+    """Built from CUDA parts (faces left on the CPU), a looping model runs on CUDA throughout."""
+    models = {}
+    for device in ("cpu", "cuda"):
+        traj, rest, faces = _parts(mesh, looping=True)
+        models[device] = MotionModel(solver, traj.to(device), _temporal().to(device), rest.to(device), faces, N, SIZE,
+                                     posing_iterations=2, warm_iterations=1)
+    assert models["cuda"].faces.device.type == "cuda"
+    for _ in range(2):  # cold, then warm
+        cpu, gpu = models["cpu"](), models["cuda"]()
+        for name in ("keypoints", "vertices_spatial", "jac_spatial", "jac_temporal", "jacobians", "vertices"):
+            a, b = getattr(cpu, name), getattr(gpu, name)
+            assert b.device.type == "cuda", name
+            torch.testing.assert_close(b.cpu(), a, rtol=1e-6, atol=1e-6)
