@@ -82,6 +82,13 @@ TARGETS: dict[str, list[str]] = {
                                                   "tests/motion/test_temporal_correction.py"],
     "src/flexiclip/motion/temporal_correction.py": ["tests/motion/test_temporal_correction.py",
                                                     "tests/motion/test_temporal_correction_inputs.py"],
+    # (before tests/motion/test_arap_motion.py only the CLI runs of tests/commands/test_animate.py reached it)
+    "src/flexiclip/motion/arap_motion.py": ["tests/motion/test_arap_motion.py"],
+    "src/flexiclip/motion/trajectory_mlp.py": ["tests/motion/test_trajectory_mlp.py", "tests/motion/test_bezier.py",
+                                              "tests/motion/test_bezier_spline.py",
+                                              "tests/guidance/test_keypoint_loss.py"],
+    "src/flexiclip/motion/motion_model.py": ["tests/motion/test_motion_model.py",
+                                            "tests/motion/test_motion_model_chain.py"],
 }
 
 #: Modules whose tests leave threads behind (resvg's, rlottie's): a mutant forked from mutmut's
