@@ -168,11 +168,11 @@ def main() -> None:
     cfg = base_config(args.frames, args.size, args.device, args.train_size, not args.face_budget)
     result["target"] = time_steps(cfg, args.steps)
     cfg = base_config(args.frames, args.size, args.device, args.train_size, not args.face_budget)
-    cfg.guidance, cfg.model = "sds", "tiny-random"
+    cfg.guidance, cfg.model, cfg.keyframes = "sds", "tiny-random", None
     result["tiny-sds"] = time_steps(cfg, args.steps, stages=True)
     if args.model:
         cfg = base_config(args.frames, args.size, args.device, args.train_size, not args.face_budget)
-        cfg.guidance, cfg.model = "sds", args.model
+        cfg.guidance, cfg.model, cfg.keyframes = "sds", args.model, None
         result[f"sds:{args.model}"] = time_steps(cfg, args.steps, stages=True)
     if args.compare:
         result["compare"] = compare(args)

@@ -20,12 +20,13 @@ KEYS = str(example_path("pip_wave_keyframes.json"))
     ({"target": "dance.gif"}, "target"),
     ({"guidance": "target", "target": "dance.gif"}, "target"),
     ({"guidance": "keyframes", "keyframes": KEYS}, "keyframes"),
+    ({"guidance": "sds", "motion": "wave"}, "keyframes"),  # a built-in motion makes its own key poses
 ])
-def test_an_input_left_at_the_default_guidance_picks_its_own(options: dict, guidance: str) -> None:
-    cfg = RunConfig(clipart=PIP, **options)
-    assert cfg.implied_guidance == guidance
+def test_the_command_lines_inputs_pick_the_guidance_left_out(options: dict, guidance: str) -> None:
+    """``flexiclip animate`` (``from_options``) without ``--guidance``: ``--keyframes`` and ``--target`` pick
+    their prior, ``--motion`` keyframes; ``validate`` changes nothing and ``resolve`` gives the guidance."""
+    cfg = RunConfig.from_options({"clipart": PIP, **options})
     cfg.validate()
-    assert cfg.guidance == options.get("guidance", "sds")  # validate changes nothing; resolve fills it in
     assert cfg.resolve().guidance == guidance
 
 
@@ -35,10 +36,22 @@ def test_an_input_left_at_the_default_guidance_picks_its_own(options: dict, guid
     ({"guidance": "target", "target": "dance.gif", "keyframes": KEYS}, "two different priors"),
     ({"guidance": "keyframes", "motion": "wave", "target": "dance.gif"}, "--motion builds its own key poses"),
     ({"motion": "wave", "target": "dance.gif"}, "--motion builds its own key poses"),
+    ({"motion": "wave", "keyframes": KEYS}, "--motion builds its own key poses"),
     ({"guidance": "keyframes", "target": "dance.gif"}, "--target has no use with --guidance keyframes"),
     ({"guidance": "target", "keyframes": KEYS}, "--keyframes has no use with --guidance target"),
+    ({"guidance": "sds", "keyframes": KEYS, "prompt": "x"}, "--keyframes has no use with --guidance sds"),
+    ({"guidance": "sds", "target": "dance.gif"}, "--target has no use with --guidance sds"),
     ({"guidance": "target"}, "--guidance target needs --target"),
 ])
 def test_an_input_the_guidance_would_not_use_is_an_error(options: dict, message: str) -> None:
     with pytest.raises(InputError, match=message):
-        RunConfig(clipart=PIP, **options).validate()
+        RunConfig.from_options({"clipart": PIP, **options}).validate()
+
+
+def test_a_config_built_in_python_keeps_the_guidance_it_names() -> None:
+    """``RunConfig(...)`` is explicit: its default guidance is ``sds``, and key poses given beside it are an
+    error rather than a switch of prior (only a built-in motion implies keyframes)."""
+    with pytest.raises(InputError, match="--keyframes has no use with --guidance sds"):
+        RunConfig(clipart=PIP, keyframes=KEYS).validate()
+    assert RunConfig(clipart=PIP, motion="wave").resolve().guidance == "keyframes"
+    assert RunConfig(clipart=PIP, keyframes=KEYS, guidance="keyframes").resolve().guidance == "keyframes"

@@ -19,9 +19,8 @@ from tests._support.runs import KEYFRAMES, tiny_config
 
 
 def _config(tmp_path, size=64, **kw) -> RunConfig:
-    kw = {"guidance": "keyframes", **kw}
-    return tiny_config(tmp_path / "run", size=size, frames=6, face_area=0.0025, prompt="a boy waves",
-                       keyframes=KEYFRAMES, **kw)
+    kw = {"guidance": "keyframes", "keyframes": KEYFRAMES, **kw}
+    return tiny_config(tmp_path / "run", size=size, frames=6, face_area=0.0025, prompt="a boy waves", **kw)
 
 
 def test_warm_started_posing_converges_to_the_cold_rotation_aware_pose(tmp_path):
@@ -54,7 +53,8 @@ def test_coarse_training_size_for_offline_priors_only(tmp_path):
 
 def test_reference_video_is_rendered_without_an_autograd_graph(tmp_path):
     for guidance in ("keyframes", "sds"):
-        cfg = _config(tmp_path, guidance=guidance, model="tiny-random")
+        cfg = _config(tmp_path, guidance=guidance, model="tiny-random",
+                      keyframes=None if guidance == "sds" else KEYFRAMES)
         comps = build_components(cfg)
         seen = {}
         original = comps.guidance
@@ -155,7 +155,7 @@ def test_the_key_pose_prior_runs_on_the_cells_with_the_dense_losses_and_gradient
 
 
 def test_the_diffusion_prior_and_chunked_renders_keep_the_dense_frames(tmp_path):
-    cfg = _config(tmp_path, guidance="sds", model="tiny-random")
+    cfg = _config(tmp_path, guidance="sds", model="tiny-random", keyframes=None)
     assert Trainer(cfg, build_components(cfg), tmp_path / "a")._cells_to_keep() is None
     cfg = _config(tmp_path)
     cfg.render.chunk_frames = 2

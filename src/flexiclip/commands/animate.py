@@ -28,10 +28,11 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--size", type=int, default=256, help="canvas size in px (default 256)")
     p.add_argument("--steps", type=int, default=None, help="optimisation steps (default 700)")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--guidance", default="sds", choices=["sds", "target", "keyframes"])
+    p.add_argument("--guidance", default=None, choices=["sds", "target", "keyframes"],
+                   help="the prior (default: keyframes with --keyframes or --motion, target with --target, else sds)")
     p.add_argument("--model", default=None, help="text-to-video hub id, local folder, or tiny-random")
-    p.add_argument("--target", type=Path, help="target video (GIF/MP4) or folder of frames; implies --guidance target")
-    p.add_argument("--keyframes", type=Path, help="keyframes JSON; implies --guidance keyframes")
+    p.add_argument("--target", type=Path, help="target video (GIF/MP4) or folder of frames (implies --guidance target)")
+    p.add_argument("--keyframes", type=Path, help="keyframes JSON (implies --guidance keyframes)")
     p.add_argument("--motion", default=None, metavar="NAME|FILE",
                    help="built-in motion or bundled clip (see `flexiclip motions`), or a motion file: BVH, OpenPose "
                         "JSON folder, COCO or MediaPipe JSON (docs/motion.md); implies keyframes guidance")

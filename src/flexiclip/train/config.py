@@ -260,7 +260,9 @@ class RunConfig:
         options : mapping
             Option dest name → value, e.g. ``{"clipart": "pip.svg", "out": "runs/pip",
             "motion": "wave", "frames": 16}``; options left out (or ``None``) keep the
-            defaults. Nothing is checked but the names: call :meth:`validate`.
+            defaults. Without ``guidance``, ``keyframes`` implies keyframes guidance and
+            ``target`` target guidance (as ``motion`` does at :meth:`resolve`). Nothing is
+            checked but the names: call :meth:`validate`.
 
         Raises
         ------
@@ -269,25 +271,23 @@ class RunConfig:
         """
         cfg = cls()
         apply_options(cfg, options)
+        if options.get("guidance") is None and (options.get("keyframes") or options.get("target")):
+            cfg.guidance = "keyframes" if options.get("keyframes") else "target"
         return cfg
 
     @property
     def implied_guidance(self) -> str:
-        """``guidance``, or where it is left at ``sds``, the prior that ``motion`` or ``keyframes``
-        (keyframes) or ``target`` (target) asks for."""
-        if self.guidance != "sds" or not (self.motion or self.keyframes or self.target):
-            return self.guidance
-        return "target" if self.target and not (self.motion or self.keyframes) else "keyframes"
+        """``guidance``, or ``keyframes`` where a built-in ``motion`` leaves it at ``sds``."""
+        return "keyframes" if self.guidance == "sds" and self.motion else self.guidance
 
     def validate(self) -> None:
         """Raise :class:`InputError` for inconsistent options; changes nothing.
 
-        ``motion`` or ``keyframes`` implies keyframes guidance, and ``target`` target guidance,
-        where ``guidance`` is left at ``sds`` (:meth:`resolve` sets it, :attr:`implied_guidance`).
+        ``motion`` implies keyframes guidance where ``guidance`` is left at ``sds``
+        (:meth:`resolve` sets it, :attr:`implied_guidance`); a ``target`` or ``keyframes``
+        that the guidance would not use is an error.
         """
         guidance = self.implied_guidance
-        if guidance == "sds" and not self.prompt.strip():
-            raise InputError("--prompt is required with --guidance sds")
         if self.motion:
             if guidance != "keyframes" or self.keyframes or self.target:
                 raise InputError("--motion builds its own key poses; drop --keyframes / --target / --guidance target")
@@ -303,6 +303,8 @@ class RunConfig:
             given = "--target" if self.target else "--keyframes"
             raise InputError(f"{given} has no use with --guidance {guidance}; drop it or use --guidance "
                              f"{'target' if self.target else 'keyframes'}")
+        if guidance == "sds" and not self.prompt.strip():
+            raise InputError("--prompt is required with --guidance sds")
         if self.trajectory.segments is not None and self.trajectory.segments < 1:
             raise InputError(f"--segments must be at least 1, got {self.trajectory.segments}")
         if self.guidance not in ("sds", "target", "keyframes"):
