@@ -176,10 +176,9 @@ def build_keyframes(name: str, rig: Rig, *, frames: int, cycles: float = 1.0, am
     poses = [p for p, _ in beats]
     poses[0] = poses[-1] = rest
     at = _key_times([d for _, d in beats], frames)
-    keep = np.concatenate([[True], np.diff(at) > 0])
+    keep = np.concatenate([[True], np.diff(at) > 0])  # the first key on each frame (``at`` never falls)
+    keep[at == at[-1]] = False  # the last key wins its frame, from every key before it there
     keep[-1] = True
-    if at[-1] == at[-2] and len(at) > 2:  # the last key wins its frame
-        keep[-2] = False
     times = at[keep] / float(period_frames(frames, True))
     kept = [p for p, k in zip(poses, keep) if k]
     if not all(np.isfinite(p).all() for p in kept):
