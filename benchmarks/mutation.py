@@ -77,6 +77,8 @@ TARGETS: dict[str, list[str]] = {
                                              "tests/motion/test_cubic_spline.py"],
     "src/flexiclip/motion/clip_time.py": ["tests/motion/test_clip_time.py", "tests/motion/test_bezier.py"],
     "src/flexiclip/motion/pose_angles.py": ["tests/motion/test_pose_angles.py"],
+    # (the presets' selection without the every-rig bone check, as for whole_body.py: ~5 s in all)
+    "src/flexiclip/motion/presets/parts.py": [*_PRESET_TESTS[:-1], _PRESET_TESTS[-1] + " and not every_preset"],
 }
 
 #: Modules whose tests leave threads behind (resvg's, rlottie's): a mutant forked from mutmut's
