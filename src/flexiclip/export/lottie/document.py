@@ -47,7 +47,8 @@ from flexiclip.svg.source import SvgSource
 
 #: Decimal places of coordinates in ``animation.json``.
 LOTTIE_PRECISION = 2
-_INTEGRAL_FLOAT = re.compile(r"(?<=[\[,:])(-?\d+)\.0(?=[,\]}])")
+#: A JSON string (left as it is: a name may hold ``:1.0,``), or an integral float's ``.0`` to drop.
+_INTEGRAL_FLOAT = re.compile(r'"(?:[^"\\]|\\.)*"|(?<=[\[,:])(-?\d+)\.0(?=[,\]}])')
 
 
 def _moves(shape: SvgShape, pts: np.ndarray, which: str) -> np.ndarray | None:
@@ -157,8 +158,10 @@ def lottie_animation(
 
 
 def lottie_json(doc: dict[str, Any]) -> str:
-    """Compact JSON text of a Lottie document (no spaces, ``12.0`` written as ``12``)."""
-    return _INTEGRAL_FLOAT.sub(r"\1", json.dumps(doc, separators=(",", ":"), allow_nan=False))
+    """Compact JSON text of a Lottie document (no spaces, the number ``12.0`` written as ``12``;
+    strings are kept as they are)."""
+    text = json.dumps(doc, separators=(",", ":"), allow_nan=False)
+    return _INTEGRAL_FLOAT.sub(lambda m: m[0] if m[1] is None else m[1], text)
 
 
 def write_lottie(shapes: Sequence[SvgShape], mesh: Mesh, vertices: np.ndarray, size: int, fps: float, path: Path,
