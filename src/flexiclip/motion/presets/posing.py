@@ -105,11 +105,11 @@ def turn(pose: Pose, body: Body, edges: np.ndarray, part: BodyPart, angle: float
     pivot = part.pivot(pose) if start == 0 else pose[part.chain[start - 1]]
     if pivot is None:
         return np.array(pose, dtype=np.float64)
-    joint: int | tuple[int, ...] = (part.base or (part.chain[0],)) if start == 0 else part.chain[start - 1]
+    joint: int | tuple[int, ...] = part.base if start == 0 else part.chain[start - 1]  # (a root returned above)
     moving = downstream(edges, len(pose), joint, part.chain[start])
-    out = pose.copy()
-    out[moving] = rotate_about(pose[moving], pivot, angle)
-    return np.asarray(out, dtype=np.float64)
+    out = np.array(pose, dtype=np.float64)  # a new float64 pose: integer keypoints are not rounded
+    out[moving] = rotate_about(out[moving], pivot, angle)
+    return out
 
 
 def bone_elevation(pose: Pose, frame: BodyFrame, a: np.ndarray, b: np.ndarray, outward: float) -> float:
@@ -141,14 +141,18 @@ def place_leg(pose: Pose, rest: Pose, leg: BodyPart, hip: np.ndarray, foot: np.n
 
     The first two chain keypoints are the knee and the ankle (a one-keypoint leg only
     moves its tip to ``foot``); keypoints beyond the ankle (a foot, toes) keep their
-    rest offset from it.
+    rest offset from it. A foot less than 1e-9 px from the hip leaves the pose as it is.
 
     * Seen from the side (``foreshorten=False``): two-bone inverse kinematics, the knee
-      on the side of ``bend`` (a ``(2,)`` direction); out of reach, the leg stretches
-      straight towards the foot. Bone lengths are kept.
+      on the side of ``bend`` (a ``(2,)`` direction; one along the hip → foot line ``d``
+      puts it on the side of ``(−d_y, d_x)``); out of reach (from 1e-9 px short of it) the
+      leg stretches straight towards the foot; a foot nearer the hip than the bones' length
+      difference folds the leg to that reach. Bone lengths are kept. A leg without a base
+      hangs from its knee (a thigh of length 0).
     * Seen from the front or back (``foreshorten=True``) a knee bends towards the
       viewer: the rest leg is turned onto the hip → foot line and shortened along it
-      (the knee keeps its rest offset across the line), as a leg foreshortens.
+      (the knee keeps its rest offset across the line), as a leg foreshortens; a rest
+      leg of no length counts as 1 px long.
 
     Parameters
     ----------
@@ -159,11 +163,11 @@ def place_leg(pose: Pose, rest: Pose, leg: BodyPart, hip: np.ndarray, foot: np.n
         ``(2,)`` each.
     foreshorten : bool
     """
-    out = pose.copy()
+    out = np.array(pose, dtype=np.float64)  # a new float64 pose: integer keypoints are not rounded
     chain = leg.chain
     if len(chain) == 1:
         out[chain[0]] = foot
-        return np.asarray(out, dtype=np.float64)
+        return out
     knee, ankle = chain[0], chain[1]
     base = rest[list(leg.base)].mean(axis=0) if leg.base else rest[knee]
     l1 = float(np.linalg.norm(rest[knee] - base))
@@ -171,7 +175,7 @@ def place_leg(pose: Pose, rest: Pose, leg: BodyPart, hip: np.ndarray, foot: np.n
     d = np.asarray(foot, dtype=np.float64) - hip
     dist = float(np.linalg.norm(d))
     if dist < 1e-9:
-        return np.asarray(out, dtype=np.float64)
+        return out
     axis = d / dist
     normal = np.array([-axis[1], axis[0]])
     if foreshorten:
@@ -196,4 +200,4 @@ def place_leg(pose: Pose, rest: Pose, leg: BodyPart, hip: np.ndarray, foot: np.n
     out[knee], out[ankle] = new_knee, new_ankle
     for k in chain[2:]:
         out[k] = rest[k] + offset
-    return np.asarray(out, dtype=np.float64)
+    return out
