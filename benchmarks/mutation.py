@@ -79,11 +79,18 @@ TARGETS: dict[str, list[str]] = {
     "src/flexiclip/motion/pose_angles.py": ["tests/motion/test_pose_angles.py"],
     # (the presets' selection without the every-rig bone check, as for whole_body.py: ~5 s in all)
     "src/flexiclip/motion/presets/parts.py": [*_PRESET_TESTS[:-1], _PRESET_TESTS[-1] + " and not every_preset"],
+    "src/flexiclip/motion/presets/posing.py": [*_PRESET_TESTS[:-1], _PRESET_TESTS[-1] + " and not every_preset"],
+    "src/flexiclip/motion/presets/__init__.py": [*_PRESET_TESTS[:-1], _PRESET_TESTS[-1] + " and not every_preset"],
+    # (the layers, items and JSON text, and rlottie against resvg on one scene: ~3 s; the browser tests and
+    # test_paint.py's gradient cliparts render the same document much more slowly)
+    "src/flexiclip/export/lottie/document.py": ["tests/export/lottie/test_lottie.py",
+                                                "tests/export/lottie/test_document.py"],
 }
 
 #: Modules whose tests leave threads behind (resvg's, rlottie's): a mutant forked from mutmut's
 #: own process, after the clean run, can wait for a lock forever; a fork server avoids that.
-FORK_SERVER = {"src/flexiclip/export/lottie/paint.py", "src/flexiclip/export/lottie/clip.py"}
+FORK_SERVER = {"src/flexiclip/export/lottie/paint.py", "src/flexiclip/export/lottie/clip.py",
+               "src/flexiclip/export/lottie/document.py"}
 
 _STATUS = re.compile(r"^\s*(?P<name>\S+):\s*(?P<status>[a-z ]+?)\s*$")
 

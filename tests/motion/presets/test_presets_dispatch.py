@@ -215,3 +215,35 @@ def test_unknown_motions_empty_rigs_and_non_finite_poses_are_refused() -> None:
     with pytest.raises(InputError) as err:
         build_keyframes("nod", Rig(kp, rig.edges), frames=8, body=body)
     assert str(err.value) == "--motion nod: the key poses are not finite for this rig"
+
+
+def test_flap_and_nod_take_the_asked_part_and_name_the_motion_when_it_is_missing() -> None:
+    kp, edges = _figure()
+    kp = np.vstack([kp, [[20.0, 20.0], [80.0, 20.0]]])
+    edges = np.vstack([edges, [[1, 11], [1, 12]]])
+    wings = [BodyPart("wing", "left", (12,), (1,)), BodyPart("wing", "right", (11,), (1,))]
+    rig, body = Rig(kp, edges), _body([HEAD, TORSO, *ARMS, *LEGS, *wings], len(kp))
+    frame = body_frame(body, kp)
+    _same(motion_beats("flap", rig, body), flap_beats(kp, body, edges, frame, (wings[0], wings[1]), 1.0, 1.0))
+    _same(motion_beats("flap", rig, body, part="arms"),
+          flap_beats(kp, body, edges, frame, (ARMS[1], ARMS[0]), 1.0, 1.0))
+    for name, part in (("flap", "tail"), ("nod", "tail"), ("wave", "tail")):
+        with pytest.raises(InputError) as err:
+            motion_beats(name, rig, body, part=part)
+        assert str(err.value).startswith(f"--motion {name} --part 'tail': this rig has no such part (its parts: ")
+    headless = _body([TORSO, *LEGS], len(kp))
+    with pytest.raises(InputError) as err:
+        motion_beats("nod", rig, headless)
+    assert str(err.value) == ("--motion nod: this rig has no head (its parts: torso, right leg, left leg); "
+                              "motions that fit it: sway, jump, walk")
+    with pytest.raises(InputError) as err:
+        motion_beats("flap", rig, headless)
+    assert str(err.value).startswith("--motion flap: this rig has no mirror pair of wings or arms")
+
+
+def test_a_rig_of_one_keypoint_still_sways_and_jumps() -> None:
+    rig = Rig(np.array([[30.0, 40.0]]), np.zeros((0, 2), dtype=np.int64))
+    body = _body([], 1)
+    for name in ("sway", "jump"):
+        keys = build_keyframes(name, rig, frames=8, body=body)["keyframes"]
+        assert len(keys) >= 3 and keys[0]["keypoints"] == keys[-1]["keypoints"] == [[30.0, 40.0]]
