@@ -34,7 +34,7 @@ def _vertices(item: dict, frame: int = 0) -> np.ndarray:
 
 SHAPES = """<rect x="4" y="4" width="20" height="20" fill="#ff0000"/>
 <rect x="40" y="4" width="20" height="20" fill="#00ff00" display="none"/>
-<rect x="4" y="40" width="20" height="20" fill="#0000ff" opacity="0.4567"/>
+<rect x="4" y="40" width="20" height="20" fill="#0000ff" opacity="0.456789"/>
 <rect x="40" y="40" width="0" height="0" fill="#000"/>
 <rect x="40" y="40" width="16" height="16" fill="none" stroke="#000" stroke-width="2"/>"""
 
@@ -50,7 +50,7 @@ def test_layers_are_the_drawn_shapes_top_first_with_their_fields() -> None:
         assert {k: layer[k] for k in ("ty", "ip", "op", "st", "sr", "ddd")} == {
             "ty": 4, "ip": 0, "op": 4, "st": 0, "sr": 1, "ddd": 0}
         assert "hasMask" not in layer and "tt" not in layer and "td" not in layer
-    assert [layer["ks"]["o"]["k"] for layer in layers] == [100.0, 45.67, 100.0]  # opacity in %, 3 decimals
+    assert [layer["ks"]["o"]["k"] for layer in layers] == [100.0, 45.679, 100.0]  # opacity in %, 3 decimals
     assert [item["ty"] for item in layers[0]["shapes"]] == ["sh", "st"]
     assert [item["ty"] for item in layers[2]["shapes"]] == ["sh", "fl"]
     assert layers[2]["shapes"][0]["nm"] == "path 0"
@@ -64,6 +64,14 @@ def test_the_document_header() -> None:
                     "h": SIZE, "ddd": 0, "assets": []}
     assert type(head["fr"]) is float and type(head["w"]) is int and type(head["h"]) is int
     assert lottie_animation(shapes, mesh, vertices, SIZE, 12, name="wave")["nm"] == "wave"
+    assert lottie_animation(shapes, mesh, vertices, SIZE, 0.5)["fr"] == 0.5  # a slide show: under 1 fps is fine
+
+
+def test_a_shape_without_a_subpath_is_skipped_and_the_next_ones_still_written() -> None:
+    shapes, mesh, vertices = _scene('<path d="M10 10" stroke="#000" stroke-width="3" stroke-linecap="round"/>'
+                                    '<rect x="20" y="20" width="10" height="10" fill="#000"/>')
+    assert len(shapes[0].points) == 1  # a lone moveto: one point, no subpath
+    assert [layer["nm"] for layer in lottie_animation(shapes, mesh, vertices, SIZE, 10)["layers"]] == ["shape 1"]
 
 
 @pytest.mark.parametrize("fps", [0.0, -5.0, float("nan")])
@@ -192,6 +200,19 @@ def _clipart(tmp_path: Path, svg: str):
     clip = load(tmp_path / "c.svg", size=SIZE)
     mesh = build_mesh(clip)
     return clip, mesh, np.stack([mesh.vertices, mesh.vertices + [2.0, 1.0]])
+
+
+@pytest.mark.parametrize("first", [0, 1, 2])
+def test_a_matte_layer_sits_just_above_its_shape_wherever_that_shape_is(first: int, tmp_path: Path) -> None:
+    plain = [f'<rect x="{4 + 20 * k}" y="4" width="10" height="10" fill="#000"/>' for k in range(2)]
+    masked = '<circle cx="32" cy="40" r="12" fill="#2a7de1" mask="url(#m)"/>'
+    body = plain[:first] + [masked] + plain[first:]
+    clip, mesh, vertices = _clipart(tmp_path, CLIPPED.split("</defs>")[0] + "</defs>" + "".join(body))
+    layers = lottie_animation(clip.shapes, mesh, vertices, SIZE, 10.0, source=clip.source)["layers"]
+    names = [layer["nm"] for layer in layers]
+    at = names.index(f"shape {first}")
+    assert names[at - 1] == f"mask of shape {first}" and layers[at]["tt"] == 3
+    assert [k for k, layer in enumerate(layers) if "tt" in layer] == [at]
 
 
 def test_masks_go_on_their_shape_and_a_matte_layer_sits_just_above_it(tmp_path: Path) -> None:
