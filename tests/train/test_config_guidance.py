@@ -55,3 +55,22 @@ def test_a_config_built_in_python_keeps_the_guidance_it_names() -> None:
         RunConfig(clipart=PIP, keyframes=KEYS).validate()
     assert RunConfig(clipart=PIP, motion="wave").resolve().guidance == "keyframes"
     assert RunConfig(clipart=PIP, keyframes=KEYS, guidance="keyframes").resolve().guidance == "keyframes"
+
+
+def test_the_command_line_says_which_input_has_no_use(tmp_path, capsys, monkeypatch) -> None:
+    """``--guidance sds --prompt hi --keyframes K`` on a machine without a model: one line about the key poses,
+    not the offline prompt's pick of a motion (``hi`` would pick ``wave``) and then a complaint about it."""
+    import torch
+
+    from flexiclip.cli import main
+
+    monkeypatch.setattr(torch.cuda, "is_available", lambda: False)
+    out = tmp_path / "run"
+    argv = ["animate", PIP, "--out", str(out), "--threads", "1", "--no-progress"]
+    assert main([*argv, "--guidance", "sds", "--prompt", "hi", "--keyframes", KEYS]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["flexiclip: error: --keyframes has no use with --guidance sds; drop it or use --guidance keyframes"]
+    assert main([*argv, "--prompt", "hi", "--target", str(tmp_path / "dance.gif"), "--keyframes", KEYS]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["flexiclip: error: --target and --keyframes are two different priors; give one of them"]
+    assert not out.exists()

@@ -99,8 +99,8 @@ def offline_prompt(args: argparse.Namespace, cfg: RunConfig) -> None:
     (:func:`~flexiclip.mocap.prompt_match.match_prompt`) and says so in one line; changes ``cfg``."""
     import torch
 
-    if (args.model is not None or cfg.guidance != "sds" or cfg.motion or not cfg.prompt.strip()
-            or cfg.device == "cuda" or torch.cuda.is_available()):
+    if (args.model is not None or cfg.guidance != "sds" or cfg.motion or cfg.keyframes or cfg.target
+            or not cfg.prompt.strip() or cfg.device == "cuda" or torch.cuda.is_available()):
         return
     from flexiclip.mocap.prompt_match import fitting_library, match_prompt
     from flexiclip.rig.body_labels import body_of
