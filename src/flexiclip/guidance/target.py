@@ -87,7 +87,6 @@ class TargetGuidance:
         if not 0.0 <= self.config.noise_min <= self.config.noise_max:
             raise ValueError(f"need 0 <= noise_min <= noise_max, got {self.config.noise_min}, {self.config.noise_max}")
         self.target = target.detach()
-        self._off_background: tuple[tuple[float, ...], Tensor] | None = None
         self._channel_major: Tensor | None = None  # (3, N H W): the target at every cell, for on_cells
 
     def _target_like(self, video: Tensor) -> Tensor:
@@ -143,14 +142,11 @@ class TargetGuidance:
     def off_background(self, background: Tensor) -> Tensor:
         """``(K,)`` int64 cells (:mod:`~flexiclip.render.cell_frames`) where the target is not ``background``.
 
-        ``background`` is ``(3,)`` RGB; the result is cached for it.
+        ``background`` is ``(3,)`` RGB. (The trainer asks once: its components are fixed.)
         """
-        key = tuple(float(c) for c in background)
-        if self._off_background is None or self._off_background[0] != key:
-            bg = background.to(self.target).view(1, 3, 1, 1)
-            differs = (self.target != bg).any(dim=1)  # (N, H, W)
-            self._off_background = (key, torch.nonzero(differs.flatten()).squeeze(1))
-        return self._off_background[1]
+        bg = background.to(self.target).view(1, 3, 1, 1)
+        differs = (self.target != bg).any(dim=1)  # (N, H, W)
+        return torch.nonzero(differs.flatten()).squeeze(1)
 
     def on_cells(self, frames: CellFrames, reference: CellFrames | None = None, draw: NoiseDraw | None = None,
                  generator: torch.Generator | None = None) -> GuidanceOutput:

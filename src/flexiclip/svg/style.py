@@ -31,8 +31,9 @@ _UNITS: dict[str, float] = {
 _NUMBER = r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?"
 _LENGTH_RE = re.compile(rf"^\s*({_NUMBER})\s*(px|pt|pc|mm|cm|in|em|ex|%)?\s*$", re.IGNORECASE)
 _NUMBER_RE = re.compile(_NUMBER)
-_URL_RE = re.compile(r"^url\(\s*['\"]?#([^'\")\s]+)['\"]?\s*\)\s*(.*)$", re.IGNORECASE)
-_URL_ID_RE = re.compile(r"^\s*url\(\s*['\"]?#([^'\")\s]+)['\"]?\s*\)", re.IGNORECASE)
+_URL = r"url\(\s*['\"]?#([^'\")\s]+)['\"]?\s*\)"  # url(#id), the id in group 1
+_URL_RE = re.compile(rf"^{_URL}\s*(.*)$", re.IGNORECASE)  # a paint: the fallback in group 2
+_URL_ID_RE = re.compile(rf"^\s*{_URL}", re.IGNORECASE)
 _SIMPLE_SELECTOR = re.compile(r"^(\*|[A-Za-z][\w-]*)?((?:[#.][\w-]+)*)$")
 
 #: Properties that children inherit from their parent.
