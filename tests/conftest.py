@@ -65,6 +65,7 @@ CI_INSTALL_HINTS = (
     (re.compile(r"gradio|playwright", re.I), 'the ui-test extra (pip install -e ".[ui-test]")'),
     (re.compile(r"\bray\b", re.I), 'the ray extra (pip install -e ".[ray]")'),
     (re.compile(r"shared", re.I), "the AniClipart cliparts in ../shared/cliparts beside the checkout"),
+    (re.compile(r"C compiler|kernel", re.I), "a C compiler (apt-get install gcc) for flexiclip.native's kernels"),
 )
 
 

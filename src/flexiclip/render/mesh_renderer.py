@@ -23,11 +23,12 @@ import numpy as np
 import torch
 from torch import Tensor, nn
 
-from flexiclip.render.cell_frames import CellFrames, cell_channel_targets, cell_slots
+from flexiclip.render.cell_frames import CellFrames, cell_slots
 from flexiclip.render.composite import channel_targets, composite_over
 from flexiclip.render.render_config import RenderConfig
 from flexiclip.render.overlap import TURN_BIN, order_overlapping, transmittance
 from flexiclip.render.rasterize import canonical_edge_corners, overlapping_samples, rasterize_triangles
+from flexiclip.render.span_shading import shade_spans
 from flexiclip.render.texture_atlas import build_atlas, rest_to_grid, sample_atlas, visible_faces
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -279,46 +280,40 @@ class MeshRenderer(nn.Module):
         cov = rasterize_triangles(
             (corners.detach() * k).flatten(0, 1), self.edge_p.repeat(n, 1), self.edge_q.repeat(n, 1), Hs, Ws
         )
-        # Per-span linear maps along the row: g = intercept + slope * column.
         st = cov.span_tri
         frame = torch.div(st, Fa, rounding_mode="floor")
-        yc = (cov.span_row.to(dtype) + 0.5) / k
         line = frame * Hs + cov.span_row
         span_target = (frame * H + torch.div(cov.span_row, ss, rounding_mode="floor")) * W
 
         span, col = cov.sample_span, cov.col
-        colf = col.to(dtype)
         target = span_target.index_select(0, span) + torch.div(col, ss, rounding_mode="floor")
         multi = overlapping_samples(cov, line)
-        # one in-place scatter into the flat (n, 4, H, W) buffer (channel_targets), or the (4, P)
-        # buffer of the touched cells (keep given); samples of multiply covered pixels go to its
-        # extra last element (composited separately)
+        # one scatter into the flat (n, 4, H, W) buffer (channel c of a cell at base + c · stride),
+        # or the (4, P) buffer of the touched cells (keep given); samples of multiply covered
+        # pixels are left out of it (base −1) and composited separately
         shape: tuple[int, ...]
         if keep is None:
-            length, shape = 4 * cells, (n, 4, H, W)
+            length, shape, stride = 4 * cells, (n, 4, H, W), H * W
 
-            def to_flat(cell: Tensor) -> Tensor:
-                return channel_targets(cell, H * W)
+            def to_base(cell: Tensor) -> Tensor:
+                return channel_targets(cell, H * W)[0]
         else:
             kept_cells, position = cell_slots(target, keep, cells)
-            length, shape = 4 * kept_cells.numel(), (4, kept_cells.numel())
+            length, shape, stride = 4 * kept_cells.numel(), (4, kept_cells.numel()), kept_cells.numel()
 
-            def to_flat(cell: Tensor) -> Tensor:
-                return cell_channel_targets(position.index_select(0, cell).to(torch.int64) - 1, shape[1])
-        flat_target = to_flat(target)
+            def to_base(cell: Tensor) -> Tensor:
+                return position.index_select(0, cell).to(torch.int64) - 1
+
+        def to_flat(cell: Tensor) -> Tensor:
+            return to_base(cell)[None] + stride * torch.arange(4, device=cell.device)[:, None]
+
+        base = to_base(target)
         if multi.numel():
             m_span, m_col, m_target = (t.index_select(0, multi) for t in (span, col, target))
-            flat_target.index_fill_(1, multi, length)
-        flat_target = flat_target.flatten()
+            base.index_fill_(0, multi, -1)
 
         def shade(rest: Tensor, grid: Tensor) -> Tensor:
-            ga = grid.index_select(1, st)  # (6, R)
-            icpt_x = ga[0] * (0.5 / k) + ga[1] * yc + ga[2]
-            icpt_y = ga[3] * (0.5 / k) + ga[4] * yc + ga[5]
-            gx = torch.addcmul(icpt_x.index_select(0, span), (ga[0] / k).index_select(0, span), colf)
-            gy = torch.addcmul(icpt_y.index_select(0, span), (ga[3] / k).index_select(0, span), colf)
-            vals = sample_atlas(atlas, gx, gy)  # (4, S)
-            out = vals.new_zeros(length + 1).index_add_(0, flat_target, vals.flatten(), alpha=1.0 / (ss * ss))
+            out = shade_spans(grid, cov, base, stride, atlas, k, ss, length)
             if multi.numel():
                 kept, contrib = self._composite_overlaps(
                     cov.span_tri.index_select(0, m_span), cov.span_row.index_select(0, m_span), m_col, m_target,

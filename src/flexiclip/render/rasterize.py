@@ -23,6 +23,8 @@ from dataclasses import dataclass
 import torch
 from torch import Tensor
 
+from flexiclip.native.rasterize import rasterize_spans
+
 #: Corner pairs of a triangle's three edges (a→b, b→c, c→a).
 _EDGE_CORNERS = ((0, 1), (1, 2), (2, 0))
 
@@ -112,6 +114,7 @@ def rasterize_triangles(
     edge_q: Tensor,
     height: int,
     width: int,
+    backend: str = "auto",
 ) -> Coverage:
     """Enumerate the pixel centres inside each triangle.
 
@@ -125,12 +128,25 @@ def rasterize_triangles(
         :func:`canonical_edge_corners` (repeated per frame).
     height, width : int
         Raster size in sample pixels; samples outside it are dropped.
+    backend : str
+        ``auto`` (default): the C kernel (:mod:`flexiclip.native.rasterize`) where it runs,
+        else torch; ``native``: the kernel or ``RuntimeError``; ``torch``: the torch code.
+        Both give bit-identical coverage.
 
     Returns
     -------
     Coverage
         One sample per covered pixel centre and triangle.
     """
+    if backend not in ("auto", "native", "torch"):
+        raise ValueError(f"backend must be auto, native or torch, got {backend!r}")
+    if backend != "torch":
+        spans = rasterize_spans(corners, edge_p, edge_q, height, width)
+        if spans is not None:
+            return Coverage(*spans)
+        if backend == "native":
+            raise RuntimeError(f"the C rasteriser cannot run here ({corners.dtype} on {corners.device}, "
+                               "or no C compiler)")
     device = corners.device
     c = corners.detach()
     finite = torch.isfinite(c).flatten(1).all(dim=1)

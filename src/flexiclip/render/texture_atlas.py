@@ -17,12 +17,16 @@ from torch import Tensor
 
 
 def build_atlas(textures: Tensor) -> Tensor:
-    """Stack ``(L, 4, Ht, Wt)`` textures into a ``(1, 4, L (Ht + 1) + 1, Wt)`` atlas."""
+    """Stack ``(L, 4, Ht, Wt)`` textures into a ``(1, 4, L (Ht + 1) + 1, Wt)`` atlas.
+
+    The atlas is stored channels-last (``torch.channels_last``): a texel's four channels
+    lie together, so a bilinear read touches two cache lines instead of eight.
+    """
     L, C, Ht, Wt = textures.shape
     padded = torch.nn.functional.pad(textures, (0, 0, 1, 0))  # zero row above each layer
     atlas = padded.permute(1, 0, 2, 3).reshape(C, L * (Ht + 1), Wt)
     atlas = torch.nn.functional.pad(atlas, (0, 0, 0, 1))
-    return atlas[None].contiguous()
+    return atlas[None].contiguous(memory_format=torch.channels_last)
 
 
 def rest_to_grid(affine: Tensor, layer: Tensor, layer_height: int, atlas_height: int, canvas_size: int) -> Tensor:

@@ -1,0 +1,11 @@
+"""Small C kernels for the CPU hot loops, compiled on first use and called through ctypes.
+
+The lowest floor of the package: it imports nothing else from ``flexiclip``. Each kernel
+is a plain C file beside this module, with a binding module of the same name;
+:mod:`flexiclip.native.compile` builds it once per source, precision and CPU into a cache
+folder. Callers fall back to their torch code, which computes the same values, where no
+C compiler is found.
+
+* ``rasterize.c``: scan conversion into spans and samples, bit-identical to the torch code.
+* ``shade.c``: the renderer's texture reads and scatter, forward and backward.
+"""

@@ -1,0 +1,69 @@
+"""ctypes binding of ``rasterize.c``: scan conversion into spans and samples.
+
+:func:`rasterize_spans` returns the seven arrays of
+:class:`~flexiclip.render.rasterize.Coverage`, bit-identical to the torch code's, or
+``None`` where the kernel cannot run (not float32/float64 on the CPU, or no C compiler).
+"""
+
+from __future__ import annotations
+
+import ctypes
+
+import torch
+from torch import Tensor
+
+from flexiclip.native.compile import load_kernel
+
+__all__ = ["rasterize_spans"]
+
+_REALS = {torch.float32: "float32", torch.float64: "float64"}
+#: a * b + c must round twice, as two torch ops do (the spans are compared bit for bit)
+_FLAGS = ("-ffp-contract=off",)
+
+
+def _bind(lib: ctypes.CDLL) -> ctypes.CDLL:
+    i64, ptr = ctypes.c_int64, ctypes.c_void_p
+    lib.rasterize_count.argtypes = [i64] * 4 + [ptr] * 4
+    lib.rasterize_fill.argtypes = [i64] * 4 + [ptr] * 3 + [i64] * 2 + [ptr] * 7
+    lib.rasterize_count.restype = lib.rasterize_fill.restype = None
+    return lib
+
+
+def rasterize_spans(corners: Tensor, edge_p: Tensor, edge_q: Tensor, height: int,
+                    width: int) -> tuple[Tensor, ...] | None:
+    """``(span_tri, span_row, span_c0, span_len, span_start, sample_span, col)``, all int64.
+
+    Parameters
+    ----------
+    corners : Tensor
+        ``(T, 3, 2)`` triangle corners in sample pixels.
+    edge_p, edge_q : Tensor
+        ``(T, 3)`` int64 start / end corner of each edge.
+    height, width : int
+        Raster size in sample pixels.
+
+    Returns
+    -------
+    tuple of Tensor or None
+        As :func:`~flexiclip.render.rasterize.rasterize_triangles`'s ``Coverage`` fields;
+        ``None`` where the kernel cannot run.
+    """
+    if corners.device.type != "cpu" or corners.dtype not in _REALS:
+        return None
+    lib = load_kernel("rasterize", _REALS[corners.dtype], _FLAGS)
+    if lib is None:
+        return None
+    lib = _bind(lib)
+    c = corners.detach().contiguous()
+    ep, eq = edge_p.to(torch.int64).contiguous(), edge_q.to(torch.int64).contiguous()
+    num = int(c.shape[0])
+    counts = torch.zeros(2, dtype=torch.int64)
+    p = ctypes.c_void_p
+    lib.rasterize_count(height, width, 0, num, p(c.data_ptr()), p(ep.data_ptr()), p(eq.data_ptr()),
+                        p(counts.data_ptr()))
+    spans, samples = (int(v) for v in counts)
+    out = [torch.empty(spans, dtype=torch.int64) for _ in range(5)] + [
+        torch.empty(samples, dtype=torch.int64) for _ in range(2)]
+    lib.rasterize_fill(height, width, 0, num, p(c.data_ptr()), p(ep.data_ptr()), p(eq.data_ptr()), 0, 0,
+                       *(p(t.data_ptr()) for t in out))
+    return tuple(out)

@@ -1,0 +1,71 @@
+"""ctypes binding of ``shade.c``: the renderer's texture reads and scatter, forward and backward.
+
+:func:`shade_kernel` returns the loaded library for a dtype (float32 or float64 on the
+CPU, a C compiler on ``PATH``) or ``None``; :mod:`flexiclip.render.span_shading` wraps
+it in an autograd function.
+"""
+
+from __future__ import annotations
+
+import ctypes
+from functools import lru_cache
+
+import torch
+from torch import Tensor
+
+from flexiclip.native.compile import load_kernel
+
+__all__ = ["ShadeKernel", "shade_kernel"]
+
+_REALS = {torch.float32: ("float32", ctypes.c_float), torch.float64: ("float64", ctypes.c_double)}
+
+
+def _ptr(t: Tensor) -> ctypes.c_void_p:
+    return ctypes.c_void_p(t.data_ptr())
+
+
+class ShadeKernel:
+    """``shade_forward`` and ``shade_backward`` of one precision (see ``shade.c``)."""
+
+    def __init__(self, lib: ctypes.CDLL, real: type[ctypes.c_float] | type[ctypes.c_double]) -> None:
+        i64, ptr = ctypes.c_int64, ctypes.c_void_p
+        head = [i64] * 4 + [real, real, i64]
+        self._forward, self._backward = lib.shade_forward, lib.shade_backward
+        self._forward.argtypes = head + [ptr] * 9
+        self._backward.argtypes = head + [ptr] * 10
+        self._forward.restype = self._backward.restype = None
+
+    def forward(self, spans: tuple[Tensor, ...], base: Tensor, grid: Tensor, atlas: Tensor, k: float,
+                inv_ss2: float, cstride: int, out: Tensor) -> None:
+        """Add every sample's texture read into ``out`` (flat, contiguous) in place.
+
+        ``spans`` is ``(span_tri, span_row, span_c0, span_len, span_start)``; ``base``
+        ``(S,)`` the flat index of each sample's channel 0 (``< 0``: skipped); ``grid``
+        ``(6, T)``; ``atlas`` ``(Ha, Wa, 4)`` (both contiguous).
+        """
+        ha, wa, _ = atlas.shape
+        self._forward(spans[0].shape[0], grid.shape[1], ha, wa, k, inv_ss2, cstride, *(_ptr(t) for t in spans),
+                      _ptr(base), _ptr(grid), _ptr(atlas), _ptr(out))
+
+    def backward(self, spans: tuple[Tensor, ...], base: Tensor, grid: Tensor, atlas: Tensor, k: float,
+                 inv_ss2: float, cstride: int, d_out: Tensor) -> Tensor:
+        """``(6, T)`` gradient of the maps ``grid`` from ``d_out`` (the flat output's gradient)."""
+        ha, wa, _ = atlas.shape
+        d_grid = torch.zeros_like(grid)
+        self._backward(spans[0].shape[0], grid.shape[1], ha, wa, k, inv_ss2, cstride, *(_ptr(t) for t in spans),
+                       _ptr(base), _ptr(grid), _ptr(atlas), _ptr(d_out), _ptr(d_grid))
+        return d_grid
+
+
+def shade_kernel(dtype: torch.dtype, device: torch.device) -> ShadeKernel | None:
+    """The kernel for ``dtype`` on ``device``, or ``None`` where it cannot run."""
+    if device.type != "cpu" or dtype not in _REALS:
+        return None
+    name, real = _REALS[dtype]
+    lib = load_kernel("shade", name)
+    return None if lib is None else _kernel(lib, real)
+
+
+@lru_cache(maxsize=4)
+def _kernel(lib: ctypes.CDLL, real: type[ctypes.c_float] | type[ctypes.c_double]) -> ShadeKernel:
+    return ShadeKernel(lib, real)

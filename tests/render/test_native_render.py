@@ -1,0 +1,115 @@
+"""The renderer's C kernels against its torch code: the rasteriser bit for bit, the shading to rounding."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+
+from flexiclip.render.rasterize import Coverage, canonical_edge_corners, rasterize_triangles
+from flexiclip.render.span_shading import shade_spans
+from flexiclip.render.texture_atlas import build_atlas
+from tests._support.native import require_kernel
+
+DTYPES = (torch.float32, torch.float64)
+
+
+def _triangles(count: int, dtype: torch.dtype, seed: int) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Random triangles over and beyond a 48×64 raster, with the cases scan conversion gets wrong:
+    corners on pixel centres and rows, flat and degenerate triangles, NaN and inf corners."""
+    g = torch.Generator().manual_seed(seed)
+    corners = torch.rand(count, 3, 2, generator=g, dtype=dtype) * 80 - 10
+    corners[: count // 5] = torch.round(corners[: count // 5] * 2) / 2  # on centres and edges
+    corners[count // 5: count // 4, 1] = corners[count // 5: count // 4, 0]  # two equal corners
+    corners[count // 4: count // 4 + 10, :, 1] = 20.5  # flat on a row centre
+    corners[-6:-3, 0, 0] = float("nan")
+    corners[-3:, 1, 1] = float("inf")
+    faces = torch.randint(0, 4 * count, (count, 3), generator=g)
+    edge_p, edge_q = canonical_edge_corners(faces)
+    return corners, edge_p, edge_q
+
+
+@pytest.mark.parametrize("dtype", DTYPES)
+@pytest.mark.parametrize("seed", range(4))
+def test_native_rasteriser_is_bit_identical(dtype: torch.dtype, seed: int) -> None:
+    require_kernel("rasterize", "float64" if dtype == torch.float64 else "float32", ("-ffp-contract=off",))
+    corners, edge_p, edge_q = _triangles(400, dtype, seed)
+    ref = rasterize_triangles(corners, edge_p, edge_q, 64, 48, backend="torch")
+    fast = rasterize_triangles(corners, edge_p, edge_q, 64, 48, backend="native")
+    assert ref.num_samples > 1000
+    for name in Coverage.__dataclass_fields__:
+        a, b = getattr(ref, name), getattr(fast, name)
+        assert a.dtype == b.dtype == torch.int64 and torch.equal(a, b), name
+
+
+def test_native_rasteriser_on_a_shared_edge_mesh() -> None:
+    """A grid of triangles sharing edges: each pixel centre inside is covered (watertight), as in torch."""
+    require_kernel("rasterize", "float32", ("-ffp-contract=off",))
+    ys, xs = torch.meshgrid(torch.linspace(3.2, 40.7, 9), torch.linspace(2.1, 30.9, 7), indexing="ij")
+    points = torch.stack([xs, ys], -1).reshape(-1, 2) + 0.3 * torch.sin(torch.arange(63.0))[:, None]
+    quads = [(r * 7 + c, r * 7 + c + 1, (r + 1) * 7 + c, (r + 1) * 7 + c + 1) for r in range(8) for c in range(6)]
+    faces = torch.tensor([f for a, b, c, d in quads for f in ((a, b, c), (b, d, c))])
+    edge_p, edge_q = canonical_edge_corners(faces)
+    corners = points[faces]
+    fast = rasterize_triangles(corners, edge_p, edge_q, 48, 36, backend="native")
+    ref = rasterize_triangles(corners, edge_p, edge_q, 48, 36, backend="torch")
+    assert torch.equal(fast.col, ref.col) and torch.equal(fast.sample_span, ref.sample_span)
+    rows = fast.span_row.index_select(0, fast.sample_span)
+    covered = torch.zeros(48, 36, dtype=torch.int64)
+    covered.index_put_((rows, fast.col), torch.ones_like(rows), accumulate=True)
+    inner = covered[8:38, 6:28]  # well inside the grid's outline
+    assert inner.min() >= 1
+
+
+def _scene(dtype: torch.dtype, seed: int = 0) -> tuple[torch.Tensor, Coverage, torch.Tensor, torch.Tensor]:
+    """Random maps of 60 triangles into a random 2-layer atlas, their coverage, and the samples' indices."""
+    g = torch.Generator().manual_seed(seed)
+    corners, edge_p, edge_q = _triangles(60, dtype, seed)
+    corners = torch.nan_to_num(corners, nan=3.0, posinf=7.0)
+    cov = rasterize_triangles(corners, edge_p, edge_q, 40, 40, backend="torch")
+    grid = (torch.randn(6, 60, generator=g, dtype=dtype) * torch.tensor([0.04, 0.04, 0.6] * 2, dtype=dtype)[:, None])
+    atlas = build_atlas(torch.rand(2, 4, 12, 16, generator=g, dtype=dtype))
+    return grid, cov, atlas, torch.arange(cov.num_samples)
+
+
+@pytest.mark.parametrize("dtype", DTYPES)
+@pytest.mark.parametrize("layout", ["cells", "dense"])
+def test_native_shading_matches_torch(dtype: torch.dtype, layout: str) -> None:
+    """Forward values and the maps' gradient equal torch's (``grid_sample`` + ``index_add``), with
+    samples left out (negative base) contributing nothing, in both buffer layouts."""
+    require_kernel("shade", "float64" if dtype == torch.float64 else "float32")
+    grid, cov, atlas, order = _scene(dtype)
+    samples = cov.num_samples
+    cells = 1 + samples // 3
+    base = order % cells if layout == "cells" else (order * 7) % 500  # shared cells, as supersampling makes
+    stride, length = (cells, 4 * cells) if layout == "cells" else (500, 2000)
+    base[::11] = -1
+    results = {}
+    for backend in ("torch", "native"):
+        g = grid.clone().requires_grad_(True)
+        out = shade_spans(g, cov, base, stride, atlas, k=1.3, ss=2, length=length, backend=backend)
+        weights = torch.linspace(-1, 2, length, dtype=dtype)
+        (out[:-1] * weights).sum().backward()
+        results[backend] = (out[:-1].detach(), g.grad)
+    (ref, ref_grad), (fast, fast_grad) = results["torch"], results["native"]
+    tol = 1e-12 if dtype == torch.float64 else 1e-5
+    assert ref.abs().max() > 0.1 and ref_grad.abs().max() > 0.1
+    torch.testing.assert_close(fast, ref, rtol=tol, atol=tol)
+    torch.testing.assert_close(fast_grad, ref_grad, rtol=tol * 10, atol=tol * 10 * float(ref_grad.abs().max()))
+    assert (base >= 0).any() and (base < 0).any()
+    if layout == "cells":  # a cell only left-out samples reach stays zero
+        hit = torch.zeros(cells, dtype=torch.bool)
+        hit[base[base >= 0]] = True
+        assert torch.equal(fast[:cells][~hit], torch.zeros_like(fast[:cells][~hit]))
+
+
+def test_native_shading_gradcheck() -> None:
+    """The hand-written backward against finite differences (float64)."""
+    require_kernel("shade", "float64")
+    grid, cov, atlas, order = _scene(torch.float64, seed=2)
+    base = order % 97
+    g = grid.clone().requires_grad_(True)
+
+    def run(maps: torch.Tensor) -> torch.Tensor:
+        return shade_spans(maps, cov, base, 97, atlas, k=1.3, ss=2, length=4 * 97, backend="native")
+
+    assert torch.autograd.gradcheck(run, (g,), eps=1e-7, atol=1e-6, rtol=1e-5)
