@@ -36,6 +36,7 @@ import torch
 from torch import Tensor, nn
 
 from flexiclip.errors import FlexiClipError
+from flexiclip.motion.banded_mixing import banded_mix
 from flexiclip.motion.euler_integration import euler_integrate
 from flexiclip.motion.temporal_features import face_context, face_context_dim, time_features
 
@@ -212,8 +213,9 @@ class WindowAttention(nn.Module):
 def banded_attention(attention: WindowAttention, tokens: Tokens, window: int) -> Tensor:
     """Causal attention of frame ``t`` over the tokens of frames ``t − W + 1 … t`` (fewer at first).
 
-    :meth:`WindowAttention.forward` with a banded causal mask, as two batched matrix
-    products and a masked softmax (on the CPU faster than the fused kernel here).
+    :meth:`WindowAttention.forward` with a banded causal mask: the projections, then
+    :func:`~flexiclip.motion.banded_mixing.banded_mix` (a C kernel on the CPU that
+    touches only the ``W`` tokens of each query).
 
     Parameters
     ----------
@@ -230,15 +232,9 @@ def banded_attention(attention: WindowAttention, tokens: Tokens, window: int) ->
     Tensor
         ``(N, F, key_dim)``.
     """
-    num_frames = (tokens if isinstance(tokens, Tensor) else tokens[0]).shape[0]
-    q = (attention.queries(tokens) * (1.0 / math.sqrt(attention.head_dim))).permute(1, 2, 0, 3)  # (F, H, N, d)
-    k, v = (x.permute(1, 2, 0, 3) for x in attention.keys_values(tokens))
-    frames = torch.arange(num_frames, device=q.device)
-    lag = frames[:, None] - frames[None, :]
-    outside = (lag < 0) | (lag >= window)  # (N, N): frame s is not in frame t's window
-    weights = torch.softmax((q @ k.transpose(-1, -2)).masked_fill(outside, float("-inf")), dim=-1)
-    mixed = (weights @ v).permute(2, 0, 1, 3)  # (N, F, H, d)
-    out: Tensor = attention.out(mixed.flatten(-2))
+    q = attention.queries(tokens) * (1.0 / math.sqrt(attention.head_dim))  # (N, F, H, d)
+    k, v = attention.keys_values(tokens)
+    out: Tensor = attention.out(banded_mix(q, k, v, window).flatten(-2))
     return out
 
 

@@ -12,12 +12,22 @@
  */
 #include <math.h>
 #include <stdint.h>
+#include <string.h>
 
 #ifndef real
 #define real float
 #endif
 
 typedef int64_t idx;
+
+/* A texel's four channels (the atlas is channels-last), as one vector (GCC/clang extension). */
+typedef real texel __attribute__((vector_size(4 * sizeof(real))));
+
+static inline texel fetch(const real *p) {
+    texel t;
+    memcpy(&t, p, sizeof t);
+    return t;
+}
 
 /* The four texels around grid point (gx, gy) and their weights, grid_sample's way. */
 typedef struct {
@@ -64,7 +74,7 @@ void shade_forward(idx R, idx T, idx Ha, idx Wa, real k, real inv_ss2, idx cstri
         /* neighbouring samples of a span often share their output cell (supersampling):
          * sum a run of them before one read-modify-write per channel */
         idx run = -1;
-        real v[4] = {0, 0, 0, 0};
+        texel v = {0, 0, 0, 0};
         for (idx j = 0; j < span_len[r]; ++j) {
             const idx s = span_start[r] + j, b = base[s];
             if (b < 0) continue;
@@ -75,11 +85,10 @@ void shade_forward(idx R, idx T, idx Ha, idx Wa, real k, real inv_ss2, idx cstri
                 if (run >= 0)
                     for (idx c = 0; c < 4; ++c) out[run + c * cstride] += v[c];
                 run = b;
-                v[0] = v[1] = v[2] = v[3] = 0;
+                v = (texel){0, 0, 0, 0};
             }
             for (int q = 0; q < 4; ++q)
-                if (t.at[q] >= 0)
-                    for (idx c = 0; c < 4; ++c) v[c] += atlas[t.at[q] + c] * (t.w[q] * inv_ss2);
+                if (t.at[q] >= 0) v += fetch(atlas + t.at[q]) * (t.w[q] * inv_ss2);
         }
         if (run >= 0)
             for (idx c = 0; c < 4; ++c) out[run + c * cstride] += v[c];
@@ -101,12 +110,12 @@ void shade_backward(idx R, idx T, idx Ha, idx Wa, real k, real inv_ss2, idx cstr
             const real col = (real)(span_c0[r] + j);
             Taps t;
             if (!taps(ix0 + sx * col, iy0 + sy * col, Ha, Wa, &t)) continue;
-            real g[4], dix = 0, diy = 0;
-            for (idx c = 0; c < 4; ++c) g[c] = d_out[b + c * cstride] * inv_ss2;
+            const texel g = (texel){d_out[b], d_out[b + cstride], d_out[b + 2 * cstride], d_out[b + 3 * cstride]} * inv_ss2;
+            real dix = 0, diy = 0;
             for (int q = 0; q < 4; ++q)
                 if (t.at[q] >= 0) {
-                    real dv = 0; /* d value / d weight of tap q, summed over the channels */
-                    for (idx c = 0; c < 4; ++c) dv += atlas[t.at[q] + c] * g[c];
+                    const texel p = fetch(atlas + t.at[q]) * g; /* d value / d weight of tap q, per channel */
+                    const real dv = (p[0] + p[1]) + (p[2] + p[3]);
                     dix += dv * t.dx[q];
                     diy += dv * t.dy[q];
                 }
