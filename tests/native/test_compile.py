@@ -76,3 +76,16 @@ def test_without_a_kernel_the_renderer_uses_torch(fresh: Path, monkeypatch: pyte
     assert got.num_samples == expected.num_samples > 20 and torch.equal(got.col, expected.col)
     with pytest.raises(RuntimeError, match="C rasteriser cannot run"):
         rasterize_triangles(corners, edge_p, edge_q, 12, 12, backend="native")
+
+
+def test_an_unwritable_cache_builds_in_a_private_folder(fresh: Path, monkeypatch: pytest.MonkeyPatch,
+                                                        tmp_path: Path) -> None:
+    """A cache path that cannot be a folder: the kernel is built in a new private temporary folder."""
+    require_kernel("shade", "float32")
+    native_compile.load_kernel.cache_clear()
+    blocker = tmp_path / "not-a-folder"
+    blocker.write_text("")
+    monkeypatch.setenv("FLEXICLIP_CACHE", str(blocker))
+    lib = native_compile.load_kernel("shade", "float32")
+    assert lib is not None and native_compile.unavailable_reason("shade", "float32") is None
+    assert blocker.read_text() == ""  # left alone

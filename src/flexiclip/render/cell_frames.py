@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import torch
 from torch import Tensor
 
-__all__ = ["CellFrames", "cell_slots", "cell_channel_targets"]
+__all__ = ["CellFrames", "cell_slots"]
 
 
 @dataclass
@@ -67,8 +67,3 @@ def cell_slots(targets: Tensor, keep: Tensor | None, num_cells: int) -> tuple[Te
         mark.index_fill_(0, keep, 1)
     cells = torch.nonzero(mark).squeeze(1)
     return cells, torch.cumsum(mark, 0, dtype=torch.int32)
-
-
-def cell_channel_targets(slots: Tensor, num_slots: int) -> Tensor:
-    """``(4, S)`` flat indices into a channel-major ``(4, P)`` buffer: ``slot + c · P``."""
-    return slots[None] + num_slots * torch.arange(4, device=slots.device)[:, None]

@@ -24,7 +24,7 @@ import torch
 from torch import Tensor, nn
 
 from flexiclip.render.cell_frames import CellFrames, cell_slots
-from flexiclip.render.composite import channel_targets, composite_over
+from flexiclip.render.composite import channel_base, composite_over
 from flexiclip.render.render_config import RenderConfig
 from flexiclip.render.overlap import TURN_BIN, order_overlapping, transmittance
 from flexiclip.render.rasterize import canonical_edge_corners, overlapping_samples, rasterize_triangles
@@ -296,7 +296,7 @@ class MeshRenderer(nn.Module):
             length, shape, stride = 4 * cells, (n, 4, H, W), H * W
 
             def to_base(cell: Tensor) -> Tensor:
-                return channel_targets(cell, H * W)[0]
+                return channel_base(cell, H * W)
         else:
             kept_cells, position = cell_slots(target, keep, cells)
             length, shape, stride = 4 * kept_cells.numel(), (4, kept_cells.numel()), kept_cells.numel()
