@@ -10,7 +10,7 @@ the temporal module call it.
 
 Usage (from the repository root)::
 
-    python -m benchmarks.speed.native_kernels [--kernels rasterize,shade,attention] [--pairs 10] [--threads 1]
+    python -m benchmarks.speed.native_kernels [--kernels rasterize,overlap,shade,attention] [--pairs 10] [--threads 1]
 """
 
 from __future__ import annotations
@@ -39,6 +39,7 @@ from flexiclip.train.trainer import Trainer
 #: kernel name → (module whose global is patched, global name, the function with ``backend``)
 KERNELS: dict[str, tuple[Any, str, Callable[..., Any]]] = {
     "rasterize": (mesh_renderer, "rasterize_triangles", rasterize.rasterize_triangles),
+    "overlap": (mesh_renderer, "overlapping_samples", rasterize.overlapping_samples),
     "shade": (mesh_renderer, "shade_spans", span_shading.shade_spans),
     "attention": (temporal_correction, "banded_mix", banded_mixing.banded_mix),
 }

@@ -390,3 +390,31 @@ def test_render_pair_is_both_renders_and_shares_one_rasterisation() -> None:
         assert torch.allclose(chunked[1].rgb, ref.rgb, atol=1e-6)
     finally:
         r.config.chunk_frames = 0
+
+
+def test_overlap_detections_draw_the_same_frames(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The exact overlap count (C) and the torch code's superset give the same frames and gradients:
+    a sample alone at its pixel keeps its full weight in the front-to-back composite."""
+    import functools
+
+    from flexiclip.render import mesh_renderer, rasterize
+
+    tex = two_squares(32, 2, (4, 4, 12, 12), (20, 20, 28, 28), same_layer=True)
+    va, fa = rect_mesh(0, 0, 16, 16, 4)
+    vb, fb = rect_mesh(16, 16, 32, 32, 4)
+    V, F = np.concatenate([va, vb]), np.concatenate([fa, fb + len(va)])
+    D = V.copy()
+    D[len(va):] -= 12.0  # the squares overlap
+    renderer = make_renderer(V, F, tex, size=32, supersample=2)
+    results = []
+    for backend in ("torch", "auto"):
+        monkeypatch.setattr(mesh_renderer, "overlapping_samples",
+                            functools.partial(rasterize.overlapping_samples, backend=backend))
+        vertices = torch.from_numpy(D).float().requires_grad_(True)
+        out = renderer(vertices)
+        (out.rgb * torch.linspace(0, 1, out.rgb.numel()).view_as(out.rgb)).sum().backward()
+        results.append((out.rgb.detach(), vertices.grad))
+    (a, ga), (b, gb) = results
+    assert ga is not None and gb is not None and ga.abs().max() > 0
+    torch.testing.assert_close(a, b, rtol=0, atol=1e-6)
+    torch.testing.assert_close(ga, gb, rtol=1e-5, atol=1e-5)

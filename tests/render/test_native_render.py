@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 import torch
 
-from flexiclip.render.rasterize import Coverage, canonical_edge_corners, rasterize_triangles
+from flexiclip.render.rasterize import Coverage, canonical_edge_corners, overlapping_samples, rasterize_triangles
 from flexiclip.render.span_shading import shade_spans
 from flexiclip.render.texture_atlas import build_atlas
 from tests._support.native import require_kernel
@@ -113,3 +113,20 @@ def test_native_shading_gradcheck() -> None:
         return shade_spans(maps, cov, base, 97, atlas, k=1.3, ss=2, length=4 * 97, backend="native")
 
     assert torch.autograd.gradcheck(run, (g,), eps=1e-7, atol=1e-6, rtol=1e-5)
+
+
+def test_native_overlaps_are_exactly_the_multiply_covered_pixels() -> None:
+    """The C count returns every sample whose pixel another span of its line covers, and no other;
+    the torch code's set (a span-interval bound) contains it."""
+    require_kernel("rasterize", "float32", ("-ffp-contract=off",))
+    corners, edge_p, edge_q = _triangles(300, torch.float32, seed=7)
+    cov = rasterize_triangles(corners, edge_p, edge_q, 64, 48, backend="torch")
+    frame = torch.arange(cov.span_tri.numel()) % 3  # three "frames" of the same raster: lines never mix
+    line = frame * 64 + cov.span_row
+    pixel = (line.index_select(0, cov.sample_span)) * 48 + cov.col
+    counts = torch.bincount(pixel, minlength=int(pixel.max()) + 1)
+    expected = torch.nonzero(counts.index_select(0, pixel) >= 2).squeeze(1)
+    exact = overlapping_samples(cov, line, backend="native")
+    bound = overlapping_samples(cov, line, backend="torch")
+    assert expected.numel() > 100 and torch.equal(exact, expected)
+    assert bool(torch.isin(exact, bound).all()) and bound.numel() >= exact.numel()

@@ -107,3 +107,22 @@ void rasterize_fill(idx height, idx width, idx t0, idx t1, const real *corners, 
         }
     }
 }
+
+/* The samples whose pixel another span of the same line also covers, ascending.
+ * line (R,) each span's raster line, below `lines`; count (lines * width) bytes, zero on
+ * entry (used as a saturating coverage count); out (S,) receives the samples; returns how
+ * many. Samples are numbered in span order (span_start ascending), so out is ascending. */
+idx overlapping_fill(idx R, idx width, const idx *line, const idx *span_c0, const idx *span_len,
+                     const idx *span_start, unsigned char *count, idx *out) {
+    for (idx r = 0; r < R; ++r) {
+        unsigned char *c = count + line[r] * width + span_c0[r];
+        for (idx j = 0; j < span_len[r]; ++j) c[j] += c[j] < 2;
+    }
+    idx n = 0;
+    for (idx r = 0; r < R; ++r) {
+        const unsigned char *c = count + line[r] * width + span_c0[r];
+        for (idx j = 0; j < span_len[r]; ++j)
+            if (c[j] >= 2) out[n++] = span_start[r] + j;
+    }
+    return n;
+}

@@ -14,7 +14,7 @@ from torch import Tensor
 
 from flexiclip.native.compile import load_kernel
 
-__all__ = ["rasterize_spans"]
+__all__ = ["overlapping_spans_samples", "rasterize_spans"]
 
 _REALS = {torch.float32: "float32", torch.float64: "float64"}
 #: a * b + c must round twice, as two torch ops do (the spans are compared bit for bit)
@@ -26,6 +26,8 @@ def _bind(lib: ctypes.CDLL) -> ctypes.CDLL:
     lib.rasterize_count.argtypes = [i64] * 4 + [ptr] * 4
     lib.rasterize_fill.argtypes = [i64] * 4 + [ptr] * 3 + [i64] * 2 + [ptr] * 7
     lib.rasterize_count.restype = lib.rasterize_fill.restype = None
+    lib.overlapping_fill.argtypes = [i64] * 2 + [ptr] * 6
+    lib.overlapping_fill.restype = i64
     return lib
 
 
@@ -67,3 +69,29 @@ def rasterize_spans(corners: Tensor, edge_p: Tensor, edge_q: Tensor, height: int
     lib.rasterize_fill(height, width, 0, num, p(c.data_ptr()), p(ep.data_ptr()), p(eq.data_ptr()), 0, 0,
                        *(p(t.data_ptr()) for t in out))
     return tuple(out)
+
+
+def overlapping_spans_samples(line: Tensor, span_c0: Tensor, span_len: Tensor, span_start: Tensor,
+                              num_samples: int) -> Tensor | None:
+    """``(K,)`` int64 samples whose pixel another span of the same line covers too, ascending.
+
+    ``line`` ``(R,)`` is each span's raster line (spans of different lines never overlap);
+    the other arrays are :class:`~flexiclip.render.rasterize.Coverage`'s. Exact: every such
+    sample and no other. ``None`` where the kernel cannot run.
+    """
+    if line.device.type != "cpu":
+        return None
+    lib = load_kernel("rasterize", "float32", _FLAGS)
+    if lib is None:
+        return None
+    lib = _bind(lib)
+    if line.numel() == 0:
+        return torch.zeros(0, dtype=torch.int64)
+    arrays = [t.to(torch.int64).contiguous() for t in (line, span_c0, span_len, span_start)]
+    width = int((arrays[1] + arrays[2]).max())
+    count = torch.zeros((int(arrays[0].max()) + 1) * width, dtype=torch.uint8)
+    out = torch.empty(num_samples, dtype=torch.int64)
+    p = ctypes.c_void_p
+    n = lib.overlapping_fill(arrays[0].shape[0], width, *(p(t.data_ptr()) for t in arrays), p(count.data_ptr()),
+                             p(out.data_ptr()))
+    return out[:n].clone()

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import torch
 from torch import Tensor
 
-from flexiclip.native.rasterize import rasterize_spans
+from flexiclip.native.rasterize import overlapping_spans_samples, rasterize_spans
 
 #: Corner pairs of a triangle's three edges (a→b, b→c, c→a).
 _EDGE_CORNERS = ((0, 1), (1, 2), (2, 0))
@@ -196,11 +196,15 @@ def rasterize_triangles(
 
 
 @torch.no_grad()
-def overlapping_samples(cov: Coverage, line: Tensor) -> Tensor:
+def overlapping_samples(cov: Coverage, line: Tensor, backend: str = "auto") -> Tensor:
     """Samples whose pixel is also covered by another span of the same line.
 
-    Works on spans only (a sort of the spans, no per-sample pass); it may
-    return a few extra samples near overlaps, never miss one.
+    The C kernel (:mod:`flexiclip.native.rasterize`, ``backend`` ``auto`` or ``native``)
+    counts each pixel's spans and returns exactly these samples. The torch code
+    (``backend="torch"``, or no kernel) works on spans only (a sort of the spans, no
+    per-sample pass); it may return a few extra samples near overlaps, never miss one.
+    The renderer draws an extra sample as it would otherwise (alone at its pixel, the
+    front-to-back composite gives it its full weight), so both give the same frames.
 
     Parameters
     ----------
@@ -215,6 +219,14 @@ def overlapping_samples(cov: Coverage, line: Tensor) -> Tensor:
     Tensor
         ``(K,)`` int64 sample indices, ascending and unique.
     """
+    if backend not in ("auto", "native", "torch"):
+        raise ValueError(f"backend must be auto, native or torch, got {backend!r}")
+    if backend != "torch":
+        exact = overlapping_spans_samples(line, cov.span_c0, cov.span_len, cov.span_start, cov.num_samples)
+        if exact is not None:
+            return exact
+        if backend == "native":
+            raise RuntimeError("the C overlap count cannot run here (not on the CPU, or no C compiler)")
     device = line.device
     R = line.shape[0]
     if R == 0:
