@@ -10,7 +10,7 @@ the temporal module call it.
 
 Usage (from the repository root)::
 
-    python -m benchmarks.speed.native_kernels [--kernels rasterize,overlap,shade,attention] [--pairs 10] [--threads 1]
+    python -m benchmarks.speed.native_kernels [--kernels rasterize,overlap,shade,attention,euler] [--pairs 10] [--threads 1]
 """
 
 from __future__ import annotations
@@ -31,7 +31,7 @@ import torch
 from benchmarks._lib.machine import machine_info
 from benchmarks._lib.report import print_json
 from benchmarks.speed.step import base_config
-from flexiclip.motion import banded_mixing, temporal_correction
+from flexiclip.motion import banded_mixing, euler_integration, temporal_correction
 from flexiclip.render import mesh_renderer, rasterize, span_shading
 from flexiclip.train.components import build_components
 from flexiclip.train.trainer import Trainer
@@ -42,6 +42,7 @@ KERNELS: dict[str, tuple[Any, str, Callable[..., Any]]] = {
     "overlap": (mesh_renderer, "overlapping_samples", rasterize.overlapping_samples),
     "shade": (mesh_renderer, "shade_spans", span_shading.shade_spans),
     "attention": (temporal_correction, "banded_mix", banded_mixing.banded_mix),
+    "euler": (temporal_correction, "euler_integrate", euler_integration.euler_integrate),
 }
 
 

@@ -6,6 +6,15 @@ import pytest
 import torch
 
 from flexiclip.motion.euler_integration import euler_integrate
+from tests._support.native import require_kernel
+
+
+@pytest.fixture(params=["torch", "native"])
+def backend(request: pytest.FixtureRequest) -> str:
+    """Each test runs on the torch loop and on the one with its passes in C (``euler_steps.c``)."""
+    if request.param == "native":
+        require_kernel("euler_steps")
+    return str(request.param)
 
 
 def _inputs(frames: int, faces: int = 3, heads: int = 2, head_dim: int = 2, hidden: int = 5,
@@ -22,12 +31,12 @@ def _inputs(frames: int, faces: int = 3, heads: int = 2, head_dim: int = 2, hidd
 
 
 @pytest.mark.parametrize(("frames", "window"), [(6, 3), (5, 2), (4, 6)])
-def test_gradients_match_finite_differences(frames: int, window: int) -> None:
+def test_gradients_match_finite_differences(frames: int, window: int, backend: str) -> None:
     inputs = _inputs(frames, seed=frames + window)
     dtau = 1.0 / (frames - 1)
 
     def run(*tensors: torch.Tensor) -> torch.Tensor:
-        return euler_integrate(*tensors, window=window, dtau=dtau)
+        return euler_integrate(*tensors, window=window, dtau=dtau, backend=backend)
 
     states = run(*inputs)
     assert states[0].abs().max() == 0 and states[1:].abs().max() > 1e-2  # x_0 = 0; the feedback is not tiny
@@ -35,10 +44,10 @@ def test_gradients_match_finite_differences(frames: int, window: int) -> None:
     assert torch.autograd.gradcheck(run, tuple(inputs), eps=1e-6, atol=1e-5, rtol=1e-6)
 
 
-def test_only_the_requested_gradients_are_computed() -> None:
+def test_only_the_requested_gradients_are_computed(backend: str) -> None:
     inputs = [t.detach() for t in _inputs(5)]
     inputs[4].requires_grad_(True)  # only the folded out-projection
-    out = euler_integrate(*inputs, window=3, dtau=0.25)
+    out = euler_integrate(*inputs, window=3, dtau=0.25, backend=backend)
     out.sum().backward()
     assert inputs[4].grad is not None and inputs[4].grad.abs().max() > 0
     assert all(t.grad is None for i, t in enumerate(inputs) if i != 4)
@@ -66,11 +75,12 @@ def _reference(q_frames: torch.Tensor, kv_frames: torch.Tensor, pre_frames: torc
 
 
 @pytest.mark.parametrize(("frames", "window", "dtau"), [(7, 3, 0.3), (5, 2, 0.25), (4, 6, 1.5), (6, 4, 0.1)])
-def test_states_and_gradients_match_the_module_doc_loop(frames: int, window: int, dtau: float) -> None:
+def test_states_and_gradients_match_the_module_doc_loop(frames: int, window: int, dtau: float,
+                                                        backend: str) -> None:
     """Every state and every input's gradient equal the plain loop's (float64), at any ``Δτ``."""
     inputs = _inputs(frames, faces=4, heads=2, head_dim=3, hidden=6, seed=10 * frames + window)
     weights = torch.randn(frames, 4, 4, dtype=torch.float64, generator=torch.Generator().manual_seed(window))
-    fast = euler_integrate(*inputs, window=window, dtau=dtau)
+    fast = euler_integrate(*inputs, window=window, dtau=dtau, backend=backend)
     ref = _reference(*inputs, window=window, dtau=dtau)
     assert fast.shape == (frames, 4, 4) and fast.dtype == torch.float64
     assert torch.equal(fast[0], torch.zeros(4, 4, dtype=torch.float64))
@@ -87,16 +97,16 @@ def test_states_and_gradients_match_the_module_doc_loop(frames: int, window: int
 
 
 @pytest.mark.parametrize("which", range(9))
-def test_each_input_alone_gets_its_gradient(which: int) -> None:
+def test_each_input_alone_gets_its_gradient(which: int, backend: str) -> None:
     """With one input requiring a gradient, it gets the full loop's gradient, and the backward
     computes no other (it returns ``None`` for the rest: not computed, not just discarded)."""
     inputs = [t.detach() for t in _inputs(6, seed=which)]
     alone = [t.clone().requires_grad_(i == which) for i, t in enumerate(inputs)]
-    states = euler_integrate(*alone, window=3, dtau=0.2)
+    states = euler_integrate(*alone, window=3, dtau=0.2, backend=backend)
     assert states.grad_fn is not None
     with torch.no_grad():  # the node's own backward, before autograd drops what nobody asked for
         raw = states.grad_fn.apply(2 * states)
-    assert [g is not None for g in raw] == [i == which for i in range(11)]
+    assert [g is not None for g in raw] == [i == which for i in range(12)]  # 9 tensors, 3 settings
     states.pow(2).sum().backward()
     everything = [t.clone().requires_grad_(True) for t in inputs]
     (expected,) = torch.autograd.grad(_reference(*everything, window=3, dtau=0.2).pow(2).sum(), [everything[which]])
@@ -104,3 +114,44 @@ def test_each_input_alone_gets_its_gradient(which: int) -> None:
     assert grad is not None
     torch.testing.assert_close(grad, expected, rtol=1e-10, atol=1e-10)
     assert all(t.grad is None for i, t in enumerate(alone) if i != which)
+
+
+def _float32_inputs(faces: int = 301, frames: int = 9, seed: int = 5) -> list[torch.Tensor]:
+    """The temporal module's sizes (2 heads of 16, 64 hidden units), in float32."""
+    g = torch.Generator().manual_seed(seed)
+    shapes_scales = [((frames, faces, 2, 16), 0.5), ((frames - 1, faces, 64), 1.0), ((frames - 1, faces, 64), 1.0),
+                     ((4, 64), 0.3), ((32, 64), 0.2), ((64, 64), 0.15), ((64,), 0.1), ((4, 64), 0.2), ((4,), 0.1)]
+    return [(scale * torch.randn(*shape, generator=g)).requires_grad_(True) for shape, scale in shapes_scales]
+
+
+def test_native_float32_matches_torch_at_the_module_sizes() -> None:
+    """The C passes' float32 states and every gradient equal the torch loop's to float rounding
+    (the C exp is a polynomial of about 2 ulp), at the module's sizes."""
+    require_kernel("euler_steps", "float32")
+    inputs = _float32_inputs()
+    weights = torch.randn(9, 301, 4, generator=torch.Generator().manual_seed(1))
+    results = {}
+    for name in ("torch", "native"):
+        states = euler_integrate(*inputs, window=4, dtau=1 / 8, backend=name)
+        results[name] = (states, torch.autograd.grad((states * weights).sum(), inputs))
+    (ref, ref_grads), (fast, fast_grads) = results["torch"], results["native"]
+    assert ref[1:].abs().mean() > 1e-2
+    torch.testing.assert_close(fast, ref, rtol=1e-5, atol=1e-6)
+    for index, (a, b) in enumerate(zip(fast_grads, ref_grads)):
+        assert b.abs().max() > 1e-3, index
+        torch.testing.assert_close(a, b, rtol=1e-4, atol=1e-5 * float(b.abs().max()), msg=f"input {index}")
+
+
+def test_nan_reaches_the_states(backend: str) -> None:
+    """A NaN input reaches the states of its face from its frame on (the trainer's NaN guard
+    depends on it), and no other face."""
+    inputs = [t.detach().float() for t in _inputs(5)]
+    inputs[2][1, 0, 0] = float("nan")  # pre_frames of frame 2, face 0
+    states = euler_integrate(*inputs, window=3, dtau=0.25, backend=backend)
+    assert torch.isnan(states[2:, 0]).all() and torch.isfinite(states[:2]).all()
+    assert torch.isfinite(states[:, 1:]).all()
+
+
+def test_unknown_backend_is_refused() -> None:
+    with pytest.raises(ValueError, match="backend"):
+        euler_integrate(*_inputs(4), window=3, dtau=0.3, backend="fast")

@@ -27,6 +27,9 @@ import torch
 from torch import Tensor
 from torch.autograd.function import FunctionCtx
 
+from flexiclip.motion.euler_loop_native import backward_native, forward_native
+from flexiclip.native.euler_steps import EulerSteps, euler_steps_kernel
+
 __all__ = ["euler_integrate"]
 
 
@@ -46,7 +49,14 @@ class _EulerLoop(torch.autograd.Function):
 
     @staticmethod
     def forward(ctx: FunctionCtx, q_frames: Tensor, kv_frames: Tensor, pre_frames: Tensor, kv_state: Tensor,
-                fold: Tensor, w2: Tensor, b2: Tensor, w3: Tensor, b3: Tensor, window: int, dtau: float) -> Tensor:
+                fold: Tensor, w2: Tensor, b2: Tensor, w3: Tensor, b3: Tensor, window: int, dtau: float,
+                steps: EulerSteps | None) -> Tensor:
+        ctx.window, ctx.dtau, ctx.steps = window, dtau, steps  # type: ignore[attr-defined]
+        if steps is not None:
+            states, saved = forward_native(steps, q_frames, kv_frames, pre_frames, kv_state, fold, w2, b2, w3, b3,
+                                           window, dtau)
+            ctx.save_for_backward(*saved, states, kv_state, fold, w2, w3)
+            return states
         num_frames, num_faces, heads, head_dim = q_frames.shape
         states = q_frames.new_zeros(num_frames, num_faces, 4)
         kv_all = q_frames.new_empty(num_frames - 1, num_faces, 2, heads, head_dim)
@@ -68,68 +78,89 @@ class _EulerLoop(torch.autograd.Function):
             current = torch.add(current, rate, alpha=dtau, out=states[t])
         ctx.save_for_backward(q_frames, kv_all, mixed_all, h1_all, h2_all, a1_all, a2_all, states, kv_state, fold, w2,
                               w3, *weights)
-        ctx.window, ctx.dtau = window, dtau  # type: ignore[attr-defined]
         return states
 
     @staticmethod
     def backward(ctx: Any, grad_states: Tensor) -> tuple[Tensor | None, ...]:
-        q_frames, kv_all, mixed_all, h1_all, h2_all, a1, a2, states, kv_state, fold, w2, w3, *weights = (
-            ctx.saved_tensors)
-        window, dtau = ctx.window, ctx.dtau
-        num_frames, num_faces, heads, head_dim = q_frames.shape
-        d_kv = torch.zeros_like(kv_all)
-        d_h1 = torch.empty_like(h1_all)
-        d_h2 = torch.empty_like(h2_all)
-        d_rate = states.new_empty(num_frames - 1, num_faces, 4)
-        # d score / d q is not needed inside the loop: kept per step by lag l = t − s
-        # (token s of step t), d q summed after it
-        d_scores = q_frames.new_zeros(window - 1, num_frames - 1, num_faces, heads)
-        kv_state_t, fold_t = kv_state.t(), fold.t()
-        gx = grad_states[num_frames - 1]
-        for t in range(num_frames - 1, 0, -1):  # gx: the whole gradient of x_t
-            i, s0 = t - 1, max(0, t - window + 1)
-            dr = torch.mul(gx, dtau, out=d_rate[i])
-            dh2 = _silu_backward(dr @ w3, h2_all[i], d_h2[i])
-            dh1 = _silu_backward(dh2 @ w2, h1_all[i], d_h1[i])
-            d_mixed = (dh1 @ fold_t).view(num_faces, heads, head_dim)
-            w = weights[i]
-            values = kv_all[s0:t, :, 1]
-            d_w = (values * d_mixed).sum(-1)  # (w, F, H)
-            d_kv[s0:t, :, 1] += w[..., None] * d_mixed
-            d_score = w * (d_w - (w * d_w).sum(0, keepdim=True))
-            d_scores[: t - s0, i] = d_score.flip(0)  # lag 1 (token t − 1) first
-            d_kv[s0:t, :, 0] += d_score[..., None] * q_frames[t]
-            # token t − 1 (made from x_{t−1}) has all its gradient now: steps t … t+W−2 used it
-            gx = torch.addmm(gx + grad_states[i], d_kv[i].view(num_faces, -1), kv_state_t)
         need = ctx.needs_input_grad
-        d_q = None
-        if need[0]:
-            d_q = torch.zeros_like(q_frames)
-            keys_all = kv_all[:, :, 0].contiguous()
-            for lag in range(1, min(window, num_frames)):  # d q_t += d score(t, s = t − lag) · k_s
-                d_q[lag:] += d_scores[lag - 1, lag - 1:, ..., None] * keys_all[: num_frames - lag]
+        if ctx.steps is not None:
+            *saved, states, kv_state, fold, w2, w3 = ctx.saved_tensors
+            d_q, d_kv, d_h1, d_h2, d_rate = backward_native(ctx.steps, grad_states, tuple(saved), kv_state, fold, w2,
+                                                            w3, ctx.window, ctx.dtau)
+            mixed_all, a1, a2 = saved[2], saved[5], saved[6]
+        else:
+            d_q, d_kv, d_h1, d_h2, d_rate, states, mixed_all, a1, a2 = _loop_backward(ctx, grad_states, need[0])
+        return _weight_grads(need, d_q, d_kv, d_h1, d_h2, d_rate, states, mixed_all, a1, a2)
 
-        def flat(x: Tensor) -> Tensor:
-            return x.reshape(-1, x.shape[-1])  # (N−1)·F rows
 
-        d_kv_flat = d_kv.view(num_frames - 1, num_faces, -1)
-        return (
-            d_q,
-            d_kv_flat if need[1] else None,
-            d_h1 if need[2] else None,
-            flat(states[:-1]).t() @ flat(d_kv_flat) if need[3] else None,
-            flat(mixed_all.flatten(2)).t() @ flat(d_h1) if need[4] else None,
-            flat(d_h2).t() @ flat(a1) if need[5] else None,
-            d_h2.sum((0, 1)) if need[6] else None,
-            flat(d_rate).t() @ flat(a2) if need[7] else None,
-            d_rate.sum((0, 1)) if need[8] else None,
-            None,
-            None,
-        )
+def _loop_backward(ctx: Any, grad_states: Tensor, need_q: bool) -> tuple[Any, ...]:
+    """The torch loop reversed: ``d_q`` (or ``None``), ``d_kv``, ``d_h1``, ``d_h2``, ``d_rate``, and
+    the saved ``states``, ``mixed_all``, ``a1``, ``a2`` the weight gradients need."""
+    q_frames, kv_all, mixed_all, h1_all, h2_all, a1, a2, states, kv_state, fold, w2, w3, *weights = (
+        ctx.saved_tensors)
+    window, dtau = ctx.window, ctx.dtau
+    num_frames, num_faces, heads, head_dim = q_frames.shape
+    d_kv = torch.zeros_like(kv_all)
+    d_h1 = torch.empty_like(h1_all)
+    d_h2 = torch.empty_like(h2_all)
+    d_rate = states.new_empty(num_frames - 1, num_faces, 4)
+    # d score / d q is not needed inside the loop: kept per step by lag l = t − s
+    # (token s of step t), d q summed after it
+    d_scores = q_frames.new_zeros(window - 1, num_frames - 1, num_faces, heads)
+    kv_state_t, fold_t = kv_state.t(), fold.t()
+    gx = grad_states[num_frames - 1]
+    for t in range(num_frames - 1, 0, -1):  # gx: the whole gradient of x_t
+        i, s0 = t - 1, max(0, t - window + 1)
+        dr = torch.mul(gx, dtau, out=d_rate[i])
+        dh2 = _silu_backward(dr @ w3, h2_all[i], d_h2[i])
+        dh1 = _silu_backward(dh2 @ w2, h1_all[i], d_h1[i])
+        d_mixed = (dh1 @ fold_t).view(num_faces, heads, head_dim)
+        w = weights[i]
+        values = kv_all[s0:t, :, 1]
+        d_w = (values * d_mixed).sum(-1)  # (w, F, H)
+        d_kv[s0:t, :, 1] += w[..., None] * d_mixed
+        d_score = w * (d_w - (w * d_w).sum(0, keepdim=True))
+        d_scores[: t - s0, i] = d_score.flip(0)  # lag 1 (token t − 1) first
+        d_kv[s0:t, :, 0] += d_score[..., None] * q_frames[t]
+        # token t − 1 (made from x_{t−1}) has all its gradient now: steps t … t+W−2 used it
+        gx = torch.addmm(gx + grad_states[i], d_kv[i].view(num_faces, -1), kv_state_t)
+    d_q = None
+    if need_q:
+        d_q = torch.zeros_like(q_frames)
+        keys_all = kv_all[:, :, 0].contiguous()
+        for lag in range(1, min(window, num_frames)):  # d q_t += d score(t, s = t − lag) · k_s
+            d_q[lag:] += d_scores[lag - 1, lag - 1:, ..., None] * keys_all[: num_frames - lag]
+    d_kv_flat = d_kv.view(num_frames - 1, num_faces, -1)
+    return d_q, d_kv_flat, d_h1, d_h2, d_rate, states, mixed_all, a1, a2
+
+
+def _weight_grads(need: tuple[bool, ...], d_q: Tensor | None, d_kv: Tensor, d_h1: Tensor, d_h2: Tensor,
+                  d_rate: Tensor, states: Tensor, mixed_all: Tensor, a1: Tensor,
+                  a2: Tensor) -> tuple[Tensor | None, ...]:
+    """Every input's gradient from the loop's: the weights' batched over all frames (one product each)."""
+
+    def flat(x: Tensor) -> Tensor:
+        return x.reshape(-1, x.shape[-1])  # (N−1)·F rows
+
+    return (
+        d_q if need[0] else None,
+        d_kv if need[1] else None,
+        d_h1 if need[2] else None,
+        flat(states[:-1]).t() @ flat(d_kv) if need[3] else None,
+        flat(mixed_all.flatten(2)).t() @ flat(d_h1) if need[4] else None,
+        flat(d_h2).t() @ flat(a1) if need[5] else None,
+        d_h2.sum((0, 1)) if need[6] else None,
+        flat(d_rate).t() @ flat(a2) if need[7] else None,
+        d_rate.sum((0, 1)) if need[8] else None,
+        None,
+        None,
+        None,
+    )
 
 
 def euler_integrate(q_frames: Tensor, kv_frames: Tensor, pre_frames: Tensor, kv_state: Tensor, fold: Tensor,
-                    w2: Tensor, b2: Tensor, w3: Tensor, b3: Tensor, window: int, dtau: float) -> Tensor:
+                    w2: Tensor, b2: Tensor, w3: Tensor, b3: Tensor, window: int, dtau: float,
+                    backend: str = "auto") -> Tensor:
     """Integrate the temporal Jacobians' ODE (the module doc's loop); differentiable in every tensor.
 
     Parameters
@@ -151,11 +182,21 @@ def euler_integrate(q_frames: Tensor, kv_frames: Tensor, pre_frames: Tensor, kv_
         ``W``: the attention sees the newest ``W − 1`` tokens.
     dtau : float
         ``Δτ``, the Euler step.
+    backend : str
+        ``auto`` (default): the attention and SiLU passes in C
+        (:mod:`~flexiclip.motion.euler_loop_native`) where the kernel runs, else torch;
+        ``native`` (or ``RuntimeError``); ``torch``. Same values and gradients to rounding.
 
     Returns
     -------
     Tensor
         ``(N, F, 4)`` states ``vec(J^R_t)``; row 0 is zero.
     """
+    if backend not in ("auto", "native", "torch"):
+        raise ValueError(f"backend must be auto, native or torch, got {backend!r}")
+    steps = None if backend == "torch" else euler_steps_kernel(q_frames.dtype, q_frames.device, window)
+    if steps is None and backend == "native":
+        raise RuntimeError(f"the C Euler-step kernel cannot run here ({q_frames.dtype} on {q_frames.device}, "
+                           f"window {window}, or no C compiler)")
     apply: Callable[..., Tensor] = _EulerLoop.apply
-    return apply(q_frames, kv_frames, pre_frames, kv_state, fold, w2, b2, w3, b3, window, dtau)
+    return apply(q_frames, kv_frames, pre_frames, kv_state, fold, w2, b2, w3, b3, window, dtau, steps)

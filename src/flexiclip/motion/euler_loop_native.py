@@ -1,0 +1,68 @@
+"""The Euler loop of :mod:`flexiclip.motion.euler_integration` with its elementwise passes in C.
+
+The step's matrix products stay torch's (the BLAS); the temporal attention over the newest
+``W − 1`` tokens and the SiLUs (with their derivatives from the saved sigmoid) are one C
+pass each (:mod:`flexiclip.native.euler_steps`) instead of a handful of torch passes over
+``(F, 64)`` tensors. Same values as the torch loop to float rounding (the float32 ``exp`` is
+a polynomial of about 2 ulp); used by :func:`~flexiclip.motion.euler_integration.euler_integrate`.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import Tensor
+
+from flexiclip.native.euler_steps import EulerSteps
+
+__all__ = ["backward_native", "forward_native"]
+
+
+def forward_native(steps: EulerSteps, q_frames: Tensor, kv_frames: Tensor, pre_frames: Tensor, kv_state: Tensor,
+                   fold: Tensor, w2: Tensor, b2: Tensor, w3: Tensor, b3: Tensor, window: int,
+                   dtau: float) -> tuple[Tensor, tuple[Tensor, ...]]:
+    """``(states (N, F, 4), saved)``: the loop forward, and what :func:`backward_native` needs."""
+    num_frames, num_faces, heads, head_dim = q_frames.shape
+    q = q_frames.contiguous()
+    states = q.new_zeros(num_frames, num_faces, 4)
+    kv_all = q.new_empty(num_frames - 1, num_faces, 2, heads, head_dim)
+    h1_all = pre_frames.new_empty(pre_frames.shape)
+    h2_all, a1_all, a2_all, s1_all, s2_all = (torch.empty_like(h1_all) for _ in range(5))
+    mixed_all = q.new_empty(num_frames - 1, num_faces, heads * head_dim)
+    weights = q.new_empty(num_frames - 1, num_faces, heads, window - 1)
+    w2_t, w3_t = w2.t(), w3.t()
+    current = states[0]
+    for t in range(1, num_frames):
+        i, s0 = t - 1, max(0, t - window + 1)
+        torch.addmm(kv_frames[i], current, kv_state, out=kv_all[i].view(num_faces, -1))
+        steps.attend(q[t], kv_all[s0:t], mixed_all[i], weights[i])
+        h1 = torch.addmm(pre_frames[i], mixed_all[i], fold, out=h1_all[i])
+        h2 = torch.addmm(b2, steps.silu(h1, a1_all[i], s1_all[i]), w2_t, out=h2_all[i])
+        rate = torch.addmm(b3, steps.silu(h2, a2_all[i], s2_all[i]), w3_t)
+        current = torch.add(current, rate, alpha=dtau, out=states[t])
+    return states, (q, kv_all, mixed_all, h1_all, h2_all, a1_all, a2_all, s1_all, s2_all, weights)
+
+
+def backward_native(steps: EulerSteps, grad_states: Tensor, saved: tuple[Tensor, ...], kv_state: Tensor,
+                    fold: Tensor, w2: Tensor, w3: Tensor, window: int,
+                    dtau: float) -> tuple[Tensor, Tensor, Tensor, Tensor, Tensor]:
+    """The loop reversed: ``(d_q (N, F, H, d), d_kv (N−1, F, 2·H·d), d_h1, d_h2, d_rate)``."""
+    q, kv_all, _, h1_all, h2_all, _, _, s1_all, s2_all, weights = saved
+    num_frames, num_faces = q.shape[:2]
+    grad_states = grad_states.contiguous()
+    d_kv, d_q = torch.zeros_like(kv_all), torch.zeros_like(q)
+    d_h1, d_h2 = torch.empty_like(h1_all), torch.empty_like(h2_all)
+    d_rate = grad_states.new_empty(num_frames - 1, num_faces, 4)
+    scratch = h1_all.new_empty(num_faces, h1_all.shape[-1])
+    d_mixed = q.new_empty(num_faces, q.shape[2] * q.shape[3])
+    kv_state_t, fold_t = kv_state.t(), fold.t()
+    gx = grad_states[num_frames - 1]
+    for t in range(num_frames - 1, 0, -1):  # gx: the whole gradient of x_t
+        i, s0 = t - 1, max(0, t - window + 1)
+        dr = torch.mul(gx, dtau, out=d_rate[i])
+        steps.silu_backward(torch.mm(dr, w3, out=scratch), h2_all[i], s2_all[i], d_h2[i])
+        steps.silu_backward(torch.mm(d_h2[i], w2, out=scratch), h1_all[i], s1_all[i], d_h1[i])
+        torch.mm(d_h1[i], fold_t, out=d_mixed)
+        steps.attend_backward(q[t], kv_all[s0:t], weights[i], d_mixed, d_kv[s0:t], d_q[t])
+        # token t − 1 (made from x_{t−1}) has all its gradient now: steps t … t+W−2 used it
+        gx = torch.addmm(gx + grad_states[i], d_kv[i].view(num_faces, -1), kv_state_t)
+    return d_q, d_kv.view(num_frames - 1, num_faces, -1), d_h1, d_h2, d_rate

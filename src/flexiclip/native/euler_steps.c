@@ -1,0 +1,133 @@
+/* The elementwise and attention parts of one Euler step (flexiclip.motion.euler_integration).
+ *
+ * The step's four matrix products stay with the BLAS (torch.addmm); what lies between them,
+ * a handful of passes over (F, 64) tensors each in torch, is one pass here: the temporal
+ * attention of each face's query over its newest W - 1 tokens, and the SiLUs with their
+ * derivatives from the saved sigmoid. Built with -Dreal=float or -Dreal=double.
+ *
+ * Shapes (C-contiguous): q (F, H, D) the step's scaled queries; kv the first of its nw
+ * tokens, token j of face f at kv + (j F + f) 2HD (keys, then values, each (H, D));
+ * mixed, d_mixed, d_q (F, HD); weights (F, H, L), L = W - 1, slot j for token j.
+ */
+#include <math.h>
+#include <stdint.h>
+#include <string.h>
+
+#ifndef real
+#define real float
+#define REAL_IS_DOUBLE 0
+#endif
+
+typedef int64_t idx;
+
+#if REAL_IS_DOUBLE
+static inline real exp_r(real x) { return exp(x); }
+#else
+/* expf to about 2 ulp (Cephes' polynomial), branch-free so loops of it vectorise; NaN stays NaN;
+ * clamped to [-87, 88]. */
+static inline float exp_r(float x) {
+    x = x > 88.0f ? 88.0f : x;
+    x = x < -87.0f ? -87.0f : x;
+    const float fx = (x * 1.44269504088896341f + 12582912.0f) - 12582912.0f;
+    const float r = x - fx * 0.693359375f + fx * 2.12194440e-4f;
+    float y = 1.9875691500e-4f;
+    y = y * r + 1.3981999507e-3f;
+    y = y * r + 8.3334519073e-3f;
+    y = y * r + 4.1665795894e-2f;
+    y = y * r + 1.6666665459e-1f;
+    y = y * r + 5.0000001201e-1f;
+    y = y * r * r + r + 1.0f;
+    union { int32_t i; float f; } scale;
+    scale.i = ((int32_t)fx + 127) << 23;
+    return y * scale.f;
+}
+#endif
+
+typedef real vec __attribute__((vector_size(32)));
+#define VL ((idx)(32 / sizeof(real)))
+
+static inline vec load(const real *p) { vec x; memcpy(&x, p, sizeof x); return x; }
+static inline void store(real *p, vec x) { memcpy(p, &x, sizeof x); }
+
+static inline real dot(const real *a, const real *b, idx n) {
+    idx i = 0;
+    vec acc = {0};
+    for (; i + VL <= n; i += VL) acc += load(a + i) * load(b + i);
+    real t[VL];
+    memcpy(t, &acc, sizeof acc);
+    for (idx w = VL / 2; w > 0; w /= 2)
+        for (idx l = 0; l < w; ++l) t[l] += t[l + w];
+    real s = t[0];
+    for (; i < n; ++i) s += a[i] * b[i];
+    return s;
+}
+
+static inline void axpy(real a, const real *x, real *y, idx n) {
+    idx i = 0;
+    for (; i + VL <= n; i += VL) store(y + i, load(y + i) + a * load(x + i));
+    for (; i < n; ++i) y[i] += a * x[i];
+}
+
+#define MAX_LAGS 64
+
+void attend_forward(idx F, idx H, idx D, idx L, idx nw, const real *q, const real *kv, real *mixed,
+                    real *weights) {
+    const idx HD = H * D, C = 2 * HD;
+    if (nw > MAX_LAGS || nw > L) return; /* the caller checks */
+    for (idx f = 0; f < F; ++f) {
+        for (idx h = 0; h < H; ++h) {
+            const real *qf = q + f * HD + h * D;
+            real *w = weights + (f * H + h) * L, *m = mixed + f * HD + h * D;
+            real score[MAX_LAGS], top = -INFINITY, total = 0;
+            for (idx j = 0; j < nw; ++j) {
+                score[j] = dot(qf, kv + (j * F + f) * C + h * D, D);
+                top = score[j] > top || score[j] != score[j] ? score[j] : top;
+            }
+            for (idx j = 0; j < nw; ++j) total += (score[j] = exp_r(score[j] - top));
+            for (idx c = 0; c < D; ++c) m[c] = 0;
+            for (idx j = 0; j < L; ++j) w[j] = j < nw ? score[j] / total : 0;
+            for (idx j = 0; j < nw; ++j) axpy(w[j], kv + (j * F + f) * C + HD + h * D, m, D);
+        }
+    }
+}
+
+/* d_kv (same layout as kv) is accumulated; d_q is written. */
+void attend_backward(idx F, idx H, idx D, idx L, idx nw, const real *q, const real *kv, const real *weights,
+                     const real *d_mixed, real *d_kv, real *d_q) {
+    const idx HD = H * D, C = 2 * HD;
+    if (nw > MAX_LAGS || nw > L) return;
+    for (idx f = 0; f < F; ++f) {
+        for (idx h = 0; h < H; ++h) {
+            const real *qf = q + f * HD + h * D, *g = d_mixed + f * HD + h * D, *w = weights + (f * H + h) * L;
+            real *dq = d_q + f * HD + h * D;
+            real dw[MAX_LAGS], mean = 0;
+            for (idx j = 0; j < nw; ++j) {
+                const idx tok = (j * F + f) * C;
+                dw[j] = dot(kv + tok + HD + h * D, g, D);
+                mean += w[j] * dw[j];
+                axpy(w[j], g, d_kv + tok + HD + h * D, D);
+            }
+            for (idx c = 0; c < D; ++c) dq[c] = 0;
+            for (idx j = 0; j < nw; ++j) {
+                const idx tok = (j * F + f) * C;
+                const real ds = w[j] * (dw[j] - mean);
+                axpy(ds, qf, d_kv + tok + h * D, D);
+                axpy(ds, kv + tok + h * D, dq, D);
+            }
+        }
+    }
+}
+
+/* a = SiLU(h), sig = sigmoid(h) over n entries */
+void silu_forward(idx n, const real *h, real *a, real *sig) {
+    for (idx j = 0; j < n; ++j) {
+        const real s = (real)1 / ((real)1 + exp_r(-h[j]));
+        sig[j] = s;
+        a[j] = h[j] * s;
+    }
+}
+
+/* out = g SiLU'(h) = g sig (1 + h (1 - sig)) over n entries */
+void silu_backward(idx n, const real *g, const real *h, const real *sig, real *out) {
+    for (idx j = 0; j < n; ++j) out[j] = g[j] * sig[j] * ((real)1 + h[j] * ((real)1 - sig[j]));
+}
