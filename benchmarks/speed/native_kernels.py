@@ -10,7 +10,8 @@ the temporal module call it.
 
 Usage (from the repository root)::
 
-    python -m benchmarks.speed.native_kernels [--kernels rasterize,overlap,shade,attention,euler] [--pairs 10] [--threads 1]
+    python -m benchmarks.speed.native_kernels [--kernels rasterize,overlap,shade,attention,euler]
+        [--pairs 10] [--threads 1]
 """
 
 from __future__ import annotations
