@@ -127,7 +127,8 @@ def load_kernel(name: str, real: str, extra_flags: tuple[str, ...] = ()) -> ctyp
             return ctypes.CDLL(str(target))
         except (OSError, RuntimeError, subprocess.SubprocessError) as exc:
             last = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-            if attempt == 1:
+        finally:
+            if attempt == 1:  # loaded (the mapping outlives the file) or failed: nothing to keep
                 shutil.rmtree(folder, ignore_errors=True)
     _failures[name, real] = last
     return None
