@@ -23,6 +23,8 @@ from dataclasses import dataclass
 import torch
 from torch import Tensor
 
+from flexiclip.native.rasterize import overlapping_spans_samples, rasterize_spans
+
 #: Corner pairs of a triangle's three edges (a→b, b→c, c→a).
 _EDGE_CORNERS = ((0, 1), (1, 2), (2, 0))
 
@@ -112,6 +114,7 @@ def rasterize_triangles(
     edge_q: Tensor,
     height: int,
     width: int,
+    backend: str = "auto",
 ) -> Coverage:
     """Enumerate the pixel centres inside each triangle.
 
@@ -125,12 +128,25 @@ def rasterize_triangles(
         :func:`canonical_edge_corners` (repeated per frame).
     height, width : int
         Raster size in sample pixels; samples outside it are dropped.
+    backend : str
+        ``auto`` (default): the C kernel (:mod:`flexiclip.native.rasterize`) where it runs,
+        else torch; ``native``: the kernel or ``RuntimeError``; ``torch``: the torch code.
+        Both give bit-identical coverage.
 
     Returns
     -------
     Coverage
         One sample per covered pixel centre and triangle.
     """
+    if backend not in ("auto", "native", "torch"):
+        raise ValueError(f"backend must be auto, native or torch, got {backend!r}")
+    if backend != "torch":
+        spans = rasterize_spans(corners, edge_p, edge_q, height, width)
+        if spans is not None:
+            return Coverage(*spans)
+        if backend == "native":
+            raise RuntimeError(f"the C rasteriser cannot run here ({corners.dtype} on {corners.device}, "
+                               "or no C compiler)")
     device = corners.device
     c = corners.detach()
     finite = torch.isfinite(c).flatten(1).all(dim=1)
@@ -180,11 +196,15 @@ def rasterize_triangles(
 
 
 @torch.no_grad()
-def overlapping_samples(cov: Coverage, line: Tensor) -> Tensor:
+def overlapping_samples(cov: Coverage, line: Tensor, backend: str = "auto") -> Tensor:
     """Samples whose pixel is also covered by another span of the same line.
 
-    Works on spans only (a sort of the spans, no per-sample pass); it may
-    return a few extra samples near overlaps, never miss one.
+    The C kernel (:mod:`flexiclip.native.rasterize`, ``backend`` ``auto`` or ``native``)
+    counts each pixel's spans and returns exactly these samples. The torch code
+    (``backend="torch"``, or no kernel) works on spans only (a sort of the spans, no
+    per-sample pass); it may return a few extra samples near overlaps, never miss one.
+    The renderer draws an extra sample as it would otherwise (alone at its pixel, the
+    front-to-back composite gives it its full weight), so both give the same frames.
 
     Parameters
     ----------
@@ -199,6 +219,14 @@ def overlapping_samples(cov: Coverage, line: Tensor) -> Tensor:
     Tensor
         ``(K,)`` int64 sample indices, ascending and unique.
     """
+    if backend not in ("auto", "native", "torch"):
+        raise ValueError(f"backend must be auto, native or torch, got {backend!r}")
+    if backend != "torch":
+        exact = overlapping_spans_samples(line, cov.span_c0, cov.span_len, cov.span_start, cov.num_samples)
+        if exact is not None:
+            return exact
+        if backend == "native":
+            raise RuntimeError("the C overlap count cannot run here (not on the CPU, or no C compiler)")
     device = line.device
     R = line.shape[0]
     if R == 0:
