@@ -89,3 +89,21 @@ def test_an_unwritable_cache_builds_in_a_private_folder(fresh: Path, monkeypatch
     lib = native_compile.load_kernel("shade", "float32")
     assert lib is not None and native_compile.unavailable_reason("shade", "float32") is None
     assert blocker.read_text() == ""  # left alone
+
+
+def test_a_header_change_rebuilds(fresh: Path, monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    """The cache key holds the headers beside the source: editing one builds a new library."""
+    require_kernel("shade", "float32")
+    native_compile.load_kernel.cache_clear()
+    sources = tmp_path / "src"
+    sources.mkdir()
+    (sources / "tiny.c").write_text('#include "tiny.h"\nint tiny(void) { return TINY; }\n')
+    (sources / "tiny.h").write_text("#define TINY 1\n")
+    monkeypatch.setattr(native_compile, "_SOURCES", sources)
+    first = native_compile.load_kernel("tiny", "float32")
+    assert first is not None and first.tiny() == 1
+    (sources / "tiny.h").write_text("#define TINY 2\n")
+    native_compile.load_kernel.cache_clear()
+    second = native_compile.load_kernel("tiny", "float32")
+    assert second is not None and second.tiny() == 2
+    assert len(list(fresh.glob("tiny-float32-*.so"))) == 2

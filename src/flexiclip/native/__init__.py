@@ -6,6 +6,10 @@ is a plain C file beside this module, with a binding module of the same name;
 folder. Callers fall back to their torch code, which computes the same values, where no
 C compiler is found.
 
-* ``rasterize.c``: scan conversion into spans and samples, bit-identical to the torch code.
+* ``rasterize.c``: scan conversion into spans and samples, bit-identical to the torch code,
+  and the count of overlapping samples.
 * ``shade.c``: the renderer's texture reads and scatter, forward and backward.
+* ``banded_attention.c``: the spatial attention over each frame's window of frames.
+* ``euler_steps.c``: the Euler loop's temporal attention and SiLU passes.
+* ``simd.h``: what the last two share (``exp``, vector loops over short rows).
 """

@@ -1,7 +1,7 @@
 """Build a C kernel into a shared library once, and load it with ctypes.
 
 The library's name holds a hash of everything its machine code depends on: the
-source text, the precision it is built for, the compiler and its flags, and the
+source text and the headers beside it, the precision it is built for, the compiler and its flags, and the
 CPU (``-march=native``). A second process, or a second run, loads the cached file.
 The build writes to a temporary name and renames it into place, so processes that
 build at once never load a half-written file.
@@ -111,7 +111,7 @@ def load_kernel(name: str, real: str, extra_flags: tuple[str, ...] = ()) -> ctyp
     if cc is None:
         _failures[name, real] = "no C compiler (cc, gcc or clang) on PATH"
         return None
-    text = source.read_bytes()
+    text = source.read_bytes() + b"".join(h.read_bytes() for h in sorted(_SOURCES.glob("*.h")))  # + headers
     flags = FLAGS + tuple(extra_flags)
     key = hashlib.sha256(b"\0".join([text, real.encode(), cc.encode(), " ".join(flags).encode(),
                                      _compiler_version(cc).encode(), _cpu_fingerprint().encode()])).hexdigest()
