@@ -10,7 +10,7 @@ the temporal module call it.
 
 Usage (from the repository root)::
 
-    python -m benchmarks.speed.native_kernels [--kernels rasterize,overlap,shade,attention,euler]
+    python -m benchmarks.speed.native_kernels [--kernels rasterize,overlap,cells,shade,attention,euler]
         [--pairs 10] [--threads 1]
 """
 
@@ -33,17 +33,19 @@ from benchmarks._lib.machine import machine_info
 from benchmarks._lib.report import print_json
 from benchmarks.speed.step import base_config
 from flexiclip.motion import banded_mixing, euler_integration, temporal_correction
-from flexiclip.render import mesh_renderer, rasterize, span_shading
+from flexiclip.render import cell_frames, mesh_renderer, rasterize, span_shading
 from flexiclip.train.components import build_components
 from flexiclip.train.trainer import Trainer
 
-#: kernel name → (module whose global is patched, global name, the function with ``backend``)
-KERNELS: dict[str, tuple[Any, str, Callable[..., Any]]] = {
-    "rasterize": (mesh_renderer, "rasterize_triangles", rasterize.rasterize_triangles),
-    "overlap": (mesh_renderer, "overlapping_samples", rasterize.overlapping_samples),
-    "shade": (mesh_renderer, "shade_spans", span_shading.shade_spans),
-    "attention": (temporal_correction, "banded_mix", banded_mixing.banded_mix),
-    "euler": (temporal_correction, "euler_integrate", euler_integration.euler_integrate),
+#: kernel name → the (module whose global is patched, global name, function with ``backend``) it covers
+KERNELS: dict[str, list[tuple[Any, str, Callable[..., Any]]]] = {
+    "rasterize": [(mesh_renderer, "rasterize_triangles", rasterize.rasterize_triangles)],
+    "overlap": [(mesh_renderer, "overlapping_samples", rasterize.overlapping_samples)],
+    "cells": [(mesh_renderer, name, getattr(cell_frames, name))
+              for name in ("sample_cells", "cell_slots", "sample_slots")],
+    "shade": [(mesh_renderer, "shade_spans", span_shading.shade_spans)],
+    "attention": [(temporal_correction, "banded_mix", banded_mixing.banded_mix)],
+    "euler": [(temporal_correction, "euler_integrate", euler_integration.euler_integrate)],
 }
 
 
@@ -57,7 +59,7 @@ def paired_steps(kernels: list[str], pairs: int, frames: int, size: int) -> dict
         return fn(*args, backend=backend["value"], **kwargs)
 
     patches = [mock.patch.object(module, name, functools.partial(switched, fn))
-               for module, name, fn in (KERNELS[k] for k in kernels)]
+               for k in kernels for module, name, fn in KERNELS[k]]
     seconds: dict[str, list[float]] = {"torch": [], "auto": []}
     with tempfile.TemporaryDirectory() as tmp, contextlib.ExitStack() as stack:
         for patch in patches:

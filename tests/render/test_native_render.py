@@ -130,3 +130,28 @@ def test_native_overlaps_are_exactly_the_multiply_covered_pixels() -> None:
     bound = overlapping_samples(cov, line, backend="torch")
     assert expected.numel() > 100 and torch.equal(exact, expected)
     assert bool(torch.isin(exact, bound).all()) and bound.numel() >= exact.numel()
+
+
+@pytest.mark.parametrize("with_keep", [True, False])
+def test_native_cells_and_slots_equal_torch(with_keep: bool) -> None:
+    """Each sample's cell, the kept cells, their positions and each sample's slot: the same
+    integers from the C kernel as from torch (three frames of a supersampled raster)."""
+    require_kernel("cell_slots", "float32")
+    from flexiclip.render.cell_frames import cell_slots, sample_cells, sample_slots
+
+    corners, edge_p, edge_q = _triangles(300, torch.float32, seed=11)
+    cov = rasterize_triangles(corners, edge_p, edge_q, 64, 48, backend="torch")
+    faces, height, width, ss = 100, 32, 24, 2  # 300 triangles = 3 frames of 100 faces
+    num_cells = 3 * height * width
+    keep = torch.randint(0, num_cells, (50,), generator=torch.Generator().manual_seed(3)) if with_keep else None
+    results = {}
+    for backend in ("torch", "native"):
+        target = sample_cells(cov, faces, height, width, ss, backend=backend)
+        cells, position = cell_slots(target, keep, num_cells, backend=backend)
+        results[backend] = (target, cells, position, sample_slots(target, position, backend=backend))
+    for a, b in zip(results["torch"], results["native"]):
+        assert a.dtype == b.dtype and torch.equal(a, b)
+    target, cells, _, slots = results["native"]
+    assert target.numel() > 1000 and torch.equal(cells.index_select(0, slots), target)  # cells[slot] is the cell
+    if keep is not None:
+        assert bool(torch.isin(keep, cells).all())

@@ -23,7 +23,7 @@ import numpy as np
 import torch
 from torch import Tensor, nn
 
-from flexiclip.render.cell_frames import CellFrames, cell_slots
+from flexiclip.render.cell_frames import CellFrames, cell_slots, sample_cells, sample_slots
 from flexiclip.render.composite import channel_base, composite_over
 from flexiclip.render.render_config import RenderConfig
 from flexiclip.render.overlap import TURN_BIN, order_overlapping, transmittance
@@ -280,13 +280,9 @@ class MeshRenderer(nn.Module):
         cov = rasterize_triangles(
             (corners.detach() * k).flatten(0, 1), self.edge_p.repeat(n, 1), self.edge_q.repeat(n, 1), Hs, Ws
         )
-        st = cov.span_tri
-        frame = torch.div(st, Fa, rounding_mode="floor")
-        line = frame * Hs + cov.span_row
-        span_target = (frame * H + torch.div(cov.span_row, ss, rounding_mode="floor")) * W
-
+        line = torch.div(cov.span_tri, Fa, rounding_mode="floor") * Hs + cov.span_row
         span, col = cov.sample_span, cov.col
-        target = span_target.index_select(0, span) + torch.div(col, ss, rounding_mode="floor")
+        target = sample_cells(cov, Fa, H, W, ss)
         multi = overlapping_samples(cov, line)
         # one scatter into the flat (n, 4, H, W) buffer (channel c of a cell at base + c · stride),
         # or the (4, P) buffer of the touched cells (keep given); samples of multiply covered
@@ -302,7 +298,7 @@ class MeshRenderer(nn.Module):
             length, shape, stride = 4 * kept_cells.numel(), (4, kept_cells.numel()), kept_cells.numel()
 
             def to_base(cell: Tensor) -> Tensor:
-                return position.index_select(0, cell).to(torch.int64) - 1
+                return sample_slots(cell, position)
 
         def to_flat(cell: Tensor) -> Tensor:
             return to_base(cell)[None] + stride * torch.arange(4, device=cell.device)[:, None]
