@@ -8,6 +8,7 @@ C compiler is found.
 
 * ``rasterize.c``: scan conversion into spans and samples, bit-identical to the torch code,
   and the count of overlapping samples.
+* ``cell_slots.c``: each sample's output cell and its slot among the touched cells.
 * ``shade.c``: the renderer's texture reads and scatter, forward and backward.
 * ``banded_attention.c``: the spatial attention over each frame's window of frames.
 * ``euler_steps.c``: the Euler loop's temporal attention and SiLU passes.
