@@ -80,3 +80,29 @@ def test_frames_of_another_size_than_the_target_are_an_input_error() -> None:
     frames = CellFrames(torch.zeros(1, dtype=torch.int64), torch.ones(3, 1), torch.ones(1, 1), (3, 3, 16, 16))
     with pytest.raises(Exception, match="same --frames and --size"):
         guidance.on_cells(frames)
+
+
+@pytest.mark.parametrize("backend", ["torch", "native"])
+@pytest.mark.parametrize("order", ["sorted", "shuffled"])
+def test_box_average_is_the_dense_ceil_mode_pool(backend: str, order: str) -> None:
+    """Both backends equal ``avg_pool2d(ceil_mode=True)`` of the dense video (edge boxes of 37 × 29
+    at factor 4 are partial), cells in order or not; the C walk's fallback handles the latter."""
+    from flexiclip.guidance.cell_pyramid import box_average
+    from tests._support.native import require_kernel
+
+    if backend == "native":
+        require_kernel("box_average", "float64")
+    gen = torch.Generator().manual_seed(4)
+    video, cells = _sparse_video(3, 37, 29, gen)
+    values = (video.transpose(0, 1).reshape(3, -1)[:, cells] - 1.0).requires_grad_(True)  # zero elsewhere
+    if order == "shuffled":
+        perm = torch.randperm(cells.numel(), generator=gen)
+        cells, values = cells[perm], values.detach()[:, perm].requires_grad_(True)
+    coarse = box_average(values, cells, 3, 37, 29, 4, backend=backend)
+    dense = (video - 1.0).requires_grad_(True)
+    pooled = torch.nn.functional.avg_pool2d(dense, 4, ceil_mode=True)  # (n, 3, 10, 8)
+    torch.testing.assert_close(coarse.view(3, 3, 10, 8).transpose(0, 1), pooled, rtol=1e-12, atol=1e-12)
+    weights = torch.randn(coarse.shape, generator=gen, dtype=torch.float64)
+    (grad,) = torch.autograd.grad((coarse * weights).sum(), values)
+    (dense_grad,) = torch.autograd.grad((pooled * weights.view(3, 3, 10, 8).transpose(0, 1)).sum(), dense)
+    torch.testing.assert_close(grad, dense_grad.transpose(0, 1).reshape(3, -1)[:, cells], rtol=1e-12, atol=1e-12)

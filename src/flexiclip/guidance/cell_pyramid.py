@@ -4,28 +4,94 @@ Where neither the render nor the target differs from the background, the residua
 ``X − X_ref`` and the flow difference ``X_J − X_{J^P}`` are exactly zero. So the sums of
 :func:`~flexiclip.guidance.pyramid_sums.pyramid_sums` need only the cells where the
 render's samples fall or the target is not background: the finest level is a sum over
-the cells, a coarse level box-averages the cells' residuals into its coarse grid (an
-``index_add``) before the same smoothing, and the flow score is a sum over the cells.
-Plain autograd on ``(3, P)`` tensors; the results equal the dense ones to rounding.
+the cells, a coarse level box-averages the cells' residuals into its coarse grid
+(:func:`box_average`: a C kernel on the CPU, else an ``index_add``) before the same
+smoothing, and the flow score is a sum over the cells. The results equal the dense ones
+to rounding.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
+from typing import Any
 
 import torch
 from torch import Tensor
+from torch.autograd.function import FunctionCtx
 
 from flexiclip.guidance.pyramid_sums import smooth_binomial
+from flexiclip.native.box_average import BoxKernel, box_kernel
 from flexiclip.render.cell_frames import CellFrames
 
-__all__ = ["cell_pyramid_sums", "window_counts"]
+__all__ = ["box_average", "cell_pyramid_sums", "window_counts"]
 
 
 def window_counts(length: int, factor: int, device: torch.device) -> Tensor:
     """``(⌈length / factor⌉,)`` pixels in each box of ``avg_pool2d(…, factor, ceil_mode=True)`` along an axis."""
     starts = torch.arange(0, length, factor, device=device)
     return torch.clamp(length - starts, max=factor)
+
+
+class _BoxAverage(torch.autograd.Function):
+    """:func:`box_average` in C (``box_average.c``), differentiable in the values."""
+
+    @staticmethod
+    def forward(ctx: FunctionCtx, values: Tensor, cells: Tensor, kernel: BoxKernel, frames: int, height: int,
+                width: int, factor: int) -> Tensor:
+        ctx.save_for_backward(cells)
+        ctx.args = (kernel, values.shape[1], height, width, factor)  # type: ignore[attr-defined]
+        return kernel.forward(cells, values.contiguous(), frames, height, width, factor)
+
+    @staticmethod
+    def backward(ctx: Any, d_coarse: Tensor) -> tuple[Tensor | None, ...]:
+        (cells,) = ctx.saved_tensors
+        kernel, num_values, height, width, factor = ctx.args
+        return kernel.backward(cells, d_coarse.contiguous(), num_values, height, width, factor), *([None] * 6)
+
+
+def box_average(values: Tensor, cells: Tensor, frames: int, height: int, width: int, factor: int,
+                backend: str = "auto") -> Tensor:
+    """``(C, n·h·w)``: ``avg_pool2d(…, factor, ceil_mode=True)`` of the dense video of ``values`` at ``cells``.
+
+    Parameters
+    ----------
+    values : Tensor
+        ``(C, P)`` values at the cells; every other pixel of the ``(n, C, H, W)`` video is zero.
+    cells : Tensor
+        ``(P,)`` int64 distinct cells ``frame · H W + row · W + column``.
+    frames, height, width : int
+        ``n``, ``H``, ``W``.
+    factor : int
+        The box side; the grid is ``h = ⌈H / factor⌉`` by ``w = ⌈W / factor⌉``.
+    backend : str
+        ``auto`` (default): the C kernel of :mod:`flexiclip.native.box_average` where it runs,
+        else torch; ``native`` (or ``RuntimeError``); ``torch``. The same values to rounding.
+
+    Returns
+    -------
+    Tensor
+        ``(C, n·h·w)``, differentiable in ``values``.
+    """
+    if backend not in ("auto", "native", "torch"):
+        raise ValueError(f"backend must be auto, native or torch, got {backend!r}")
+    kernel = None if backend == "torch" else box_kernel(values.dtype, values.device)
+    if kernel is not None:
+        apply: Callable[..., Tensor] = _BoxAverage.apply
+        return apply(values, cells.to(torch.int64).contiguous(), kernel, frames, height, width, factor)
+    if backend == "native":
+        raise RuntimeError(f"the C box-average kernel cannot run here ({values.dtype} on {values.device}, "
+                           "or no C compiler)")
+    frame = torch.div(cells, height * width, rounding_mode="floor")
+    pixel = cells - frame * (height * width)
+    row = torch.div(pixel, width, rounding_mode="floor")
+    col = pixel - row * width
+    rows = window_counts(height, factor, values.device)
+    cols = window_counts(width, factor, values.device)
+    h, w = rows.numel(), cols.numel()
+    box_row, box_col = torch.div(row, factor, rounding_mode="floor"), torch.div(col, factor, rounding_mode="floor")
+    box = (frame * h + box_row) * w + box_col
+    share = 1.0 / (rows.index_select(0, box_row) * cols.index_select(0, box_col)).to(values.dtype)
+    return values.new_zeros(values.shape[0], frames * h * w).index_add(1, box, values * share)
 
 
 def cell_pyramid_sums(frames: CellFrames, target: Tensor, factors: Sequence[int],
@@ -52,21 +118,12 @@ def cell_pyramid_sums(frames: CellFrames, target: Tensor, factors: Sequence[int]
     n, _, height, width = frames.shape
     residual = frames.rgb - target  # (3, P)
     sums = []
-    frame = torch.div(frames.cells, height * width, rounding_mode="floor")
-    pixel = frames.cells - frame * (height * width)
-    row = torch.div(pixel, width, rounding_mode="floor")
-    col = pixel - row * width
     for factor in factors:
         if factor <= 1:
             sums.append(residual.square().sum())
             continue
-        rows = window_counts(height, factor, residual.device)
-        cols = window_counts(width, factor, residual.device)
-        h, w = rows.numel(), cols.numel()
-        box_row, box_col = torch.div(row, factor, rounding_mode="floor"), torch.div(col, factor, rounding_mode="floor")
-        box = (frame * h + box_row) * w + box_col
-        share = 1.0 / (rows.index_select(0, box_row) * cols.index_select(0, box_col)).to(residual.dtype)
-        coarse = residual.new_zeros(3, n * h * w).index_add(1, box, residual * share)
+        h, w = -(-height // factor), -(-width // factor)
+        coarse = box_average(residual, frames.cells, n, height, width, factor)
         level = smooth_binomial(coarse.view(3, n, h, w).transpose(0, 1)) * factor
         sums.append(level.square().sum())
     flow = residual.new_zeros(()) if reference is None else (frames.rgb - reference.rgb.detach()).square().sum()

@@ -10,6 +10,7 @@ C compiler is found.
   and the count of overlapping samples.
 * ``cell_slots.c``: each sample's output cell and its slot among the touched cells.
 * ``shade.c``: the renderer's texture reads and scatter, forward and backward.
+* ``box_average.c``: the cell prior's box averages into its coarse grids, and back.
 * ``banded_attention.c``: the spatial attention over each frame's window of frames.
 * ``euler_steps.c``: the Euler loop's temporal attention and SiLU passes.
 * ``simd.h``: what the last two share (``exp``, vector loops over short rows).
