@@ -9,6 +9,7 @@ from pathlib import Path
 import pytest
 import torch
 
+from flexiclip.native import binding
 from flexiclip.native import compile as native_compile
 from flexiclip.render.rasterize import canonical_edge_corners, rasterize_triangles
 from tests._support.native import require_kernel
@@ -19,9 +20,11 @@ def fresh(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> Iterator[Path]:
     """A cache folder of this test's own, and no library loaded before it."""
     monkeypatch.setenv("FLEXICLIP_CACHE", str(tmp_path / "cache"))
     native_compile.load_kernel.cache_clear()
+    binding._bound.cache_clear()  # the bound kernels (or their absence) of earlier tests
     native_compile._failures.clear()
     yield tmp_path / "cache" / "native"
     native_compile.load_kernel.cache_clear()
+    binding._bound.cache_clear()
     native_compile._failures.clear()
 
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import torch
 
-from flexiclip.render.composite import channel_targets, composite_over
+from flexiclip.render.composite import channel_base, channel_rows, composite_over
 
 
 def _elementwise(prem: torch.Tensor, bg: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
@@ -51,10 +51,10 @@ def test_without_gradients_the_result_is_the_same() -> None:
     assert torch.equal(rgb, ref_rgb) and torch.equal(alpha, ref_alpha)
 
 
-def test_channel_targets_lay_out_frames_then_channels() -> None:
+def test_channel_base_and_rows_lay_out_frames_then_channels() -> None:
     frames, h, w = 3, 2, 4
     cells = torch.arange(frames * h * w)
-    flat = channel_targets(cells, h * w)  # (4, S)
+    flat = channel_rows(channel_base(cells, h * w), h * w)  # (4, S)
     buffer = torch.full((frames * 4 * h * w,), -1)
     for c in range(4):
         buffer[flat[c]] = cells * 10 + c

@@ -21,6 +21,7 @@ from torch.autograd.function import FunctionCtx
 
 from flexiclip.guidance.pyramid_sums import smooth_binomial
 from flexiclip.native.box_average import BoxKernel, box_kernel
+from flexiclip.native.binding import check_backend, native_missing
 from flexiclip.render.cell_frames import CellFrames
 
 __all__ = ["box_average", "cell_pyramid_sums", "window_counts"]
@@ -72,15 +73,12 @@ def box_average(values: Tensor, cells: Tensor, frames: int, height: int, width: 
     Tensor
         ``(C, n·h·w)``, differentiable in ``values``.
     """
-    if backend not in ("auto", "native", "torch"):
-        raise ValueError(f"backend must be auto, native or torch, got {backend!r}")
+    check_backend(backend)
     kernel = None if backend == "torch" else box_kernel(values.dtype, values.device)
     if kernel is not None:
         apply: Callable[..., Tensor] = _BoxAverage.apply
         return apply(values, cells.to(torch.int64).contiguous(), kernel, frames, height, width, factor)
-    if backend == "native":
-        raise RuntimeError(f"the C box-average kernel cannot run here ({values.dtype} on {values.device}, "
-                           "or no C compiler)")
+    native_missing(backend, "box-average kernel", f"{values.dtype} on {values.device}")
     frame = torch.div(cells, height * width, rounding_mode="floor")
     pixel = cells - frame * (height * width)
     row = torch.div(pixel, width, rounding_mode="floor")

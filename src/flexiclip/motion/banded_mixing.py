@@ -18,6 +18,7 @@ from torch import Tensor
 from torch.autograd.function import FunctionCtx
 
 from flexiclip.native.banded_attention import BandedKernel, banded_kernel
+from flexiclip.native.binding import check_backend, native_missing
 
 __all__ = ["banded_mix"]
 
@@ -69,13 +70,10 @@ def banded_mix(q: Tensor, k: Tensor, v: Tensor, window: int, backend: str = "aut
     Tensor
         ``(N, F, H, d)``, differentiable in ``q``, ``k`` and ``v``.
     """
-    if backend not in ("auto", "native", "torch"):
-        raise ValueError(f"backend must be auto, native or torch, got {backend!r}")
+    check_backend(backend)
     kernel = None if backend == "torch" else banded_kernel(q.dtype, q.device, window)
     if kernel is None:
-        if backend == "native":
-            raise RuntimeError(f"the C attention kernel cannot run here ({q.dtype} on {q.device}, window {window}, "
-                               "or no C compiler)")
+        native_missing(backend, "attention kernel", f"{q.dtype} on {q.device}, window {window}")
         return _mix_torch(q, k, v, window)
     apply: Callable[..., Tensor] = _BandedMix.apply
     return apply(q, k, v, window, kernel)

@@ -28,6 +28,7 @@ from torch import Tensor
 from torch.autograd.function import FunctionCtx
 
 from flexiclip.motion.euler_loop_native import backward_native, forward_native
+from flexiclip.native.binding import check_backend, native_missing
 from flexiclip.native.euler_steps import EulerSteps, euler_steps_kernel
 
 __all__ = ["euler_integrate"]
@@ -192,11 +193,9 @@ def euler_integrate(q_frames: Tensor, kv_frames: Tensor, pre_frames: Tensor, kv_
     Tensor
         ``(N, F, 4)`` states ``vec(J^R_t)``; row 0 is zero.
     """
-    if backend not in ("auto", "native", "torch"):
-        raise ValueError(f"backend must be auto, native or torch, got {backend!r}")
+    check_backend(backend)
     steps = None if backend == "torch" else euler_steps_kernel(q_frames.dtype, q_frames.device, window)
-    if steps is None and backend == "native":
-        raise RuntimeError(f"the C Euler-step kernel cannot run here ({q_frames.dtype} on {q_frames.device}, "
-                           f"window {window}, or no C compiler)")
+    if steps is None:
+        native_missing(backend, "Euler-step kernel", f"{q_frames.dtype} on {q_frames.device}, window {window}")
     apply: Callable[..., Tensor] = _EulerLoop.apply
     return apply(q_frames, kv_frames, pre_frames, kv_state, fold, w2, b2, w3, b3, window, dtau, steps)

@@ -8,28 +8,23 @@ in an autograd function.
 from __future__ import annotations
 
 import ctypes
-from functools import lru_cache
 
 import torch
 from torch import Tensor
 
-from flexiclip.native.compile import load_kernel
+from flexiclip.native.binding import bound, ptr
 
 __all__ = ["MAX_WINDOW", "BandedKernel", "banded_kernel"]
 
 #: The C code's bound on the window (its stack buffers).
 MAX_WINDOW = 64
-_REALS = {torch.float32: "float32", torch.float64: "float64"}
 
-
-def _ptr(t: Tensor) -> ctypes.c_void_p:
-    return ctypes.c_void_p(t.data_ptr())
 
 
 class BandedKernel:
     """``banded_forward`` and ``banded_backward`` of one precision (see ``banded_attention.c``)."""
 
-    def __init__(self, lib: ctypes.CDLL) -> None:
+    def __init__(self, lib: ctypes.CDLL, _real: object = None) -> None:
         i64, ptr = ctypes.c_int64, ctypes.c_void_p
         self._forward, self._backward = lib.banded_forward, lib.banded_backward
         self._forward.argtypes = [i64] * 7 + [ptr] * 5
@@ -43,7 +38,7 @@ class BandedKernel:
         """
         n, f, h, d = q.shape
         out, weights = torch.empty_like(q), q.new_empty(n, f, h, window)
-        self._forward(n, f, h, d, window, 0, f, _ptr(q), _ptr(k), _ptr(v), _ptr(out), _ptr(weights))
+        self._forward(n, f, h, d, window, 0, f, ptr(q), ptr(k), ptr(v), ptr(out), ptr(weights))
         return out, weights
 
     def backward(self, q: Tensor, k: Tensor, v: Tensor, weights: Tensor,
@@ -51,19 +46,11 @@ class BandedKernel:
         """``(d_q, d_k, d_v)`` from the output's gradient ``d_out`` (contiguous, like ``q``)."""
         n, f, h, d = q.shape
         d_q, d_k, d_v = torch.empty_like(q), torch.zeros_like(k), torch.zeros_like(v)
-        self._backward(n, f, h, d, weights.shape[-1], 0, f, _ptr(q), _ptr(k), _ptr(v), _ptr(weights), _ptr(d_out),
-                       _ptr(d_q), _ptr(d_k), _ptr(d_v))
+        self._backward(n, f, h, d, weights.shape[-1], 0, f, ptr(q), ptr(k), ptr(v), ptr(weights), ptr(d_out),
+                       ptr(d_q), ptr(d_k), ptr(d_v))
         return d_q, d_k, d_v
 
 
 def banded_kernel(dtype: torch.dtype, device: torch.device, window: int) -> BandedKernel | None:
     """The kernel for ``dtype`` on ``device`` and this window, or ``None`` where it cannot run."""
-    if device.type != "cpu" or dtype not in _REALS or not 1 <= window <= MAX_WINDOW:
-        return None
-    lib = load_kernel("banded_attention", _REALS[dtype])
-    return None if lib is None else _kernel(lib)
-
-
-@lru_cache(maxsize=4)
-def _kernel(lib: ctypes.CDLL) -> BandedKernel:
-    return BandedKernel(lib)
+    return bound("banded_attention", dtype, device, BandedKernel) if 1 <= window <= MAX_WINDOW else None

@@ -71,30 +71,34 @@ static inline void walk_to(Walk *k, idx cell, idx *box, real *share) {
     *share = (real)1 / ((real)k->rows_in_box * k->col_share[col]);
 }
 
-/* coarse (C, n h w), zero on entry: coarse[c, box(p)] += values[c, p] * share(p) */
-void box_forward(idx P, idx C, idx H, idx W, idx f, idx h, idx w, idx cstride, const idx *cells,
-                 const real *values, real *coarse) {
+/* One walk over the cells: forward (coarse[c, box(p)] += values[c, p] share(p)) or, with
+ * backward set, the gradient (values[c, p] += coarse[c, box(p)] share(p)). */
+static void box_walk(idx P, idx C, idx H, idx W, idx f, idx h, idx w, idx cstride, const idx *cells,
+                     real *values, real *coarse, int backward) {
     Walk k;
     if (walk_init(&k, H, W, f, h, w))
         for (idx p = 0; p < P; ++p) {
             idx box;
             real share;
             walk_to(&k, cells[p], &box, &share);
-            for (idx c = 0; c < C; ++c) coarse[c * cstride + box] += values[c * P + p] * share;
+            for (idx c = 0; c < C; ++c) {
+                if (backward)
+                    values[c * P + p] += coarse[c * cstride + box] * share;
+                else
+                    coarse[c * cstride + box] += values[c * P + p] * share;
+            }
         }
     walk_free(&k);
+}
+
+/* coarse (C, n h w), zero on entry: coarse[c, box(p)] += values[c, p] * share(p) */
+void box_forward(idx P, idx C, idx H, idx W, idx f, idx h, idx w, idx cstride, const idx *cells,
+                 const real *values, real *coarse) {
+    box_walk(P, C, H, W, f, h, w, cstride, cells, (real *)values, coarse, 0);
 }
 
 /* d_values (C, P) += share(p) * d_coarse[c, box(p)] */
 void box_backward(idx P, idx C, idx H, idx W, idx f, idx h, idx w, idx cstride, const idx *cells,
                   const real *d_coarse, real *d_values) {
-    Walk k;
-    if (walk_init(&k, H, W, f, h, w))
-        for (idx p = 0; p < P; ++p) {
-            idx box;
-            real share;
-            walk_to(&k, cells[p], &box, &share);
-            for (idx c = 0; c < C; ++c) d_values[c * P + p] += d_coarse[c * cstride + box] * share;
-        }
-    walk_free(&k);
+    box_walk(P, C, H, W, f, h, w, cstride, cells, d_values, (real *)d_coarse, 1);
 }

@@ -8,60 +8,58 @@ compiler).
 from __future__ import annotations
 
 import ctypes
+from typing import Any
 
 import torch
 from torch import Tensor
 
-from flexiclip.native.compile import load_kernel
+from flexiclip.native.binding import bound, ptr
 
 __all__ = ["mark_slots", "sample_cells", "sample_slots"]
 
 
-def _lib() -> ctypes.CDLL | None:
-    lib = load_kernel("cell_slots", "float32")  # integer code: one build serves every precision
-    if lib is None:
-        return None
-    i64, ptr = ctypes.c_int64, ctypes.c_void_p
-    lib.sample_cells.argtypes = [i64] * 5 + [ptr] * 6
-    lib.mark_slots.argtypes = [i64, ptr, i64, ptr, i64, ptr, ptr]
-    lib.sample_slots.argtypes = [i64, ptr, ptr, ptr]
+def _bind(lib: ctypes.CDLL, _real: Any) -> ctypes.CDLL:
+    i64, addr = ctypes.c_int64, ctypes.c_void_p
+    lib.sample_cells.argtypes = [i64] * 5 + [addr] * 6
+    lib.mark_slots.argtypes = [i64, addr, i64, addr, i64, addr, addr]
+    lib.sample_slots.argtypes = [i64, addr, addr, addr]
     lib.sample_cells.restype = lib.sample_slots.restype = None
     lib.mark_slots.restype = i64
     return lib
 
 
-def _p(t: Tensor) -> ctypes.c_void_p:
-    return ctypes.c_void_p(t.data_ptr())
+def _lib(device: torch.device) -> ctypes.CDLL | None:
+    return bound("cell_slots", torch.float32, device, _bind)  # integer code: one build serves every precision
 
 
 def sample_cells(spans: tuple[Tensor, ...], num_samples: int, faces: int, height: int, width: int,
                  supersample: int) -> Tensor | None:
     """``(S,)`` int64 cell of each sample; ``spans`` = ``(span_tri, span_row, span_c0, span_len, span_start)``."""
-    if spans[0].device.type != "cpu" or (lib := _lib()) is None:
+    if (lib := _lib(spans[0].device)) is None:
         return None
     arrays = [t.to(torch.int64).contiguous() for t in spans]
     target = torch.empty(num_samples, dtype=torch.int64)
-    lib.sample_cells(arrays[0].shape[0], faces, height, width, supersample, *(_p(t) for t in arrays), _p(target))
+    lib.sample_cells(arrays[0].shape[0], faces, height, width, supersample, *(ptr(t) for t in arrays), ptr(target))
     return target
 
 
 def mark_slots(targets: Tensor, keep: Tensor | None, num_cells: int) -> tuple[Tensor, Tensor] | None:
     """``(cells (P,) int64, position (num_cells,) int32)`` as :func:`~flexiclip.render.cell_frames.cell_slots`."""
-    if targets.device.type != "cpu" or (lib := _lib()) is None:
+    if (lib := _lib(targets.device)) is None:
         return None
     targets = targets.to(torch.int64).contiguous()
     keep = (torch.zeros(0, dtype=torch.int64) if keep is None else keep.to(torch.int64)).contiguous()
     position = torch.zeros(num_cells, dtype=torch.int32)
     cells = torch.empty(min(num_cells, targets.numel() + keep.numel()), dtype=torch.int64)
-    count = lib.mark_slots(targets.numel(), _p(targets), keep.numel(), _p(keep), num_cells, _p(position), _p(cells))
+    count = lib.mark_slots(targets.numel(), ptr(targets), keep.numel(), ptr(keep), num_cells, ptr(position), ptr(cells))
     return cells[:count].clone(), position
 
 
 def sample_slots(targets: Tensor, position: Tensor) -> Tensor | None:
     """``(S,)`` int64 ``position[targets] − 1``: each sample's slot."""
-    if targets.device.type != "cpu" or (lib := _lib()) is None:
+    if (lib := _lib(targets.device)) is None:
         return None
     targets, position = targets.to(torch.int64).contiguous(), position.to(torch.int32).contiguous()
     base = torch.empty(targets.numel(), dtype=torch.int64)
-    lib.sample_slots(targets.numel(), _p(targets), _p(position), _p(base))
+    lib.sample_slots(targets.numel(), ptr(targets), ptr(position), ptr(base))
     return base

@@ -8,25 +8,25 @@
 from __future__ import annotations
 
 import ctypes
+from typing import Any
 
 import torch
 from torch import Tensor
 
-from flexiclip.native.compile import load_kernel
+from flexiclip.native.binding import bound, ptr
 
 __all__ = ["overlapping_spans_samples", "rasterize_spans"]
 
-_REALS = {torch.float32: "float32", torch.float64: "float64"}
 #: a * b + c must round twice, as two torch ops do (the spans are compared bit for bit)
 _FLAGS = ("-ffp-contract=off",)
 
 
-def _bind(lib: ctypes.CDLL) -> ctypes.CDLL:
-    i64, ptr = ctypes.c_int64, ctypes.c_void_p
-    lib.rasterize_count.argtypes = [i64] * 4 + [ptr] * 4
-    lib.rasterize_fill.argtypes = [i64] * 4 + [ptr] * 3 + [i64] * 2 + [ptr] * 7
+def _bind(lib: ctypes.CDLL, _real: Any) -> ctypes.CDLL:
+    i64, addr = ctypes.c_int64, ctypes.c_void_p
+    lib.rasterize_count.argtypes = [i64] * 4 + [addr] * 4
+    lib.rasterize_fill.argtypes = [i64] * 4 + [addr] * 3 + [i64] * 2 + [addr] * 7
     lib.rasterize_count.restype = lib.rasterize_fill.restype = None
-    lib.overlapping_fill.argtypes = [i64] * 2 + [ptr] * 6
+    lib.overlapping_fill.argtypes = [i64] * 2 + [addr] * 6
     lib.overlapping_fill.restype = i64
     return lib
 
@@ -50,24 +50,18 @@ def rasterize_spans(corners: Tensor, edge_p: Tensor, edge_q: Tensor, height: int
         As :func:`~flexiclip.render.rasterize.rasterize_triangles`'s ``Coverage`` fields;
         ``None`` where the kernel cannot run.
     """
-    if corners.device.type != "cpu" or corners.dtype not in _REALS:
-        return None
-    lib = load_kernel("rasterize", _REALS[corners.dtype], _FLAGS)
+    lib = bound("rasterize", corners.dtype, corners.device, _bind, _FLAGS)
     if lib is None:
         return None
-    lib = _bind(lib)
     c = corners.detach().contiguous()
     ep, eq = edge_p.to(torch.int64).contiguous(), edge_q.to(torch.int64).contiguous()
     num = int(c.shape[0])
     counts = torch.zeros(2, dtype=torch.int64)
-    p = ctypes.c_void_p
-    lib.rasterize_count(height, width, 0, num, p(c.data_ptr()), p(ep.data_ptr()), p(eq.data_ptr()),
-                        p(counts.data_ptr()))
+    lib.rasterize_count(height, width, 0, num, ptr(c), ptr(ep), ptr(eq), ptr(counts))
     spans, samples = (int(v) for v in counts)
     out = [torch.empty(spans, dtype=torch.int64) for _ in range(5)] + [
         torch.empty(samples, dtype=torch.int64) for _ in range(2)]
-    lib.rasterize_fill(height, width, 0, num, p(c.data_ptr()), p(ep.data_ptr()), p(eq.data_ptr()), 0, 0,
-                       *(p(t.data_ptr()) for t in out))
+    lib.rasterize_fill(height, width, 0, num, ptr(c), ptr(ep), ptr(eq), 0, 0, *(ptr(t) for t in out))
     return tuple(out)
 
 
@@ -79,19 +73,14 @@ def overlapping_spans_samples(line: Tensor, span_c0: Tensor, span_len: Tensor, s
     the other arrays are :class:`~flexiclip.render.rasterize.Coverage`'s. Exact: every such
     sample and no other. ``None`` where the kernel cannot run.
     """
-    if line.device.type != "cpu":
-        return None
-    lib = load_kernel("rasterize", "float32", _FLAGS)
+    lib = bound("rasterize", torch.float32, line.device, _bind, _FLAGS)  # integer code: any build serves
     if lib is None:
         return None
-    lib = _bind(lib)
     if line.numel() == 0:
         return torch.zeros(0, dtype=torch.int64)
     arrays = [t.to(torch.int64).contiguous() for t in (line, span_c0, span_len, span_start)]
     width = int((arrays[1] + arrays[2]).max())
     count = torch.zeros((int(arrays[0].max()) + 1) * width, dtype=torch.uint8)
     out = torch.empty(num_samples, dtype=torch.int64)
-    p = ctypes.c_void_p
-    n = lib.overlapping_fill(arrays[0].shape[0], width, *(p(t.data_ptr()) for t in arrays), p(count.data_ptr()),
-                             p(out.data_ptr()))
+    n = lib.overlapping_fill(arrays[0].shape[0], width, *(ptr(t) for t in arrays), ptr(count), ptr(out))
     return out[:n].clone()

@@ -8,20 +8,15 @@ it in an autograd function.
 from __future__ import annotations
 
 import ctypes
-from functools import lru_cache
 
 import torch
 from torch import Tensor
 
-from flexiclip.native.compile import load_kernel
+from flexiclip.native.binding import bound, ptr
 
 __all__ = ["ShadeKernel", "shade_kernel"]
 
-_REALS = {torch.float32: ("float32", ctypes.c_float), torch.float64: ("float64", ctypes.c_double)}
 
-
-def _ptr(t: Tensor) -> ctypes.c_void_p:
-    return ctypes.c_void_p(t.data_ptr())
 
 
 class ShadeKernel:
@@ -44,28 +39,19 @@ class ShadeKernel:
         ``(6, T)``; ``atlas`` ``(Ha, Wa, 4)`` (both contiguous).
         """
         ha, wa, _ = atlas.shape
-        self._forward(spans[0].shape[0], grid.shape[1], ha, wa, k, inv_ss2, cstride, *(_ptr(t) for t in spans),
-                      _ptr(base), _ptr(grid), _ptr(atlas), _ptr(out))
+        self._forward(spans[0].shape[0], grid.shape[1], ha, wa, k, inv_ss2, cstride, *(ptr(t) for t in spans),
+                      ptr(base), ptr(grid), ptr(atlas), ptr(out))
 
     def backward(self, spans: tuple[Tensor, ...], base: Tensor, grid: Tensor, atlas: Tensor, k: float,
                  inv_ss2: float, cstride: int, d_out: Tensor) -> Tensor:
         """``(6, T)`` gradient of the maps ``grid`` from ``d_out`` (the flat output's gradient)."""
         ha, wa, _ = atlas.shape
         d_grid = torch.zeros_like(grid)
-        self._backward(spans[0].shape[0], grid.shape[1], ha, wa, k, inv_ss2, cstride, *(_ptr(t) for t in spans),
-                       _ptr(base), _ptr(grid), _ptr(atlas), _ptr(d_out), _ptr(d_grid))
+        self._backward(spans[0].shape[0], grid.shape[1], ha, wa, k, inv_ss2, cstride, *(ptr(t) for t in spans),
+                       ptr(base), ptr(grid), ptr(atlas), ptr(d_out), ptr(d_grid))
         return d_grid
 
 
 def shade_kernel(dtype: torch.dtype, device: torch.device) -> ShadeKernel | None:
     """The kernel for ``dtype`` on ``device``, or ``None`` where it cannot run."""
-    if device.type != "cpu" or dtype not in _REALS:
-        return None
-    name, real = _REALS[dtype]
-    lib = load_kernel("shade", name)
-    return None if lib is None else _kernel(lib, real)
-
-
-@lru_cache(maxsize=4)
-def _kernel(lib: ctypes.CDLL, real: type[ctypes.c_float] | type[ctypes.c_double]) -> ShadeKernel:
-    return ShadeKernel(lib, real)
+    return bound("shade", dtype, device, ShadeKernel)

@@ -19,18 +19,10 @@ import torch
 from torch import Tensor
 
 from flexiclip.native import cell_slots as native
+from flexiclip.native.binding import check_backend, native_missing
 from flexiclip.render.rasterize import Coverage
 
 __all__ = ["CellFrames", "cell_slots", "sample_cells", "sample_slots"]
-
-_BACKENDS = ("auto", "native", "torch")
-
-
-def _native_or_none(backend: str, result: object, what: str) -> None:
-    if backend not in _BACKENDS:
-        raise ValueError(f"backend must be auto, native or torch, got {backend!r}")
-    if result is None and backend == "native":
-        raise RuntimeError(f"the C {what} kernel cannot run here (not on the CPU, or no C compiler)")
 
 
 @dataclass
@@ -63,12 +55,13 @@ def sample_cells(cov: Coverage, faces: int, height: int, width: int, supersample
     ``(f H + r // ss) W + c // ss``. ``backend``: ``auto`` (the C kernel where it runs),
     ``native`` or ``torch``; both give the same cells.
     """
+    check_backend(backend)
     if backend != "torch":
         spans = (cov.span_tri, cov.span_row, cov.span_c0, cov.span_len, cov.span_start)
         fast = native.sample_cells(spans, cov.num_samples, faces, height, width, supersample)
-        _native_or_none(backend, fast, "cell")
         if fast is not None:
             return fast
+        native_missing(backend, "cell kernel", f"on {cov.col.device}")
     frame = torch.div(cov.span_tri, faces, rounding_mode="floor")
     span_target = (frame * height + torch.div(cov.span_row, supersample, rounding_mode="floor")) * width
     return span_target.index_select(0, cov.sample_span) + torch.div(cov.col, supersample, rounding_mode="floor")
@@ -76,11 +69,12 @@ def sample_cells(cov: Coverage, faces: int, height: int, width: int, supersample
 
 def sample_slots(targets: Tensor, position: Tensor, backend: str = "auto") -> Tensor:
     """``(S,)`` int64 slot of each cell of ``targets`` among the kept cells (``position`` of :func:`cell_slots`)."""
+    check_backend(backend)
     if backend != "torch":
         fast = native.sample_slots(targets, position)
-        _native_or_none(backend, fast, "slot")
         if fast is not None:
             return fast
+        native_missing(backend, "slot kernel", f"on {targets.device}")
     return position.index_select(0, targets).to(torch.int64) - 1
 
 
@@ -104,11 +98,12 @@ def cell_slots(targets: Tensor, keep: Tensor | None, num_cells: int,
         each kept cell (``cells[position[c] − 1] == c``), the count of kept cells up to
         ``c`` at any cell. ``backend`` as :func:`sample_cells`'s.
     """
+    check_backend(backend)
     if backend != "torch":
         fast = native.mark_slots(targets, keep, num_cells)
-        _native_or_none(backend, fast, "slot")
         if fast is not None:
             return fast
+        native_missing(backend, "slot kernel", f"on {targets.device}")
     mark = torch.zeros(num_cells, dtype=torch.int32, device=targets.device)
     mark.index_fill_(0, targets, 1)
     if keep is not None and keep.numel():

@@ -1,8 +1,8 @@
 """The renderer's frame buffer: channel-major scatter targets and the composite over the background.
 
-:func:`channel_targets` places every sample's four channels in one flat ``(n, 4, H, W)``
-buffer (:func:`channel_base`: where channel 0 lies), so that all samples (and the
-front-to-back composite of overlapping ones) are one scatter each. :func:`composite_over` turns that premultiplied
+:func:`channel_base` and :func:`channel_rows` place every sample's four channels in one
+flat ``(n, 4, H, W)`` buffer, so that all samples (and the front-to-back composite of
+overlapping ones) are one scatter each. :func:`composite_over` turns that premultiplied
 buffer into the RGB frames over the background and the coverage, as one autograd node:
 on video-sized tensors (``24 × 4 × 256²``) each elementwise pass costs milliseconds,
 and autograd's version (two clamps, a product, a sum, two slice gradients into zeroed
@@ -18,7 +18,7 @@ import torch
 from torch import Tensor
 from torch.autograd.function import FunctionCtx
 
-__all__ = ["channel_base", "channel_targets", "composite_over"]
+__all__ = ["channel_base", "channel_rows", "composite_over"]
 
 
 def channel_base(target: Tensor, pixels: int) -> Tensor:
@@ -30,9 +30,10 @@ def channel_base(target: Tensor, pixels: int) -> Tensor:
     return target + 3 * pixels * torch.div(target, pixels, rounding_mode="floor")
 
 
-def channel_targets(target: Tensor, pixels: int) -> Tensor:
-    """``(4, S)`` flat indices of all four channels (:func:`channel_base` ``+ c · H W``)."""
-    return channel_base(target, pixels)[None] + pixels * torch.arange(4, device=target.device)[:, None]
+def channel_rows(base: Tensor, stride: int) -> Tensor:
+    """``(4, S)`` flat indices ``base + c · stride`` of the four channels of ``(S,)`` channel-0 indices."""
+    return base[None] + stride * torch.arange(4, device=base.device)[:, None]
+
 
 
 def _blend(prem: Tensor, bg: Tensor) -> tuple[Tensor, Tensor, Tensor]:

@@ -24,7 +24,7 @@ import torch
 from torch import Tensor, nn
 
 from flexiclip.render.cell_frames import CellFrames, cell_slots, sample_cells, sample_slots
-from flexiclip.render.composite import channel_base, composite_over
+from flexiclip.render.composite import channel_base, channel_rows, composite_over
 from flexiclip.render.render_config import RenderConfig
 from flexiclip.render.overlap import TURN_BIN, order_overlapping, transmittance
 from flexiclip.render.rasterize import canonical_edge_corners, overlapping_samples, rasterize_triangles
@@ -301,7 +301,7 @@ class MeshRenderer(nn.Module):
                 return sample_slots(cell, position)
 
         def to_flat(cell: Tensor) -> Tensor:
-            return to_base(cell)[None] + stride * torch.arange(4, device=cell.device)[:, None]
+            return channel_rows(to_base(cell), stride)
 
         base = to_base(target)
         if multi.numel():

@@ -24,6 +24,7 @@ import torch
 from torch import Tensor
 
 from flexiclip.native.rasterize import overlapping_spans_samples, rasterize_spans
+from flexiclip.native.binding import check_backend, native_missing
 
 #: Corner pairs of a triangle's three edges (a→b, b→c, c→a).
 _EDGE_CORNERS = ((0, 1), (1, 2), (2, 0))
@@ -138,15 +139,12 @@ def rasterize_triangles(
     Coverage
         One sample per covered pixel centre and triangle.
     """
-    if backend not in ("auto", "native", "torch"):
-        raise ValueError(f"backend must be auto, native or torch, got {backend!r}")
+    check_backend(backend)
     if backend != "torch":
         spans = rasterize_spans(corners, edge_p, edge_q, height, width)
         if spans is not None:
             return Coverage(*spans)
-        if backend == "native":
-            raise RuntimeError(f"the C rasteriser cannot run here ({corners.dtype} on {corners.device}, "
-                               "or no C compiler)")
+        native_missing(backend, "rasteriser", f"{corners.dtype} on {corners.device}")
     device = corners.device
     c = corners.detach()
     finite = torch.isfinite(c).flatten(1).all(dim=1)
@@ -219,14 +217,12 @@ def overlapping_samples(cov: Coverage, line: Tensor, backend: str = "auto") -> T
     Tensor
         ``(K,)`` int64 sample indices, ascending and unique.
     """
-    if backend not in ("auto", "native", "torch"):
-        raise ValueError(f"backend must be auto, native or torch, got {backend!r}")
+    check_backend(backend)
     if backend != "torch":
         exact = overlapping_spans_samples(line, cov.span_c0, cov.span_len, cov.span_start, cov.num_samples)
         if exact is not None:
             return exact
-        if backend == "native":
-            raise RuntimeError("the C overlap count cannot run here (not on the CPU, or no C compiler)")
+        native_missing(backend, "overlap count", f"on {line.device}")
     device = line.device
     R = line.shape[0]
     if R == 0:

@@ -18,6 +18,8 @@ from torch import Tensor
 from torch.autograd.function import FunctionCtx
 
 from flexiclip.native.shade import ShadeKernel, shade_kernel
+from flexiclip.native.binding import check_backend, native_missing
+from flexiclip.render.composite import channel_rows
 from flexiclip.render.rasterize import Coverage
 from flexiclip.render.texture_atlas import sample_atlas
 
@@ -58,7 +60,7 @@ def _shade_torch(grid: Tensor, cov: Coverage, base: Tensor, cstride: int, atlas:
     gx = torch.addcmul(icpt_x.index_select(0, span), (ga[0] / k).index_select(0, span), colf)
     gy = torch.addcmul(icpt_y.index_select(0, span), (ga[3] / k).index_select(0, span), colf)
     vals = sample_atlas(atlas, gx, gy)  # (4, S)
-    flat = base[None] + cstride * torch.arange(4, device=base.device)[:, None]
+    flat = channel_rows(base, cstride)
     flat[:, base < 0] = length  # the buffer's last element: left out
     return vals.new_zeros(length + 1).index_add_(0, flat.flatten(), vals.flatten(), alpha=1.0 / (ss * ss))
 
@@ -94,15 +96,12 @@ def shade_spans(grid: Tensor, cov: Coverage, base: Tensor, cstride: int, atlas: 
     Tensor
         ``(length + 1,)`` in ``grid``'s dtype, differentiable in ``grid``.
     """
-    if backend not in ("auto", "native", "torch"):
-        raise ValueError(f"backend must be auto, native or torch, got {backend!r}")
+    check_backend(backend)
     kernel = None
     if backend != "torch" and not atlas.requires_grad:
         kernel = shade_kernel(grid.dtype, grid.device)
     if kernel is None:
-        if backend == "native":
-            raise RuntimeError(f"the C shading kernel cannot run here ({grid.dtype} on {grid.device}, "
-                               "a texture that needs a gradient, or no C compiler)")
+        native_missing(backend, "shading kernel", f"{grid.dtype} on {grid.device}, a texture that needs a gradient")
         return _shade_torch(grid, cov, base, cstride, atlas, k, ss, length)
     spans = (cov.span_tri, cov.span_row, cov.span_c0, cov.span_len, cov.span_start)
     texels = atlas[0].to(grid.dtype).permute(1, 2, 0).contiguous()  # (Ha, Wa, 4): a view of a channels-last atlas
