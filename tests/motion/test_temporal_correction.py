@@ -241,15 +241,17 @@ def test_float32_forward_matches_the_formulation_to_rounding() -> None:
 
 
 
-def test_project_of_two_parts_is_the_layer_of_their_concatenation():
+def test_project_of_three_parts_is_the_layer_of_their_concatenation():
     from flexiclip.motion.temporal_correction import project
 
     gen = torch.Generator().manual_seed(0)
     layer = torch.nn.Linear(24, 32).double()
     state = torch.randn(5, 7, 4, generator=gen, dtype=torch.float64, requires_grad=True)
-    context = torch.randn(5, 7, 20, generator=gen, dtype=torch.float64)
+    time = torch.randn(5, 6, generator=gen, dtype=torch.float64)
+    face = torch.randn(7, 14, generator=gen, dtype=torch.float64)
     whole = state.detach().clone().requires_grad_(True)
-    split = project(layer, (state, context))
+    split = project(layer, (state, time, face))
+    context = torch.cat((time[:, None].expand(5, 7, 6), face[None].expand(5, 7, 14)), dim=-1)
     joined = layer(torch.cat((whole, context), dim=-1))
     torch.testing.assert_close(split, joined, rtol=1e-13, atol=1e-13)
     weights = torch.randn(5, 7, 32, generator=gen, dtype=torch.float64)
@@ -258,3 +260,22 @@ def test_project_of_two_parts_is_the_layer_of_their_concatenation():
     for a, b in zip(grads, grads_joined):
         torch.testing.assert_close(a, b, rtol=1e-12, atol=1e-12)
     assert project(layer, context.new_ones(2, 24)).shape == (2, 32)  # a plain tensor: the layer itself
+
+
+def test_separable_linear_is_the_dense_product_with_its_gradients():
+    from flexiclip.motion.temporal_correction import separable_linear
+
+    gen = torch.Generator().manual_seed(1)
+    time = torch.randn(6, 5, generator=gen, dtype=torch.float64)
+    face = torch.randn(9, 15, generator=gen, dtype=torch.float64)
+    w_t, w_f, b, extra = (torch.randn(*s, generator=gen, dtype=torch.float64, requires_grad=True)
+                          for s in ((64, 5), (64, 15), (64,), (9, 64)))
+    out = separable_linear(time, face, w_t, w_f, b, face_extra=extra)
+    dense = torch.cat((time[:, None].expand(6, 9, 5), face[None].expand(6, 9, 15)), dim=-1)
+    ref = torch.nn.functional.linear(dense, torch.cat((w_t, w_f), dim=1), b) + extra
+    assert out.shape == (6, 9, 64) and out.is_contiguous()
+    torch.testing.assert_close(out, ref, rtol=1e-13, atol=1e-13)
+    weights = torch.randn(6, 9, 64, generator=gen, dtype=torch.float64)
+    for a, r in zip(torch.autograd.grad((out * weights).sum(), [w_t, w_f, b, extra]),
+                    torch.autograd.grad((ref * weights).sum(), [w_t, w_f, b, extra])):
+        torch.testing.assert_close(a, r, rtol=1e-12, atol=1e-12)

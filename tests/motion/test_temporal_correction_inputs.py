@@ -101,7 +101,9 @@ def test_banded_attention_of_whole_tokens_is_the_masked_forward(window: int) -> 
     torch.manual_seed(0)
     attention = WindowAttention(6, 6, 8, 2).double()
     frames, faces = 5, 3  # N ≠ F: the frames are the first axis
-    tokens = torch.randn(frames, faces, 6, dtype=torch.float64)
+    state = torch.randn(frames, faces, 4, dtype=torch.float64)
+    time, face = torch.randn(frames, 1, dtype=torch.float64), torch.randn(faces, 1, dtype=torch.float64)
+    tokens = torch.cat((state, time[:, None].expand(frames, faces, 1), face[None].expand(frames, faces, 1)), dim=-1)
     lag = torch.arange(frames)[:, None] - torch.arange(frames)[None, :]
     band = (lag >= 0) & (lag < window)
     by_face = tokens.transpose(0, 1)  # (F, N, D)
@@ -109,5 +111,5 @@ def test_banded_attention_of_whole_tokens_is_the_masked_forward(window: int) -> 
     out = banded_attention(attention, tokens, window)
     assert out.shape == (frames, faces, 8)
     torch.testing.assert_close(out, expected, rtol=0, atol=1e-12)
-    parts = banded_attention(attention, (tokens[..., :4], tokens[..., 4:]), window)
+    parts = banded_attention(attention, (state, time, face), window)  # the token's three parts
     torch.testing.assert_close(parts, expected, rtol=0, atol=1e-12)

@@ -91,26 +91,64 @@ class TemporalConfig:
     enabled: bool = True
 
 
-#: Tokens ``(..., D)``, or two parts ``(state (..., S), context (..., D − S))`` whose concatenation
-#: they are, the context a constant (see :func:`project`).
-Tokens = Tensor | tuple[Tensor, Tensor]
+#: Tokens ``(N, F, D)``, or three parts ``(state (N, F, S), time (N, E), face (F, C))``: the token of
+#: frame ``n`` and face ``f`` is ``[state[n, f], time[n], face[f]]``, time and face constants (see
+#: :func:`project`).
+Tokens = Tensor | tuple[Tensor, Tensor, Tensor]
+
+
+def separable_linear(time: Tensor, face: Tensor, weight_time: Tensor, weight_face: Tensor,
+                     bias: Tensor | None = None, face_extra: Tensor | None = None) -> Tensor:
+    """``linear(cat(time[n], face[f]), [W_t, W_f], b)`` for every frame ``n`` and face ``f``.
+
+    A product over the ``N + F`` rows of the two parts, broadcast to ``(N, F, out)``,
+    instead of one over the ``N · F`` rows of their concatenation: the token context is
+    a frame's time encoding beside a face's context, so its projections (and their weight
+    gradients, sums over the broadcast) cost ``1/F`` and ``1/N`` of the dense ones.
+
+    Parameters
+    ----------
+    time : Tensor
+        ``(N, E)`` per-frame features.
+    face : Tensor
+        ``(F, C)`` per-face features.
+    weight_time, weight_face : Tensor
+        ``(out, E)`` and ``(out, C)``: the layer's columns of each part.
+    bias : Tensor, optional
+        ``(out,)``.
+    face_extra : Tensor, optional
+        ``(F, out)`` added to every frame (another per-face term).
+
+    Returns
+    -------
+    Tensor
+        ``(N, F, out)``, contiguous.
+    """
+    per_face = nn.functional.linear(face, weight_face)
+    if face_extra is not None:
+        per_face = per_face + face_extra
+    return nn.functional.linear(time, weight_time, bias)[:, None, :] + per_face[None, :, :]
 
 
 def project(layer: nn.Linear, tokens: Tokens) -> Tensor:
-    """``layer(tokens)``; of two parts ``(state, context)``, as two products.
+    """``layer(tokens)``; of three parts ``(state, time, face)``, without their concatenation.
 
-    ``layer(cat(state, context))`` equals ``state · W_sᵀ + context · W_cᵀ + b``. With the
-    context a constant, autograd then computes no gradient for its columns: the
-    temporal module's tokens are 4 columns of ``J`` and 20 of time and face context, so
-    their projections' input gradient is a sixth of the full one.
+    ``layer(cat(state, time, face))`` equals ``state · W_sᵀ + (time · W_tᵀ + b) + face · W_fᵀ``,
+    the last two by :func:`separable_linear`. With time and face constants, autograd computes
+    no gradient for their columns: the temporal module's tokens are 4 columns of ``J`` and 20
+    of time and face context, so their projections' input gradient is a sixth of the full one,
+    and the context's product is over ``N + F`` rows instead of ``N · F``.
     """
     if isinstance(tokens, Tensor):
         out: Tensor = layer(tokens)
         return out
-    state, context = tokens
-    width = state.shape[-1]
-    parts = nn.functional.linear(context, layer.weight[:, width:], layer.bias)
-    return parts.add_(nn.functional.linear(state, layer.weight[:, :width]))
+    state, time, face = tokens
+    width, num_frames, num_faces = state.shape[-1], state.shape[0], state.shape[1]
+    w_state, w_time, w_face = layer.weight.split((width, time.shape[-1], face.shape[-1]), dim=1)
+    context = separable_linear(time, face, w_time, w_face, layer.bias)
+    # one product with the context as its added term (no second pass over the output)
+    return torch.addmm(context.view(num_frames * num_faces, -1), state.reshape(num_frames * num_faces, width),
+                       w_state.t()).view(num_frames, num_faces, -1)
 
 
 class WindowAttention(nn.Module):
@@ -143,12 +181,12 @@ class WindowAttention(nn.Module):
         self.out = nn.Linear(key_dim, key_dim)
 
     def queries(self, query: Tokens) -> Tensor:
-        """``(..., query_dim)`` (or its two parts, see :func:`project`) → ``(..., H, d)``."""
+        """``(..., query_dim)`` (or its three parts, see :func:`project`) → ``(..., H, d)``."""
         heads: Tensor = project(self.query, query).unflatten(-1, (self.num_heads, self.head_dim))
         return heads
 
     def keys_values(self, tokens: Tokens) -> tuple[Tensor, Tensor]:
-        """``(..., token_dim)`` (or its two parts) → keys and values, each ``(..., H, d)``."""
+        """``(..., token_dim)`` (or its three parts) → keys and values, each ``(..., H, d)``."""
         shape = (self.num_heads, self.head_dim)
         return project(self.key, tokens).unflatten(-1, shape), project(self.value, tokens).unflatten(-1, shape)
 
@@ -223,7 +261,7 @@ def banded_attention(attention: WindowAttention, tokens: Tokens, window: int) ->
         Projections and heads.
     tokens : Tensor or tuple of Tensor
         ``(N, F, D)`` tokens of ``N`` frames and ``F`` faces (query and token widths equal),
-        or their two parts (:func:`project`).
+        or their three parts (:func:`project`).
     window : int
         ``W ≥ 1`` frames seen by each query.
 
@@ -317,11 +355,9 @@ class TemporalCorrection(nn.Module):
         dtau = 1.0 / (num_frames - 1)
         time = time_features(tau, self.config.time_frequencies)  # (N, E)
         eye = torch.eye(2, dtype=dtype, device=device)
-        ctx = face_context.expand(num_frames, num_faces, self.context_dim)
-        time_f = time[:, None, :].expand(num_frames, num_faces, time.shape[1])
-        context = torch.cat((time_f, ctx), dim=-1)  # (N, F, E + C)
-        # the spatial tokens [vec(J^P − I), context] (N, F, D), in two parts: no gradient for the context's columns
-        spatial_tokens = ((jac_spatial - eye).flatten(2), context)
+        # the spatial tokens [vec(J^P − I), time, face context] (N, F, D), in three parts: the context's
+        # products are over N + F rows (separable_linear), and nothing computes a gradient for its columns
+        spatial_tokens = ((jac_spatial - eye).flatten(2), time, face_context)
 
         # Attention #1 does not depend on J^R: all frames at once, frame t seeing
         # frames t−W+1 … t (a banded causal window, see banded_attention).
@@ -334,16 +370,21 @@ class TemporalCorrection(nn.Module):
         temporal, first = self.temporal_attention, self.rate[0]
         assert isinstance(first, nn.Linear)  # f_R's first layer (for the type checker)
         key_dim, head_dim = self.config.key_dim, temporal.head_dim
+        time_dim = time.shape[1]
         q_frames = temporal.queries(spatial_tokens) * (1.0 / math.sqrt(head_dim))  # (N, F, H, d)
         kv_weight = torch.cat((temporal.key.weight, temporal.value.weight), dim=0)  # (2K, 4 + E + C)
         kv_bias = torch.cat((temporal.value.bias.new_zeros(key_dim), temporal.value.bias))
-        kv_state, kv_ctx_weight = kv_weight.split((4, kv_weight.shape[1] - 4), dim=1)
-        kv_frames = nn.functional.linear(context[:-1], kv_ctx_weight, kv_bias)  # (N-1, F, 2K)
-        w_j0, w_spatial, w_temporal, w_context = first.weight.split((4, key_dim, key_dim, context.shape[-1]), dim=1)
+        kv_state, kv_time, kv_face = kv_weight.split((4, time_dim, self.context_dim), dim=1)
+        kv_frames = separable_linear(time[:-1], face_context, kv_time, kv_face, kv_bias)  # (N-1, F, 2K)
+        w_j0, w_spatial, w_temporal, w_time, w_face = first.weight.split(
+            (4, key_dim, key_dim, time_dim, self.context_dim), dim=1)
         j0 = (jac_spatial[0] - eye).flatten(1)  # (F, 4)
-        pre = nn.functional.linear(context[1:], w_context, first.bias + w_temporal @ temporal.out.bias)
-        pre = pre.add_(nn.functional.linear(c_spatial[1:], w_spatial))  # (N-1, F, hidden); no gradient for the context
-        pre_frames = pre + nn.functional.linear(j0, w_j0)
+        # f_R's first layer without C^R: J^P_0 and the face context per face, the time per frame,
+        # C^P per frame and face (one product, the rest its added term)
+        pre = separable_linear(time[1:], face_context, w_time, w_face, first.bias + w_temporal @ temporal.out.bias,
+                               face_extra=nn.functional.linear(j0, w_j0))
+        pre_frames = torch.addmm(pre.view(-1, pre.shape[-1]), c_spatial[1:].reshape(-1, key_dim),
+                                 w_spatial.t()).view(pre.shape)  # (N-1, F, hidden)
         fold = (w_temporal @ temporal.out.weight).t()  # (K, hidden)
         second, last = self.rate[2], self.rate[4]
         assert isinstance(second, nn.Linear) and isinstance(last, nn.Linear)
