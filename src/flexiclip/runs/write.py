@@ -11,7 +11,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import logging
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Protocol
@@ -27,7 +27,7 @@ from flexiclip.export.background import composite
 from flexiclip.export.previews import composite_over_white, contact_sheet, trajectory_plot
 from flexiclip.export.raster import rasterize_svg_frames, write_gif, write_mp4, write_png_frames
 from flexiclip.export.svg.frames import frame_svg_strings, write_svg_frames
-from flexiclip.export.svg.rasterize import rasterize_frame_texts, to_straight_rgba
+from flexiclip.export.svg.rasterize import rasterize_frame_texts
 from flexiclip.export.webp import write_webp
 from flexiclip.io_utils import atomic_write, atomic_write_text, inside, run_concurrently
 from flexiclip.mesh.mesh import Mesh
@@ -89,7 +89,7 @@ def render_export_frames(cfg: RunSettings, clipart: Clipart, mesh: Mesh, vertice
     if clipart.shapes and clipart.source is not None:
         texts = frame_svg_strings(clipart.shapes, mesh, vertices.detach().to("cpu", torch.float64).numpy(),
                                   cfg.size, source=clipart.source)
-        return to_straight_rgba(rasterize_frame_texts(texts, cfg.size))
+        return rasterize_frame_texts(texts, cfg.size)
     export_cfg = dataclasses.replace(cfg.render, supersample=cfg.export_supersample, background=(0.0, 0.0, 0.0))
     renderer = MeshRenderer.from_clipart(clipart, mesh, export_cfg).to(vertices.device)
     out = renderer(vertices)  # over black: rgb is the premultiplied colour
@@ -121,18 +121,24 @@ def write_exports(cfg: RunSettings, clipart: Clipart, mesh: Mesh, vertices: np.n
         raise ValueError("gif/mp4/webp exports need the rendered frames")
     background = getattr(cfg, "background", None)
 
-    def raster() -> dict[str, Path]:
-        written: dict[str, Path] = {}
-        if frames is not None and RASTER_KINDS & set(kinds):  # (frames are there for these: checked above)
-            write_png_frames(frames, inside(out, FRAMES))
-            if "gif" in kinds:
-                written["gif"] = Path(write_gif(frames, inside(out, ANIMATION_FILES["gif"]), cfg.fps, background))
-            if "mp4" in kinds:
-                written["mp4"] = Path(write_mp4(frames, inside(out, ANIMATION_FILES["mp4"]), cfg.fps,
-                                                background=background))
-            if "webp" in kinds:
-                written["webp"] = Path(write_webp(frames, inside(out, ANIMATION_FILES["webp"]), cfg.fps))
-        return written
+    def raster_writers() -> list[Callable[[], tuple[str, Path] | None]]:
+        """The PNG frames' writer and one per animation file, run side by side: their encoders (zlib,
+        quantisation, libwebp, ffmpeg) release the GIL."""
+        if frames is None or not RASTER_KINDS & set(kinds):  # (frames are there for these: checked above)
+            return []
+        clip = frames
+        encoders: dict[str, Callable[[Path], Path]] = {
+            "gif": lambda p: write_gif(clip, p, cfg.fps, background),
+            "mp4": lambda p: write_mp4(clip, p, cfg.fps, background=background),
+            "webp": lambda p: write_webp(clip, p, cfg.fps)}
+
+        def png_frames() -> None:
+            write_png_frames(clip, inside(out, FRAMES))
+
+        def encoder(kind: str) -> Callable[[], tuple[str, Path]]:
+            return lambda: (kind, encoders[kind](inside(out, ANIMATION_FILES[kind])))
+
+        return [png_frames, *(encoder(kind) for kind in encoders if kind in kinds)]
 
     def vector() -> dict[str, Path]:
         written: dict[str, Path] = {}
@@ -152,9 +158,9 @@ def write_exports(cfg: RunSettings, clipart: Clipart, mesh: Mesh, vertices: np.n
                                              source=clipart.source)
         return written
 
-    # the raster encoders (zlib, quantisation, ffmpeg) release the GIL: they overlap the vector writers
-    vectors, rasters = run_concurrently(vector, raster)
-    return {**rasters, **vectors}
+    # the raster encoders release the GIL: they overlap each other and the vector writers
+    vectors, *rasters = run_concurrently(vector, *raster_writers())
+    return {**dict(r for r in rasters if r is not None), **vectors}
 
 
 @torch.no_grad()

@@ -55,13 +55,14 @@ def resvg_png(svg: str, name: str = "SVG", *, width: int | None = None, height: 
         raise InputError(f"{name}: cannot be rendered ({str(exc).splitlines()[0][:120]})") from None
 
 
-def render_svg_string(svg: str, width: int, height: int, name: str = "SVG") -> np.ndarray:
-    """Render SVG markup with resvg at ``width × height`` pixels.
+def render_svg_rgba8(svg: str, width: int, height: int, name: str = "SVG") -> np.ndarray:
+    """Render SVG markup with resvg at ``width × height`` pixels, as resvg's PNG holds it.
 
     Returns
     -------
     np.ndarray
-        ``(height, width, 4)`` float32 premultiplied RGBA in [0, 1].
+        ``(height, width, 4)`` uint8 straight-alpha RGBA (transparent where nothing is drawn,
+        and where the document's aspect ratio leaves the canvas empty).
 
     Raises
     ------
@@ -76,7 +77,23 @@ def render_svg_string(svg: str, width: int, height: int, name: str = "SVG") -> n
         h, w = min(height, rgba.shape[0]), min(width, rgba.shape[1])
         canvas[:h, :w] = rgba[:h, :w]
         rgba = canvas
-    return premultiply(rgba)
+    return rgba
+
+
+def render_svg_string(svg: str, width: int, height: int, name: str = "SVG") -> np.ndarray:
+    """Render SVG markup with resvg at ``width × height`` pixels.
+
+    Returns
+    -------
+    np.ndarray
+        ``(height, width, 4)`` float32 premultiplied RGBA in [0, 1].
+
+    Raises
+    ------
+    InputError
+        If resvg cannot render the document.
+    """
+    return premultiply(render_svg_rgba8(svg, width, height, name))
 
 
 def render_texture(

@@ -14,11 +14,11 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from flexiclip.svg.resvg_render import render_svg_string
+from flexiclip.svg.resvg_render import render_svg_rgba8
 
 
 def rasterize_frame_texts(texts: Sequence[str], size: int) -> np.ndarray:
-    """resvg's pictures of frame documents.
+    """resvg's pictures of frame documents, as the exported raster frames hold them.
 
     Parameters
     ----------
@@ -31,29 +31,12 @@ def rasterize_frame_texts(texts: Sequence[str], size: int) -> np.ndarray:
     Returns
     -------
     np.ndarray
-        ``(N, size, size, 4)`` float32 premultiplied RGBA in [0, 1].
+        ``(N, size, size, 4)`` uint8 straight-alpha RGBA, resvg's pixels unchanged except that
+        fully transparent ones carry white, so a reader that drops alpha still sees white (as
+        the mesh renderer's export frames do).
     """
     if not texts:
         raise ValueError("no frame documents given")
-    return np.stack([render_svg_string(t, int(size), int(size), name=f"frame {i}") for i, t in enumerate(texts)])
-
-
-def over_background(premultiplied: np.ndarray, background: Sequence[float]) -> np.ndarray:
-    """``(N, H, W, 3)`` uint8: ``(N, H, W, 4)`` premultiplied RGBA composited over an RGB colour in [0, 1]."""
-    bg = np.asarray(background, dtype=np.float32).reshape(1, 1, 1, 3)
-    rgb = premultiplied[..., :3] + (1.0 - premultiplied[..., 3:4]) * bg
-    out: np.ndarray = (np.clip(rgb, 0.0, 1.0) * 255.0 + 0.5).astype(np.uint8)
-    return out
-
-
-def to_straight_rgba(premultiplied: np.ndarray) -> np.ndarray:
-    """``(N, H, W, 4)`` uint8 straight-alpha RGBA of ``(N, H, W, 4)`` premultiplied RGBA in [0, 1].
-
-    Fully transparent pixels carry white, so a reader that drops alpha still sees white
-    (as the mesh renderer's export frames do).
-    """
-    alpha = np.clip(premultiplied[..., 3:4], 0.0, 1.0)
-    safe = np.maximum(alpha, 1e-12)
-    rgb = np.where(alpha > 0, premultiplied[..., :3] / safe, 1.0)
-    out: np.ndarray = (np.clip(np.concatenate([rgb, alpha], axis=-1), 0.0, 1.0) * 255.0 + 0.5).astype(np.uint8)
-    return out
+    frames = np.stack([render_svg_rgba8(t, int(size), int(size), name=f"frame {i}") for i, t in enumerate(texts)])
+    frames[..., :3][frames[..., 3] == 0] = 255
+    return frames
