@@ -75,7 +75,8 @@ class _EulerLoop(torch.autograd.Function):
             mixed = torch.sum(w[..., None] * values, dim=0, out=mixed_all[i])  # (F, H, d)
             h1 = torch.addmm(pre_frames[i], mixed.flatten(1), fold, out=h1_all[i])
             h2 = torch.addmm(b2, _silu(h1, a1_all[i]), w2.t(), out=h2_all[i])
-            rate = torch.addmm(b3, _silu(h2, a2_all[i]), w3.t())
+            # a 4-column product, transposed: several times faster on the CPU's BLAS (see narrow_addmm)
+            rate = torch.addmm(b3[:, None], w3, _silu(h2, a2_all[i]).t()).t()
             current = torch.add(current, rate, alpha=dtau, out=states[t])
         ctx.save_for_backward(q_frames, kv_all, mixed_all, h1_all, h2_all, a1_all, a2_all, states, kv_state, fold, w2,
                               w3, *weights)
@@ -108,7 +109,7 @@ def _loop_backward(ctx: Any, grad_states: Tensor, need_q: bool) -> tuple[Any, ..
     # d score / d q is not needed inside the loop: kept per step by lag l = t − s
     # (token s of step t), d q summed after it
     d_scores = q_frames.new_zeros(window - 1, num_frames - 1, num_faces, heads)
-    kv_state_t, fold_t = kv_state.t(), fold.t()
+    fold_t = fold.t()
     gx = grad_states[num_frames - 1]
     for t in range(num_frames - 1, 0, -1):  # gx: the whole gradient of x_t
         i, s0 = t - 1, max(0, t - window + 1)
@@ -124,7 +125,7 @@ def _loop_backward(ctx: Any, grad_states: Tensor, need_q: bool) -> tuple[Any, ..
         d_scores[: t - s0, i] = d_score.flip(0)  # lag 1 (token t − 1) first
         d_kv[s0:t, :, 0] += d_score[..., None] * q_frames[t]
         # token t − 1 (made from x_{t−1}) has all its gradient now: steps t … t+W−2 used it
-        gx = torch.addmm(gx + grad_states[i], d_kv[i].view(num_faces, -1), kv_state_t)
+        gx = torch.addmm((gx + grad_states[i]).t(), kv_state, d_kv[i].view(num_faces, -1).t()).t()
     d_q = None
     if need_q:
         d_q = torch.zeros_like(q_frames)

@@ -29,7 +29,8 @@ def forward_native(steps: EulerSteps, q_frames: Tensor, kv_frames: Tensor, pre_f
     h2_all, a1_all, a2_all, s1_all, s2_all = (torch.empty_like(h1_all) for _ in range(5))
     mixed_all = q.new_empty(num_frames - 1, num_faces, heads * head_dim)
     weights = q.new_empty(num_frames - 1, num_faces, heads, window - 1)
-    w2_t, w3_t = w2.t(), w3.t()
+    # a 4-column product runs several times faster transposed on the CPU's BLAS (see narrow_addmm)
+    w2_t, b3_col = w2.t(), b3[:, None]
     current = states[0]
     for t in range(1, num_frames):
         i, s0 = t - 1, max(0, t - window + 1)
@@ -37,7 +38,7 @@ def forward_native(steps: EulerSteps, q_frames: Tensor, kv_frames: Tensor, pre_f
         steps.attend(q[t], kv_all[s0:t], mixed_all[i], weights[i])
         h1 = torch.addmm(pre_frames[i], mixed_all[i], fold, out=h1_all[i])
         h2 = torch.addmm(b2, steps.silu(h1, a1_all[i], s1_all[i]), w2_t, out=h2_all[i])
-        rate = torch.addmm(b3, steps.silu(h2, a2_all[i], s2_all[i]), w3_t)
+        rate = torch.addmm(b3_col, w3, steps.silu(h2, a2_all[i], s2_all[i]).t()).t()
         current = torch.add(current, rate, alpha=dtau, out=states[t])
     return states, (q, kv_all, mixed_all, h1_all, h2_all, a1_all, a2_all, s1_all, s2_all, weights)
 
@@ -54,7 +55,7 @@ def backward_native(steps: EulerSteps, grad_states: Tensor, saved: tuple[Tensor,
     d_rate = grad_states.new_empty(num_frames - 1, num_faces, 4)
     scratch = h1_all.new_empty(num_faces, h1_all.shape[-1])
     d_mixed = q.new_empty(num_faces, q.shape[2] * q.shape[3])
-    kv_state_t, fold_t = kv_state.t(), fold.t()
+    fold_t = fold.t()
     gx = grad_states[num_frames - 1]
     for t in range(num_frames - 1, 0, -1):  # gx: the whole gradient of x_t
         i, s0 = t - 1, max(0, t - window + 1)
@@ -64,5 +65,5 @@ def backward_native(steps: EulerSteps, grad_states: Tensor, saved: tuple[Tensor,
         torch.mm(d_h1[i], fold_t, out=d_mixed)
         steps.attend_backward(q[t], kv_all[s0:t], weights[i], d_mixed, d_kv[s0:t], d_q[t])
         # token t − 1 (made from x_{t−1}) has all its gradient now: steps t … t+W−2 used it
-        gx = torch.addmm(gx + grad_states[i], d_kv[i].view(num_faces, -1), kv_state_t)
+        gx = torch.addmm((gx + grad_states[i]).t(), kv_state, d_kv[i].view(num_faces, -1).t()).t()
     return d_q, d_kv.view(num_frames - 1, num_faces, -1), d_h1, d_h2, d_rate

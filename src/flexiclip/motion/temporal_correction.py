@@ -38,6 +38,7 @@ from torch import Tensor, nn
 from flexiclip.errors import FlexiClipError
 from flexiclip.motion.banded_mixing import banded_mix
 from flexiclip.motion.euler_integration import euler_integrate
+from flexiclip.motion.narrow_addmm import narrow_addmm
 from flexiclip.motion.temporal_features import face_context, face_context_dim, time_features
 
 __all__ = [
@@ -143,12 +144,9 @@ def project(layer: nn.Linear, tokens: Tokens) -> Tensor:
         out: Tensor = layer(tokens)
         return out
     state, time, face = tokens
-    width, num_frames, num_faces = state.shape[-1], state.shape[0], state.shape[1]
-    w_state, w_time, w_face = layer.weight.split((width, time.shape[-1], face.shape[-1]), dim=1)
-    context = separable_linear(time, face, w_time, w_face, layer.bias)
-    # one product with the context as its added term (no second pass over the output)
-    return torch.addmm(context.view(num_frames * num_faces, -1), state.reshape(num_frames * num_faces, width),
-                       w_state.t()).view(num_frames, num_faces, -1)
+    w_state, w_time, w_face = layer.weight.split((state.shape[-1], time.shape[-1], face.shape[-1]), dim=1)
+    # the state's product added into the fresh context projection (narrow_addmm: a 4-column x)
+    return narrow_addmm(separable_linear(time, face, w_time, w_face, layer.bias), state, w_state)
 
 
 class WindowAttention(nn.Module):
