@@ -50,7 +50,10 @@ def backward_native(steps: EulerSteps, grad_states: Tensor, saved: tuple[Tensor,
     q, kv_all, _, h1_all, h2_all, _, _, s1_all, s2_all, weights = saved
     num_frames, num_faces = q.shape[:2]
     grad_states = grad_states.contiguous()
-    d_kv, d_q = torch.zeros_like(kv_all), torch.zeros_like(q)
+    # each token's gradient is zeroed when the reversed loop first reaches it (in cache), not all at once;
+    # d_q[t] is written by step t, so only row 0 is zeroed
+    d_kv, d_q = torch.empty_like(kv_all), torch.empty_like(q)
+    d_q[0].zero_()
     d_h1, d_h2 = torch.empty_like(h1_all), torch.empty_like(h2_all)
     d_rate = grad_states.new_empty(num_frames - 1, num_faces, 4)
     scratch = h1_all.new_empty(num_faces, h1_all.shape[-1])
@@ -59,6 +62,10 @@ def backward_native(steps: EulerSteps, grad_states: Tensor, saved: tuple[Tensor,
     gx = grad_states[num_frames - 1]
     for t in range(num_frames - 1, 0, -1):  # gx: the whole gradient of x_t
         i, s0 = t - 1, max(0, t - window + 1)
+        if t == num_frames - 1:  # the last step is the first to use its tokens s0 … t − 1
+            d_kv[s0:t].zero_()
+        elif t - window + 1 >= 0:  # an earlier step's oldest token s0 is new to the loop
+            d_kv[s0].zero_()
         dr = torch.mul(gx, dtau, out=d_rate[i])
         steps.silu_backward(torch.mm(dr, w3, out=scratch), h2_all[i], s2_all[i], d_h2[i])
         steps.silu_backward(torch.mm(d_h2[i], w2, out=scratch), h1_all[i], s1_all[i], d_h1[i])
