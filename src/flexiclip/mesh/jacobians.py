@@ -2,9 +2,15 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import Any
+
 import torch
+from torch.autograd.function import FunctionCtx
 
 from flexiclip.errors import MeshError
+from flexiclip.native.binding import check_backend, native_missing
+from flexiclip.native.face_jacobians import JacobiansKernel, jacobians_kernel
 
 
 def _edge_matrix(vertices: torch.Tensor, faces: torch.Tensor) -> torch.Tensor:
@@ -47,14 +53,31 @@ def rest_edge_inverse(rest_vertices: torch.Tensor, faces: torch.Tensor) -> torch
     return inverse
 
 
+class _Jacobians(torch.autograd.Function):
+    """The C kernel's Jacobians of ``(B, V, 2)`` vertices; backward: its scatter into the vertices."""
+
+    @staticmethod
+    def forward(ctx: FunctionCtx, vertices: torch.Tensor, faces: torch.Tensor, inverse: torch.Tensor,
+                kernel: JacobiansKernel) -> torch.Tensor:
+        ctx.save_for_backward(faces, inverse)
+        ctx.kernel, ctx.num_vertices = kernel, vertices.shape[1]  # type: ignore[attr-defined]
+        return kernel.forward(vertices.contiguous(), faces, inverse)
+
+    @staticmethod
+    def backward(ctx: Any, d_jac: torch.Tensor) -> tuple[torch.Tensor | None, ...]:
+        faces, inverse = ctx.saved_tensors
+        return ctx.kernel.backward(d_jac.contiguous(), faces, inverse, ctx.num_vertices), None, None, None
+
+
 def jacobians(
-    vertices: torch.Tensor, rest_inverse: torch.Tensor, faces: torch.Tensor
+    vertices: torch.Tensor, rest_inverse: torch.Tensor, faces: torch.Tensor, backend: str = "auto"
 ) -> torch.Tensor:
     """Jacobian of the piecewise-affine map rest → deformed on every face.
 
     ``J[f] = D[f] @ E⁻¹[f]`` with ``D = [q1 - q0, q2 - q0]`` the deformed edges, so
     ``J[f, k, a] = ∂x_k / ∂X_a`` (rows are output coordinates) and an affine map
-    ``x ↦ A x + b`` gives ``J = A`` on every face. Differentiable in ``vertices``.
+    ``x ↦ A x + b`` gives ``J = A`` on every face. Differentiable in ``vertices``
+    (and in ``rest_inverse``, where it requires a gradient: the torch code then runs).
 
     Parameters
     ----------
@@ -64,12 +87,27 @@ def jacobians(
         ``(F, 2, 2)`` from :func:`rest_edge_inverse`.
     faces : torch.Tensor
         ``(F, 3)`` integer vertex indices.
+    backend : str
+        ``auto`` (default): one C pass over the faces (:mod:`flexiclip.native.face_jacobians`)
+        where it runs, else torch (gathers and a batched product); ``native`` (or
+        ``RuntimeError``); ``torch``. The same values and gradients to rounding.
 
     Returns
     -------
     torch.Tensor
         ``(..., F, 2, 2)`` in the dtype and device of ``vertices``.
     """
+    check_backend(backend)
     faces = faces.to(device=vertices.device, dtype=torch.long)
-    edges = _edge_matrix(vertices, faces)
-    return edges @ rest_inverse.to(device=vertices.device, dtype=vertices.dtype)
+    inverse = rest_inverse.to(device=vertices.device, dtype=vertices.dtype)
+    kernel = None if backend == "torch" or inverse.requires_grad else jacobians_kernel(vertices.dtype, vertices.device)
+    num_vertices = vertices.shape[-2] if vertices.ndim >= 2 else 0
+    in_range = faces.numel() == 0 or (num_vertices > 0 and int(faces.min()) >= 0 and int(faces.max()) < num_vertices)
+    if kernel is None or vertices.ndim < 2 or vertices.shape[-1] != 2 or not in_range:
+        native_missing(backend, "Jacobian kernel", f"{vertices.dtype} on {vertices.device}")
+        edges = _edge_matrix(vertices, faces)  # (out-of-range faces raise here, as index_select does)
+        return edges @ inverse
+    batch = vertices.shape[:-2]
+    apply: Callable[..., torch.Tensor] = _Jacobians.apply
+    jac = apply(vertices.reshape(-1, num_vertices, 2), faces.contiguous(), inverse.contiguous(), kernel)
+    return jac.view(*batch, faces.shape[0], 2, 2)
