@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 import torch
 
-from flexiclip.guidance.pyramid_sums import pyramid_level, pyramid_sums
+from flexiclip.guidance.pyramid_sums import pyramid_level, pyramid_sums, smooth_binomial
 
 
 def _elementwise(video: torch.Tensor, target: torch.Tensor, factors: tuple[int, ...],
@@ -55,3 +55,21 @@ def test_a_level_of_factor_one_is_the_squared_residual_and_the_target_gets_no_gr
     assert target.grad is None
     assert video.grad is not None
     torch.testing.assert_close(video.grad, torch.ones_like(video))  # 2 r
+
+
+def test_smooth_binomial_is_the_depthwise_3x3_binomial_with_replicated_edges() -> None:
+    gen = torch.Generator().manual_seed(5)
+    x = torch.randn(2, 3, 7, 5, generator=gen, dtype=torch.float64)
+    taps = torch.tensor([1.0, 2.0, 1.0], dtype=torch.float64)
+    kernel = (taps[:, None] * taps[None, :] / 16.0).expand(3, 1, 3, 3)
+    ref = torch.nn.functional.conv2d(torch.nn.functional.pad(x, (1, 1, 1, 1), mode="replicate"), kernel, groups=3)
+    torch.testing.assert_close(smooth_binomial(x), ref, rtol=1e-14, atol=1e-14)
+    # a strided view (as the cell pyramid passes) gives the same
+    torch.testing.assert_close(smooth_binomial(x.transpose(0, 1).contiguous().transpose(0, 1)), ref,
+                               rtol=1e-14, atol=1e-14)
+    # corner: (4·x00 + 2·x01 + 2·x10 + x11 ... replicated) written out for the top-left pixel
+    p = torch.nn.functional.pad(x, (1, 1, 1, 1), mode="replicate")[0, 0, :3, :3]
+    torch.testing.assert_close(smooth_binomial(x)[0, 0, 0, 0], (p * kernel[0, 0]).sum(), rtol=1e-14, atol=1e-14)
+    assert torch.autograd.gradcheck(smooth_binomial, (x[:, :, :4, :3].clone().requires_grad_(True),))
+    flat = torch.full((1, 1, 4, 6), 2.5, dtype=torch.float64)
+    torch.testing.assert_close(smooth_binomial(flat), flat)  # the weights sum to one, edges included
