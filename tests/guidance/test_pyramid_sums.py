@@ -73,3 +73,15 @@ def test_smooth_binomial_is_the_depthwise_3x3_binomial_with_replicated_edges() -
     assert torch.autograd.gradcheck(smooth_binomial, (x[:, :, :4, :3].clone().requires_grad_(True),))
     flat = torch.full((1, 1, 4, 6), 2.5, dtype=torch.float64)
     torch.testing.assert_close(smooth_binomial(flat), flat)  # the weights sum to one, edges included
+
+
+def test_squared_norm_and_its_gradient() -> None:
+    from flexiclip.guidance.pyramid_sums import squared_norm
+
+    gen = torch.Generator().manual_seed(8)
+    x = torch.randn(3, 5, 4, generator=gen, dtype=torch.float64).transpose(0, 2)  # a strided view too
+    torch.testing.assert_close(squared_norm(x), x.square().sum(), rtol=1e-14, atol=1e-14)
+    leaf = x.clone().requires_grad_(True)
+    assert torch.autograd.gradcheck(squared_norm, (leaf,))
+    (grad,) = torch.autograd.grad(3.0 * squared_norm(leaf), leaf)
+    torch.testing.assert_close(grad, 6.0 * x, rtol=1e-14, atol=1e-14)

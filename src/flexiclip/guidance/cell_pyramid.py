@@ -19,7 +19,7 @@ import torch
 from torch import Tensor
 from torch.autograd.function import FunctionCtx
 
-from flexiclip.guidance.pyramid_sums import smooth_binomial
+from flexiclip.guidance.pyramid_sums import smooth_binomial, squared_norm
 from flexiclip.native.box_average import BoxKernel, box_kernel
 from flexiclip.native.binding import check_backend, native_missing
 from flexiclip.render.cell_frames import CellFrames
@@ -118,11 +118,11 @@ def cell_pyramid_sums(frames: CellFrames, target: Tensor, factors: Sequence[int]
     sums = []
     for factor in factors:
         if factor <= 1:
-            sums.append(residual.square().sum())
+            sums.append(squared_norm(residual))
             continue
         h, w = -(-height // factor), -(-width // factor)
         coarse = box_average(residual, frames.cells, n, height, width, factor)
         level = smooth_binomial(coarse.view(3, n, h, w).transpose(0, 1)) * factor
-        sums.append(level.square().sum())
-    flow = residual.new_zeros(()) if reference is None else (frames.rgb - reference.rgb.detach()).square().sum()
+        sums.append(squared_norm(level))
+    flow = residual.new_zeros(()) if reference is None else squared_norm(frames.rgb - reference.rgb.detach())
     return torch.stack(sums), flow

@@ -18,14 +18,14 @@ The values and gradients are those of the elementwise formulation (to rounding).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import torch
 import torch.nn.functional as F
 from torch import Tensor
 
-__all__ = ["pyramid_level", "pyramid_sums", "smooth_binomial"]
+__all__ = ["pyramid_level", "pyramid_sums", "smooth_binomial", "squared_norm"]
 
 
 def pyramid_level(video: Tensor, factor: int) -> Tensor:
@@ -58,6 +58,28 @@ def _dot(a: Tensor) -> Tensor:
     """``‖a‖²`` in one pass over ``a`` (no squared temporary)."""
     flat = a.reshape(-1)
     return torch.dot(flat, flat)
+
+
+class _SquaredNorm(torch.autograd.Function):
+    @staticmethod
+    def forward(ctx: Any, x: Tensor) -> Tensor:
+        ctx.save_for_backward(x)
+        return _dot(x)
+
+    @staticmethod
+    def backward(ctx: Any, grad: Tensor) -> Tensor:
+        (x,) = ctx.saved_tensors
+        return x * (2 * grad)
+
+
+def squared_norm(x: Tensor) -> Tensor:
+    """``‖x‖²`` (a ``()`` tensor) as one autograd node: one pass forward, one backward.
+
+    ``x.square().sum()`` makes two passes forward (and a temporary) and three backward
+    (``pow``'s gradient takes ``x¹`` and two products); on video-sized tensors each pass counts.
+    """
+    apply: Callable[..., Tensor] = _SquaredNorm.apply
+    return apply(x)
 
 
 class _PyramidSums(torch.autograd.Function):

@@ -75,7 +75,7 @@ class _EulerLoop(torch.autograd.Function):
             mixed = torch.sum(w[..., None] * values, dim=0, out=mixed_all[i])  # (F, H, d)
             h1 = torch.addmm(pre_frames[i], mixed.flatten(1), fold, out=h1_all[i])
             h2 = torch.addmm(b2, _silu(h1, a1_all[i]), w2.t(), out=h2_all[i])
-            # a 4-column product, transposed: several times faster on the CPU's BLAS (see narrow_addmm)
+            # a 4-column product, transposed: several times faster on the CPU's BLAS (see addmm_into)
             rate = torch.addmm(b3[:, None], w3, _silu(h2, a2_all[i]).t()).t()
             current = torch.add(current, rate, alpha=dtau, out=states[t])
         ctx.save_for_backward(q_frames, kv_all, mixed_all, h1_all, h2_all, a1_all, a2_all, states, kv_state, fold, w2,

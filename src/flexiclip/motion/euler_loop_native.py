@@ -29,7 +29,7 @@ def forward_native(steps: EulerSteps, q_frames: Tensor, kv_frames: Tensor, pre_f
     h2_all, a1_all, a2_all, s1_all, s2_all = (torch.empty_like(h1_all) for _ in range(5))
     mixed_all = q.new_empty(num_frames - 1, num_faces, heads * head_dim)
     weights = q.new_empty(num_frames - 1, num_faces, heads, window - 1)
-    # a 4-column product runs several times faster transposed on the CPU's BLAS (see narrow_addmm)
+    # a 4-column product runs several times faster transposed on the CPU's BLAS (see addmm_into)
     w2_t, b3_col = w2.t(), b3[:, None]
     current = states[0]
     for t in range(1, num_frames):

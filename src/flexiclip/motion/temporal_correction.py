@@ -38,7 +38,7 @@ from torch import Tensor, nn
 from flexiclip.errors import FlexiClipError
 from flexiclip.motion.banded_mixing import banded_mix
 from flexiclip.motion.euler_integration import euler_integrate
-from flexiclip.motion.narrow_addmm import narrow_addmm
+from flexiclip.motion.addmm_into import addmm_into
 from flexiclip.motion.temporal_features import face_context, face_context_dim, time_features
 
 __all__ = [
@@ -146,8 +146,8 @@ def project(layer: nn.Linear, tokens: Tokens) -> Tensor:
         return out
     state, time, face = tokens
     w_state, w_time, w_face = layer.weight.split((state.shape[-1], time.shape[-1], face.shape[-1]), dim=1)
-    # the state's product added into the fresh context projection (narrow_addmm: a 4-column x)
-    return narrow_addmm(separable_linear(time, face, w_time, w_face, layer.bias), state, w_state)
+    # the state's product added into the fresh context projection (addmm_into: a 4-column x)
+    return addmm_into(separable_linear(time, face, w_time, w_face, layer.bias), state, w_state)
 
 
 class WindowAttention(nn.Module):
@@ -382,9 +382,8 @@ class TemporalCorrection(nn.Module):
         # C^P per frame and face (one product, the rest its added term)
         pre = separable_linear(time[1:], face_context, w_time, w_face, first.bias + w_temporal @ temporal.out.bias,
                                face_extra=nn.functional.linear(j0, w_j0))
-        # (N-1, F, hidden): C^P's product added into the fresh sum in place (a sum's backward needs no values)
-        pre.view(-1, pre.shape[-1]).addmm_(c_spatial[1:].reshape(-1, key_dim), w_spatial.t())
-        pre_frames = pre
+        # (N-1, F, hidden): C^P's product added into the fresh sum (addmm_into: no copy, one autograd node)
+        pre_frames = addmm_into(pre, c_spatial[1:], w_spatial)
         fold = (w_temporal @ temporal.out.weight).t()  # (K, hidden)
         second, last = self.rate[2], self.rate[4]
         assert isinstance(second, nn.Linear) and isinstance(last, nn.Linear)

@@ -1,9 +1,9 @@
-"""narrow_addmm: ``base + x · Wᵀ`` in place, with its backward computed transposed."""
+"""addmm_into: ``base + x · Wᵀ`` in place, one autograd node, a narrow x's backward transposed."""
 
 import pytest
 import torch
 
-from flexiclip.motion.narrow_addmm import narrow_addmm
+from flexiclip.motion.addmm_into import addmm_into
 
 
 def _inputs(seed: int = 0, batch: tuple[int, ...] = (5, 7), n: int = 6, k: int = 4):
@@ -14,11 +14,12 @@ def _inputs(seed: int = 0, batch: tuple[int, ...] = (5, 7), n: int = 6, k: int =
     return base, x, weight
 
 
-def test_values_and_gradients_are_addmm_s() -> None:
-    base, x, weight = _inputs()
+@pytest.mark.parametrize("k", [4, 32])  # narrow (transposed backward) and wide
+def test_values_and_gradients_are_addmm_s(k: int) -> None:
+    base, x, weight = _inputs(k=k)
     leaves = [t.clone().requires_grad_(True) for t in (base, x, weight)]
     ref_leaves = [t.clone().requires_grad_(True) for t in (base, x, weight)]
-    out = narrow_addmm(leaves[0] * 1.0, leaves[1], leaves[2])  # a fresh base (a product), as the caller passes
+    out = addmm_into(leaves[0] * 1.0, leaves[1], leaves[2])  # a fresh base (a product), as the caller passes
     ref = ref_leaves[0] + ref_leaves[1] @ ref_leaves[2].t()
     torch.testing.assert_close(out, ref, rtol=1e-14, atol=1e-14)
     weights = torch.randn(out.shape, generator=torch.Generator().manual_seed(3), dtype=torch.float64)
@@ -34,13 +35,17 @@ def test_gradcheck_float64() -> None:
     x.requires_grad_(True)
     weight.requires_grad_(True)
     base.requires_grad_(True)
-    assert torch.autograd.gradcheck(lambda b, xx, w: narrow_addmm(b * 1.0, xx, w), (base, x, weight))
+    assert torch.autograd.gradcheck(lambda b, xx, w: addmm_into(b * 1.0, xx, w), (base, x, weight))
+    wide = _inputs(seed=6, batch=(3, 2), n=4, k=10)  # past NARROW: the standard products
+    for t in wide:
+        t.requires_grad_(True)
+    assert torch.autograd.gradcheck(lambda b, xx, w: addmm_into(b * 1.0, xx, w), wide)
 
 
 def test_writes_into_base_and_returns_it() -> None:
     base, x, weight = _inputs(seed=2, batch=(9,))
     expected = base + x @ weight.t()
-    out = narrow_addmm(base, x, weight)
+    out = addmm_into(base, x, weight)
     assert out is base
     torch.testing.assert_close(base, expected, rtol=1e-14, atol=1e-14)
 
@@ -48,11 +53,11 @@ def test_writes_into_base_and_returns_it() -> None:
 @pytest.mark.parametrize("shapes", [((5, 6), (4, 4), (6, 4)), ((5, 6), (5, 3), (6, 4)), ((5, 7), (5, 4), (6, 4))])
 def test_mismatched_shapes_raise(shapes) -> None:
     base, x, weight = (torch.zeros(s, dtype=torch.float64) for s in shapes)
-    with pytest.raises(ValueError, match="narrow_addmm"):
-        narrow_addmm(base, x, weight)
+    with pytest.raises(ValueError, match="addmm_into"):
+        addmm_into(base, x, weight)
 
 
 def test_a_strided_base_raises() -> None:
     base, x, weight = _inputs(seed=4, batch=(6,))
     with pytest.raises(ValueError, match="contiguous"):
-        narrow_addmm(base.t().contiguous().t(), x, weight)
+        addmm_into(base.t().contiguous().t(), x, weight)
