@@ -5,7 +5,9 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-from PIL import Image
+# WebPImagePlugin registers WEBP: saving one then skips Image.init(), which imports every one of
+# Pillow's ~45 format plugins (40-50 ms of each run)
+from PIL import Image, WebPImagePlugin  # noqa: F401
 
 from flexiclip.export.background import to_rgba_frames
 from flexiclip.export.raster import gif_durations_ms
