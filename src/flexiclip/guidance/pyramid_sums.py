@@ -99,7 +99,7 @@ class _PyramidSums(torch.autograd.Function):
             # the level's gradient on its coarse grid, ∂‖P_f r‖²/∂(avg_pool r), while the grid is small
             with torch.enable_grad():
                 coarse = F.avg_pool2d(residual, factor, ceil_mode=True).requires_grad_(True)
-                level = (smooth_binomial(coarse) * factor).square().sum()
+                level = squared_norm(smooth_binomial(coarse) * factor)
                 (grad,) = torch.autograd.grad(level, coarse)
             sums.append(level.detach())
             coarse_grads.append(grad)

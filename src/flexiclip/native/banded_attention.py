@@ -12,7 +12,7 @@ import ctypes
 import torch
 from torch import Tensor
 
-from flexiclip.native.binding import bound, ptr
+from flexiclip.native.binding import ADDRESS, I64, bound, c_function, ptr
 
 __all__ = ["MAX_WINDOW", "BandedKernel", "banded_kernel"]
 
@@ -20,16 +20,12 @@ __all__ = ["MAX_WINDOW", "BandedKernel", "banded_kernel"]
 MAX_WINDOW = 64
 
 
-
 class BandedKernel:
     """``banded_forward`` and ``banded_backward`` of one precision (see ``banded_attention.c``)."""
 
     def __init__(self, lib: ctypes.CDLL, _real: object = None) -> None:
-        i64, ptr = ctypes.c_int64, ctypes.c_void_p
-        self._forward, self._backward = lib.banded_forward, lib.banded_backward
-        self._forward.argtypes = [i64] * 7 + [ptr] * 5
-        self._backward.argtypes = [i64] * 7 + [ptr] * 8
-        self._forward.restype = self._backward.restype = None
+        self._forward = c_function(lib, "banded_forward", [I64] * 7 + [ADDRESS] * 5)
+        self._backward = c_function(lib, "banded_backward", [I64] * 7 + [ADDRESS] * 8)
 
     def forward(self, q: Tensor, k: Tensor, v: Tensor, window: int) -> tuple[Tensor, Tensor]:
         """``(out, weights)``: ``(N, F, H, d)`` mixed values and ``(N, F, H, W)`` softmax weights.

@@ -17,7 +17,7 @@ from torch import Tensor
 
 from flexiclip.native.compile import load_kernel
 
-__all__ = ["BACKENDS", "REAL_NAMES", "bound", "check_backend", "native_missing", "ptr"]
+__all__ = ["ADDRESS", "BACKENDS", "I64", "REAL_NAMES", "bound", "c_function", "check_backend", "native_missing", "ptr"]
 
 #: ``backend`` values of every function with a kernel: ``auto`` (the kernel where it runs,
 #: else torch), ``native`` (the kernel or ``RuntimeError``), ``torch``.
@@ -28,6 +28,9 @@ REAL_NAMES = {torch.float32: "float32", torch.float64: "float64"}
 _CTYPES = {"float32": ctypes.c_float, "float64": ctypes.c_double}
 
 T = TypeVar("T")
+
+#: The ctypes of the kernels' integer (``int64_t``) and pointer arguments.
+I64, ADDRESS = ctypes.c_int64, ctypes.c_void_p
 
 
 def check_backend(backend: str) -> None:
@@ -45,6 +48,13 @@ def native_missing(backend: str, what: str, detail: str) -> None:
 def ptr(t: Tensor) -> ctypes.c_void_p:
     """The address of ``t``'s data, for a ctypes call (``t`` must stay alive through it)."""
     return ctypes.c_void_p(t.data_ptr())
+
+
+def c_function(lib: ctypes.CDLL, name: str, argtypes: list[Any], restype: Any = None) -> Any:
+    """``lib.name`` with its ctypes signature set (``restype`` ``None``: it returns nothing)."""
+    fn = getattr(lib, name)
+    fn.argtypes, fn.restype = argtypes, restype
+    return fn
 
 
 def bound(name: str, dtype: torch.dtype, device: torch.device, bind: Callable[[ctypes.CDLL, Any], T],

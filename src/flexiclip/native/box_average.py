@@ -12,21 +12,17 @@ import ctypes
 import torch
 from torch import Tensor
 
-from flexiclip.native.binding import bound, ptr
+from flexiclip.native.binding import ADDRESS, I64, bound, c_function, ptr
 
 __all__ = ["BoxKernel", "box_kernel"]
-
-
 
 
 class BoxKernel:
     """``box_forward`` and ``box_backward`` of one precision."""
 
     def __init__(self, lib: ctypes.CDLL, _real: object = None) -> None:
-        i64, ptr = ctypes.c_int64, ctypes.c_void_p
-        self._forward, self._backward = lib.box_forward, lib.box_backward
-        self._forward.argtypes = self._backward.argtypes = [i64] * 8 + [ptr] * 3
-        self._forward.restype = self._backward.restype = None
+        self._forward, self._backward = (c_function(lib, name, [I64] * 8 + [ADDRESS] * 3)
+                                         for name in ("box_forward", "box_backward"))
 
     def forward(self, cells: Tensor, values: Tensor, frames: int, height: int, width: int, factor: int) -> Tensor:
         """``(C, n·h·w)`` box averages of ``values (C, P)`` at ``cells (P,)`` (both contiguous)."""

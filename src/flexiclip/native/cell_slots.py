@@ -13,18 +13,15 @@ from typing import Any
 import torch
 from torch import Tensor
 
-from flexiclip.native.binding import bound, ptr
+from flexiclip.native.binding import ADDRESS, I64, bound, c_function, ptr
 
 __all__ = ["mark_slots", "sample_cells", "sample_slots"]
 
 
 def _bind(lib: ctypes.CDLL, _real: Any) -> ctypes.CDLL:
-    i64, addr = ctypes.c_int64, ctypes.c_void_p
-    lib.sample_cells.argtypes = [i64] * 5 + [addr] * 6
-    lib.mark_slots.argtypes = [i64, addr, i64, addr, i64, addr, addr]
-    lib.sample_slots.argtypes = [i64, addr, addr, addr]
-    lib.sample_cells.restype = lib.sample_slots.restype = None
-    lib.mark_slots.restype = i64
+    c_function(lib, "sample_cells", [I64] * 5 + [ADDRESS] * 6)
+    c_function(lib, "mark_slots", [I64, ADDRESS, I64, ADDRESS, I64, ADDRESS, ADDRESS], restype=I64)
+    c_function(lib, "sample_slots", [I64, ADDRESS, ADDRESS, ADDRESS])
     return lib
 
 

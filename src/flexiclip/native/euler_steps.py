@@ -12,7 +12,7 @@ import ctypes
 import torch
 from torch import Tensor
 
-from flexiclip.native.binding import bound, ptr
+from flexiclip.native.binding import ADDRESS, I64, bound, c_function, ptr
 
 __all__ = ["MAX_LAGS", "EulerSteps", "euler_steps_kernel"]
 
@@ -20,20 +20,14 @@ __all__ = ["MAX_LAGS", "EulerSteps", "euler_steps_kernel"]
 MAX_LAGS = 64
 
 
-
 class EulerSteps:
     """The four functions of ``euler_steps.c`` for one precision."""
 
     def __init__(self, lib: ctypes.CDLL, _real: object = None) -> None:
-        i64, ptr = ctypes.c_int64, ctypes.c_void_p
-        self._attend, self._attend_back = lib.attend_forward, lib.attend_backward
-        self._silu, self._silu_back = lib.silu_forward, lib.silu_backward
-        self._attend.argtypes = [i64] * 5 + [ptr] * 4
-        self._attend_back.argtypes = [i64] * 5 + [ptr] * 6
-        self._silu.argtypes = [i64] + [ptr] * 3
-        self._silu_back.argtypes = [i64] + [ptr] * 4
-        for fn in (self._attend, self._attend_back, self._silu, self._silu_back):
-            fn.restype = None
+        self._attend = c_function(lib, "attend_forward", [I64] * 5 + [ADDRESS] * 4)
+        self._attend_back = c_function(lib, "attend_backward", [I64] * 5 + [ADDRESS] * 6)
+        self._silu = c_function(lib, "silu_forward", [I64] + [ADDRESS] * 3)
+        self._silu_back = c_function(lib, "silu_backward", [I64] + [ADDRESS] * 4)
 
     def attend(self, q: Tensor, tokens: Tensor, mixed: Tensor, weights: Tensor) -> None:
         """``mixed (F, H·d)`` and ``weights (F, H, L)`` of queries ``q (F, H, d)`` over ``tokens (w, F, 2, H, d)``."""

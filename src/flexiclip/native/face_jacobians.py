@@ -12,7 +12,7 @@ import ctypes
 import torch
 from torch import Tensor
 
-from flexiclip.native.binding import bound, ptr
+from flexiclip.native.binding import ADDRESS, I64, bound, c_function, ptr
 
 __all__ = ["JacobiansKernel", "jacobians_kernel"]
 
@@ -21,11 +21,8 @@ class JacobiansKernel:
     """``jacobians_forward`` and ``jacobians_backward`` of one precision."""
 
     def __init__(self, lib: ctypes.CDLL, _real: object = None) -> None:
-        i64, ptr = ctypes.c_int64, ctypes.c_void_p
-        self._forward, self._backward = lib.jacobians_forward, lib.jacobians_backward
-        self._forward.argtypes = [i64] * 3 + [ptr] * 4
-        self._backward.argtypes = [i64] * 3 + [ptr] * 4
-        self._forward.restype = self._backward.restype = None
+        self._forward, self._backward = (c_function(lib, name, [I64] * 3 + [ADDRESS] * 4)
+                                         for name in ("jacobians_forward", "jacobians_backward"))
 
     def forward(self, vertices: Tensor, faces: Tensor, inverse: Tensor) -> Tensor:
         """``(B, F, 2, 2)`` Jacobians of ``vertices (B, V, 2)`` (all contiguous, ``faces`` int64)."""

@@ -13,7 +13,7 @@ from typing import Any
 import torch
 from torch import Tensor
 
-from flexiclip.native.binding import bound, ptr
+from flexiclip.native.binding import ADDRESS, I64, bound, c_function, ptr
 
 __all__ = ["overlapping_spans_samples", "rasterize_spans"]
 
@@ -22,12 +22,9 @@ _FLAGS = ("-ffp-contract=off",)
 
 
 def _bind(lib: ctypes.CDLL, _real: Any) -> ctypes.CDLL:
-    i64, addr = ctypes.c_int64, ctypes.c_void_p
-    lib.rasterize_count.argtypes = [i64] * 4 + [addr] * 4
-    lib.rasterize_fill.argtypes = [i64] * 4 + [addr] * 3 + [i64] * 2 + [addr] * 7
-    lib.rasterize_count.restype = lib.rasterize_fill.restype = None
-    lib.overlapping_fill.argtypes = [i64] * 2 + [addr] * 6
-    lib.overlapping_fill.restype = i64
+    c_function(lib, "rasterize_count", [I64] * 4 + [ADDRESS] * 4)
+    c_function(lib, "rasterize_fill", [I64] * 4 + [ADDRESS] * 3 + [I64] * 2 + [ADDRESS] * 7)
+    c_function(lib, "overlapping_fill", [I64] * 2 + [ADDRESS] * 6, restype=I64)
     return lib
 
 

@@ -12,23 +12,18 @@ import ctypes
 import torch
 from torch import Tensor
 
-from flexiclip.native.binding import bound, ptr
+from flexiclip.native.binding import ADDRESS, I64, bound, c_function, ptr
 
 __all__ = ["ShadeKernel", "shade_kernel"]
-
-
 
 
 class ShadeKernel:
     """``shade_forward`` and ``shade_backward`` of one precision (see ``shade.c``)."""
 
     def __init__(self, lib: ctypes.CDLL, real: type[ctypes.c_float] | type[ctypes.c_double]) -> None:
-        i64, ptr = ctypes.c_int64, ctypes.c_void_p
-        head = [i64] * 4 + [real, real, i64]
-        self._forward, self._backward = lib.shade_forward, lib.shade_backward
-        self._forward.argtypes = head + [ptr] * 9
-        self._backward.argtypes = head + [ptr] * 10
-        self._forward.restype = self._backward.restype = None
+        head = [I64] * 4 + [real, real, I64]
+        self._forward = c_function(lib, "shade_forward", head + [ADDRESS] * 9)
+        self._backward = c_function(lib, "shade_backward", head + [ADDRESS] * 10)
 
     def forward(self, spans: tuple[Tensor, ...], base: Tensor, grid: Tensor, atlas: Tensor, k: float,
                 inv_ss2: float, cstride: int, out: Tensor) -> None:
