@@ -9,8 +9,11 @@ never a traceback.
 from __future__ import annotations
 
 import argparse
+import atexit
 import logging
+import os
 import sys
+import threading
 from collections.abc import Sequence
 from types import ModuleType
 
@@ -63,7 +66,47 @@ class _Once(logging.Filter):
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``flexiclip`` console script; returns the exit status."""
+    """Entry point of the ``flexiclip`` console script; returns the exit status.
+
+    Called without ``argv`` (the console script reads ``sys.argv``), it ends the process
+    itself once the command is done, through :func:`exit_at_once`; called with ``argv``
+    (tests, other programs) it returns.
+    """
+    status = run_command(argv)
+    if argv is None:
+        exit_at_once(status)
+    return status
+
+
+def exit_at_once(status: int) -> None:
+    """End the process with ``status`` now, skipping the interpreter's teardown.
+
+    Once torch is imported, Python's shutdown spends 0.6–1 s of a command's wall time
+    garbage-collecting and freeing every module's objects (``perf``: ``gc_collect_main``),
+    which nothing needs. Nothing the command made is lost: the ``atexit`` handlers run
+    first (logging's flush, coverage's save, ...) and standard output and error are
+    flushed. While another non-daemon thread still runs, this returns and the process
+    exits the usual way, after that thread.
+
+    Parameters
+    ----------
+    status : int
+        The exit status.
+    """
+    main_thread = threading.main_thread()
+    if any(t is not main_thread and not t.daemon and t.is_alive() for t in threading.enumerate()):
+        return
+    atexit._run_exitfuncs()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError, AttributeError):  # a closed pipe or stream, or none at all
+            pass
+    os._exit(status)
+
+
+def run_command(argv: Sequence[str] | None = None) -> int:
+    """Parse ``argv`` (``None``: ``sys.argv``), run the sub-command and return its exit status."""
     args = build_parser().parse_args(argv)
     options = vars(args)  # the sub-command's own options are left in ``args``
     command, verbose = COMMANDS[options.pop("command")], options.pop("verbose")
