@@ -6,7 +6,9 @@ overlapping ones) are one scatter each. :func:`composite_over` turns that premul
 buffer into the RGB frames over the background and the coverage, as one autograd node:
 on video-sized tensors (``24 × 4 × 256²``) each elementwise pass costs milliseconds,
 and autograd's version (two clamps, a product, a sum, two slice gradients into zeroed
-buffers) makes about twice the passes of the hand-written backward.
+buffers) makes about twice the passes of the hand-written backward. On the CPU the
+composite and its backward are one C pass each (:mod:`flexiclip.native.composite`, the
+same roundings); the torch code is the fallback.
 """
 
 from __future__ import annotations
@@ -17,6 +19,9 @@ from typing import Any
 import torch
 from torch import Tensor
 from torch.autograd.function import FunctionCtx
+
+from flexiclip.native.binding import check_backend, native_missing
+from flexiclip.native.composite import CompositeKernel, composite_kernel
 
 __all__ = ["channel_base", "channel_rows", "composite_over"]
 
@@ -73,8 +78,36 @@ class _CompositeOver(torch.autograd.Function):
         return grad, None
 
 
-def composite_over(prem: Tensor, background: Tensor) -> tuple[Tensor, Tensor]:
+class _CompositeNative(torch.autograd.Function):
+    """:class:`_CompositeOver` as the C kernel's passes (``composite.c``); its inputs are saved, not masks."""
+
+    @staticmethod
+    def forward(ctx: FunctionCtx, prem: Tensor, bg: Tensor, kernel: CompositeKernel) -> tuple[Tensor, Tensor]:
+        ctx.save_for_backward(prem, bg)
+        ctx.kernel = kernel  # type: ignore[attr-defined]
+        return kernel.forward(prem, bg)
+
+    @staticmethod
+    def backward(ctx: Any, grad_rgb: Tensor | None, grad_alpha: Tensor | None) -> tuple[Tensor | None, None, None]:
+        prem, bg = ctx.saved_tensors
+        g_rgb = None if grad_rgb is None else grad_rgb.contiguous()
+        g_alpha = None if grad_alpha is None else grad_alpha.contiguous()
+        return ctx.kernel.backward(prem, bg, g_rgb, g_alpha), None, None
+
+
+def composite_over(prem: Tensor, background: Tensor, backend: str = "auto") -> tuple[Tensor, Tensor]:
     """Premultiplied ``(n, 4, H, W)`` RGBA over ``background`` ``(3,)``: RGB and coverage.
+
+    Parameters
+    ----------
+    prem : Tensor
+        ``(n, 4, H, W)`` premultiplied RGBA.
+    background : Tensor
+        ``(3,)`` RGB.
+    backend : str
+        ``auto`` (default): one C pass each way (:mod:`flexiclip.native.composite`) where it
+        runs, else torch; ``native`` (or ``RuntimeError``); ``torch``. The same values and
+        gradients (the same roundings).
 
     Returns
     -------
@@ -82,6 +115,15 @@ def composite_over(prem: Tensor, background: Tensor) -> tuple[Tensor, Tensor]:
         ``rgb`` ``(n, 3, H, W)`` and ``alpha`` ``(n, 1, H, W)``, both clamped to ``[0, 1]``;
         differentiable in ``prem`` (the same gradients as the elementwise formulation).
     """
+    check_backend(backend)
+    kernel = None if backend == "torch" else composite_kernel(prem.dtype, prem.device)
+    if kernel is not None and prem.ndim == 4 and prem.shape[1] == 4:
+        bg = background.to(device=prem.device, dtype=prem.dtype).contiguous().view(3)
+        if not (prem.requires_grad and torch.is_grad_enabled()):
+            return kernel.forward(prem.contiguous(), bg)
+        native: Callable[..., tuple[Tensor, Tensor]] = _CompositeNative.apply
+        return native(prem.contiguous(), bg, kernel)
+    native_missing(backend, "composite kernel", f"{prem.dtype} on {prem.device}")
     if not (prem.requires_grad and torch.is_grad_enabled()):
         rgb, alpha, _ = _blend(prem, background.to(prem.dtype).view(1, 3, 1, 1))
         return rgb, alpha
