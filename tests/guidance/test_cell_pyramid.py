@@ -9,6 +9,7 @@ from flexiclip.guidance.cell_pyramid import cell_pyramid_sums, window_counts
 from flexiclip.guidance.pyramid_sums import pyramid_sums
 from flexiclip.guidance.target import TargetConfig, TargetGuidance
 from flexiclip.render.cell_frames import CellFrames
+from tests._support.native import require_kernel
 
 
 def _sparse_video(n: int, height: int, width: int, gen: torch.Generator) -> tuple[torch.Tensor, torch.Tensor]:
@@ -30,8 +31,11 @@ def test_window_counts_are_the_ceil_mode_boxes() -> None:
     assert window_counts(8, 4, torch.device("cpu")).tolist() == [4, 4]
 
 
+@pytest.mark.parametrize("backend", ["torch", "native"])
 @pytest.mark.parametrize("shape", [(2, 32, 32), (3, 37, 29)])
-def test_sums_on_cells_equal_the_dense_sums_and_gradients(shape: tuple[int, int, int]) -> None:
+def test_sums_on_cells_equal_the_dense_sums_and_gradients(shape: tuple[int, int, int], backend: str) -> None:
+    if backend == "native":
+        require_kernel("box_average", "float64")
     gen = torch.Generator().manual_seed(2)
     video, cells = _sparse_video(*shape, gen)
     target, target_cells = _sparse_video(*shape, gen)
@@ -49,11 +53,60 @@ def test_sums_on_cells_equal_the_dense_sums_and_gradients(shape: tuple[int, int,
     frames.rgb.requires_grad_(True)
     ref_frames = _on_cells(reference, union)
     target_at = target.transpose(0, 1).reshape(3, -1)[:, union]
-    cell_sums, cell_flow = cell_pyramid_sums(frames, target_at, factors, ref_frames)
+    cell_sums, cell_flow = cell_pyramid_sums(frames, target_at, factors, ref_frames, backend=backend)
     (cell_grad,) = torch.autograd.grad(cell_sums.sum() * 0.3 + cell_flow, frames.rgb)
     torch.testing.assert_close(cell_sums.detach(), sums.detach(), rtol=1e-12, atol=1e-10)
     torch.testing.assert_close(cell_flow.detach(), flow.detach(), rtol=1e-12, atol=1e-10)
     torch.testing.assert_close(cell_grad, grad.transpose(0, 1).reshape(3, -1)[:, union], rtol=1e-12, atol=1e-12)
+
+
+def _cells_case(dtype: torch.dtype, seed: int = 5) -> tuple[CellFrames, torch.Tensor, CellFrames]:
+    gen = torch.Generator().manual_seed(seed)
+    video, cells = _sparse_video(3, 37, 29, gen)
+    target, target_cells = _sparse_video(3, 37, 29, gen)
+    reference, _ = _sparse_video(3, 37, 29, gen)
+    union = torch.unique(torch.cat([cells, target_cells]))
+    frames, ref = _on_cells(video.to(dtype), union), _on_cells(reference.to(dtype), union)
+    return frames, target.to(dtype).transpose(0, 1).reshape(3, -1)[:, union], ref
+
+
+@pytest.mark.parametrize("factors", [(1, 4, 16), (1,), (4, 16), (16, 1, 4, 2)])
+@pytest.mark.parametrize("with_reference", [True, False])
+def test_fused_walk_equals_the_torch_passes_in_float32(factors: tuple[int, ...], with_reference: bool) -> None:
+    """The C walk (float64 sums) and the torch passes agree, values and gradients, whatever levels are
+    asked, in any order, with and without the flow term."""
+    require_kernel("box_average", "float32")
+    frames, target, ref = _cells_case(torch.float32)
+    results = []
+    for backend in ("native", "torch"):
+        rgb = frames.rgb.clone().requires_grad_(True)
+        f = CellFrames(frames.cells, rgb, frames.alpha, frames.shape)
+        sums, flow = cell_pyramid_sums(f, target, factors, ref if with_reference else None, backend=backend)
+        weights = torch.linspace(0.5, 1.5, len(factors))
+        (grad,) = torch.autograd.grad((sums * weights).sum() + 0.7 * flow, rgb)
+        results.append((sums.detach(), flow.detach(), grad))
+    for fused, passes in zip(*results):
+        torch.testing.assert_close(fused, passes, rtol=2e-5, atol=1e-6)
+    if not with_reference:
+        assert float(results[0][1]) == 0.0
+
+
+def test_fused_walk_gradcheck_and_an_unused_level() -> None:
+    require_kernel("box_average", "float64")
+    frames, target, ref = _cells_case(torch.float64, seed=6)
+    keep = torch.arange(0, frames.cells.numel(), 7)  # a few cells: gradcheck stays quick
+    rgb = frames.rgb[:, keep].clone().requires_grad_(True)
+    cells, tgt, ref_rgb = frames.cells[keep], target[:, keep], ref.rgb[:, keep]
+
+    def sums(x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        f = CellFrames(cells, x, frames.alpha[:, keep], frames.shape)
+        return cell_pyramid_sums(f, tgt, (1, 4, 8), CellFrames(cells, ref_rgb, frames.alpha[:, keep], frames.shape),
+                                 backend="native")
+
+    assert torch.autograd.gradcheck(sums, (rgb,))
+    # only the flow term used: the levels' gradients are absent (None) and count as zero
+    (grad,) = torch.autograd.grad(sums(rgb)[1], rgb)
+    torch.testing.assert_close(grad, 2 * (rgb - ref_rgb).detach(), rtol=1e-12, atol=1e-12)
 
 
 def test_guidance_on_cells_gives_the_dense_losses_and_logs() -> None:

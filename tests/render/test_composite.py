@@ -6,9 +6,15 @@ import pytest
 import torch
 
 from flexiclip.render.composite import channel_base, channel_rows, composite_over
+from tests._support.native import require_kernel
 
 #: Both backends must give the same values and gradients (the C kernel keeps the torch roundings).
 BACKENDS = ("torch", "native")
+
+
+def _needs(backend: str, real: str = "float64") -> None:
+    if backend == "native":
+        require_kernel("composite", real, ("-ffp-contract=off",))
 
 
 def _elementwise(prem: torch.Tensor, bg: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
@@ -19,6 +25,7 @@ def _elementwise(prem: torch.Tensor, bg: torch.Tensor) -> tuple[torch.Tensor, to
 @pytest.mark.parametrize("dtype", [torch.float64, torch.float32])
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_values_and_gradients_equal_the_elementwise_formulation(backend: str, dtype: torch.dtype) -> None:
+    _needs(backend, "float64" if dtype == torch.float64 else "float32")
     g = torch.Generator().manual_seed(0)
     # values below 0 and above 1 so that both clamps bite somewhere, and exact 0 / 1 edges
     prem = (1.6 * torch.rand(3, 4, 5, 6, generator=g, dtype=torch.float64) - 0.3).to(dtype)
@@ -41,6 +48,7 @@ def test_values_and_gradients_equal_the_elementwise_formulation(backend: str, dt
 
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_only_rgb_or_only_alpha_gets_a_gradient(backend: str) -> None:
+    _needs(backend)
     prem = 1.4 * torch.rand(2, 4, 3, 3, dtype=torch.float64) - 0.2
     bg = torch.tensor([1.0, 0.5, 0.2], dtype=torch.float64)
     for pick in (0, 1):
@@ -52,6 +60,7 @@ def test_only_rgb_or_only_alpha_gets_a_gradient(backend: str) -> None:
 
 @pytest.mark.parametrize("backend", BACKENDS)
 def test_without_gradients_the_result_is_the_same(backend: str) -> None:
+    _needs(backend, "float32")
     prem = 1.4 * torch.rand(2, 4, 3, 3) - 0.2
     with torch.no_grad():
         rgb, alpha = composite_over(prem, torch.ones(3), backend=backend)
@@ -60,6 +69,7 @@ def test_without_gradients_the_result_is_the_same(backend: str) -> None:
 
 
 def test_native_gradcheck_in_float64() -> None:
+    _needs("native")
     g = torch.Generator().manual_seed(1)
     # away from the clamps' edges, where the derivative jumps
     prem = 1.6 * torch.rand(2, 4, 3, 4, generator=g, dtype=torch.float64) - 0.3
@@ -70,6 +80,7 @@ def test_native_gradcheck_in_float64() -> None:
 
 
 def test_native_nan_propagates_as_in_torch() -> None:
+    _needs("native", "float32")
     prem = torch.rand(1, 4, 2, 2)
     prem[0, 0, 0, 0] = float("nan")  # a colour
     prem[0, 3, 1, 1] = float("nan")  # a coverage: every channel of that pixel
@@ -80,6 +91,7 @@ def test_native_nan_propagates_as_in_torch() -> None:
 
 
 def test_a_non_contiguous_buffer_and_a_bad_backend() -> None:
+    _needs("native", "float32")
     prem = (1.4 * torch.rand(2, 3, 3, 4) - 0.2).permute(0, 3, 1, 2)  # (2, 4, 3, 3), not contiguous
     for a, b in zip(composite_over(prem, torch.ones(3), backend="native"), _elementwise(prem, torch.ones(3))):
         assert torch.equal(a, b)

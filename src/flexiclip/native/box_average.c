@@ -4,6 +4,10 @@
  * (frame * h + row / f) * w + column / f on the (n, h, w) grid, h = ceil(H / f), w = ceil(W / f),
  * and its share is 1 / (the box's pixel count: f x f, less at the grid's far edges), as
  * avg_pool2d(ceil_mode=True) counts them. Values (C, P) are channel-major.
+ * residual_forward / residual_backward fuse the cell prior's passes: the residual
+ * r = rgb - target, its squared norm, the squared norm of rgb - ref (the flow term) and the box
+ * averages of r into every coarse level, in one walk over the cells; the backward is one walk
+ * too. Sums are accumulated in double.
  * Built with -Dreal=float or -Dreal=double.
  */
 #include <stdint.h>
@@ -101,4 +105,77 @@ void box_forward(idx P, idx C, idx H, idx W, idx f, idx h, idx w, idx cstride, c
 void box_backward(idx P, idx C, idx H, idx W, idx f, idx h, idx w, idx cstride, const idx *cells,
                   const real *d_coarse, real *d_values) {
     box_walk(P, C, H, W, f, h, w, cstride, cells, d_values, (real *)d_coarse, 1);
+}
+
+/* Coarse levels of residual_forward at most (the prior uses two or three). */
+#define MAX_LEVELS 8
+
+static int walks_init(Walk *walks, idx L, idx H, idx W, const idx *factors) {
+    idx made = 0;
+    for (; made < L; ++made) {
+        const idx f = factors[made];
+        if (!walk_init(&walks[made], H, W, f, (H + f - 1) / f, (W + f - 1) / f)) break;
+    }
+    if (made == L) return 1;
+    for (idx l = 0; l <= made && l < L; ++l) walk_free(&walks[l]);
+    return 0;
+}
+
+/* r = rgb - target (C, P) at ascending cells. sums[0] = sum r^2, sums[1] = sum (rgb - ref)^2
+ * (ref NULL: 0), and for each of the L coarse levels (factor factors[l]; coarse[l] a (C, cstrides[l])
+ * buffer, zero on entry, addresses as int64) coarse[l][c, box(p)] += r[c, p] share(p).
+ * Returns 0 when a buffer could not be allocated (nothing is summed then), else 1. */
+int residual_forward(idx P, idx C, idx H, idx W, idx L, const idx *factors, const idx *cstrides,
+                     const idx *coarse_addr, const idx *cells, const real *rgb, const real *target,
+                     const real *ref, double *sums) {
+    Walk walks[MAX_LEVELS];
+    real *coarse[MAX_LEVELS];
+    if (L > MAX_LEVELS || !walks_init(walks, L, H, W, factors)) return 0;
+    for (idx l = 0; l < L; ++l) coarse[l] = (real *)(intptr_t)coarse_addr[l];
+    double s_res = 0, s_flow = 0;
+    for (idx p = 0; p < P; ++p) {
+        idx box[MAX_LEVELS];
+        real share[MAX_LEVELS];
+        for (idx l = 0; l < L; ++l) walk_to(&walks[l], cells[p], &box[l], &share[l]);
+        for (idx c = 0; c < C; ++c) {
+            const real x = rgb[c * P + p], r = x - target[c * P + p];
+            s_res += (double)r * r;
+            if (ref) {
+                const real d = x - ref[c * P + p];
+                s_flow += (double)d * d;
+            }
+            for (idx l = 0; l < L; ++l) coarse[l][c * cstrides[l] + box[l]] += r * share[l];
+        }
+    }
+    for (idx l = 0; l < L; ++l) walk_free(&walks[l]);
+    sums[0] = s_res;
+    sums[1] = s_flow;
+    return 1;
+}
+
+/* The gradient of rgb (C, P), written: 2 g_res r + 2 g_flow (rgb - ref) + sum_l share_l(p)
+ * d_coarse[l][c, box_l(p)] (d_coarse addresses as int64, each (C, cstrides[l])). Returns 0 when
+ * a buffer could not be allocated, else 1. */
+int residual_backward(idx P, idx C, idx H, idx W, idx L, const idx *factors, const idx *cstrides,
+                      const idx *d_coarse_addr, const idx *cells, const real *rgb, const real *target,
+                      const real *ref, real g_res, real g_flow, real *d_rgb) {
+    Walk walks[MAX_LEVELS];
+    const real *d_coarse[MAX_LEVELS];
+    if (L > MAX_LEVELS || !walks_init(walks, L, H, W, factors)) return 0;
+    for (idx l = 0; l < L; ++l) d_coarse[l] = (const real *)(intptr_t)d_coarse_addr[l];
+    const real two_res = 2 * g_res, two_flow = 2 * g_flow;
+    for (idx p = 0; p < P; ++p) {
+        idx box[MAX_LEVELS];
+        real share[MAX_LEVELS];
+        for (idx l = 0; l < L; ++l) walk_to(&walks[l], cells[p], &box[l], &share[l]);
+        for (idx c = 0; c < C; ++c) {
+            const real x = rgb[c * P + p];
+            real g = two_res * (x - target[c * P + p]);
+            if (ref) g += two_flow * (x - ref[c * P + p]);
+            for (idx l = 0; l < L; ++l) g += d_coarse[l][c * cstrides[l] + box[l]] * share[l];
+            d_rgb[c * P + p] = g;
+        }
+    }
+    for (idx l = 0; l < L; ++l) walk_free(&walks[l]);
+    return 1;
 }

@@ -1,4 +1,5 @@
-"""ctypes binding of ``box_average.c``: values at cells box-averaged into a coarse grid, and back.
+"""ctypes binding of ``box_average.c``: values at cells box-averaged into a coarse grid, and back;
+the cell prior's residual, its squared norms and its box averages in one walk, and back.
 
 :func:`box_kernel` returns a :class:`BoxKernel` for float32 or float64 on the CPU (a C
 compiler on ``PATH``), else ``None``; :mod:`flexiclip.guidance.cell_pyramid` wraps it in an
@@ -18,11 +19,14 @@ __all__ = ["BoxKernel", "box_kernel"]
 
 
 class BoxKernel:
-    """``box_forward`` and ``box_backward`` of one precision."""
+    """``box_forward``, ``box_backward``, ``residual_forward`` and ``residual_backward`` of one precision."""
 
-    def __init__(self, lib: ctypes.CDLL, _real: object = None) -> None:
+    def __init__(self, lib: ctypes.CDLL, real: type[ctypes.c_float] | type[ctypes.c_double]) -> None:
         self._forward, self._backward = (c_function(lib, name, [I64] * 8 + [ADDRESS] * 3)
                                          for name in ("box_forward", "box_backward"))
+        head = [I64] * 5 + [ADDRESS] * 7
+        self._residual_forward = c_function(lib, "residual_forward", head + [ADDRESS], ctypes.c_int)
+        self._residual_backward = c_function(lib, "residual_backward", head + [real, real, ADDRESS], ctypes.c_int)
 
     def forward(self, cells: Tensor, values: Tensor, frames: int, height: int, width: int, factor: int) -> Tensor:
         """``(C, n·h·w)`` box averages of ``values (C, P)`` at ``cells (P,)`` (both contiguous)."""
@@ -40,6 +44,40 @@ class BoxKernel:
         self._backward(num_values, d_coarse.shape[0], height, width, factor, h, w, d_coarse.shape[1], ptr(cells),
                        ptr(d_coarse), ptr(d_values))
         return d_values
+
+
+    def residual_forward(self, cells: Tensor, rgb: Tensor, target: Tensor, reference: Tensor | None, frames: int,
+                         height: int, width: int, factors: tuple[int, ...]) -> tuple[Tensor, list[Tensor]]:
+        """``(2,)`` float64 ``[‖r‖², ‖rgb − reference‖²]`` (``r = rgb − target``, all ``(C, P)`` contiguous) and
+        the ``(C, n·h·w)`` box averages of ``r`` for each of ``factors``."""
+        coarse = [rgb.new_zeros(rgb.shape[0], frames * (-(-height // f)) * (-(-width // f))) for f in factors]
+        sums = torch.zeros(2, dtype=torch.float64)
+        tables = _level_tables(factors, coarse)  # alive through the call
+        ok = self._residual_forward(cells.shape[0], rgb.shape[0], height, width, len(factors),
+                                    *(ptr(t) for t in tables), ptr(cells), ptr(rgb), ptr(target),
+                                    None if reference is None else ptr(reference), ptr(sums))
+        if not ok:
+            raise MemoryError("the residual kernel could not allocate its row tables")
+        return sums, coarse
+
+    def residual_backward(self, cells: Tensor, rgb: Tensor, target: Tensor, reference: Tensor | None, height: int,
+                          width: int, factors: tuple[int, ...], g_res: float, g_flow: float,
+                          d_coarse: list[Tensor]) -> Tensor:
+        """``(C, P)`` gradient of ``rgb`` from the sums' gradients and the coarse levels' (contiguous)."""
+        d_rgb = torch.empty_like(rgb)
+        tables = _level_tables(factors, d_coarse)
+        ok = self._residual_backward(cells.shape[0], rgb.shape[0], height, width, len(factors),
+                                     *(ptr(t) for t in tables), ptr(cells), ptr(rgb), ptr(target),
+                                     None if reference is None else ptr(reference), g_res, g_flow, ptr(d_rgb))
+        if not ok:
+            raise MemoryError("the residual kernel could not allocate its row tables")
+        return d_rgb
+
+
+def _level_tables(factors: tuple[int, ...], levels: list[Tensor]) -> tuple[Tensor, Tensor, Tensor]:
+    """int64 ``(L,)`` factors, row strides and data addresses of the ``(C, n·h·w)`` coarse levels."""
+    return (torch.tensor(factors, dtype=torch.int64), torch.tensor([t.shape[1] for t in levels], dtype=torch.int64),
+            torch.tensor([t.data_ptr() for t in levels], dtype=torch.int64))
 
 
 def box_kernel(dtype: torch.dtype, device: torch.device) -> BoxKernel | None:
