@@ -52,8 +52,8 @@ def test_sums_on_cells_equal_the_dense_sums_and_gradients(shape: tuple[int, int,
     frames = _on_cells(video, union)
     frames.rgb.requires_grad_(True)
     ref_frames = _on_cells(reference, union)
-    target_at = target.transpose(0, 1).reshape(3, -1)[:, union]
-    cell_sums, cell_flow = cell_pyramid_sums(frames, target_at, factors, ref_frames, backend=backend)
+    cell_sums, cell_flow = cell_pyramid_sums(frames, target.transpose(0, 1).reshape(3, -1), factors, ref_frames,
+                                             backend=backend)
     (cell_grad,) = torch.autograd.grad(cell_sums.sum() * 0.3 + cell_flow, frames.rgb)
     torch.testing.assert_close(cell_sums.detach(), sums.detach(), rtol=1e-12, atol=1e-10)
     torch.testing.assert_close(cell_flow.detach(), flow.detach(), rtol=1e-12, atol=1e-10)
@@ -67,7 +67,7 @@ def _cells_case(dtype: torch.dtype, seed: int = 5) -> tuple[CellFrames, torch.Te
     reference, _ = _sparse_video(3, 37, 29, gen)
     union = torch.unique(torch.cat([cells, target_cells]))
     frames, ref = _on_cells(video.to(dtype), union), _on_cells(reference.to(dtype), union)
-    return frames, target.to(dtype).transpose(0, 1).reshape(3, -1)[:, union], ref
+    return frames, target.to(dtype).transpose(0, 1).reshape(3, -1), ref
 
 
 @pytest.mark.parametrize("factors", [(1, 4, 16), (1,), (4, 16), (16, 1, 4, 2)])
@@ -96,7 +96,7 @@ def test_fused_walk_gradcheck_and_an_unused_level() -> None:
     frames, target, ref = _cells_case(torch.float64, seed=6)
     keep = torch.arange(0, frames.cells.numel(), 7)  # a few cells: gradcheck stays quick
     rgb = frames.rgb[:, keep].clone().requires_grad_(True)
-    cells, tgt, ref_rgb = frames.cells[keep], target[:, keep], ref.rgb[:, keep]
+    cells, tgt, ref_rgb = frames.cells[keep], target, ref.rgb[:, keep]
 
     def sums(x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         f = CellFrames(cells, x, frames.alpha[:, keep], frames.shape)
@@ -159,3 +159,9 @@ def test_box_average_is_the_dense_ceil_mode_pool(backend: str, order: str) -> No
     (grad,) = torch.autograd.grad((coarse * weights).sum(), values)
     (dense_grad,) = torch.autograd.grad((pooled * weights.view(3, 3, 10, 8).transpose(0, 1)).sum(), dense)
     torch.testing.assert_close(grad, dense_grad.transpose(0, 1).reshape(3, -1)[:, cells], rtol=1e-12, atol=1e-12)
+
+
+def test_a_target_that_is_not_the_whole_video_is_refused() -> None:
+    frames, target, ref = _cells_case(torch.float32)
+    with pytest.raises(ValueError, match="target must be the"):
+        cell_pyramid_sums(frames, target.index_select(1, frames.cells), (1, 4), ref)

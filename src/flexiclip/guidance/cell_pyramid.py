@@ -7,10 +7,10 @@ render's samples fall or the target is not background: the finest level is a sum
 the cells, a coarse level box-averages the cells' residuals into its coarse grid
 (:func:`box_average`: a C kernel on the CPU, else an ``index_add``) before the same
 smoothing, and the flow score is a sum over the cells. The results equal the dense ones
-to rounding. On the CPU the residual, both squared norms over the cells and every coarse
-level's box averages are one C walk over the cells, and their backward one more
-(``box_average.c``'s ``residual_forward`` / ``residual_backward``), instead of about ten
-passes over ``(3, P)`` tensors.
+to rounding. On the CPU the residual and both squared norms over the cells are one C pass, before
+the coarse levels' box walks; the backward writes the norms' gradient in one pass and the
+walks add the levels' into it (``box_average.c``'s ``residual_forward`` /
+``residual_backward``), where the torch code makes about ten passes over ``(3, P)`` tensors.
 """
 
 from __future__ import annotations
@@ -27,10 +27,7 @@ from flexiclip.native.box_average import BoxKernel, box_kernel
 from flexiclip.native.binding import check_backend, native_missing
 from flexiclip.render.cell_frames import CellFrames
 
-__all__ = ["MAX_LEVELS", "box_average", "cell_pyramid_sums", "window_counts"]
-
-#: Coarse levels the fused C walk takes at most (``MAX_LEVELS`` in ``box_average.c``).
-MAX_LEVELS = 8
+__all__ = ["box_average", "cell_pyramid_sums", "window_counts"]
 
 
 def window_counts(length: int, factor: int, device: torch.device) -> Tensor:
@@ -57,13 +54,13 @@ class _BoxAverage(torch.autograd.Function):
 
 
 class _CellSums(torch.autograd.Function):
-    """``‖r‖²``, ``‖rgb − ref‖²`` and the box averages of ``r = rgb − target`` in one C walk; back in one."""
+    """``‖r‖²``, ``‖rgb − ref‖²`` and the box averages of ``r = rgb − target`` (``box_average.c``), and back."""
 
     @staticmethod
     def forward(ctx: FunctionCtx, rgb: Tensor, target: Tensor, reference: Tensor | None, cells: Tensor,
                 kernel: BoxKernel, frames: int, height: int, width: int, factors: tuple[int, ...]) -> tuple[Tensor, ...]:
-        sums, coarse = kernel.residual_forward(cells, rgb, target, reference, frames, height, width, factors)
-        ctx.save_for_backward(rgb, target, cells, *(() if reference is None else (reference,)))
+        sums, coarse, residual = kernel.residual_forward(cells, rgb, target, reference, frames, height, width, factors)
+        ctx.save_for_backward(rgb, residual, cells, *(() if reference is None else (reference,)))
         ctx.args = (kernel, height, width, factors, [t.shape for t in coarse])  # type: ignore[attr-defined]
         res, flow = (sums[k].to(rgb.dtype) for k in (0, 1))
         return res, flow, *coarse
@@ -71,10 +68,10 @@ class _CellSums(torch.autograd.Function):
     @staticmethod
     def backward(ctx: Any, g_res: Tensor | None, g_flow: Tensor | None,
                  *g_coarse: Tensor | None) -> tuple[Tensor | None, ...]:
-        rgb, target, cells, *reference = ctx.saved_tensors
+        rgb, residual, cells, *reference = ctx.saved_tensors
         kernel, height, width, factors, shapes = ctx.args
         d_coarse = [rgb.new_zeros(shape) if g is None else g.contiguous() for g, shape in zip(g_coarse, shapes)]
-        d_rgb = kernel.residual_backward(cells, rgb, target, reference[0] if reference else None, height, width,
+        d_rgb = kernel.residual_backward(cells, rgb, residual, reference[0] if reference else None, height, width,
                                          factors, 0.0 if g_res is None else float(g_res),
                                          0.0 if g_flow is None else float(g_flow), d_coarse)
         return d_rgb, *([None] * 8)
@@ -131,14 +128,15 @@ def cell_pyramid_sums(frames: CellFrames, target: Tensor, factors: Sequence[int]
     frames : CellFrames
         The render at its cells (differentiable ``rgb``); background elsewhere.
     target : Tensor
-        ``(3, P)`` the target at ``frames.cells``; it must equal the background at every
+        ``(3, n·H·W)`` the whole target video, channel-major (read at ``frames.cells``); it
+        must equal the background at every
         other cell of the video.
     factors : sequence of int
         Pyramid factors (1: the frames themselves).
     reference : CellFrames | None
         ``X_{J^P}`` at the same cells (a constant), or ``None``.
     backend : str
-        ``auto`` (default): the fused C walks (``box_average.c``) where they run, else torch;
+        ``auto`` (default): the fused C passes (``box_average.c``) where they run, else torch;
         ``native`` (or ``RuntimeError``); ``torch``. The same sums and gradients to rounding (the
         C walk sums in float64).
 
@@ -151,11 +149,13 @@ def cell_pyramid_sums(frames: CellFrames, target: Tensor, factors: Sequence[int]
     n, _, height, width = frames.shape
     rgb = frames.rgb
     coarse_factors = tuple(int(f) for f in factors if f > 1)
+    if target.ndim != 2 or target.shape[1] != n * height * width:
+        raise ValueError(f"target must be the (3, {n * height * width}) video, got {tuple(target.shape)}")
     kernel = None if backend == "torch" or target.requires_grad else box_kernel(rgb.dtype, rgb.device)
-    if kernel is not None and len(coarse_factors) <= MAX_LEVELS and rgb.ndim == 2:
+    if kernel is not None and rgb.ndim == 2:
         ref = None if reference is None else reference.rgb.detach().to(rgb.dtype).contiguous()
         apply: Callable[..., tuple[Tensor, ...]] = _CellSums.apply
-        res, flow, *coarse = apply(rgb.contiguous(), target.to(rgb.dtype).contiguous(), ref,
+        res, flow, *coarse = apply(rgb.contiguous(), target.detach().to(rgb.dtype).contiguous(), ref,
                                    frames.cells.to(torch.int64).contiguous(), kernel, n, height, width, coarse_factors)
         levels, fused = iter(coarse), []
         for factor in factors:
@@ -166,7 +166,7 @@ def cell_pyramid_sums(frames: CellFrames, target: Tensor, factors: Sequence[int]
             fused.append(squared_norm(smooth_binomial(next(levels).view(3, n, h, w).transpose(0, 1)) * factor))
         return torch.stack(fused), flow if reference is not None else rgb.new_zeros(())
     native_missing(backend, "residual kernel", f"{rgb.dtype} on {rgb.device}")
-    residual = frames.rgb - target  # (3, P)
+    residual = frames.rgb - target.index_select(1, frames.cells)  # (3, P)
     sums = []
     for factor in factors:
         if factor <= 1:

@@ -160,11 +160,13 @@ class TargetGuidance:
         dtype, device = frames.rgb.dtype, frames.rgb.device
         if self._channel_major is None or self._channel_major.dtype != dtype or self._channel_major.device != device:
             self._channel_major = self.target.to(device=device, dtype=dtype).transpose(0, 1).reshape(3, -1)
-        target = self._channel_major.index_select(1, frames.cells)
         factors = self._factors(frames.shape[-1])
-        sums, flow_sum = cell_pyramid_sums(frames, target, factors, reference)
+        sums, flow_sum = cell_pyramid_sums(frames, self._channel_major, factors, reference)
         numel = frames.shape[0] * 3 * frames.shape[2] * frames.shape[3]
-        mse = None if 1 in factors else float((frames.rgb - target).detach().square().sum()) / numel
+        mse = None
+        if 1 not in factors:  # the log's mean squared error, which no level holds then
+            target = self._channel_major.index_select(1, frames.cells)
+            mse = float((frames.rgb - target).detach().square().sum()) / numel
         return self._output(sums, flow_sum, factors, numel, reference is not None, draw, generator, mse)
 
     def _factors(self, width: int) -> list[int]:

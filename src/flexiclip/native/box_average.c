@@ -5,9 +5,10 @@
  * and its share is 1 / (the box's pixel count: f x f, less at the grid's far edges), as
  * avg_pool2d(ceil_mode=True) counts them. Values (C, P) are channel-major.
  * residual_forward / residual_backward fuse the cell prior's passes: the residual
- * r = rgb - target, its squared norm, the squared norm of rgb - ref (the flow term) and the box
- * averages of r into every coarse level, in one walk over the cells; the backward is one walk
- * too. Sums are accumulated in double.
+ * r = rgb - target (the target read from the whole video at the cells) and both squared norms (of r, and of rgb - ref: the flow term) in one vector
+ * pass, then the box walks of every coarse level; the backward writes the norms' gradient in
+ * one pass and the walks add the levels' into it (no zeroed buffers, no sums of gradients).
+ * Squared sums run in float lanes added into double every few thousand values.
  * Built with -Dreal=float or -Dreal=double.
  */
 #include <stdint.h>
@@ -107,75 +108,93 @@ void box_backward(idx P, idx C, idx H, idx W, idx f, idx h, idx w, idx cstride, 
     box_walk(P, C, H, W, f, h, w, cstride, cells, d_values, (real *)d_coarse, 1);
 }
 
-/* Coarse levels of residual_forward at most (the prior uses two or three). */
-#define MAX_LEVELS 8
+/* Lanes of the squared sums: independent float accumulators the compiler keeps in vector
+ * registers, added into double every BLOCK values (so no float sum runs long). */
+#define LANES 16
+#define BLOCK 4096
 
-static int walks_init(Walk *walks, idx L, idx H, idx W, const idx *factors) {
-    idx made = 0;
-    for (; made < L; ++made) {
-        const idx f = factors[made];
-        if (!walk_init(&walks[made], H, W, f, (H + f - 1) / f, (W + f - 1) / f)) break;
+/* sum over p of (a[p] - b[p])^2, (P,) rows; a, b must not alias. */
+static double squared_distance(idx P, const real *restrict a, const real *restrict b) {
+    double total = 0;
+    for (idx start = 0; start < P; start += BLOCK) {
+        const idx stop = start + BLOCK < P ? start + BLOCK : P;
+        real lane[LANES] = {0};
+        idx p = start;
+        for (; p + LANES <= stop; p += LANES)
+            for (int j = 0; j < LANES; ++j) {
+                const real d = a[p + j] - b[p + j];
+                lane[j] += d * d;
+            }
+        for (; p < stop; ++p) {
+            const real d = a[p] - b[p];
+            lane[0] += d * d;
+        }
+        for (int j = 0; j < LANES; ++j) total += lane[j];
     }
-    if (made == L) return 1;
-    for (idx l = 0; l <= made && l < L; ++l) walk_free(&walks[l]);
-    return 0;
+    return total;
 }
 
-/* r = rgb - target (C, P) at ascending cells. sums[0] = sum r^2, sums[1] = sum (rgb - ref)^2
- * (ref NULL: 0), and for each of the L coarse levels (factor factors[l]; coarse[l] a (C, cstrides[l])
- * buffer, zero on entry, addresses as int64) coarse[l][c, box(p)] += r[c, p] share(p).
- * Returns 0 when a buffer could not be allocated (nothing is summed then), else 1. */
-int residual_forward(idx P, idx C, idx H, idx W, idx L, const idx *factors, const idx *cstrides,
-                     const idx *coarse_addr, const idx *cells, const real *rgb, const real *target,
-                     const real *ref, double *sums) {
-    Walk walks[MAX_LEVELS];
-    real *coarse[MAX_LEVELS];
-    if (L > MAX_LEVELS || !walks_init(walks, L, H, W, factors)) return 0;
-    for (idx l = 0; l < L; ++l) coarse[l] = (real *)(intptr_t)coarse_addr[l];
-    double s_res = 0, s_flow = 0;
-    for (idx p = 0; p < P; ++p) {
-        idx box[MAX_LEVELS];
-        real share[MAX_LEVELS];
-        for (idx l = 0; l < L; ++l) walk_to(&walks[l], cells[p], &box[l], &share[l]);
-        for (idx c = 0; c < C; ++c) {
-            const real x = rgb[c * P + p], r = x - target[c * P + p];
-            s_res += (double)r * r;
-            if (ref) {
-                const real d = x - ref[c * P + p];
-                s_flow += (double)d * d;
-            }
-            for (idx l = 0; l < L; ++l) coarse[l][c * cstrides[l] + box[l]] += r * share[l];
-        }
+/* sum over p of a[p]^2 */
+static double squared_sum(idx P, const real *restrict a) {
+    double total = 0;
+    for (idx start = 0; start < P; start += BLOCK) {
+        const idx stop = start + BLOCK < P ? start + BLOCK : P;
+        real lane[LANES] = {0};
+        idx p = start;
+        for (; p + LANES <= stop; p += LANES)
+            for (int j = 0; j < LANES; ++j) lane[j] += a[p + j] * a[p + j];
+        for (; p < stop; ++p) lane[0] += a[p] * a[p];
+        for (int j = 0; j < LANES; ++j) total += lane[j];
     }
-    for (idx l = 0; l < L; ++l) walk_free(&walks[l]);
+    return total;
+}
+
+/* r = rgb - target at the cells, written to residual ((C, P)): target is the whole video,
+ * channel-major (C, T), read at cells[p]. sums[0] = sum r^2 and sums[1] = sum (rgb - ref)^2 (ref
+ * NULL: 0); then for each of the L coarse levels (factor factors[l]; coarse[l] a (C, cstrides[l])
+ * buffer, zero on entry, addresses as int64) the box averages of r, as box_forward. */
+void residual_forward(idx P, idx C, idx H, idx W, idx L, const idx *factors, const idx *cstrides,
+                      const idx *coarse_addr, const idx *cells, const real *restrict rgb, idx T,
+                      const real *restrict target, const real *restrict ref, real *restrict residual,
+                      double *sums) {
+    double s_res = 0, s_flow = 0;
+    for (idx c = 0; c < C; ++c) {
+        const real *x = rgb + c * P, *t = target + c * T;
+        real *r = residual + c * P;
+        for (idx p = 0; p < P; ++p) r[p] = x[p] - t[cells[p]];
+        s_res += squared_sum(P, r);
+        if (ref) s_flow += squared_distance(P, x, ref + c * P);
+    }
     sums[0] = s_res;
     sums[1] = s_flow;
-    return 1;
+    for (idx l = 0; l < L; ++l) {
+        const idx f = factors[l];
+        box_walk(P, C, H, W, f, (H + f - 1) / f, (W + f - 1) / f, cstrides[l], cells, residual,
+                 (real *)(intptr_t)coarse_addr[l], 0);
+    }
 }
 
-/* The gradient of rgb (C, P), written: 2 g_res r + 2 g_flow (rgb - ref) + sum_l share_l(p)
- * d_coarse[l][c, box_l(p)] (d_coarse addresses as int64, each (C, cstrides[l])). Returns 0 when
- * a buffer could not be allocated, else 1. */
-int residual_backward(idx P, idx C, idx H, idx W, idx L, const idx *factors, const idx *cstrides,
-                      const idx *d_coarse_addr, const idx *cells, const real *rgb, const real *target,
-                      const real *ref, real g_res, real g_flow, real *d_rgb) {
-    Walk walks[MAX_LEVELS];
-    const real *d_coarse[MAX_LEVELS];
-    if (L > MAX_LEVELS || !walks_init(walks, L, H, W, factors)) return 0;
-    for (idx l = 0; l < L; ++l) d_coarse[l] = (const real *)(intptr_t)d_coarse_addr[l];
+/* The gradient of rgb (C, P), written: 2 g_res residual + 2 g_flow (rgb - ref), then for each
+ * coarse level d_rgb[c, p] += share_l(p) d_coarse[l][c, box_l(p)] (addresses as int64, each
+ * (C, cstrides[l])), as box_backward. */
+void residual_backward(idx P, idx C, idx H, idx W, idx L, const idx *factors, const idx *cstrides,
+                       const idx *d_coarse_addr, const idx *cells, const real *restrict rgb,
+                       const real *restrict residual, const real *restrict ref, real g_res, real g_flow,
+                       real *restrict d_rgb) {
     const real two_res = 2 * g_res, two_flow = 2 * g_flow;
-    for (idx p = 0; p < P; ++p) {
-        idx box[MAX_LEVELS];
-        real share[MAX_LEVELS];
-        for (idx l = 0; l < L; ++l) walk_to(&walks[l], cells[p], &box[l], &share[l]);
-        for (idx c = 0; c < C; ++c) {
-            const real x = rgb[c * P + p];
-            real g = two_res * (x - target[c * P + p]);
-            if (ref) g += two_flow * (x - ref[c * P + p]);
-            for (idx l = 0; l < L; ++l) g += d_coarse[l][c * cstrides[l] + box[l]] * share[l];
-            d_rgb[c * P + p] = g;
+    for (idx c = 0; c < C; ++c) {
+        const real *x = rgb + c * P, *r = residual + c * P;
+        real *d = d_rgb + c * P;
+        if (ref) {
+            const real *q = ref + c * P;
+            for (idx p = 0; p < P; ++p) d[p] = two_res * r[p] + two_flow * (x[p] - q[p]);
+        } else {
+            for (idx p = 0; p < P; ++p) d[p] = two_res * r[p];
         }
     }
-    for (idx l = 0; l < L; ++l) walk_free(&walks[l]);
-    return 1;
+    for (idx l = 0; l < L; ++l) {
+        const idx f = factors[l];
+        box_walk(P, C, H, W, f, (H + f - 1) / f, (W + f - 1) / f, cstrides[l], cells, d_rgb,
+                 (real *)(intptr_t)d_coarse_addr[l], 1);
+    }
 }

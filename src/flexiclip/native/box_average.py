@@ -24,9 +24,9 @@ class BoxKernel:
     def __init__(self, lib: ctypes.CDLL, real: type[ctypes.c_float] | type[ctypes.c_double]) -> None:
         self._forward, self._backward = (c_function(lib, name, [I64] * 8 + [ADDRESS] * 3)
                                          for name in ("box_forward", "box_backward"))
-        head = [I64] * 5 + [ADDRESS] * 7
-        self._residual_forward = c_function(lib, "residual_forward", head + [ADDRESS], ctypes.c_int)
-        self._residual_backward = c_function(lib, "residual_backward", head + [real, real, ADDRESS], ctypes.c_int)
+        head = [I64] * 5 + [ADDRESS] * 5
+        self._residual_forward = c_function(lib, "residual_forward", head + [I64] + [ADDRESS] * 4)
+        self._residual_backward = c_function(lib, "residual_backward", head + [ADDRESS] * 2 + [real, real, ADDRESS])
 
     def forward(self, cells: Tensor, values: Tensor, frames: int, height: int, width: int, factor: int) -> Tensor:
         """``(C, n·h·w)`` box averages of ``values (C, P)`` at ``cells (P,)`` (both contiguous)."""
@@ -47,30 +47,31 @@ class BoxKernel:
 
 
     def residual_forward(self, cells: Tensor, rgb: Tensor, target: Tensor, reference: Tensor | None, frames: int,
-                         height: int, width: int, factors: tuple[int, ...]) -> tuple[Tensor, list[Tensor]]:
-        """``(2,)`` float64 ``[‖r‖², ‖rgb − reference‖²]`` (``r = rgb − target``, all ``(C, P)`` contiguous) and
-        the ``(C, n·h·w)`` box averages of ``r`` for each of ``factors``."""
+                         height: int, width: int, factors: tuple[int, ...]) -> tuple[Tensor, list[Tensor], Tensor]:
+        """``r = rgb − target`` at ``cells`` and its sums: ``(2,)`` float64 ``[‖r‖², ‖rgb − reference‖²]``,
+        the ``(C, n·h·w)`` box averages of ``r`` for each of ``factors``, and ``r`` ``(C, P)``.
+
+        ``rgb`` and ``reference`` are ``(C, P)`` at the cells, ``target`` the whole ``(C, n·H·W)``
+        channel-major video (all contiguous).
+        """
         coarse = [rgb.new_zeros(rgb.shape[0], frames * (-(-height // f)) * (-(-width // f))) for f in factors]
         sums = torch.zeros(2, dtype=torch.float64)
+        residual = torch.empty_like(rgb)
         tables = _level_tables(factors, coarse)  # alive through the call
-        ok = self._residual_forward(cells.shape[0], rgb.shape[0], height, width, len(factors),
-                                    *(ptr(t) for t in tables), ptr(cells), ptr(rgb), ptr(target),
-                                    None if reference is None else ptr(reference), ptr(sums))
-        if not ok:
-            raise MemoryError("the residual kernel could not allocate its row tables")
-        return sums, coarse
+        self._residual_forward(cells.shape[0], rgb.shape[0], height, width, len(factors), *(ptr(t) for t in tables),
+                               ptr(cells), ptr(rgb), target.shape[1], ptr(target),
+                               None if reference is None else ptr(reference), ptr(residual), ptr(sums))
+        return sums, coarse, residual
 
-    def residual_backward(self, cells: Tensor, rgb: Tensor, target: Tensor, reference: Tensor | None, height: int,
+    def residual_backward(self, cells: Tensor, rgb: Tensor, residual: Tensor, reference: Tensor | None, height: int,
                           width: int, factors: tuple[int, ...], g_res: float, g_flow: float,
                           d_coarse: list[Tensor]) -> Tensor:
         """``(C, P)`` gradient of ``rgb`` from the sums' gradients and the coarse levels' (contiguous)."""
         d_rgb = torch.empty_like(rgb)
         tables = _level_tables(factors, d_coarse)
-        ok = self._residual_backward(cells.shape[0], rgb.shape[0], height, width, len(factors),
-                                     *(ptr(t) for t in tables), ptr(cells), ptr(rgb), ptr(target),
-                                     None if reference is None else ptr(reference), g_res, g_flow, ptr(d_rgb))
-        if not ok:
-            raise MemoryError("the residual kernel could not allocate its row tables")
+        self._residual_backward(cells.shape[0], rgb.shape[0], height, width, len(factors), *(ptr(t) for t in tables),
+                                ptr(cells), ptr(rgb), ptr(residual), None if reference is None else ptr(reference),
+                                g_res, g_flow, ptr(d_rgb))
         return d_rgb
 
 
