@@ -58,7 +58,8 @@ class _CellSums(torch.autograd.Function):
 
     @staticmethod
     def forward(ctx: FunctionCtx, rgb: Tensor, target: Tensor, reference: Tensor | None, cells: Tensor,
-                kernel: BoxKernel, frames: int, height: int, width: int, factors: tuple[int, ...]) -> tuple[Tensor, ...]:
+                kernel: BoxKernel, frames: int, height: int, width: int,
+                factors: tuple[int, ...]) -> tuple[Tensor, ...]:
         sums, coarse, residual = kernel.residual_forward(cells, rgb, target, reference, frames, height, width, factors)
         ctx.save_for_backward(rgb, residual, cells, *(() if reference is None else (reference,)))
         ctx.args = (kernel, height, width, factors, [t.shape for t in coarse])  # type: ignore[attr-defined]
@@ -155,9 +156,9 @@ def cell_pyramid_sums(frames: CellFrames, target: Tensor, factors: Sequence[int]
     if kernel is not None and rgb.ndim == 2:
         ref = None if reference is None else reference.rgb.detach().to(rgb.dtype).contiguous()
         apply: Callable[..., tuple[Tensor, ...]] = _CellSums.apply
-        res, flow, *coarse = apply(rgb.contiguous(), target.detach().to(rgb.dtype).contiguous(), ref,
+        res, flow, *levels_out = apply(rgb.contiguous(), target.detach().to(rgb.dtype).contiguous(), ref,
                                    frames.cells.to(torch.int64).contiguous(), kernel, n, height, width, coarse_factors)
-        levels, fused = iter(coarse), []
+        levels, fused = iter(levels_out), []
         for factor in factors:
             if factor <= 1:
                 fused.append(res)

@@ -10,8 +10,11 @@ C compiler is found.
   and the count of overlapping samples.
 * ``cell_slots.c``: each sample's output cell and its slot among the touched cells.
 * ``shade.c``: the renderer's texture reads and scatter, forward and backward.
-* ``box_average.c``: the cell prior's box averages into its coarse grids, and back.
+* ``composite.c``: the composite of premultiplied RGBA over the background, and back.
+* ``box_average.c``: the cell prior's box averages into its coarse grids, and back; its
+  residual and squared norms over the cells before them, and their gradient.
 * ``banded_attention.c``: the spatial attention over each frame's window of frames.
 * ``euler_steps.c``: the Euler loop's temporal attention and SiLU passes.
+* ``face_jacobians.c``: a mesh's per-face Jacobians, and back.
 * ``simd.h``: what the last two share (``exp``, vector loops over short rows).
 """
