@@ -7,7 +7,10 @@ render's samples fall or the target is not background: the finest level is a sum
 the cells, a coarse level box-averages the cells' residuals into its coarse grid
 (:func:`box_average`: a C kernel on the CPU, else an ``index_add``) before the same
 smoothing, and the flow score is a sum over the cells. The results equal the dense ones
-to rounding.
+to rounding. On the CPU the residual and both squared norms over the cells are one C pass, before
+the coarse levels' box walks; the backward writes the norms' gradient in one pass and the
+walks add the levels' into it (``box_average.c``'s ``residual_forward`` /
+``residual_backward``), where the torch code makes about ten passes over ``(3, P)`` tensors.
 """
 
 from __future__ import annotations
@@ -48,6 +51,31 @@ class _BoxAverage(torch.autograd.Function):
         (cells,) = ctx.saved_tensors
         kernel, num_values, height, width, factor = ctx.args
         return kernel.backward(cells, d_coarse.contiguous(), num_values, height, width, factor), *([None] * 6)
+
+
+class _CellSums(torch.autograd.Function):
+    """``‖r‖²``, ``‖rgb − ref‖²`` and the box averages of ``r = rgb − target`` (``box_average.c``), and back."""
+
+    @staticmethod
+    def forward(ctx: FunctionCtx, rgb: Tensor, target: Tensor, reference: Tensor | None, cells: Tensor,
+                kernel: BoxKernel, frames: int, height: int, width: int,
+                factors: tuple[int, ...]) -> tuple[Tensor, ...]:
+        sums, coarse, residual = kernel.residual_forward(cells, rgb, target, reference, frames, height, width, factors)
+        ctx.save_for_backward(rgb, residual, cells, *(() if reference is None else (reference,)))
+        ctx.args = (kernel, height, width, factors, [t.shape for t in coarse])  # type: ignore[attr-defined]
+        res, flow = (sums[k].to(rgb.dtype) for k in (0, 1))
+        return res, flow, *coarse
+
+    @staticmethod
+    def backward(ctx: Any, g_res: Tensor | None, g_flow: Tensor | None,
+                 *g_coarse: Tensor | None) -> tuple[Tensor | None, ...]:
+        rgb, residual, cells, *reference = ctx.saved_tensors
+        kernel, height, width, factors, shapes = ctx.args
+        d_coarse = [rgb.new_zeros(shape) if g is None else g.contiguous() for g, shape in zip(g_coarse, shapes)]
+        d_rgb = kernel.residual_backward(cells, rgb, residual, reference[0] if reference else None, height, width,
+                                         factors, 0.0 if g_res is None else float(g_res),
+                                         0.0 if g_flow is None else float(g_flow), d_coarse)
+        return d_rgb, *([None] * 8)
 
 
 def box_average(values: Tensor, cells: Tensor, frames: int, height: int, width: int, factor: int,
@@ -93,7 +121,7 @@ def box_average(values: Tensor, cells: Tensor, frames: int, height: int, width: 
 
 
 def cell_pyramid_sums(frames: CellFrames, target: Tensor, factors: Sequence[int],
-                      reference: CellFrames | None = None) -> tuple[Tensor, Tensor]:
+                      reference: CellFrames | None = None, backend: str = "auto") -> tuple[Tensor, Tensor]:
     """:func:`~flexiclip.guidance.pyramid_sums.pyramid_sums` of the dense video of ``frames``.
 
     Parameters
@@ -101,27 +129,52 @@ def cell_pyramid_sums(frames: CellFrames, target: Tensor, factors: Sequence[int]
     frames : CellFrames
         The render at its cells (differentiable ``rgb``); background elsewhere.
     target : Tensor
-        ``(3, P)`` the target at ``frames.cells``; it must equal the background at every
+        ``(3, n·H·W)`` the whole target video, channel-major (read at ``frames.cells``); it
+        must equal the background at every
         other cell of the video.
     factors : sequence of int
         Pyramid factors (1: the frames themselves).
     reference : CellFrames | None
         ``X_{J^P}`` at the same cells (a constant), or ``None``.
+    backend : str
+        ``auto`` (default): the fused C passes (``box_average.c``) where they run, else torch;
+        ``native`` (or ``RuntimeError``); ``torch``. The same sums and gradients to rounding (the
+        C walk sums in float64).
 
     Returns
     -------
     tuple of Tensor
         ``(L,)`` the sums ``‖P_f (X − X_ref)‖²`` and ``()`` ``‖X − X_{J^P}‖²`` (zero without a reference).
     """
+    check_backend(backend)
     n, _, height, width = frames.shape
-    residual = frames.rgb - target  # (3, P)
+    rgb = frames.rgb
+    coarse_factors = tuple(int(f) for f in factors if f > 1)
+    if target.ndim != 2 or target.shape[1] != n * height * width:
+        raise ValueError(f"target must be the (3, {n * height * width}) video, got {tuple(target.shape)}")
+    kernel = None if backend == "torch" or target.requires_grad else box_kernel(rgb.dtype, rgb.device)
+    if kernel is not None and rgb.ndim == 2:
+        ref = None if reference is None else reference.rgb.detach().to(rgb.dtype).contiguous()
+        apply: Callable[..., tuple[Tensor, ...]] = _CellSums.apply
+        res, flow, *levels_out = apply(rgb.contiguous(), target.detach().to(rgb.dtype).contiguous(), ref,
+                                   frames.cells.to(torch.int64).contiguous(), kernel, n, height, width, coarse_factors)
+        levels, fused = iter(levels_out), []
+        for factor in factors:
+            if factor <= 1:
+                fused.append(res)
+                continue
+            h, w = -(-height // factor), -(-width // factor)
+            fused.append(squared_norm(smooth_binomial(next(levels).view(3, n, h, w).transpose(0, 1)) * factor))
+        return torch.stack(fused), flow if reference is not None else rgb.new_zeros(())
+    native_missing(backend, "residual kernel", f"{rgb.dtype} on {rgb.device}")
+    residual = frames.rgb - target.index_select(1, frames.cells)  # (3, P)
     sums = []
     for factor in factors:
         if factor <= 1:
             sums.append(squared_norm(residual))
             continue
         h, w = -(-height // factor), -(-width // factor)
-        coarse = box_average(residual, frames.cells, n, height, width, factor)
+        coarse = box_average(residual, frames.cells, n, height, width, factor, backend)
         level = smooth_binomial(coarse.view(3, n, h, w).transpose(0, 1)) * factor
         sums.append(squared_norm(level))
     flow = residual.new_zeros(()) if reference is None else squared_norm(frames.rgb - reference.rgb.detach())
