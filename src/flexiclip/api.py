@@ -257,7 +257,7 @@ def export_run(run_dir: Path, kinds: tuple[str, ...] | list[str] | None = None, 
     from flexiclip.clipart.load import load
     from flexiclip.mesh.mesh_io import load_mesh_npz
     from flexiclip.runs.read import read_vertices
-    from flexiclip.runs.write import EXPORT_KINDS, render_export_frames, write_exports
+    from flexiclip.runs.write import EXPORT_KINDS, export_frame_texts, render_export_frames, write_exports
 
     kinds = EXPORT_KINDS if kinds is None else tuple(kinds)
     run = layout.require_run_dir(run_dir)
@@ -284,10 +284,12 @@ def export_run(run_dir: Path, kinds: tuple[str, ...] | list[str] | None = None, 
     if loaded.shapes and int(np.asarray(mesh.point_face).shape[0]) != sum(len(s.points) for s in loaded.shapes):
         raise InputError(f"{source} does not match the run's mesh.npz (its SVG points differ); "
                          "pass the run's own clipart with --clipart")
-    frames = None
+    frames = texts = None
     if {"gif", "mp4", "webp"} & set(kinds):
-        frames = render_export_frames(cfg, loaded, mesh, torch.as_tensor(vertices, dtype=torch.float32))
-    return list(write_exports(cfg, loaded, mesh, vertices, frames, run, kinds=kinds).values())
+        v32 = torch.as_tensor(vertices, dtype=torch.float32)  # the run's own precision
+        texts = export_frame_texts(loaded, mesh, v32, cfg.size)  # the SVG frames and their pictures: made once
+        frames = render_export_frames(cfg, loaded, mesh, v32, texts)
+    return list(write_exports(cfg, loaded, mesh, vertices, frames, run, kinds=kinds, frame_texts=texts).values())
 
 
 @functools.lru_cache(maxsize=4)

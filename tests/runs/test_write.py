@@ -98,3 +98,32 @@ def test_one_depth_order_in_every_output(tmp_path, arm_last: bool) -> None:
             assert np.abs(pixel - front).max() < 0.05, f"{deg}°: {pixel} is not the later shape's colour"
     assert json.loads(json.dumps(TURNS))  # both turning directions are covered
     assert min(TURNS) < 0 < max(TURNS)
+
+
+def test_frame_documents_made_once_are_the_written_svgs_and_the_rasters(tmp_path) -> None:
+    """write_run_folder makes the frame documents once: the SVG frames it writes from them are the
+    files write_exports writes on its own, and the raster frames are resvg's pictures of them."""
+    import torch
+
+    from flexiclip.runs.write import export_frame_texts, write_exports
+    from flexiclip.svg.resvg_render import render_svg_rgba8
+
+    clipart, mesh, vertices = scene(tmp_path, True)
+    cfg = SimpleNamespace(size=SIZE, fps=10, render=RenderConfig(size=SIZE), export_supersample=2, background="")
+    v32 = torch.as_tensor(vertices, dtype=torch.float32)
+    texts = export_frame_texts(clipart, mesh, v32, SIZE)
+    assert texts is not None and len(texts) == len(TURNS)
+    verts = v32.to(torch.float64).numpy()
+    shared, alone = tmp_path / "shared", tmp_path / "alone"
+    write_exports(cfg, clipart, mesh, verts, None, shared, kinds=("svg",), frame_texts=texts)
+    write_exports(cfg, clipart, mesh, verts, None, alone, kinds=("svg",))
+    names = sorted(p.name for p in (alone / "frames").glob("*.svg"))
+    assert names == sorted(p.name for p in (shared / "frames").glob("*.svg")) and len(names) == len(TURNS)
+    for name in names:
+        assert (shared / "frames" / name).read_text() == (alone / "frames" / name).read_text()
+    rgba = render_export_frames(cfg, clipart, mesh, v32, texts)
+    picture = render_svg_rgba8((alone / "frames" / names[1]).read_text(), SIZE, SIZE)
+    drawn = picture[..., 3] > 0
+    assert np.array_equal(rgba[1][drawn], picture[drawn])
+    raster = SimpleNamespace(shapes=[], source=None)
+    assert export_frame_texts(raster, mesh, v32, SIZE) is None  # a raster clipart has no vector frames

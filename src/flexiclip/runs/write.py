@@ -26,7 +26,7 @@ from flexiclip.export.lottie.document import write_lottie
 from flexiclip.export.background import composite
 from flexiclip.export.previews import composite_over_white, contact_sheet, trajectory_plot
 from flexiclip.export.raster import rasterize_svg_frames, write_gif, write_mp4, write_png_frames
-from flexiclip.export.svg.frames import frame_svg_strings, write_svg_frames
+from flexiclip.export.svg.frames import frame_svg_strings, write_frame_texts, write_svg_frames
 from flexiclip.export.svg.rasterize import rasterize_frame_texts
 from flexiclip.export.webp import write_webp
 from flexiclip.io_utils import atomic_write, atomic_write_text, inside, run_concurrently
@@ -78,17 +78,30 @@ RASTER_KINDS = frozenset({"gif", "mp4", "webp"})
 
 
 @torch.no_grad()
-def render_export_frames(cfg: RunSettings, clipart: Clipart, mesh: Mesh, vertices: torch.Tensor) -> np.ndarray:
+def export_frame_texts(clipart: Clipart, mesh: Mesh, vertices: torch.Tensor | np.ndarray,
+                       size: int) -> list[str] | None:
+    """The documents of the vector frames ``frames/frame_*.svg`` of ``(N, V, 2)`` vertices, which the
+    raster frames are pictures of; ``None`` for a raster clipart (it has no vector frames)."""
+    if not (clipart.shapes and clipart.source is not None):
+        return None
+    v = vertices.detach().to("cpu", torch.float64).numpy() if isinstance(vertices, torch.Tensor) else vertices
+    return frame_svg_strings(clipart.shapes, mesh, np.asarray(v, dtype=np.float64), size, source=clipart.source)
+
+
+def render_export_frames(cfg: RunSettings, clipart: Clipart, mesh: Mesh, vertices: torch.Tensor,
+                         texts: Sequence[str] | None = None) -> np.ndarray:
     """The exported raster frames ``(N, size, size, 4)`` uint8 RGBA (straight alpha, transparent
     where nothing is drawn) of ``(N, V, 2)`` vertices.
 
     A vector clipart's frames are resvg's pictures of its vector frames
-    (:mod:`flexiclip.export.svg.rasterize`: one picture, one paint order, in every output);
-    a raster clipart's come from the mesh renderer at ``export_supersample``.
+    (:mod:`flexiclip.export.svg.rasterize`: one picture, one paint order, in every output;
+    ``texts``: those frames' documents from :func:`export_frame_texts`, made here when not
+    given); a raster clipart's come from the mesh renderer at ``export_supersample``.
     """
     if clipart.shapes and clipart.source is not None:
-        texts = frame_svg_strings(clipart.shapes, mesh, vertices.detach().to("cpu", torch.float64).numpy(),
-                                  cfg.size, source=clipart.source)
+        if texts is None:
+            texts = export_frame_texts(clipart, mesh, vertices, cfg.size)
+        assert texts is not None
         return rasterize_frame_texts(texts, cfg.size)
     export_cfg = dataclasses.replace(cfg.render, supersample=cfg.export_supersample, background=(0.0, 0.0, 0.0))
     renderer = MeshRenderer.from_clipart(clipart, mesh, export_cfg).to(vertices.device)
@@ -100,14 +113,17 @@ def render_export_frames(cfg: RunSettings, clipart: Clipart, mesh: Mesh, vertice
 
 
 def write_exports(cfg: RunSettings, clipart: Clipart, mesh: Mesh, vertices: np.ndarray, frames: np.ndarray | None,
-                  out: Path, kinds: Sequence[str] = EXPORT_KINDS, hq_scale: int = 0) -> dict[str, Path]:
+                  out: Path, kinds: Sequence[str] = EXPORT_KINDS, hq_scale: int = 0,
+                  frame_texts: Sequence[str] | None = None) -> dict[str, Path]:
     """Write the animation files of ``kinds`` into the run folder ``out``.
 
     ``gif``/``mp4``/``webp`` need the raster ``frames`` (``(N, H, W, 4)`` RGBA uint8) and also
     write ``frames/frame_*.png`` (RGBA); the GIF and MP4 take ``cfg.background``;
     ``svg`` writes ``frames/frame_*.svg`` and ``animation.svg``
     (and ``animation_hq.mp4`` when ``hq_scale > 0``); ``lottie`` writes ``animation.json``.
-    Vector kinds are skipped for raster cliparts. Every file is written atomically.
+    ``frame_texts`` are the frame SVGs' documents when already made
+    (:func:`export_frame_texts` of these vertices). Vector kinds are skipped for raster
+    cliparts. Every file is written atomically.
 
     Returns
     -------
@@ -145,8 +161,11 @@ def write_exports(cfg: RunSettings, clipart: Clipart, mesh: Mesh, vertices: np.n
         if not clipart.shapes:
             return written
         if "svg" in kinds:
-            svg_frames = write_svg_frames(clipart.shapes, mesh, vertices, cfg.size, inside(out, FRAMES),
-                                          source=clipart.source)
+            if frame_texts is not None and clipart.source is not None:
+                svg_frames = write_frame_texts(frame_texts, inside(out, FRAMES))
+            else:
+                svg_frames = write_svg_frames(clipart.shapes, mesh, vertices, cfg.size, inside(out, FRAMES),
+                                              source=clipart.source)
             written["svg"] = write_animated_svg(clipart.shapes, mesh, vertices, cfg.size, cfg.fps,
                                                 inside(out, ANIMATION_FILES["svg"]), source=clipart.source)
             if hq_scale > 0:
@@ -185,9 +204,10 @@ def write_run_folder(cfg: RunSettings, clipart: Clipart, mesh: Mesh, vertices: t
         from the vector frames by resvg at ``hq_scale × size`` pixels.
     """
     out = Path(out)
-    frames = render_export_frames(cfg, clipart, mesh, vertices)
-    shown = composite(frames, (255, 255, 255))  # the previews, on white
     verts = vertices.to("cpu", torch.float64).numpy()
+    texts = export_frame_texts(clipart, mesh, verts, cfg.size)  # made once: the SVG frames and their pictures
+    frames = render_export_frames(cfg, clipart, mesh, vertices, texts)
+    shown = composite(frames, (255, 255, 255))  # the previews, on white
     traj = inside(out, TRAJECTORIES)
 
     def previews_and_data() -> Path:
@@ -207,6 +227,7 @@ def write_run_folder(cfg: RunSettings, clipart: Clipart, mesh: Mesh, vertices: t
         return Path(sheet)
 
     written, sheet = run_concurrently(
-        lambda: write_exports(cfg, clipart, mesh, verts, frames, out, hq_scale=hq_scale), previews_and_data)
+        lambda: write_exports(cfg, clipart, mesh, verts, frames, out, hq_scale=hq_scale, frame_texts=texts),
+        previews_and_data)
     return RunOutputs(written["gif"], written["mp4"], written.get("svg"), sheet, traj, written.get("lottie"),
                       written.get("hq"), written.get("webp"))
