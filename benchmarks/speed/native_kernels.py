@@ -10,8 +10,8 @@ the temporal module call it.
 
 Usage (from the repository root)::
 
-    python -m benchmarks.speed.native_kernels [--kernels rasterize,overlap,cells,shade,composite,box,residual,attention,euler]
-        [--pairs 10] [--threads 1]
+    python -m benchmarks.speed.native_kernels [--pairs 10] [--threads 1]
+        [--kernels rasterize,overlap,cells,shade,composite,box,residual,attention,euler]
 """
 
 from __future__ import annotations
