@@ -165,3 +165,26 @@ def test_a_target_that_is_not_the_whole_video_is_refused() -> None:
     frames, target, ref = _cells_case(torch.float32)
     with pytest.raises(ValueError, match="target must be the"):
         cell_pyramid_sums(frames, target.index_select(1, frames.cells), (1, 4), ref)
+
+
+def test_a_cell_outside_the_video_is_refused_by_both_backends() -> None:
+    frames, target, ref = _cells_case(torch.float32)
+    for bad in (-1, target.shape[1]):
+        cells = frames.cells.clone()
+        cells[-1] = bad
+        broken = CellFrames(cells, frames.rgb, frames.alpha, frames.shape)
+        for backend in ("native", "torch"):
+            if backend == "native":
+                require_kernel("box_average", "float32")
+            with pytest.raises((IndexError, RuntimeError)):  # torch's index_select raises a RuntimeError
+                cell_pyramid_sums(broken, target, (1, 4), ref, backend=backend)
+
+
+@pytest.mark.parametrize("bad", [-1, 3 * 37 * 29, 2**40])
+def test_box_average_refuses_a_cell_outside_the_video(bad: int) -> None:
+    from flexiclip.guidance.cell_pyramid import box_average
+
+    require_kernel("box_average", "float64")
+    cells = torch.tensor([0, 5, bad])
+    with pytest.raises(IndexError):
+        box_average(torch.ones(3, 3, dtype=torch.float64), cells, 3, 37, 29, 4, backend="native")

@@ -77,14 +77,19 @@ static inline void walk_to(Walk *k, idx cell, idx *box, real *share) {
 }
 
 /* One walk over the cells: forward (coarse[c, box(p)] += values[c, p] share(p)) or, with
- * backward set, the gradient (values[c, p] += coarse[c, box(p)] share(p)). */
-static void box_walk(idx P, idx C, idx H, idx W, idx f, idx h, idx w, idx cstride, const idx *cells,
-                     real *values, real *coarse, int backward) {
+ * backward set, the gradient (values[c, p] += coarse[c, box(p)] share(p)). Returns 0 when a
+ * cell lies outside the n H W video (the walk stops there, before touching it) or a table
+ * could not be allocated, else 1. */
+static int box_walk(idx P, idx C, idx H, idx W, idx f, idx h, idx w, idx cstride, const idx *cells,
+                    real *values, real *coarse, int backward) {
     Walk k;
-    if (walk_init(&k, H, W, f, h, w))
+    const idx T = cstride / (h * w) * H * W; /* the video's cells: cstride is n h w */
+    int ok = walk_init(&k, H, W, f, h, w);
+    if (ok)
         for (idx p = 0; p < P; ++p) {
             idx box;
             real share;
+            if ((uint64_t)cells[p] >= (uint64_t)T) { ok = 0; break; }
             walk_to(&k, cells[p], &box, &share);
             for (idx c = 0; c < C; ++c) {
                 if (backward)
@@ -94,18 +99,19 @@ static void box_walk(idx P, idx C, idx H, idx W, idx f, idx h, idx w, idx cstrid
             }
         }
     walk_free(&k);
+    return ok;
 }
 
 /* coarse (C, n h w), zero on entry: coarse[c, box(p)] += values[c, p] * share(p) */
-void box_forward(idx P, idx C, idx H, idx W, idx f, idx h, idx w, idx cstride, const idx *cells,
-                 const real *values, real *coarse) {
-    box_walk(P, C, H, W, f, h, w, cstride, cells, (real *)values, coarse, 0);
+int box_forward(idx P, idx C, idx H, idx W, idx f, idx h, idx w, idx cstride, const idx *cells,
+                const real *values, real *coarse) {
+    return box_walk(P, C, H, W, f, h, w, cstride, cells, (real *)values, coarse, 0);
 }
 
 /* d_values (C, P) += share(p) * d_coarse[c, box(p)] */
-void box_backward(idx P, idx C, idx H, idx W, idx f, idx h, idx w, idx cstride, const idx *cells,
-                  const real *d_coarse, real *d_values) {
-    box_walk(P, C, H, W, f, h, w, cstride, cells, d_values, (real *)d_coarse, 1);
+int box_backward(idx P, idx C, idx H, idx W, idx f, idx h, idx w, idx cstride, const idx *cells,
+                 const real *d_coarse, real *d_values) {
+    return box_walk(P, C, H, W, f, h, w, cstride, cells, d_values, (real *)d_coarse, 1);
 }
 
 /* Lanes of the squared sums: independent float accumulators the compiler keeps in vector
@@ -152,11 +158,17 @@ static double squared_sum(idx P, const real *restrict a) {
 /* r = rgb - target at the cells, written to residual ((C, P)): target is the whole video,
  * channel-major (C, T), read at cells[p]. sums[0] = sum r^2 and sums[1] = sum (rgb - ref)^2 (ref
  * NULL: 0); then for each of the L coarse levels (factor factors[l]; coarse[l] a (C, cstrides[l])
- * buffer, zero on entry, addresses as int64) the box averages of r, as box_forward. */
-void residual_forward(idx P, idx C, idx H, idx W, idx L, const idx *factors, const idx *cstrides,
-                      const idx *coarse_addr, const idx *cells, const real *restrict rgb, idx T,
-                      const real *restrict target, const real *restrict ref, real *restrict residual,
-                      double *sums) {
+ * buffer, zero on entry, addresses as int64) the box averages of r, as box_forward. Returns 0
+ * when a cell lies outside the video (then nothing is touched) or a walk's table could not
+ * be allocated, else 1. */
+int residual_forward(idx P, idx C, idx H, idx W, idx L, const idx *factors, const idx *cstrides,
+                     const idx *coarse_addr, const idx *cells, const real *restrict rgb, idx T,
+                     const real *restrict target, const real *restrict ref, real *restrict residual,
+                     double *sums) {
+    /* every cell must lie in the video (T = n H W cells): nothing is read or written otherwise */
+    int outside = 0;
+    for (idx p = 0; p < P; ++p) outside |= (uint64_t)cells[p] >= (uint64_t)T;
+    if (outside) return 0;
     double s_res = 0, s_flow = 0;
     for (idx c = 0; c < C; ++c) {
         const real *x = rgb + c * P, *t = target + c * T;
@@ -169,18 +181,20 @@ void residual_forward(idx P, idx C, idx H, idx W, idx L, const idx *factors, con
     sums[1] = s_flow;
     for (idx l = 0; l < L; ++l) {
         const idx f = factors[l];
-        box_walk(P, C, H, W, f, (H + f - 1) / f, (W + f - 1) / f, cstrides[l], cells, residual,
-                 (real *)(intptr_t)coarse_addr[l], 0);
+        if (!box_walk(P, C, H, W, f, (H + f - 1) / f, (W + f - 1) / f, cstrides[l], cells, residual,
+                      (real *)(intptr_t)coarse_addr[l], 0))
+            return 0;
     }
+    return 1;
 }
 
 /* The gradient of rgb (C, P), written: 2 g_res residual + 2 g_flow (rgb - ref), then for each
  * coarse level d_rgb[c, p] += share_l(p) d_coarse[l][c, box_l(p)] (addresses as int64, each
- * (C, cstrides[l])), as box_backward. */
-void residual_backward(idx P, idx C, idx H, idx W, idx L, const idx *factors, const idx *cstrides,
-                       const idx *d_coarse_addr, const idx *cells, const real *restrict rgb,
-                       const real *restrict residual, const real *restrict ref, real g_res, real g_flow,
-                       real *restrict d_rgb) {
+ * (C, cstrides[l])), as box_backward. Returns 0 as box_walk does, else 1. */
+int residual_backward(idx P, idx C, idx H, idx W, idx L, const idx *factors, const idx *cstrides,
+                      const idx *d_coarse_addr, const idx *cells, const real *restrict rgb,
+                      const real *restrict residual, const real *restrict ref, real g_res, real g_flow,
+                      real *restrict d_rgb) {
     const real two_res = 2 * g_res, two_flow = 2 * g_flow;
     for (idx c = 0; c < C; ++c) {
         const real *x = rgb + c * P, *r = residual + c * P;
@@ -194,7 +208,9 @@ void residual_backward(idx P, idx C, idx H, idx W, idx L, const idx *factors, co
     }
     for (idx l = 0; l < L; ++l) {
         const idx f = factors[l];
-        box_walk(P, C, H, W, f, (H + f - 1) / f, (W + f - 1) / f, cstrides[l], cells, d_rgb,
-                 (real *)(intptr_t)d_coarse_addr[l], 1);
+        if (!box_walk(P, C, H, W, f, (H + f - 1) / f, (W + f - 1) / f, cstrides[l], cells, d_rgb,
+                      (real *)(intptr_t)d_coarse_addr[l], 1))
+            return 0;
     }
+    return 1;
 }
