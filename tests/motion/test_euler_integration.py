@@ -155,3 +155,46 @@ def test_nan_reaches_the_states(backend: str) -> None:
 def test_unknown_backend_is_refused() -> None:
     with pytest.raises(ValueError, match="backend"):
         euler_integrate(*_inputs(4), window=3, dtau=0.3, backend="fast")
+
+
+@pytest.mark.parametrize("fresh", [0, 1, 3])
+def test_attend_backward_writes_the_fresh_tokens_and_adds_into_the_rest(fresh: int) -> None:
+    """The first ``fresh`` tokens' gradient is written whatever the buffer held (the reversed loop
+    skips zeroing them); the others' is added to what they held."""
+    from flexiclip.native.euler_steps import euler_steps_kernel
+
+    require_kernel("euler_steps", "float64")
+    steps = euler_steps_kernel(torch.float64, torch.device("cpu"), window=4)
+    assert steps is not None
+    g = torch.Generator().manual_seed(3)
+    faces, heads, dim, lags = 5, 2, 3, 3
+    q = torch.randn(faces, heads, dim, generator=g, dtype=torch.float64)
+    tokens = torch.randn(lags, faces, 2, heads, dim, generator=g, dtype=torch.float64)
+    weights = torch.softmax(torch.randn(faces, heads, lags, generator=g, dtype=torch.float64), -1)
+    d_mixed = torch.randn(faces, heads * dim, generator=g, dtype=torch.float64)
+    held = torch.randn(tokens.shape, generator=g, dtype=torch.float64)
+    zero, d_q = torch.zeros_like(tokens), torch.empty_like(q)
+    steps.attend_backward(q, tokens, weights, d_mixed, zero, d_q)  # the gradient alone
+    given = held.clone()
+    given[:fresh] = float("nan")  # must be overwritten, never read
+    steps.attend_backward(q, tokens, weights, d_mixed, given, torch.empty_like(q), fresh)
+    torch.testing.assert_close(given[:fresh], zero[:fresh], rtol=0, atol=0)
+    torch.testing.assert_close(given[fresh:], held[fresh:] + zero[fresh:], rtol=1e-14, atol=1e-14)
+
+
+def test_native_loop_gradients_do_not_depend_on_what_the_buffers_held(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The reversed loop writes every token's gradient before adding to it: with every fresh buffer
+    full of NaN (``empty_like`` patched), the gradients equal those of a clean run."""
+    require_kernel("euler_steps", "float64")
+    inputs = _inputs(7)
+    clean = torch.autograd.grad(euler_integrate(*inputs, 4, 0.25, backend="native").sum(), inputs)
+    empty_like = torch.empty_like
+
+    def nan_like(t: torch.Tensor, *args: object, **kwargs: object) -> torch.Tensor:
+        out = empty_like(t, *args, **kwargs)  # type: ignore[arg-type]
+        return out.fill_(float("nan")) if out.is_floating_point() else out
+
+    monkeypatch.setattr(torch, "empty_like", nan_like)
+    again = torch.autograd.grad(euler_integrate(*inputs, 4, 0.25, backend="native").sum(), inputs)
+    for a, b in zip(clean, again):
+        torch.testing.assert_close(a, b, rtol=0, atol=0)

@@ -50,8 +50,8 @@ def backward_native(steps: EulerSteps, grad_states: Tensor, saved: tuple[Tensor,
     q, kv_all, _, h1_all, h2_all, _, _, s1_all, s2_all, weights = saved
     num_frames, num_faces = q.shape[:2]
     grad_states = grad_states.contiguous()
-    # each token's gradient is zeroed when the reversed loop first reaches it (in cache), not all at once;
-    # d_q[t] is written by step t, so only row 0 is zeroed
+    # each token's gradient is written (not added) when the reversed loop first reaches it, so d_kv
+    # needs no zeroing pass; d_q[t] is written by step t, so only row 0 is zeroed
     d_kv, d_q = torch.empty_like(kv_all), torch.empty_like(q)
     d_q[0].zero_()
     d_h1, d_h2 = torch.empty_like(h1_all), torch.empty_like(h2_all)
@@ -62,15 +62,14 @@ def backward_native(steps: EulerSteps, grad_states: Tensor, saved: tuple[Tensor,
     gx = grad_states[num_frames - 1]
     for t in range(num_frames - 1, 0, -1):  # gx: the whole gradient of x_t
         i, s0 = t - 1, max(0, t - window + 1)
-        if t == num_frames - 1:  # the last step is the first to use its tokens s0 … t − 1
-            d_kv[s0:t].zero_()
-        elif t - window + 1 >= 0:  # an earlier step's oldest token s0 is new to the loop
-            d_kv[s0].zero_()
+        # the last step is the first to use its tokens s0 … t − 1; an earlier step's oldest token s0
+        # is new to the loop (and none when the window reaches back past token 0)
+        fresh = t - s0 if t == num_frames - 1 else int(t - window + 1 >= 0)
         dr = torch.mul(gx, dtau, out=d_rate[i])
         steps.silu_backward(torch.mm(dr, w3, out=scratch), h2_all[i], s2_all[i], d_h2[i])
         steps.silu_backward(torch.mm(d_h2[i], w2, out=scratch), h1_all[i], s1_all[i], d_h1[i])
         torch.mm(d_h1[i], fold_t, out=d_mixed)
-        steps.attend_backward(q[t], kv_all[s0:t], weights[i], d_mixed, d_kv[s0:t], d_q[t])
+        steps.attend_backward(q[t], kv_all[s0:t], weights[i], d_mixed, d_kv[s0:t], d_q[t], fresh)
         # token t − 1 (made from x_{t−1}) has all its gradient now: steps t … t+W−2 used it
         gx = torch.addmm((gx + grad_states[i]).t(), kv_state, d_kv[i].view(num_faces, -1).t()).t()
     return d_q, d_kv.view(num_frames - 1, num_faces, -1), d_h1, d_h2, d_rate

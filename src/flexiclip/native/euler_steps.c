@@ -39,9 +39,18 @@ void attend_forward(idx F, idx H, idx D, idx L, idx nw, const real *q, const rea
     }
 }
 
-/* d_kv (same layout as kv) is accumulated; d_q is written. */
-void attend_backward(idx F, idx H, idx D, idx L, idx nw, const real *q, const real *kv, const real *weights,
-                     const real *d_mixed, real *d_kv, real *d_q) {
+/* set (fresh) or add (otherwise) y = a x over n entries */
+static inline void put(int fresh, real a, const real *x, real *y, idx n) {
+    if (fresh)
+        for (idx c = 0; c < n; ++c) y[c] = a * x[c];
+    else
+        axpy(a, x, y, n);
+}
+
+/* d_kv (same layout as kv) is accumulated, except that the gradient of the first `fresh`
+ * tokens is written (the loop reaches them for the first time: no zeroing pass); d_q is written. */
+void attend_backward(idx F, idx H, idx D, idx L, idx nw, idx fresh, const real *q, const real *kv,
+                     const real *weights, const real *d_mixed, real *d_kv, real *d_q) {
     const idx HD = H * D, C = 2 * HD;
     if (nw > MAX_LAGS || nw > L) return;
     for (idx f = 0; f < F; ++f) {
@@ -53,13 +62,13 @@ void attend_backward(idx F, idx H, idx D, idx L, idx nw, const real *q, const re
                 const idx tok = (j * F + f) * C;
                 dw[j] = dot(kv + tok + HD + h * D, g, D);
                 mean += w[j] * dw[j];
-                axpy(w[j], g, d_kv + tok + HD + h * D, D);
+                put(j < fresh, w[j], g, d_kv + tok + HD + h * D, D);
             }
             for (idx c = 0; c < D; ++c) dq[c] = 0;
             for (idx j = 0; j < nw; ++j) {
                 const idx tok = (j * F + f) * C;
                 const real ds = w[j] * (dw[j] - mean);
-                axpy(ds, qf, d_kv + tok + h * D, D);
+                put(j < fresh, ds, qf, d_kv + tok + h * D, D);
                 axpy(ds, kv + tok + h * D, dq, D);
             }
         }

@@ -25,7 +25,7 @@ class EulerSteps:
 
     def __init__(self, lib: ctypes.CDLL, _real: object = None) -> None:
         self._attend = c_function(lib, "attend_forward", [I64] * 5 + [ADDRESS] * 4)
-        self._attend_back = c_function(lib, "attend_backward", [I64] * 5 + [ADDRESS] * 6)
+        self._attend_back = c_function(lib, "attend_backward", [I64] * 6 + [ADDRESS] * 6)
         self._silu = c_function(lib, "silu_forward", [I64] + [ADDRESS] * 3)
         self._silu_back = c_function(lib, "silu_backward", [I64] + [ADDRESS] * 4)
 
@@ -35,10 +35,11 @@ class EulerSteps:
         self._attend(f, h, d, weights.shape[-1], tokens.shape[0], ptr(q), ptr(tokens), ptr(mixed), ptr(weights))
 
     def attend_backward(self, q: Tensor, tokens: Tensor, weights: Tensor, d_mixed: Tensor, d_tokens: Tensor,
-                        d_q: Tensor) -> None:
-        """Add the tokens' gradient into ``d_tokens`` (like ``tokens``); write the queries' into ``d_q``."""
+                        d_q: Tensor, fresh: int = 0) -> None:
+        """Add the tokens' gradient into ``d_tokens`` (like ``tokens``), but write it for the first
+        ``fresh`` tokens (whatever ``d_tokens`` held there); write the queries' into ``d_q``."""
         f, h, d = q.shape
-        self._attend_back(f, h, d, weights.shape[-1], tokens.shape[0], ptr(q), ptr(tokens), ptr(weights),
+        self._attend_back(f, h, d, weights.shape[-1], tokens.shape[0], fresh, ptr(q), ptr(tokens), ptr(weights),
                           ptr(d_mixed), ptr(d_tokens), ptr(d_q))
 
     def silu(self, h: Tensor, out: Tensor, sig: Tensor) -> Tensor:
