@@ -25,6 +25,7 @@ from torch import Tensor, nn
 
 from flexiclip.render.cell_frames import CellFrames, cell_slots, sample_cells, sample_slots
 from flexiclip.render.composite import channel_base, channel_rows, composite_over
+from flexiclip.render.face_affine import face_affine
 from flexiclip.render.render_config import RenderConfig
 from flexiclip.render.overlap import TURN_BIN, order_overlapping, transmittance
 from flexiclip.render.rasterize import canonical_edge_corners, overlapping_samples, rasterize_triangles
@@ -34,11 +35,6 @@ from flexiclip.render.texture_atlas import build_atlas, rest_to_grid, sample_atl
 if TYPE_CHECKING:  # pragma: no cover
     from flexiclip.clipart.clipart import Clipart
     from flexiclip.mesh.mesh import Mesh
-
-#: Smallest |determinant| (canvas pixels²) of a deformed face's edge matrix; below it
-#: the face is treated as collapsed so its inverse map (and gradient) stays finite.
-MIN_DET = 1e-10
-
 
 @dataclass
 class RenderOutput:
@@ -240,18 +236,8 @@ class MeshRenderer(nn.Module):
         return RenderOutput(rgb=rgb, alpha=alpha)
 
     def _affine(self, corners: Tensor) -> Tensor:
-        """``(6, T)`` maps deformed → rest for ``(n, Fa, 3, 2)`` deformed corners."""
-        a, b, c = corners[:, :, 0], corners[:, :, 1], corners[:, :, 2]
-        e1, e2 = b - a, c - a
-        det = e1[..., 0] * e2[..., 1] - e2[..., 0] * e1[..., 1]
-        # Collapsed faces cover (almost) no samples; keep their inverse finite.
-        det = torch.where(det.abs() < MIN_DET, torch.full_like(det, MIN_DET), det)
-        inv = torch.stack(
-            [torch.stack([e2[..., 1], -e2[..., 0]], -1), torch.stack([-e1[..., 1], e1[..., 0]], -1)], -2
-        ) / det[..., None, None]  # rows of D^-1, D = [e1 e2]
-        M = self.rest_edges.to(corners.dtype) @ inv  # (n, Fa, 2, 2)
-        t = self.rest_origin.to(corners.dtype) - (M @ a[..., None])[..., 0]
-        return torch.stack([M[..., 0, 0], M[..., 0, 1], t[..., 0], M[..., 1, 0], M[..., 1, 1], t[..., 1]]).flatten(1)
+        """``(6, T)`` maps deformed → rest for ``(n, Fa, 3, 2)`` deformed corners (:func:`face_affine`)."""
+        return face_affine(corners, self.rest_edges, self.rest_origin)
 
     def _render(self, vertices: Tensor, reference: Tensor | None = None,
                 keep: Tensor | None = None) -> tuple[Tensor, Tensor | None, Tensor | None]:

@@ -54,16 +54,13 @@ def rest_to_grid(affine: Tensor, layer: Tensor, layer_height: int, atlas_height:
     sx = 2.0 / canvas_size
     sy = 2.0 * (layer_height / canvas_size) / atlas_height
     oy = (2.0 + 2.0 * layer.to(affine.dtype) * (layer_height + 1)) / atlas_height - 1.0
-    return torch.stack(
-        [
-            affine[0] * sx,
-            affine[1] * sx,
-            affine[2] * sx - 1.0,
-            affine[3] * sy,
-            affine[4] * sy,
-            affine[5] * sy + oy,
-        ]
-    )
+    # rows (x sx, x sx, x sx − 1, x sy, x sy, x sy + oy) as one product and one sum: no row
+    # selects, whose gradients would each be a zeroed (6, T) tensor to add up
+    scale = affine.new_tensor([sx, sx, sx, sy, sy, sy])[:, None]
+    offset = torch.zeros_like(affine)
+    offset[2] = -1.0
+    offset[5] = oy
+    return affine * scale + offset
 
 
 def sample_atlas(atlas: Tensor, gx: Tensor, gy: Tensor) -> Tensor:
