@@ -41,17 +41,56 @@ def pyramid_level(video: Tensor, factor: int) -> Tensor:
     return smooth_binomial(F.avg_pool2d(video, factor, ceil_mode=True)) * factor
 
 
+def _binomial_passes(padded: Tensor) -> Tensor:
+    """The separable ``[1, 2, 1] / 4`` passes along the last two axes of a padded ``(..., h + 2, w + 2)``."""
+    rows = padded[..., :-2] + padded[..., 2:] + 2 * padded[..., 1:-1]  # (..., h + 2, w)
+    return (rows[..., :-2, :] + rows[..., 2:, :] + 2 * rows[..., 1:-1, :]) * (1 / 16)
+
+
+def _binomial_adjoint(grad: Tensor) -> Tensor:
+    """The passes' adjoint: ``(..., h, w)`` → ``(..., h + 2, w + 2)``, added in place into one buffer each."""
+    g = grad * (1 / 16)
+    rows = g.new_zeros(*g.shape[:-2], g.shape[-2] + 2, g.shape[-1])
+    rows[..., :-2, :] += g
+    rows[..., 2:, :] += g
+    rows[..., 1:-1, :].add_(g, alpha=2)
+    padded = g.new_zeros(*g.shape[:-2], g.shape[-2] + 2, g.shape[-1] + 2)
+    padded[..., :-2] += rows
+    padded[..., 2:] += rows
+    padded[..., 1:-1].add_(rows, alpha=2)
+    return padded
+
+
+class _SmoothBinomial(torch.autograd.Function):
+    """:func:`smooth_binomial` as one node: autograd's version makes a zeroed full-size gradient
+    for each of its six slices and adds them up; this backward adds into two buffers."""
+
+    @staticmethod
+    def forward(ctx: Any, coarse: Tensor) -> Tensor:
+        ctx.save_for_backward(coarse)
+        return _binomial_passes(F.pad(coarse, (1, 1, 1, 1), mode="replicate"))
+
+    @staticmethod
+    def backward(ctx: Any, grad: Tensor) -> Tensor:
+        (coarse,) = ctx.saved_tensors
+        padded = _binomial_adjoint(grad.contiguous())
+        result: Tensor = torch.ops.aten.replication_pad2d_backward(padded, coarse, [1, 1, 1, 1])
+        return result
+
+
 def smooth_binomial(coarse: Tensor) -> Tensor:
     """The 3×3 binomial smoothing of ``(N, C, h, w)`` with replicated edges.
 
     The kernel ``[1, 2, 1]ᵀ [1, 2, 1] / 16`` is separable: a pass along the rows, then one
     along the columns, as sums of shifted slices. On the CPU that is 2–2.5x faster, forward
     and backward, than the depthwise ``conv2d`` it equals (5.4 against 2.4 ms at
-    ``(24, 3, 64, 64)``, 1 thread).
+    ``(24, 3, 64, 64)``, 1 thread). One autograd node (:class:`_SmoothBinomial`) whose
+    backward is the passes' adjoint, then replicate padding's.
     """
-    padded = F.pad(coarse, (1, 1, 1, 1), mode="replicate")
-    rows = padded[..., :-2] + padded[..., 2:] + 2 * padded[..., 1:-1]  # (N, C, h + 2, w)
-    return (rows[..., :-2, :] + rows[..., 2:, :] + 2 * rows[..., 1:-1, :]) * (1 / 16)
+    if not (coarse.requires_grad and torch.is_grad_enabled()) or coarse.ndim != 4:
+        return _binomial_passes(F.pad(coarse, (1, 1, 1, 1), mode="replicate"))
+    apply: Callable[..., Tensor] = _SmoothBinomial.apply
+    return apply(coarse)
 
 
 def _dot(a: Tensor) -> Tensor:
