@@ -11,7 +11,7 @@ the temporal module call it.
 Usage (from the repository root)::
 
     python -m benchmarks.speed.native_kernels [--pairs 10] [--threads 1]
-        [--kernels rasterize,overlap,cells,shade,composite,box,residual,attention,euler]
+        [--kernels rasterize,overlap,cells,shade,maps,composite,box,residual,attention,euler]
 """
 
 from __future__ import annotations
@@ -34,7 +34,7 @@ from benchmarks._lib.report import print_json
 from benchmarks.speed.step import base_config
 from flexiclip.guidance import cell_pyramid, target
 from flexiclip.motion import banded_mixing, euler_integration, temporal_correction
-from flexiclip.render import cell_frames, composite, mesh_renderer, rasterize, span_shading
+from flexiclip.render import cell_frames, composite, face_affine, mesh_renderer, rasterize, span_shading
 from flexiclip.train.components import build_components
 from flexiclip.train.trainer import Trainer
 
@@ -45,6 +45,7 @@ KERNELS: dict[str, list[tuple[Any, str, Callable[..., Any]]]] = {
     "cells": [(mesh_renderer, name, getattr(cell_frames, name))
               for name in ("sample_cells", "cell_slots", "sample_slots")],
     "shade": [(mesh_renderer, "shade_spans", span_shading.shade_spans)],
+    "maps": [(mesh_renderer, "face_affine", face_affine.face_affine)],
     "composite": [(mesh_renderer, "composite_over", composite.composite_over)],
     "box": [(cell_pyramid, "box_average", cell_pyramid.box_average)],
     "residual": [(target, "cell_pyramid_sums", cell_pyramid.cell_pyramid_sums)],

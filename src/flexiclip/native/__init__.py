@@ -10,6 +10,7 @@ C compiler is found.
   and the count of overlapping samples.
 * ``cell_slots.c``: each sample's output cell and its slot among the touched cells.
 * ``shade.c``: the renderer's texture reads and scatter, forward and backward.
+* ``face_affine.c``: each deformed face's affine map to its rest triangle, and back.
 * ``composite.c``: the composite of premultiplied RGBA over the background, and back.
 * ``box_average.c``: the cell prior's box averages into its coarse grids, and back; its
   residual and squared norms over the cells before them, and their gradient.
