@@ -120,6 +120,12 @@ def box_average(values: Tensor, cells: Tensor, frames: int, height: int, width: 
     return values.new_zeros(values.shape[0], frames * h * w).index_add(1, box, values * share)
 
 
+def _level_sum(coarse: Tensor, frames: int, height: int, width: int, factor: int) -> Tensor:
+    """``‖P_f (X − X_ref)‖²`` of a level's ``(3, n·h·w)`` box averages: smoothed, times ``factor``."""
+    h, w = -(-height // factor), -(-width // factor)
+    return squared_norm(smooth_binomial(coarse.view(3, frames, h, w).transpose(0, 1)) * factor)
+
+
 def cell_pyramid_sums(frames: CellFrames, target: Tensor, factors: Sequence[int],
                       reference: CellFrames | None = None, backend: str = "auto") -> tuple[Tensor, Tensor]:
     """:func:`~flexiclip.guidance.pyramid_sums.pyramid_sums` of the dense video of ``frames``.
@@ -163,8 +169,7 @@ def cell_pyramid_sums(frames: CellFrames, target: Tensor, factors: Sequence[int]
             if factor <= 1:
                 fused.append(res)
                 continue
-            h, w = -(-height // factor), -(-width // factor)
-            fused.append(squared_norm(smooth_binomial(next(levels).view(3, n, h, w).transpose(0, 1)) * factor))
+            fused.append(_level_sum(next(levels), n, height, width, factor))
         return torch.stack(fused), flow if reference is not None else rgb.new_zeros(())
     native_missing(backend, "residual kernel", f"{rgb.dtype} on {rgb.device}")
     residual = frames.rgb - target.index_select(1, frames.cells)  # (3, P)
@@ -173,9 +178,7 @@ def cell_pyramid_sums(frames: CellFrames, target: Tensor, factors: Sequence[int]
         if factor <= 1:
             sums.append(squared_norm(residual))
             continue
-        h, w = -(-height // factor), -(-width // factor)
         coarse = box_average(residual, frames.cells, n, height, width, factor, backend)
-        level = smooth_binomial(coarse.view(3, n, h, w).transpose(0, 1)) * factor
-        sums.append(squared_norm(level))
+        sums.append(_level_sum(coarse, n, height, width, factor))
     flow = residual.new_zeros(()) if reference is None else squared_norm(frames.rgb - reference.rgb.detach())
     return torch.stack(sums), flow

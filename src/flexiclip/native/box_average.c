@@ -140,6 +140,19 @@ static double squared_distance(idx P, const real *restrict a, const real *restri
     return total;
 }
 
+/* box_walk for each of the L coarse levels (factor factors[l], its (C, cstrides[l]) buffer at the
+ * int64 address addr[l]); 0 as soon as one walk fails, else 1. */
+static int walk_levels(idx P, idx C, idx H, idx W, idx L, const idx *factors, const idx *cstrides,
+                       const idx *addr, const idx *cells, real *values, int backward) {
+    for (idx l = 0; l < L; ++l) {
+        const idx f = factors[l];
+        if (!box_walk(P, C, H, W, f, (H + f - 1) / f, (W + f - 1) / f, cstrides[l], cells, values,
+                      (real *)(intptr_t)addr[l], backward))
+            return 0;
+    }
+    return 1;
+}
+
 /* sum over p of a[p]^2 */
 static double squared_sum(idx P, const real *restrict a) {
     double total = 0;
@@ -179,13 +192,7 @@ int residual_forward(idx P, idx C, idx H, idx W, idx L, const idx *factors, cons
     }
     sums[0] = s_res;
     sums[1] = s_flow;
-    for (idx l = 0; l < L; ++l) {
-        const idx f = factors[l];
-        if (!box_walk(P, C, H, W, f, (H + f - 1) / f, (W + f - 1) / f, cstrides[l], cells, residual,
-                      (real *)(intptr_t)coarse_addr[l], 0))
-            return 0;
-    }
-    return 1;
+    return walk_levels(P, C, H, W, L, factors, cstrides, coarse_addr, cells, residual, 0);
 }
 
 /* The gradient of rgb (C, P), written: 2 g_res residual + 2 g_flow (rgb - ref), then for each
@@ -206,11 +213,5 @@ int residual_backward(idx P, idx C, idx H, idx W, idx L, const idx *factors, con
             for (idx p = 0; p < P; ++p) d[p] = two_res * r[p];
         }
     }
-    for (idx l = 0; l < L; ++l) {
-        const idx f = factors[l];
-        if (!box_walk(P, C, H, W, f, (H + f - 1) / f, (W + f - 1) / f, cstrides[l], cells, d_rgb,
-                      (real *)(intptr_t)d_coarse_addr[l], 1))
-            return 0;
-    }
-    return 1;
+    return walk_levels(P, C, H, W, L, factors, cstrides, d_coarse_addr, cells, d_rgb, 1);
 }
