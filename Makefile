@@ -9,12 +9,15 @@ DEMO_OUT ?= demo_out
 .PHONY: install demo lint test bench clean ui mutation
 
 # `make demo` installs the runtime only (torch and the core dependencies of pyproject.toml):
-# no diffusion stack, no test, browser-test or Ray extras.
+# no diffusion stack, no test, browser-test or Ray extras. It byte-compiles the package too:
+# an editable install does not, and without the .pyc files every command compiles the
+# package's 250 modules again (0.1–0.2 s; always where PYTHONDONTWRITEBYTECODE is set).
 $(VENV)/.installed: pyproject.toml
 	python3 -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
 	$(PY) -c "import torch" 2>/dev/null || $(PY) -m pip install -q $(TORCH)
 	$(PY) -m pip install -q -e .
+	$(PY) -m compileall -q src >/dev/null
 	touch $@
 
 # `make test` (and lint) add everything CI installs: the test tools and the diffusion stack

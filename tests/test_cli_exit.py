@@ -72,3 +72,49 @@ def test_a_whole_animate_run_through_the_console_entry_writes_every_output(tmp_p
     for name in ("animation.gif", "animation.mp4", "animation.webp", "animation.json", "contact_sheet.png",
                  "config.yaml", "meshes.npz"):
         assert (run / name).stat().st_size > 0, name
+
+
+def test_preload_imports_with_the_collector_paused_then_freezes_and_restarts_it(tmp_path: Path) -> None:
+    # In a fresh process (a frozen heap must not leak into the test session): the module,
+    # which makes 50 000 lists (dozens of collections, unpaused), is imported, nothing is
+    # collected while it is, its objects are frozen, the collector runs again, a missing
+    # module is skipped, and a cycle made afterwards is still collected.
+    (tmp_path / "many_objects.py").write_text("junk = [[i] for i in range(50_000)]\n")
+    code = ("import gc, sys, weakref\n"
+            f"sys.path.insert(0, {str(tmp_path)!r})\n"
+            "from flexiclip.cli import preload_modules\n"
+            "runs = []\n"
+            "gc.callbacks.append(lambda phase, info: runs.append(phase))\n"
+            "frozen = gc.get_freeze_count()\n"
+            "preload_modules(['many_objects', 'no_such_module_for_flexiclip'])\n"
+            "print('imported', 'many_objects' in sys.modules)\n"
+            "print('collections while importing', len(runs))\n"
+            "print('frozen more', gc.get_freeze_count() > frozen)\n"
+            "print('enabled', gc.isenabled())\n"
+            "class Node: pass\n"
+            "a, b = Node(), Node(); a.b, b.a = b, a\n"
+            "dead = weakref.ref(a); del a, b; gc.collect()\n"
+            "print('cycle collected', dead() is None)\n")
+    done = _python(code)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split("\n")[:5] == ["imported True", "collections while importing 0", "frozen more True",
+                                          "enabled True", "cycle collected True"]
+
+
+def test_preload_leaves_a_disabled_collector_disabled() -> None:
+    code = ("import gc\nfrom flexiclip.cli import preload_modules\n"
+            "gc.disable()\npreload_modules(['json.tool'])\nprint('enabled', gc.isenabled())\n")
+    done = _python(code)
+    assert done.returncode == 0 and done.stdout.strip() == "enabled False", done.stderr
+
+
+def test_every_command_preloads_modules_that_exist() -> None:
+    import importlib.util
+
+    from flexiclip.cli import COMMANDS
+
+    preloads = {name: getattr(module, "PRELOAD", ()) for name, module in COMMANDS.items()}
+    assert "flexiclip.api" in preloads["animate"]  # the command the issue times
+    for command, names in preloads.items():
+        for name in names:
+            assert importlib.util.find_spec(name) is not None, (command, name)

@@ -3,7 +3,9 @@
 The ref's files come from ``git archive REF`` unpacked into a temporary folder; only
 its ``src`` is used, so the *measuring* code is always the tree's (the benchmark
 script itself), run in subprocesses whose ``flexiclip`` is imported from either
-``src``. The runs alternate (ref, tree, ref, tree, ...) so that a change of the
+``src``. Both ``src`` folders are byte-compiled first, as an installed package is (an
+editable install, or ``PYTHONDONTWRITEBYTECODE``, would otherwise recompile every module
+in every run). The runs alternate (ref, tree, ref, tree, ...) so that a change of the
 machine's load hits both. The worker subprocesses also import ``benchmarks`` (this
 checkout), so a benchmark can be its own worker: ``python -m benchmarks.speed.NAME
 --worker ...``; such a worker must import from ``flexiclip`` only names that the
@@ -12,6 +14,7 @@ refs it is compared with have too (the ref may be older than the tree's layout).
 
 from __future__ import annotations
 
+import compileall
 import os
 import statistics
 import subprocess
@@ -28,6 +31,11 @@ def extract_ref(ref: str, into: Path) -> Path:
     archive = subprocess.run(["git", "-C", str(REPO), "archive", ref], check=True, capture_output=True).stdout
     subprocess.run(["tar", "-x", "-C", str(into)], input=archive, check=True)
     return into / "src"
+
+
+def byte_compile(src: Path) -> None:
+    """Write the ``__pycache__`` of every module under ``src`` (as ``pip install`` does)."""
+    compileall.compile_dir(str(src), quiet=2)
 
 
 def library_env(src: Path) -> dict[str, str]:
@@ -56,6 +64,8 @@ def alternate(ref: str, repeats: int, measure: Callable[[Path, Path], float]) ->
     runs: dict[str, list[float]] = {"ref": [], "tree": []}
     with tempfile.TemporaryDirectory() as tmp:
         ref_src = extract_ref(ref, Path(tmp))
+        for src in (ref_src, TREE_SRC):
+            byte_compile(src)
         for i in range(repeats):
             for key, src in (("ref", ref_src), ("tree", TREE_SRC)):
                 runs[key].append(measure(src, Path(tmp) / f"{key}_{i}"))

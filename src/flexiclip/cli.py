@@ -1,7 +1,8 @@
 """The ``flexiclip`` command line: the table of sub-commands, and its error handling.
 
 Each sub-command is a module of :mod:`flexiclip.commands` with ``HELP`` (its line in
-``flexiclip --help``), ``add_arguments(parser)`` and ``run(args) -> int``. User
+``flexiclip --help``), ``add_arguments(parser)``, ``run(args) -> int`` and optionally
+``PRELOAD`` (the modules its ``run`` imports, see :func:`preload_modules`). User
 mistakes end with one line on stderr (``flexiclip: error: ...``) and exit status 2,
 never a traceback.
 """
@@ -10,6 +11,8 @@ from __future__ import annotations
 
 import argparse
 import atexit
+import gc
+import importlib
 import logging
 import os
 import sys
@@ -72,10 +75,42 @@ def main(argv: Sequence[str] | None = None) -> int:
     itself once the command is done, through :func:`exit_at_once`; called with ``argv``
     (tests, other programs) it returns.
     """
-    status = run_command(argv)
+    status = run_command(argv, preload=argv is None)
     if argv is None:
         exit_at_once(status)
     return status
+
+
+def preload_modules(names: Sequence[str]) -> None:
+    """Import ``names`` with Python's cyclic garbage collector paused, then freeze what they made.
+
+    Importing torch, scipy and the package makes a few hundred thousand objects that live
+    until the process ends. While they are made, the collector runs full collections over
+    the growing heap: 0.25–0.45 s of every command (``gc.callbacks``). Paused, it does
+    none; frozen (:func:`gc.freeze`), those objects are left out of every later
+    collection, so the ones a run makes are collected as usual and cheaply. The console
+    script calls this once, before the command runs; a module that cannot be imported
+    (an extra not installed) is skipped, and the command reports it itself.
+
+    Parameters
+    ----------
+    names : sequence of str
+        Module names.
+    """
+    if not names:
+        return
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        for name in names:
+            try:
+                importlib.import_module(name)
+            except ImportError:
+                continue
+    finally:
+        gc.freeze()
+        if enabled:
+            gc.enable()
 
 
 def exit_at_once(status: int) -> None:
@@ -105,8 +140,13 @@ def exit_at_once(status: int) -> None:
     os._exit(status)
 
 
-def run_command(argv: Sequence[str] | None = None) -> int:
-    """Parse ``argv`` (``None``: ``sys.argv``), run the sub-command and return its exit status."""
+def run_command(argv: Sequence[str] | None = None, preload: bool = False) -> int:
+    """Parse ``argv`` (``None``: ``sys.argv``), run the sub-command and return its exit status.
+
+    ``preload`` first imports the command's ``PRELOAD`` modules through
+    :func:`preload_modules` (the console script does; a program or test calling this
+    keeps its own heap unfrozen).
+    """
     args = build_parser().parse_args(argv)
     options = vars(args)  # the sub-command's own options are left in ``args``
     command, verbose = COMMANDS[options.pop("command")], options.pop("verbose")
@@ -115,6 +155,8 @@ def run_command(argv: Sequence[str] | None = None) -> int:
     handler.addFilter(_Once())
     logging.basicConfig(level=logging.INFO if verbose else logging.WARNING, handlers=[handler])
     try:
+        if preload:
+            preload_modules(getattr(command, "PRELOAD", ()))
         return command.run(args)
     except FlexiClipError as exc:
         msg = " ".join(str(exc).split())  # one line, whatever the message held

@@ -15,6 +15,8 @@ if TYPE_CHECKING:
     from flexiclip.train.config import RunConfig
 
 HELP = "optimise an animation for a prompt"
+#: What ``run`` imports, loaded first by the console script (:func:`flexiclip.cli.preload_modules`).
+PRELOAD = ("flexiclip.api",)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

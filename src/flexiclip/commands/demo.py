@@ -23,6 +23,8 @@ from flexiclip.examples import example_path
 HELP = "offline demo on the bundled example character"
 DEMO_PROMPT = "a cheerful boy waves hello"
 DEMO_STEPS = 150
+#: What ``run`` imports, loaded first by the console script (:func:`flexiclip.cli.preload_modules`).
+PRELOAD = ("flexiclip.api",)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

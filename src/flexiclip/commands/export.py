@@ -16,6 +16,8 @@ from flexiclip.commands.options import add_background_option, add_threads_option
 
 HELP = ("rebuild a finished run's Lottie/SVG/GIF/MP4/WebP files (no flag: all) without optimising again; "
         "--spritesheet, --telegram for game engines and stickers")
+#: What ``run`` imports, loaded first by the console script (:func:`flexiclip.cli.preload_modules`).
+PRELOAD = ("flexiclip.api",)
 
 #: Flag → what it rebuilds (the export kinds of ``flexiclip.runs.write.write_exports``).
 EXPORT_FLAGS = {"lottie": "animation.json", "svg": "frames/*.svg + animation.svg",

@@ -7,6 +7,8 @@ import json
 from pathlib import Path
 
 HELP = "compute MV, TC, GD, DS, AE, VJ (+ CLIP, X-CLIP) of a finished run"
+#: What ``run`` imports, loaded first by the console script (:func:`flexiclip.cli.preload_modules`).
+PRELOAD = ("flexiclip.api",)
 
 #: Metric → (unit, which direction is better), for the printed table.
 METRIC_INFO: dict[str, tuple[str, str]] = {

@@ -11,6 +11,8 @@ from pathlib import Path
 from flexiclip.commands.options import add_rig_options
 
 HELP = "rig and mesh a clipart; write rig.json, mesh.npz, mesh.png"
+#: What ``run`` imports, loaded first by the console script (:func:`flexiclip.cli.preload_modules`).
+PRELOAD = ("flexiclip.api",)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

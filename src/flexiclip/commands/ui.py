@@ -9,6 +9,8 @@ from pathlib import Path
 from flexiclip.commands.options import add_threads_option
 
 HELP = 'serve the web app (needs pip install "flexiclip[ui]")'
+#: What ``run`` imports, loaded first by the console script (:func:`flexiclip.cli.preload_modules`).
+PRELOAD = ("flexiclip.api", "flexiclip.ui.app", "flexiclip.ui.handlers")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
