@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import ctypes
+
 import pytest
 import torch
 
@@ -39,6 +41,53 @@ def test_native_rasteriser_is_bit_identical(dtype: torch.dtype, seed: int) -> No
     for name in Coverage.__dataclass_fields__:
         a, b = getattr(ref, name), getattr(fast, name)
         assert a.dtype == b.dtype == torch.int64 and torch.equal(a, b), name
+
+
+@pytest.mark.parametrize("dtype", DTYPES)
+def test_the_count_bounds_hold_and_the_exact_paths_give_the_same_coverage(
+        dtype: torch.dtype, monkeypatch: pytest.MonkeyPatch) -> None:
+    """``rasterize_bound`` is never below the exact counts (thin, large, clipped, NaN triangles),
+    and both ways round it (bound too large for the buffers; a bound that is passed) give the
+    same coverage."""
+    import flexiclip.native.rasterize as native
+
+    require_kernel("rasterize", "float64" if dtype == torch.float64 else "float32", ("-ffp-contract=off",))
+    corners, edge_p, edge_q = _triangles(400, dtype, 7)
+    corners[:20, 2] = corners[:20, 0] + torch.tensor([300.0, 1.5], dtype=dtype)  # long and thin, off the raster
+    lib = native.bound("rasterize", dtype, corners.device, native._bind, native._FLAGS)
+    assert lib is not None
+    c = corners.contiguous()
+    ep, eq = edge_p.contiguous(), edge_q.contiguous()
+    bounds, exact = torch.zeros(2, dtype=torch.int64), torch.zeros(2, dtype=torch.int64)
+    for t0, t1 in ((0, 400), (0, 20), (20, 400), (390, 400)):
+        lib.rasterize_bound(64, 48, t0, t1, native.ptr(c), native.ptr(bounds))
+        lib.rasterize_count(64, 48, t0, t1, native.ptr(c), native.ptr(ep), native.ptr(eq), native.ptr(exact))
+        assert bool((bounds >= exact).all()) and int(exact[1]) > 0, (t0, t1, bounds, exact)
+    ref = rasterize_triangles(corners, edge_p, edge_q, 64, 48, backend="torch")
+
+    def check() -> None:
+        fast = rasterize_triangles(corners, edge_p, edge_q, 64, 48, backend="native")
+        for name in Coverage.__dataclass_fields__:
+            assert torch.equal(getattr(ref, name), getattr(fast, name)), name
+
+    check()
+    monkeypatch.setattr(native, "MAX_BOUND_SAMPLES", 0)  # counted exactly first
+    check()
+    monkeypatch.undo()
+
+    class TooSmallBound:  # a bound that the fill passes: counted exactly, then filled again
+        def __getattr__(self, name: str) -> object:
+            return getattr(lib, name)
+
+        def rasterize_bound(self, *args: object) -> None:
+            lib.rasterize_bound(*args)
+            address = args[-1]
+            assert isinstance(address, ctypes.c_void_p) and address.value is not None
+            written = (ctypes.c_int64 * 2).from_address(address.value)
+            written[0], written[1] = 3, 5
+
+    monkeypatch.setattr(native, "bound", lambda *args: TooSmallBound())
+    check()
 
 
 def test_native_rasteriser_on_a_shared_edge_mesh() -> None:

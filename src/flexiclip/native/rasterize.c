@@ -3,8 +3,10 @@
  * The same arithmetic as the torch code, operation by operation and in the same
  * precision (built with -Dreal=float or -Dreal=double), so every span and sample is
  * bit-identical to it: built with -ffp-contract=off (a * b + c rounds twice, as two torch
- * ops do). Two passes over the triangles: the first counts spans and samples (the caller
- * allocates), the second writes them.
+ * ops do). The caller allocates from upper bounds of the counts (rasterize_bound: rows and
+ * column ranges per triangle, no row walks), and one pass writes the spans and samples
+ * (rasterize_fill, which refuses to pass its capacities); rasterize_count gives the exact
+ * counts for a second try.
  */
 #include <math.h>
 #include <stdint.h>
@@ -81,11 +83,35 @@ void rasterize_count(idx height, idx width, idx t0, idx t1, const real *corners,
     counts[1] = samples;
 }
 
+/* Upper bounds of the counts of triangles t0 <= t < t1: bounds[0] >= spans (each triangle's
+ * rows), bounds[1] >= samples (its rows times its columns). A row's span lies between the
+ * triangle's least and greatest corner x, to rounding: one column more on each side covers it. */
+void rasterize_bound(idx height, idx width, idx t0, idx t1, const real *corners, idx *bounds) {
+    idx spans = 0, samples = 0;
+    for (idx t = t0; t < t1; ++t) {
+        const real *c = corners + 6 * t;
+        idx r0, r1;
+        tri_rows(c, height, width, &r0, &r1);
+        if (r1 < r0) continue;
+        real lo = ceil(min_r(min_r(c[0], c[2]), c[4]) - (real)0.5) - 1;
+        real hi = floor(max_r(max_r(c[0], c[2]), c[4]) - (real)0.5) + 1;
+        lo = lo < 0 ? 0 : lo;
+        hi = hi > (real)(width - 1) ? (real)(width - 1) : hi;
+        const idx rows = r1 - r0 + 1, cols = hi >= lo ? (idx)(hi - lo) + 1 : 0;
+        spans += rows;
+        samples += rows * cols;
+    }
+    bounds[0] = spans;
+    bounds[1] = samples;
+}
+
 /* Pass 2: the spans (tri, row, c0, len, start) from span index span0 and the samples
- * (span, col) from sample index sample0, for triangles t0 <= t < t1. */
-void rasterize_fill(idx height, idx width, idx t0, idx t1, const real *corners, const idx *ep, const idx *eq,
-                    idx span0, idx sample0, idx *span_tri, idx *span_row, idx *span_c0, idx *span_len,
-                    idx *span_start, idx *sample_span, idx *col) {
+ * (span, col) from sample index sample0, for triangles t0 <= t < t1, into buffers of
+ * span_cap spans and sample_cap samples. counts[0], counts[1] receive the spans and samples
+ * written; returns 0, or -1 (nothing more written) where the next span would pass a capacity. */
+idx rasterize_fill(idx height, idx width, idx t0, idx t1, const real *corners, const idx *ep, const idx *eq,
+                   idx span0, idx sample0, idx span_cap, idx sample_cap, idx *span_tri, idx *span_row,
+                   idx *span_c0, idx *span_len, idx *span_start, idx *sample_span, idx *col, idx *counts) {
     idx s = span0, k = sample0;
     for (idx t = t0; t < t1; ++t) {
         idx r0, r1, c0;
@@ -93,6 +119,7 @@ void rasterize_fill(idx height, idx width, idx t0, idx t1, const real *corners, 
         for (idx r = r0; r <= r1; ++r) {
             const idx n = row_span(corners + 6 * t, ep + 3 * t, eq + 3 * t, (real)r + (real)0.5, width, &c0);
             if (n <= 0) continue;
+            if (s >= span_cap || k + n > sample_cap) return -1;
             span_tri[s] = t;
             span_row[s] = r;
             span_c0[s] = c0;
@@ -106,6 +133,9 @@ void rasterize_fill(idx height, idx width, idx t0, idx t1, const real *corners, 
             ++s;
         }
     }
+    counts[0] = s;
+    counts[1] = k;
+    return 0;
 }
 
 /* The samples whose pixel another span of the same line also covers, ascending.

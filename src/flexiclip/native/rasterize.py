@@ -19,11 +19,15 @@ __all__ = ["overlapping_spans_samples", "rasterize_spans"]
 
 #: a * b + c must round twice, as two torch ops do (the spans are compared bit for bit)
 _FLAGS = ("-ffp-contract=off",)
+#: Samples up to which the buffers are sized from the counts' upper bounds (one pass over the
+#: rows); beyond (long thin triangles: a bound far above the count), the rows are counted first.
+MAX_BOUND_SAMPLES = 1 << 24
 
 
 def _bind(lib: ctypes.CDLL, _real: Any) -> ctypes.CDLL:
     c_function(lib, "rasterize_count", [I64] * 4 + [ADDRESS] * 4)
-    c_function(lib, "rasterize_fill", [I64] * 4 + [ADDRESS] * 3 + [I64] * 2 + [ADDRESS] * 7)
+    c_function(lib, "rasterize_bound", [I64] * 4 + [ADDRESS] * 2)
+    c_function(lib, "rasterize_fill", [I64] * 4 + [ADDRESS] * 3 + [I64] * 4 + [ADDRESS] * 8, restype=I64)
     c_function(lib, "overlapping_fill", [I64] * 2 + [ADDRESS] * 6, restype=I64)
     return lib
 
@@ -54,12 +58,22 @@ def rasterize_spans(corners: Tensor, edge_p: Tensor, edge_q: Tensor, height: int
     ep, eq = edge_p.to(torch.int64).contiguous(), edge_q.to(torch.int64).contiguous()
     num = int(c.shape[0])
     counts = torch.zeros(2, dtype=torch.int64)
-    lib.rasterize_count(height, width, 0, num, ptr(c), ptr(ep), ptr(eq), ptr(counts))
+    # sized from the counts' upper bounds, the rows are walked once (their count took 40 % as
+    # long as the fill); where the bound is far too large, or was passed, counted exactly
+    lib.rasterize_bound(height, width, 0, num, ptr(c), ptr(counts))
+    exact = int(counts[1]) > MAX_BOUND_SAMPLES
+    while True:
+        if exact:
+            lib.rasterize_count(height, width, 0, num, ptr(c), ptr(ep), ptr(eq), ptr(counts))
+        span_cap, sample_cap = (int(v) for v in counts)
+        out = [torch.empty(span_cap, dtype=torch.int64) for _ in range(5)] + [
+            torch.empty(sample_cap, dtype=torch.int64) for _ in range(2)]
+        if lib.rasterize_fill(height, width, 0, num, ptr(c), ptr(ep), ptr(eq), 0, 0, span_cap, sample_cap,
+                              *(ptr(t) for t in out), ptr(counts)) == 0 or exact:
+            break
+        exact = True
     spans, samples = (int(v) for v in counts)
-    out = [torch.empty(spans, dtype=torch.int64) for _ in range(5)] + [
-        torch.empty(samples, dtype=torch.int64) for _ in range(2)]
-    lib.rasterize_fill(height, width, 0, num, ptr(c), ptr(ep), ptr(eq), 0, 0, *(ptr(t) for t in out))
-    return tuple(out)
+    return tuple(t[:spans] for t in out[:5]) + tuple(t[:samples] for t in out[5:])
 
 
 def overlapping_spans_samples(line: Tensor, span_c0: Tensor, span_len: Tensor, span_start: Tensor,

@@ -315,8 +315,9 @@ class MeshRenderer(nn.Module):
         """``(n, Fa, 3, 2)`` corners of the active faces; a non-finite face's corners are zeroed."""
         n, Fa = vertices.shape[0], self.num_active_faces
         corners = vertices.index_select(1, self.faces.flatten()).view(n, Fa, 3, 2)
-        finite = torch.isfinite(corners).flatten(2).all(dim=2)
-        if not bool(finite.all()):  # a face with a NaN/inf corner covers nothing and passes no gradient
+        if not bool(torch.isfinite(vertices).all()):  # (checked on the vertices: a third of the corners)
+            # a face with a NaN/inf corner covers nothing and passes no gradient
+            finite = torch.isfinite(corners).flatten(2).all(dim=2)
             corners = torch.where(finite[..., None, None], corners, torch.zeros_like(corners))
         return corners
 
