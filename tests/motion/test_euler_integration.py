@@ -198,3 +198,23 @@ def test_native_loop_gradients_do_not_depend_on_what_the_buffers_held(monkeypatc
     again = torch.autograd.grad(euler_integrate(*inputs, 4, 0.25, backend="native").sum(), inputs)
     for a, b in zip(clean, again):
         torch.testing.assert_close(a, b, rtol=0, atol=0)
+
+
+def test_silu_backward_sum_adds_each_columns_sum_into_the_float64_sums() -> None:
+    from flexiclip.native.euler_steps import euler_steps_kernel
+
+    require_kernel("euler_steps", "float32")
+    steps = euler_steps_kernel(torch.float32, torch.device("cpu"), window=3)
+    assert steps is not None
+    g = torch.Generator().manual_seed(6)
+    grad, h = torch.randn(2000, 9, generator=g), 3 * torch.randn(2000, 9, generator=g)
+    sig = torch.sigmoid(h)
+    alone, out = torch.empty_like(h), torch.empty_like(h)
+    steps.silu_backward(grad, h, sig, alone)
+    held = torch.randn(9, generator=g, dtype=torch.float64)
+    sums = held.clone()
+    steps.silu_backward_sum(grad, h, sig, out, sums)
+    torch.testing.assert_close(out, alone, rtol=0, atol=0)
+    torch.testing.assert_close(sums, held + alone.double().sum(0), rtol=1e-12, atol=1e-12)
+    with pytest.raises(ValueError, match="float64"):
+        steps.silu_backward_sum(grad, h, sig, out, torch.zeros(9))

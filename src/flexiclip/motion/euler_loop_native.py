@@ -46,7 +46,7 @@ def forward_native(steps: EulerSteps, q_frames: Tensor, kv_frames: Tensor, pre_f
 def backward_native(steps: EulerSteps, grad_states: Tensor, saved: tuple[Tensor, ...], kv_state: Tensor,
                     fold: Tensor, w2: Tensor, w3: Tensor, window: int,
                     dtau: float) -> tuple[Tensor, Tensor, Tensor, Tensor, Tensor]:
-    """The loop reversed: ``(d_q (N, F, H, d), d_kv (N−1, F, 2·H·d), d_h1, d_h2, d_rate)``."""
+    """The loop reversed: ``(d_q (N, F, H, d), d_kv (N−1, F, 2·H·d), d_h1, d_h2, d_rate, d_b2)``."""
     q, kv_all, _, h1_all, h2_all, _, _, s1_all, s2_all, weights = saved
     num_frames, num_faces = q.shape[:2]
     grad_states = grad_states.contiguous()
@@ -58,6 +58,7 @@ def backward_native(steps: EulerSteps, grad_states: Tensor, saved: tuple[Tensor,
     d_rate = grad_states.new_empty(num_frames - 1, num_faces, 4)
     scratch = h1_all.new_empty(num_faces, h1_all.shape[-1])
     d_mixed = q.new_empty(num_faces, q.shape[2] * q.shape[3])
+    d_b2 = torch.zeros(h2_all.shape[-1], dtype=torch.float64)  # b2's gradient, summed in the SiLU passes
     fold_t = fold.t()
     gx = grad_states[num_frames - 1]
     for t in range(num_frames - 1, 0, -1):  # gx: the whole gradient of x_t
@@ -66,10 +67,10 @@ def backward_native(steps: EulerSteps, grad_states: Tensor, saved: tuple[Tensor,
         # is new to the loop (and none when the window reaches back past token 0)
         fresh = t - s0 if t == num_frames - 1 else int(t - window + 1 >= 0)
         dr = torch.mul(gx, dtau, out=d_rate[i])
-        steps.silu_backward(torch.mm(dr, w3, out=scratch), h2_all[i], s2_all[i], d_h2[i])
+        steps.silu_backward_sum(torch.mm(dr, w3, out=scratch), h2_all[i], s2_all[i], d_h2[i], d_b2)
         steps.silu_backward(torch.mm(d_h2[i], w2, out=scratch), h1_all[i], s1_all[i], d_h1[i])
         torch.mm(d_h1[i], fold_t, out=d_mixed)
         steps.attend_backward(q[t], kv_all[s0:t], weights[i], d_mixed, d_kv[s0:t], d_q[t], fresh)
         # token t − 1 (made from x_{t−1}) has all its gradient now: steps t … t+W−2 used it
         gx = torch.addmm((gx + grad_states[i]).t(), kv_state, d_kv[i].view(num_faces, -1).t()).t()
-    return d_q, d_kv.view(num_frames - 1, num_faces, -1), d_h1, d_h2, d_rate
+    return d_q, d_kv.view(num_frames - 1, num_faces, -1), d_h1, d_h2, d_rate, d_b2.to(d_h2.dtype)

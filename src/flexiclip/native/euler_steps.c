@@ -88,3 +88,12 @@ void silu_forward(idx n, const real *h, real *a, real *sig) {
 void silu_backward(idx n, const real *g, const real *h, const real *sig, real *out) {
     for (idx j = 0; j < n; ++j) out[j] = g[j] * sig[j] * ((real)1 + h[j] * ((real)1 - sig[j]));
 }
+
+/* out = g SiLU'(h) over rows x cols entries, and each column's sum of out added into
+ * col_sum (double: a bias's gradient summed over every frame and face, without another pass). */
+void silu_backward_sum(idx rows, idx cols, const real *restrict g, const real *restrict h,
+                       const real *restrict sig, real *restrict out, double *restrict col_sum) {
+    silu_backward(rows * cols, g, h, sig, out);
+    for (idx r = 0; r < rows; ++r) /* (the rows just written are still in cache) */
+        for (idx c = 0; c < cols; ++c) col_sum[c] += (double)out[r * cols + c];
+}

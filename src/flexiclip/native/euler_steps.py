@@ -21,13 +21,14 @@ MAX_LAGS = 64
 
 
 class EulerSteps:
-    """The four functions of ``euler_steps.c`` for one precision."""
+    """The functions of ``euler_steps.c`` for one precision."""
 
     def __init__(self, lib: ctypes.CDLL, _real: object = None) -> None:
         self._attend = c_function(lib, "attend_forward", [I64] * 5 + [ADDRESS] * 4)
         self._attend_back = c_function(lib, "attend_backward", [I64] * 6 + [ADDRESS] * 6)
         self._silu = c_function(lib, "silu_forward", [I64] + [ADDRESS] * 3)
         self._silu_back = c_function(lib, "silu_backward", [I64] + [ADDRESS] * 4)
+        self._silu_back_sum = c_function(lib, "silu_backward_sum", [I64] * 2 + [ADDRESS] * 5)
 
     def attend(self, q: Tensor, tokens: Tensor, mixed: Tensor, weights: Tensor) -> None:
         """``mixed (F, H·d)`` and ``weights (F, H, L)`` of queries ``q (F, H, d)`` over ``tokens (w, F, 2, H, d)``."""
@@ -45,6 +46,14 @@ class EulerSteps:
     def silu(self, h: Tensor, out: Tensor, sig: Tensor) -> Tensor:
         """``out = SiLU(h)``, ``sig = sigmoid(h)``; returns ``out``."""
         self._silu(h.numel(), ptr(h), ptr(out), ptr(sig))
+        return out
+
+    def silu_backward_sum(self, grad: Tensor, h: Tensor, sig: Tensor, out: Tensor, col_sum: Tensor) -> Tensor:
+        """:meth:`silu_backward` of ``(R, C)`` tensors, adding each column's sum into ``col_sum`` (``(C,)`` float64)."""
+        rows, cols = h.shape
+        if col_sum.shape != (cols,) or col_sum.dtype != torch.float64 or not col_sum.is_contiguous():
+            raise ValueError(f"silu_backward_sum: col_sum must be ({cols},) float64")
+        self._silu_back_sum(rows, cols, ptr(grad), ptr(h), ptr(sig), ptr(out), ptr(col_sum))
         return out
 
     def silu_backward(self, grad: Tensor, h: Tensor, sig: Tensor, out: Tensor) -> Tensor:
