@@ -206,3 +206,44 @@ def test_cuda_matches_cpu() -> None:
     out.sum().backward()
     ref = solver.solve(jac.cpu(), tgt.detach().cpu())
     assert out.device.type == "cuda" and (out.cpu() - ref).abs().max() < 1e-4
+
+
+@pytest.mark.parametrize("dtype", [torch.float32, torch.float64])
+def test_layout_kernel_equals_the_strided_copies(dtype: torch.dtype) -> None:
+    """The C layout changes put every entry where torch's permuted copies do (a non-contiguous input too)."""
+    from flexiclip.native.poisson_layout import poisson_layout_kernel
+    from tests._support.native import require_kernel
+
+    require_kernel("poisson_layout", "float64" if dtype == torch.float64 else "float32")
+    layout = poisson_layout_kernel(dtype, torch.device("cpu"))
+    assert layout is not None
+    gen = torch.Generator().manual_seed(4)
+    jac = torch.randn(7, 5, 2, 2, generator=gen, dtype=dtype).transpose(0, 1).contiguous().transpose(0, 1)
+    assert not jac.is_contiguous()
+    expect = torch.empty((5, 2, 7, 2), dtype=torch.float64).copy_(jac.permute(1, 3, 0, 2)).view(10, 14)
+    assert torch.equal(layout.to_columns(jac), expect)
+    cols = torch.randn(10, 14, generator=gen, dtype=torch.float64)
+    back = torch.empty((7, 5, 2, 2), dtype=dtype).copy_(cols.view(5, 2, 7, 2).permute(2, 0, 3, 1))
+    assert torch.equal(layout.to_jacobians(cols, dtype), back)
+
+
+def test_solve_and_gradients_are_the_same_without_the_layout_kernel(monkeypatch: pytest.MonkeyPatch) -> None:
+    import flexiclip.deform.poisson_solver as poisson
+
+    mesh = _disk_mesh()
+    solver = PoissonSolver(mesh)
+    _, kp = _rest(mesh)
+    gen = torch.Generator().manual_seed(5)
+    jac = (solver.rest_jacobians() + 0.2 * torch.randn(3, mesh.num_faces, 2, 2, generator=gen)).requires_grad_()
+    tgt = kp.float().expand(3, -1, -1).contiguous().requires_grad_()
+    weight = torch.randn(3, mesh.num_vertices, 2, generator=gen)
+
+    def run() -> tuple[torch.Tensor, ...]:
+        out = solver.solve(jac, tgt)
+        return (out, *torch.autograd.grad((out * weight).sum(), (jac, tgt)))
+
+    fast = run()
+    monkeypatch.setattr(poisson, "poisson_layout_kernel", lambda *args: None)
+    slow = run()
+    for a, b in zip(fast, slow):
+        assert torch.equal(a, b)

@@ -34,6 +34,7 @@ from flexiclip.mesh.gradient_operator import gradient_operator
 from flexiclip.mesh.jacobians import jacobians as face_jacobians
 from flexiclip.mesh.jacobians import rest_edge_inverse
 from flexiclip.mesh.mesh import Mesh
+from flexiclip.native.poisson_layout import poisson_layout_kernel
 
 #: Default λ. ``L`` is dimensionless (cotangent weights), so λ compares a squared
 #: pixel residual at a handle with the squared Laplacian residual; the handle error
@@ -65,8 +66,9 @@ class _PoissonSolve(torch.autograd.Function):
 
     Takes ``J`` ``(N, F, 2, 2)`` and handle targets ``(N, C, 2)`` in any float
     dtype, works in float64 with the frames × coordinates as columns, and returns
-    ``(N, V, 2)`` in the promoted input dtype. The layout changes (one strided
-    copy each way) live here so autograd sees a single node.
+    ``(N, V, 2)`` in the promoted input dtype. The layout changes (a C loop for the
+    Jacobians, :mod:`flexiclip.native.poisson_layout`, else one strided copy each way) live
+    here so autograd sees a single node.
     """
 
     @staticmethod
@@ -76,7 +78,12 @@ class _PoissonSolve(torch.autograd.Function):
         n, nf, nc, nv = jac.shape[0], jac.shape[1], handles.shape[1], solver.num_vertices
         f64, at = torch.float64, jac.device
         # (G X)[2f + a, k] = J[f, k, a]; column 2 n + k is coordinate k of frame n
-        jac_cols = torch.empty((nf, 2, n, 2), dtype=f64, device=at).copy_(jac.permute(1, 3, 0, 2)).view(2 * nf, 2 * n)
+        layout = poisson_layout_kernel(jac.dtype, jac.device)
+        if layout is not None:  # one C loop: torch's copy of these 2-wide strides is ~4x slower
+            jac_cols = layout.to_columns(jac)
+        else:
+            jac_cols = torch.empty((nf, 2, n, 2), dtype=f64, device=at).copy_(jac.permute(1, 3, 0, 2)).view(
+                2 * nf, 2 * n)
         tgt_cols = torch.empty((nc, n, 2), dtype=f64, device=at).copy_(handles.permute(1, 0, 2)).view(nc, 2 * n)
         rhs = solver._laplacian @ (solver._grad_t_mass @ jac_cols)  # Lᵀ Gᵀ A J, L = Lᵀ
         rhs.index_add_(0, solver._handle_index(jac.device), tgt_cols, alpha=solver.constraint_weight)
@@ -102,8 +109,12 @@ class _PoissonSolve(torch.autograd.Function):
         needs = ctx.needs_input_grad  # type: ignore[attr-defined]  # autograd sets it; FunctionCtx's stub lacks it
         if needs[0]:
             cols = solver._grad_t_mass.T @ (solver._laplacian @ adj)  # A G L adj, (2F, 2N)
-            grad_jac = torch.empty((n, nf, 2, 2), dtype=jac_dtype, device=grad.device)
-            grad_jac.copy_(cols.view(nf, 2, n, 2).permute(2, 0, 3, 1))
+            layout = poisson_layout_kernel(jac_dtype, grad.device)
+            if layout is not None:
+                grad_jac = layout.to_jacobians(cols, jac_dtype)
+            else:
+                grad_jac = torch.empty((n, nf, 2, 2), dtype=jac_dtype, device=grad.device)
+                grad_jac.copy_(cols.view(nf, 2, n, 2).permute(2, 0, 3, 1))
         if needs[1]:
             rows = adj[solver._handle_index(grad.device)] * solver.constraint_weight  # (C, 2N)
             grad_tgt = torch.empty((n, nc, 2), dtype=tgt_dtype, device=grad.device)

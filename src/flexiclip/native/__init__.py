@@ -17,5 +17,6 @@ C compiler is found.
 * ``banded_attention.c``: the spatial attention over each frame's window of frames.
 * ``euler_steps.c``: the Euler loop's temporal attention and SiLU passes.
 * ``face_jacobians.c``: a mesh's per-face Jacobians, and back.
+* ``poisson_layout.c``: Jacobians to the Poisson solver's float64 columns, and back.
 * ``simd.h``: what the last two share (``exp``, vector loops over short rows).
 """
