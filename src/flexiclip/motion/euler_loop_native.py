@@ -45,7 +45,7 @@ def forward_native(steps: EulerSteps, q_frames: Tensor, kv_frames: Tensor, pre_f
 
 def backward_native(steps: EulerSteps, grad_states: Tensor, saved: tuple[Tensor, ...], kv_state: Tensor,
                     fold: Tensor, w2: Tensor, w3: Tensor, window: int,
-                    dtau: float) -> tuple[Tensor, Tensor, Tensor, Tensor, Tensor]:
+                    dtau: float) -> tuple[Tensor, Tensor, Tensor, Tensor, Tensor, Tensor]:
     """The loop reversed: ``(d_q (N, F, H, d), d_kv (N−1, F, 2·H·d), d_h1, d_h2, d_rate, d_b2)``."""
     q, kv_all, _, h1_all, h2_all, _, _, s1_all, s2_all, weights = saved
     num_frames, num_faces = q.shape[:2]
