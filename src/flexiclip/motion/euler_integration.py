@@ -87,13 +87,12 @@ class _EulerLoop(torch.autograd.Function):
         need = ctx.needs_input_grad
         if ctx.steps is not None:
             *saved, states, kv_state, fold, w2, w3 = ctx.saved_tensors
-            d_q, d_kv, d_h1, d_h2, d_rate, d_b2 = backward_native(ctx.steps, grad_states, tuple(saved), kv_state,
-                                                                  fold, w2, w3, ctx.window, ctx.dtau)
-            mixed_all, a1, a2 = saved[2], saved[5], saved[6]
-        else:
-            d_q, d_kv, d_h1, d_h2, d_rate, states, mixed_all, a1, a2 = _loop_backward(ctx, grad_states, need[0])
-            d_b2 = d_h2.sum((0, 1))
-        return _weight_grads(need, d_q, d_kv, d_h1, d_h2, d_b2, d_rate, states, mixed_all, a1, a2)
+            g = backward_native(ctx.steps, grad_states, tuple(saved), kv_state, fold, w2, w3, ctx.window, ctx.dtau)
+            d_kv_state = _flat(states[:-1]).t() @ _flat(g.d_kv) if need[3] else None
+            grads = (g.d_q, g.d_kv, g.d_pre, d_kv_state, g.d_fold, g.d_w2, g.d_b2, g.d_w3, g.d_rate.sum((0, 1)))
+            return (*(d if wanted else None for d, wanted in zip(grads, need)), None, None, None)
+        d_q, d_kv, d_h1, d_h2, d_rate, states, mixed_all, a1, a2 = _loop_backward(ctx, grad_states, need[0])
+        return _weight_grads(need, d_q, d_kv, d_h1, d_h2, d_rate, states, mixed_all, a1, a2)
 
 
 def _loop_backward(ctx: Any, grad_states: Tensor, need_q: bool) -> tuple[Any, ...]:
@@ -137,14 +136,16 @@ def _loop_backward(ctx: Any, grad_states: Tensor, need_q: bool) -> tuple[Any, ..
     return d_q, d_kv_flat, d_h1, d_h2, d_rate, states, mixed_all, a1, a2
 
 
+def _flat(x: Tensor) -> Tensor:
+    """``(..., C)`` as ``(rows, C)``: (N−1)·F rows of a per-frame, per-face tensor."""
+    return x.reshape(-1, x.shape[-1])
+
+
 def _weight_grads(need: tuple[bool, ...], d_q: Tensor | None, d_kv: Tensor, d_h1: Tensor, d_h2: Tensor,
-                  d_b2: Tensor, d_rate: Tensor, states: Tensor, mixed_all: Tensor, a1: Tensor,
+                  d_rate: Tensor, states: Tensor, mixed_all: Tensor, a1: Tensor,
                   a2: Tensor) -> tuple[Tensor | None, ...]:
-    """Every input's gradient from the loop's: the weights' batched over all frames (one product each)."""
-
-    def flat(x: Tensor) -> Tensor:
-        return x.reshape(-1, x.shape[-1])  # (N−1)·F rows
-
+    """Every input's gradient from the torch loop's: the weights' batched over all frames (one product each)."""
+    flat = _flat
     return (
         d_q if need[0] else None,
         d_kv if need[1] else None,
@@ -152,7 +153,7 @@ def _weight_grads(need: tuple[bool, ...], d_q: Tensor | None, d_kv: Tensor, d_h1
         flat(states[:-1]).t() @ flat(d_kv) if need[3] else None,
         flat(mixed_all.flatten(2)).t() @ flat(d_h1) if need[4] else None,
         flat(d_h2).t() @ flat(a1) if need[5] else None,
-        d_b2 if need[6] else None,
+        d_h2.sum((0, 1)) if need[6] else None,
         flat(d_rate).t() @ flat(a2) if need[7] else None,
         d_rate.sum((0, 1)) if need[8] else None,
         None,

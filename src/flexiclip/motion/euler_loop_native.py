@@ -5,28 +5,43 @@ The step's matrix products stay torch's (the BLAS); the temporal attention over 
 pass each (:mod:`flexiclip.native.euler_steps`) instead of a handful of torch passes over
 ``(F, 64)`` tensors. Same values as the torch loop to float rounding (the float32 ``exp`` is
 a polynomial of about 2 ulp); used by :func:`~flexiclip.motion.euler_integration.euler_integrate`.
+
+Memory traffic is what these passes wait on, so the loop keeps no ``(N−1, F, hidden)`` tensor
+it can do without: the SiLUs' outputs go into one ``(F, hidden)`` scratch (the backward
+recomputes them from the saved inputs and sigmoids), and the weight gradients are added up
+step by step in the reversed loop, while that step's activations and gradients are still in
+cache, instead of as products over all frames afterwards. Against the batched products this
+saved 28 of the loop's 135 ms (fresh in-process pairs at 24 frames and 1816 faces, on a
+loaded host), although each step's products are smaller.
 """
 
 from __future__ import annotations
+
+from typing import NamedTuple
 
 import torch
 from torch import Tensor
 
 from flexiclip.native.euler_steps import EulerSteps
 
-__all__ = ["backward_native", "forward_native"]
+__all__ = ["NativeGrads", "backward_native", "forward_native"]
 
 
 def forward_native(steps: EulerSteps, q_frames: Tensor, kv_frames: Tensor, pre_frames: Tensor, kv_state: Tensor,
                    fold: Tensor, w2: Tensor, b2: Tensor, w3: Tensor, b3: Tensor, window: int,
                    dtau: float) -> tuple[Tensor, tuple[Tensor, ...]]:
-    """``(states (N, F, 4), saved)``: the loop forward, and what :func:`backward_native` needs."""
+    """``(states (N, F, 4), saved)``: the loop forward, and what :func:`backward_native` needs.
+
+    The SiLUs' outputs are not kept (only their inputs and sigmoids): they go into one
+    ``(F, hidden)`` scratch, in cache for the next product, and the backward recomputes them.
+    """
     num_frames, num_faces, heads, head_dim = q_frames.shape
     q = q_frames.contiguous()
     states = q.new_zeros(num_frames, num_faces, 4)
     kv_all = q.new_empty(num_frames - 1, num_faces, 2, heads, head_dim)
     h1_all = pre_frames.new_empty(pre_frames.shape)
-    h2_all, a1_all, a2_all, s1_all, s2_all = (torch.empty_like(h1_all) for _ in range(5))
+    h2_all, s1_all, s2_all = (torch.empty_like(h1_all) for _ in range(3))
+    activation = h1_all.new_empty(h1_all.shape[1:])  # SiLU(h1), then SiLU(h2), of the current step
     mixed_all = q.new_empty(num_frames - 1, num_faces, heads * head_dim)
     weights = q.new_empty(num_frames - 1, num_faces, heads, window - 1)
     # a 4-column product runs several times faster transposed on the CPU's BLAS (see addmm_into)
@@ -37,28 +52,44 @@ def forward_native(steps: EulerSteps, q_frames: Tensor, kv_frames: Tensor, pre_f
         torch.addmm(kv_frames[i], current, kv_state, out=kv_all[i].view(num_faces, -1))
         steps.attend(q[t], kv_all[s0:t], mixed_all[i], weights[i])
         h1 = torch.addmm(pre_frames[i], mixed_all[i], fold, out=h1_all[i])
-        h2 = torch.addmm(b2, steps.silu(h1, a1_all[i], s1_all[i]), w2_t, out=h2_all[i])
-        rate = torch.addmm(b3_col, w3, steps.silu(h2, a2_all[i], s2_all[i]).t()).t()
+        h2 = torch.addmm(b2, steps.silu(h1, activation, s1_all[i]), w2_t, out=h2_all[i])
+        rate = torch.addmm(b3_col, w3, steps.silu(h2, activation, s2_all[i]).t()).t()
         current = torch.add(current, rate, alpha=dtau, out=states[t])
-    return states, (q, kv_all, mixed_all, h1_all, h2_all, a1_all, a2_all, s1_all, s2_all, weights)
+    return states, (q, kv_all, mixed_all, h1_all, h2_all, s1_all, s2_all, weights)
+
+
+class NativeGrads(NamedTuple):
+    """What :func:`backward_native` returns: the data gradients and the loop's weight gradients."""
+
+    d_q: Tensor  #: (N, F, H, d)
+    d_kv: Tensor  #: (N−1, F, 2·H·d)
+    d_pre: Tensor  #: (N−1, F, hidden)
+    d_fold: Tensor  #: (H·d, hidden)
+    d_w2: Tensor  #: (hidden, hidden)
+    d_b2: Tensor  #: (hidden,)
+    d_w3: Tensor  #: (4, hidden)
+    d_rate: Tensor  #: (N−1, F, 4), Δτ times the states' gradient at each step (b3's, summed)
 
 
 def backward_native(steps: EulerSteps, grad_states: Tensor, saved: tuple[Tensor, ...], kv_state: Tensor,
-                    fold: Tensor, w2: Tensor, w3: Tensor, window: int,
-                    dtau: float) -> tuple[Tensor, Tensor, Tensor, Tensor, Tensor, Tensor]:
-    """The loop reversed: ``(d_q (N, F, H, d), d_kv (N−1, F, 2·H·d), d_h1, d_h2, d_rate, d_b2)``."""
-    q, kv_all, _, h1_all, h2_all, _, _, s1_all, s2_all, weights = saved
+                    fold: Tensor, w2: Tensor, w3: Tensor, window: int, dtau: float) -> NativeGrads:
+    """The loop reversed, with the weight gradients of ``fold``, ``w2``, ``b2`` and ``w3`` added up
+    step by step, while each step's activations and gradients are in cache (none of them is
+    kept for all frames but ``d_pre``, which is returned); ``kv_state``'s is the caller's."""
+    q, kv_all, mixed_all, h1_all, h2_all, s1_all, s2_all, weights = saved
     num_frames, num_faces = q.shape[:2]
+    hidden = h1_all.shape[-1]
     grad_states = grad_states.contiguous()
     # each token's gradient is written (not added) when the reversed loop first reaches it, so d_kv
     # needs no zeroing pass; d_q[t] is written by step t, so only row 0 is zeroed
     d_kv, d_q = torch.empty_like(kv_all), torch.empty_like(q)
     d_q[0].zero_()
-    d_h1, d_h2 = torch.empty_like(h1_all), torch.empty_like(h2_all)
+    d_h1 = torch.empty_like(h1_all)
     d_rate = grad_states.new_empty(num_frames - 1, num_faces, 4)
-    scratch = h1_all.new_empty(num_faces, h1_all.shape[-1])
+    scratch, d_h2, activation = (h1_all.new_empty(num_faces, hidden) for _ in range(3))
     d_mixed = q.new_empty(num_faces, q.shape[2] * q.shape[3])
-    d_b2 = torch.zeros(h2_all.shape[-1], dtype=torch.float64)  # b2's gradient, summed in the SiLU passes
+    d_b2 = torch.zeros(hidden, dtype=torch.float64)  # summed in the SiLU derivative's pass
+    d_fold, d_w2, d_w3 = fold.new_zeros(fold.shape), w2.new_zeros(w2.shape), w3.new_zeros(w3.shape)
     fold_t = fold.t()
     gx = grad_states[num_frames - 1]
     for t in range(num_frames - 1, 0, -1):  # gx: the whole gradient of x_t
@@ -67,10 +98,14 @@ def backward_native(steps: EulerSteps, grad_states: Tensor, saved: tuple[Tensor,
         # is new to the loop (and none when the window reaches back past token 0)
         fresh = t - s0 if t == num_frames - 1 else int(t - window + 1 >= 0)
         dr = torch.mul(gx, dtau, out=d_rate[i])
-        steps.silu_backward_sum(torch.mm(dr, w3, out=scratch), h2_all[i], s2_all[i], d_h2[i], d_b2)
-        steps.silu_backward(torch.mm(d_h2[i], w2, out=scratch), h1_all[i], s1_all[i], d_h1[i])
+        d_w3.addmm_(dr.t(), torch.mul(h2_all[i], s2_all[i], out=activation))  # SiLU(h2) = h2 · sigmoid(h2)
+        steps.silu_backward_sum(torch.mm(dr, w3, out=scratch), h2_all[i], s2_all[i], d_h2, d_b2)
+        d_w2.addmm_(d_h2.t(), torch.mul(h1_all[i], s1_all[i], out=activation))
+        steps.silu_backward(torch.mm(d_h2, w2, out=scratch), h1_all[i], s1_all[i], d_h1[i])
+        d_fold.addmm_(mixed_all[i].t(), d_h1[i])
         torch.mm(d_h1[i], fold_t, out=d_mixed)
         steps.attend_backward(q[t], kv_all[s0:t], weights[i], d_mixed, d_kv[s0:t], d_q[t], fresh)
         # token t − 1 (made from x_{t−1}) has all its gradient now: steps t … t+W−2 used it
         gx = torch.addmm((gx + grad_states[i]).t(), kv_state, d_kv[i].view(num_faces, -1).t()).t()
-    return d_q, d_kv.view(num_frames - 1, num_faces, -1), d_h1, d_h2, d_rate, d_b2.to(d_h2.dtype)
+    return NativeGrads(d_q, d_kv.view(num_frames - 1, num_faces, -1), d_h1, d_fold, d_w2, d_b2.to(d_w2.dtype),
+                       d_w3, d_rate)
