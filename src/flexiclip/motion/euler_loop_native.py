@@ -7,8 +7,8 @@ pass each (:mod:`flexiclip.native.euler_steps`) instead of a handful of torch pa
 a polynomial of about 2 ulp); used by :func:`~flexiclip.motion.euler_integration.euler_integrate`.
 
 Memory traffic is what these passes wait on, so the loop keeps no ``(N−1, F, hidden)`` tensor
-it can do without: the SiLUs' outputs go into one ``(F, hidden)`` scratch (the backward
-recomputes them from the saved inputs and sigmoids), and the weight gradients are added up
+it can do without: the SiLUs' outputs and sigmoids go into ``(F, hidden)`` scratches (the
+backward recomputes them from the saved inputs), and the weight gradients are added up
 step by step in the reversed loop, while that step's activations and gradients are still in
 cache, instead of as products over all frames afterwards. Against the batched products this
 saved 28 of the loop's 135 ms (fresh in-process pairs at 24 frames and 1816 faces, on a
@@ -32,16 +32,16 @@ def forward_native(steps: EulerSteps, q_frames: Tensor, kv_frames: Tensor, pre_f
                    dtau: float) -> tuple[Tensor, tuple[Tensor, ...]]:
     """``(states (N, F, 4), saved)``: the loop forward, and what :func:`backward_native` needs.
 
-    The SiLUs' outputs are not kept (only their inputs and sigmoids): they go into one
-    ``(F, hidden)`` scratch, in cache for the next product, and the backward recomputes them.
+    Of the SiLUs only the inputs are kept: their outputs and sigmoids go into ``(F, hidden)``
+    scratches, in cache for the next product, and the backward recomputes them.
     """
     num_frames, num_faces, heads, head_dim = q_frames.shape
     q = q_frames.contiguous()
     states = q.new_zeros(num_frames, num_faces, 4)
     kv_all = q.new_empty(num_frames - 1, num_faces, 2, heads, head_dim)
     h1_all = pre_frames.new_empty(pre_frames.shape)
-    h2_all, s1_all, s2_all = (torch.empty_like(h1_all) for _ in range(3))
-    activation = h1_all.new_empty(h1_all.shape[1:])  # SiLU(h1), then SiLU(h2), of the current step
+    h2_all = torch.empty_like(h1_all)
+    activation, sigmoid = (h1_all.new_empty(h1_all.shape[1:]) for _ in range(2))  # of the current step's SiLU
     mixed_all = q.new_empty(num_frames - 1, num_faces, heads * head_dim)
     weights = q.new_empty(num_frames - 1, num_faces, heads, window - 1)
     # a 4-column product runs several times faster transposed on the CPU's BLAS (see addmm_into)
@@ -52,10 +52,10 @@ def forward_native(steps: EulerSteps, q_frames: Tensor, kv_frames: Tensor, pre_f
         torch.addmm(kv_frames[i], current, kv_state, out=kv_all[i].view(num_faces, -1))
         steps.attend(q[t], kv_all[s0:t], mixed_all[i], weights[i])
         h1 = torch.addmm(pre_frames[i], mixed_all[i], fold, out=h1_all[i])
-        h2 = torch.addmm(b2, steps.silu(h1, activation, s1_all[i]), w2_t, out=h2_all[i])
-        rate = torch.addmm(b3_col, w3, steps.silu(h2, activation, s2_all[i]).t()).t()
+        h2 = torch.addmm(b2, steps.silu(h1, activation, sigmoid), w2_t, out=h2_all[i])
+        rate = torch.addmm(b3_col, w3, steps.silu(h2, activation, sigmoid).t()).t()
         current = torch.add(current, rate, alpha=dtau, out=states[t])
-    return states, (q, kv_all, mixed_all, h1_all, h2_all, s1_all, s2_all, weights)
+    return states, (q, kv_all, mixed_all, h1_all, h2_all, weights)
 
 
 class NativeGrads(NamedTuple):
@@ -76,7 +76,7 @@ def backward_native(steps: EulerSteps, grad_states: Tensor, saved: tuple[Tensor,
     """The loop reversed, with the weight gradients of ``fold``, ``w2``, ``b2`` and ``w3`` added up
     step by step, while each step's activations and gradients are in cache (none of them is
     kept for all frames but ``d_pre``, which is returned); ``kv_state``'s is the caller's."""
-    q, kv_all, mixed_all, h1_all, h2_all, s1_all, s2_all, weights = saved
+    q, kv_all, mixed_all, h1_all, h2_all, weights = saved
     num_frames, num_faces = q.shape[:2]
     hidden = h1_all.shape[-1]
     grad_states = grad_states.contiguous()
@@ -86,7 +86,7 @@ def backward_native(steps: EulerSteps, grad_states: Tensor, saved: tuple[Tensor,
     d_q[0].zero_()
     d_h1 = torch.empty_like(h1_all)
     d_rate = grad_states.new_empty(num_frames - 1, num_faces, 4)
-    scratch, d_h2, activation = (h1_all.new_empty(num_faces, hidden) for _ in range(3))
+    scratch, d_h2, activation, sigmoid = (h1_all.new_empty(num_faces, hidden) for _ in range(4))
     d_mixed = q.new_empty(num_faces, q.shape[2] * q.shape[3])
     d_b2 = torch.zeros(hidden, dtype=torch.float64)  # summed in the SiLU derivative's pass
     d_fold, d_w2, d_w3 = fold.new_zeros(fold.shape), w2.new_zeros(w2.shape), w3.new_zeros(w3.shape)
@@ -98,10 +98,11 @@ def backward_native(steps: EulerSteps, grad_states: Tensor, saved: tuple[Tensor,
         # is new to the loop (and none when the window reaches back past token 0)
         fresh = t - s0 if t == num_frames - 1 else int(t - window + 1 >= 0)
         dr = torch.mul(gx, dtau, out=d_rate[i])
-        d_w3.addmm_(dr.t(), torch.mul(h2_all[i], s2_all[i], out=activation))  # SiLU(h2) = h2 · sigmoid(h2)
-        steps.silu_backward_sum(torch.mm(dr, w3, out=scratch), h2_all[i], s2_all[i], d_h2, d_b2)
-        d_w2.addmm_(d_h2.t(), torch.mul(h1_all[i], s1_all[i], out=activation))
-        steps.silu_backward(torch.mm(d_h2, w2, out=scratch), h1_all[i], s1_all[i], d_h1[i])
+        # the forward's SiLU(h2) and its sigmoid again (the same C pass: the same values)
+        d_w3.addmm_(dr.t(), steps.silu(h2_all[i], activation, sigmoid))
+        steps.silu_backward_sum(torch.mm(dr, w3, out=scratch), h2_all[i], sigmoid, d_h2, d_b2)
+        d_w2.addmm_(d_h2.t(), steps.silu(h1_all[i], activation, sigmoid))
+        steps.silu_backward(torch.mm(d_h2, w2, out=scratch), h1_all[i], sigmoid, d_h1[i])
         d_fold.addmm_(mixed_all[i].t(), d_h1[i])
         torch.mm(d_h1[i], fold_t, out=d_mixed)
         steps.attend_backward(q[t], kv_all[s0:t], weights[i], d_mixed, d_kv[s0:t], d_q[t], fresh)
