@@ -106,7 +106,7 @@ def test_each_input_alone_gets_its_gradient(which: int, backend: str) -> None:
     assert states.grad_fn is not None
     with torch.no_grad():  # the node's own backward, before autograd drops what nobody asked for
         raw = states.grad_fn.apply(2 * states)
-    assert [g is not None for g in raw] == [i == which for i in range(12)]  # 9 tensors, 3 settings
+    assert [g is not None for g in raw] == [i == which for i in range(13)]  # 9 tensors, 4 settings
     states.pow(2).sum().backward()
     everything = [t.clone().requires_grad_(True) for t in inputs]
     (expected,) = torch.autograd.grad(_reference(*everything, window=3, dtau=0.2).pow(2).sum(), [everything[which]])
@@ -218,3 +218,22 @@ def test_silu_backward_sum_adds_each_columns_sum_into_the_float64_sums() -> None
     torch.testing.assert_close(sums, held + alone.double().sum(0), rtol=1e-12, atol=1e-12)
     with pytest.raises(ValueError, match="float64"):
         steps.silu_backward_sum(grad, h, sig, out, torch.zeros(9))
+
+
+def test_overwrite_gives_the_same_states_and_gradients(backend: str) -> None:
+    """``overwrite=True`` (the temporal module's fresh kv and pre tensors, computed in place by
+    the C loop) changes no value and no gradient; a leaf that requires a gradient is refused."""
+    inputs = _inputs(7, seed=4)
+    clean = euler_integrate(*inputs, window=3, dtau=0.3, backend=backend)
+    want = torch.autograd.grad(clean.pow(2).sum(), inputs)
+    fresh = [t * 1.0 if i in (1, 2) else t for i, t in enumerate(inputs)]  # non-leaf, as in the module
+    kept = [fresh[1].detach().clone(), fresh[2].detach().clone()]
+    states = euler_integrate(*fresh, window=3, dtau=0.3, backend=backend, overwrite=True)
+    got = torch.autograd.grad(states.pow(2).sum(), inputs)
+    torch.testing.assert_close(states, clean, rtol=0, atol=0)
+    for a, b in zip(got, want):
+        torch.testing.assert_close(a, b, rtol=0, atol=0)
+    if backend == "native":  # overwritten: the loop's tokens and h1 are there now
+        assert not torch.equal(fresh[1], kept[0]) and not torch.equal(fresh[2], kept[1])
+    with pytest.raises(ValueError, match="overwrite"):
+        euler_integrate(*inputs, window=3, dtau=0.3, backend=backend, overwrite=True)

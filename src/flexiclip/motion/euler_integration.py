@@ -51,11 +51,11 @@ class _EulerLoop(torch.autograd.Function):
     @staticmethod
     def forward(ctx: FunctionCtx, q_frames: Tensor, kv_frames: Tensor, pre_frames: Tensor, kv_state: Tensor,
                 fold: Tensor, w2: Tensor, b2: Tensor, w3: Tensor, b3: Tensor, window: int, dtau: float,
-                steps: EulerSteps | None) -> Tensor:
+                steps: EulerSteps | None, overwrite: bool) -> Tensor:
         ctx.window, ctx.dtau, ctx.steps = window, dtau, steps  # type: ignore[attr-defined]
         if steps is not None:
             states, saved = forward_native(steps, q_frames, kv_frames, pre_frames, kv_state, fold, w2, b2, w3, b3,
-                                           window, dtau)
+                                           window, dtau, overwrite)
             ctx.save_for_backward(*saved, states, kv_state, fold, w2, w3)
             return states
         num_frames, num_faces, heads, head_dim = q_frames.shape
@@ -90,7 +90,7 @@ class _EulerLoop(torch.autograd.Function):
             g = backward_native(ctx.steps, grad_states, tuple(saved), kv_state, fold, w2, w3, ctx.window, ctx.dtau)
             d_kv_state = _flat(states[:-1]).t() @ _flat(g.d_kv) if need[3] else None
             grads = (g.d_q, g.d_kv, g.d_pre, d_kv_state, g.d_fold, g.d_w2, g.d_b2, g.d_w3, g.d_rate.sum((0, 1)))
-            return (*(d if wanted else None for d, wanted in zip(grads, need)), None, None, None)
+            return (*(d if wanted else None for d, wanted in zip(grads, need)), None, None, None, None)
         d_q, d_kv, d_h1, d_h2, d_rate, states, mixed_all, a1, a2 = _loop_backward(ctx, grad_states, need[0])
         return _weight_grads(need, d_q, d_kv, d_h1, d_h2, d_rate, states, mixed_all, a1, a2)
 
@@ -159,12 +159,13 @@ def _weight_grads(need: tuple[bool, ...], d_q: Tensor | None, d_kv: Tensor, d_h1
         None,
         None,
         None,
+        None,
     )
 
 
 def euler_integrate(q_frames: Tensor, kv_frames: Tensor, pre_frames: Tensor, kv_state: Tensor, fold: Tensor,
                     w2: Tensor, b2: Tensor, w3: Tensor, b3: Tensor, window: int, dtau: float,
-                    backend: str = "auto") -> Tensor:
+                    backend: str = "auto", overwrite: bool = False) -> Tensor:
     """Integrate the temporal Jacobians' ODE (the module doc's loop); differentiable in every tensor.
 
     Parameters
@@ -190,6 +191,11 @@ def euler_integrate(q_frames: Tensor, kv_frames: Tensor, pre_frames: Tensor, kv_
         ``auto`` (default): the attention and SiLU passes in C
         (:mod:`~flexiclip.motion.euler_loop_native`) where the kernel runs, else torch;
         ``native`` (or ``RuntimeError``); ``torch``. Same values and gradients to rounding.
+    overwrite : bool
+        The C loop may compute its tokens and ``h1`` in place in ``kv_frames`` and
+        ``pre_frames`` (their values are then lost), which saves copying them step by step.
+        For fresh tensors nothing else reads, e.g. the temporal module's, which are
+        computed for this call; never for a leaf that requires a gradient.
 
     Returns
     -------
@@ -197,8 +203,12 @@ def euler_integrate(q_frames: Tensor, kv_frames: Tensor, pre_frames: Tensor, kv_
         ``(N, F, 4)`` states ``vec(J^R_t)``; row 0 is zero.
     """
     check_backend(backend)
+    if overwrite:
+        for name, t in (("kv_frames", kv_frames), ("pre_frames", pre_frames)):
+            if (t.is_leaf and t.requires_grad) or not t.is_contiguous():
+                raise ValueError(f"euler_integrate: overwrite needs a contiguous, non-leaf {name}")
     steps = None if backend == "torch" else euler_steps_kernel(q_frames.dtype, q_frames.device, window)
     if steps is None:
         native_missing(backend, "Euler-step kernel", f"{q_frames.dtype} on {q_frames.device}, window {window}")
     apply: Callable[..., Tensor] = _EulerLoop.apply
-    return apply(q_frames, kv_frames, pre_frames, kv_state, fold, w2, b2, w3, b3, window, dtau, steps)
+    return apply(q_frames, kv_frames, pre_frames, kv_state, fold, w2, b2, w3, b3, window, dtau, steps, overwrite)

@@ -29,17 +29,24 @@ __all__ = ["NativeGrads", "backward_native", "forward_native"]
 
 def forward_native(steps: EulerSteps, q_frames: Tensor, kv_frames: Tensor, pre_frames: Tensor, kv_state: Tensor,
                    fold: Tensor, w2: Tensor, b2: Tensor, w3: Tensor, b3: Tensor, window: int,
-                   dtau: float) -> tuple[Tensor, tuple[Tensor, ...]]:
+                   dtau: float, overwrite: bool = False) -> tuple[Tensor, tuple[Tensor, ...]]:
     """``(states (N, F, 4), saved)``: the loop forward, and what :func:`backward_native` needs.
 
     Of the SiLUs only the inputs are kept: their outputs and sigmoids go into ``(F, hidden)``
-    scratches, in cache for the next product, and the backward recomputes them.
+    scratches, in cache for the next product, and the backward recomputes them. With
+    ``overwrite`` the tokens and ``h1`` are computed in place in ``kv_frames`` and
+    ``pre_frames`` (contiguous), which saves copying each step's part of them first.
     """
     num_frames, num_faces, heads, head_dim = q_frames.shape
     q = q_frames.contiguous()
     states = q.new_zeros(num_frames, num_faces, 4)
-    kv_all = q.new_empty(num_frames - 1, num_faces, 2, heads, head_dim)
-    h1_all = pre_frames.new_empty(pre_frames.shape)
+    if overwrite:
+        # (aliases outside autograd, which saves them as the loop's own tensors)
+        kv_all = kv_frames.detach().view(num_frames - 1, num_faces, 2, heads, head_dim)
+        h1_all = pre_frames.detach()
+    else:
+        kv_all = q.new_empty(num_frames - 1, num_faces, 2, heads, head_dim)
+        h1_all = pre_frames.new_empty(pre_frames.shape)
     h2_all = torch.empty_like(h1_all)
     activation, sigmoid = (h1_all.new_empty(h1_all.shape[1:]) for _ in range(2))  # of the current step's SiLU
     mixed_all = q.new_empty(num_frames - 1, num_faces, heads * head_dim)
@@ -49,9 +56,13 @@ def forward_native(steps: EulerSteps, q_frames: Tensor, kv_frames: Tensor, pre_f
     current = states[0]
     for t in range(1, num_frames):
         i, s0 = t - 1, max(0, t - window + 1)
-        torch.addmm(kv_frames[i], current, kv_state, out=kv_all[i].view(num_faces, -1))
+        if overwrite:  # (beta 1 into the part itself: no copy)
+            kv_all[i].view(num_faces, -1).addmm_(current, kv_state)
+        else:
+            torch.addmm(kv_frames[i], current, kv_state, out=kv_all[i].view(num_faces, -1))
         steps.attend(q[t], kv_all[s0:t], mixed_all[i], weights[i])
-        h1 = torch.addmm(pre_frames[i], mixed_all[i], fold, out=h1_all[i])
+        h1 = h1_all[i].addmm_(mixed_all[i], fold) if overwrite else torch.addmm(
+            pre_frames[i], mixed_all[i], fold, out=h1_all[i])
         h2 = torch.addmm(b2, steps.silu(h1, activation, sigmoid), w2_t, out=h2_all[i])
         rate = torch.addmm(b3_col, w3, steps.silu(h2, activation, sigmoid).t()).t()
         current = torch.add(current, rate, alpha=dtau, out=states[t])

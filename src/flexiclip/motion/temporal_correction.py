@@ -388,6 +388,7 @@ class TemporalCorrection(nn.Module):
         second, last = self.rate[2], self.rate[4]
         assert isinstance(second, nn.Linear) and isinstance(last, nn.Linear)
         # the Euler loop itself: one autograd node with a hand-written backward
+        # kv_frames and pre_frames are this call's fresh tensors: the loop may overwrite them
         states = euler_integrate(q_frames, kv_frames, pre_frames, kv_state.t(), fold, second.weight, second.bias,
-                                 last.weight, last.bias, window, dtau)
+                                 last.weight, last.bias, window, dtau, overwrite=True)
         return states.view(num_frames, num_faces, 2, 2)
