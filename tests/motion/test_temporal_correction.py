@@ -262,6 +262,27 @@ def test_project_of_three_parts_is_the_layer_of_their_concatenation():
     assert project(layer, context.new_ones(2, 24)).shape == (2, 32)  # a plain tensor: the layer itself
 
 
+@pytest.mark.parametrize("parts", [True, False])
+def test_project_with_a_scale_is_the_scaled_projection(parts: bool):
+    """``scale`` (the queries' 1/sqrt(d)) scales the weights instead of the result: same values and
+    gradients as multiplying the projection afterwards."""
+    from flexiclip.motion.temporal_correction import project
+
+    gen = torch.Generator().manual_seed(1)
+    layer = torch.nn.Linear(24, 32).double()
+    state = torch.randn(5, 7, 4, generator=gen, dtype=torch.float64, requires_grad=True)
+    time = torch.randn(5, 6, generator=gen, dtype=torch.float64)
+    face = torch.randn(7, 14, generator=gen, dtype=torch.float64)
+    context = torch.cat((time[:, None].expand(5, 7, 6), face[None].expand(5, 7, 14)), dim=-1)
+    tokens = (state, time, face) if parts else torch.cat((state, context), dim=-1)
+    scaled, after = project(layer, tokens, 0.25), project(layer, tokens) * 0.25
+    torch.testing.assert_close(scaled, after, rtol=1e-13, atol=1e-13)
+    weights = torch.randn(5, 7, 32, generator=gen, dtype=torch.float64)
+    for a, b in zip(torch.autograd.grad((scaled * weights).sum(), [state, layer.weight, layer.bias]),
+                    torch.autograd.grad((after * weights).sum(), [state, layer.weight, layer.bias])):
+        torch.testing.assert_close(a, b, rtol=1e-12, atol=1e-12)
+
+
 def test_separable_linear_is_the_dense_product_with_its_gradients():
     from flexiclip.motion.temporal_correction import separable_linear
 

@@ -132,8 +132,11 @@ def separable_linear(time: Tensor, face: Tensor, weight_time: Tensor, weight_fac
     return per_face[None, :, :] + nn.functional.linear(time, weight_time, bias)[:, None, :]
 
 
-def project(layer: nn.Linear, tokens: Tokens) -> Tensor:
-    """``layer(tokens)``; of three parts ``(state, time, face)``, without their concatenation.
+def project(layer: nn.Linear, tokens: Tokens, scale: float = 1.0) -> Tensor:
+    """``scale · layer(tokens)``; of three parts ``(state, time, face)``, without their concatenation.
+
+    ``scale`` multiplies the layer's weights and bias (a few dozen numbers) rather than the
+    ``(N, F, out)`` result: one pass over it less, forward and backward.
 
     ``layer(cat(state, time, face))`` equals ``state · W_sᵀ + (time · W_tᵀ + b) + face · W_fᵀ``,
     the last two by :func:`separable_linear`. With time and face constants, autograd computes
@@ -141,13 +144,14 @@ def project(layer: nn.Linear, tokens: Tokens) -> Tensor:
     of time and face context, so their projections' input gradient is a sixth of the full one,
     and the context's product is over ``N + F`` rows instead of ``N · F``.
     """
+    weight = layer.weight if scale == 1.0 else layer.weight * scale
+    bias = layer.bias if layer.bias is None or scale == 1.0 else layer.bias * scale
     if isinstance(tokens, Tensor):
-        out: Tensor = layer(tokens)
-        return out
+        return nn.functional.linear(tokens, weight, bias)
     state, time, face = tokens
-    w_state, w_time, w_face = layer.weight.split((state.shape[-1], time.shape[-1], face.shape[-1]), dim=1)
+    w_state, w_time, w_face = weight.split((state.shape[-1], time.shape[-1], face.shape[-1]), dim=1)
     # the state's product added into the fresh context projection (addmm_into: a 4-column x)
-    return addmm_into(separable_linear(time, face, w_time, w_face, layer.bias), state, w_state)
+    return addmm_into(separable_linear(time, face, w_time, w_face, bias), state, w_state)
 
 
 class WindowAttention(nn.Module):
@@ -179,9 +183,9 @@ class WindowAttention(nn.Module):
         self.value = nn.Linear(token_dim, key_dim)
         self.out = nn.Linear(key_dim, key_dim)
 
-    def queries(self, query: Tokens) -> Tensor:
-        """``(..., query_dim)`` (or its three parts, see :func:`project`) → ``(..., H, d)``."""
-        heads: Tensor = project(self.query, query).unflatten(-1, (self.num_heads, self.head_dim))
+    def queries(self, query: Tokens, scale: float = 1.0) -> Tensor:
+        """``(..., query_dim)`` (or its three parts, see :func:`project`) → ``(..., H, d)``, times ``scale``."""
+        heads: Tensor = project(self.query, query, scale).unflatten(-1, (self.num_heads, self.head_dim))
         return heads
 
     def keys_values(self, tokens: Tokens) -> tuple[Tensor, Tensor]:
@@ -269,7 +273,7 @@ def banded_attention(attention: WindowAttention, tokens: Tokens, window: int) ->
     Tensor
         ``(N, F, key_dim)``.
     """
-    q = attention.queries(tokens) * (1.0 / math.sqrt(attention.head_dim))  # (N, F, H, d)
+    q = attention.queries(tokens, 1.0 / math.sqrt(attention.head_dim))  # (N, F, H, d), scaled
     k, v = attention.keys_values(tokens)
     out: Tensor = attention.out(banded_mix(q, k, v, window).flatten(-2))
     return out
@@ -370,7 +374,7 @@ class TemporalCorrection(nn.Module):
         assert isinstance(first, nn.Linear)  # f_R's first layer (for the type checker)
         key_dim, head_dim = self.config.key_dim, temporal.head_dim
         time_dim = time.shape[1]
-        q_frames = temporal.queries(spatial_tokens) * (1.0 / math.sqrt(head_dim))  # (N, F, H, d)
+        q_frames = temporal.queries(spatial_tokens, 1.0 / math.sqrt(head_dim))  # (N, F, H, d), scaled
         kv_weight = torch.cat((temporal.key.weight, temporal.value.weight), dim=0)  # (2K, 4 + E + C)
         kv_bias = torch.cat((temporal.value.bias.new_zeros(key_dim), temporal.value.bias))
         kv_state, kv_time, kv_face = kv_weight.split((4, time_dim, self.context_dim), dim=1)
