@@ -76,6 +76,9 @@ def test_target_guidance_recovers_a_rotation(tmp_path):
     target, static = rotated_target(cfg, tmp_path / "target")
     cfg.target = str(tmp_path / "target")
     cfg.optim.steps, cfg.optim.warmup_steps, cfg.optim.lr = 80, 10, 0.02  # a short run takes longer steps
+    # all 80 steps: where the plateau rule stops the run (step 56 or later, its loss still
+    # falling) turned on rounding, so the result depended on the checkout's path
+    cfg.optim.plateau_patience = 0
     cfg.trajectory.segments = 2  # one cubic per half period of the sine
     animate(cfg, progress=False)
     got = read_frames(tmp_path / "run")
