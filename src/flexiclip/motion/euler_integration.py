@@ -145,16 +145,15 @@ def _weight_grads(need: tuple[bool, ...], d_q: Tensor | None, d_kv: Tensor, d_h1
                   d_rate: Tensor, states: Tensor, mixed_all: Tensor, a1: Tensor,
                   a2: Tensor) -> tuple[Tensor | None, ...]:
     """Every input's gradient from the torch loop's: the weights' batched over all frames (one product each)."""
-    flat = _flat
     return (
         d_q if need[0] else None,
         d_kv if need[1] else None,
         d_h1 if need[2] else None,
-        flat(states[:-1]).t() @ flat(d_kv) if need[3] else None,
-        flat(mixed_all.flatten(2)).t() @ flat(d_h1) if need[4] else None,
-        flat(d_h2).t() @ flat(a1) if need[5] else None,
+        _flat(states[:-1]).t() @ _flat(d_kv) if need[3] else None,
+        _flat(mixed_all.flatten(2)).t() @ _flat(d_h1) if need[4] else None,
+        _flat(d_h2).t() @ _flat(a1) if need[5] else None,
         d_h2.sum((0, 1)) if need[6] else None,
-        flat(d_rate).t() @ flat(a2) if need[7] else None,
+        _flat(d_rate).t() @ _flat(a2) if need[7] else None,
         d_rate.sum((0, 1)) if need[8] else None,
         None,
         None,

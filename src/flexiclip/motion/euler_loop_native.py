@@ -35,18 +35,16 @@ def forward_native(steps: EulerSteps, q_frames: Tensor, kv_frames: Tensor, pre_f
     Of the SiLUs only the inputs are kept: their outputs and sigmoids go into ``(F, hidden)``
     scratches, in cache for the next product, and the backward recomputes them. With
     ``overwrite`` the tokens and ``h1`` are computed in place in ``kv_frames`` and
-    ``pre_frames`` (contiguous), which saves copying each step's part of them first.
+    ``pre_frames`` (contiguous), which saves copying them first.
     """
     num_frames, num_faces, heads, head_dim = q_frames.shape
     q = q_frames.contiguous()
     states = q.new_zeros(num_frames, num_faces, 4)
-    if overwrite:
-        # (aliases outside autograd, which saves them as the loop's own tensors)
-        kv_all = kv_frames.detach().view(num_frames - 1, num_faces, 2, heads, head_dim)
-        h1_all = pre_frames.detach()
-    else:
-        kv_all = q.new_empty(num_frames - 1, num_faces, 2, heads, head_dim)
-        h1_all = pre_frames.new_empty(pre_frames.shape)
+    # the tokens and h1 are computed in place, in the inputs themselves (overwrite: aliases outside
+    # autograd, which saves them as the loop's own tensors) or in one copy of each
+    kv_all = (kv_frames.detach() if overwrite else kv_frames.clone(memory_format=torch.contiguous_format)).view(
+        num_frames - 1, num_faces, 2, heads, head_dim)
+    h1_all = pre_frames.detach() if overwrite else pre_frames.clone(memory_format=torch.contiguous_format)
     h2_all = torch.empty_like(h1_all)
     activation, sigmoid = (h1_all.new_empty(h1_all.shape[1:]) for _ in range(2))  # of the current step's SiLU
     mixed_all = q.new_empty(num_frames - 1, num_faces, heads * head_dim)
@@ -56,13 +54,9 @@ def forward_native(steps: EulerSteps, q_frames: Tensor, kv_frames: Tensor, pre_f
     current = states[0]
     for t in range(1, num_frames):
         i, s0 = t - 1, max(0, t - window + 1)
-        if overwrite:  # (beta 1 into the part itself: no copy)
-            kv_all[i].view(num_faces, -1).addmm_(current, kv_state)
-        else:
-            torch.addmm(kv_frames[i], current, kv_state, out=kv_all[i].view(num_faces, -1))
+        kv_all[i].view(num_faces, -1).addmm_(current, kv_state)
         steps.attend(q[t], kv_all[s0:t], mixed_all[i], weights[i])
-        h1 = h1_all[i].addmm_(mixed_all[i], fold) if overwrite else torch.addmm(
-            pre_frames[i], mixed_all[i], fold, out=h1_all[i])
+        h1 = h1_all[i].addmm_(mixed_all[i], fold)
         h2 = torch.addmm(b2, steps.silu(h1, activation, sigmoid), w2_t, out=h2_all[i])
         rate = torch.addmm(b3_col, w3, steps.silu(h2, activation, sigmoid).t()).t()
         current = torch.add(current, rate, alpha=dtau, out=states[t])

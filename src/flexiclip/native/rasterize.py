@@ -58,20 +58,24 @@ def rasterize_spans(corners: Tensor, edge_p: Tensor, edge_q: Tensor, height: int
     ep, eq = edge_p.to(torch.int64).contiguous(), edge_q.to(torch.int64).contiguous()
     num = int(c.shape[0])
     counts = torch.zeros(2, dtype=torch.int64)
-    # sized from the counts' upper bounds, the rows are walked once (their count took 40 % as
-    # long as the fill); where the bound is far too large, or was passed, counted exactly
-    lib.rasterize_bound(height, width, 0, num, ptr(c), ptr(counts))
-    exact = int(counts[1]) > MAX_BOUND_SAMPLES
-    while True:
-        if exact:
-            lib.rasterize_count(height, width, 0, num, ptr(c), ptr(ep), ptr(eq), ptr(counts))
+
+    def fill() -> list[Tensor] | None:
+        """The seven arrays in buffers of the sizes in ``counts`` (then the sizes written), or ``None``."""
         span_cap, sample_cap = (int(v) for v in counts)
         out = [torch.empty(span_cap, dtype=torch.int64) for _ in range(5)] + [
             torch.empty(sample_cap, dtype=torch.int64) for _ in range(2)]
-        if lib.rasterize_fill(height, width, 0, num, ptr(c), ptr(ep), ptr(eq), 0, 0, span_cap, sample_cap,
-                              *(ptr(t) for t in out), ptr(counts)) == 0 or exact:
-            break
-        exact = True
+        ok = lib.rasterize_fill(height, width, 0, num, ptr(c), ptr(ep), ptr(eq), 0, 0, span_cap, sample_cap,
+                                *(ptr(t) for t in out), ptr(counts)) == 0
+        return out if ok else None
+
+    # sized from the counts' upper bounds, the rows are walked once (their count took 40 % as
+    # long as the fill); where the bound is far too large, or was passed, counted exactly
+    lib.rasterize_bound(height, width, 0, num, ptr(c), ptr(counts))
+    out = fill() if int(counts[1]) <= MAX_BOUND_SAMPLES else None
+    if out is None:
+        lib.rasterize_count(height, width, 0, num, ptr(c), ptr(ep), ptr(eq), ptr(counts))
+        out = fill()
+        assert out is not None  # (exact capacities)
     spans, samples = (int(v) for v in counts)
     return tuple(t[:spans] for t in out[:5]) + tuple(t[:samples] for t in out[5:])
 
