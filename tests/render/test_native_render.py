@@ -137,8 +137,9 @@ def test_native_shading_matches_torch(dtype: torch.dtype, layout: str) -> None:
         g = grid.clone().requires_grad_(True)
         out = shade_spans(g, cov, base, stride, atlas, k=1.3, ss=2, length=length, backend=backend)
         weights = torch.linspace(-1, 2, length, dtype=dtype)
-        (out[:-1] * weights).sum().backward()
-        results[backend] = (out[:-1].detach(), g.grad)
+        assert out.shape == (length,)
+        (out * weights).sum().backward()
+        results[backend] = (out.detach(), g.grad)
     (ref, ref_grad), (fast, fast_grad) = results["torch"], results["native"]
     tol = 1e-12 if dtype == torch.float64 else 1e-5
     assert ref.abs().max() > 0.1 and ref_grad.abs().max() > 0.1

@@ -301,7 +301,7 @@ class MeshRenderer(nn.Module):
                     cov.span_tri.index_select(0, m_span), cov.span_row.index_select(0, m_span), m_col, m_target,
                     line.index_select(0, m_span) * Ws + m_col, rest, grid, atlas)
                 out.index_add_(0, to_flat(kept).flatten(), contrib.flatten())
-            return out[:-1].view(shape)
+            return out.view(shape)
 
         main = shade(rest_affine, grid_affine)
         kept = None if keep is None else kept_cells

@@ -33,7 +33,7 @@ class _ShadeSpans(torch.autograd.Function):
     def forward(ctx: FunctionCtx, grid: Tensor, kernel: ShadeKernel, spans: tuple[Tensor, ...], base: Tensor,
                 atlas: Tensor, k: float, inv_ss2: float, cstride: int, length: int) -> Tensor:
         grid = grid.contiguous()
-        out = grid.new_zeros(length + 1)
+        out = grid.new_zeros(length)  # the kernel skips samples left out (base < 0)
         kernel.forward(spans, base, grid, atlas, k, inv_ss2, cstride, out)
         ctx.save_for_backward(grid)
         ctx.args = (kernel, spans, base, atlas, k, inv_ss2, cstride)  # type: ignore[attr-defined]
@@ -61,8 +61,9 @@ def _shade_torch(grid: Tensor, cov: Coverage, base: Tensor, cstride: int, atlas:
     gy = torch.addcmul(icpt_y.index_select(0, span), (ga[3] / k).index_select(0, span), colf)
     vals = sample_atlas(atlas, gx, gy)  # (4, S)
     flat = channel_rows(base, cstride)
-    flat[:, base < 0] = length  # the buffer's last element: left out
-    return vals.new_zeros(length + 1).index_add_(0, flat.flatten(), vals.flatten(), alpha=1.0 / (ss * ss))
+    flat[:, base < 0] = length  # an element past the buffer's end: left out
+    out = vals.new_zeros(length + 1).index_add_(0, flat.flatten(), vals.flatten(), alpha=1.0 / (ss * ss))
+    return out[:-1]
 
 
 def shade_spans(grid: Tensor, cov: Coverage, base: Tensor, cstride: int, atlas: Tensor, k: float, ss: int,
@@ -87,14 +88,16 @@ def shade_spans(grid: Tensor, cov: Coverage, base: Tensor, cstride: int, atlas: 
     ss : int
         Supersampling factor: each read is divided by ``ss²``.
     length : int
-        Size of the buffer without its last element, which stays zero.
+        Size of the buffer.
     backend : str
         ``auto`` (default): the C kernel where it runs, else torch; ``native`` or ``torch``.
 
     Returns
     -------
     Tensor
-        ``(length + 1,)`` in ``grid``'s dtype, differentiable in ``grid``.
+        ``(length,)`` in ``grid``'s dtype, differentiable in ``grid``. It is the autograd
+        node's own output (no view of a larger buffer), so its gradient reaches the
+        kernel's backward without a copy.
     """
     check_backend(backend)
     kernel = None
