@@ -14,7 +14,8 @@ import flexiclip.deform.sparse_cholesky as sc
 from flexiclip.deform.sparse_cholesky import SparseCholesky, SparseOperator, symmetric_solve
 from flexiclip.errors import MeshError
 
-BACKENDS = ["cholespy", "scipy"] if sc._cholespy_available() else ["scipy"]
+BACKENDS = (["native"] if sc.lu_solve_kernel() is not None else []) + (
+    ["cholespy", "scipy"] if sc._cholespy_available() else ["scipy"])
 
 
 def _spd(n: int = 6) -> sp.csr_matrix:
@@ -34,16 +35,26 @@ def test_cholespy_is_available_exactly_when_it_imports(monkeypatch) -> None:
     assert sc._cholespy_available() is True
 
 
+@pytest.mark.parametrize("kernel", [True, False])
 @pytest.mark.parametrize("available", [True, False])
-def test_auto_is_the_default_and_takes_cholespy_when_it_imports_else_scipy(available: bool, monkeypatch) -> None:
+def test_auto_is_the_default_and_takes_native_else_cholespy_when_it_imports_else_scipy(
+        available: bool, kernel: bool, monkeypatch) -> None:
     if available and "cholespy" not in BACKENDS:
         pytest.skip("cholespy is not installed")
+    if kernel and "native" not in BACKENDS:
+        pytest.skip("no C compiler")
     monkeypatch.setattr(sc, "_cholespy_available", lambda: available)
-    want = "cholespy" if available else "scipy"
+    if not kernel:
+        monkeypatch.setattr(sc, "lu_solve_kernel", lambda: None)
+    want = "native" if kernel else "cholespy" if available else "scipy"
     assert SparseCholesky(_spd()).backend == want
     assert SparseCholesky(_spd(), backend="auto").backend == want
     for backend in BACKENDS:
-        assert SparseCholesky(_spd(), backend=backend).backend == backend
+        if backend != "native" or kernel:
+            assert SparseCholesky(_spd(), backend=backend).backend == backend
+    if not kernel:
+        with pytest.raises(RuntimeError, match="LU-solve kernel cannot run here"):
+            SparseCholesky(_spd(), backend="native")
 
 
 @pytest.mark.parametrize("backend", BACKENDS)
@@ -73,7 +84,7 @@ def test_solves_integer_matrices_in_float64_for_vectors_and_columns(backend: str
 def test_errors_name_what_is_wrong() -> None:
     with pytest.raises(ValueError) as err:
         SparseCholesky(_spd(), backend="lapack")
-    assert str(err.value) == "unknown sparse Cholesky backend 'lapack'; use one of ('auto', 'cholespy', 'scipy')"
+    assert str(err.value) == "unknown sparse Cholesky backend 'lapack'; use one of ('auto', 'native', 'cholespy', 'scipy')"
     with pytest.raises(ValueError) as err:
         SparseCholesky(sp.csr_matrix(np.ones((2, 3))), backend="scipy")
     assert str(err.value) == "matrix must be square, got shape (2, 3)"
@@ -106,3 +117,48 @@ def test_sparse_operator_shape_products_and_transpose() -> None:
     with pytest.raises(TypeError) as err:
         op @ dense.float()
     assert str(err.value) == "SparseOperator needs float64, got torch.float32"
+
+
+def _mesh_like(n: int, seed: int) -> sp.csr_matrix:
+    """``LᵀL + λ KᵀK``-like: a random planar graph's Laplacian squared plus a few pinned rows (SPD)."""
+    rng = np.random.default_rng(seed)
+    from scipy.spatial import Delaunay
+
+    tri = Delaunay(rng.random((n, 2))).simplices
+    edges = np.concatenate([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [2, 0]]])
+    adj = sp.coo_matrix((np.ones(len(edges)), (edges[:, 0], edges[:, 1])), shape=(n, n)).tocsr()
+    adj = ((adj + adj.T) > 0).astype(np.float64)
+    lap = sp.diags(np.asarray(adj.sum(1)).ravel()) - adj
+    pins = sp.diags(np.isin(np.arange(n), rng.choice(n, 5, replace=False)).astype(np.float64) * 10.0)
+    return sp.csr_matrix(lap.T @ lap + pins)
+
+
+@pytest.mark.parametrize("columns", [1, 7, 8, 32, 48, 45])
+def test_native_matches_the_other_backends_on_mesh_systems(columns: int) -> None:
+    """The C sweeps (blocks of 32 and 8 columns and single ones: every width here) solve ``S X = B``
+    to the residual of SuperLU's own solve, and agree with every other backend."""
+    if "native" not in BACKENDS:
+        pytest.skip("no C compiler")
+    matrix = _mesh_like(300, seed=columns)
+    rhs = torch.from_numpy(np.random.default_rng(1).normal(size=(300, columns)) * 50)
+    x = SparseCholesky(matrix, backend="native").solve(rhs)
+    assert x.shape == (300, columns) and x.dtype == torch.float64
+    scale = float(rhs.abs().max())
+    residual = np.abs(matrix @ x.numpy() - rhs.numpy()).max() / scale
+    reference = SparseCholesky(matrix, backend="scipy").solve(rhs)
+    residual_ref = np.abs(matrix @ reference.numpy() - rhs.numpy()).max() / scale
+    assert residual < max(10 * residual_ref, 1e-13)
+    for backend in BACKENDS:
+        other = SparseCholesky(matrix, backend=backend).solve(rhs)
+        torch.testing.assert_close(x, other, rtol=1e-9, atol=1e-9 * float(other.abs().max()))
+
+
+def test_native_refuses_a_matrix_that_is_not_positive_definite() -> None:
+    """Symmetric and invertible but indefinite: a negative pivot, in one line."""
+    if "native" not in BACKENDS:
+        pytest.skip("no C compiler")
+    indefinite = sp.csr_matrix(np.array([[1.0, 2.0], [2.0, 1.0]]))
+    with pytest.raises(MeshError, match="^deformation system is not positive definite"):
+        SparseCholesky(indefinite, backend="native")
+    with pytest.raises(MeshError, match="^deformation system is singular"):
+        SparseCholesky(sp.csr_matrix(np.array([[1.0, -1.0], [-1.0, 1.0]])), backend="native")
