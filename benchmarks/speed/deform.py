@@ -178,7 +178,7 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--faces", type=int, nargs="+", default=[500, 2000, 8000])
     parser.add_argument("--frames", type=int, nargs="+", default=[12, 24, 48])
-    parser.add_argument("--backends", nargs="+", default=["cholespy", "scipy"],
+    parser.add_argument("--backends", nargs="+", default=["native", "cholespy", "scipy"],
                         help="the first runs at every --frames, the others at --compare-frames")
     parser.add_argument("--compare-frames", type=int, nargs="+", default=[24])
     parser.add_argument("--repeats", type=int, default=3)

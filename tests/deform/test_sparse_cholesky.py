@@ -84,7 +84,8 @@ def test_solves_integer_matrices_in_float64_for_vectors_and_columns(backend: str
 def test_errors_name_what_is_wrong() -> None:
     with pytest.raises(ValueError) as err:
         SparseCholesky(_spd(), backend="lapack")
-    assert str(err.value) == "unknown sparse Cholesky backend 'lapack'; use one of ('auto', 'native', 'cholespy', 'scipy')"
+    assert str(err.value) == ("unknown sparse Cholesky backend 'lapack'; "
+                              "use one of ('auto', 'native', 'cholespy', 'scipy')")
     with pytest.raises(ValueError) as err:
         SparseCholesky(sp.csr_matrix(np.ones((2, 3))), backend="scipy")
     assert str(err.value) == "matrix must be square, got shape (2, 3)"

@@ -56,7 +56,7 @@ class ARAPConfig:
     constraint_weight : float
         Weight ``w`` of the soft handle constraints in both steps.
     backend : str
-        Sparse Cholesky backend: ``"auto"``, ``"cholespy"`` or ``"scipy"``.
+        Sparse Cholesky backend: ``"auto"``, ``"native"``, ``"cholespy"`` or ``"scipy"``.
     """
 
     constraint_weight: float = DEFAULT_ARAP_CONSTRAINT_WEIGHT
@@ -123,7 +123,7 @@ class ARAPDeformer(torch.nn.Module, HandleDeformer):
     constraint_weight : float
         Weight of the soft handle constraints.
     backend : str
-        Sparse Cholesky backend (``"auto"``, ``"cholespy"``, ``"scipy"``).
+        Sparse Cholesky backend (``"auto"``, ``"native"``, ``"cholespy"``, ``"scipy"``).
 
     Raises
     ------

@@ -54,7 +54,7 @@ class PoissonSolverConfig:
     constraint_weight : float
         λ of the handle term (not the flow-loss weight 15 of the paper).
     backend : str
-        Sparse Cholesky backend: ``"auto"``, ``"cholespy"`` or ``"scipy"``.
+        Sparse Cholesky backend: ``"auto"``, ``"native"``, ``"cholespy"`` or ``"scipy"``.
     """
 
     constraint_weight: float = DEFAULT_CONSTRAINT_WEIGHT
@@ -134,7 +134,7 @@ class PoissonSolver(HandleDeformer):
         λ of the soft handle constraints (default
         :data:`DEFAULT_CONSTRAINT_WEIGHT`).
     backend : str
-        ``"auto"``, ``"cholespy"`` or ``"scipy"`` (see :mod:`.sparse_cholesky`).
+        ``"auto"``, ``"native"``, ``"cholespy"`` or ``"scipy"`` (see :mod:`.sparse_cholesky`).
 
     Raises
     ------

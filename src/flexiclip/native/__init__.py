@@ -18,5 +18,6 @@ C compiler is found.
 * ``euler_steps.c``: the Euler loop's temporal attention and SiLU passes.
 * ``face_jacobians.c``: a mesh's per-face Jacobians, and back.
 * ``poisson_layout.c``: Jacobians to the Poisson solver's float64 columns, and back.
+* ``lu_solve.c``: many right-hand sides through a sparse LU factor at once (float64).
 * ``simd.h``: what the last two share (``exp``, vector loops over short rows).
 """
