@@ -300,37 +300,59 @@ def _folds(point: np.ndarray, ring_blocks: np.ndarray, hub: np.ndarray, joined: 
 def _split_fans(vertices: np.ndarray, faces: np.ndarray,
                 origin: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Give every vertex one fan: where a cut left faces meeting at a single vertex (a
-    bow tie), each further fan gets its own copy, so no part hangs on by a point."""
+    bow tie), each further fan gets its own copy, so no part hangs on by a point.
+
+    A vertex's fans are the components of its faces joined across the edges they share
+    through it: one graph over every face corner, whose components are all the fans at once.
+    The vertex stays with its largest fan (the one with the lowest face among equals); each
+    other fan, in the order of its lowest face, gets a copy appended, vertex by vertex.
+    """
     faces = faces.copy()
+    num_faces = len(faces)
+    if num_faces == 0:
+        return vertices, faces, origin
+    corner = np.arange(3 * num_faces).reshape(num_faces, 3)  # node of (face, corner slot)
+    # each face's three edges, as (smaller, larger) vertex, with the nodes of both ends' corners
+    slots = np.array([[0, 1], [1, 2], [2, 0]])
+    ends = faces[:, slots].reshape(-1, 2)
+    nodes = corner[:, slots].reshape(-1, 2)
+    swap = ends[:, 0] > ends[:, 1]
+    ends[swap], nodes[swap] = ends[swap][:, ::-1], nodes[swap][:, ::-1]
+    order = np.lexsort((ends[:, 1], ends[:, 0]))
+    ends, nodes = ends[order], nodes[order]
+    same = np.flatnonzero((ends[1:] == ends[:-1]).all(axis=1))  # consecutive faces sharing an edge
+    # two faces sharing edge (u, w) join their corners at u, and at w
+    rows = np.concatenate([nodes[same, 0], nodes[same, 1]])
+    cols = np.concatenate([nodes[same + 1, 0], nodes[same + 1, 1]])
+    graph = coo_matrix((np.ones(len(rows), dtype=np.int8), (rows, cols)), shape=(3 * num_faces,) * 2)
+    _, fan = connected_components(graph, directed=False)
+    corner_v, corner_f, fan = faces.ravel(), np.repeat(np.arange(num_faces), 3), fan
+    # per vertex, the number of distinct fans; only vertices with two or more need work
+    pairs = np.unique(np.stack([corner_v, fan], axis=1), axis=0)
+    split = np.flatnonzero(np.bincount(pairs[:, 0], minlength=len(vertices)) > 1)
+    if not len(split):
+        return vertices, faces, origin
     extra_v: list[np.ndarray] = []
     extra_o: list[int] = []
     count = len(vertices)
-    corner_v = faces.ravel()
-    corner_f = np.repeat(np.arange(len(faces)), 3)
-    order = np.argsort(corner_v, kind="stable")
-    starts = np.flatnonzero(np.r_[True, np.diff(corner_v[order]) != 0])
-    ends = np.r_[starts[1:], len(order)]
-    for s, e in zip(starts, ends):
-        v = int(corner_v[order[s]])
-        ring = corner_f[order[s:e]]
-        if len(ring) < 2:
-            continue
-        others = [set(faces[f].tolist()) - {v} for f in ring]  # a face's two other corners
-        link = np.array([[bool(others[i] & others[j]) for j in range(len(ring))] for i in range(len(ring))])
-        n, label = connected_components(coo_matrix(link.astype(np.int8)), directed=False)
-        if n < 2:
-            continue
-        biggest = int(np.bincount(label).argmax())
-        for k in range(n):
+    at = np.isin(corner_v, split)
+    by_vertex = np.argsort(corner_v[at], kind="stable")  # each vertex's corners in face order
+    cv, cf, cfan = corner_v[at][by_vertex], corner_f[at][by_vertex], fan[at][by_vertex]
+    starts = np.flatnonzero(np.r_[True, cv[1:] != cv[:-1]])
+    for s, e in zip(starts, np.r_[starts[1:], len(cv)]):
+        v, ring, labels = int(cv[s]), cf[s:e], cfan[s:e]
+        kinds, first, sizes = np.unique(labels, return_index=True, return_counts=True)
+        by_first = np.argsort(first)  # fans in the order of their lowest face
+        kinds, sizes = kinds[by_first], sizes[by_first]
+        biggest = int(np.argmax(sizes))
+        for k in range(len(kinds)):
             if k == biggest:
                 continue
-            for f in ring[label == k]:
+            for f in ring[labels == kinds[k]]:
                 faces[f][faces[f] == v] = count
             extra_v.append(vertices[v])
             extra_o.append(int(origin[v]))
             count += 1
-    if not extra_v:
-        return vertices, faces, origin
     return np.concatenate([vertices, np.stack(extra_v)]), faces, np.concatenate([origin, np.asarray(extra_o)])
 
 
