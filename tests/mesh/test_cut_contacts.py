@@ -168,3 +168,51 @@ def test_a_folded_arm_is_cut_along_its_fold_and_joined_at_the_elbow() -> None:
     near_u = np.flatnonzero(arm & (d_upper < d_fore) & (centre[:, 1] > 10.5))
     near_f = np.flatnonzero(arm & (d_fore < d_upper) & (centre[:, 1] > 10.5))
     assert _shared_edges(new_f, near_u, near_f) > 0  # at the elbow: one piece
+
+
+def _fans(faces: np.ndarray, v: int) -> int:
+    """The number of fans at vertex ``v``: its faces joined across the edges they share through it."""
+    ring = [set(f.tolist()) - {v} for f in faces if v in f]
+    label = list(range(len(ring)))
+
+    def root(i: int) -> int:
+        while label[i] != i:
+            i = label[i]
+        return i
+
+    for i in range(len(ring)):
+        for j in range(i):
+            if ring[i] & ring[j]:
+                label[root(i)] = root(j)
+    return len({root(i) for i in range(len(ring))})
+
+
+def test_split_fans_leaves_every_vertex_one_fan_and_the_largest_its_vertex() -> None:
+    """Random triangulations with a third of their faces taken out (many bow ties): afterwards every
+    vertex has exactly one fan, the faces are the same triangles (copies sit where their originals
+    were, and carry their origin), and each split vertex kept its largest fan."""
+    from scipy.spatial import Delaunay
+
+    from flexiclip.mesh.cut_contacts import _split_fans
+
+    split_total = 0
+    for seed in range(6):
+        rng = np.random.default_rng(seed)
+        pts = rng.random((80, 2))
+        tri = Delaunay(pts).simplices
+        faces = tri[rng.random(len(tri)) > 0.35]
+        origin = np.arange(80) + 1000
+        new_v, new_f, new_o = _split_fans(pts, faces, origin)
+        split_total += len(new_v) - len(pts)
+        assert new_f.shape == faces.shape
+        np.testing.assert_array_equal(new_v[new_f], pts[faces])  # the same triangles, corner by corner
+        np.testing.assert_array_equal(new_o[len(pts):], origin[[np.flatnonzero((new_v[len(pts):][i] == pts).all(1))[0]
+                                                                for i in range(len(new_v) - len(pts))]])
+        for v in np.unique(new_f):
+            assert _fans(new_f, int(v)) == 1
+        for v in range(len(pts)):  # the original vertex keeps a fan at least as large as each copy's
+            copies = [c for c in range(len(pts), len(new_v)) if (new_v[c] == pts[v]).all()]
+            if copies:
+                kept = int((new_f == v).any(axis=1).sum())
+                assert all(kept >= int((new_f == c).any(axis=1).sum()) for c in copies)
+    assert split_total > 20  # the cases do have bow ties
