@@ -326,7 +326,7 @@ def _split_fans(vertices: np.ndarray, faces: np.ndarray,
     cols = np.concatenate([nodes[same + 1, 0], nodes[same + 1, 1]])
     graph = coo_matrix((np.ones(len(rows), dtype=np.int8), (rows, cols)), shape=(3 * num_faces,) * 2)
     _, fan = connected_components(graph, directed=False)
-    corner_v, corner_f, fan = faces.ravel(), np.repeat(np.arange(num_faces), 3), fan
+    corner_v, corner_f = faces.ravel(), np.repeat(np.arange(num_faces), 3)
     # per vertex, the number of distinct fans; only vertices with two or more need work
     pairs = np.unique(np.stack([corner_v, fan], axis=1), axis=0)
     split = np.flatnonzero(np.bincount(pairs[:, 0], minlength=len(vertices)) > 1)

@@ -19,5 +19,6 @@ C compiler is found.
 * ``face_jacobians.c``: a mesh's per-face Jacobians, and back.
 * ``poisson_layout.c``: Jacobians to the Poisson solver's float64 columns, and back.
 * ``lu_solve.c``: many right-hand sides through a sparse LU factor at once (float64).
-* ``simd.h``: what the last two share (``exp``, vector loops over short rows).
+* ``simd.h``: what ``banded_attention.c`` and ``euler_steps.c`` share (``exp``, vector loops
+  over short rows).
 """
