@@ -215,3 +215,43 @@ def test_bundled_clips_parse(tmp_path):
     for path in sorted(Path(CLIPS_DIR).glob("*.bvh")):
         clip = load_clip(path)
         assert clip.frames == 60 and clip.family == "mixamo"
+
+
+def _pelvis_hip_rig(tmp_path):
+    # a front-view figure whose legs hang from the pelvis through hips drawn down and out of it
+    # (as a silhouette's skeleton places them), 128 px
+    names = ["neck", "head", "pelvis", "left_hip", "left_knee", "left_ankle", "right_hip", "right_knee",
+             "right_ankle"]
+    kp = [[64, 40], [64, 16], [64, 70], [74, 80], [76, 98], [77, 116], [54, 80], [52, 98], [51, 116]]
+    parts = [{"label": "head", "side": None, "chain": [1], "base": [0]},
+             {"label": "torso", "side": None, "chain": [0], "base": [2]},
+             {"label": "leg", "side": "left", "chain": [3, 4, 5], "base": [2]},
+             {"label": "leg", "side": "right", "chain": [6, 7, 8], "base": [2]}]
+    edges = [[0, 1], [2, 0], [2, 3], [3, 4], [4, 5], [2, 6], [6, 7], [7, 8]]
+    path = tmp_path / "rig.json"
+    path.write_text(json.dumps({"format": "flexiclip-rig", "version": 1, "size": 128, "keypoints": kp,
+                                "edges": edges, "layers": [], "names": names, "parts": parts}), encoding="utf-8")
+    rig = load_rig_json(path, 128)
+    return rig, body_of(rig)
+
+
+def test_absolute_directions_leave_the_hips_as_drawn_and_turn_the_thighs(tmp_path, swing):
+    # a clip's pelvis → hip bone points sideways; pointing the drawing's (down and out) that way
+    # lifts the legs into a squat. The girdle stays as drawn, turning with the spine; the thigh
+    # below it points where the clip's thigh points. Mapped in the retarget file, it follows the clip.
+    rig, body = _pelvis_hip_rig(tmp_path)
+    clip = sample_clip(load_clip(swing), FRAMES)
+    result = retarget(clip, rig.keypoints, body, {"directions": "absolute"})
+    assert ("pelvis", "left_hip") not in {s.clip for s in result.segments}
+    poses, kp = result.poses, rig.keypoints
+    spine = angle(poses, 2, 0) - angle(kp, 2, 0)
+    for hip in (3, 6):
+        np.testing.assert_allclose(wrap(angle(poses, 2, hip) - angle(kp, 2, hip) - spine), 0.0, atol=1e-9)
+        np.testing.assert_allclose(np.linalg.norm(poses[:, hip] - poses[:, 2], axis=1),
+                                   np.linalg.norm(kp[hip] - kp[2]), atol=1e-9)
+    v = clip.joints["left_knee"] - clip.joints["left_hip"]
+    np.testing.assert_allclose(wrap(angle(poses, 3, 4) - np.arctan2(-v[:, 1], v[:, 0])), 0.0, atol=1e-6)
+    mapped = {"directions": "absolute", "bones": [{"rig": [2, 3], "clip": ["pelvis", "left_hip"]}]}
+    follows = retarget(clip, rig.keypoints, body, mapped).poses
+    g = clip.joints["left_hip"] - clip.joints["pelvis"]
+    np.testing.assert_allclose(wrap(angle(follows, 2, 3) - np.arctan2(-g[:, 1], g[:, 0])), 0.0, atol=1e-6)

@@ -162,3 +162,23 @@ def test_label_positions_put_each_name_on_its_part() -> None:
     head_x, head_y = spots["head"]
     assert abs(head_x - 128) < 1 and 62 < head_y < 120  # between the head keypoint and the neck
     assert spots["left arm"][0] > 128 > spots["right arm"][0]
+
+
+@pytest.mark.parametrize("length, arm, leg", [
+    (2, ("left_elbow", "left_wrist"), ("left_knee", "left_ankle")),
+    (3, ("left_shoulder", "left_elbow", "left_wrist"), ("left_hip", "left_knee", "left_ankle")),
+    (4, ("left_shoulder", "left_elbow", "left_wrist", "left_hand"), ("left_hip", "left_knee", "left_ankle", "left_foot")),
+])
+def test_a_limb_of_four_points_ends_in_a_hand_or_a_foot(length: int, arm: tuple, leg: tuple) -> None:
+    # a silhouette's skeleton runs to the finger and toe tips: four points on a leg are hip, knee,
+    # ankle and foot (named from the tip as ankle, knee, hip, they shift the whole leg one joint up)
+    from flexiclip.rig.body import BodyPart
+    from flexiclip.rig.body_infer import part_names
+
+    arm_ids, leg_ids = tuple(range(2, 2 + length)), tuple(range(2 + length, 2 + 2 * length))
+    parts = [BodyPart("torso", None, (0,), (1,)), BodyPart("arm", "left", arm_ids, (0,)),
+             BodyPart("leg", "left", leg_ids, (1,))]
+    names = part_names(parts, 2 + 2 * length, human=True)
+    assert tuple(names[i] for i in arm_ids) == arm
+    assert tuple(names[i] for i in leg_ids) == leg
+    assert names[1] == "pelvis"

@@ -10,7 +10,9 @@ its length stays the drawing's.
 Directions
 ----------
 ``absolute`` (default, as in AnimatedDrawings): a segment points where the clip's
-bone points on its plane, so the drawing takes the clip's pose. A run's
+bone points on its plane, so the drawing takes the clip's pose. The girdle (pelvis → hip,
+neck → shoulder: a short sideways offset in a clip, drawn at any angle) is left as drawn and
+turns with the torso, unless the retarget file maps it. A run's
 trajectories start at the drawing's rest pose, so its first frame is the
 drawing as drawn and the next ones take the clip's pose. ``relative``
 (retarget file ``"directions"``): a segment's 2D angle is the drawing's own at
@@ -159,8 +161,15 @@ class _Screen:
         return "pca" if degenerates(v, *self.frame.frontal()) else "frontal"
 
 
+def _girdle(clip_bone: tuple[str, str]) -> bool:
+    """Whether a clip bone runs from the pelvis to a hip or from the neck to a shoulder."""
+    a, b = clip_bone
+    return (a == "pelvis" and b.endswith("_hip")) or (a == "neck" and b.endswith("_shoulder"))
+
+
 def _segments(body: Body, clip: PoseClip, overrides: dict[str, Any]) -> list[Segment]:
     planes = overrides.get("planes", {})
+    relative = overrides.get("directions", DEFAULT_DIRECTIONS) == "relative"
     edits = {tuple(map(_key, s["rig"])): s for s in overrides.get("bones", [])}
     out: list[Segment] = []
     for part in body.parts:
@@ -178,6 +187,8 @@ def _segments(body: Body, clip: PoseClip, overrides: dict[str, Any]) -> list[Seg
                     continue
                 seg.clip = (str(edit["clip"][0]), str(edit["clip"][1]))
                 seg.plane = str(edit.get("plane", seg.plane))
+            elif not relative and _girdle(seg.clip):  # drawn at any angle: kept as drawn, turning with the torso
+                continue
             if seg.clip[0] in clip.joints and seg.clip[1] in clip.joints:
                 out.append(seg)
     return out

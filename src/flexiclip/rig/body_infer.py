@@ -42,7 +42,10 @@ _ORIENTATION_MARGIN = 0.75
 #: A runner-up head within this score of the head leaves the head in doubt.
 _HEAD_MARGIN = 0.25
 _UPS = (np.array([0.0, -1.0]), np.array([1.0, 0.0]), np.array([-1.0, 0.0]), np.array([0.0, 1.0]))
+#: A human limb's joints from its tip inwards. A chain of four or more points ends in a hand or a
+#: foot (the silhouette's skeleton runs to the toe), so its tip is not the wrist or the ankle.
 _JOINTS = {"arm": ("wrist", "elbow", "shoulder"), "leg": ("ankle", "knee", "hip")}
+_JOINTS_TO_END = {"arm": ("hand", "wrist", "elbow", "shoulder"), "leg": ("foot", "ankle", "knee", "hip")}
 
 
 def _plausible(roles: Roles, infos: list[ChainInfo], frame: BodyFrame) -> bool:
@@ -140,7 +143,7 @@ def part_names(parts: list[BodyPart], num_keypoints: int, human: bool) -> list[s
         if count[prefix] > 1:
             seen[prefix] += 1
             prefix = f"{prefix}_{seen[prefix]}"
-        joints = _JOINTS.get(p.label, ()) if human else ()
+        joints = (_JOINTS_TO_END if len(p.chain) >= 4 else _JOINTS).get(p.label, ()) if human else ()
         for n, k in enumerate(p.chain):
             if p.label == "torso":
                 continue
