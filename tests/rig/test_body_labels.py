@@ -167,7 +167,8 @@ def test_label_positions_put_each_name_on_its_part() -> None:
 @pytest.mark.parametrize("length, arm, leg", [
     (2, ("left_elbow", "left_wrist"), ("left_knee", "left_ankle")),
     (3, ("left_shoulder", "left_elbow", "left_wrist"), ("left_hip", "left_knee", "left_ankle")),
-    (4, ("left_shoulder", "left_elbow", "left_wrist", "left_hand"), ("left_hip", "left_knee", "left_ankle", "left_foot")),
+    (4, ("left_shoulder", "left_elbow", "left_wrist", "left_hand"),
+     ("left_hip", "left_knee", "left_ankle", "left_foot")),
 ])
 def test_a_limb_of_four_points_ends_in_a_hand_or_a_foot(length: int, arm: tuple, leg: tuple) -> None:
     # a silhouette's skeleton runs to the finger and toe tips: four points on a leg are hip, knee,
