@@ -22,7 +22,7 @@ from flexiclip.runs.write import RunOutputs, write_run_folder
 from flexiclip.train.components import Components, build_components
 from flexiclip.train.config import RunConfig
 from flexiclip.train.config_io import save_config
-from flexiclip.train.motion_rerun import Reruns, rerun_config
+from flexiclip.train.motion_rerun import EARLY_STEP, Reruns, clearly_broken, rerun_config
 from flexiclip.train.trainer import StepCallback, Trainer, TrainResult
 
 log = logging.getLogger(__name__)
@@ -70,10 +70,58 @@ def final_motion(cfg: RunConfig, c: Components) -> tuple[torch.Tensor, np.ndarra
     return final, keypoints, (scale, offset)
 
 
+class _Rerun(Exception):
+    """A try judged early (:class:`_EarlyJudge`): train ``config`` instead."""
+
+    def __init__(self, config: RunConfig) -> None:
+        super().__init__("rerun")
+        self.config = config
+
+
+class _EarlyJudge:
+    """A step callback that judges a built-in motion's try after ``EARLY_STEP`` steps.
+
+    A clip clearly broken by then (:func:`~flexiclip.train.motion_rerun.clearly_broken`) goes to
+    :func:`~flexiclip.train.motion_rerun.rerun_config` at once: its next try raises
+    :class:`_Rerun`, and no next try (``judged`` set) keeps training this one to its end.
+    The posing's warm start is left as training had it, so a try that trains on is the
+    same as without the check.
+    """
+
+    def __init__(self, run: RunConfig, reruns: Reruns, then: StepCallback | None) -> None:
+        self.run, self.reruns, self.then = run, reruns, then
+        self.c: Components | None = None  # the try's components, once built
+        self.judged = False
+
+    def __call__(self, step: int, total: int, record: dict) -> None:
+        if self.then is not None:
+            self.then(step, total, record)
+        c = self.c
+        if step != EARLY_STEP or c is None or c.key_poses is None:
+            return
+        warm = getattr(c.motion, "warm_rotations", None)
+        with torch.no_grad():
+            vertices = c.motion().vertices.detach().cpu().double().numpy()
+        if warm is not None:
+            c.motion.warm_rotations = warm
+        if not clearly_broken(vertices, c.mesh):
+            return
+        self.judged = True
+        again = rerun_config(self.run, self.reruns, c.key_poses.fitted, c.key_poses.poses, vertices, c.mesh, c.clipart)
+        if again is not None:
+            raise _Rerun(again)
+
+
 def _optimise(run: RunConfig, device: str, out: Path, resume: bool, progress: bool,
-              callback: StepCallback | None) -> tuple[Components, TrainResult]:
-    """Build the components of ``run`` and optimise them into ``out`` (steps 1–3 of :func:`animate`)."""
+              callback: StepCallback | None, judge: _EarlyJudge | None = None) -> tuple[Components, TrainResult]:
+    """Build the components of ``run`` and optimise them into ``out`` (steps 1–3 of :func:`animate`).
+
+    ``judge`` (a fresh run of a built-in motion) is given the components and wraps ``callback``.
+    """
     components = build_components(run)
+    if judge is not None:
+        judge.c = components
+        callback = judge
     out.mkdir(parents=True, exist_ok=True)
     trainer = Trainer(run, components, out)
     saved = dataclasses.replace(run, device=device)
@@ -105,7 +153,9 @@ def animate(cfg: RunConfig, resume: bool = False, progress: bool = True, hq_scal
     4. A built-in motion whose trained clip lost its shape (folded faces, faces stretched
        past 2x, a third of the figure thrown far) is run again at a lower amplitude or with
        another part, at most :data:`~flexiclip.train.motion_rerun.RERUNS` times
-       (:func:`~flexiclip.train.motion_rerun.rerun_config`).
+       (:func:`~flexiclip.train.motion_rerun.rerun_config`). A try clearly broken after
+       :data:`~flexiclip.train.motion_rerun.EARLY_STEP` steps is judged then, without the
+       rest of its training.
     5. Drop files derived from the old frames (``metrics.json``), then write frames,
        GIF, MP4, SVGs, previews, trajectories and meshes.
 
@@ -121,11 +171,16 @@ def animate(cfg: RunConfig, resume: bool = False, progress: bool = True, hq_scal
     out = Path(run.out if out_dir is None else out_dir)
     reruns = Reruns(run.motion_amplitude, run.motion_part)
     while True:
-        components, result = _optimise(run, cfg.device, out, resume, progress, callback)
+        judge = None if resume else _EarlyJudge(run, reruns, callback)
+        try:
+            components, result = _optimise(run, cfg.device, out, resume, progress, callback, judge)
+        except _Rerun as again:  # a built-in motion's try clearly broke early: the next one
+            run = again.config
+            continue
         vertices, keypoints, (scale, offset) = final_motion(run, components)
         key = components.key_poses
         rerun = None
-        if not resume and key is not None:
+        if not resume and key is not None and not (judge is not None and judge.judged):
             unframed = (vertices - torch.as_tensor(offset, dtype=vertices.dtype, device=vertices.device)) / scale
             rerun = rerun_config(run, reruns, key.fitted, key.poses, unframed.cpu().double().numpy(),
                                  components.mesh, components.clipart)
