@@ -3,7 +3,9 @@
 Steps (lengths are fractions of the canvas ``size``):
 
 1. Threshold the coverage ``alpha`` and reduce it to a working grid of about
-   canvas resolution; fill small holes, drop specks.
+   canvas resolution; fill small holes, drop specks; join a large piece across a
+   narrow gap from the largest (a head drawn apart from its neck,
+   :mod:`flexiclip.rig.near_pieces`) with a band, so the skeleton runs into it.
 2. Skeletonise (:func:`skimage.morphology.skeletonize`) and turn the skeleton
    pixels into a graph: end points and junctions are nodes, the pixel chains
    between them are branches.
@@ -35,6 +37,7 @@ from skimage.morphology import skeletonize
 from skimage.transform import resize
 
 from flexiclip.errors import InputError, MeshError
+from flexiclip.rig.near_pieces import bridge_near_pieces
 from flexiclip.rig.rig import Rig
 from flexiclip.rig.skeleton_graph import SkeletonGraph, trace_skeleton
 from flexiclip.rig.skeleton_simplify import contract_below, control_count, prune_spurs, split_loops
@@ -117,7 +120,7 @@ def auto_rig(alpha: np.ndarray, size: int, config: AutoRigConfig | None = None) 
     a = np.asarray(alpha, dtype=np.float64)
     if a.ndim != 2 or min(a.shape) < 1 or not np.isfinite(a).all():
         raise InputError(f"auto rig needs a finite (H, W) alpha image, got shape {a.shape}")
-    mask = _working_mask(a, size, cfg)
+    mask = bridge_near_pieces(_working_mask(a, size, cfg))  # a head drawn apart from its neck joins the body
     if not mask.any():
         raise MeshError(
             f"the clipart's silhouette is empty (no pixel with alpha > {cfg.alpha_threshold}); nothing to rig"

@@ -231,20 +231,24 @@ def _areas(kp: np.ndarray, edges: np.ndarray, limbs: list[Limb], starts: list[fl
 
 
 def _detached(mask: np.ndarray, tips: np.ndarray, scale: float) -> list[bool]:
-    """Whether each ``(K, 2)`` tip lies off the largest connected piece of ``mask`` (nearby pixels count)."""
-    from scipy import ndimage
+    """Whether each ``(K, 2)`` tip lies off the largest connected piece of ``mask`` (nearby pixels count).
 
-    pieces, n = ndimage.label(mask)
-    if n <= 1:
+    A piece across a narrow gap from the largest (:func:`~flexiclip.rig.near_pieces.near_pieces`:
+    a head drawn apart from its neck) counts as the largest piece.
+    """
+    from flexiclip.rig.near_pieces import near_pieces
+
+    pieces, main, near = near_pieces(mask)
+    if pieces.max() <= 1:
         return [False] * tips.shape[0]
-    main = int(np.argmax(np.bincount(pieces.ravel())[1:])) + 1
+    body = np.isin(pieces, [main, *near])
     h, w = mask.shape
     r = max(1, round(3 * scale))
     out = []
     for x, y in tips * scale:
         c, rr = int(np.clip(x, 0, w - 1)), int(np.clip(y, 0, h - 1))
-        window = pieces[max(rr - r, 0):rr + r + 1, max(c - r, 0):c + r + 1]
-        out.append(bool(window.any()) and not bool((window == main).any()))
+        window = (slice(max(rr - r, 0), rr + r + 1), slice(max(c - r, 0), c + r + 1))
+        out.append(bool(pieces[window].any()) and not bool(body[window].any()))
     return out
 
 
