@@ -65,7 +65,7 @@ def follow_error(keypoints: np.ndarray, rest: np.ndarray, body: Body, clip: Pose
     screen = _Screen(clip, body)
     errors: list[np.ndarray] = []
     still: list[np.ndarray] = []
-    for seg in _segments(body, clip, {}):
+    for seg in _segments(body, clip, {}, False):  # the default (absolute) mapping: its girdle is not scored
         part = next(p for p in body.parts if p.name == seg.part)
         if part.label not in LIMBS:
             continue

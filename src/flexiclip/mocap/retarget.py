@@ -167,9 +167,8 @@ def _girdle(clip_bone: tuple[str, str]) -> bool:
     return (a == "pelvis" and b.endswith("_hip")) or (a == "neck" and b.endswith("_shoulder"))
 
 
-def _segments(body: Body, clip: PoseClip, overrides: dict[str, Any]) -> list[Segment]:
+def _segments(body: Body, clip: PoseClip, overrides: dict[str, Any], relative: bool) -> list[Segment]:
     planes = overrides.get("planes", {})
-    relative = overrides.get("directions", DEFAULT_DIRECTIONS) == "relative"
     edits = {tuple(map(_key, s["rig"])): s for s in overrides.get("bones", [])}
     out: list[Segment] = []
     for part in body.parts:
@@ -223,7 +222,7 @@ def retarget(clip: PoseClip, rest: np.ndarray, body: Body, overrides: dict[str, 
     rest = np.asarray(rest, dtype=np.float64)
     n, m = clip.frames, rest.shape[0]
     screen = _Screen(clip, body)
-    segments = _segments(body, clip, overrides)
+    segments = _segments(body, clip, overrides, relative)
     by_part: dict[str, list[Segment]] = {}
     for seg in segments:
         by_part.setdefault(seg.part, []).append(seg)

@@ -50,16 +50,25 @@ def near_pieces(mask: np.ndarray, gap: float = NEAR_GAP, min_area: float = NEAR_
         Labels of the other pieces at least ``min_area`` large, with bounding-box sides in a
         ratio of at least :data:`NEAR_MIN_ROUNDNESS`, within ``gap`` of the largest.
     """
+    labels, main, near, _, _ = _near(mask, gap, min_area, False)
+    return labels, main, near
+
+
+def _near(mask: np.ndarray, gap: float, min_area: float, indices: bool
+          ) -> tuple[np.ndarray, int, list[int], np.ndarray | None, np.ndarray | None]:
+    """:func:`near_pieces`, with the distance to the largest piece ``(H, W)`` and, if ``indices``,
+    each pixel's nearest pixel of it ``(2, H, W)`` (one distance transform for both)."""
     m = np.asarray(mask, dtype=bool)
     labels: np.ndarray
     labels, n = ndimage.label(m, structure=np.ones((3, 3)))
     if n == 0:
-        return labels, 0, []
+        return labels, 0, [], None, None
     areas = np.bincount(labels.ravel())
     main = int(np.argmax(areas[1:])) + 1
     if n == 1:
-        return labels, main, []
-    distance = ndimage.distance_transform_edt(labels != main)
+        return labels, main, [], None, None
+    found = ndimage.distance_transform_edt(labels != main, return_indices=indices)
+    distance, nearest_pixel = found if indices else (found, None)
     limit = gap * max(m.shape)
     nearest = ndimage.minimum(distance, labels, index=np.arange(1, n + 1))
     boxes = ndimage.find_objects(labels)
@@ -70,7 +79,7 @@ def near_pieces(mask: np.ndarray, gap: float = NEAR_GAP, min_area: float = NEAR_
         h, w = (sl.stop - sl.start for sl in boxes[k - 1])
         if min(h, w) >= NEAR_MIN_ROUNDNESS * max(h, w):
             near.append(k)
-    return labels, main, near
+    return labels, main, near, distance, nearest_pixel
 
 
 def bridge_near_pieces(mask: np.ndarray, gap: float = NEAR_GAP, min_area: float = NEAR_MIN_AREA,
@@ -94,11 +103,11 @@ def bridge_near_pieces(mask: np.ndarray, gap: float = NEAR_GAP, min_area: float 
         ``(H, W)`` bool, a copy.
     """
     out: np.ndarray = np.array(mask, dtype=bool)
-    labels, main, near = near_pieces(out, gap, min_area)
+    labels, _, near, distance, nearest_pixel = _near(out, gap, min_area, True)
     if not near:
         return out
-    _, (iy, ix) = ndimage.distance_transform_edt(labels != main, return_indices=True)
-    distance = ndimage.distance_transform_edt(labels != main)
+    assert distance is not None and nearest_pixel is not None
+    iy, ix = nearest_pixel
     h, w = out.shape
     yy, xx = np.mgrid[0:h, 0:w]
     for k in near:

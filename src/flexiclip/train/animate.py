@@ -22,7 +22,7 @@ from flexiclip.runs.write import RunOutputs, write_run_folder
 from flexiclip.train.components import Components, build_components
 from flexiclip.train.config import RunConfig
 from flexiclip.train.config_io import save_config
-from flexiclip.train.motion_rerun import EARLY_STEP, Reruns, clearly_broken, rerun_config
+from flexiclip.train.motion_rerun import EARLY_STEP, Reruns, clearly_broken, may_rerun, rerun_config
 from flexiclip.train.trainer import StepCallback, Trainer, TrainResult
 
 log = logging.getLogger(__name__)
@@ -79,7 +79,8 @@ class _Rerun(Exception):
 
 
 class _EarlyJudge:
-    """A step callback that judges a built-in motion's try after ``EARLY_STEP`` steps.
+    """A step callback that judges a built-in motion's try after ``EARLY_STEP`` steps (only a
+    try that :func:`~flexiclip.train.motion_rerun.may_rerun`: other runs pay nothing).
 
     A clip clearly broken by then (:func:`~flexiclip.train.motion_rerun.clearly_broken`) goes to
     :func:`~flexiclip.train.motion_rerun.rerun_config` at once: its next try raises
@@ -97,8 +98,9 @@ class _EarlyJudge:
         if self.then is not None:
             self.then(step, total, record)
         c = self.c
-        if step != EARLY_STEP or c is None or c.key_poses is None:
-            return
+        if step != EARLY_STEP or c is None or c.key_poses is None or not may_rerun(self.run, self.reruns,
+                                                                                   c.key_poses.fitted):
+            return  # no rerun can follow (key poses or a motion file of the user's): nothing to judge
         warm = getattr(c.motion, "warm_rotations", None)
         with torch.no_grad():
             vertices = c.motion().vertices.detach().cpu().double().numpy()

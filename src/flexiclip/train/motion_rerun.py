@@ -41,7 +41,7 @@ from flexiclip.train.config import RunConfig
 from flexiclip.train.motion_keys import motion_key_poses
 
 __all__ = ["EARLY_MARGIN", "EARLY_STEP", "MIN_GAIN", "RERUNS", "RERUN_STEP", "Attempt", "Reruns", "clearly_broken",
-           "rerun_config"]
+           "may_rerun", "rerun_config"]
 
 log = logging.getLogger(__name__)
 
@@ -74,6 +74,13 @@ class Reruns:
     asked_amplitude: float
     asked_part: str | None
     attempts: list[Attempt] = field(default_factory=list)
+
+
+def may_rerun(cfg: RunConfig, reruns: Reruns, fitted: tuple[str | None, float] | None) -> bool:
+    """Whether a try of ``cfg`` whose key poses used ``fitted`` is ever run again: a fitted built-in
+    motion (``--motion NAME`` with its fit on, or already rerun), not key poses or a motion file of the user's."""
+    return bool(cfg.motion and cfg.motion in available_motions() and fitted is not None
+                and (cfg.motion_fit or reruns.attempts))
 
 
 def clearly_broken(vertices: np.ndarray, mesh: Mesh) -> bool:
@@ -111,8 +118,7 @@ def rerun_config(cfg: RunConfig, reruns: Reruns, fitted: tuple[str | None, float
         part and amplitude (and ``config.yaml`` reruns it as it ran), or None: the clip kept its
         shape, the motion is not a fitted built-in one (``--no-motion-fit``), or no try is left.
     """
-    if not (cfg.motion and cfg.motion in available_motions() and fitted is not None
-            and (cfg.motion_fit or reruns.attempts)):
+    if fitted is None or not may_rerun(cfg, reruns, fitted):
         return None
     report = shape_integrity(vertices, mesh.faces, np.asarray(mesh.vertices, dtype=np.float64))
     if report.passed:
