@@ -100,7 +100,7 @@ def test_resume_restores_the_warm_start(tmp_path):
 
 def test_a_warm_started_offline_run_stops_before_the_warm_up_ends(tmp_path):
     # the trajectories start fitted to the key poses: the loss is near its floor from step 1,
-    # and the offline rule (raw loss, patience 6) ends the run long before the 50-step warm-up
+    # and the offline rule (raw loss, patience 4) ends the run long before the 50-step warm-up
     cfg = _config(tmp_path)
     cfg.optim.steps = 45
     assert cfg.optim.warmup_steps == 50 and cfg.optim.plateau_patience is None

@@ -35,6 +35,7 @@ from flexiclip.mesh.mesh_io import save_mesh_npz
 from flexiclip.render.mesh_renderer import MeshRenderer
 from flexiclip.render.render_config import RenderConfig
 from flexiclip.rig.rig_json import save_rig_json
+from flexiclip.runs.forked import fork_is_safe, start_forked
 from flexiclip.runs.layout import (ANIMATION_FILES, CONTACT_SHEET, FRAMES, MESH, MESHES, REST, RIG, TRAJECTORIES,
                                    TRAJECTORY_PLOT)
 
@@ -102,7 +103,16 @@ def render_export_frames(cfg: RunSettings, clipart: Clipart, mesh: Mesh, vertice
         if texts is None:
             texts = export_frame_texts(clipart, mesh, vertices, cfg.size)
         assert texts is not None
-        return rasterize_frame_texts(texts, cfg.size)
+        if len(texts) < 2 or not fork_is_safe():
+            return rasterize_frame_texts(texts, cfg.size)
+        # resvg holds the GIL: the later half of the frames is drawn by a child on the other core
+        half, docs = len(texts) // 2, list(texts)
+        later = start_forked(lambda: rasterize_frame_texts(docs[half:], cfg.size))
+        try:
+            first = rasterize_frame_texts(docs[:half], cfg.size)
+        finally:
+            rest = later.result()
+        return np.concatenate((first, rest))
     export_cfg = dataclasses.replace(cfg.render, supersample=cfg.export_supersample, background=(0.0, 0.0, 0.0))
     renderer = MeshRenderer.from_clipart(clipart, mesh, export_cfg).to(vertices.device)
     out = renderer(vertices)  # over black: rgb is the premultiplied colour
@@ -135,51 +145,59 @@ def write_exports(cfg: RunSettings, clipart: Clipart, mesh: Mesh, vertices: np.n
         raise ValueError(f"unknown export kinds {sorted(unknown)}; choose from {EXPORT_KINDS}")
     if RASTER_KINDS & set(kinds) and frames is None:
         raise ValueError("gif/mp4/webp exports need the rendered frames")
-    background = getattr(cfg, "background", None)
-
-    def raster_writers() -> list[Callable[[], tuple[str, Path] | None]]:
-        """The PNG frames' writer and one per animation file, run side by side: their encoders (zlib,
-        quantisation, libwebp, ffmpeg) release the GIL."""
-        if frames is None or not RASTER_KINDS & set(kinds):  # (frames are there for these: checked above)
-            return []
-        clip = frames
-        encoders: dict[str, Callable[[Path], Path]] = {
-            "gif": lambda p: write_gif(clip, p, cfg.fps, background),
-            "mp4": lambda p: write_mp4(clip, p, cfg.fps, background=background),
-            "webp": lambda p: write_webp(clip, p, cfg.fps)}
-
-        def png_frames() -> None:
-            write_png_frames(clip, inside(out, FRAMES))
-
-        def encoder(kind: str) -> Callable[[], tuple[str, Path]]:
-            return lambda: (kind, encoders[kind](inside(out, ANIMATION_FILES[kind])))
-
-        return [png_frames, *(encoder(kind) for kind in encoders if kind in kinds)]
-
-    def vector() -> dict[str, Path]:
-        written: dict[str, Path] = {}
-        if not clipart.shapes:
-            return written
-        if "svg" in kinds:
-            if frame_texts is not None and clipart.source is not None:
-                svg_frames = write_frame_texts(frame_texts, inside(out, FRAMES))
-            else:
-                svg_frames = write_svg_frames(clipart.shapes, mesh, vertices, cfg.size, inside(out, FRAMES),
-                                              source=clipart.source)
-            written["svg"] = write_animated_svg(clipart.shapes, mesh, vertices, cfg.size, cfg.fps,
-                                                inside(out, ANIMATION_FILES["svg"]), source=clipart.source)
-            if hq_scale > 0:
-                hq = rasterize_svg_frames(svg_frames, scale=hq_scale)
-                written["hq"] = Path(write_mp4(hq, inside(out, ANIMATION_FILES["hq"]), cfg.fps))
-        if "lottie" in kinds:
-            written["lottie"] = write_lottie(clipart.shapes, mesh, vertices, cfg.size, cfg.fps,
-                                             inside(out, ANIMATION_FILES["lottie"]), name=clipart.name,
-                                             source=clipart.source)
-        return written
-
     # the raster encoders release the GIL: they overlap each other and the vector writers
-    vectors, *rasters = run_concurrently(vector, *raster_writers())
+    vectors, *rasters = run_concurrently(
+        lambda: write_vector_exports(cfg, clipart, mesh, vertices, out, kinds, hq_scale, frame_texts),
+        *raster_writers(cfg, frames, out, kinds))
     return {**dict(r for r in rasters if r is not None), **vectors}
+
+
+def raster_writers(cfg: RunSettings, frames: np.ndarray | None, out: Path,
+                   kinds: Sequence[str]) -> list[Callable[[], tuple[str, Path] | None]]:
+    """The writers of the raster ``kinds`` of :func:`write_exports`: the PNG frames' and one per
+    animation file, to run side by side (their encoders, zlib, quantisation, libwebp and ffmpeg,
+    release the GIL). Each returns ``(kind, path)``, the PNG frames' ``None``."""
+    if frames is None or not RASTER_KINDS & set(kinds):
+        return []
+    background = getattr(cfg, "background", None)
+    clip = frames
+    encoders: dict[str, Callable[[Path], Path]] = {
+        "gif": lambda p: write_gif(clip, p, cfg.fps, background),
+        "mp4": lambda p: write_mp4(clip, p, cfg.fps, background=background),
+        "webp": lambda p: write_webp(clip, p, cfg.fps)}
+
+    def png_frames() -> None:
+        write_png_frames(clip, inside(out, FRAMES))
+
+    def encoder(kind: str) -> Callable[[], tuple[str, Path]]:
+        return lambda: (kind, encoders[kind](inside(out, ANIMATION_FILES[kind])))
+
+    return [png_frames, *(encoder(kind) for kind in encoders if kind in kinds)]
+
+
+def write_vector_exports(cfg: RunSettings, clipart: Clipart, mesh: Mesh, vertices: np.ndarray, out: Path,
+                         kinds: Sequence[str] = EXPORT_KINDS, hq_scale: int = 0,
+                         frame_texts: Sequence[str] | None = None) -> dict[str, Path]:
+    """The vector ``kinds`` of :func:`write_exports` (``svg``, ``hq``, ``lottie``); nothing for a raster clipart."""
+    written: dict[str, Path] = {}
+    if not clipart.shapes:
+        return written
+    if "svg" in kinds:
+        if frame_texts is not None and clipart.source is not None:
+            svg_frames = write_frame_texts(frame_texts, inside(out, FRAMES))
+        else:
+            svg_frames = write_svg_frames(clipart.shapes, mesh, vertices, cfg.size, inside(out, FRAMES),
+                                          source=clipart.source)
+        written["svg"] = write_animated_svg(clipart.shapes, mesh, vertices, cfg.size, cfg.fps,
+                                            inside(out, ANIMATION_FILES["svg"]), source=clipart.source)
+        if hq_scale > 0:
+            hq = rasterize_svg_frames(svg_frames, scale=hq_scale)
+            written["hq"] = Path(write_mp4(hq, inside(out, ANIMATION_FILES["hq"]), cfg.fps))
+    if "lottie" in kinds:
+        written["lottie"] = write_lottie(clipart.shapes, mesh, vertices, cfg.size, cfg.fps,
+                                         inside(out, ANIMATION_FILES["lottie"]), name=clipart.name,
+                                         source=clipart.source)
+    return written
 
 
 @torch.no_grad()
@@ -206,28 +224,43 @@ def write_run_folder(cfg: RunSettings, clipart: Clipart, mesh: Mesh, vertices: t
     out = Path(out)
     verts = vertices.to("cpu", torch.float64).numpy()
     texts = export_frame_texts(clipart, mesh, verts, cfg.size)  # made once: the SVG frames and their pictures
-    frames = render_export_frames(cfg, clipart, mesh, vertices, texts)
-    shown = composite(frames, (255, 255, 255))  # the previews, on white
     traj = inside(out, TRAJECTORIES)
 
-    def previews_and_data() -> Path:
+    def vectors_and_data() -> dict[str, Path]:
+        """The files that need no frames: mostly Python that holds the GIL."""
         from PIL import Image
 
+        vectors = write_vector_exports(cfg, clipart, mesh, verts, out, hq_scale=hq_scale, frame_texts=texts)
         rest = (composite_over_white(clipart.texture) * 255 + 0.5).astype(np.uint8)
         atomic_write(inside(out, REST), lambda p: Image.fromarray(rest).resize(
             (cfg.size, cfg.size), Image.Resampling.LANCZOS).save(p, format="PNG"))
-        sheet = contact_sheet(shown, inside(out, CONTACT_SHEET))
-        trajectory_plot(shown[0], keypoints, inside(out, TRAJECTORY_PLOT), edges=clipart.rig.edges)
         atomic_write_text(traj, json.dumps({"fps": cfg.fps, "size": [cfg.size, cfg.size],
                                             "keypoints": np.round(keypoints, 4).tolist()}))
         atomic_write(inside(out, MESHES), lambda p: np.savez_compressed(
             p, vertices=verts, faces=mesh.faces, rest=mesh.vertices))
         atomic_write(inside(out, MESH), lambda p: save_mesh_npz(mesh, p))
         atomic_write(inside(out, RIG), lambda p: save_rig_json(clipart.rig, p, clipart.size))
-        return Path(sheet)
+        return vectors
 
-    written, sheet = run_concurrently(
-        lambda: write_exports(cfg, clipart, mesh, verts, frames, out, hq_scale=hq_scale, frame_texts=texts),
-        previews_and_data)
+    # side by side (runs.forked): a child writes what needs no frames, while this process draws
+    # the frames; then another child draws the previews while this one runs the raster encoders
+    data = start_forked(vectors_and_data)
+    try:
+        frames = render_export_frames(cfg, clipart, mesh, vertices, texts)
+        shown = composite(frames, (255, 255, 255))  # the previews, on white
+
+        def previews() -> Path:
+            sheet = contact_sheet(shown, inside(out, CONTACT_SHEET))
+            trajectory_plot(shown[0], keypoints, inside(out, TRAJECTORY_PLOT), edges=clipart.rig.edges)
+            return Path(sheet)
+
+        drawn = start_forked(previews)
+        try:
+            rasters = run_concurrently(*raster_writers(cfg, frames, out, EXPORT_KINDS))
+        finally:
+            sheet = drawn.result()  # (after an error here, the child's end is still awaited)
+    finally:
+        vectors = data.result()
+    written = {**dict(r for r in rasters if r is not None), **vectors}
     return RunOutputs(written["gif"], written["mp4"], written.get("svg"), sheet, traj, written.get("lottie"),
                       written.get("hq"), written.get("webp"))

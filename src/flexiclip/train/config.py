@@ -98,7 +98,7 @@ class OptimConfig:
         Early stop: end the run when the total loss has not improved by
         ``plateau_tolerance`` (relative) for this many steps (0 = never stop early;
         the progress bar and ``log.jsonl`` say when it stopped). ``None`` (default):
-        6 steps of the raw loss for the offline priors, 40 steps of the smoothed loss
+        4 steps of the raw loss for the offline priors, 40 steps of the smoothed loss
         for the diffusion prior; runs that start from the rest pose never stop before
         the warm-up ends (:mod:`flexiclip.train.plateau`).
     plateau_tolerance : float

@@ -23,7 +23,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 #: Patience of the offline priors' rule (steps without a ``tolerance`` gain).
-OFFLINE_PATIENCE = 6
+OFFLINE_PATIENCE = 4
 #: Patience of the diffusion prior's rule.
 SDS_PATIENCE = 40
 #: Exponential-moving-average factor of the diffusion prior's loss.
