@@ -49,6 +49,9 @@ class Clipart:
     @property
     def texture(self) -> np.ndarray:
         """``(H, W, 4)`` premultiplied RGBA of the whole clipart (layers composited)."""
+        if len(self.textures) == 1:  # (the "over" below would leave it as it is)
+            only: np.ndarray = self.textures[0].copy()
+            return only
         out: np.ndarray = np.zeros_like(self.textures[0])
         for layer in self.textures:  # back to front, "over" operator
             out = layer + out * (1.0 - layer[..., 3:4])

@@ -17,7 +17,8 @@ from flexiclip.svg.write import shapes_to_svg_string
 
 def premultiply(rgba: np.ndarray) -> np.ndarray:
     """``(H, W, 4)`` uint8 straight RGBA → float32 premultiplied RGBA in [0, 1]."""
-    out = rgba.astype(np.float32) / 255.0
+    out = rgba.astype(np.float32)
+    out /= 255.0  # (in place: one 16 MB array less for a 1024² texture)
     out[..., :3] *= out[..., 3:4]
     return out
 
