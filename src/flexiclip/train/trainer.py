@@ -42,7 +42,7 @@ from flexiclip.train.plateau import PlateauState, plateau_rule
 log = logging.getLogger(__name__)
 
 
-class _StepBar(tqdm):  # type: ignore[misc]
+class _StepBar(tqdm):
     """The training progress bar, without tqdm's monitor thread: one update per step needs no
     watchdog, and a process with one thread may fork its output writers
     (:mod:`flexiclip.runs.forked`)."""
