@@ -135,9 +135,12 @@ def test_frames_drawn_half_in_a_forked_child_are_the_frames_drawn_in_one_process
 
     import flexiclip.runs.write as write
 
+    import flexiclip.runs.forked as forked
+
     clipart, mesh, vertices = scene(tmp_path, True)
     cfg = SimpleNamespace(size=SIZE, fps=10, render=RenderConfig(size=SIZE), export_supersample=2)
     v32 = torch.as_tensor(vertices, dtype=torch.float32)
+    monkeypatch.setattr(forked.threading, "active_count", lambda: 1)  # (an earlier test may leave a thread)
     split = render_export_frames(cfg, clipart, mesh, v32)
     monkeypatch.setattr(write, "fork_is_safe", lambda: False)
     whole = render_export_frames(cfg, clipart, mesh, v32)
@@ -158,6 +161,7 @@ def test_a_run_folder_written_with_forked_writers_is_the_one_written_in_threads(
     v32 = torch.as_tensor(vertices, dtype=torch.float32)
     keypoints = np.zeros((len(TURNS), len(clipart.rig.keypoints), 2)) + 32.0
     folders = {}
+    monkeypatch.setattr(forked.threading, "active_count", lambda: 1)  # (an earlier test may leave a thread)
     for mode in ("forked", "threads"):
         if mode == "threads":
             monkeypatch.setattr(forked, "fork_is_safe", lambda: False)
