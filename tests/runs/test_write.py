@@ -129,51 +129,17 @@ def test_frame_documents_made_once_are_the_written_svgs_and_the_rasters(tmp_path
     assert export_frame_texts(raster, mesh, v32, SIZE) is None  # a raster clipart has no vector frames
 
 
-def test_frames_drawn_half_in_a_forked_child_are_the_frames_drawn_in_one_process(tmp_path, monkeypatch) -> None:
-    """resvg's half of the frames drawn by a child (runs.forked) comes back in its place, pixel for pixel."""
-    import torch
 
-    import flexiclip.runs.write as write
+def test_raster_exports_write_the_kinds_asked_and_the_png_frames(tmp_path) -> None:
+    from flexiclip.runs.write import write_raster_exports
 
-    import flexiclip.runs.forked as forked
-
-    clipart, mesh, vertices = scene(tmp_path, True)
-    cfg = SimpleNamespace(size=SIZE, fps=10, render=RenderConfig(size=SIZE), export_supersample=2)
-    v32 = torch.as_tensor(vertices, dtype=torch.float32)
-    monkeypatch.setattr(forked.threading, "active_count", lambda: 1)  # (an earlier test may leave a thread)
-    split = render_export_frames(cfg, clipart, mesh, v32)
-    monkeypatch.setattr(write, "fork_is_safe", lambda: False)
-    whole = render_export_frames(cfg, clipart, mesh, v32)
-    assert split.shape == whole.shape == (len(TURNS), SIZE, SIZE, 4)
-    assert np.array_equal(split, whole)
-    assert all(not np.array_equal(whole[k], whole[k + 1]) for k in range(len(TURNS) - 1))  # order shows
-
-
-def test_a_run_folder_written_with_forked_writers_is_the_one_written_in_threads(tmp_path, monkeypatch) -> None:
-    import torch
-
-    import flexiclip.runs.forked as forked
-    import flexiclip.runs.write as write
-    from flexiclip.runs.write import write_run_folder
-
-    clipart, mesh, vertices = scene(tmp_path, True)
-    cfg = SimpleNamespace(size=SIZE, fps=10, render=RenderConfig(size=SIZE), export_supersample=2, background="")
-    v32 = torch.as_tensor(vertices, dtype=torch.float32)
-    keypoints = np.zeros((len(TURNS), len(clipart.rig.keypoints), 2)) + 32.0
-    folders = {}
-    monkeypatch.setattr(forked.threading, "active_count", lambda: 1)  # (an earlier test may leave a thread)
-    for mode in ("forked", "threads"):
-        if mode == "threads":
-            monkeypatch.setattr(forked, "fork_is_safe", lambda: False)
-            monkeypatch.setattr(write, "fork_is_safe", lambda: False)
-        folders[mode] = tmp_path / mode
-        outputs = write_run_folder(cfg, clipart, mesh, v32, keypoints, folders[mode])
-        assert outputs.contact_sheet.is_file() and outputs.lottie is not None and outputs.lottie.is_file()
-    names = sorted(str(p.relative_to(folders["threads"])) for p in folders["threads"].rglob("*") if p.is_file())
-    assert names == sorted(str(p.relative_to(folders["forked"])) for p in folders["forked"].rglob("*") if p.is_file())
-    assert {"contact_sheet.png", "trajectories.png", "rest.png", "animation.json", "animation.svg",
-            "animation.gif", "meshes.npz", "rig.json"} <= set(names)
-    for name in names:
-        if name.endswith((".mp4", ".npz")):  # (encoders stamp these)
-            continue
-        assert (folders["forked"] / name).read_bytes() == (folders["threads"] / name).read_bytes(), name
+    frames = np.zeros((3, 16, 16, 4), dtype=np.uint8)
+    frames[:, 4:12, 4:12] = (200, 40, 40, 255)
+    cfg = SimpleNamespace(size=16, fps=10, background="")
+    some = write_raster_exports(cfg, frames, tmp_path / "some", kinds=("gif", "webp", "svg"))
+    assert sorted(some) == ["gif", "webp"] and all(p.is_file() for p in some.values())
+    assert len(list((tmp_path / "some" / "frames").glob("*.png"))) == 3
+    assert not (tmp_path / "some" / "animation.mp4").exists()
+    every = write_raster_exports(cfg, frames, tmp_path / "every")
+    assert sorted(every) == ["gif", "mp4", "webp"] and all(p.stat().st_size > 0 for p in every.values())
+    assert write_raster_exports(cfg, None, tmp_path / "none") == {}

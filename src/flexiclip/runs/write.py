@@ -35,7 +35,6 @@ from flexiclip.mesh.mesh_io import save_mesh_npz
 from flexiclip.render.mesh_renderer import MeshRenderer
 from flexiclip.render.render_config import RenderConfig
 from flexiclip.rig.rig_json import save_rig_json
-from flexiclip.runs.forked import fork_is_safe, start_forked
 from flexiclip.runs.layout import (ANIMATION_FILES, CONTACT_SHEET, FRAMES, MESH, MESHES, REST, RIG, TRAJECTORIES,
                                    TRAJECTORY_PLOT)
 
@@ -103,16 +102,7 @@ def render_export_frames(cfg: RunSettings, clipart: Clipart, mesh: Mesh, vertice
         if texts is None:
             texts = export_frame_texts(clipart, mesh, vertices, cfg.size)
         assert texts is not None
-        if len(texts) < 2 or not fork_is_safe():
-            return rasterize_frame_texts(texts, cfg.size)
-        # resvg holds the GIL: the later half of the frames is drawn by a child on the other core
-        half, docs = len(texts) // 2, list(texts)
-        later = start_forked(lambda: rasterize_frame_texts(docs[half:], cfg.size))
-        try:
-            first = rasterize_frame_texts(docs[:half], cfg.size)
-        finally:
-            rest = later.result()
-        return np.concatenate((first, rest))
+        return rasterize_frame_texts(texts, cfg.size)
     export_cfg = dataclasses.replace(cfg.render, supersample=cfg.export_supersample, background=(0.0, 0.0, 0.0))
     renderer = MeshRenderer.from_clipart(clipart, mesh, export_cfg).to(vertices.device)
     out = renderer(vertices)  # over black: rgb is the premultiplied colour
@@ -145,20 +135,35 @@ def write_exports(cfg: RunSettings, clipart: Clipart, mesh: Mesh, vertices: np.n
         raise ValueError(f"unknown export kinds {sorted(unknown)}; choose from {EXPORT_KINDS}")
     if RASTER_KINDS & set(kinds) and frames is None:
         raise ValueError("gif/mp4/webp exports need the rendered frames")
-    # the raster encoders release the GIL: they overlap each other and the vector writers
-    vectors, *rasters = run_concurrently(
-        lambda: write_vector_exports(cfg, clipart, mesh, vertices, out, kinds, hq_scale, frame_texts),
-        *raster_writers(cfg, frames, out, kinds))
-    return {**dict(r for r in rasters if r is not None), **vectors}
+    vectors = write_vector_exports(cfg, clipart, mesh, vertices, out, kinds, hq_scale, frame_texts)
+    return {**vectors, **write_raster_exports(cfg, frames, out, kinds)}
+
+
+def write_raster_exports(cfg: RunSettings, frames: np.ndarray | None, out: Path,
+                         kinds: Sequence[str] = EXPORT_KINDS) -> dict[str, Path]:
+    """The raster ``kinds`` of :func:`write_exports` (and ``frames/*.png``); nothing without ``frames``.
+
+    The MP4's frames are fed to ffmpeg, which encodes in a process of its own, from a thread; the
+    other encoders (zlib, Pillow's quantisation, libwebp) hold the GIL and run one after another
+    in the calling thread. (All four in threads took 0.3–0.4 s longer in the 24-frame command:
+    the threads mostly took turns at the GIL.)
+    """
+    writers = raster_writers(cfg, frames, out, kinds)
+    fed = [writers.pop("mp4")] if "mp4" in writers else []
+
+    def in_turn() -> list[tuple[str, Path] | None]:
+        return [write() for write in writers.values()]
+
+    done, *mp4 = run_concurrently(in_turn, *fed)
+    return dict(r for r in [*done, *mp4] if r is not None)
 
 
 def raster_writers(cfg: RunSettings, frames: np.ndarray | None, out: Path,
-                   kinds: Sequence[str]) -> list[Callable[[], tuple[str, Path] | None]]:
-    """The writers of the raster ``kinds`` of :func:`write_exports`: the PNG frames' and one per
-    animation file, to run side by side (their encoders, zlib, quantisation, libwebp and ffmpeg,
-    release the GIL). Each returns ``(kind, path)``, the PNG frames' ``None``."""
+                   kinds: Sequence[str]) -> dict[str, Callable[[], tuple[str, Path] | None]]:
+    """The writers of the raster ``kinds`` of :func:`write_exports`, by kind: ``"frames"`` (the PNG
+    frames; returns ``None``) and one per animation file (returns ``(kind, path)``)."""
     if frames is None or not RASTER_KINDS & set(kinds):
-        return []
+        return {}
     background = getattr(cfg, "background", None)
     clip = frames
     encoders: dict[str, Callable[[Path], Path]] = {
@@ -172,7 +177,7 @@ def raster_writers(cfg: RunSettings, frames: np.ndarray | None, out: Path,
     def encoder(kind: str) -> Callable[[], tuple[str, Path]]:
         return lambda: (kind, encoders[kind](inside(out, ANIMATION_FILES[kind])))
 
-    return [png_frames, *(encoder(kind) for kind in encoders if kind in kinds)]
+    return {"frames": png_frames, **{kind: encoder(kind) for kind in encoders if kind in kinds}}
 
 
 def write_vector_exports(cfg: RunSettings, clipart: Clipart, mesh: Mesh, vertices: np.ndarray, out: Path,
@@ -226,41 +231,25 @@ def write_run_folder(cfg: RunSettings, clipart: Clipart, mesh: Mesh, vertices: t
     texts = export_frame_texts(clipart, mesh, verts, cfg.size)  # made once: the SVG frames and their pictures
     traj = inside(out, TRAJECTORIES)
 
-    def vectors_and_data() -> dict[str, Path]:
-        """The files that need no frames: mostly Python that holds the GIL."""
-        from PIL import Image
+    from PIL import Image
 
-        vectors = write_vector_exports(cfg, clipart, mesh, verts, out, hq_scale=hq_scale, frame_texts=texts)
-        rest = (composite_over_white(clipart.texture) * 255 + 0.5).astype(np.uint8)
-        atomic_write(inside(out, REST), lambda p: Image.fromarray(rest).resize(
-            (cfg.size, cfg.size), Image.Resampling.LANCZOS).save(p, format="PNG"))
-        atomic_write_text(traj, json.dumps({"fps": cfg.fps, "size": [cfg.size, cfg.size],
-                                            "keypoints": np.round(keypoints, 4).tolist()}))
-        atomic_write(inside(out, MESHES), lambda p: np.savez_compressed(
-            p, vertices=verts, faces=mesh.faces, rest=mesh.vertices))
-        atomic_write(inside(out, MESH), lambda p: save_mesh_npz(mesh, p))
-        atomic_write(inside(out, RIG), lambda p: save_rig_json(clipart.rig, p, clipart.size))
-        return vectors
-
-    # side by side (runs.forked): a child writes what needs no frames, while this process draws
-    # the frames; then another child draws the previews while this one runs the raster encoders
-    data = start_forked(vectors_and_data)
-    try:
-        frames = render_export_frames(cfg, clipart, mesh, vertices, texts)
-        shown = composite(frames, (255, 255, 255))  # the previews, on white
-
-        def previews() -> Path:
-            sheet = contact_sheet(shown, inside(out, CONTACT_SHEET))
-            trajectory_plot(shown[0], keypoints, inside(out, TRAJECTORY_PLOT), edges=clipart.rig.edges)
-            return Path(sheet)
-
-        drawn = start_forked(previews)
-        try:
-            rasters = run_concurrently(*raster_writers(cfg, frames, out, EXPORT_KINDS))
-        finally:
-            sheet = drawn.result()  # (after an error here, the child's end is still awaited)
-    finally:
-        vectors = data.result()
-    written = {**dict(r for r in rasters if r is not None), **vectors}
-    return RunOutputs(written["gif"], written["mp4"], written.get("svg"), sheet, traj, written.get("lottie"),
+    # one after another: these writers hold the GIL, and side by side in threads (or in forked
+    # children) they took as long or longer (benchmarks/README.md, "Twelfth round")
+    vectors = write_vector_exports(cfg, clipart, mesh, verts, out, hq_scale=hq_scale, frame_texts=texts)
+    frames = render_export_frames(cfg, clipart, mesh, vertices, texts)
+    rasters = write_raster_exports(cfg, frames, out)  # (the MP4 from a thread, as ffmpeg encodes it)
+    shown = composite(frames, (255, 255, 255))  # the previews, on white
+    sheet = contact_sheet(shown, inside(out, CONTACT_SHEET))
+    trajectory_plot(shown[0], keypoints, inside(out, TRAJECTORY_PLOT), edges=clipart.rig.edges)
+    rest = (composite_over_white(clipart.texture) * 255 + 0.5).astype(np.uint8)
+    atomic_write(inside(out, REST), lambda p: Image.fromarray(rest).resize(
+        (cfg.size, cfg.size), Image.Resampling.LANCZOS).save(p, format="PNG"))
+    atomic_write_text(traj, json.dumps({"fps": cfg.fps, "size": [cfg.size, cfg.size],
+                                        "keypoints": np.round(keypoints, 4).tolist()}))
+    atomic_write(inside(out, MESHES), lambda p: np.savez_compressed(
+        p, vertices=verts, faces=mesh.faces, rest=mesh.vertices))
+    atomic_write(inside(out, MESH), lambda p: save_mesh_npz(mesh, p))
+    atomic_write(inside(out, RIG), lambda p: save_rig_json(clipart.rig, p, clipart.size))
+    written = {**rasters, **vectors}
+    return RunOutputs(written["gif"], written["mp4"], written.get("svg"), Path(sheet), traj, written.get("lottie"),
                       written.get("hq"), written.get("webp"))

@@ -41,14 +41,6 @@ from flexiclip.train.plateau import PlateauState, plateau_rule
 
 log = logging.getLogger(__name__)
 
-
-class _StepBar(tqdm):
-    """The training progress bar, without tqdm's monitor thread: one update per step needs no
-    watchdog, and a process with one thread may fork its output writers
-    (:mod:`flexiclip.runs.forked`)."""
-
-    monitor_interval = 0
-
 #: The target prior is computed on the cells (:mod:`flexiclip.render.cell_frames`) while its target
 #: differs from the background at no more than this fraction of the pixels.
 CELLS_MAX_FRACTION = 0.5
@@ -258,7 +250,7 @@ class Trainer:
         every = max(1, self.cfg.optim.checkpoint_every)
         t0 = time.perf_counter()
         last: dict[str, Any] = {}  # the step's losses (floats), and "stopped" on the step a plateau ends
-        bar = _StepBar(total=steps, initial=self.step, disable=not progress, desc="animate", unit="step",
+        bar = tqdm(total=steps, initial=self.step, disable=not progress, desc="animate", unit="step",
                    dynamic_ncols=True)
         try:
             with self.log_path.open("a", encoding="utf-8") as logf:
