@@ -127,3 +127,19 @@ def test_frame_documents_made_once_are_the_written_svgs_and_the_rasters(tmp_path
     assert np.array_equal(rgba[1][drawn], picture[drawn])
     raster = SimpleNamespace(shapes=[], source=None)
     assert export_frame_texts(raster, mesh, v32, SIZE) is None  # a raster clipart has no vector frames
+
+
+
+def test_raster_exports_write_the_kinds_asked_and_the_png_frames(tmp_path) -> None:
+    from flexiclip.runs.write import write_raster_exports
+
+    frames = np.zeros((3, 16, 16, 4), dtype=np.uint8)
+    frames[:, 4:12, 4:12] = (200, 40, 40, 255)
+    cfg = SimpleNamespace(size=16, fps=10, background="")
+    some = write_raster_exports(cfg, frames, tmp_path / "some", kinds=("gif", "webp", "svg"))
+    assert sorted(some) == ["gif", "webp"] and all(p.is_file() for p in some.values())
+    assert len(list((tmp_path / "some" / "frames").glob("*.png"))) == 3
+    assert not (tmp_path / "some" / "animation.mp4").exists()
+    every = write_raster_exports(cfg, frames, tmp_path / "every")
+    assert sorted(every) == ["gif", "mp4", "webp"] and all(p.stat().st_size > 0 for p in every.values())
+    assert write_raster_exports(cfg, None, tmp_path / "none") == {}

@@ -135,51 +135,74 @@ def write_exports(cfg: RunSettings, clipart: Clipart, mesh: Mesh, vertices: np.n
         raise ValueError(f"unknown export kinds {sorted(unknown)}; choose from {EXPORT_KINDS}")
     if RASTER_KINDS & set(kinds) and frames is None:
         raise ValueError("gif/mp4/webp exports need the rendered frames")
+    vectors = write_vector_exports(cfg, clipart, mesh, vertices, out, kinds, hq_scale, frame_texts)
+    return {**vectors, **write_raster_exports(cfg, frames, out, kinds)}
+
+
+def write_raster_exports(cfg: RunSettings, frames: np.ndarray | None, out: Path,
+                         kinds: Sequence[str] = EXPORT_KINDS) -> dict[str, Path]:
+    """The raster ``kinds`` of :func:`write_exports` (and ``frames/*.png``); nothing without ``frames``.
+
+    The MP4's frames are fed to ffmpeg, which encodes in a process of its own, from a thread; the
+    other encoders (zlib, Pillow's quantisation, libwebp) hold the GIL and run one after another
+    in the calling thread. (All four in threads took 0.3–0.4 s longer in the 24-frame command:
+    the threads mostly took turns at the GIL.)
+    """
+    writers = raster_writers(cfg, frames, out, kinds)
+    fed = [writers.pop("mp4")] if "mp4" in writers else []
+
+    def in_turn() -> list[tuple[str, Path] | None]:
+        return [write() for write in writers.values()]
+
+    done, *mp4 = run_concurrently(in_turn, *fed)
+    return dict(r for r in [*done, *mp4] if r is not None)
+
+
+def raster_writers(cfg: RunSettings, frames: np.ndarray | None, out: Path,
+                   kinds: Sequence[str]) -> dict[str, Callable[[], tuple[str, Path] | None]]:
+    """The writers of the raster ``kinds`` of :func:`write_exports`, by kind: ``"frames"`` (the PNG
+    frames; returns ``None``) and one per animation file (returns ``(kind, path)``)."""
+    if frames is None or not RASTER_KINDS & set(kinds):
+        return {}
     background = getattr(cfg, "background", None)
+    clip = frames
+    encoders: dict[str, Callable[[Path], Path]] = {
+        "gif": lambda p: write_gif(clip, p, cfg.fps, background),
+        "mp4": lambda p: write_mp4(clip, p, cfg.fps, background=background),
+        "webp": lambda p: write_webp(clip, p, cfg.fps)}
 
-    def raster_writers() -> list[Callable[[], tuple[str, Path] | None]]:
-        """The PNG frames' writer and one per animation file, run side by side: their encoders (zlib,
-        quantisation, libwebp, ffmpeg) release the GIL."""
-        if frames is None or not RASTER_KINDS & set(kinds):  # (frames are there for these: checked above)
-            return []
-        clip = frames
-        encoders: dict[str, Callable[[Path], Path]] = {
-            "gif": lambda p: write_gif(clip, p, cfg.fps, background),
-            "mp4": lambda p: write_mp4(clip, p, cfg.fps, background=background),
-            "webp": lambda p: write_webp(clip, p, cfg.fps)}
+    def png_frames() -> None:
+        write_png_frames(clip, inside(out, FRAMES))
 
-        def png_frames() -> None:
-            write_png_frames(clip, inside(out, FRAMES))
+    def encoder(kind: str) -> Callable[[], tuple[str, Path]]:
+        return lambda: (kind, encoders[kind](inside(out, ANIMATION_FILES[kind])))
 
-        def encoder(kind: str) -> Callable[[], tuple[str, Path]]:
-            return lambda: (kind, encoders[kind](inside(out, ANIMATION_FILES[kind])))
+    return {"frames": png_frames, **{kind: encoder(kind) for kind in encoders if kind in kinds}}
 
-        return [png_frames, *(encoder(kind) for kind in encoders if kind in kinds)]
 
-    def vector() -> dict[str, Path]:
-        written: dict[str, Path] = {}
-        if not clipart.shapes:
-            return written
-        if "svg" in kinds:
-            if frame_texts is not None and clipart.source is not None:
-                svg_frames = write_frame_texts(frame_texts, inside(out, FRAMES))
-            else:
-                svg_frames = write_svg_frames(clipart.shapes, mesh, vertices, cfg.size, inside(out, FRAMES),
-                                              source=clipart.source)
-            written["svg"] = write_animated_svg(clipart.shapes, mesh, vertices, cfg.size, cfg.fps,
-                                                inside(out, ANIMATION_FILES["svg"]), source=clipart.source)
-            if hq_scale > 0:
-                hq = rasterize_svg_frames(svg_frames, scale=hq_scale)
-                written["hq"] = Path(write_mp4(hq, inside(out, ANIMATION_FILES["hq"]), cfg.fps))
-        if "lottie" in kinds:
-            written["lottie"] = write_lottie(clipart.shapes, mesh, vertices, cfg.size, cfg.fps,
-                                             inside(out, ANIMATION_FILES["lottie"]), name=clipart.name,
-                                             source=clipart.source)
+def write_vector_exports(cfg: RunSettings, clipart: Clipart, mesh: Mesh, vertices: np.ndarray, out: Path,
+                         kinds: Sequence[str] = EXPORT_KINDS, hq_scale: int = 0,
+                         frame_texts: Sequence[str] | None = None) -> dict[str, Path]:
+    """The vector ``kinds`` of :func:`write_exports` (``svg``, ``hq``, ``lottie``); nothing for a raster clipart."""
+    written: dict[str, Path] = {}
+    if not clipart.shapes:
         return written
-
-    # the raster encoders release the GIL: they overlap each other and the vector writers
-    vectors, *rasters = run_concurrently(vector, *raster_writers())
-    return {**dict(r for r in rasters if r is not None), **vectors}
+    if "svg" in kinds:
+        if frame_texts is not None and clipart.source is not None:
+            svg_frames = write_frame_texts(frame_texts, inside(out, FRAMES))
+        else:
+            svg_frames = write_svg_frames(clipart.shapes, mesh, vertices, cfg.size, inside(out, FRAMES),
+                                          source=clipart.source)
+        written["svg"] = write_animated_svg(clipart.shapes, mesh, vertices, cfg.size, cfg.fps,
+                                            inside(out, ANIMATION_FILES["svg"]), source=clipart.source)
+        if hq_scale > 0:
+            hq = rasterize_svg_frames(svg_frames, scale=hq_scale)
+            written["hq"] = Path(write_mp4(hq, inside(out, ANIMATION_FILES["hq"]), cfg.fps))
+    if "lottie" in kinds:
+        written["lottie"] = write_lottie(clipart.shapes, mesh, vertices, cfg.size, cfg.fps,
+                                         inside(out, ANIMATION_FILES["lottie"]), name=clipart.name,
+                                         source=clipart.source)
+    return written
 
 
 @torch.no_grad()
@@ -206,28 +229,27 @@ def write_run_folder(cfg: RunSettings, clipart: Clipart, mesh: Mesh, vertices: t
     out = Path(out)
     verts = vertices.to("cpu", torch.float64).numpy()
     texts = export_frame_texts(clipart, mesh, verts, cfg.size)  # made once: the SVG frames and their pictures
-    frames = render_export_frames(cfg, clipart, mesh, vertices, texts)
-    shown = composite(frames, (255, 255, 255))  # the previews, on white
     traj = inside(out, TRAJECTORIES)
 
-    def previews_and_data() -> Path:
-        from PIL import Image
+    from PIL import Image
 
-        rest = (composite_over_white(clipart.texture) * 255 + 0.5).astype(np.uint8)
-        atomic_write(inside(out, REST), lambda p: Image.fromarray(rest).resize(
-            (cfg.size, cfg.size), Image.Resampling.LANCZOS).save(p, format="PNG"))
-        sheet = contact_sheet(shown, inside(out, CONTACT_SHEET))
-        trajectory_plot(shown[0], keypoints, inside(out, TRAJECTORY_PLOT), edges=clipart.rig.edges)
-        atomic_write_text(traj, json.dumps({"fps": cfg.fps, "size": [cfg.size, cfg.size],
-                                            "keypoints": np.round(keypoints, 4).tolist()}))
-        atomic_write(inside(out, MESHES), lambda p: np.savez_compressed(
-            p, vertices=verts, faces=mesh.faces, rest=mesh.vertices))
-        atomic_write(inside(out, MESH), lambda p: save_mesh_npz(mesh, p))
-        atomic_write(inside(out, RIG), lambda p: save_rig_json(clipart.rig, p, clipart.size))
-        return Path(sheet)
-
-    written, sheet = run_concurrently(
-        lambda: write_exports(cfg, clipart, mesh, verts, frames, out, hq_scale=hq_scale, frame_texts=texts),
-        previews_and_data)
-    return RunOutputs(written["gif"], written["mp4"], written.get("svg"), sheet, traj, written.get("lottie"),
+    # one after another: these writers hold the GIL, and side by side in threads (or in forked
+    # children) they took as long or longer (benchmarks/README.md, "Twelfth round")
+    vectors = write_vector_exports(cfg, clipart, mesh, verts, out, hq_scale=hq_scale, frame_texts=texts)
+    frames = render_export_frames(cfg, clipart, mesh, vertices, texts)
+    rasters = write_raster_exports(cfg, frames, out)  # (the MP4 from a thread, as ffmpeg encodes it)
+    shown = composite(frames, (255, 255, 255))  # the previews, on white
+    sheet = contact_sheet(shown, inside(out, CONTACT_SHEET))
+    trajectory_plot(shown[0], keypoints, inside(out, TRAJECTORY_PLOT), edges=clipart.rig.edges)
+    rest = (composite_over_white(clipart.texture) * 255 + 0.5).astype(np.uint8)
+    atomic_write(inside(out, REST), lambda p: Image.fromarray(rest).resize(
+        (cfg.size, cfg.size), Image.Resampling.LANCZOS).save(p, format="PNG"))
+    atomic_write_text(traj, json.dumps({"fps": cfg.fps, "size": [cfg.size, cfg.size],
+                                        "keypoints": np.round(keypoints, 4).tolist()}))
+    atomic_write(inside(out, MESHES), lambda p: np.savez_compressed(
+        p, vertices=verts, faces=mesh.faces, rest=mesh.vertices))
+    atomic_write(inside(out, MESH), lambda p: save_mesh_npz(mesh, p))
+    atomic_write(inside(out, RIG), lambda p: save_rig_json(clipart.rig, p, clipart.size))
+    written = {**rasters, **vectors}
+    return RunOutputs(written["gif"], written["mp4"], written.get("svg"), Path(sheet), traj, written.get("lottie"),
                       written.get("hq"), written.get("webp"))
