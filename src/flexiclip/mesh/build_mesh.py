@@ -16,6 +16,7 @@ from flexiclip.mesh.cut_contacts import cut_contacts, face_components
 from flexiclip.mesh.tip_handles import tip_handles
 from flexiclip.rig.body_labels import body_of
 from flexiclip.mesh.barycentric_binding import barycentric_binding
+from flexiclip.mesh.rebind_across_cuts import rebind_across_cuts
 from flexiclip.mesh.dilate_to_cover import CAPSULE_RADIUS, DILATION_CAP, DILATION_MARGIN, MIN_DILATION, dilate_to_cover
 from flexiclip.mesh.mesh import Mesh
 from flexiclip.mesh.silhouette_polygons import silhouette_polygons
@@ -275,6 +276,11 @@ def build_mesh(clipart: Clipart, config: MeshConfig | None = None) -> Mesh:
             point_face[sel], point_bary[sel] = barycentric_binding(
                 all_points[sel], all_vertices, all_faces, candidate_faces=np.flatnonzero(all_face_layer == li)
             )
+    if clipart.shapes and len(all_points) == sum(len(sh.points) for sh in clipart.shapes):
+        point_face, point_bary, moved = rebind_across_cuts(clipart.shapes, clipart.size, all_vertices, all_faces,
+                                                           all_face_layer, point_face, point_bary)
+        if moved:
+            logger.debug("%s: %d points of outlines across a cut bound to their neighbours' side", clipart.name, moved)
     mesh = Mesh(
         vertices=all_vertices,
         faces=all_faces,
