@@ -91,3 +91,19 @@ def triangle_angles(vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
         cos = (u * w).sum(1) / (np.linalg.norm(u, axis=1) * np.linalg.norm(w, axis=1))
         out.append(np.degrees(np.arccos(np.clip(cos, -1, 1))))
     return np.stack(out, 1)
+
+
+def assert_points_in_or_near_their_faces(mesh, size: int) -> None:
+    """The binding's points lie in their faces, except the few that ``rebind_across_cuts`` moved
+    across a cut: those lie at most ``MAX_OUTSIDE`` of the canvas outside their face."""
+    from flexiclip.mesh.rebind_across_cuts import MAX_OUTSIDE
+
+    bary = np.asarray(mesh.point_bary)
+    np.testing.assert_allclose(bary.sum(1), 1.0, atol=1e-9)
+    outside = bary.min(1) < -1e-6
+    assert outside.mean() <= 0.02, f"{outside.sum()} of {len(bary)} points outside their faces"
+    tri = np.asarray(mesh.vertices)[np.asarray(mesh.faces)[np.asarray(mesh.point_face)[outside]]]
+    points = (bary[outside][:, :, None] * tri).sum(1)
+    radius = np.linalg.norm(tri - tri.mean(1, keepdims=True), axis=-1).max(1)
+    gap = np.linalg.norm(points - tri.mean(1), axis=1) - radius
+    assert (gap <= MAX_OUTSIDE * size + 1e-9).all(), f"a point {gap.max():.1f} px outside its face"

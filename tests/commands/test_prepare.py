@@ -19,7 +19,7 @@ from flexiclip.mesh.mesh_io import load_mesh_npz
 from flexiclip.rig.rig_json import load_rig_json
 
 from tests._support.cliparts import CLIPARTS, REPO, ClipartCase
-from tests._support.meshes import triangle_angles
+from tests._support.meshes import triangle_angles, assert_points_in_or_near_their_faces
 
 
 
@@ -27,7 +27,7 @@ from tests._support.meshes import triangle_angles
 def check_mesh_acceptance(res, min_angle: float = 20.0) -> None:
     mesh, rig = res.mesh, res.clipart.rig
     np.testing.assert_array_equal(mesh.vertices[mesh.keypoint_ids], rig.keypoints)
-    assert mesh.point_bary.min() >= -1e-6 and mesh.point_bary.max() <= 1 + 1e-6
+    assert_points_in_or_near_their_faces(mesh, res.clipart.size)
     assert len(mesh.point_face) == sum(len(s.points) for s in res.clipart.shapes)
     assert float(triangle_angles(mesh.vertices, mesh.faces).min()) >= min_angle - 1e-6
     t = mesh.vertices[mesh.faces]

@@ -11,7 +11,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from shapely.geometry import MultiPolygon, Point, box
 
-from tests._support.meshes import signed_areas, triangle_angles
+from tests._support.meshes import signed_areas, triangle_angles, assert_points_in_or_near_their_faces
 
 from flexiclip.clipart.clipart import Clipart
 from flexiclip.svg.shape import SvgShape
@@ -141,7 +141,7 @@ def test_binding_reproduces_svg_points(built, name: str) -> None:
     pts = _points(c)
     assert m.point_face.shape == (len(pts),) and m.point_bary.shape == (len(pts), 3)
     np.testing.assert_allclose(m.bound_points(m.vertices), pts, atol=1e-9, rtol=0)
-    assert m.point_bary.min() >= -1e-6 and m.point_bary.max() <= 1 + 1e-6
+    assert_points_in_or_near_their_faces(m, c.size)
     np.testing.assert_allclose(m.point_bary.sum(1), 1.0, atol=1e-12)
 
 

@@ -12,7 +12,7 @@ from flexiclip.mesh.build_mesh import build_mesh
 from flexiclip.mesh.mesh import Mesh
 
 from tests._support.cliparts import CLIPARTS, ClipartCase
-from tests._support.meshes import triangle_angles
+from tests._support.meshes import triangle_angles, assert_points_in_or_near_their_faces
 
 
 @pytest.fixture(scope="module", params=CLIPARTS, ids=str)
@@ -32,7 +32,7 @@ def test_clipart_mesh(meshed: tuple[ClipartCase, Clipart, Mesh]) -> None:
     points = np.concatenate([s.points for s in clipart.shapes])
     assert len(points) > 0 and m.point_bary.shape == (len(points), 3)
     np.testing.assert_allclose(m.bound_points(m.vertices), points, atol=1e-9, rtol=0)
-    assert m.point_bary.min() >= -1e-6 and m.point_bary.max() <= 1 + 1e-6
+    assert_points_in_or_near_their_faces(m, 256)
     # quality
     assert triangle_angles(m.vertices, m.faces).min() >= 20.0 - 1e-6
     a, b, c = (m.vertices[m.faces[:, i]] for i in range(3))

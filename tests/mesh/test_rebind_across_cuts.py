@@ -8,7 +8,7 @@ from flexiclip.mesh.barycentric_binding import barycentric_binding
 from flexiclip.mesh.rebind_across_cuts import rebind_across_cuts
 from flexiclip.svg.shape import SvgShape
 
-SIZE = 64
+SIZE = 256
 
 
 def grid(width: int, height: int, cut_column: int | None) -> tuple[np.ndarray, np.ndarray]:
@@ -21,7 +21,8 @@ def grid(width: int, height: int, cut_column: int | None) -> tuple[np.ndarray, n
         for x in range(width):
             if cut_column is not None and x == cut_column and y > 0:
                 continue  # the gap between body and arm (y = 0 is the top row)
-            a, b, c, d = y * (width + 1) + x, y * (width + 1) + x + 1, (y + 1) * (width + 1) + x, (y + 1) * (width + 1) + x + 1
+            row, below = y * (width + 1), (y + 1) * (width + 1)
+            a, b, c, d = row + x, row + x + 1, below + x, below + x + 1
             faces += [(a, b, d), (a, d, c)]
     return vertices, np.asarray(faces, dtype=np.int64)
 

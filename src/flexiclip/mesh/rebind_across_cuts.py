@@ -34,8 +34,10 @@ DETOUR_SLACK = 4.0
 #: neighbours, and at most this fraction of its subpath's points.
 MAX_EXTENT = 0.06
 MAX_SHARE = 0.25
-#: Nearest faces (by centroid) tried for each moved point.
+#: Nearest faces (by centroid) tried for each moved point, and the farthest (a fraction of the
+#: canvas side) a point may lie outside the face that carries it.
 NEIGHBOURS = 12
+MAX_OUTSIDE = 0.02
 
 
 def _subpaths(shape: SvgShape) -> list[tuple[int, int, bool]]:
@@ -81,6 +83,21 @@ class _Mesh:
         return bool(np.isfinite(self.reach(f, DETOUR * straight + DETOUR_SLACK)[self.faces[g]]).any())
 
 
+def _triangle_distance(p: np.ndarray, tri: np.ndarray) -> np.ndarray:
+    """``(C,)`` distances from point ``p`` ``(2,)`` to triangles ``(C, 3, 2)`` (0 inside)."""
+    corners = [tri[:, 0], tri[:, 1], tri[:, 2]]
+    sides, signs = [], []
+    for u, v in zip(corners, corners[1:] + corners[:1]):
+        uv = v - u
+        t = np.clip(((p - u) * uv).sum(-1) / np.maximum((uv**2).sum(-1), 1e-24), 0.0, 1.0)
+        sides.append(np.linalg.norm(u + t[:, None] * uv - p, axis=-1))
+        signs.append(uv[:, 0] * (p[1] - u[:, 1]) - uv[:, 1] * (p[0] - u[:, 0]))
+    s = np.stack(signs)
+    inside = (s >= 0).all(0) | (s <= 0).all(0)
+    distance: np.ndarray = np.where(inside, 0.0, np.min(sides, axis=0))
+    return distance
+
+
 def _bary(point: np.ndarray, tri: np.ndarray) -> np.ndarray | None:
     """``(3,)`` barycentric coordinates of ``point`` in ``tri`` ``(3, 2)``, past its edges too."""
     m = np.stack([tri[1] - tri[0], tri[2] - tri[0]], axis=1)
@@ -117,19 +134,20 @@ def rebind_across_cuts(shapes: Sequence[SvgShape], size: int, vertices: np.ndarr
     if len(faces) == 0:
         return point_face, point_bary, 0
     mesh = _Mesh(vertices, faces)
-    max_extent = MAX_EXTENT * float(size)
+    max_extent, max_outside = MAX_EXTENT * float(size), MAX_OUTSIDE * float(size)
     moved, offset = 0, 0
     for shape in shapes:
         pts = np.asarray(shape.points, dtype=np.float64).reshape(-1, 2)
         for s, e, closed in _subpaths(shape):
             ids = offset + np.arange(s, e)
-            moved += _subpath(pts[s:e], ids, closed, mesh, face_layer, max_extent, point_face, point_bary)
+            moved += _subpath(pts[s:e], ids, closed, mesh, face_layer, max_extent, max_outside, point_face,
+                              point_bary)
         offset += len(pts)
     return point_face, point_bary, moved
 
 
 def _subpath(pts: np.ndarray, ids: np.ndarray, closed: bool, mesh: _Mesh, face_layer: np.ndarray,
-             max_extent: float, point_face: np.ndarray, point_bary: np.ndarray) -> int:
+             max_extent: float, max_outside: float, point_face: np.ndarray, point_bary: np.ndarray) -> int:
     """Rebind the strays of one subpath (points ``pts``, binding rows ``ids``); returns how many."""
     n = len(pts)
     if n < 3:
@@ -165,12 +183,11 @@ def _subpath(pts: np.ndarray, ids: np.ndarray, closed: bool, mesh: _Mesh, face_l
             if len(side) == 0:
                 continue
             order = side[np.argsort(np.linalg.norm(mesh.centroids[side] - p, axis=1))[:NEIGHBOURS]]
-            best, best_bary = -1, None
-            for f in order:  # the face it lies deepest in (least outside), among the nearest
-                bary = _bary(p, mesh.vertices[mesh.faces[f]])
-                if bary is not None and (best_bary is None or bary.min() > best_bary.min()):
-                    best, best_bary = int(f), bary
-            if best_bary is not None:
-                point_face[ids[i]], point_bary[ids[i]] = best, best_bary
-                moved += 1
+            gap = _triangle_distance(p, mesh.vertices[mesh.faces[order]])
+            best = int(order[np.argmin(gap)])
+            bary = _bary(p, mesh.vertices[mesh.faces[best]])
+            if gap.min() > max_outside or bary is None:
+                continue  # no face of that side near enough to carry it
+            point_face[ids[i]], point_bary[ids[i]] = best, bary
+            moved += 1
     return moved
