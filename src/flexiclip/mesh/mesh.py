@@ -40,10 +40,12 @@ class Mesh:
         drawn in increasing index (document order).
     layer_names : list[str]
     point_face : np.ndarray
-        ``(P,)`` int64, face containing each SVG point (all shapes' points
-        concatenated in order; empty for raster clipart).
+        ``(P,)`` int64, face carrying each SVG point, the one containing it but for a few
+        (all shapes' points concatenated in order; empty for raster clipart).
     point_bary : np.ndarray
-        ``(P, 3)`` float64 barycentric coordinates of each SVG point in its face.
+        ``(P, 3)`` float64 barycentric coordinates of each SVG point in its face (summing to 1;
+        in [0, 1] except for the few points bound across a cut to a nearby face,
+        :mod:`flexiclip.mesh.rebind_across_cuts`).
     handle_parent : np.ndarray
         ``(C, 2)`` int64: for a handle that turns with its bone (the end of a hand
         or a head beyond its keypoint), the keypoint(s) whose mean is the bone's
