@@ -153,9 +153,11 @@ def _subpath(pts: np.ndarray, ids: np.ndarray, closed: bool, mesh: _Mesh, face_l
     if n < 3:
         return 0
     pairs = n if closed else n - 1
-    jumps = [i for i in range(pairs)
-             if not mesh.same_side(int(point_face[ids[i]]), int(point_face[ids[(i + 1) % n]]),
-                                   float(np.linalg.norm(pts[(i + 1) % n] - pts[i])))]
+    f = point_face[ids]
+    g = np.roll(f, -1)[:pairs]
+    step = np.linalg.norm(np.roll(pts, -1, axis=0)[:pairs] - pts[:pairs], axis=1)
+    adjacent = (f[:pairs] == g) | (np.asarray(mesh.ring2[f[:pairs], g]).ravel() != 0)  # most pairs: no search
+    jumps = [int(i) for i in np.flatnonzero(~adjacent) if not mesh.same_side(int(f[i]), int(g[i]), float(step[i]))]
     if len(jumps) < 2:
         return 0
     moved = 0
