@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from flexiclip.mesh.barycentric_binding import barycentric_binding
 from flexiclip.mesh.rebind_across_cuts import rebind_across_cuts
 from flexiclip.svg.shape import SvgShape
+from tests._support.cliparts import SHARED_CLIPARTS
 
 SIZE = 256
 
@@ -83,3 +85,38 @@ def test_an_outline_drawn_on_both_sides_of_the_cut_keeps_its_binding() -> None:
                                             face, bary)
     assert moved == 0  # half of the outline across the cut: more than a stray stretch
     np.testing.assert_array_equal(new_face, face)
+
+
+@pytest.mark.skipif(not (SHARED_CLIPARTS / "man_dance" / "man_dance.svg").is_file(), reason="needs ../shared")
+def test_man_dances_trousers_follow_the_hip_when_the_arm_next_to_them_rises() -> None:
+    """The AniClipart dancer's forearm hangs beside his trousers: the cut between them leaves a few
+    trouser faces on the arm's side. Raising the arm must not take the trousers' outline along."""
+    from flexiclip.clipart.load import load
+    from flexiclip.mesh.build_mesh import build_mesh
+
+    clipart = load(SHARED_CLIPARTS / "man_dance" / "man_dance.svg", size=256)
+    mesh = build_mesh(clipart)
+    points = np.concatenate([s.points for s in clipart.shapes])
+    contained, _ = barycentric_binding(points, mesh.vertices, mesh.faces)
+    assert (mesh.point_face != contained).sum() >= 3
+    # bound again, nothing is left to move
+    _, _, moved = rebind_across_cuts(clipart.shapes, 256, mesh.vertices, mesh.faces, mesh.face_layer,
+                                     mesh.point_face, mesh.point_bary)
+    assert moved == 0
+    # the hand and forearm (within 25 px of the right wrist over the mesh: across the cut) rise 60 px
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import dijkstra
+
+    e = np.concatenate([mesh.faces[:, [0, 1]], mesh.faces[:, [1, 2]], mesh.faces[:, [2, 0]]])
+    length = np.linalg.norm(mesh.vertices[e[:, 0]] - mesh.vertices[e[:, 1]], axis=1)
+    graph = coo_matrix((length, (e[:, 0], e[:, 1])), shape=(mesh.num_vertices,) * 2).tocsr()
+    on_forearm = dijkstra(graph, directed=False, indices=int(mesh.keypoint_ids[4])) < 25.0
+    raised = mesh.vertices.copy()
+    raised[on_forearm] += (0.0, -60.0)
+    start = sum(len(s.points) for s in clipart.shapes[:2])
+    trousers = slice(start, start + len(clipart.shapes[2].points))
+    moved_outline = np.linalg.norm(mesh.bound_points(raised[None])[0][trousers] - points[trousers], axis=1)
+    assert moved_outline.max() < 1e-6
+    _, bary = barycentric_binding(points, mesh.vertices, mesh.faces)  # each point in the face containing it
+    spiked = np.linalg.norm((bary[:, :, None] * raised[mesh.faces[contained]]).sum(1) - points, axis=1)
+    assert spiked[trousers].max() > 30.0  # what it was
