@@ -70,6 +70,27 @@ class _Mesh:
         ring1 = (incidence @ incidence.T).astype(bool).astype(np.float64)
         self.ring2 = (ring1 @ ring1).tocsr()
         self.centroids = vertices[faces].mean(1)
+        key = np.sort(e, axis=1)
+        unique, counts = np.unique(key, axis=0, return_counts=True)
+        self.boundary = vertices[unique[counts == 1]]  # (B, 2, 2): the outline and both sides of every cut
+
+    def crosses(self, p: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """``(S,)`` whether each segment ``p → q`` (``(S, 2)`` each) crosses a boundary edge of the mesh.
+
+        A segment that crosses none lies in the mesh, so its ends' faces are joined by a path
+        as long as it: only the others need a search.
+        """
+        if len(p) == 0 or len(self.boundary) == 0:
+            return np.zeros(len(p), dtype=bool)
+        a, b = self.boundary[None, :, 0], self.boundary[None, :, 1]  # (1, B, 2)
+        p, q = p[:, None], q[:, None]  # (S, 1, 2)
+
+        def side(u: np.ndarray, v: np.ndarray, w: np.ndarray) -> np.ndarray:
+            return (v[..., 0] - u[..., 0]) * (w[..., 1] - u[..., 1]) - (v[..., 1] - u[..., 1]) * (w[..., 0] - u[..., 0])
+
+        hit = ((side(p, q, a) * side(p, q, b) < 0) & (side(a, b, p) * side(a, b, q) < 0))
+        crossing: np.ndarray = hit.any(1)
+        return crossing
 
     def reach(self, face: int, limit: float) -> np.ndarray:
         """``(V,)`` mesh path lengths from ``face``'s vertices, ``inf`` past ``limit``."""
@@ -157,7 +178,10 @@ def _subpath(pts: np.ndarray, ids: np.ndarray, closed: bool, mesh: _Mesh, face_l
     g = np.roll(f, -1)[:pairs]
     step = np.linalg.norm(np.roll(pts, -1, axis=0)[:pairs] - pts[:pairs], axis=1)
     adjacent = (f[:pairs] == g) | (np.asarray(mesh.ring2[f[:pairs], g]).ravel() != 0)  # most pairs: no search
-    jumps = [int(i) for i in np.flatnonzero(~adjacent) if not mesh.same_side(int(f[i]), int(g[i]), float(step[i]))]
+    # a step longer than the longest stretch cannot bound one; a straight line in the mesh joins its faces
+    apart = np.flatnonzero(~adjacent & (step <= max_extent))
+    apart = apart[mesh.crosses(pts[apart], pts[(apart + 1) % n])]
+    jumps = [int(i) for i in apart if not mesh.same_side(int(f[i]), int(g[i]), float(step[i]))]
     if len(jumps) < 2:
         return 0
     moved = 0
