@@ -120,3 +120,13 @@ def test_man_dances_trousers_follow_the_hip_when_the_arm_next_to_them_rises() ->
     _, bary = barycentric_binding(points, mesh.vertices, mesh.faces)  # each point in the face containing it
     spiked = np.linalg.norm((bary[:, :, None] * raised[mesh.faces[contained]]).sum(1) - points, axis=1)
     assert spiked[trousers].max() > 30.0  # what it was
+
+
+def test_a_segment_crosses_the_mesh_boundary_only_where_it_leaves_the_mesh() -> None:
+    from flexiclip.mesh.rebind_across_cuts import _Mesh
+
+    vertices, faces = grid(14, 20, cut_column=10)
+    mesh = _Mesh(vertices, faces)
+    p = np.array([[2.5, 5.5], [9.5, 12.5], [2.5, 0.5]])
+    q = np.array([[8.5, 15.5], [11.5, 12.5], [13.5, 0.5]])  # in the body; across the cut; along the top row
+    np.testing.assert_array_equal(mesh.crosses(p, q), [False, True, False])
