@@ -86,7 +86,9 @@ class _Mesh:
         p, q = p[:, None], q[:, None]  # (S, 1, 2)
 
         def side(u: np.ndarray, v: np.ndarray, w: np.ndarray) -> np.ndarray:
-            return (v[..., 0] - u[..., 0]) * (w[..., 1] - u[..., 1]) - (v[..., 1] - u[..., 1]) * (w[..., 0] - u[..., 0])
+            turn: np.ndarray = ((v[..., 0] - u[..., 0]) * (w[..., 1] - u[..., 1])
+                                - (v[..., 1] - u[..., 1]) * (w[..., 0] - u[..., 0]))
+            return turn
 
         hit = ((side(p, q, a) * side(p, q, b) < 0) & (side(a, b, p) * side(a, b, q) < 0))
         crossing: np.ndarray = hit.any(1)
