@@ -135,8 +135,12 @@ def write_exports(cfg: RunSettings, clipart: Clipart, mesh: Mesh, vertices: np.n
         raise ValueError(f"unknown export kinds {sorted(unknown)}; choose from {EXPORT_KINDS}")
     if RASTER_KINDS & set(kinds) and frames is None:
         raise ValueError("gif/mp4/webp exports need the rendered frames")
-    vectors = write_vector_exports(cfg, clipart, mesh, vertices, out, kinds, hq_scale, frame_texts)
-    return {**vectors, **write_raster_exports(cfg, frames, out, kinds)}
+    # side by side in threads: for `flexiclip export` that took 0.94 s against 1.14 s one after another
+    # (benchmarks/speed/writers.py); write_run_folder, with its previews too, is faster in turn
+    vectors, *rasters = run_concurrently(
+        lambda: write_vector_exports(cfg, clipart, mesh, vertices, out, kinds, hq_scale, frame_texts),
+        *raster_writers(cfg, frames, out, kinds).values())
+    return {**dict(r for r in rasters if r is not None), **vectors}
 
 
 def write_raster_exports(cfg: RunSettings, frames: np.ndarray | None, out: Path,
@@ -233,8 +237,8 @@ def write_run_folder(cfg: RunSettings, clipart: Clipart, mesh: Mesh, vertices: t
 
     from PIL import Image
 
-    # one after another: these writers hold the GIL, and side by side in threads (or in forked
-    # children) they took as long or longer (benchmarks/README.md, "Twelfth round")
+    # one after another: these writers hold the GIL, and side by side in threads with the previews
+    # (or in forked children) they took longer (benchmarks/README.md, "Twelfth round")
     vectors = write_vector_exports(cfg, clipart, mesh, verts, out, hq_scale=hq_scale, frame_texts=texts)
     frames = render_export_frames(cfg, clipart, mesh, vertices, texts)
     rasters = write_raster_exports(cfg, frames, out)  # (the MP4 from a thread, as ffmpeg encodes it)
