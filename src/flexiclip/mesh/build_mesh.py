@@ -276,7 +276,7 @@ def build_mesh(clipart: Clipart, config: MeshConfig | None = None) -> Mesh:
             point_face[sel], point_bary[sel] = barycentric_binding(
                 all_points[sel], all_vertices, all_faces, candidate_faces=np.flatnonzero(all_face_layer == li)
             )
-    if clipart.shapes and len(all_points) == sum(len(sh.points) for sh in clipart.shapes):
+    if clipart.shapes:  # (all_points are the shapes' points, in order)
         point_face, point_bary, moved = rebind_across_cuts(clipart.shapes, clipart.size, all_vertices, all_faces,
                                                            all_face_layer, point_face, point_bary)
         if moved:

@@ -24,6 +24,7 @@ import numpy as np
 from scipy.sparse import coo_matrix, csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
+from flexiclip.mesh.barycentric_binding import _barycentrics
 from flexiclip.svg.shape import COMMAND_POINTS, SvgShape
 
 #: A mesh path longer than this many times the straight distance, plus :data:`DETOUR_SLACK`
@@ -123,11 +124,12 @@ def _triangle_distance(p: np.ndarray, tri: np.ndarray) -> np.ndarray:
 
 def _bary(point: np.ndarray, tri: np.ndarray) -> np.ndarray | None:
     """``(3,)`` barycentric coordinates of ``point`` in ``tri`` ``(3, 2)``, past its edges too."""
-    m = np.stack([tri[1] - tri[0], tri[2] - tri[0]], axis=1)
-    if abs(np.linalg.det(m)) < 1e-12:
+    e1, e2 = tri[1] - tri[0], tri[2] - tri[0]
+    det = e1[0] * e2[1] - e1[1] * e2[0]
+    if abs(det) < 1e-12:
         return None
-    lam = np.linalg.solve(m, point - tri[0])
-    return np.array([1.0 - lam.sum(), lam[0], lam[1]])
+    coords: np.ndarray = _barycentrics(point, tri[0], e1, e2, det)
+    return coords
 
 
 def rebind_across_cuts(shapes: Sequence[SvgShape], size: int, vertices: np.ndarray, faces: np.ndarray,
@@ -207,10 +209,12 @@ def _subpath(pts: np.ndarray, ids: np.ndarray, closed: bool, mesh: _Mesh, face_l
             side = np.flatnonzero(layer & (reach <= DETOUR * straight + DETOUR_SLACK).any(0))  # no detour
             # ... and not as near its own face's side (faces near the cut's end are both)
             own = mesh.reach(int(point_face[ids[i]]), limit)[mesh.faces[side]].max(-1)
-            side = side[~(own <= DETOUR * np.linalg.norm(mesh.centroids[side] - p, axis=1) + DETOUR_SLACK)]
+            near = np.linalg.norm(mesh.centroids[side] - p, axis=1)
+            keep = ~(own <= DETOUR * near + DETOUR_SLACK)
+            side, near = side[keep], near[keep]
             if len(side) == 0:
                 continue
-            order = side[np.argsort(np.linalg.norm(mesh.centroids[side] - p, axis=1))[:NEIGHBOURS]]
+            order = side[np.argsort(near)[:NEIGHBOURS]]
             gap = _triangle_distance(p, mesh.vertices[mesh.faces[order]])
             best = int(order[np.argmin(gap)])
             bary = _bary(p, mesh.vertices[mesh.faces[best]])

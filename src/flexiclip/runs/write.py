@@ -149,8 +149,7 @@ def write_raster_exports(cfg: RunSettings, frames: np.ndarray | None, out: Path,
 
     The MP4's frames are fed to ffmpeg, which encodes in a process of its own, from a thread; the
     other encoders (zlib, Pillow's quantisation, libwebp) hold the GIL and run one after another
-    in the calling thread. (All four in threads took 0.3–0.4 s longer in the 24-frame command:
-    the threads mostly took turns at the GIL.)
+    in the calling thread (what :func:`write_run_folder` wants: see its comment).
     """
     writers = raster_writers(cfg, frames, out, kinds)
     fed = [writers.pop("mp4")] if "mp4" in writers else []
