@@ -16,18 +16,20 @@ SRC = Path(__file__).resolve().parents[1] / "src" / "flexiclip"
 #: Floors of the pipeline, low to high, and what each may import besides itself.
 #: ``rig`` sits below ``clipart`` because a ``Clipart`` holds a ``Rig``; both read SVG
 #: through ``svg`` (safe parsing, view-box map), which sits with ``errors`` at the bottom,
-#: beside ``examples`` (the bundled files), ``hardware`` (device and threads) and ``native``
-#: (the C kernels, which import nothing else of the package).
+#: beside ``examples`` (the bundled files), ``hardware`` (device and threads), ``helper_process``
+#: (the console script's second process) and ``native`` (the C kernels, which import nothing
+#: else of the package).
 #: ``runs`` (the run folder's names, reader, writer, staging) sits above ``export`` and
 #: ``render`` and below ``metrics``, ``train`` and ``api``; ``motion``, ``guidance``,
 #: ``render`` and ``export`` are held only by the no-circle test. ``mocap`` (motion files,
 #: retargeting onto the rig's named parts) sits at the motion floor: rig and motion, never train.
-_BOTTOM = {"errors", "io_utils", "svg", "examples", "hardware", "native"}
+_BOTTOM = {"errors", "io_utils", "svg", "examples", "hardware", "helper_process", "native"}
 _GEOMETRY = _BOTTOM | {"rig", "clipart", "mesh", "deform"}
 ALLOWED: dict[str, set[str]] = {
     "errors": set(),
     "examples": set(),
     "hardware": {"errors"},
+    "helper_process": {"errors"},
     "native": set(),
     "io_utils": {"errors"},
     "svg": {"errors"},

@@ -31,6 +31,7 @@ from flexiclip.runs.staging import clean_stale_staging, staged_replacement
 from flexiclip.svg.security import DEFAULT_MAX_SVG_BYTES
 from flexiclip.train.config import RunConfig
 from flexiclip.train.config_io import load_config
+from flexiclip.train.early_build import EarlyBuild
 from flexiclip.train.trainer import StepCallback
 
 log = logging.getLogger(__name__)
@@ -120,7 +121,7 @@ def resume_config(run_dir: Path, *, steps: int | None = None, hq_scale: int | No
 
 
 def animate(config: RunConfig, *, progress: bool = False, replace: bool = False, resume: bool = False,
-            callback: StepCallback | None = None) -> RunResult:
+            callback: StepCallback | None = None, early: EarlyBuild | None = None) -> RunResult:
     """Optimise an animation and write the run folder ``config.out``.
 
     Parameters
@@ -140,6 +141,9 @@ def animate(config: RunConfig, *, progress: bool = False, replace: bool = False,
     callback : callable, optional
         ``callback(step, total_steps, record)`` after every step; an exception it
         raises stops the run.
+    early : EarlyBuild, optional
+        The console script's helper process (:mod:`flexiclip.train.early_build`): the clipart
+        and mesh built while torch was imported, and a second core for the writers.
 
     Raises
     ------
@@ -157,11 +161,12 @@ def animate(config: RunConfig, *, progress: bool = False, replace: bool = False,
     kept: list[str] = []
     if resume or not earlier:
         clean_stale_staging(out)
-        result = run_animation(config, resume=resume, progress=progress, callback=callback)
+        result = run_animation(config, resume=resume, progress=progress, callback=callback, early=early)
     else:
         try:
             with staged_replacement(out) as staged:
-                result = run_animation(config, progress=progress, out_dir=staged.path, callback=callback)
+                result = run_animation(config, progress=progress, out_dir=staged.path, callback=callback,
+                                       early=early)
         except FlexiClipError as exc:
             raise type(exc)(f"{exc} (--overwrite: the new run was discarded; {out} still holds the earlier run)"
                             ) from None

@@ -2,7 +2,9 @@
 
 Each sub-command is a module of :mod:`flexiclip.commands` with ``HELP`` (its line in
 ``flexiclip --help``), ``add_arguments(parser)``, ``run(args) -> int`` and optionally
-``PRELOAD`` (the modules its ``run`` imports, see :func:`preload_modules`). User
+``PRELOAD`` (the modules its ``run`` imports, see :func:`preload_modules`) and
+``start_early(args)`` (work started before those imports, given to ``run(args, early)``:
+``flexiclip animate``'s helper process, :mod:`flexiclip.helper_process`). User
 mistakes end with one line on stderr (``flexiclip: error: ...``) and exit status 2,
 never a traceback.
 """
@@ -143,9 +145,9 @@ def exit_at_once(status: int) -> None:
 def run_command(argv: Sequence[str] | None = None, preload: bool = False) -> int:
     """Parse ``argv`` (``None``: ``sys.argv``), run the sub-command and return its exit status.
 
-    ``preload`` first imports the command's ``PRELOAD`` modules through
-    :func:`preload_modules` (the console script does; a program or test calling this
-    keeps its own heap unfrozen).
+    ``preload`` first calls the command's ``start_early`` (the helper process) and imports
+    its ``PRELOAD`` modules through :func:`preload_modules` (the console script does; a
+    program or test calling this keeps one process and its own heap unfrozen).
     """
     args = build_parser().parse_args(argv)
     options = vars(args)  # the sub-command's own options are left in ``args``
@@ -154,10 +156,13 @@ def run_command(argv: Sequence[str] | None = None, preload: bool = False) -> int
     handler.setFormatter(_Lines())
     handler.addFilter(_Once())
     logging.basicConfig(level=logging.INFO if verbose else logging.WARNING, handlers=[handler])
+    early = None
     try:
         if preload:
+            start_early = getattr(command, "start_early", None)
+            early = start_early(args) if start_early is not None else None
             preload_modules(getattr(command, "PRELOAD", ()))
-        return command.run(args)
+        return command.run(args) if early is None else command.run(args, early)
     except FlexiClipError as exc:
         msg = " ".join(str(exc).split())  # one line, whatever the message held
         print(f"flexiclip: error: {msg}", file=sys.stderr)
@@ -168,6 +173,9 @@ def run_command(argv: Sequence[str] | None = None, preload: bool = False) -> int
     except KeyboardInterrupt:
         print("flexiclip: interrupted", file=sys.stderr)
         return 130
+    finally:
+        if early is not None:
+            early.close()
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -71,3 +71,24 @@ def animate_killed_at_step(cfg: RunConfig, monkeypatch: Any, step: int) -> None:
     with pytest.raises(RuntimeError, match="killed"):
         animate(cfg, progress=False)
     monkeypatch.setattr(Trainer, "train_step", original)
+
+
+def assert_same_run_files(a: Path, b: Path) -> list[str]:
+    """Two run folders hold the same files with the same content (pictures and arrays decoded,
+    the log and videos left out); returns the names."""
+    import numpy as np
+    from PIL import Image
+
+    names = sorted(p.relative_to(a).as_posix() for p in Path(a).rglob("*") if p.is_file())
+    assert names == sorted(p.relative_to(b).as_posix() for p in Path(b).rglob("*") if p.is_file())
+    for name in names:
+        x, y = Path(a) / name, Path(b) / name
+        if name.endswith(".png"):
+            assert np.array_equal(np.asarray(Image.open(x)), np.asarray(Image.open(y))), name
+        elif name.endswith(".npz"):
+            with np.load(x) as u, np.load(y) as v:
+                assert sorted(u.files) == sorted(v.files), name
+                assert all(np.array_equal(u[k], v[k]) for k in u.files), name
+        elif name.endswith((".svg", ".json", ".gif", ".webp")):
+            assert x.read_bytes() == y.read_bytes(), name
+    return names

@@ -73,7 +73,7 @@ def test_every_animate_option_lands_in_its_config_field(tmp_path, monkeypatch, c
             "--threads", "1"]
     assert main(argv) == 0
     cfg = captured["cfg"]
-    assert captured == {"cfg": cfg, "replace": False, "resume": False, "progress": False}
+    assert captured == {"cfg": cfg, "replace": False, "resume": False, "progress": False, "early": None}
     assert (cfg.clipart, cfg.prompt, cfg.out) == (PIP, "a cat naps", str(out))
     assert (cfg.frames, cfg.fps, cfg.size, cfg.render.size, cfg.seed) == (9, 12, 48, 48, 5)
     assert (cfg.guidance, cfg.model, cfg.target, cfg.keyframes) == ("target", "tiny-random", "t.gif", "k.json")

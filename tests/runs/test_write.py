@@ -9,6 +9,8 @@ document is in front, whichever way it turned.
 from __future__ import annotations
 
 import copy
+import os
+import sys
 import json
 import xml.etree.ElementTree as ET
 from types import SimpleNamespace
@@ -143,3 +145,35 @@ def test_raster_exports_write_the_kinds_asked_and_the_png_frames(tmp_path) -> No
     every = write_raster_exports(cfg, frames, tmp_path / "every")
     assert sorted(every) == ["gif", "mp4", "webp"] and all(p.stat().st_size > 0 for p in every.values())
     assert write_raster_exports(cfg, None, tmp_path / "none") == {}
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux") or (os.cpu_count() or 1) < 2,
+                    reason="the helper forks, on Linux with two cores or more")
+def test_a_run_folder_written_beside_the_helper_is_the_same(tmp_path, monkeypatch) -> None:
+    """With the helper drawing half the frames and writing the PNG frames, GIF and WebP, the run
+    folder is the one written alone; a helper lost before the writers leaves it the same too."""
+    import torch
+
+    from flexiclip.helper_process import ENV, HelperProcess
+    from flexiclip.runs.write import write_run_folder
+    from tests._support.runs import assert_same_run_files
+
+    monkeypatch.delenv(ENV, raising=False)
+    clipart, mesh, vertices = scene(tmp_path, True)
+    cfg = SimpleNamespace(size=SIZE, fps=10, render=RenderConfig(size=SIZE), export_supersample=2, background="")
+    v32 = torch.as_tensor(vertices, dtype=torch.float32)
+    keypoints = np.repeat(clipart.rig.keypoints[None], len(TURNS), axis=0)
+    alone = write_run_folder(cfg, clipart, mesh, v32, keypoints, tmp_path / "alone")
+    helper, lost = HelperProcess.fork(), HelperProcess.fork()
+    assert helper is not None and lost is not None
+    lost.close()
+    try:
+        beside = write_run_folder(cfg, clipart, mesh, v32, keypoints, tmp_path / "beside", helper=helper)
+        write_run_folder(cfg, clipart, mesh, v32, keypoints, tmp_path / "lost", helper=lost)
+    finally:
+        helper.close()
+    names = assert_same_run_files(tmp_path / "alone", tmp_path / "beside")
+    assert assert_same_run_files(tmp_path / "alone", tmp_path / "lost") == names
+    assert {"animation.gif", "animation.webp", "animation.mp4", "contact_sheet.png",
+            "frames/frame_004.png"} <= set(names)
+    assert beside.gif.name == alone.gif.name and beside.webp is not None and beside.contact_sheet.is_file()

@@ -13,6 +13,7 @@ from flexiclip.commands.options import add_background_option, add_rig_options, a
 
 if TYPE_CHECKING:
     from flexiclip.train.config import RunConfig
+    from flexiclip.train.early_build import EarlyBuild
 
 HELP = "optimise an animation for a prompt"
 #: What ``run`` imports, loaded first by the console script (:func:`flexiclip.cli.preload_modules`).
@@ -117,8 +118,17 @@ def offline_prompt(args: argparse.Namespace, cfg: RunConfig) -> None:
           file=sys.stderr)
 
 
-def run(args: argparse.Namespace) -> int:
-    """Run ``flexiclip animate``; returns the exit status."""
+def start_early(args: argparse.Namespace) -> EarlyBuild | None:
+    """Fork the helper process and have it load and mesh the clipart while torch is imported
+    (:mod:`flexiclip.train.early_build`); a resumed run reads its options from its folder, so
+    its helper only writes."""
+    from flexiclip.train.early_build import EarlyBuild
+
+    return EarlyBuild.start(vars(args), build=not args.resume)
+
+
+def run(args: argparse.Namespace, early: EarlyBuild | None = None) -> int:
+    """Run ``flexiclip animate``; returns the exit status (``early``: :func:`start_early`'s)."""
     from flexiclip.api import animate, resume_config
     from flexiclip.hardware import apply_threads
     from flexiclip.train.config import RunConfig
@@ -133,7 +143,7 @@ def run(args: argparse.Namespace) -> int:
         print("flexiclip: note: --model tiny-random is a tiny random network; the motion it gives is "
               "meaningless (for tests and smoke runs)", file=sys.stderr)
     t0 = time.perf_counter()
-    result = animate(cfg, replace=args.overwrite, resume=args.resume, progress=not args.no_progress)
+    result = animate(cfg, replace=args.overwrite, resume=args.resume, progress=not args.no_progress, early=early)
     note_kept(result.kept_files)
     if result.rig:
         print(result.rig)

@@ -16,9 +16,13 @@ import argparse
 import sys
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from flexiclip.commands.options import add_threads_option
 from flexiclip.examples import example_path
+
+if TYPE_CHECKING:
+    from flexiclip.train.early_build import EarlyBuild
 
 HELP = "offline demo on the bundled example character"
 DEMO_PROMPT = "a cheerful boy waves hello"
@@ -49,8 +53,16 @@ def demo_config(out: Path, steps: int | None = None, frames: int | None = None,
     return cfg
 
 
-def run(args: argparse.Namespace) -> int:
-    """Run the demo into ``args.out``; returns the exit status."""
+def start_early(args: argparse.Namespace) -> EarlyBuild | None:
+    """Fork the helper process and have it load and mesh Pip while torch is imported
+    (:mod:`flexiclip.train.early_build`)."""
+    from flexiclip.train.early_build import EarlyBuild
+
+    return EarlyBuild.start({"clipart": str(example_path("pip.svg")), "size": args.size or 256})
+
+
+def run(args: argparse.Namespace, early: EarlyBuild | None = None) -> int:
+    """Run the demo into ``args.out``; returns the exit status (``early``: :func:`start_early`'s)."""
     from flexiclip.api import animate
     from flexiclip.commands.animate import note_kept
     from flexiclip.errors import InputError
@@ -67,7 +79,7 @@ def run(args: argparse.Namespace) -> int:
     print(f"FlexiClip demo: animating the bundled character Pip ({cfg.frames} frames, {cfg.size} px, "
           f"{cfg.optim.steps} steps, CPU) into {out}/", file=sys.stderr)
     t0 = time.perf_counter()
-    result = animate(cfg, replace=True, progress=True)  # an earlier demo is replaced as a whole
+    result = animate(cfg, replace=True, progress=True, early=early)  # an earlier demo is replaced as a whole
     note_kept(result.kept_files)
     print(f"done in {time.perf_counter() - t0:.0f} s: {out}/animation.gif, {out}/animation.mp4, "
           f"{out}/animation.svg (open in a browser), {out}/contact_sheet.png")

@@ -13,7 +13,7 @@ import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
 from flexiclip.clipart.clipart import Clipart
-from flexiclip.export.raster import to_uint8_frames
+from flexiclip.export.raster import PNG_COMPRESS_LEVEL, to_uint8_frames
 from flexiclip.io_utils import atomic_write
 from flexiclip.mesh.mesh import Mesh
 
@@ -54,7 +54,7 @@ def contact_sheet(frames: np.ndarray, path: Path, columns: int = 6, gap: int = 4
         box = draw.textbbox((x + 3, y + 2), label, font=font)
         draw.rectangle((box[0] - 2, box[1] - 1, box[2] + 2, box[3] + 1), fill=(255, 255, 255))
         draw.text((x + 3, y + 2), label, fill=(0, 0, 0), font=font)
-    return atomic_write(Path(path), lambda p: sheet.save(p, format="PNG"))
+    return atomic_write(Path(path), lambda p: sheet.save(p, format="PNG", compress_level=PNG_COMPRESS_LEVEL))
 
 
 #: Nine samples of matplotlib's ``viridis`` colour map (0 → 1), interpolated linearly.
@@ -162,7 +162,7 @@ def trajectory_plot(
         draw.text((bx + bar_w + 4 * ss, y), label, fill=(0, 0, 0), font=font)
     draw.text((bx + bar_w + 4 * ss, top + plot_h // 2 - 6 * ss), "frame", fill=(0, 0, 0), font=font)
     final = image.resize((image.width // ss, image.height // ss), Image.Resampling.LANCZOS)
-    return atomic_write(Path(path), lambda p: final.save(p, format="PNG"))
+    return atomic_write(Path(path), lambda p: final.save(p, format="PNG", compress_level=PNG_COMPRESS_LEVEL))
 
 
 def composite_over_white(texture: np.ndarray) -> np.ndarray:

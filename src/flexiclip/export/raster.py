@@ -48,6 +48,10 @@ def _video_frames(frames: np.ndarray, fps: float) -> np.ndarray:
     return to_rgba_frames(frames)
 
 
+#: zlib level of the PNG files a run writes (frames, previews). Pillow's default, 6, took 0.124 s
+#: for 24 frames of 256² against 0.055 s at 1, for files 9 % larger (370 against 405 kB).
+PNG_COMPRESS_LEVEL = 1
+
 #: Alpha (0–255) below which a GIF pixel is transparent.
 GIF_ALPHA_CUTOFF = 128
 
@@ -77,7 +81,7 @@ def write_png_frames(rgb: np.ndarray, folder: Path) -> list[Path]:
     paths = []
     for i, frame in enumerate(frames):
         path = folder / _frame_name(i, len(frames), "png")
-        atomic_write(path, partial(Image.fromarray(frame).save, format="PNG"))
+        atomic_write(path, partial(Image.fromarray(frame).save, format="PNG", compress_level=PNG_COMPRESS_LEVEL))
         paths.append(path)
     return paths
 

@@ -14,7 +14,7 @@ import logging
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 import torch
@@ -25,16 +25,19 @@ from flexiclip.export.lottie.document import write_lottie
 
 from flexiclip.export.background import composite
 from flexiclip.export.previews import composite_over_white, contact_sheet, trajectory_plot
-from flexiclip.export.raster import rasterize_svg_frames, write_gif, write_mp4, write_png_frames
+from flexiclip.export.raster import (PNG_COMPRESS_LEVEL, rasterize_svg_frames, write_gif, write_mp4,
+                                     write_png_frames)
 from flexiclip.export.svg.frames import frame_svg_strings, write_frame_texts, write_svg_frames
 from flexiclip.export.svg.rasterize import rasterize_frame_texts
 from flexiclip.export.webp import write_webp
+from flexiclip.helper_process import HelperJob, HelperLost, HelperProcess
 from flexiclip.io_utils import atomic_write, atomic_write_text, inside, run_concurrently
 from flexiclip.mesh.mesh import Mesh
 from flexiclip.mesh.mesh_io import save_mesh_npz
 from flexiclip.render.mesh_renderer import MeshRenderer
 from flexiclip.render.render_config import RenderConfig
 from flexiclip.rig.rig_json import save_rig_json
+from flexiclip.runs.helper_share import SHARED_KINDS, write_frames_gif_webp
 from flexiclip.runs.layout import (ANIMATION_FILES, CONTACT_SHEET, FRAMES, MESH, MESHES, REST, RIG, TRAJECTORIES,
                                    TRAJECTORY_PLOT)
 
@@ -144,14 +147,17 @@ def write_exports(cfg: RunSettings, clipart: Clipart, mesh: Mesh, vertices: np.n
 
 
 def write_raster_exports(cfg: RunSettings, frames: np.ndarray | None, out: Path,
-                         kinds: Sequence[str] = EXPORT_KINDS) -> dict[str, Path]:
-    """The raster ``kinds`` of :func:`write_exports` (and ``frames/*.png``); nothing without ``frames``.
+                         kinds: Sequence[str] = EXPORT_KINDS, png_frames: bool = True) -> dict[str, Path]:
+    """The raster ``kinds`` of :func:`write_exports` (and, with ``png_frames``, ``frames/*.png``);
+    nothing without ``frames``.
 
     The MP4's frames are fed to ffmpeg, which encodes in a process of its own, from a thread; the
     other encoders (zlib, Pillow's quantisation, libwebp) hold the GIL and run one after another
     in the calling thread (what :func:`write_run_folder` wants: see its comment).
     """
     writers = raster_writers(cfg, frames, out, kinds)
+    if not png_frames:
+        writers.pop("frames", None)
     fed = [writers.pop("mp4")] if "mp4" in writers else []
 
     def in_turn() -> list[tuple[str, Path] | None]:
@@ -210,7 +216,7 @@ def write_vector_exports(cfg: RunSettings, clipart: Clipart, mesh: Mesh, vertice
 
 @torch.no_grad()
 def write_run_folder(cfg: RunSettings, clipart: Clipart, mesh: Mesh, vertices: torch.Tensor, keypoints: np.ndarray,
-                     out: Path, hq_scale: int = 0) -> RunOutputs:
+                     out: Path, hq_scale: int = 0, helper: HelperProcess | None = None) -> RunOutputs:
     """Render the final motion and write frames, videos, vector files, previews and data.
 
     Parameters
@@ -228,31 +234,111 @@ def write_run_folder(cfg: RunSettings, clipart: Clipart, mesh: Mesh, vertices: t
     hq_scale : int
         If > 0 (and the clipart is vector), also write ``animation_hq.mp4`` rasterised
         from the vector frames by resvg at ``hq_scale × size`` pixels.
+    helper : HelperProcess, optional
+        A second process (:mod:`flexiclip.helper_process`): it draws the first half of the
+        frames while this one draws the rest, then writes the PNG frames, the WebP and the
+        contact sheet while this one writes the rest. Without it (or when it is lost) all is
+        written here, one writer after another.
     """
     out = Path(out)
     verts = vertices.to("cpu", torch.float64).numpy()
     texts = export_frame_texts(clipart, mesh, verts, cfg.size)  # made once: the SVG frames and their pictures
-    traj = inside(out, TRAJECTORIES)
-
-    from PIL import Image
-
+    if helper is not None:
+        frames = _frames_beside(helper, cfg, clipart, mesh, vertices, texts)
+        background = getattr(cfg, "background", None)
+        share = _submit_or_none(helper, write_frames_gif_webp, frames, out, cfg.fps, background)
+        log.info("the helper process (pid %d) drew half of the frames and writes %s", helper.pid,
+                 "the PNG frames, GIF and WebP" if share is not None else "nothing: it ended")
+        try:  # the MP4, vector files, previews and data here, as the helper writes its share
+            written = _write_rest(cfg, clipart, mesh, verts, texts, frames, keypoints, out, hq_scale,
+                                  kinds=tuple(k for k in EXPORT_KINDS if k not in SHARED_KINDS))
+        finally:
+            shared = _share_result(share, frames, out, cfg.fps, background)
+        return _outputs({**written, **shared}, out)
     # one after another: these writers hold the GIL, and side by side in threads with the previews
     # (or in forked children) they took longer (benchmarks/README.md, "Twelfth round")
-    vectors = write_vector_exports(cfg, clipart, mesh, verts, out, hq_scale=hq_scale, frame_texts=texts)
     frames = render_export_frames(cfg, clipart, mesh, vertices, texts)
-    rasters = write_raster_exports(cfg, frames, out)  # (the MP4 from a thread, as ffmpeg encodes it)
-    shown = composite(frames, (255, 255, 255))  # the previews, on white
-    sheet = contact_sheet(shown, inside(out, CONTACT_SHEET))
-    trajectory_plot(shown[0], keypoints, inside(out, TRAJECTORY_PLOT), edges=clipart.rig.edges)
-    rest = (composite_over_white(clipart.texture) * 255 + 0.5).astype(np.uint8)
-    atomic_write(inside(out, REST), lambda p: Image.fromarray(rest).resize(
-        (cfg.size, cfg.size), Image.Resampling.LANCZOS).save(p, format="PNG"))
-    atomic_write_text(traj, json.dumps({"fps": cfg.fps, "size": [cfg.size, cfg.size],
-                                        "keypoints": np.round(keypoints, 4).tolist()}))
-    atomic_write(inside(out, MESHES), lambda p: np.savez_compressed(
-        p, vertices=verts, faces=mesh.faces, rest=mesh.vertices))
-    atomic_write(inside(out, MESH), lambda p: save_mesh_npz(mesh, p))
-    atomic_write(inside(out, RIG), lambda p: save_rig_json(clipart.rig, p, clipart.size))
-    written = {**rasters, **vectors}
-    return RunOutputs(written["gif"], written["mp4"], written.get("svg"), Path(sheet), traj, written.get("lottie"),
-                      written.get("hq"), written.get("webp"))
+    return _outputs(_write_rest(cfg, clipart, mesh, verts, texts, frames, keypoints, out, hq_scale), out)
+
+
+def _frames_beside(helper: HelperProcess, cfg: RunSettings, clipart: Clipart, mesh: Mesh, vertices: torch.Tensor,
+                   texts: Sequence[str] | None) -> np.ndarray:
+    """The export frames, the helper drawing the first half of a vector clipart's (:func:`render_export_frames`)."""
+    half = len(texts) // 2 if texts is not None else 0
+    drawn = None
+    if texts is not None and half:
+        drawn = _submit_or_none(helper, rasterize_frame_texts, texts[:half], cfg.size)
+    mine = render_export_frames(cfg, clipart, mesh, vertices[half:], None if texts is None else texts[half:])
+    if not half:
+        return mine
+    first = None
+    if drawn is not None:
+        try:
+            first = drawn.result()
+        except HelperLost:
+            pass
+    if first is None:
+        assert texts is not None
+        first = rasterize_frame_texts(texts[:half], cfg.size)
+    return np.concatenate([first, mine])
+
+
+def _submit_or_none(helper: HelperProcess, fn: Callable[..., Any], *args: Any) -> HelperJob | None:
+    try:
+        return helper.submit(fn, *args)
+    except HelperLost:
+        return None
+
+
+def _share_result(share: HelperJob | None, frames: np.ndarray, out: Path, fps: float,
+                  background: str | None) -> dict[str, Path]:
+    """The helper's share of the writers once written (here, when the helper was lost)."""
+    if share is not None:
+        try:
+            result: dict[str, Path] = share.result()
+            return result
+        except HelperLost:
+            log.info("the helper process ended: writing its share of the outputs here")
+    return write_frames_gif_webp(frames, out, fps, background)
+
+
+def _outputs(written: dict[str, Path], out: Path) -> RunOutputs:
+    return RunOutputs(written["gif"], written["mp4"], written.get("svg"), Path(written["contact_sheet"]),
+                      inside(out, TRAJECTORIES), written.get("lottie"), written.get("hq"), written.get("webp"))
+
+
+def _write_rest(cfg: RunSettings, clipart: Clipart, mesh: Mesh, verts: np.ndarray, texts: Sequence[str] | None,
+                frames: np.ndarray, keypoints: np.ndarray, out: Path, hq_scale: int,
+                kinds: Sequence[str] = EXPORT_KINDS) -> dict[str, Path]:
+    """The files of :func:`write_run_folder` but for the helper's share: the vector files, the
+    raster ``kinds`` (and, with all of them, the PNG frames), the previews, the data files.
+
+    The MP4 is fed to ffmpeg from a thread from the start; the rest is written one after
+    another meanwhile (they hold the GIL), the encoders in between the vector files and the previews.
+    """
+    from PIL import Image
+
+    writers = raster_writers(cfg, frames, out, kinds)
+    if not set(RASTER_KINDS) <= set(kinds):
+        writers.pop("frames", None)
+    fed = [writers.pop("mp4")] if "mp4" in writers else []
+
+    def in_turn() -> dict[str, Path]:
+        vectors = write_vector_exports(cfg, clipart, mesh, verts, out, hq_scale=hq_scale, frame_texts=texts)
+        written = dict(r for r in (write() for write in writers.values()) if r is not None)
+        shown = composite(frames, (255, 255, 255))  # the previews, on white
+        written["contact_sheet"] = contact_sheet(shown, inside(out, CONTACT_SHEET))
+        trajectory_plot(shown[0], keypoints, inside(out, TRAJECTORY_PLOT), edges=clipart.rig.edges)
+        rest = (composite_over_white(clipart.texture) * 255 + 0.5).astype(np.uint8)
+        atomic_write(inside(out, REST), lambda p: Image.fromarray(rest).resize(
+            (cfg.size, cfg.size), Image.Resampling.LANCZOS).save(p, format="PNG", compress_level=PNG_COMPRESS_LEVEL))
+        atomic_write_text(inside(out, TRAJECTORIES), json.dumps({"fps": cfg.fps, "size": [cfg.size, cfg.size],
+                                                                 "keypoints": np.round(keypoints, 4).tolist()}))
+        atomic_write(inside(out, MESHES), lambda p: np.savez_compressed(
+            p, vertices=verts, faces=mesh.faces, rest=mesh.vertices))
+        atomic_write(inside(out, MESH), lambda p: save_mesh_npz(mesh, p))
+        atomic_write(inside(out, RIG), lambda p: save_rig_json(clipart.rig, p, clipart.size))
+        return {**written, **vectors}
+
+    done, *mp4 = run_concurrently(in_turn, *fed)
+    return {**done, **dict(r for r in mp4 if r is not None)}

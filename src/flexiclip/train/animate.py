@@ -22,6 +22,7 @@ from flexiclip.runs.write import RunOutputs, write_run_folder
 from flexiclip.train.components import Components, build_components
 from flexiclip.train.config import RunConfig
 from flexiclip.train.config_io import save_config
+from flexiclip.train.early_build import EarlyBuild
 from flexiclip.train.motion_rerun import EARLY_STEP, Reruns, clearly_broken, may_rerun, rerun_config
 from flexiclip.train.trainer import StepCallback, Trainer, TrainResult
 
@@ -115,12 +116,15 @@ class _EarlyJudge:
 
 
 def _optimise(run: RunConfig, device: str, out: Path, resume: bool, progress: bool,
-              callback: StepCallback | None, judge: _EarlyJudge | None = None) -> tuple[Components, TrainResult]:
+              callback: StepCallback | None, judge: _EarlyJudge | None = None,
+              early: EarlyBuild | None = None) -> tuple[Components, TrainResult]:
     """Build the components of ``run`` and optimise them into ``out`` (steps 1–3 of :func:`animate`).
 
-    ``judge`` (a fresh run of a built-in motion) is given the components and wraps ``callback``.
+    ``judge`` (a fresh run of a built-in motion) is given the components and wraps ``callback``;
+    ``early`` may hold the clipart and mesh, built in the helper process.
     """
-    components = build_components(run)
+    prepared = early.take(run.clipart_spec()) if early is not None else None
+    components = build_components(run, *(prepared or ()))
     if judge is not None:
         judge.c = components
         callback = judge
@@ -141,7 +145,8 @@ def _optimise(run: RunConfig, device: str, out: Path, resume: bool, progress: bo
 
 
 def animate(cfg: RunConfig, resume: bool = False, progress: bool = True, hq_scale: int | None = None,
-            out_dir: Path | None = None, callback: StepCallback | None = None) -> AnimateResult:
+            out_dir: Path | None = None, callback: StepCallback | None = None,
+            early: EarlyBuild | None = None) -> AnimateResult:
     """Build the components, optimise, and write the run folder ``cfg.out``.
 
     1. Validate and resolve the config (:meth:`RunConfig.resolve`) and build clipart,
@@ -166,6 +171,8 @@ def animate(cfg: RunConfig, resume: bool = False, progress: bool = True, hq_scal
     still names ``cfg.out``). ``callback(step, total_steps, record)`` is called after
     every optimisation step (progress in a web page; an exception it raises stops the run).
     ``config.yaml`` keeps the device as asked (``auto`` picks again when the run is resumed).
+    ``early`` (the console script's :class:`~flexiclip.train.early_build.EarlyBuild`) may hold the
+    clipart and mesh, built while torch was imported, and draws half of the export frames.
     """
     if hq_scale is not None:
         cfg.hq_scale = hq_scale
@@ -175,7 +182,7 @@ def animate(cfg: RunConfig, resume: bool = False, progress: bool = True, hq_scal
     while True:
         judge = None if resume else _EarlyJudge(run, reruns, callback)
         try:
-            components, result = _optimise(run, cfg.device, out, resume, progress, callback, judge)
+            components, result = _optimise(run, cfg.device, out, resume, progress, callback, judge, early)
         except _Rerun as again:  # a built-in motion's try clearly broke early: the next one
             run = again.config
             continue
@@ -197,6 +204,6 @@ def animate(cfg: RunConfig, resume: bool = False, progress: bool = True, hq_scal
         framed = dataclasses.replace(components.key_poses, poses=components.key_poses.poses * scale + offset)
         atomic_write_text(out / KEYFRAMES, json.dumps(framed.to_json(run.size), indent=1) + "\n")
     outputs = write_run_folder(run, components.clipart, components.mesh, vertices, keypoints, out,
-                               hq_scale=run.hq_scale)
+                               hq_scale=run.hq_scale, helper=None if early is None else early.helper)
     return AnimateResult(result.steps_done, result.seconds, result.final_losses, outputs,
                          rig_line(components.clipart.rig))

@@ -11,7 +11,6 @@ import numpy as np
 import torch
 
 from flexiclip.clipart.clipart import Clipart
-from flexiclip.clipart.load import load
 from flexiclip.deform.arap import ARAPDeformer
 from flexiclip.deform.poisson_solver import DEFAULT_CONSTRAINT_WEIGHT, PoissonSolver
 from flexiclip.errors import require_extra
@@ -137,10 +136,7 @@ def trajectory_shape(cfg: RunConfig, key: KeyPoses | None) -> tuple[int, bool]:
 
 def load_clipart_for(cfg: RunConfig) -> Clipart:
     """Load the clipart with the rig options of ``cfg``."""
-    opt = lambda v: None if v is None else Path(v)  # noqa: E731
-    return load(Path(cfg.clipart), size=cfg.size, keypoints=opt(cfg.keypoints), skeleton=opt(cfg.skeleton),
-                layers=opt(cfg.layers), rig=opt(cfg.rig), auto_rig_only=cfg.auto_rig,
-                max_svg_bytes=int(cfg.max_svg_mb * 1e6), max_path_commands=cfg.max_path_commands)
+    return cfg.clipart_spec().load()
 
 
 def build_motion(cfg: RunConfig, clipart: Clipart, mesh: Mesh, device: torch.device,
@@ -215,16 +211,19 @@ def training_render_config(cfg: RunConfig) -> RenderConfig:
     return dataclasses.replace(cfg.render, size=int(coarse))
 
 
-def build_components(cfg: RunConfig, clipart: Clipart | None = None) -> Components:
-    """Load the clipart (unless given), mesh it and build motion, renderer and guidance.
+def build_components(cfg: RunConfig, clipart: Clipart | None = None, mesh: Mesh | None = None) -> Components:
+    """Load the clipart (unless given), mesh it (unless given) and build motion, renderer and guidance.
 
     ``cfg`` is validated and resolved first (:meth:`RunConfig.resolve`): a ``motion``
-    builds keyframes guidance, ``auto`` picks the device.
+    builds keyframes guidance, ``auto`` picks the device. A given ``mesh`` must be the one
+    :func:`~flexiclip.mesh.build_mesh.build_mesh` makes of ``clipart`` with ``cfg.mesh``
+    (:class:`~flexiclip.train.early_build.EarlyBuild` built both in the helper process).
     """
     cfg = cfg.resolve()
     device = resolve_device(cfg.device)
-    clipart = clipart if clipart is not None else load_clipart_for(cfg)
-    mesh = build_mesh(clipart, cfg.mesh)
+    if clipart is None:
+        clipart, mesh = load_clipart_for(cfg), None
+    mesh = mesh if mesh is not None else build_mesh(clipart, cfg.mesh)
     renderer = MeshRenderer.from_clipart(clipart, mesh, training_render_config(cfg)).to(device)
     key = resolve_key_poses(cfg, clipart, mesh)
     motion = build_motion(cfg, clipart, mesh, device, key)

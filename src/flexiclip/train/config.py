@@ -29,6 +29,7 @@ from flexiclip.motion.presets.parts import parse_part
 from flexiclip.motion.temporal_correction import TemporalConfig
 from flexiclip.motion.trajectory_mlp import TrajectoryConfig
 from flexiclip.render.render_config import RenderConfig
+from flexiclip.train.early_build import ClipartSpec
 from flexiclip.train.options import apply_options
 
 DEFAULT_MODEL = "ali-vilab/text-to-video-ms-1.7b"
@@ -341,6 +342,11 @@ class RunConfig:
             check_motion_file(self.motion, self.motion_part, self.motion_range)
         elif self.motion_range is not None or self.motion_retarget is not None:
             raise InputError("--motion-range and --retarget apply to a motion file: give it with --motion FILE")
+
+    def clipart_spec(self) -> ClipartSpec:
+        """What the clipart and its mesh are built from (:func:`~flexiclip.train.components.load_clipart_for`)."""
+        return ClipartSpec(self.clipart, self.size, self.keypoints, self.skeleton, self.layers, self.rig, self.auto_rig,
+                           self.max_svg_mb, self.max_path_commands, self.mesh)
 
     def resolve(self) -> RunConfig:
         """Validate, and return a copy with the implied values filled in.
