@@ -73,6 +73,19 @@ def test_close_cuts_a_running_job_short(helper) -> None:
     helper.close()  # twice is fine
 
 
+def test_a_write_cut_short_leaves_no_temporary_file(helper, tmp_path) -> None:
+    started = tmp_path / "started"
+    helper.submit(jobs.slow_write, str(tmp_path / "out.png"), str(started))
+    deadline = time.monotonic() + 30
+    while not started.exists() and time.monotonic() < deadline:
+        time.sleep(0.01)
+    assert len(list(tmp_path.glob(".out.tmp-*"))) == 1
+    t0 = time.monotonic()
+    helper.close()
+    assert time.monotonic() - t0 < 5.0
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["started"]
+
+
 def test_turned_off_by_the_environment(monkeypatch) -> None:
     monkeypatch.setenv(ENV, "0")
     assert HelperProcess.fork() is None

@@ -26,6 +26,7 @@ import os
 import pickle
 import signal
 import sys
+import time
 import traceback
 import warnings
 from collections.abc import Callable
@@ -37,6 +38,8 @@ from flexiclip.errors import FlexiClipError
 
 #: Environment variable that turns the helper off (``0``).
 ENV = "FLEXICLIP_HELPER"
+#: Seconds :meth:`HelperProcess.close` waits for a job it cut short to unwind before killing it.
+CLOSE_WAIT_S = 2.0
 
 
 class HelperLost(RuntimeError):
@@ -107,8 +110,7 @@ class HelperProcess:
     def fork(cls) -> HelperProcess | None:
         """Fork the helper; ``None`` where there is none to have (not Linux, ``FLEXICLIP_HELPER=0``,
         one CPU, or the fork failed)."""
-        if (not sys.platform.startswith("linux") or os.environ.get(ENV, "1") == "0"
-                or (os.cpu_count() or 1) < 2):
+        if not sys.platform.startswith("linux") or os.environ.get(ENV, "1") == "0" or _usable_cpus() < 2:
             return None
         ours, theirs = Pipe()
         try:
@@ -165,20 +167,41 @@ class HelperProcess:
 
     def close(self) -> None:
         """End the helper and reap it; safe to call twice. A job still running, whose answer
-        nobody will read, is cut short (the helper is killed)."""
+        nobody will read, is cut short: ``SIGTERM`` unwinds it (its ``finally`` blocks run), and
+        after :data:`CLOSE_WAIT_S` ``SIGKILL`` ends it."""
         if self._closed:
             return
         self._closed = True
-        if self._pending is not None and not self._pending.done:
-            try:
-                os.kill(self.pid, signal.SIGKILL)
-            except ProcessLookupError:
-                pass
+        running = self._pending is not None and not self._pending.done
+        if running:  # SIGTERM ends the job as an exception would: its temporary files are removed
+            _signal(self.pid, signal.SIGTERM)
         self._conn.close()  # the helper's end of file: it returns
-        try:
-            os.waitpid(self.pid, 0)
-        except ChildProcessError:
-            pass
+        deadline = time.monotonic() + (CLOSE_WAIT_S if running else 60.0)
+        while True:
+            try:
+                if os.waitpid(self.pid, os.WNOHANG)[0]:
+                    return
+            except ChildProcessError:
+                return
+            if time.monotonic() > deadline:  # stuck in a long C call: killed
+                _signal(self.pid, signal.SIGKILL)
+                deadline = float("inf")
+            time.sleep(0.002)
+
+
+def _signal(pid: int, sig: int) -> None:
+    try:
+        os.kill(pid, sig)
+    except ProcessLookupError:
+        pass
+
+
+def _usable_cpus() -> int:
+    """CPUs this process may run on (its affinity mask, where the platform has one)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:
+        return os.cpu_count() or 1
 
 
 class _Collect(logging.Handler):
@@ -206,9 +229,14 @@ def _portable(exc: BaseException) -> BaseException:
                             + "".join(traceback.format_exception(exc)))
 
 
+def _exit_on_term(signum: int, frame: object) -> None:
+    raise SystemExit(1)
+
+
 def _serve(conn: Connection) -> None:
     """The helper's loop: run each job received, send back its answer, until ``None`` or end of file."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the command's; the closed pipe ends us
+    signal.signal(signal.SIGTERM, _exit_on_term)  # a job cut short unwinds (atomic writes clean up)
     root = logging.getLogger()
     collect = _Collect()
     root.handlers = [collect]

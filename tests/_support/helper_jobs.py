@@ -43,3 +43,17 @@ def die() -> None:
 
 def unpicklable_result() -> object:
     return lambda: None
+
+
+def slow_write(path: str, started: str) -> None:
+    """Write ``path`` atomically, slowly: ``started`` appears once the temporary file is there."""
+    from pathlib import Path
+
+    from flexiclip.io_utils import atomic_write
+
+    def write(tmp: Path) -> None:
+        tmp.write_text("partial")
+        Path(started).write_text("yes")
+        time.sleep(30)
+
+    atomic_write(Path(path), write)

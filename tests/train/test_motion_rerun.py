@@ -171,3 +171,31 @@ def test_animate_starts_the_next_try_when_the_first_is_clearly_broken_early(tmp_
     assert result.steps_done == 5 and steps[-5:] == [1, 2, 3, 4, 5]  # the next try trained in full
     saved = (tmp_path / "run" / "config.yaml").read_text(encoding="utf-8")
     assert "motion_amplitude: 0.8" in saved and "motion_fit: false" in saved
+
+
+def test_a_rerun_reuses_the_tries_clipart_and_mesh(tmp_path, monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    """A rerun changes the motion only: its try is built on the first try's clipart and mesh."""
+    import flexiclip.train.animate as animate_module
+    import flexiclip.train.components as components_module
+    from tests._support.runs import tiny_config
+
+    built: list[str] = []
+    for name in ("load_clipart_for", "build_mesh"):
+        real_build = getattr(components_module, name)
+        monkeypatch.setattr(components_module, name,
+                            lambda *a, _f=real_build, _n=name: (built.append(_n), _f(*a))[1])
+    monkeypatch.setattr(animate_module, "clearly_broken", lambda v, m: False)
+    real, calls, meshes = animate_module.rerun_config, [], []
+
+    def judged(*a):  # type: ignore[no-untyped-def]  # the first try's clip is broken (3x wide)
+        calls.append(1)
+        meshes.append(a[5])
+        return real(*a[:4], a[4] * [3.0, 1.0], *a[5:]) if len(calls) == 1 else real(*a)
+
+    monkeypatch.setattr(animate_module, "rerun_config", judged)
+    cfg = tiny_config(tmp_path / "run", size=64, frames=8, face_area=0.004, motion="sway")
+    cfg.optim.steps = 4
+    animate_module.animate(cfg, progress=False)
+    assert len(calls) == 2 and meshes[0] is meshes[1]  # two tries, one mesh
+    assert built == ["load_clipart_for", "build_mesh"]
+    assert "motion_amplitude: 0.8" in (tmp_path / "run" / "config.yaml").read_text(encoding="utf-8")

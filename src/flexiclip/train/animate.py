@@ -12,7 +12,9 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from flexiclip.clipart.clipart import Clipart
 from flexiclip.deform.flip_free_refine import flip_free_refine
+from flexiclip.mesh.mesh import Mesh
 from flexiclip.render.canvas_fit import canvas_fit, content_fit
 from flexiclip.rig.rig import rig_line
 from flexiclip.io_utils import atomic_write_text
@@ -22,7 +24,7 @@ from flexiclip.runs.write import RunOutputs, write_run_folder
 from flexiclip.train.components import Components, build_components
 from flexiclip.train.config import RunConfig
 from flexiclip.train.config_io import save_config
-from flexiclip.train.early_build import EarlyBuild
+from flexiclip.train.early_build import ClipartSpec, EarlyBuild
 from flexiclip.train.motion_rerun import EARLY_STEP, Reruns, clearly_broken, may_rerun, rerun_config
 from flexiclip.train.trainer import StepCallback, Trainer, TrainResult
 
@@ -71,6 +73,10 @@ def final_motion(cfg: RunConfig, c: Components) -> tuple[torch.Tensor, np.ndarra
     return final, keypoints, (scale, offset)
 
 
+#: The clipart and mesh of a try, and the spec they were built from.
+_Built = tuple[ClipartSpec, Clipart, Mesh]
+
+
 class _Rerun(Exception):
     """A try judged early (:class:`_EarlyJudge`): train ``config`` instead."""
 
@@ -117,13 +123,18 @@ class _EarlyJudge:
 
 def _optimise(run: RunConfig, device: str, out: Path, resume: bool, progress: bool,
               callback: StepCallback | None, judge: _EarlyJudge | None = None,
-              early: EarlyBuild | None = None) -> tuple[Components, TrainResult]:
+              early: EarlyBuild | None = None, built: _Built | None = None) -> tuple[Components, TrainResult]:
     """Build the components of ``run`` and optimise them into ``out`` (steps 1–3 of :func:`animate`).
 
     ``judge`` (a fresh run of a built-in motion) is given the components and wraps ``callback``;
-    ``early`` may hold the clipart and mesh, built in the helper process.
+    the clipart and mesh are an earlier try's (``built``) or the helper process's (``early``)
+    where they were built from the same :class:`~flexiclip.train.early_build.ClipartSpec`.
     """
-    prepared = early.take(run.clipart_spec()) if early is not None else None
+    spec = run.clipart_spec()
+    if built is not None and built[0] == spec:
+        prepared: tuple[Clipart, Mesh] | None = built[1:]
+    else:
+        prepared = early.take(spec) if early is not None else None
     components = build_components(run, *(prepared or ()))
     if judge is not None:
         judge.c = components
@@ -179,13 +190,17 @@ def animate(cfg: RunConfig, resume: bool = False, progress: bool = True, hq_scal
     run = cfg.resolve()
     out = Path(run.out if out_dir is None else out_dir)
     reruns = Reruns(run.motion_amplitude, run.motion_part)
+    built: _Built | None = None  # the clipart and mesh of the try before (a rerun changes neither)
     while True:
         judge = None if resume else _EarlyJudge(run, reruns, callback)
         try:
-            components, result = _optimise(run, cfg.device, out, resume, progress, callback, judge, early)
+            components, result = _optimise(run, cfg.device, out, resume, progress, callback, judge, early, built)
         except _Rerun as again:  # a built-in motion's try clearly broke early: the next one
+            if judge is not None and judge.c is not None:
+                built = (run.clipart_spec(), judge.c.clipart, judge.c.mesh)
             run = again.config
             continue
+        built = (run.clipart_spec(), components.clipart, components.mesh)
         vertices, keypoints, (scale, offset) = final_motion(run, components)
         key = components.key_poses
         rerun = None
