@@ -104,3 +104,18 @@ def test_a_run_folder_has_transparent_frames_and_an_animated_webp(pip_run: Path)
         assert im.mode == "RGBA" and im.n_frames == len(frames)
     with Image.open(pip_run / "animation.gif") as im:
         assert im.info.get("transparency") is not None  # the default background is transparent
+
+
+@pytest.mark.parametrize("colour", [(255, 255, 255), (0, 0, 0), (10, 200, 31)])
+def test_composite_is_the_float_formula_at_every_alpha_and_value(colour) -> None:
+    from flexiclip.export.background import composite
+
+    pairs = np.zeros((2, 256, 256, 4), dtype=np.uint8)  # pixel (alpha, value) of each channel
+    pairs[..., 3] = np.arange(256)[:, None]
+    pairs[0, ..., :3] = np.arange(256)[None, :, None]
+    pairs[1, ..., :3] = np.arange(256)[None, ::-1, None]
+    a = pairs[..., 3:].astype(np.float32) / 255.0
+    formula = np.rint(pairs[..., :3].astype(np.float32) * a + np.asarray(colour, np.float32) * (1.0 - a))
+    assert np.array_equal(composite(pairs, colour), formula.astype(np.uint8))
+    rgb = pairs[..., :3]
+    assert np.array_equal(composite(rgb, colour), rgb)  # RGB frames come back unchanged

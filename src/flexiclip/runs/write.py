@@ -23,7 +23,7 @@ from flexiclip.clipart.clipart import Clipart
 from flexiclip.export.svg.animated import write_animated_svg
 from flexiclip.export.lottie.document import write_lottie
 
-from flexiclip.export.background import composite
+from flexiclip.export.background import composite, parse_background
 from flexiclip.export.previews import composite_over_white, contact_sheet, trajectory_plot
 from flexiclip.export.raster import (PNG_COMPRESS_LEVEL, rasterize_svg_frames, write_gif, write_mp4,
                                      write_png_frames)
@@ -42,6 +42,9 @@ from flexiclip.runs.layout import (ANIMATION_FILES, CONTACT_SHEET, FRAMES, MESH,
                                    TRAJECTORY_PLOT)
 
 log = logging.getLogger(__name__)
+
+#: The previews' background (and the MP4's, unless ``--background`` gives another colour).
+WHITE = (255, 255, 255)
 
 
 class RunSettings(Protocol):
@@ -321,12 +324,16 @@ def _write_rest(cfg: RunSettings, clipart: Clipart, mesh: Mesh, verts: np.ndarra
     writers = raster_writers(cfg, frames, out, kinds)
     if not set(RASTER_KINDS) <= set(kinds):
         writers.pop("frames", None)
+    shown = composite(frames, WHITE)  # the previews, on white
+    background = getattr(cfg, "background", None)
+    if "mp4" in writers and parse_background(background).colour == WHITE:  # its frames are these
+        writers["mp4"] = lambda: ("mp4", write_mp4(shown, inside(out, ANIMATION_FILES["mp4"]), cfg.fps,
+                                                   background=background))
     fed = [writers.pop("mp4")] if "mp4" in writers else []
 
     def in_turn() -> dict[str, Path]:
         vectors = write_vector_exports(cfg, clipart, mesh, verts, out, hq_scale=hq_scale, frame_texts=texts)
         written = dict(r for r in (write() for write in writers.values()) if r is not None)
-        shown = composite(frames, (255, 255, 255))  # the previews, on white
         written["contact_sheet"] = contact_sheet(shown, inside(out, CONTACT_SHEET))
         trajectory_plot(shown[0], keypoints, inside(out, TRAJECTORY_PLOT), edges=clipart.rig.edges)
         rest = (composite_over_white(clipart.texture) * 255 + 0.5).astype(np.uint8)
