@@ -17,6 +17,7 @@ from flexiclip.mesh.tip_handles import tip_handles
 from flexiclip.rig.body_labels import body_of
 from flexiclip.mesh.barycentric_binding import barycentric_binding
 from flexiclip.mesh.rebind_across_cuts import rebind_across_cuts
+from flexiclip.mesh.fit_area_bound import fit_area_bound
 from flexiclip.mesh.dilate_to_cover import CAPSULE_RADIUS, DILATION_CAP, DILATION_MARGIN, MIN_DILATION, dilate_to_cover
 from flexiclip.mesh.mesh import Mesh
 from flexiclip.mesh.silhouette_polygons import silhouette_polygons
@@ -48,8 +49,10 @@ class MeshConfig:
     face_budget : int or None
         Density that follows the work (:meth:`area_bound`): a silhouette that would get
         more than about ``face_budget · max(1, size / 256)`` faces (default 800) gets a
-        larger bound instead. The texture carries the detail, the faces only the
-        motion; drawings under the budget (AniClipart: 500-800) are meshed as before.
+        larger bound instead, and a trial triangulation holds the count within 10 % of
+        it (:func:`~flexiclip.mesh.fit_area_bound.fit_area_bound`). The texture carries the
+        detail, the faces only the motion; drawings under the budget (AniClipart: 500-800)
+        are meshed as before.
         ``None`` turns the rule off.
     alpha_threshold : float
         Coverage above which a texel belongs to the silhouette: half an 8-bit
@@ -141,6 +144,15 @@ class MeshConfig:
         budget = self.face_budget * max(1.0, float(size) / 256.0)
         return max(bound, FACES_PER_BOUND * float(silhouette_area) / budget)
 
+    def budget_faces(self, size: int, area_bound: float) -> float | None:
+        """The faces the budget allows on a ``size``-px canvas, when it is what set ``area_bound``
+        (:meth:`area_bound` raised past ``max_area_fraction · size²``); else ``None``."""
+        if self.max_area is not None or self.face_budget is None:
+            return None
+        if area_bound <= self.max_area_fraction * float(size) ** 2:
+            return None
+        return self.face_budget * max(1.0, float(size) / 256.0)
+
 
 def build_mesh(clipart: Clipart, config: MeshConfig | None = None) -> Mesh:
     """Triangulate the clipart's dilated silhouette, layer by layer, and bind its points.
@@ -206,13 +218,20 @@ def build_mesh(clipart: Clipart, config: MeshConfig | None = None) -> Mesh:
             raise MeshError(f"{what} has no visible pixels (alpha > {cfg.alpha_threshold}); nothing to mesh")
         silhouettes.append(sil)
     layer_keypoints = _keypoint_layers(layers, silhouettes, keypoints, cfg.keypoint_limit)
-    area_bound = cfg.area_bound(clipart.size, sum(float(sil.area) for sil in silhouettes))
-
     shape_points = [np.asarray(s.points, dtype=np.float64).reshape(-1, 2) for s in clipart.shapes]
     point_layer = np.concatenate(
         [np.full(len(p), shape_layer[k], np.int64) for k, p in enumerate(shape_points)] or [np.zeros(0, np.int64)]
     )
     all_points = np.concatenate(shape_points or [np.zeros((0, 2))])
+    regions = [dilate_to_cover(sil, np.concatenate([all_points[point_layer == li], keypoints[layer_keypoints[li]]]),
+                               margin=cfg.dilation_margin, min_dilation=cfg.min_dilation, cap=cfg.dilation_cap,
+                               capsule_radius=cfg.capsule_radius) for li, sil in enumerate(silhouettes)]
+    area_bound = cfg.area_bound(clipart.size, sum(float(sil.area) for sil in silhouettes))
+    budget = cfg.budget_faces(clipart.size, area_bound)
+    if budget is not None:  # the budget sets the density: a trial triangulation holds the count to it
+        area_bound = fit_area_bound(lambda bound: sum(
+            len(_triangulate(region, keypoints[kp], bound, cfg)[1]) for region, kp in zip(regions, layer_keypoints)),
+            area_bound, budget)
 
     parts: list[tuple[np.ndarray, np.ndarray]] = []
     handle_vertex: list[int] = []
@@ -222,21 +241,9 @@ def build_mesh(clipart: Clipart, config: MeshConfig | None = None) -> Mesh:
     tips = _part_tips(clipart) if cfg.tip_handles else []
     keypoint_ids = np.full(num_kp, -1, dtype=np.int64)
     offset = 0
-    for li, sil in enumerate(silhouettes):
+    for li, region in enumerate(regions):
         kp_idx = layer_keypoints[li]
-        cover = np.concatenate([all_points[point_layer == li], keypoints[kp_idx]])
-        region = dilate_to_cover(
-            sil,
-            cover,
-            margin=cfg.dilation_margin,
-            min_dilation=cfg.min_dilation,
-            cap=cfg.dilation_cap,
-            capsule_radius=cfg.capsule_radius,
-        )
-        verts, tris, component, fixed_ids = triangulate_polygons(
-            region, keypoints[kp_idx], cfg.min_angle, area_bound, cfg.max_steiner,
-            min_spacing=cfg.min_outline_spacing * float(np.sqrt(area_bound)),
-        )
+        verts, tris, component, fixed_ids = _triangulate(region, keypoints[kp_idx], area_bound, cfg)
         if cfg.cut_contacts and len(kp_idx) > 2:
             verts, tris = _cut_layer(verts, tris, fixed_ids, keypoints, clipart.rig.edges, kp_idx)
             component = face_components(tris, len(verts))
@@ -299,6 +306,13 @@ def build_mesh(clipart: Clipart, config: MeshConfig | None = None) -> Mesh:
         clipart.name, mesh.num_vertices, mesh.num_faces, mesh.num_layers, time.perf_counter() - start,
     )
     return mesh
+
+
+def _triangulate(region: MultiPolygon, keypoints: np.ndarray, area_bound: float,
+                 cfg: MeshConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`triangulate_polygons` of a layer's region with ``cfg``'s quality at ``area_bound``."""
+    return triangulate_polygons(region, keypoints, cfg.min_angle, area_bound, cfg.max_steiner,
+                                min_spacing=cfg.min_outline_spacing * float(np.sqrt(area_bound)))
 
 
 def _layers_and_alphas(clipart: Clipart) -> tuple[list[Layer], list[np.ndarray]]:
