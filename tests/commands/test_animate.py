@@ -190,11 +190,17 @@ def arap_config(out: Path, bone_weight: float) -> RunConfig:
     return cfg
 
 
+#: The bone term's weight in the ARAP runs: at 1 its effect on the last step's bones is within
+#: what the mesh's density changes (final bone loss 0.60–0.86x the unweighted run's over four
+#: meshes of Pip at 64 px); at 10 it is 0.36–0.43x on each of them.
+BONE_WEIGHT = 10.0
+
+
 @pytest.fixture(scope="module")
 def arap_runs(tmp_path_factory) -> dict[float, Path]:
     base = tmp_path_factory.mktemp("arap")
     runs = {}
-    for weight in (1.0, 0.0):
+    for weight in (BONE_WEIGHT, 0.0):
         runs[weight] = base / f"bone{weight}"
         animate(arap_config(runs[weight], weight), progress=False)
     return runs
@@ -207,7 +213,7 @@ def final_bone_loss(run: Path) -> float:
 
 
 def test_arap_deformer_end_to_end_and_the_bone_loss_falls(arap_runs):
-    run = arap_runs[1.0]
+    run = arap_runs[BONE_WEIGHT]
     assert load_config(run / "config.yaml").deformer == "arap"
     assert len(list((run / "frames").glob("*.png"))) == FRAMES and (run / "animation.gif").is_file()
     bone = [json.loads(x)["bone"] for x in (run / "log.jsonl").read_text().splitlines()]
@@ -224,7 +230,7 @@ def test_arap_deformer_end_to_end_and_the_bone_loss_falls(arap_runs):
 def test_checkpoint_of_another_run_is_one_line_and_keeps_the_run(run, arap_runs, tmp_path, capsys):
     out = tmp_path / "run"
     shutil.copytree(run, out)
-    shutil.copy(arap_runs[1.0] / "checkpoint.pt", out / "checkpoint.pt")  # an ARAP run's: other modules
+    shutil.copy(arap_runs[BONE_WEIGHT] / "checkpoint.pt", out / "checkpoint.pt")  # an ARAP run's: other modules
     before = snapshot(out)
     assert main(resume_args(out)) == 2
     line = one_error_line(capsys)
