@@ -101,7 +101,7 @@ def test_the_console_script_writes_the_same_run_with_and_without_the_helper(tmp_
                         helper=helper)
         assert done.returncode == 0, done.stderr
         used = ("clipart and mesh built in the helper process" in done.stderr,
-                "drew half of the frames and writes the PNG frames, GIF and WebP" in done.stderr)
+                "writes the PNG frames, GIF and WebP" in done.stderr)
         assert used == ((True, True) if helper == "1" else (False, False)), done.stderr
         runs[helper] = out
     names = assert_same_run_files(runs["0"], runs["1"])

@@ -238,10 +238,10 @@ def write_run_folder(cfg: RunSettings, clipart: Clipart, mesh: Mesh, vertices: t
         If > 0 (and the clipart is vector), also write ``animation_hq.mp4`` rasterised
         from the vector frames by resvg at ``hq_scale × size`` pixels.
     helper : HelperProcess, optional
-        A second process (:mod:`flexiclip.helper_process`): it draws the first half of the
-        frames while this one draws the rest, then writes the PNG frames, the WebP and the
-        contact sheet while this one writes the rest. Without it (or when it is lost) all is
-        written here, one writer after another.
+        A second process (:mod:`flexiclip.helper_process`): it draws the first half of a
+        vector clipart's frames while this one draws the rest, then writes the PNG frames,
+        the GIF and the WebP while this one writes the rest (the same files). Without it (or
+        when it is lost) all is written here, one writer after another.
     """
     out = Path(out)
     verts = vertices.to("cpu", torch.float64).numpy()
@@ -250,7 +250,7 @@ def write_run_folder(cfg: RunSettings, clipart: Clipart, mesh: Mesh, vertices: t
         frames = _frames_beside(helper, cfg, clipart, mesh, vertices, texts)
         background = getattr(cfg, "background", None)
         share = _submit_or_none(helper, write_frames_gif_webp, frames, out, cfg.fps, background)
-        log.info("the helper process (pid %d) drew half of the frames and writes %s", helper.pid,
+        log.info("the helper process (pid %d) writes %s", helper.pid,
                  "the PNG frames, GIF and WebP" if share is not None else "nothing: it ended")
         try:  # the MP4, vector files, previews and data here, as the helper writes its share
             written = _write_rest(cfg, clipart, mesh, verts, texts, frames, keypoints, out, hq_scale,
