@@ -193,7 +193,8 @@ def test_the_defaults_are_the_documented_ones() -> None:
                                                         rounds=1, rings=1))
 
 
-def test_the_fallback_is_l_bfgs_with_a_strong_wolfe_line_search_and_gradient_tolerance_1e_12(monkeypatch) -> None:
+def test_the_fallback_is_l_bfgs_with_a_strong_wolfe_line_search_gradient_tolerance_1e_12_and_20_pairs(
+        monkeypatch) -> None:
     made: list[dict] = []
     real = torch.optim.LBFGS
 
@@ -204,4 +205,4 @@ def test_the_fallback_is_l_bfgs_with_a_strong_wolfe_line_search_and_gradient_tol
     monkeypatch.setattr(torch.optim, "LBFGS", recording)
     rest, faces, posed, fixed = _square_fold((1.6,))
     flip_free_refine(posed, rest, faces, fixed, rings=0, max_iter=17)
-    assert made == [{"max_iter": 17, "line_search_fn": "strong_wolfe", "tolerance_grad": 1e-12}]
+    assert made == [{"max_iter": 17, "history_size": 20, "line_search_fn": "strong_wolfe", "tolerance_grad": 1e-12}]

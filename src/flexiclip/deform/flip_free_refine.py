@@ -33,7 +33,7 @@ round once every frame has stopped or after ``max_iter`` steps. Where the region
 large (many frames folded over a wide area, as after a 110° limb raise) or a fold
 survives the local rounds, the first release's L-BFGS over every free vertex runs
 instead (``max_iter`` iterations a round, strong Wolfe line search, gradient tolerance
-1e-12). Which of the two ran, on how many frames, and why the fall-back, is logged at
+1e-12, :data:`LBFGS_HISTORY` curvature pairs). Which of the two ran, on how many frames, and why the fall-back, is logged at
 DEBUG level (logger ``flexiclip.deform.flip_free_refine``).
 """
 
@@ -53,6 +53,11 @@ log = logging.getLogger(__name__)
 
 #: Levenberg–Marquardt stops on a frame once an accepted step lowers its energy by less than this (relative).
 _TOLERANCE = 1e-7
+#: Curvature pairs the whole-mesh L-BFGS keeps (torch's default is 100). Its two-loop recursion is
+#: ``2 · history`` tiny tensor ops an iteration, most of the time of a round: at 20, the folds of
+#: ``benchmarks.quality.unfold_flips`` unfold as at 100 (no flipped face left, the same keypoint
+#: errors) in 0.4–0.5x the time, and a hopeless clip (every frame folded) gives up in 3.8 s, not 13.3 s.
+LBFGS_HISTORY = 20
 #: Largest ``frames × (2 · moving vertices)³`` solved by the dense Levenberg–Marquardt (its normal
 #: equations' Cholesky cost); larger regions use L-BFGS over the whole mesh.
 _DENSE_BUDGET = 2.0e8
@@ -238,7 +243,8 @@ def _refine_lbfgs(base: Tensor, free_mask: Tensor, faces: Tensor, inverse: Tenso
         fit = ((j - target) ** 2).sum((-1, -2))
         return (area * (fit + weight * torch.relu(min_det - det) ** 2)).sum()
 
-    opt = torch.optim.LBFGS([x], max_iter=max_iter, line_search_fn="strong_wolfe", tolerance_grad=1e-12)
+    opt = torch.optim.LBFGS([x], max_iter=max_iter, history_size=LBFGS_HISTORY, line_search_fn="strong_wolfe",
+                            tolerance_grad=1e-12)
 
     def closure() -> Tensor:
         opt.zero_grad()
