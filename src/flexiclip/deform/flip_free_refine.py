@@ -33,8 +33,8 @@ round once every frame has stopped or after ``max_iter`` steps. Where the region
 large (many frames folded over a wide area, as after a 110° limb raise) or a fold
 survives the local rounds, the first release's L-BFGS over every free vertex runs
 instead (``max_iter`` iterations a round, strong Wolfe line search, gradient tolerance
-1e-12, :data:`LBFGS_HISTORY` curvature pairs). Which of the two ran, on how many frames, and why the fall-back, is logged at
-DEBUG level (logger ``flexiclip.deform.flip_free_refine``).
+1e-12, :data:`LBFGS_HISTORY` curvature pairs). Which of the two ran, on how many frames,
+and why the fall-back, is logged at DEBUG level (logger ``flexiclip.deform.flip_free_refine``).
 """
 
 from __future__ import annotations
