@@ -132,19 +132,23 @@ def test_frame_documents_made_once_are_the_written_svgs_and_the_rasters(tmp_path
 
 
 
-def test_raster_exports_write_the_kinds_asked_and_the_png_frames(tmp_path) -> None:
-    from flexiclip.runs.write import write_raster_exports
+def test_raster_writers_write_the_kinds_asked_and_the_png_frames(tmp_path) -> None:
+    from flexiclip.runs.write import raster_writers
+
+    def run(out, **kinds):  # type: ignore[no-untyped-def]
+        written = [write() for write in raster_writers(cfg, frames, out, **kinds).values()]
+        return dict(r for r in written if r is not None)
 
     frames = np.zeros((3, 16, 16, 4), dtype=np.uint8)
     frames[:, 4:12, 4:12] = (200, 40, 40, 255)
     cfg = SimpleNamespace(size=16, fps=10, background="")
-    some = write_raster_exports(cfg, frames, tmp_path / "some", kinds=("gif", "webp", "svg"))
+    some = run(tmp_path / "some", kinds=("gif", "webp", "svg"))
     assert sorted(some) == ["gif", "webp"] and all(p.is_file() for p in some.values())
     assert len(list((tmp_path / "some" / "frames").glob("*.png"))) == 3
     assert not (tmp_path / "some" / "animation.mp4").exists()
-    every = write_raster_exports(cfg, frames, tmp_path / "every")
+    every = run(tmp_path / "every", kinds=("gif", "mp4", "webp"))
     assert sorted(every) == ["gif", "mp4", "webp"] and all(p.stat().st_size > 0 for p in every.values())
-    assert write_raster_exports(cfg, None, tmp_path / "none") == {}
+    assert raster_writers(cfg, None, tmp_path / "none", ("gif",)) == {}
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux") or (os.cpu_count() or 1) < 2,

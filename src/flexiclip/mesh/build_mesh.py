@@ -228,10 +228,16 @@ def build_mesh(clipart: Clipart, config: MeshConfig | None = None) -> Mesh:
                                capsule_radius=cfg.capsule_radius) for li, sil in enumerate(silhouettes)]
     area_bound = cfg.area_bound(clipart.size, sum(float(sil.area) for sil in silhouettes))
     budget = cfg.budget_faces(clipart.size, area_bound)
+    trial: dict[float, list] = {}  # the trial triangulation, kept for the bound it was made at
     if budget is not None:  # the budget sets the density: a trial triangulation holds the count to it
-        area_bound = fit_area_bound(lambda bound: sum(
-            len(_triangulate(region, keypoints[kp], bound, cfg)[1]) for region, kp in zip(regions, layer_keypoints)),
-            area_bound, budget)
+        def count(bound: float) -> int:
+            trial[bound] = [_triangulate(region, keypoints[kp], bound, cfg) for region, kp in zip(regions,
+                                                                                                 layer_keypoints)]
+            return sum(len(t[1]) for t in trial[bound])
+
+        area_bound = fit_area_bound(count, area_bound, budget)
+    layer_meshes = trial.get(area_bound) or [_triangulate(region, keypoints[kp], area_bound, cfg)
+                                             for region, kp in zip(regions, layer_keypoints)]
 
     parts: list[tuple[np.ndarray, np.ndarray]] = []
     handle_vertex: list[int] = []
@@ -241,9 +247,8 @@ def build_mesh(clipart: Clipart, config: MeshConfig | None = None) -> Mesh:
     tips = _part_tips(clipart) if cfg.tip_handles else []
     keypoint_ids = np.full(num_kp, -1, dtype=np.int64)
     offset = 0
-    for li, region in enumerate(regions):
+    for li, (verts, tris, component, fixed_ids) in enumerate(layer_meshes):
         kp_idx = layer_keypoints[li]
-        verts, tris, component, fixed_ids = _triangulate(region, keypoints[kp_idx], area_bound, cfg)
         if cfg.cut_contacts and len(kp_idx) > 2:
             verts, tris = _cut_layer(verts, tris, fixed_ids, keypoints, clipart.rig.edges, kp_idx)
             component = face_components(tris, len(verts))

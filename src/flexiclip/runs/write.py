@@ -149,27 +149,6 @@ def write_exports(cfg: RunSettings, clipart: Clipart, mesh: Mesh, vertices: np.n
     return {**dict(r for r in rasters if r is not None), **vectors}
 
 
-def write_raster_exports(cfg: RunSettings, frames: np.ndarray | None, out: Path,
-                         kinds: Sequence[str] = EXPORT_KINDS, png_frames: bool = True) -> dict[str, Path]:
-    """The raster ``kinds`` of :func:`write_exports` (and, with ``png_frames``, ``frames/*.png``);
-    nothing without ``frames``.
-
-    The MP4's frames are fed to ffmpeg, which encodes in a process of its own, from a thread; the
-    other encoders (zlib, Pillow's quantisation, libwebp) hold the GIL and run one after another
-    in the calling thread (what :func:`write_run_folder` wants: see its comment).
-    """
-    writers = raster_writers(cfg, frames, out, kinds)
-    if not png_frames:
-        writers.pop("frames", None)
-    fed = [writers.pop("mp4")] if "mp4" in writers else []
-
-    def in_turn() -> list[tuple[str, Path] | None]:
-        return [write() for write in writers.values()]
-
-    done, *mp4 = run_concurrently(in_turn, *fed)
-    return dict(r for r in [*done, *mp4] if r is not None)
-
-
 def raster_writers(cfg: RunSettings, frames: np.ndarray | None, out: Path,
                    kinds: Sequence[str]) -> dict[str, Callable[[], tuple[str, Path] | None]]:
     """The writers of the raster ``kinds`` of :func:`write_exports`, by kind: ``"frames"`` (the PNG

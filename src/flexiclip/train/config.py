@@ -345,8 +345,7 @@ class RunConfig:
 
     def clipart_spec(self) -> ClipartSpec:
         """What the clipart and its mesh are built from (:func:`~flexiclip.train.components.load_clipart_for`)."""
-        return ClipartSpec(self.clipart, self.size, self.keypoints, self.skeleton, self.layers, self.rig, self.auto_rig,
-                           self.max_svg_mb, self.max_path_commands, self.mesh)
+        return ClipartSpec(**{f.name: getattr(self, f.name) for f in dataclasses.fields(ClipartSpec)})
 
     def resolve(self) -> RunConfig:
         """Validate, and return a copy with the implied values filled in.

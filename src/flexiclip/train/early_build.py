@@ -33,9 +33,6 @@ if TYPE_CHECKING:
 
 log = logging.getLogger(__name__)
 
-#: The options of ``flexiclip animate`` that :class:`ClipartSpec` reads (its field names).
-SPEC_OPTIONS = ("clipart", "size", "keypoints", "skeleton", "layers", "rig", "auto_rig", "max_svg_mb",
-                "max_path_commands")
 
 
 def _mesh_config() -> MeshConfig:
@@ -59,7 +56,7 @@ class ClipartSpec:
     auto_rig: bool = False
     max_svg_mb: float = 20.0
     max_path_commands: int = 200_000
-    mesh: MeshConfig = field(default_factory=_mesh_config)
+    mesh: MeshConfig = field(default_factory=_mesh_config)  # (not an option: its defaults)
 
     @classmethod
     def from_options(cls, options: Mapping[str, Any]) -> ClipartSpec | None:
@@ -82,6 +79,10 @@ class ClipartSpec:
         return load(Path(self.clipart), size=self.size, keypoints=opt(self.keypoints), skeleton=opt(self.skeleton),
                     layers=opt(self.layers), rig=opt(self.rig), auto_rig_only=self.auto_rig,
                     max_svg_bytes=int(self.max_svg_mb * 1e6), max_path_commands=self.max_path_commands)
+
+
+#: The options of ``flexiclip animate`` that :class:`ClipartSpec` reads: its fields but ``mesh``.
+SPEC_OPTIONS = tuple(f.name for f in dataclasses.fields(ClipartSpec) if f.name != "mesh")
 
 
 def build_clipart_and_mesh(options: Mapping[str, Any]) -> tuple[Clipart, Mesh] | None:
