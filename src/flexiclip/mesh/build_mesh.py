@@ -228,7 +228,8 @@ def build_mesh(clipart: Clipart, config: MeshConfig | None = None) -> Mesh:
                                capsule_radius=cfg.capsule_radius) for li, sil in enumerate(silhouettes)]
     area_bound = cfg.area_bound(clipart.size, sum(float(sil.area) for sil in silhouettes))
     budget = cfg.budget_faces(clipart.size, area_bound)
-    trial: dict[float, list] = {}  # the trial triangulation, kept for the bound it was made at
+    # the trial triangulation, kept for the bound it was made at
+    trial: dict[float, list[tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]]] = {}
     if budget is not None:  # the budget sets the density: a trial triangulation holds the count to it
         def count(bound: float) -> int:
             trial[bound] = [_triangulate(region, keypoints[kp], bound, cfg) for region, kp in zip(regions,
