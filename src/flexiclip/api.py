@@ -23,7 +23,7 @@ from typing import Any
 
 from flexiclip.clipart.clipart import Clipart
 from flexiclip.errors import FlexiClipError, InputError
-from flexiclip.mesh.build_mesh import MeshConfig
+from flexiclip.mesh.mesh_config import MeshConfig
 from flexiclip.mesh.mesh import Mesh
 from flexiclip.rig.body import Body
 from flexiclip.runs import layout

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import sys
@@ -110,3 +111,26 @@ def test_the_console_script_writes_the_same_run_with_and_without_the_helper(tmp_
                    helper="1")
     assert bad.returncode == 2 and "Traceback" not in bad.stderr
     assert bad.stderr.strip().splitlines() == [f"flexiclip: error: file not found: {tmp_path / 'missing.svg'}"]
+
+
+#: The meshing code (Triangle, shapely, scipy's k-d trees): the helper builds the mesh, so the
+#: console script's own process never imports it (about 0.2 s of every command).
+MESHING = ("flexiclip.mesh.build_mesh", "flexiclip.mesh.triangulate_polygons", "shapely", "triangle",
+           "scipy.spatial")
+
+
+@forks
+def test_the_console_script_handed_its_mesh_imports_no_meshing_code(tmp_path) -> None:
+    code = ("import json, sys\nfrom flexiclip.cli import run_command\n"
+            "status = run_command(sys.argv[1:], preload=True)\n"
+            f"print(json.dumps([status] + [m for m in {MESHING!r} if m in sys.modules]))\n")
+    argv = ["-v", "animate", str(example_path("pip.svg")), "--guidance", "keyframes", "--keyframes",
+            str(example_path("pip_cheer_keyframes.json")), "--frames", "4", "--size", "64", "--steps", "2",
+            "--threads", "1", "--no-progress", "--out", str(tmp_path / "run")]
+    done = subprocess.run([sys.executable, "-c", code, *argv], capture_output=True, text=True, timeout=600,
+                          env={**os.environ, ENV: "1"})
+    assert done.returncode == 0, done.stderr
+    assert "clipart and mesh built in the helper process" in done.stderr
+    status, *imported = json.loads(done.stdout.strip().splitlines()[-1])
+    assert status == 0 and (tmp_path / "run" / "animation.gif").exists()
+    assert imported == []

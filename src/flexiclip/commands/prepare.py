@@ -28,7 +28,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run ``flexiclip prepare``; prints what was built and written."""
     from flexiclip.api import prepare
-    from flexiclip.mesh.build_mesh import MeshConfig
+    from flexiclip.mesh.mesh_config import MeshConfig
     from flexiclip.rig.rig import rig_line
 
     cfg = MeshConfig(min_angle=args.min_angle) if args.max_area is None else MeshConfig(

@@ -7,16 +7,11 @@ import shapely
 from shapely.geometry import MultiPolygon, Polygon
 
 from flexiclip.errors import MeshError
+from flexiclip.mesh.mesh_config import CAPSULE_RADIUS, DILATION_CAP, DILATION_MARGIN, MIN_DILATION
 
 #: Mitre length limit of the offset, in multiples of the distance: corners turning
 #: by up to 120° stay sharp (interior angle ≥ 60°), sharper ones are bevelled.
 MITRE_LIMIT = 2.0
-#: Defaults of :func:`dilate_to_cover`, and of the ``MeshConfig`` fields that set it
-#: (``dilation_margin``, ``min_dilation``, ``dilation_cap``, ``capsule_radius``), canvas pixels.
-DILATION_MARGIN = 0.5
-MIN_DILATION = 0.25
-DILATION_CAP = 1.5
-CAPSULE_RADIUS = 1.0
 
 
 def dilate_to_cover(

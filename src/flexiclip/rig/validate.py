@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from flexiclip.errors import RigError
 from flexiclip.rig.rig import Rig
@@ -55,6 +54,8 @@ def validate_rig(rig: Rig, size: int, num_shapes: int) -> None:
             f"keypoint {i} at ({kp[i, 0]:.2f}, {kp[i, 1]:.2f}) is outside the {size}x{size} canvas; "
             "check that the keypoint file matches the clipart"
         )
+    from scipy.spatial import cKDTree  # here: check_edges, which the run's writers use, needs none of it
+
     pairs = sorted(cKDTree(kp).query_pairs(DUPLICATE_TOLERANCE_PX)) if m > 1 else []
     if pairs:
         i, j = pairs[0]

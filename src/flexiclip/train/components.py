@@ -19,7 +19,6 @@ from flexiclip.guidance.keyframes import (clamp_segments, interpolate_poses, key
                                           load_keyframes, segments_for_keys)
 from flexiclip.guidance.target import TargetGuidance, load_target_video
 from flexiclip.hardware import resolve_device
-from flexiclip.mesh.build_mesh import build_mesh
 from flexiclip.mesh.mesh import Mesh
 from flexiclip.motion.arap_motion import ArapMotion
 from flexiclip.motion.presets import available_motions
@@ -223,7 +222,10 @@ def build_components(cfg: RunConfig, clipart: Clipart | None = None, mesh: Mesh 
     device = resolve_device(cfg.device)
     if clipart is None:
         clipart, mesh = load_clipart_for(cfg), None
-    mesh = mesh if mesh is not None else build_mesh(clipart, cfg.mesh)
+    if mesh is None:
+        from flexiclip.mesh.build_mesh import build_mesh  # here: a process handed its mesh never needs it
+
+        mesh = build_mesh(clipart, cfg.mesh)
     renderer = MeshRenderer.from_clipart(clipart, mesh, training_render_config(cfg)).to(device)
     key = resolve_key_poses(cfg, clipart, mesh)
     motion = build_motion(cfg, clipart, mesh, device, key)

@@ -22,7 +22,7 @@ from flexiclip.guidance.augment import AugmentConfig
 from flexiclip.guidance.flow_loss import FLOW_JACOBIAN_WEIGHT, FLOW_WEIGHT
 from flexiclip.guidance.sds.video_sds import SDSConfig
 from flexiclip.guidance.target import TargetConfig
-from flexiclip.mesh.build_mesh import MeshConfig
+from flexiclip.mesh.mesh_config import MeshConfig
 from flexiclip.mocap.library import check_motion_file
 from flexiclip.motion.presets import available_motions
 from flexiclip.motion.presets.parts import parse_part

@@ -28,7 +28,7 @@ from flexiclip.helper_process import HelperJob, HelperLost, HelperProcess
 
 if TYPE_CHECKING:
     from flexiclip.clipart.clipart import Clipart
-    from flexiclip.mesh.build_mesh import MeshConfig
+    from flexiclip.mesh.mesh_config import MeshConfig
     from flexiclip.mesh.mesh import Mesh
 
 log = logging.getLogger(__name__)
@@ -36,7 +36,7 @@ log = logging.getLogger(__name__)
 
 
 def _mesh_config() -> MeshConfig:
-    from flexiclip.mesh.build_mesh import MeshConfig
+    from flexiclip.mesh.mesh_config import MeshConfig
 
     return MeshConfig()
 
