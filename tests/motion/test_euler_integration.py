@@ -11,18 +11,18 @@ from tests._support.native import require_kernel
 
 @pytest.fixture(params=["torch", "native"])
 def backend(request: pytest.FixtureRequest) -> str:
-    """Each test runs on the torch loop and on the one with its passes in C (``euler_steps.c``)."""
+    """Each test runs on the torch loop and on the C one (``euler_loop.c``)."""
     if request.param == "native":
-        require_kernel("euler_steps")
+        require_kernel("euler_loop")
     return str(request.param)
 
 
 def _inputs(frames: int, faces: int = 3, heads: int = 2, head_dim: int = 2, hidden: int = 5,
-            seed: int = 0) -> list[torch.Tensor]:
+            seed: int = 0, spread: float = 1.0) -> list[torch.Tensor]:
     g = torch.Generator().manual_seed(seed)
 
     def rand(*shape: int, scale: float = 1.0) -> torch.Tensor:
-        return (scale * torch.randn(*shape, generator=g, dtype=torch.float64)).requires_grad_(True)
+        return (spread * scale * torch.randn(*shape, generator=g, dtype=torch.float64)).requires_grad_(True)
 
     width = heads * head_dim
     return [rand(frames, faces, heads, head_dim), rand(frames - 1, faces, 2 * width), rand(frames - 1, faces, hidden),
@@ -74,16 +74,25 @@ def _reference(q_frames: torch.Tensor, kv_frames: torch.Tensor, pre_frames: torc
     return torch.stack(states)
 
 
+#: (faces, heads, head_dim, hidden, spread): widths below the C code's vectors (its one-number
+#: columns), and (37 faces: two blocks of 16 and 5 more) multiples of them (its register-blocked
+#: products), with smaller weights (wider layers of unit weights blow the states up to 1e12)
+SIZES = [(4, 2, 3, 6, 1.0), (37, 2, 8, 16, 0.4)]
+
+
+@pytest.mark.parametrize("sizes", SIZES)
 @pytest.mark.parametrize(("frames", "window", "dtau"), [(7, 3, 0.3), (5, 2, 0.25), (4, 6, 1.5), (6, 4, 0.1)])
 def test_states_and_gradients_match_the_module_doc_loop(frames: int, window: int, dtau: float,
-                                                        backend: str) -> None:
+                                                        sizes: tuple[int, int, int, int, float], backend: str) -> None:
     """Every state and every input's gradient equal the plain loop's (float64), at any ``Δτ``."""
-    inputs = _inputs(frames, faces=4, heads=2, head_dim=3, hidden=6, seed=10 * frames + window)
-    weights = torch.randn(frames, 4, 4, dtype=torch.float64, generator=torch.Generator().manual_seed(window))
+    faces, heads, head_dim, hidden, spread = sizes
+    inputs = _inputs(frames, faces=faces, heads=heads, head_dim=head_dim, hidden=hidden, seed=10 * frames + window,
+                     spread=spread)
+    weights = torch.randn(frames, faces, 4, dtype=torch.float64, generator=torch.Generator().manual_seed(window))
     fast = euler_integrate(*inputs, window=window, dtau=dtau, backend=backend)
     ref = _reference(*inputs, window=window, dtau=dtau)
-    assert fast.shape == (frames, 4, 4) and fast.dtype == torch.float64
-    assert torch.equal(fast[0], torch.zeros(4, 4, dtype=torch.float64))
+    assert fast.shape == (frames, faces, 4) and fast.dtype == torch.float64
+    assert torch.equal(fast[0], torch.zeros(faces, 4, dtype=torch.float64))
     assert ref[1:].abs().min() > 1e-6  # no state that a mutant could match by being zero
     torch.testing.assert_close(fast, ref, rtol=1e-12, atol=1e-12)
     fast_grads = torch.autograd.grad((fast * weights).sum(), inputs)
@@ -125,9 +134,10 @@ def _float32_inputs(faces: int = 301, frames: int = 9, seed: int = 5) -> list[to
 
 
 def test_native_float32_matches_torch_at_the_module_sizes() -> None:
-    """The C passes' float32 states and every gradient equal the torch loop's to float rounding
-    (the C exp is a polynomial of about 2 ulp), at the module's sizes."""
-    require_kernel("euler_steps", "float32")
+    """The C loop's float32 states and every gradient equal the torch loop's to float rounding
+    (the C exp is a polynomial of about 2 ulp), at the module's sizes (its vector products, 18
+    blocks of 16 faces and 13 more)."""
+    require_kernel("euler_loop", "float32")
     inputs = _float32_inputs()
     weights = torch.randn(9, 301, 4, generator=torch.Generator().manual_seed(1))
     results = {}
@@ -157,35 +167,10 @@ def test_unknown_backend_is_refused() -> None:
         euler_integrate(*_inputs(4), window=3, dtau=0.3, backend="fast")
 
 
-@pytest.mark.parametrize("fresh", [0, 1, 3])
-def test_attend_backward_writes_the_fresh_tokens_and_adds_into_the_rest(fresh: int) -> None:
-    """The first ``fresh`` tokens' gradient is written whatever the buffer held (the reversed loop
-    skips zeroing them); the others' is added to what they held."""
-    from flexiclip.native.euler_steps import euler_steps_kernel
-
-    require_kernel("euler_steps", "float64")
-    steps = euler_steps_kernel(torch.float64, torch.device("cpu"), window=4)
-    assert steps is not None
-    g = torch.Generator().manual_seed(3)
-    faces, heads, dim, lags = 5, 2, 3, 3
-    q = torch.randn(faces, heads, dim, generator=g, dtype=torch.float64)
-    tokens = torch.randn(lags, faces, 2, heads, dim, generator=g, dtype=torch.float64)
-    weights = torch.softmax(torch.randn(faces, heads, lags, generator=g, dtype=torch.float64), -1)
-    d_mixed = torch.randn(faces, heads * dim, generator=g, dtype=torch.float64)
-    held = torch.randn(tokens.shape, generator=g, dtype=torch.float64)
-    zero, d_q = torch.zeros_like(tokens), torch.empty_like(q)
-    steps.attend_backward(q, tokens, weights, d_mixed, zero, d_q)  # the gradient alone
-    given = held.clone()
-    given[:fresh] = float("nan")  # must be overwritten, never read
-    steps.attend_backward(q, tokens, weights, d_mixed, given, torch.empty_like(q), fresh)
-    torch.testing.assert_close(given[:fresh], zero[:fresh], rtol=0, atol=0)
-    torch.testing.assert_close(given[fresh:], held[fresh:] + zero[fresh:], rtol=1e-14, atol=1e-14)
-
-
 def test_native_loop_gradients_do_not_depend_on_what_the_buffers_held(monkeypatch: pytest.MonkeyPatch) -> None:
     """The reversed loop writes every token's gradient before adding to it: with every fresh buffer
     full of NaN (``empty_like`` patched), the gradients equal those of a clean run."""
-    require_kernel("euler_steps", "float64")
+    require_kernel("euler_loop", "float64")
     inputs = _inputs(7)
     clean = torch.autograd.grad(euler_integrate(*inputs, 4, 0.25, backend="native").sum(), inputs)
     empty_like = torch.empty_like
@@ -198,26 +183,6 @@ def test_native_loop_gradients_do_not_depend_on_what_the_buffers_held(monkeypatc
     again = torch.autograd.grad(euler_integrate(*inputs, 4, 0.25, backend="native").sum(), inputs)
     for a, b in zip(clean, again):
         torch.testing.assert_close(a, b, rtol=0, atol=0)
-
-
-def test_silu_backward_sum_adds_each_columns_sum_into_the_float64_sums() -> None:
-    from flexiclip.native.euler_steps import euler_steps_kernel
-
-    require_kernel("euler_steps", "float32")
-    steps = euler_steps_kernel(torch.float32, torch.device("cpu"), window=3)
-    assert steps is not None
-    g = torch.Generator().manual_seed(6)
-    grad, h = torch.randn(2000, 9, generator=g), 3 * torch.randn(2000, 9, generator=g)
-    sig = torch.sigmoid(h)
-    alone, out = torch.empty_like(h), torch.empty_like(h)
-    steps.silu_backward(grad, h, sig, alone)
-    held = torch.randn(9, generator=g, dtype=torch.float64)
-    sums = held.clone()
-    steps.silu_backward_sum(grad, h, sig, out, sums)
-    torch.testing.assert_close(out, alone, rtol=0, atol=0)
-    torch.testing.assert_close(sums, held + alone.double().sum(0), rtol=1e-12, atol=1e-12)
-    with pytest.raises(ValueError, match="float64"):
-        steps.silu_backward_sum(grad, h, sig, out, torch.zeros(9))
 
 
 def test_overwrite_gives_the_same_states_and_gradients(backend: str) -> None:

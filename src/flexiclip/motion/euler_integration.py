@@ -29,7 +29,7 @@ from torch.autograd.function import FunctionCtx
 
 from flexiclip.motion.euler_loop_native import backward_native, forward_native
 from flexiclip.native.binding import check_backend, native_missing
-from flexiclip.native.euler_steps import EulerSteps, euler_steps_kernel
+from flexiclip.native.euler_loop import EulerLoopKernel, euler_loop_kernel
 
 __all__ = ["euler_integrate"]
 
@@ -51,7 +51,7 @@ class _EulerLoop(torch.autograd.Function):
     @staticmethod
     def forward(ctx: FunctionCtx, q_frames: Tensor, kv_frames: Tensor, pre_frames: Tensor, kv_state: Tensor,
                 fold: Tensor, w2: Tensor, b2: Tensor, w3: Tensor, b3: Tensor, window: int, dtau: float,
-                steps: EulerSteps | None, overwrite: bool) -> Tensor:
+                steps: EulerLoopKernel | None, overwrite: bool) -> Tensor:
         ctx.window, ctx.dtau, ctx.steps = window, dtau, steps  # type: ignore[attr-defined]
         if steps is not None:
             states, saved = forward_native(steps, q_frames, kv_frames, pre_frames, kv_state, fold, w2, b2, w3, b3,
@@ -187,8 +187,8 @@ def euler_integrate(q_frames: Tensor, kv_frames: Tensor, pre_frames: Tensor, kv_
     dtau : float
         ``Δτ``, the Euler step.
     backend : str
-        ``auto`` (default): the attention and SiLU passes in C
-        (:mod:`~flexiclip.motion.euler_loop_native`) where the kernel runs, else torch;
+        ``auto`` (default): the whole loop in C (:mod:`~flexiclip.motion.euler_loop_native`)
+        where the kernel runs, else torch;
         ``native`` (or ``RuntimeError``); ``torch``. Same values and gradients to rounding.
     overwrite : bool
         The C loop may compute its tokens and ``h1`` in place in ``kv_frames`` and
@@ -206,8 +206,12 @@ def euler_integrate(q_frames: Tensor, kv_frames: Tensor, pre_frames: Tensor, kv_
         for name, t in (("kv_frames", kv_frames), ("pre_frames", pre_frames)):
             if (t.is_leaf and t.requires_grad) or not t.is_contiguous():
                 raise ValueError(f"euler_integrate: overwrite needs a contiguous, non-leaf {name}")
-    steps = None if backend == "torch" else euler_steps_kernel(q_frames.dtype, q_frames.device, window)
+    steps = None
+    if backend != "torch":
+        heads, head_dim = q_frames.shape[2:]
+        steps = euler_loop_kernel(q_frames.dtype, q_frames.device, window, pre_frames.shape[-1], heads * head_dim,
+                                  heads)
     if steps is None:
-        native_missing(backend, "Euler-step kernel", f"{q_frames.dtype} on {q_frames.device}, window {window}")
+        native_missing(backend, "Euler-loop kernel", f"{q_frames.dtype} on {q_frames.device}, window {window}")
     apply: Callable[..., Tensor] = _EulerLoop.apply
     return apply(q_frames, kv_frames, pre_frames, kv_state, fold, w2, b2, w3, b3, window, dtau, steps, overwrite)

@@ -15,10 +15,10 @@ C compiler is found.
 * ``box_average.c``: the cell prior's box averages into its coarse grids, and back; its
   residual and squared norms over the cells before them, and their gradient.
 * ``banded_attention.c``: the spatial attention over each frame's window of frames.
-* ``euler_steps.c``: the Euler loop's temporal attention and SiLU passes.
+* ``euler_loop.c``: the temporal module's whole Euler loop, face block by face block, and back.
 * ``face_jacobians.c``: a mesh's per-face Jacobians, and back.
 * ``poisson_layout.c``: Jacobians to the Poisson solver's float64 columns, and back.
 * ``lu_solve.c``: many right-hand sides through a sparse LU factor at once (float64).
-* ``simd.h``: what ``banded_attention.c`` and ``euler_steps.c`` share (``exp``, vector loops
+* ``simd.h``: what ``banded_attention.c`` and ``euler_loop.c`` share (``exp``, vector loops
   over short rows).
 """
