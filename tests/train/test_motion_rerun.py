@@ -175,15 +175,16 @@ def test_animate_starts_the_next_try_when_the_first_is_clearly_broken_early(tmp_
 
 def test_a_rerun_reuses_the_tries_clipart_and_mesh(tmp_path, monkeypatch) -> None:  # type: ignore[no-untyped-def]
     """A rerun changes the motion only: its try is built on the first try's clipart and mesh."""
+    import flexiclip.mesh.build_mesh as build_mesh_module
     import flexiclip.train.animate as animate_module
     import flexiclip.train.components as components_module
     from tests._support.runs import tiny_config
 
     built: list[str] = []
-    for name in ("load_clipart_for", "build_mesh"):
-        real_build = getattr(components_module, name)
-        monkeypatch.setattr(components_module, name,
-                            lambda *a, _f=real_build, _n=name: (built.append(_n), _f(*a))[1])
+    # build_components imports build_mesh where it meshes: patched in its own module
+    for module, name in ((components_module, "load_clipart_for"), (build_mesh_module, "build_mesh")):
+        real_build = getattr(module, name)
+        monkeypatch.setattr(module, name, lambda *a, _f=real_build, _n=name: (built.append(_n), _f(*a))[1])
     monkeypatch.setattr(animate_module, "clearly_broken", lambda v, m: False)
     real, calls, meshes = animate_module.rerun_config, [], []
 
