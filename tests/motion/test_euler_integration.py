@@ -202,3 +202,14 @@ def test_overwrite_gives_the_same_states_and_gradients(backend: str) -> None:
         assert not torch.equal(fresh[1], kept[0]) and not torch.equal(fresh[2], kept[1])
     with pytest.raises(ValueError, match="overwrite"):
         euler_integrate(*inputs, window=3, dtau=0.3, backend=backend, overwrite=True)
+
+
+def test_the_c_loop_refuses_inputs_it_would_misread() -> None:
+    """The C loop reads raw rows: a weight of another shape or dtype is a one-line error, not a bad read."""
+    require_kernel("euler_loop", "float64")
+    inputs = [t.detach() for t in _inputs(5)]
+    for index, bad in ((5, inputs[5][:, :-1]), (4, inputs[4].float()), (2, inputs[2][:, :, :-1])):
+        given = list(inputs)
+        given[index] = bad
+        with pytest.raises(ValueError, match="euler_integrate: .* must be"):
+            euler_integrate(*given, window=3, dtau=0.25, backend="native")

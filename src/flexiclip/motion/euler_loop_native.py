@@ -35,6 +35,7 @@ def forward_native(kernel: EulerLoopKernel, q_frames: Tensor, kv_frames: Tensor,
     tensors); else in copies.
     """
     num_frames, num_faces, heads, head_dim = q_frames.shape
+    _check_inputs(q_frames, kv_frames, pre_frames, kv_state, fold, w2, b2, w3, b3)
     q = _plain(q_frames)
     kv = kv_frames.detach() if overwrite else kv_frames.detach().clone(memory_format=torch.contiguous_format)
     h1 = pre_frames.detach() if overwrite else pre_frames.detach().clone(memory_format=torch.contiguous_format)
@@ -74,6 +75,21 @@ def backward_native(kernel: EulerLoopKernel, grad_states: Tensor, saved: tuple[T
     kernel.backward(_plain(grad_states), q, kv, mixed, h1, h2, weights, _plain(kv_state), _plain(fold), _plain(w2),
                     _plain(w3), window, dtau, d_q, d_kv, d_h1, d_fold, d_w2, d_b2, d_w3, d_rate)
     return NativeGrads(d_q, d_kv, d_h1, d_fold, d_w2, d_b2.to(d_w2.dtype), d_w3, d_rate)
+
+
+def _check_inputs(q_frames: Tensor, kv_frames: Tensor, pre_frames: Tensor, kv_state: Tensor, fold: Tensor,
+                  w2: Tensor, b2: Tensor, w3: Tensor, b3: Tensor) -> None:
+    """``ValueError`` unless the inputs have the shapes and the dtype the C code reads (it reads raw rows)."""
+    num_frames, num_faces, heads, head_dim = q_frames.shape
+    width, hidden = heads * head_dim, pre_frames.shape[-1]
+    expected = {"kv_frames": (kv_frames, (num_frames - 1, num_faces, 2 * width)),
+                "pre_frames": (pre_frames, (num_frames - 1, num_faces, hidden)),
+                "kv_state": (kv_state, (4, 2 * width)), "fold": (fold, (width, hidden)), "w2": (w2, (hidden, hidden)),
+                "b2": (b2, (hidden,)), "w3": (w3, (4, hidden)), "b3": (b3, (4,))}
+    for name, (t, shape) in expected.items():
+        if tuple(t.shape) != shape or t.dtype != q_frames.dtype or t.device != q_frames.device:
+            raise ValueError(f"euler_integrate: {name} must be {shape} {q_frames.dtype} on {q_frames.device}, "
+                             f"got {tuple(t.shape)} {t.dtype} on {t.device}")
 
 
 def _plain(t: Tensor) -> Tensor:
