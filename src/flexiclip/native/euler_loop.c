@@ -38,10 +38,9 @@
 #define HDIM (KD / NH)
 #define TOK (2 * KD)
 #define MAX_LAGS 64
-/* faces per block: the backward's weight gradients are added up this many rows at a time */
-#ifndef BLOCK
+/* faces per block: each step runs this many rows at a time, and the backward adds up their
+ * weight gradients at once (32, 64 or 128 measured the same, benchmarks/README.md) */
 #define BLOCK 16
-#endif
 
 /* The widest vectors the CPU has (AVX-512: 64 bytes), and how many accumulators fit in its registers. */
 #if defined(__AVX512F__)
