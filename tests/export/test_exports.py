@@ -16,7 +16,7 @@ from flexiclip.svg.document import parse_svg_shapes
 from flexiclip.svg.resvg_render import render_svg_string
 from flexiclip.errors import MeshError
 from flexiclip.export.svg.animated import write_animated_svg
-from flexiclip.export.previews import contact_sheet, trajectory_plot
+from flexiclip.export.previews import composite_over_white, contact_sheet, rest_picture, trajectory_plot
 from flexiclip.export.raster import (
     gif_durations_ms,
     rasterize_svg_frames,
@@ -185,6 +185,22 @@ def test_previews(scene, tmp_path: Path) -> None:
     # the time colours of the first and the last frame are both drawn on the plot
     for colour in ((68, 1, 84), (253, 231, 37)):
         assert (np.abs(axes - np.array(colour)).sum(-1) < 60).sum() > 5, colour
+
+
+@pytest.mark.parametrize("side", [64, 60])
+def test_rest_picture_is_the_composite_averaged_to_the_size(side: int) -> None:
+    rng = np.random.default_rng(side)
+    alpha = rng.uniform(size=(side, side, 1)).astype(np.float32)
+    texture = np.concatenate([rng.uniform(size=(side, side, 3)).astype(np.float32) * alpha, alpha], axis=2)
+    picture = rest_picture(texture, 16)
+    assert picture.shape == (16, 16, 3) and picture.dtype == np.uint8
+    over_white = composite_over_white(texture) * 255
+    if side == 64:  # 4 x the size: each pixel the mean of its 4 x 4 texels, composited
+        expected = over_white.reshape(16, 4, 16, 4, 3).mean(axis=(1, 3))
+        assert np.abs(picture - expected).max() <= 0.5 + 1e-3
+    else:  # another size: resized (Lanczos), so near the block means only on average
+        assert abs(picture.mean() - over_white.mean()) < 2.0
+    assert rest_picture(np.zeros((64, 64, 4), np.float32), 16).min() == 255  # nothing drawn: white
 
 
 def test_binding_mismatch_and_bad_vertices_are_reported(scene, tmp_path: Path) -> None:

@@ -120,7 +120,8 @@ def trajectory_plot(
     top, bar_w, gap = 28 * ss, 14 * ss, 12 * ss
     image = Image.new("RGB", (plot_w + 2 * gap + bar_w + 40 * ss, plot_h + top + gap), (255, 255, 255))
     faded = (255 - 0.55 * (255 - bg.astype(np.float64)) + 0.5).astype(np.uint8)  # 55 % over white
-    canvas = Image.fromarray(faded).resize((round(w * scale), round(h * scale)), Image.Resampling.LANCZOS)
+    # (bicubic: a faded backdrop, blown up about 5x; Lanczos took 3x as long for no visible gain)
+    canvas = Image.fromarray(faded).resize((round(w * scale), round(h * scale)), Image.Resampling.BICUBIC)
     image.paste(canvas, (round(-x0 * scale), top + round(-y0 * scale)))
     draw = ImageDraw.Draw(image)
 
@@ -161,13 +162,49 @@ def trajectory_plot(
     for label, y in ((str(n - 1), top), ("0", top + plot_h - 11 * ss)):
         draw.text((bx + bar_w + 4 * ss, y), label, fill=(0, 0, 0), font=font)
     draw.text((bx + bar_w + 4 * ss, top + plot_h // 2 - 6 * ss), "frame", fill=(0, 0, 0), font=font)
-    final = image.resize((image.width // ss, image.height // ss), Image.Resampling.LANCZOS)
+    # the mean of each ss x ss block (the supersampling's box filter)
+    final = image.reduce(ss, box=(0, 0, image.width // ss * ss, image.height // ss * ss))
     return atomic_write(Path(path), lambda p: final.save(p, format="PNG", compress_level=PNG_COMPRESS_LEVEL))
 
 
 def composite_over_white(texture: np.ndarray) -> np.ndarray:
     """``(H, W, 4)`` premultiplied RGBA → ``(H, W, 3)`` RGB over white, float in [0, 1]."""
     return np.clip(texture[..., :3] + (1.0 - texture[..., 3:4]), 0.0, 1.0)
+
+
+def rest_picture(texture: np.ndarray, size: int) -> np.ndarray:
+    """The clipart at rest over white, ``size`` px square: ``rest.png``.
+
+    Parameters
+    ----------
+    texture : np.ndarray
+        ``(H, W, 4)`` premultiplied RGBA in [0, 1] covering the canvas (a clipart's
+        supersampled texture).
+    size : int
+        Output side in pixels.
+
+    Returns
+    -------
+    np.ndarray
+        ``(size, size, 3)`` uint8. A texture ``k`` times the size is averaged over its
+        ``k × k`` blocks before it is composited (the composite is linear in premultiplied
+        colour, so this is the mean of the composited texels: a box filter, as resvg's
+        coverage); any other texture size is composited and resized with Lanczos.
+    """
+    tex = np.asarray(texture, dtype=np.float32)
+    h, w = tex.shape[:2]
+    k = h // size
+    if h == w and k >= 1 and k * size == h:
+        rows = tex[0::k].copy()  # sums of every k-th row, then of every k-th column: strided adds
+        for i in range(1, k):
+            rows += tex[i::k]
+        blocks = rows.reshape(size, size, k, 4)
+        mean = blocks[:, :, 0].copy()
+        for j in range(1, k):
+            mean += blocks[:, :, j]
+        return (composite_over_white(mean * (1.0 / (k * k))) * 255 + 0.5).astype(np.uint8)
+    full = (composite_over_white(tex) * 255 + 0.5).astype(np.uint8)
+    return np.asarray(Image.fromarray(full).resize((size, size), Image.Resampling.LANCZOS))
 
 
 def write_mesh_preview(clipart: Clipart, mesh: Mesh, path: Path, scale: int = 3,

@@ -24,7 +24,7 @@ from flexiclip.export.svg.animated import write_animated_svg
 from flexiclip.export.lottie.document import write_lottie
 
 from flexiclip.export.background import composite, parse_background
-from flexiclip.export.previews import composite_over_white, contact_sheet, trajectory_plot
+from flexiclip.export.previews import contact_sheet, rest_picture, trajectory_plot
 from flexiclip.export.raster import (PNG_COMPRESS_LEVEL, rasterize_svg_frames, write_gif, write_mp4,
                                      write_png_frames)
 from flexiclip.export.svg.frames import frame_svg_strings, write_frame_texts, write_svg_frames
@@ -315,9 +315,8 @@ def _write_rest(cfg: RunSettings, clipart: Clipart, mesh: Mesh, verts: np.ndarra
         written = dict(r for r in (write() for write in writers.values()) if r is not None)
         written["contact_sheet"] = contact_sheet(shown, inside(out, CONTACT_SHEET))
         trajectory_plot(shown[0], keypoints, inside(out, TRAJECTORY_PLOT), edges=clipart.rig.edges)
-        rest = (composite_over_white(clipart.texture) * 255 + 0.5).astype(np.uint8)
-        atomic_write(inside(out, REST), lambda p: Image.fromarray(rest).resize(
-            (cfg.size, cfg.size), Image.Resampling.LANCZOS).save(p, format="PNG", compress_level=PNG_COMPRESS_LEVEL))
+        rest = Image.fromarray(rest_picture(clipart.texture, cfg.size))
+        atomic_write(inside(out, REST), lambda p: rest.save(p, format="PNG", compress_level=PNG_COMPRESS_LEVEL))
         atomic_write_text(inside(out, TRAJECTORIES), json.dumps({"fps": cfg.fps, "size": [cfg.size, cfg.size],
                                                                  "keypoints": np.round(keypoints, 4).tolist()}))
         atomic_write(inside(out, MESHES), lambda p: np.savez_compressed(

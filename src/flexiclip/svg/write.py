@@ -33,16 +33,21 @@ def path_data(commands: str, points: np.ndarray, precision: int = 3) -> str:
     need = sum(COMMAND_POINTS[c] for c in commands)
     if pts.shape != (need, 2):
         raise ValueError(f"commands {commands[:20]!r}... need {need} points, got shape {pts.shape}")
-    fmt = f"{{:.{precision}f}}"
+    fmt = f"{{:.{precision}f}}".format
+    numbers: list[str] = []
+    for value in pts.ravel().tolist():  # Python floats: formatted twice as fast as NumPy's
+        text = fmt(value)
+        if "." in text:
+            text = text.rstrip("0").rstrip(".")
+        numbers.append("0" if text in ("-0", "") else text)
     out: list[str] = []
     i = 0
     for c in commands:
         out.append(c)
-        for _ in range(COMMAND_POINTS[c]):
-            out.append(fmt.format(pts[i, 0]).rstrip("0").rstrip(".") or "0")
-            out.append(fmt.format(pts[i, 1]).rstrip("0").rstrip(".") or "0")
-            i += 1
-    return " ".join(t if t != "-0" else "0" for t in out)
+        k = 2 * COMMAND_POINTS[c]
+        out.extend(numbers[i : i + k])
+        i += k
+    return " ".join(out)
 
 
 def shape_element(shape: SvgShape, points: np.ndarray | None = None, inner: str = "", precision: int = 3) -> str:
