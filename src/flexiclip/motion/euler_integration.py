@@ -6,14 +6,17 @@ after frame, on ``(F, 64)`` tensors, where autograd's bookkeeping (a graph node 
 tensors per op, per frame) costs as much as the arithmetic. :func:`euler_integrate` runs
 the loop without a graph and keeps only what the backward needs; the backward runs the
 loop in reverse for the data gradients and computes every weight gradient afterwards,
-batched over all frames (one matrix product each instead of one per frame).
+batched over all frames (one matrix product each instead of one per frame). ``f_R``'s first
+layer without ``C^R`` comes in its parts (:class:`FirstLayer`): the C loop
+(:mod:`~flexiclip.motion.euler_loop_native`) sums them block by block, so the ``(N−1, F, hidden)``
+sum and its gradient are never written out for other products to read back.
 
 At step ``t = 1 … N−1``, from the state ``x_{t−1}`` ``(F, 4)`` (``x_0 = 0``)::
 
     kv_{t−1} = kv_frames[t−1] + x_{t−1} · kv_state           (F, 2, H, d): key, value
     w        = softmax_s(⟨q_t, k_s⟩),  s = t−W+1 … t−1 (≥ 0)  (the newest W − 1 tokens)
     m        = Σ_s w_s v_s                                    (F, H·d)
-    h1       = pre_frames[t−1] + m · fold
+    h1       = pre_face + pre_frame[t−1] + C[t−1] · W_Cᵀ + m · fold
     h2       = SiLU(h1) · W2ᵀ + b2
     x_t      = x_{t−1} + Δτ · (SiLU(h2) · W3ᵀ + b3)
 """
@@ -21,17 +24,33 @@ At step ``t = 1 … N−1``, from the state ``x_{t−1}`` ``(F, 4)`` (``x_0 = 0`
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any
+from typing import Any, NamedTuple
 
 import torch
 from torch import Tensor
 from torch.autograd.function import FunctionCtx
 
-from flexiclip.motion.euler_loop_native import backward_native, forward_native
+from flexiclip.motion.euler_loop_native import EulerLoopNative
 from flexiclip.native.binding import check_backend, native_missing
-from flexiclip.native.euler_loop import EulerLoopKernel, euler_loop_kernel
+from flexiclip.native.euler_loop import euler_loop_kernel
 
-__all__ = ["euler_integrate"]
+__all__ = ["FirstLayer", "euler_integrate"]
+
+
+class FirstLayer(NamedTuple):
+    """``f_R``'s first layer without ``C^R``, in parts: frame ``t``'s (``1 … N−1``) is
+    ``per_face + per_frame[t−1] + context[t−1] · weightᵀ`` (:meth:`frames`)."""
+
+    per_face: Tensor  #: (F, hidden): the terms of each face (its ``J^P_0``, its context)
+    per_frame: Tensor  #: (N−1, hidden): the terms of each frame (its time, the bias)
+    context: Tensor  #: (N−1, F, K): ``C^P`` of frames ``1 … N−1``
+    weight: Tensor  #: (hidden, K): the layer's columns of ``C^P``
+
+    def frames(self) -> Tensor:
+        """The sum, ``(N−1, F, hidden)`` (a fresh tensor, differentiable in every part)."""
+        summed: Tensor = torch.addmm((self.per_face[None] + self.per_frame[:, None]).flatten(0, 1),
+                                     self.context.flatten(0, 1), self.weight.t())
+        return summed.view(*self.context.shape[:2], -1)
 
 
 def _silu(h: Tensor, out: Tensor) -> Tensor:
@@ -46,18 +65,12 @@ def _silu_backward(grad: Tensor, h: Tensor, out: Tensor) -> Tensor:
 
 
 class _EulerLoop(torch.autograd.Function):
-    """Forward: the loop without a graph; backward: the loop reversed (see the module doc)."""
+    """The torch loop. Forward: without a graph; backward: the loop reversed (see the module doc)."""
 
     @staticmethod
     def forward(ctx: FunctionCtx, q_frames: Tensor, kv_frames: Tensor, pre_frames: Tensor, kv_state: Tensor,
-                fold: Tensor, w2: Tensor, b2: Tensor, w3: Tensor, b3: Tensor, window: int, dtau: float,
-                steps: EulerLoopKernel | None, overwrite: bool) -> Tensor:
-        ctx.window, ctx.dtau, ctx.steps = window, dtau, steps  # type: ignore[attr-defined]
-        if steps is not None:
-            states, saved = forward_native(steps, q_frames, kv_frames, pre_frames, kv_state, fold, w2, b2, w3, b3,
-                                           window, dtau, overwrite)
-            ctx.save_for_backward(*saved, states, kv_state, fold, w2, w3)
-            return states
+                fold: Tensor, w2: Tensor, b2: Tensor, w3: Tensor, b3: Tensor, window: int, dtau: float) -> Tensor:
+        ctx.window, ctx.dtau = window, dtau  # type: ignore[attr-defined]
         num_frames, num_faces, heads, head_dim = q_frames.shape
         states = q_frames.new_zeros(num_frames, num_faces, 4)
         kv_all = q_frames.new_empty(num_frames - 1, num_faces, 2, heads, head_dim)
@@ -85,12 +98,6 @@ class _EulerLoop(torch.autograd.Function):
     @staticmethod
     def backward(ctx: Any, grad_states: Tensor) -> tuple[Tensor | None, ...]:
         need = ctx.needs_input_grad
-        if ctx.steps is not None:
-            *saved, states, kv_state, fold, w2, w3 = ctx.saved_tensors
-            g = backward_native(ctx.steps, grad_states, tuple(saved), kv_state, fold, w2, w3, ctx.window, ctx.dtau)
-            d_kv_state = _flat(states[:-1]).t() @ _flat(g.d_kv) if need[3] else None
-            grads = (g.d_q, g.d_kv, g.d_pre, d_kv_state, g.d_fold, g.d_w2, g.d_b2, g.d_w3, g.d_rate.sum((0, 1)))
-            return (*(d if wanted else None for d, wanted in zip(grads, need)), None, None, None, None)
         d_q, d_kv, d_h1, d_h2, d_rate, states, mixed_all, a1, a2 = _loop_backward(ctx, grad_states, need[0])
         return _weight_grads(need, d_q, d_kv, d_h1, d_h2, d_rate, states, mixed_all, a1, a2)
 
@@ -157,12 +164,10 @@ def _weight_grads(need: tuple[bool, ...], d_q: Tensor | None, d_kv: Tensor, d_h1
         d_rate.sum((0, 1)) if need[8] else None,
         None,
         None,
-        None,
-        None,
     )
 
 
-def euler_integrate(q_frames: Tensor, kv_frames: Tensor, pre_frames: Tensor, kv_state: Tensor, fold: Tensor,
+def euler_integrate(q_frames: Tensor, kv_frames: Tensor, first: FirstLayer, kv_state: Tensor, fold: Tensor,
                     w2: Tensor, b2: Tensor, w3: Tensor, b3: Tensor, window: int, dtau: float,
                     backend: str = "auto", overwrite: bool = False) -> Tensor:
     """Integrate the temporal Jacobians' ODE (the module doc's loop); differentiable in every tensor.
@@ -174,8 +179,8 @@ def euler_integrate(q_frames: Tensor, kv_frames: Tensor, pre_frames: Tensor, kv_
     kv_frames : Tensor
         ``(N−1, F, 2·H·d)`` the ``J^R``-free part of the keys and values of the tokens of
         frames ``0 … N−2`` (keys first, then values, each ``(H, d)``-major).
-    pre_frames : Tensor
-        ``(N−1, F, hidden)`` ``f_R``'s first layer at frames ``1 … N−1`` without ``C^R``.
+    first : FirstLayer
+        ``f_R``'s first layer at frames ``1 … N−1`` without ``C^R``, in its parts.
     kv_state : Tensor
         ``(4, 2·H·d)`` the keys' and values' weights of ``vec(J^R)``.
     fold : Tensor
@@ -191,10 +196,10 @@ def euler_integrate(q_frames: Tensor, kv_frames: Tensor, pre_frames: Tensor, kv_
         where the kernel runs, else torch;
         ``native`` (or ``RuntimeError``); ``torch``. Same values and gradients to rounding.
     overwrite : bool
-        The C loop may compute its tokens and ``h1`` in place in ``kv_frames`` and
-        ``pre_frames`` (their values are then lost), which saves copying them step by step.
-        For fresh tensors nothing else reads, e.g. the temporal module's, which are
-        computed for this call; never for a leaf that requires a gradient.
+        The C loop may compute its tokens in place in ``kv_frames`` (its values are then
+        lost), which saves copying it. For a fresh tensor nothing else reads, e.g. the
+        temporal module's, which is computed for this call; never for a leaf that requires
+        a gradient.
 
     Returns
     -------
@@ -202,16 +207,16 @@ def euler_integrate(q_frames: Tensor, kv_frames: Tensor, pre_frames: Tensor, kv_
         ``(N, F, 4)`` states ``vec(J^R_t)``; row 0 is zero.
     """
     check_backend(backend)
-    if overwrite:
-        for name, t in (("kv_frames", kv_frames), ("pre_frames", pre_frames)):
-            if (t.is_leaf and t.requires_grad) or not t.is_contiguous():
-                raise ValueError(f"euler_integrate: overwrite needs a contiguous, non-leaf {name}")
-    steps = None
+    if overwrite and ((kv_frames.is_leaf and kv_frames.requires_grad) or not kv_frames.is_contiguous()):
+        raise ValueError("euler_integrate: overwrite needs a contiguous, non-leaf kv_frames")
+    kernel = None
     if backend != "torch":
         heads, head_dim = q_frames.shape[2:]
-        steps = euler_loop_kernel(q_frames.dtype, q_frames.device, window, pre_frames.shape[-1], heads * head_dim,
-                                  heads)
-    if steps is None:
+        kernel = euler_loop_kernel(q_frames.dtype, q_frames.device, window, first.per_face.shape[-1],
+                                   heads * head_dim, heads)
+    if kernel is None:
         native_missing(backend, "Euler-loop kernel", f"{q_frames.dtype} on {q_frames.device}, window {window}")
-    apply: Callable[..., Tensor] = _EulerLoop.apply
-    return apply(q_frames, kv_frames, pre_frames, kv_state, fold, w2, b2, w3, b3, window, dtau, steps, overwrite)
+        loop: Callable[..., Tensor] = _EulerLoop.apply
+        return loop(q_frames, kv_frames, first.frames(), kv_state, fold, w2, b2, w3, b3, window, dtau)
+    native: Callable[..., Tensor] = EulerLoopNative.apply
+    return native(q_frames, kv_frames, *first, kv_state, fold, w2, b2, w3, b3, window, dtau, kernel, overwrite)

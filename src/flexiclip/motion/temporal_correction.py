@@ -20,8 +20,9 @@ can be corrected differently; all faces are processed as one batch and the only
 Python loop is the Euler loop over frames (and, inside it, over the ``W − 1``
 cached tokens). Everything that does not depend on ``J^R`` — both attentions'
 queries, the face-context part of the temporal keys and values, ``f_R``'s first
-layer without its ``C^R`` input (the attention's out-projection folded in) — is
-computed for all frames before the loop, so each Euler step only does ``J^R`` work. The loop
+layer without its ``C^R`` input (the attention's out-projection folded in; in its per-face,
+per-frame and ``C^P`` parts, summed inside the loop) — is computed for all frames before the
+loop, so each Euler step only does ``J^R`` work. The loop
 itself is one autograd node with a hand-written backward
 (:func:`~flexiclip.motion.euler_integration.euler_integrate`). Gradients flow through the
 whole integration and the correction is never rescaled to a fixed norm.
@@ -37,7 +38,7 @@ from torch import Tensor, nn
 
 from flexiclip.errors import FlexiClipError
 from flexiclip.motion.banded_mixing import banded_mix
-from flexiclip.motion.euler_integration import euler_integrate
+from flexiclip.motion.euler_integration import FirstLayer, euler_integrate
 from flexiclip.motion.addmm_into import addmm_into
 from flexiclip.motion.temporal_features import face_context, face_context_dim, time_features
 
@@ -382,17 +383,16 @@ class TemporalCorrection(nn.Module):
         w_j0, w_spatial, w_temporal, w_time, w_face = first.weight.split(
             (4, key_dim, key_dim, time_dim, self.context_dim), dim=1)
         j0 = (jac_spatial[0] - eye).flatten(1)  # (F, 4)
-        # f_R's first layer without C^R: J^P_0 and the face context per face, the time per frame,
-        # C^P per frame and face (one product, the rest its added term)
-        pre = separable_linear(time[1:], face_context, w_time, w_face, first.bias + w_temporal @ temporal.out.bias,
-                               face_extra=nn.functional.linear(j0, w_j0))
-        # (N-1, F, hidden): C^P's product added into the fresh sum (addmm_into: no copy, one autograd node)
-        pre_frames = addmm_into(pre, c_spatial[1:], w_spatial)
+        # f_R's first layer without C^R, in its parts: J^P_0 and the face context per face, the time
+        # per frame, C^P per frame and face; the loop sums them (no (N-1, F, hidden) tensor out here)
+        pre = FirstLayer(per_face=nn.functional.linear(face_context, w_face) + nn.functional.linear(j0, w_j0),
+                         per_frame=nn.functional.linear(time[1:], w_time, first.bias + w_temporal @ temporal.out.bias),
+                         context=c_spatial[1:], weight=w_spatial)
         fold = (w_temporal @ temporal.out.weight).t()  # (K, hidden)
         second, last = self.rate[2], self.rate[4]
         assert isinstance(second, nn.Linear) and isinstance(last, nn.Linear)
         # the Euler loop itself: one autograd node with a hand-written backward
-        # kv_frames and pre_frames are this call's fresh tensors: the loop may overwrite them
-        states = euler_integrate(q_frames, kv_frames, pre_frames, kv_state.t(), fold, second.weight, second.bias,
+        # kv_frames is this call's fresh tensor: the loop may overwrite it
+        states = euler_integrate(q_frames, kv_frames, pre, kv_state.t(), fold, second.weight, second.bias,
                                  last.weight, last.bias, window, dtau, overwrite=True)
         return states.view(num_frames, num_faces, 2, 2)

@@ -14,9 +14,11 @@
  *
  * Shapes (C-contiguous; N frames, F faces, T = 2 KD a token, L = W - 1):
  *   q (N, F, KD) the scaled queries; kv (N-1, F, T) the tokens' J^R-free part, completed in
- *   place; pre (N-1, F, HID) f_R's first layer but C^R, completed in place into h1;
- *   kvs (4, T); fold (KD, HID) and its transpose fold_t; w2 (HID, HID) and its transpose w2t;
- *   b2 (HID); w3 (4, HID); b3 (4); saved: mixed (N-1, F, KD), h2 (N-1, F, HID),
+ *   place; f_R's first layer but C^R in its parts, h1 = pre_face[f] + pre_frame[t-1] +
+ *   ctx[t-1, f] ws^T (+ C^R's fold product): pre_face (F, HID), pre_frame (N-1, HID), ctx
+ *   (N-1, F, KD) (C^P of frames 1 ... N-1), ws (HID, KD) and its transpose ws_t; kvs (4, T);
+ *   fold (KD, HID) and its transpose fold_t; w2 (HID, HID) and its transpose w2t; b2 (HID);
+ *   w3 (4, HID); b3 (4); saved: h1 (N-1, F, HID), mixed (N-1, F, KD), h2 (N-1, F, HID),
  *   weights (N-1, F, NH, L); states (N, F, 4).
  */
 #ifndef real
@@ -121,7 +123,8 @@ static inline void attend_row(const real *qf, const real *tok0, idx stride, idx 
     }
 }
 
-void euler_forward(idx N, idx F, idx W, real dtau, const real *q, real *kv, real *pre, const real *kvs,
+void euler_forward(idx N, idx F, idx W, real dtau, const real *q, real *kv, const real *pre_face,
+                   const real *pre_frame, const real *ctx, const real *ws_t, real *h1s, const real *kvs,
                    const real *fold, const real *w2t, const real *b2, const real *w3, const real *b3,
                    real *mixed, real *h2s, real *weights, real *states) {
     const idx L = W - 1;
@@ -132,7 +135,10 @@ void euler_forward(idx N, idx F, idx W, real dtau, const real *q, real *kv, real
         for (idx f0 = 0; f0 < F; f0 += BLOCK) {
             const idx count = f0 + BLOCK < F ? BLOCK : F - f0;
             const idx i = t - 1, s0 = t - W + 1 > 0 ? t - W + 1 : 0, nw = t - s0, row0 = i * F + f0;
-            real *h1 = pre + row0 * HID, *h2 = h2s + row0 * HID;
+            real *h1 = h1s + row0 * HID, *h2 = h2s + row0 * HID;
+            for (idx r = 0; r < count; ++r) /* the first layer's face and frame terms, then C^P's */
+                for (idx c = 0; c < HID; ++c) h1[r * HID + c] = pre_face[(f0 + r) * HID + c] + pre_frame[i * HID + c];
+            product_hid(h1, count, ctx + row0 * KD, KD, 1, KD, ws_t);
             product_tok(kv + row0 * TOK, count, states + row0 * 4, 4, 1, 4, kvs); /* the tokens */
             for (idx r = 0; r < count; ++r)
                 attend_row(q + (t * F + f0 + r) * KD, kv + (s0 * F + f0 + r) * TOK, F * TOK, nw, L,
@@ -159,14 +165,17 @@ static inline void put(int fresh, real a, const real *x, real *y, idx n) {
         axpy(a, x, y, n);
 }
 
+/* d_ctx (N-1, F, KD) is written; d_pre_face (F, HID), d_pre_frame (N-1, HID) and the weights'
+ * gradients d_ws (HID, KD), d_fold, d_w2, d_b2 and d_w3 are added into */
 void euler_backward(idx N, idx F, idx W, real dtau, const real *grad_states, const real *q, const real *kv,
-                    const real *mixed, const real *h1s, const real *h2s, const real *weights, const real *kvs,
-                    const real *fold_t, const real *w2, const real *w3, real *d_q, real *d_kv, real *d_h1,
-                    real *d_fold, real *d_w2, double *d_b2, real *d_w3, real *d_rate, real *gxs) {
+                    const real *ctx, const real *mixed, const real *h1s, const real *h2s, const real *weights,
+                    const real *kvs, const real *ws, const real *fold_t, const real *w2, const real *w3, real *d_q,
+                    real *d_kv, real *d_ctx, real *d_pre_face, double *d_pre_frame, real *d_ws, real *d_fold,
+                    real *d_w2, double *d_b2, real *d_w3, real *d_rate, real *gxs) {
     const idx L = W - 1;
     if (L < 1 || L > MAX_LAGS) return;
-    /* the block's rows of one step: SiLU(h1), SiLU(h2), a gradient, h2's gradient, C^R's */
-    real a1[BLOCK * HID], a2[BLOCK * HID], g[BLOCK * HID], g_h2[BLOCK * HID], gm[BLOCK * KD];
+    /* the block's rows of one step: SiLU(h1), SiLU(h2), a gradient, h2's, h1's, C^R's */
+    real a1[BLOCK * HID], a2[BLOCK * HID], g[BLOCK * HID], g_h2[BLOCK * HID], gh1[BLOCK * HID], gm[BLOCK * KD];
     for (idx c = 0; c < F * KD; ++c) d_q[c] = 0; /* frame 0's queries are not used */
     memcpy(gxs, grad_states + (N - 1) * F * 4, (size_t)(F * 4) * sizeof(real));
     for (idx t = N - 1; t > 0; --t) {
@@ -177,7 +186,7 @@ void euler_backward(idx N, idx F, idx W, real dtau, const real *grad_states, con
             /* the last step is the first to use its tokens; an earlier one meets only its oldest */
             const idx fresh = t == N - 1 ? nw : (t - W + 1 >= 0);
             const real *h1 = h1s + row0 * HID, *h2 = h2s + row0 * HID;
-            real *gh1 = d_h1 + row0 * HID, *dr = d_rate + row0 * 4;
+            real *dr = d_rate + row0 * 4, *dc = d_ctx + row0 * KD;
             for (idx c = 0; c < count * 4; ++c) dr[c] = gx[c] * dtau;
             memset(g, 0, sizeof(real) * (size_t)(count * HID));
             product_hid(g, count, dr, 4, 1, 4, w3); /* SiLU(h2)'s gradient */
@@ -197,6 +206,12 @@ void euler_backward(idx N, idx F, idx W, real dtau, const real *grad_states, con
             }
             memset(gm, 0, sizeof(real) * (size_t)(count * KD));
             product_kd(gm, count, gh1, HID, 1, HID, fold_t); /* C^R's */
+            memset(dc, 0, sizeof(real) * (size_t)(count * KD));
+            product_kd(dc, count, gh1, HID, 1, HID, ws); /* C^P's */
+            for (idx r = 0; r < count; ++r) { /* the first layer's face and frame terms' */
+                axpy(1, gh1 + r * HID, d_pre_face + (f0 + r) * HID, HID);
+                for (idx c = 0; c < HID; ++c) d_pre_frame[i * HID + c] += (double)gh1[r * HID + c];
+            }
             for (idx r = 0; r < count; ++r) {
                 const idx f = f0 + r, row = row0 + r;
                 const real *qf = q + (t * F + f) * KD, *wts = weights + row * NH * L;
@@ -226,6 +241,7 @@ void euler_backward(idx N, idx F, idx W, real dtau, const real *grad_states, con
             product_hid(d_w3, 4, dr, 1, 4, count, a2);
             product_hid(d_w2, HID, g_h2, 1, HID, count, a1);
             product_hid(d_fold, KD, mixed + row0 * KD, 1, KD, count, gh1);
+            product_kd(d_ws, HID, gh1, 1, HID, count, ctx + row0 * KD);
         }
     }
 }
