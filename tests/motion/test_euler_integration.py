@@ -5,17 +5,19 @@ from __future__ import annotations
 import pytest
 import torch
 
-from flexiclip.motion.euler_integration import FirstLayer, euler_integrate
+from flexiclip.motion.euler_integration import FirstLayer, TokenParts, euler_integrate
 from tests._support.native import require_kernel
 
-#: The inputs of :func:`run`, in order: q, kv, the first layer's four parts (per face, per frame,
-#: C^P, its weight), kv_state, fold, w2, b2, w3, b3.
-NAMES = ("q", "kv", "per_face", "per_frame", "context", "weight", "kv_state", "fold", "w2", "b2", "w3", "b3")
+#: The inputs of :func:`run`, in order: q, the tokens' two parts (per face, per frame), the first
+#: layer's four parts (per face, per frame, C^P, its weight), kv_state, fold, w2, b2, w3, b3.
+NAMES = ("q", "kv_face", "kv_frame", "per_face", "per_frame", "context", "weight", "kv_state", "fold", "w2", "b2",
+         "w3", "b3")
 
 
 def run(*tensors: torch.Tensor, **options: object) -> torch.Tensor:
-    """:func:`euler_integrate` of the twelve tensors of :data:`NAMES`."""
-    return euler_integrate(tensors[0], tensors[1], FirstLayer(*tensors[2:6]), *tensors[6:], **options)  # type: ignore[arg-type]
+    """:func:`euler_integrate` of the thirteen tensors of :data:`NAMES`."""
+    return euler_integrate(tensors[0], TokenParts(*tensors[1:3]), FirstLayer(*tensors[3:7]), *tensors[7:],
+                           **options)  # type: ignore[arg-type]
 
 
 @pytest.fixture(params=["torch", "native"])
@@ -35,7 +37,8 @@ def _inputs(frames: int, faces: int = 3, heads: int = 2, head_dim: int = 2, hidd
 
     width = heads * head_dim
     # the first layer's parts scaled so that their sum has about unit variance, as one input had
-    return [rand(frames, faces, heads, head_dim), rand(frames - 1, faces, 2 * width), rand(faces, hidden, scale=0.6),
+    return [rand(frames, faces, heads, head_dim), rand(faces, 2 * width, scale=0.7),
+            rand(frames - 1, 2 * width, scale=0.7), rand(faces, hidden, scale=0.6),
             rand(frames - 1, hidden, scale=0.6), rand(frames - 1, faces, width), rand(hidden, width, scale=0.25),
             rand(4, 2 * width), rand(width, hidden), rand(hidden, hidden), rand(hidden), rand(4, hidden, scale=3.0),
             rand(4)]
@@ -65,7 +68,8 @@ def test_only_the_requested_gradients_are_computed(backend: str) -> None:
     assert all(t.grad is None for i, t in enumerate(inputs) if i != fold)
 
 
-def _reference(q_frames: torch.Tensor, kv_frames: torch.Tensor, per_face: torch.Tensor, per_frame: torch.Tensor,
+def _reference(q_frames: torch.Tensor, kv_face: torch.Tensor, kv_frame: torch.Tensor, per_face: torch.Tensor,
+               per_frame: torch.Tensor,
                context: torch.Tensor, weight: torch.Tensor, kv_state: torch.Tensor, fold: torch.Tensor,
                w2: torch.Tensor, b2: torch.Tensor, w3: torch.Tensor, b3: torch.Tensor, window: int,
                dtau: float) -> torch.Tensor:
@@ -74,7 +78,7 @@ def _reference(q_frames: torch.Tensor, kv_frames: torch.Tensor, per_face: torch.
     current = q_frames.new_zeros(num_faces, 4)
     states, tokens = [current], []
     for t in range(1, num_frames):
-        kv = (kv_frames[t - 1] + current @ kv_state).view(num_faces, 2, heads, head_dim)
+        kv = (kv_face + kv_frame[t - 1] + current @ kv_state).view(num_faces, 2, heads, head_dim)
         tokens.append(kv)
         seen = tokens[max(0, t - window + 1):t]  # the newest W − 1 tokens: s = t−W+1 … t−1
         scores = torch.stack([(kv_s[:, 0] * q_frames[t]).sum(-1) for kv_s in seen])  # (w, F, H)
@@ -137,7 +141,7 @@ def test_each_input_alone_gets_its_gradient(which: int, backend: str) -> None:
     assert states.grad_fn is not None
     with torch.no_grad():  # the node's own backward, before autograd drops what nobody asked for
         raw = states.grad_fn.apply(2 * states)
-    if backend == "native":  # one node of the 12 tensors and 4 settings
+    if backend == "native":  # one node of the 13 tensors and 3 settings
         assert [g is not None for g in raw] == [i == which for i in range(16)]
     states.pow(2).sum().backward()
     everything = [t.clone().requires_grad_(True) for t in inputs]
@@ -151,7 +155,7 @@ def test_each_input_alone_gets_its_gradient(which: int, backend: str) -> None:
 def _float32_inputs(faces: int = 301, frames: int = 9, seed: int = 5) -> list[torch.Tensor]:
     """The temporal module's sizes (2 heads of 16, 64 hidden units), in float32."""
     g = torch.Generator().manual_seed(seed)
-    shapes_scales = [((frames, faces, 2, 16), 0.5), ((frames - 1, faces, 64), 1.0), ((faces, 64), 0.7),
+    shapes_scales = [((frames, faces, 2, 16), 0.5), ((faces, 64), 0.7), ((frames - 1, 64), 0.7), ((faces, 64), 0.7),
                      ((frames - 1, 64), 0.7), ((frames - 1, faces, 32), 1.0), ((64, 32), 0.2), ((4, 64), 0.3),
                      ((32, 64), 0.2), ((64, 64), 0.15), ((64,), 0.1), ((4, 64), 0.2), ((4,), 0.1)]
     return [(scale * torch.randn(*shape, generator=g)).requires_grad_(True) for shape, scale in shapes_scales]
@@ -209,32 +213,16 @@ def test_native_loop_gradients_do_not_depend_on_what_the_buffers_held(monkeypatc
         torch.testing.assert_close(a, b, rtol=0, atol=0)
 
 
-def test_overwrite_gives_the_same_states_and_gradients(backend: str) -> None:
-    """``overwrite=True`` (the temporal module's fresh kv tensor, computed in place by the C loop)
-    changes no value and no gradient; a leaf that requires a gradient is refused."""
-    inputs = _inputs(7, seed=4)
-    clean = run(*inputs, window=3, dtau=0.3, backend=backend)
-    want = torch.autograd.grad(clean.pow(2).sum(), inputs)
-    fresh = [t * 1.0 if i == 1 else t for i, t in enumerate(inputs)]  # non-leaf, as in the module
-    kept = fresh[1].detach().clone()
-    states = run(*fresh, window=3, dtau=0.3, backend=backend, overwrite=True)
-    got = torch.autograd.grad(states.pow(2).sum(), inputs)
-    torch.testing.assert_close(states, clean, rtol=0, atol=0)
-    for a, b in zip(got, want):
-        torch.testing.assert_close(a, b, rtol=0, atol=0)
-    if backend == "native":  # overwritten: the loop's tokens are there now
-        assert not torch.equal(fresh[1], kept)
-    with pytest.raises(ValueError, match="overwrite"):
-        run(*inputs, window=3, dtau=0.3, backend=backend, overwrite=True)
-
-
-def test_the_first_layer_parts_sum_to_its_frames() -> None:
-    """:meth:`FirstLayer.frames` (what the torch loop is given) is the sum the C loop forms."""
-    _, _, per_face, per_frame, context, weight, *_ = [t.detach() for t in _inputs(5, faces=4)]
-    frames = FirstLayer(per_face, per_frame, context, weight).frames()
-    assert frames.shape == (4, 4, 5)
+def test_the_parts_sum_to_their_frames() -> None:
+    """:meth:`TokenParts.frames` and :meth:`FirstLayer.frames` (what the torch loop is given) are the
+    sums the C loop forms."""
+    _, kv_face, kv_frame, per_face, per_frame, context, weight, *_ = [t.detach() for t in _inputs(5, faces=4)]
+    tokens = TokenParts(kv_face, kv_frame).frames()
+    first = FirstLayer(per_face, per_frame, context, weight).frames()
+    assert tokens.shape == (4, 4, 8) and first.shape == (4, 4, 5)
     for t in range(4):
-        torch.testing.assert_close(frames[t], per_face + per_frame[t] + context[t] @ weight.t(), rtol=1e-14, atol=1e-14)
+        torch.testing.assert_close(tokens[t], kv_face + kv_frame[t], rtol=0, atol=0)
+        torch.testing.assert_close(first[t], per_face + per_frame[t] + context[t] @ weight.t(), rtol=1e-14, atol=1e-14)
 
 
 def test_the_c_loop_refuses_inputs_it_would_misread() -> None:

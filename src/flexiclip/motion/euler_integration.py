@@ -6,14 +6,15 @@ after frame, on ``(F, 64)`` tensors, where autograd's bookkeeping (a graph node 
 tensors per op, per frame) costs as much as the arithmetic. :func:`euler_integrate` runs
 the loop without a graph and keeps only what the backward needs; the backward runs the
 loop in reverse for the data gradients and computes every weight gradient afterwards,
-batched over all frames (one matrix product each instead of one per frame). ``f_R``'s first
-layer without ``C^R`` comes in its parts (:class:`FirstLayer`): the C loop
-(:mod:`~flexiclip.motion.euler_loop_native`) sums them block by block, so the ``(N−1, F, hidden)``
-sum and its gradient are never written out for other products to read back.
+batched over all frames (one matrix product each instead of one per frame). The tokens'
+``J^R``-free part and ``f_R``'s first layer without ``C^R`` come in their parts
+(:class:`TokenParts`, :class:`FirstLayer`): the C loop (:mod:`~flexiclip.motion.euler_loop_native`)
+sums them block by block, so the ``(N−1, F, 64)`` sums and their gradients are never written
+out for other products and sums to read back.
 
 At step ``t = 1 … N−1``, from the state ``x_{t−1}`` ``(F, 4)`` (``x_0 = 0``)::
 
-    kv_{t−1} = kv_frames[t−1] + x_{t−1} · kv_state           (F, 2, H, d): key, value
+    kv_{t−1} = kv_face + kv_frame[t−1] + x_{t−1} · kv_state  (F, 2, H, d): key, value
     w        = softmax_s(⟨q_t, k_s⟩),  s = t−W+1 … t−1 (≥ 0)  (the newest W − 1 tokens)
     m        = Σ_s w_s v_s                                    (F, H·d)
     h1       = pre_face + pre_frame[t−1] + C[t−1] · W_Cᵀ + m · fold
@@ -34,7 +35,20 @@ from flexiclip.motion.euler_loop_native import EulerLoopNative
 from flexiclip.native.binding import check_backend, native_missing
 from flexiclip.native.euler_loop import euler_loop_kernel
 
-__all__ = ["FirstLayer", "euler_integrate"]
+__all__ = ["FirstLayer", "TokenParts", "euler_integrate"]
+
+
+class TokenParts(NamedTuple):
+    """The tokens' ``J^R``-free part (their keys and values but the state's term), in parts: the
+    token of frame ``s`` (``0 … N−2``) is ``per_face + per_frame[s]`` (:meth:`frames`)."""
+
+    per_face: Tensor  #: (F, 2·H·d): the terms of each face (its context)
+    per_frame: Tensor  #: (N−1, 2·H·d): the terms of each frame (its time, the values' bias)
+
+    def frames(self) -> Tensor:
+        """The sum, ``(N−1, F, 2·H·d)`` (a fresh tensor, differentiable in both parts)."""
+        summed: Tensor = self.per_face[None] + self.per_frame[:, None]
+        return summed
 
 
 class FirstLayer(NamedTuple):
@@ -167,18 +181,18 @@ def _weight_grads(need: tuple[bool, ...], d_q: Tensor | None, d_kv: Tensor, d_h1
     )
 
 
-def euler_integrate(q_frames: Tensor, kv_frames: Tensor, first: FirstLayer, kv_state: Tensor, fold: Tensor,
+def euler_integrate(q_frames: Tensor, tokens: TokenParts, first: FirstLayer, kv_state: Tensor, fold: Tensor,
                     w2: Tensor, b2: Tensor, w3: Tensor, b3: Tensor, window: int, dtau: float,
-                    backend: str = "auto", overwrite: bool = False) -> Tensor:
+                    backend: str = "auto") -> Tensor:
     """Integrate the temporal Jacobians' ODE (the module doc's loop); differentiable in every tensor.
 
     Parameters
     ----------
     q_frames : Tensor
         ``(N, F, H, d)`` queries of the temporal attention, already scaled by ``1/sqrt(d)``.
-    kv_frames : Tensor
-        ``(N−1, F, 2·H·d)`` the ``J^R``-free part of the keys and values of the tokens of
-        frames ``0 … N−2`` (keys first, then values, each ``(H, d)``-major).
+    tokens : TokenParts
+        The ``J^R``-free part of the keys and values of the tokens of frames ``0 … N−2``
+        (keys first, then values, each ``(H, d)``-major), in its parts.
     first : FirstLayer
         ``f_R``'s first layer at frames ``1 … N−1`` without ``C^R``, in its parts.
     kv_state : Tensor
@@ -195,11 +209,6 @@ def euler_integrate(q_frames: Tensor, kv_frames: Tensor, first: FirstLayer, kv_s
         ``auto`` (default): the whole loop in C (:mod:`~flexiclip.motion.euler_loop_native`)
         where the kernel runs, else torch;
         ``native`` (or ``RuntimeError``); ``torch``. Same values and gradients to rounding.
-    overwrite : bool
-        The C loop may compute its tokens in place in ``kv_frames`` (its values are then
-        lost), which saves copying it. For a fresh tensor nothing else reads, e.g. the
-        temporal module's, which is computed for this call; never for a leaf that requires
-        a gradient.
 
     Returns
     -------
@@ -207,8 +216,6 @@ def euler_integrate(q_frames: Tensor, kv_frames: Tensor, first: FirstLayer, kv_s
         ``(N, F, 4)`` states ``vec(J^R_t)``; row 0 is zero.
     """
     check_backend(backend)
-    if overwrite and ((kv_frames.is_leaf and kv_frames.requires_grad) or not kv_frames.is_contiguous()):
-        raise ValueError("euler_integrate: overwrite needs a contiguous, non-leaf kv_frames")
     kernel = None
     if backend != "torch":
         heads, head_dim = q_frames.shape[2:]
@@ -217,6 +224,6 @@ def euler_integrate(q_frames: Tensor, kv_frames: Tensor, first: FirstLayer, kv_s
     if kernel is None:
         native_missing(backend, "Euler-loop kernel", f"{q_frames.dtype} on {q_frames.device}, window {window}")
         loop: Callable[..., Tensor] = _EulerLoop.apply
-        return loop(q_frames, kv_frames, first.frames(), kv_state, fold, w2, b2, w3, b3, window, dtau)
+        return loop(q_frames, tokens.frames(), first.frames(), kv_state, fold, w2, b2, w3, b3, window, dtau)
     native: Callable[..., Tensor] = EulerLoopNative.apply
-    return native(q_frames, kv_frames, *first, kv_state, fold, w2, b2, w3, b3, window, dtau, kernel, overwrite)
+    return native(q_frames, *tokens, *first, kv_state, fold, w2, b2, w3, b3, window, dtau, kernel)

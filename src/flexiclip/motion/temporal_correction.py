@@ -19,10 +19,10 @@ context (see :func:`face_context`), so faces in different parts of the drawing
 can be corrected differently; all faces are processed as one batch and the only
 Python loop is the Euler loop over frames (and, inside it, over the ``W − 1``
 cached tokens). Everything that does not depend on ``J^R`` — both attentions'
-queries, the face-context part of the temporal keys and values, ``f_R``'s first
-layer without its ``C^R`` input (the attention's out-projection folded in; in its per-face,
-per-frame and ``C^P`` parts, summed inside the loop) — is computed for all frames before the
-loop, so each Euler step only does ``J^R`` work. The loop
+queries, the context part of the temporal keys and values, ``f_R``'s first layer without
+its ``C^R`` input (the attention's out-projection folded in) — is computed for all frames
+before the loop (the last two in their per-face, per-frame and ``C^P`` parts, summed inside
+the loop), so each Euler step only does ``J^R`` work. The loop
 itself is one autograd node with a hand-written backward
 (:func:`~flexiclip.motion.euler_integration.euler_integrate`). Gradients flow through the
 whole integration and the correction is never rescaled to a fixed norm.
@@ -38,7 +38,7 @@ from torch import Tensor, nn
 
 from flexiclip.errors import FlexiClipError
 from flexiclip.motion.banded_mixing import banded_mix
-from flexiclip.motion.euler_integration import FirstLayer, euler_integrate
+from flexiclip.motion.euler_integration import FirstLayer, TokenParts, euler_integrate
 from flexiclip.motion.addmm_into import addmm_into
 from flexiclip.motion.temporal_features import face_context, face_context_dim, time_features
 
@@ -379,7 +379,9 @@ class TemporalCorrection(nn.Module):
         kv_weight = torch.cat((temporal.key.weight, temporal.value.weight), dim=0)  # (2K, 4 + E + C)
         kv_bias = torch.cat((temporal.value.bias.new_zeros(key_dim), temporal.value.bias))
         kv_state, kv_time, kv_face = kv_weight.split((4, time_dim, self.context_dim), dim=1)
-        kv_frames = separable_linear(time[:-1], face_context, kv_time, kv_face, kv_bias)  # (N-1, F, 2K)
+        # the tokens' J^R-free part in its parts: the face context per face, the time per frame
+        tokens = TokenParts(per_face=nn.functional.linear(face_context, kv_face),
+                            per_frame=nn.functional.linear(time[:-1], kv_time, kv_bias))
         w_j0, w_spatial, w_temporal, w_time, w_face = first.weight.split(
             (4, key_dim, key_dim, time_dim, self.context_dim), dim=1)
         j0 = (jac_spatial[0] - eye).flatten(1)  # (F, 4)
@@ -392,7 +394,6 @@ class TemporalCorrection(nn.Module):
         second, last = self.rate[2], self.rate[4]
         assert isinstance(second, nn.Linear) and isinstance(last, nn.Linear)
         # the Euler loop itself: one autograd node with a hand-written backward
-        # kv_frames is this call's fresh tensor: the loop may overwrite it
-        states = euler_integrate(q_frames, kv_frames, pre, kv_state.t(), fold, second.weight, second.bias,
-                                 last.weight, last.bias, window, dtau, overwrite=True)
+        states = euler_integrate(q_frames, tokens, pre, kv_state.t(), fold, second.weight, second.bias,
+                                 last.weight, last.bias, window, dtau)
         return states.view(num_frames, num_faces, 2, 2)

@@ -13,8 +13,8 @@
  * values each), -DNH (heads H).
  *
  * Shapes (C-contiguous; N frames, F faces, T = 2 KD a token, L = W - 1):
- *   q (N, F, KD) the scaled queries; kv (N-1, F, T) the tokens' J^R-free part, completed in
- *   place; f_R's first layer but C^R in its parts, h1 = pre_face[f] + pre_frame[t-1] +
+ *   q (N, F, KD) the scaled queries; the tokens' J^R-free part in its parts, kv_face (F, T)
+ *   and kv_frame (N-1, T); saved: the tokens kv (N-1, F, T); f_R's first layer but C^R in its parts, h1 = pre_face[f] + pre_frame[t-1] +
  *   ctx[t-1, f] ws^T (+ C^R's fold product): pre_face (F, HID), pre_frame (N-1, HID), ctx
  *   (N-1, F, KD) (C^P of frames 1 ... N-1), ws (HID, KD) and its transpose ws_t; kvs (4, T);
  *   fold (KD, HID) and its transpose fold_t; w2 (HID, HID) and its transpose w2t; b2 (HID);
@@ -123,7 +123,8 @@ static inline void attend_row(const real *qf, const real *tok0, idx stride, idx 
     }
 }
 
-void euler_forward(idx N, idx F, idx W, real dtau, const real *q, real *kv, const real *pre_face,
+void euler_forward(idx N, idx F, idx W, real dtau, const real *q, const real *kv_face, const real *kv_frame,
+                   real *kv, const real *pre_face,
                    const real *pre_frame, const real *ctx, const real *ws_t, real *h1s, const real *kvs,
                    const real *fold, const real *w2t, const real *b2, const real *w3, const real *b3,
                    real *mixed, real *h2s, real *weights, real *states) {
@@ -139,7 +140,10 @@ void euler_forward(idx N, idx F, idx W, real dtau, const real *q, real *kv, cons
             for (idx r = 0; r < count; ++r) /* the first layer's face and frame terms, then C^P's */
                 for (idx c = 0; c < HID; ++c) h1[r * HID + c] = pre_face[(f0 + r) * HID + c] + pre_frame[i * HID + c];
             product_hid(h1, count, ctx + row0 * KD, KD, 1, KD, ws_t);
-            product_tok(kv + row0 * TOK, count, states + row0 * 4, 4, 1, 4, kvs); /* the tokens */
+            for (idx r = 0; r < count; ++r) /* the tokens: their face and frame terms, then the state's */
+                for (idx c = 0; c < TOK; ++c)
+                    kv[(row0 + r) * TOK + c] = kv_face[(f0 + r) * TOK + c] + kv_frame[i * TOK + c];
+            product_tok(kv + row0 * TOK, count, states + row0 * 4, 4, 1, 4, kvs);
             for (idx r = 0; r < count; ++r)
                 attend_row(q + (t * F + f0 + r) * KD, kv + (s0 * F + f0 + r) * TOK, F * TOK, nw, L,
                            mixed + (row0 + r) * KD, weights + (row0 + r) * NH * L);
@@ -165,13 +169,17 @@ static inline void put(int fresh, real a, const real *x, real *y, idx n) {
         axpy(a, x, y, n);
 }
 
-/* d_ctx (N-1, F, KD) is written; d_pre_face (F, HID), d_pre_frame (N-1, HID) and the weights'
- * gradients d_ws (HID, KD), d_fold, d_w2, d_b2 and d_w3 are added into */
-void euler_backward(idx N, idx F, idx W, real dtau, const real *grad_states, const real *q, const real *kv,
-                    const real *ctx, const real *mixed, const real *h1s, const real *h2s, const real *weights,
-                    const real *kvs, const real *ws, const real *fold_t, const real *w2, const real *w3, real *d_q,
-                    real *d_kv, real *d_ctx, real *d_pre_face, double *d_pre_frame, real *d_ws, real *d_fold,
-                    real *d_w2, double *d_b2, real *d_w3, real *d_rate, real *gxs) {
+/* d_ctx (N-1, F, KD) is written, d_kv (N-1, F, T) is scratch (the tokens' gradients, gathered
+ * over the steps that see them); d_kv_face (F, T), d_kv_frame (N-1, T), d_pre_face (F, HID),
+ * d_pre_frame (N-1, HID) and the weights' gradients d_kvs (4, T), d_ws (HID, KD), d_fold, d_w2,
+ * d_b2 and d_w3 are added into */
+void euler_backward(idx N, idx F, idx W, real dtau, const real *grad_states, const real *states, const real *q,
+                    const real *kv, const real *ctx, const real *mixed, const real *h1s, const real *h2s,
+                    const real *weights, const real *kvs, const real *ws, const real *fold_t, const real *w2,
+                    const real *w3, real *d_q,
+                    real *d_kv, real *d_kv_face, double *d_kv_frame, real *d_kvs, real *d_ctx, real *d_pre_face,
+                    double *d_pre_frame, real *d_ws, real *d_fold, real *d_w2, double *d_b2, real *d_w3,
+                    real *d_rate, real *gxs) {
     const idx L = W - 1;
     if (L < 1 || L > MAX_LAGS) return;
     /* the block's rows of one step: SiLU(h1), SiLU(h2), a gradient, h2's, h1's, C^R's */
@@ -236,7 +244,10 @@ void euler_backward(idx N, idx F, idx W, real dtau, const real *grad_states, con
                 /* token t - 1 (made from x_{t-1}) has all its gradient now */
                 const real *dtok = d_kv + row * TOK, *gs = grad_states + row * 4;
                 for (idx s = 0; s < 4; ++s) gx[r * 4 + s] += gs[s] + dot(dtok, kvs + s * TOK, TOK);
+                axpy(1, dtok, d_kv_face + f * TOK, TOK); /* its face and frame terms' */
+                for (idx c = 0; c < TOK; ++c) d_kv_frame[i * TOK + c] += (double)dtok[c];
             }
+            product_tok(d_kvs, 4, states + row0 * 4, 1, 4, count, d_kv + row0 * TOK); /* the state's weights' */
             /* the weight gradients of the block's rows of this step: G += U^T V */
             product_hid(d_w3, 4, dr, 1, 4, count, a2);
             product_hid(d_w2, HID, g_h2, 1, HID, count, a1);
