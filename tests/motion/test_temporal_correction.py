@@ -242,7 +242,7 @@ def test_float32_forward_matches_the_formulation_to_rounding() -> None:
 
 
 def test_project_of_three_parts_is_the_layer_of_their_concatenation():
-    from flexiclip.motion.temporal_correction import project
+    from flexiclip.motion.window_attention import project
 
     gen = torch.Generator().manual_seed(0)
     layer = torch.nn.Linear(24, 32).double()
@@ -266,7 +266,7 @@ def test_project_of_three_parts_is_the_layer_of_their_concatenation():
 def test_project_with_a_scale_is_the_scaled_projection(parts: bool):
     """``scale`` (the queries' 1/sqrt(d)) scales the weights instead of the result: same values and
     gradients as multiplying the projection afterwards."""
-    from flexiclip.motion.temporal_correction import project
+    from flexiclip.motion.window_attention import project
 
     gen = torch.Generator().manual_seed(1)
     layer = torch.nn.Linear(24, 32).double()
@@ -284,7 +284,7 @@ def test_project_with_a_scale_is_the_scaled_projection(parts: bool):
 
 
 def test_separable_linear_is_the_dense_product_with_its_gradients():
-    from flexiclip.motion.temporal_correction import separable_linear
+    from flexiclip.motion.window_attention import separable_linear
 
     gen = torch.Generator().manual_seed(1)
     time = torch.randn(6, 5, generator=gen, dtype=torch.float64)

@@ -1,7 +1,7 @@
 """Causal attention over a band of frames: each frame's query mixes the values of the last ``W``.
 
 :func:`banded_mix` is the attention core of
-:func:`~flexiclip.motion.temporal_correction.banded_attention` (scores, masked softmax,
+:func:`~flexiclip.motion.window_attention.banded_attention` (scores, masked softmax,
 weighted sum) without the projections. On the CPU it runs the C kernel of
 :mod:`flexiclip.native.banded_attention`, with a hand-written backward, touching only the
 ``W`` tokens of each query; elsewhere (or with ``backend="torch"``) two batched matrix
