@@ -20,7 +20,7 @@ can be corrected differently; all faces are processed as one batch and the only
 Python loop is the Euler loop over frames (and, inside it, over the ``W − 1``
 cached tokens). Everything that does not depend on ``J^R`` — both attentions'
 queries, the context part of the temporal keys and values, ``f_R``'s first layer without
-its ``C^R`` input (the attention's out-projection folded in) — is computed for all frames
+its ``C^R`` input (both attentions' out-projections folded in) — is computed for all frames
 before the loop (the last two in their per-face, per-frame and ``C^P`` parts, summed inside
 the loop), so each Euler step only does ``J^R`` work. The loop
 itself is one autograd node with a hand-written backward
