@@ -18,11 +18,12 @@ from flexiclip.export.webp import write_webp
 
 
 def _clip(n: int = 5, size: int = 32) -> np.ndarray:
-    """A red square sliding right, with a half-transparent edge row, on a transparent canvas."""
+    """A red square sliding right and back, with a half-transparent edge row, on a transparent canvas."""
     f = np.zeros((n, size, size, 4), np.uint8)
     for i in range(n):
-        f[i, 8:20, 8 + i:20 + i] = [200, 30, 40, 255]
-        f[i, 7, 8 + i:20 + i] = [200, 30, 40, 140]
+        x = 8 + min(i % 10, 10 - i % 10)  # (a clip longer than 10 frames slides back)
+        f[i, 8:20, x:x + 12] = [200, 30, 40, 255]
+        f[i, 7, x:x + 12] = [200, 30, 40, 140]
     return f
 
 
@@ -34,8 +35,9 @@ def test_background_specs_parse_and_bad_ones_are_one_line_errors() -> None:
         parse_background("mauve")
 
 
-def test_png_frames_and_webp_keep_alpha(tmp_path: Path) -> None:
-    clip = _clip()
+@pytest.mark.parametrize("frames", [5, 23])  # 23: past the first key frames' interval (KEY_INTERVAL)
+def test_png_frames_and_webp_keep_alpha(tmp_path: Path, frames: int) -> None:
+    clip = _clip(frames)
     paths = write_png_frames(clip, tmp_path / "frames")
     with Image.open(paths[2]) as im:
         assert im.mode == "RGBA"

@@ -19,6 +19,11 @@ __all__ = ["write_webp"]
 #: libwebp's effort for lossless files (``method``, ``quality``): the lowest pair whose files are as small
 #: as the default's. On a 24-frame 256² clip: 0.15 s against 0.83 s at (4, 90), 142.7 kB against 143.9 kB.
 LOSSLESS_EFFORT = (1, 50)
+#: Frames from one key frame to the next (libwebp's ``kmin``, ``kmax``: ``KEY_INTERVAL - 1``, ``KEY_INTERVAL``).
+#: The frames between are stored as their changed rectangles over the frame before, and decode to the
+#: same pixels. On Pip's 24-frame 256² clip: 104 ms against 180 ms with every frame a key frame, and
+#: 140.5 kB against 142.7 kB (``benchmarks/README.md``, fifteenth round).
+KEY_INTERVAL = 10
 
 
 def write_webp(frames: np.ndarray, path: Path, fps: float, lossless: bool = True, quality: int = 90) -> Path:
@@ -52,9 +57,10 @@ def write_webp(frames: np.ndarray, path: Path, fps: float, lossless: bool = True
     method, effort = LOSSLESS_EFFORT if lossless else (4, int(quality))
 
     def write(p: Path) -> None:
-        # minimize_size off and every frame a key frame: the file keeps one entry per frame
+        # minimize_size off: the file keeps one entry per frame (a key frame every KEY_INTERVAL)
         images[0].save(p, format="WEBP", save_all=True, append_images=images[1:], loop=0,
                        duration=gif_durations_ms(len(images), fps), lossless=lossless, quality=effort,
-                       method=method, exact=True, allow_mixed=False, minimize_size=False, kmin=0, kmax=1)
+                       method=method, exact=True, allow_mixed=False, minimize_size=False, kmin=KEY_INTERVAL - 1,
+                       kmax=KEY_INTERVAL)
 
     return atomic_write(Path(path), write)
