@@ -16,6 +16,7 @@ from flexiclip.clipart.clipart import Clipart
 from flexiclip.export.raster import PNG_COMPRESS_LEVEL, to_uint8_frames
 from flexiclip.io_utils import atomic_write
 from flexiclip.mesh.mesh import Mesh
+from flexiclip.svg.resvg_render import downsample
 
 
 def contact_sheet(frames: np.ndarray, path: Path, columns: int = 6, gap: int = 4) -> Path:
@@ -195,14 +196,7 @@ def rest_picture(texture: np.ndarray, size: int) -> np.ndarray:
     h, w = tex.shape[:2]
     k = h // size
     if h == w and k >= 1 and k * size == h:
-        rows = tex[0::k].copy()  # sums of every k-th row, then of every k-th column: strided adds
-        for i in range(1, k):
-            rows += tex[i::k]
-        blocks = rows.reshape(size, size, k, 4)
-        mean = blocks[:, :, 0].copy()
-        for j in range(1, k):
-            mean += blocks[:, :, j]
-        return (composite_over_white(mean * (1.0 / (k * k))) * 255 + 0.5).astype(np.uint8)
+        return (composite_over_white(downsample(tex, k)) * 255 + 0.5).astype(np.uint8)
     full = (composite_over_white(tex) * 255 + 0.5).astype(np.uint8)
     return np.asarray(Image.fromarray(full).resize((size, size), Image.Resampling.LANCZOS))
 

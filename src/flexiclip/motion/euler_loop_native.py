@@ -4,9 +4,11 @@ The loop is sequential in time but not across faces: each face's ODE is its own 
 temporal attention looks at the face's own earlier tokens), and only the weights are
 shared. The C code runs each step block of faces by block of faces, every part of the step
 (the token, the attention, ``f_R``'s three layers, the Euler update) on a block's rows while
-they are in cache, with the BLAS's register blocking for the products; the backward runs
-the loop reversed the same way and adds up the weight gradients of ``fold``, ``w2``, ``b2``
-and ``w3`` one block at a time. Before it, the products were torch's, each over all ``F``
+they are in cache, with the BLAS's register blocking for the products. The tokens' and
+``f_R``'s first layer's context terms come in their parts and are summed there too. The
+backward runs the loop reversed the same way and adds up, one block at a time, the weight
+gradients (``kv_state``, ``C^P``'s, ``fold``, ``w2``, ``b2``, ``w3``) and those of the parts.
+Before it, the products were torch's, each over all ``F``
 rows, with C passes for the attention and the SiLUs between them, every one streaming
 ``(F, 64)`` rows through memory: the fused loop took 5–8 % off the command's whole step
 (``benchmarks/README.md``). The values are the torch loop's to rounding (float32: about
@@ -77,8 +79,8 @@ class NativeGrads(NamedTuple):
 def backward_native(kernel: EulerLoopKernel, grad_states: Tensor, saved: tuple[Tensor, ...], kv_state: Tensor,
                     context_weight: Tensor, fold: Tensor, w2: Tensor, w3: Tensor, window: int,
                     dtau: float) -> NativeGrads:
-    """The loop reversed: the gradients of every input of :func:`forward_native` but ``b2``'s and
-    ``b3``'s inputs' order (:class:`NativeGrads`)."""
+    """The loop reversed: the gradient of every tensor input of :func:`forward_native` (but
+    ``q_frames``' frame 0, which is zero), in :class:`NativeGrads`' order."""
     states, q, kv, ctx, mixed, h1, h2, weights = saved
     num_frames, num_faces = q.shape[:2]
     hidden, token = h1.shape[-1], kv.shape[-1]
